@@ -1,0 +1,507 @@
+//! The cell's one configuration file (TOML). Every key has a default; `supervisor config
+//! default` prints them all. Unknown keys are refused, and every value is range-checked by
+//! [`CellConfig::validate`] before anything starts.
+
+use serde::{Deserialize, Serialize};
+
+use crate::messages::Strategy;
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CellConfig {
+    pub cell: CellSection,
+    pub axes: AxesSection,
+    pub part: PartSection,
+    pub plant: PlantSection,
+    pub motion: MotionSection,
+    pub planner: PlannerSection,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockMode {
+    /// One sample per servo period of wall-clock time.
+    Realtime,
+    /// One period per drive command: deterministic, as fast as the processes allow.
+    Lockstep,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CellSection {
+    /// Prefix of every service and node name: two cells (or tests) on one machine with
+    /// different prefixes never see each other.
+    pub prefix: String,
+    pub servo_rate_hz: f64,
+    pub clock: ClockMode,
+}
+
+/// The machine's axes: what motion may command and how the encoders count.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct AxesSection {
+    pub slide_encoder_resolution_m: f64,
+    pub table_encoder_counts_per_rev: u32,
+    /// Effective free mass of the slide (motor, carriage, tip).
+    pub slide_mass_kg: f64,
+    pub slide_max_velocity_m_per_s: f64,
+    pub slide_max_acceleration_m_per_s2: f64,
+    pub slide_max_force_n: f64,
+    /// Soft travel limits of the tip position (world x; the table axis is at 0).
+    pub slide_travel_min_m: f64,
+    pub slide_travel_max_m: f64,
+    pub slide_home_m: f64,
+    pub table_max_velocity_rad_per_s: f64,
+    pub table_max_acceleration_rad_per_s2: f64,
+}
+
+/// The nominal part, as the operator knows it.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PartSection {
+    pub mass_kg: f64,
+    pub radius_m: f64,
+}
+
+/// The simulated world's truth.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSection {
+    pub seed: u64,
+    pub initial_offset_m: f64,
+    /// Direction of the initial offset in the table frame.
+    pub initial_angle_rad: f64,
+    pub friction_kinetic: f64,
+    pub friction_static: f64,
+    pub restitution: f64,
+    /// Tip/part contact stiffness; the damping is derived from `restitution`.
+    pub contact_stiffness_n_per_m: f64,
+    pub slide_friction_n: f64,
+    pub slide_viscous_n_s_per_m: f64,
+    pub probe_noise_m: f64,
+    /// Angle of the probe's radial line in the world frame.
+    pub probe_angle_rad: f64,
+    /// Integration sub-steps per servo period.
+    pub substeps: u32,
+    /// Drive watchdog: torque off after this many periods without a drive command.
+    pub watchdog_periods: u32,
+    /// Lockstep: how long to wait for a drive command before stepping without one.
+    pub lockstep_timeout_ms: u32,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionSection {
+    pub position_bandwidth_hz: f64,
+    pub approach_velocity_m_per_s: f64,
+    pub strike_acceleration_m_per_s2: f64,
+    /// Time the strike velocity is held before the expected contact.
+    pub strike_settle_s: f64,
+    /// Extra distance before the expected contact at which the strike starts.
+    pub strike_margin_m: f64,
+    /// Distance past the expected contact after which "no contact" is declared.
+    pub contact_search_m: f64,
+    /// Table speed while standing still (the planner measures runout meanwhile).
+    pub measure_table_velocity_rad_per_s: f64,
+    pub align_tolerance_rad: f64,
+    pub align_timeout_s: f64,
+    /// Missing sensor periods before error-stop.
+    pub sensor_timeout_periods: u32,
+    /// Slide friction feed-forward (should match the slide's bearings).
+    pub slide_friction_n: f64,
+    pub slide_viscous_n_s_per_m: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerSection {
+    pub strategy: StrategyName,
+    pub constant_velocity_m_per_s: f64,
+    pub tolerance_m: f64,
+    pub max_strikes: u32,
+    /// The planner's model of the part/table friction and the tip/part restitution.
+    pub friction_kinetic: f64,
+    pub restitution: f64,
+    /// Time to wait after a strike for the part to come to rest before measuring.
+    pub settle_s: f64,
+}
+
+/// Strategy names as written in TOML and on the command line.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum StrategyName {
+    Constant,
+    EnergyEq13,
+}
+
+impl StrategyName {
+    pub fn strategy(self) -> Strategy {
+        match self {
+            StrategyName::Constant => Strategy::Constant,
+            StrategyName::EnergyEq13 => Strategy::EnergyEq13,
+        }
+    }
+}
+
+impl Default for CellSection {
+    fn default() -> Self {
+        Self { prefix: "cell".into(), servo_rate_hz: 1000.0, clock: ClockMode::Realtime }
+    }
+}
+
+impl Default for AxesSection {
+    fn default() -> Self {
+        Self {
+            slide_encoder_resolution_m: 50e-9,
+            table_encoder_counts_per_rev: 1 << 20,
+            slide_mass_kg: 5.07,
+            slide_max_velocity_m_per_s: 5.0 / 60.0, // 5000 mm/min
+            slide_max_acceleration_m_per_s2: 200.0, // 2e5 mm/s²
+            slide_max_force_n: 1500.0,
+            slide_travel_min_m: -0.120,
+            slide_travel_max_m: -0.0285,
+            slide_home_m: -0.100,
+            table_max_velocity_rad_per_s: 2.0 * core::f64::consts::PI,
+            table_max_acceleration_rad_per_s2: 20.0,
+        }
+    }
+}
+
+impl Default for PartSection {
+    fn default() -> Self {
+        Self { mass_kg: 0.8, radius_m: 0.030 }
+    }
+}
+
+impl Default for PlantSection {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            initial_offset_m: 0.020,
+            initial_angle_rad: 1.0,
+            friction_kinetic: 0.14,
+            friction_static: 0.17,
+            restitution: 0.85,
+            contact_stiffness_n_per_m: 5.0e7,
+            slide_friction_n: 2.0,
+            slide_viscous_n_s_per_m: 10.0,
+            probe_noise_m: 0.25e-6,
+            probe_angle_rad: core::f64::consts::FRAC_PI_2,
+            substeps: 200,
+            watchdog_periods: 20,
+            lockstep_timeout_ms: 100,
+        }
+    }
+}
+
+impl Default for MotionSection {
+    fn default() -> Self {
+        Self {
+            position_bandwidth_hz: 40.0,
+            approach_velocity_m_per_s: 0.05,
+            strike_acceleration_m_per_s2: 2.0,
+            strike_settle_s: 0.040,
+            strike_margin_m: 0.5e-3,
+            contact_search_m: 3.0e-3,
+            measure_table_velocity_rad_per_s: core::f64::consts::PI, // 30 rpm
+            align_tolerance_rad: 2.0e-4,
+            align_timeout_s: 5.0,
+            sensor_timeout_periods: 3,
+            slide_friction_n: 2.0,
+            slide_viscous_n_s_per_m: 10.0,
+        }
+    }
+}
+
+impl Default for PlannerSection {
+    fn default() -> Self {
+        Self {
+            strategy: StrategyName::EnergyEq13,
+            constant_velocity_m_per_s: 2.0 / 60.0, // 2000 mm/min
+            tolerance_m: 2.5e-6,
+            max_strikes: 12,
+            friction_kinetic: 0.14,
+            restitution: 0.85,
+            settle_s: 0.2,
+        }
+    }
+}
+
+impl Default for CellConfig {
+    fn default() -> Self {
+        Self {
+            cell: CellSection::default(),
+            axes: AxesSection::default(),
+            part: PartSection::default(),
+            plant: PlantSection::default(),
+            motion: MotionSection::default(),
+            planner: PlannerSection::default(),
+        }
+    }
+}
+
+/// A configuration that cannot be used. Names the key, the value and what is allowed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConfigError {
+    Read { path: String, detail: String },
+    Parse { detail: String },
+    BadOverride { text: String, detail: String },
+    OutOfRange { key: &'static str, value: String, allowed: String },
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ConfigError::Read { path, detail } => write!(f, "cannot read config file '{path}': {detail}"),
+            ConfigError::Parse { detail } => write!(f, "invalid configuration: {detail}"),
+            ConfigError::BadOverride { text, detail } => {
+                write!(f, "invalid --set '{text}': {detail} (expected section.key=value)")
+            }
+            ConfigError::OutOfRange { key, value, allowed } => {
+                write!(f, "config key '{key}' = {value} is not allowed: must be {allowed}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl CellConfig {
+    /// Loads an optional file, applies `section.key=value` overrides, and validates.
+    pub fn load(path: Option<&std::path::Path>, overrides: &[String]) -> Result<Self, ConfigError> {
+        let text = match path {
+            Some(p) => std::fs::read_to_string(p)
+                .map_err(|e| ConfigError::Read { path: p.display().to_string(), detail: e.to_string() })?,
+            None => String::new(),
+        };
+        Self::from_toml_with_overrides(&text, overrides)
+    }
+
+    pub fn from_toml_with_overrides(text: &str, overrides: &[String]) -> Result<Self, ConfigError> {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| ConfigError::Parse { detail: e.to_string() })?;
+        for item in overrides {
+            apply_override(&mut table, item)?;
+        }
+        let config: CellConfig = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse { detail: e.to_string() })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("configuration always serialises")
+    }
+
+    pub fn servo_period_s(&self) -> f64 {
+        1.0 / self.cell.servo_rate_hz
+    }
+
+    /// Checks every value; the first violation is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let c = self;
+        let mut v = Validator::default();
+        v.prefix("cell.prefix", &c.cell.prefix);
+        v.range("cell.servo_rate_hz", c.cell.servo_rate_hz, 100.0, 10_000.0);
+
+        let a = &c.axes;
+        v.range("axes.slide_encoder_resolution_m", a.slide_encoder_resolution_m, 1e-9, 1e-5);
+        v.range_u("axes.table_encoder_counts_per_rev", a.table_encoder_counts_per_rev as u64, 360, 1 << 30);
+        v.range("axes.slide_mass_kg", a.slide_mass_kg, 0.1, 100.0);
+        v.range("axes.slide_max_velocity_m_per_s", a.slide_max_velocity_m_per_s, 1e-4, 1.0);
+        v.range("axes.slide_max_acceleration_m_per_s2", a.slide_max_acceleration_m_per_s2, 0.1, 1000.0);
+        v.range("axes.slide_max_force_n", a.slide_max_force_n, 1.0, 1e5);
+        v.range("axes.slide_travel_min_m", a.slide_travel_min_m, -1.0, 0.0);
+        v.range("axes.slide_travel_max_m", a.slide_travel_max_m, a.slide_travel_min_m + 1e-3, 0.0);
+        v.range("axes.slide_home_m", a.slide_home_m, a.slide_travel_min_m, a.slide_travel_max_m);
+        v.range("axes.table_max_velocity_rad_per_s", a.table_max_velocity_rad_per_s, 0.01, 100.0);
+        v.range("axes.table_max_acceleration_rad_per_s2", a.table_max_acceleration_rad_per_s2, 0.01, 1000.0);
+        if v.ok() && a.slide_max_force_n < a.slide_mass_kg * a.slide_max_acceleration_m_per_s2 {
+            v.fail(
+                "axes.slide_max_force_n",
+                a.slide_max_force_n,
+                format!(">= slide_mass_kg * slide_max_acceleration_m_per_s2 = {}", a.slide_mass_kg * a.slide_max_acceleration_m_per_s2),
+            );
+        }
+
+        v.range("part.mass_kg", c.part.mass_kg, 1e-3, 50.0);
+        v.range("part.radius_m", c.part.radius_m, 1e-3, 0.5);
+
+        let p = &c.plant;
+        let max_offset = -a.slide_home_m - c.part.radius_m - 5e-3;
+        v.range("plant.initial_offset_m", p.initial_offset_m, 0.0, max_offset.max(0.0));
+        v.range("plant.initial_angle_rad", p.initial_angle_rad, -1e3, 1e3);
+        v.range("plant.friction_kinetic", p.friction_kinetic, 0.0, 2.0);
+        v.range("plant.friction_static", p.friction_static, p.friction_kinetic, 2.0);
+        v.range("plant.restitution", p.restitution, 0.05, 0.99);
+        v.range("plant.contact_stiffness_n_per_m", p.contact_stiffness_n_per_m, 1e4, 1e10);
+        v.range("plant.slide_friction_n", p.slide_friction_n, 0.0, a.slide_max_force_n);
+        v.range("plant.slide_viscous_n_s_per_m", p.slide_viscous_n_s_per_m, 0.0, 1e4);
+        v.range("plant.probe_noise_m", p.probe_noise_m, 0.0, 1e-3);
+        v.range("plant.probe_angle_rad", p.probe_angle_rad, -10.0, 10.0);
+        v.range_u("plant.substeps", p.substeps as u64, 10, 10_000);
+        v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 2, 10_000);
+        v.range_u("plant.lockstep_timeout_ms", p.lockstep_timeout_ms as u64, 1, 10_000);
+        if v.ok() {
+            // The contact must be resolved by the sub-steps: at least ~20 per contact.
+            let m_eff = a.slide_mass_kg * c.part.mass_kg / (a.slide_mass_kg + c.part.mass_kg);
+            let contact_s = core::f64::consts::PI * (m_eff / p.contact_stiffness_n_per_m).sqrt();
+            let substep_s = c.servo_period_s() / p.substeps as f64;
+            if contact_s < 20.0 * substep_s {
+                v.fail(
+                    "plant.substeps",
+                    p.substeps as f64,
+                    format!("high enough that a contact ({:.1} us) spans 20 sub-steps: >= {}",
+                        contact_s * 1e6, (20.0 * c.servo_period_s() / contact_s).ceil()),
+                );
+            }
+        }
+
+        let m = &c.motion;
+        v.range("motion.position_bandwidth_hz", m.position_bandwidth_hz, 1.0, c.cell.servo_rate_hz / 10.0);
+        v.range("motion.approach_velocity_m_per_s", m.approach_velocity_m_per_s, 1e-4, a.slide_max_velocity_m_per_s);
+        v.range("motion.strike_acceleration_m_per_s2", m.strike_acceleration_m_per_s2, 0.01, a.slide_max_acceleration_m_per_s2);
+        v.range("motion.strike_settle_s", m.strike_settle_s, 0.0, 1.0);
+        v.range("motion.strike_margin_m", m.strike_margin_m, 0.0, 0.01);
+        v.range("motion.contact_search_m", m.contact_search_m, 1e-4, 0.02);
+        v.range("motion.measure_table_velocity_rad_per_s", m.measure_table_velocity_rad_per_s, 0.1, a.table_max_velocity_rad_per_s);
+        v.range("motion.align_tolerance_rad", m.align_tolerance_rad, 1e-6, 0.1);
+        v.range("motion.align_timeout_s", m.align_timeout_s, 0.1, 60.0);
+        v.range_u("motion.sensor_timeout_periods", m.sensor_timeout_periods as u64, 1, 1000);
+        v.range("motion.slide_friction_n", m.slide_friction_n, 0.0, a.slide_max_force_n);
+        v.range("motion.slide_viscous_n_s_per_m", m.slide_viscous_n_s_per_m, 0.0, 1e4);
+
+        let pl = &c.planner;
+        v.range("planner.constant_velocity_m_per_s", pl.constant_velocity_m_per_s, 1e-5, a.slide_max_velocity_m_per_s);
+        v.range("planner.tolerance_m", pl.tolerance_m, a.slide_encoder_resolution_m, 1e-2);
+        v.range_u("planner.max_strikes", pl.max_strikes as u64, 1, 1000);
+        v.range("planner.friction_kinetic", pl.friction_kinetic, 1e-3, 2.0);
+        v.range("planner.restitution", pl.restitution, 0.0, 1.0);
+        v.range("planner.settle_s", pl.settle_s, 0.0, 10.0);
+        v.finish()
+    }
+}
+
+/// Collects the first range violation.
+#[derive(Default)]
+struct Validator {
+    error: Option<ConfigError>,
+}
+
+impl Validator {
+    fn ok(&self) -> bool {
+        self.error.is_none()
+    }
+    fn fail(&mut self, key: &'static str, value: f64, allowed: String) {
+        if self.error.is_none() {
+            self.error = Some(ConfigError::OutOfRange { key, value: value.to_string(), allowed });
+        }
+    }
+    fn range(&mut self, key: &'static str, value: f64, min: f64, max: f64) {
+        if !(value.is_finite() && value >= min && value <= max) {
+            self.fail(key, value, format!("a finite number in [{min}, {max}]"));
+        }
+    }
+    fn range_u(&mut self, key: &'static str, value: u64, min: u64, max: u64) {
+        if value < min || value > max {
+            self.fail(key, value as f64, format!("an integer in [{min}, {max}]"));
+        }
+    }
+    fn prefix(&mut self, key: &'static str, value: &str) {
+        let valid = !value.is_empty()
+            && value.len() <= 32
+            && value.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_');
+        if !valid && self.error.is_none() {
+            self.error = Some(ConfigError::OutOfRange {
+                key,
+                value: format!("{value:?}"),
+                allowed: "1 to 32 characters of [A-Za-z0-9_-]".into(),
+            });
+        }
+    }
+    fn finish(self) -> Result<(), ConfigError> {
+        self.error.map_or(Ok(()), Err)
+    }
+}
+
+/// Applies one `section.key=value` override to a TOML table. The value is parsed as a TOML
+/// value when it is one (numbers, booleans), else taken as a string.
+fn apply_override(table: &mut toml::Table, item: &str) -> Result<(), ConfigError> {
+    let bad = |detail: &str| ConfigError::BadOverride { text: item.to_string(), detail: detail.to_string() };
+    let (path, raw) = item.split_once('=').ok_or_else(|| bad("missing '='"))?;
+    let (section, key) = path.trim().split_once('.').ok_or_else(|| bad("key must be section.key"))?;
+    if section.is_empty() || key.is_empty() || key.contains('.') {
+        return Err(bad("key must be section.key"));
+    }
+    let raw = raw.trim();
+    let value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let entry = table
+        .entry(section.to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let section_table = entry.as_table_mut().ok_or_else(|| bad("section is not a table"))?;
+    section_table.insert(key.to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_round_trips_through_toml() {
+        let text = CellConfig::default().to_toml();
+        let parsed = CellConfig::from_toml_with_overrides(&text, &[]).unwrap();
+        assert_eq!(parsed, CellConfig::default());
+    }
+
+    #[test]
+    fn override_sets_strings_and_numbers() {
+        let c = CellConfig::from_toml_with_overrides(
+            "",
+            &["planner.strategy=constant".into(), "planner.max_strikes=20".into(), "cell.clock=lockstep".into()],
+        )
+        .unwrap();
+        assert_eq!(c.planner.strategy, StrategyName::Constant);
+        assert_eq!(c.planner.max_strikes, 20);
+        assert_eq!(c.cell.clock, ClockMode::Lockstep);
+    }
+
+    #[test]
+    fn unknown_key_is_refused_by_name() {
+        let err = CellConfig::from_toml_with_overrides("", &["planner.strikes=3".into()]).unwrap_err();
+        assert!(err.to_string().contains("strikes"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_names_key_and_range() {
+        for (set, key) in [
+            ("part.mass_kg=-1.0", "part.mass_kg"),
+            ("plant.friction_static=0.1", "plant.friction_static"),
+            ("planner.constant_velocity_m_per_s=1.0", "planner.constant_velocity_m_per_s"),
+            ("cell.prefix=a/b", "cell.prefix"),
+            ("planner.tolerance_m=1e-9", "planner.tolerance_m"),
+        ] {
+            let err = CellConfig::from_toml_with_overrides("", &[set.into()]).unwrap_err();
+            let text = err.to_string();
+            assert!(text.contains(key) && text.contains("must be"), "{set}: {text}");
+        }
+    }
+
+    #[test]
+    fn nan_is_refused() {
+        let err = CellConfig::from_toml_with_overrides("[part]\nmass_kg = nan\n", &[]).unwrap_err();
+        assert!(err.to_string().contains("part.mass_kg"), "{err}");
+    }
+
+    #[test]
+    fn malformed_override_is_refused() {
+        assert!(matches!(
+            CellConfig::from_toml_with_overrides("", &["planner".into()]),
+            Err(ConfigError::BadOverride { .. })
+        ));
+    }
+}

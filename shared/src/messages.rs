@@ -1,0 +1,340 @@
+//! Message payloads exchanged over iceoryx2. SI units everywhere; the unit is in each
+//! field's name. Enumerations travel as `u32` codes (a foreign process may write any bit
+//! pattern, so every receiver decodes with `from_code` and refuses unknown values).
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Declares a `u32`-coded enumeration with a human description per variant.
+macro_rules! coded_enum {
+    ($(#[$meta:meta])* $name:ident { $($(#[$vmeta:meta])* $variant:ident = $code:literal => $text:literal,)+ }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        #[repr(u32)]
+        pub enum $name { $($(#[$vmeta])* $variant = $code,)+ }
+
+        impl $name {
+            pub const ALL: &'static [$name] = &[$($name::$variant,)+];
+            pub fn code(self) -> u32 { self as u32 }
+            pub fn from_code(code: u32) -> Option<Self> {
+                match code { $($code => Some($name::$variant),)+ _ => None }
+            }
+            /// What the value means, for operators.
+            pub fn describe(self) -> &'static str {
+                match self { $($name::$variant => $text,)+ }
+            }
+        }
+
+        impl core::fmt::Display for $name {
+            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                f.write_str(self.describe())
+            }
+        }
+    };
+}
+
+coded_enum!(
+    /// State of the slide axis state machine in `motion` (PLCopen-like).
+    AxisState {
+        Disabled = 0 => "disabled",
+        Standstill = 1 => "standstill",
+        Aligning = 2 => "aligning",
+        Approach = 3 => "approach",
+        Strike = 4 => "strike",
+        Brake = 5 => "brake",
+        Retract = 6 => "retract",
+        Stopping = 7 => "stopping",
+        ErrorStop = 8 => "error-stop",
+    }
+);
+
+coded_enum!(
+    /// Why motion refused a command or faulted. Sent back to whoever asked.
+    Reason {
+        None = 0 => "no fault",
+        NotFinite = 1 => "a value is NaN or infinite",
+        VelocityNotPositive = 2 => "strike velocity must be above zero",
+        VelocityAboveLimit = 3 => "strike velocity is above the slide's velocity limit",
+        ContactOutOfTravel = 4 => "expected contact position is outside the slide's usable travel",
+        NoActiveCycle = 5 => "no cycle is active (start one first)",
+        WrongCycle = 6 => "command belongs to another cycle",
+        Busy = 7 => "the axis is busy with another impulse",
+        NoContact = 8 => "the tip met no part within the search distance",
+        Aborted = 9 => "aborted by request",
+        SensorTimeout = 10 => "sensor samples stopped",
+        SoftLimit = 11 => "slide reached a soft travel limit",
+        InErrorStop = 12 => "axis is in error-stop (reset it first)",
+        Duplicate = 13 => "command was already received",
+        UnknownCode = 14 => "message carries an unknown code",
+        AlignTimeout = 15 => "table did not reach the commanded angle in time",
+    }
+);
+
+coded_enum!(
+    /// Outcome of one impulse command.
+    ImpulseOutcome {
+        Completed = 0 => "completed",
+        Refused = 1 => "refused",
+        Failed = 2 => "failed",
+    }
+);
+
+coded_enum!(
+    /// Requests the supervisor sends on the control service.
+    ControlKind {
+        StartCycle = 1 => "start cycle",
+        Abort = 2 => "abort",
+        Reset = 3 => "reset",
+        Shutdown = 4 => "shutdown",
+    }
+);
+
+coded_enum!(
+    /// How the planner chooses each strike's velocity.
+    Strategy {
+        /// Paper's baseline: every strike at one fixed velocity.
+        Constant = 0 => "constant",
+        /// Energy balance including the slide/part mass ratio (paper eq. 13).
+        EnergyEq13 = 1 => "energy-eq13",
+    }
+);
+
+coded_enum!(
+    /// Where the planner is in a cycle.
+    PlannerPhase {
+        Idle = 0 => "idle",
+        Measuring = 1 => "measuring",
+        Striking = 2 => "striking",
+    }
+);
+
+coded_enum!(
+    /// Kinds of events on the cycle-event stream.
+    CycleEventKind {
+        Accepted = 0 => "accepted",
+        Rejected = 1 => "rejected",
+        Measured = 2 => "measured",
+        Strike = 3 => "strike",
+        Done = 4 => "done",
+    }
+);
+
+coded_enum!(
+    /// Why a cycle ended.
+    CycleEnd {
+        None = 0 => "still running",
+        Converged = 1 => "offset inside tolerance",
+        StrikeLimit = 2 => "strike limit reached",
+        Aborted = 3 => "aborted",
+        MotionFault = 4 => "motion refused or failed a strike",
+        BadMeasurement = 5 => "offset measurement failed",
+    }
+);
+
+/// `DriveCommand::flags` bit: slide drive enabled (torque on).
+pub const DRIVE_ENABLED: u32 = 1;
+
+/// One servo period's measurement, published by the plant (or a hardware bridge).
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.SensorSample.v1")]
+#[repr(C)]
+pub struct SensorSample {
+    /// Increments by one per servo period; never repeats within a plant's life.
+    pub sequence: u64,
+    /// Plant time at the moment of sampling.
+    pub time_ns: u64,
+    /// Slide tip position in encoder counts (see `axes.slide_encoder_resolution_m`).
+    pub slide_encoder_counts: i64,
+    /// Accumulated table angle in encoder counts (see `axes.table_encoder_counts_per_rev`).
+    pub table_encoder_counts: i64,
+    /// Radial probe runout reading of the part's edge.
+    pub probe_runout_m: f64,
+    /// Bit 0: slide drive enabled (torque on).
+    pub drive_flags: u32,
+    pub _reserved: u32,
+}
+
+/// Motion's answer to one sensor sample: slide force and table velocity set-points.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.DriveCommand.v1")]
+#[repr(C)]
+pub struct DriveCommand {
+    /// The `SensorSample::sequence` this command answers.
+    pub answers_sequence: u64,
+    pub slide_force_n: f64,
+    pub table_velocity_rad_per_s: f64,
+    /// `DRIVE_ENABLED` or 0 (torque off).
+    pub flags: u32,
+    pub _reserved: u32,
+}
+
+/// One tap, as the planner asks for it.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.ImpulseCommand.v1")]
+#[repr(C)]
+pub struct ImpulseCommand {
+    pub cycle_id: u64,
+    /// 1-based strike number within the cycle; motion refuses a repeat.
+    pub strike_number: u32,
+    pub _reserved: u32,
+    /// Table angle (accumulated, as the encoder counts it) at which the part's offset
+    /// points along the slide axis.
+    pub table_angle_rad: f64,
+    /// Slide position at which the tip is expected to touch the part.
+    pub expected_contact_m: f64,
+    /// Slide velocity to hold at contact.
+    pub strike_velocity_m_per_s: f64,
+}
+
+/// What motion did with an [`ImpulseCommand`].
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.ImpulseReport.v1")]
+#[repr(C)]
+pub struct ImpulseReport {
+    pub cycle_id: u64,
+    pub strike_number: u32,
+    /// [`ImpulseOutcome`] code.
+    pub outcome: u32,
+    /// [`Reason`] code (0 when completed).
+    pub reason: u32,
+    pub _reserved: u32,
+    pub commanded_velocity_m_per_s: f64,
+    /// Mean slide velocity over the periods just before contact.
+    pub velocity_before_contact_m_per_s: f64,
+    /// Slide velocity over the first whole period after contact, before braking.
+    pub velocity_after_contact_m_per_s: f64,
+    /// Slide position at which contact was detected.
+    pub contact_position_m: f64,
+    /// Furthest slide position reached after contact (braking overshoot included).
+    pub max_position_m: f64,
+    /// Plant time of the contact detection.
+    pub contact_time_ns: u64,
+}
+
+/// A request from a supervisor CLI. Broadcast to motion and planner.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.ControlRequest.v1")]
+#[repr(C)]
+pub struct ControlRequest {
+    /// Unique per request; also the cycle id of a start request.
+    pub request_id: u64,
+    /// [`ControlKind`] code.
+    pub kind: u32,
+    /// [`Strategy`] code (start only).
+    pub strategy: u32,
+    pub tolerance_m: f64,
+    pub constant_velocity_m_per_s: f64,
+    pub max_strikes: u32,
+    pub _reserved: u32,
+}
+
+/// Motion's periodic status.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.MotionStatus.v1")]
+#[repr(C)]
+pub struct MotionStatus {
+    pub process_id: u32,
+    /// [`AxisState`] code.
+    pub state: u32,
+    /// [`Reason`] of the last fault or refusal.
+    pub last_reason: u32,
+    /// 1 when the servo thread runs with real-time scheduling.
+    pub realtime: u32,
+    pub active_cycle_id: u64,
+    pub last_handled_request_id: u64,
+    pub periods: u64,
+    pub missed_periods: u64,
+    pub slide_position_m: f64,
+    pub slide_velocity_m_per_s: f64,
+    pub table_angle_rad: f64,
+    pub last_sample_time_ns: u64,
+}
+
+/// Planner's periodic status.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.PlannerStatus.v1")]
+#[repr(C)]
+pub struct PlannerStatus {
+    pub process_id: u32,
+    /// [`PlannerPhase`] code.
+    pub phase: u32,
+    pub cycle_id: u64,
+    pub strikes: u32,
+    /// [`Strategy`] of the current or last cycle.
+    pub strategy: u32,
+    pub last_offset_m: f64,
+}
+
+/// Plant simulator's periodic status.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.PlantStatus.v1")]
+#[repr(C)]
+pub struct PlantStatus {
+    pub process_id: u32,
+    /// 1 lockstep, 0 realtime.
+    pub lockstep: u32,
+    pub time_ns: u64,
+    pub periods: u64,
+    /// Periods that ended without a drive command for the sample before.
+    pub late_commands: u64,
+    pub strikes: u64,
+}
+
+/// Simulation-only truth: what a test or the supervisor may compare against. Never used
+/// by motion or the planner.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.GroundTruth.v1")]
+#[repr(C)]
+pub struct GroundTruth {
+    pub time_ns: u64,
+    pub sequence: u64,
+    /// Part centre in the world frame (origin on the table axis, +x along the slide's push).
+    pub part_x_m: f64,
+    pub part_y_m: f64,
+    pub part_speed_m_per_s: f64,
+    pub slide_position_m: f64,
+    pub slide_velocity_m_per_s: f64,
+    pub table_angle_rad: f64,
+    pub contact_force_n: f64,
+    /// Number of tip/part contacts so far.
+    pub contacts: u64,
+}
+
+impl GroundTruth {
+    pub fn offset_m(&self) -> f64 {
+        self.part_x_m.hypot(self.part_y_m)
+    }
+}
+
+/// The cycle's story, as the planner tells it: one event per step.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("cell.CycleEvent.v1")]
+#[repr(C)]
+pub struct CycleEvent {
+    pub cycle_id: u64,
+    /// [`CycleEventKind`] code.
+    pub kind: u32,
+    pub strike_number: u32,
+    /// [`Strategy`] code.
+    pub strategy: u32,
+    /// [`CycleEnd`] code (for `Done` and `Rejected`).
+    pub end: u32,
+    /// [`Reason`] code motion gave, if any.
+    pub motion_reason: u32,
+    pub max_strikes: u32,
+    /// Offset measured before this strike (or the measurement itself for `Measured`).
+    pub offset_before_m: f64,
+    pub offset_phase_rad: f64,
+    /// Offset measured after this strike.
+    pub offset_after_m: f64,
+    pub commanded_velocity_m_per_s: f64,
+    pub velocity_before_contact_m_per_s: f64,
+    pub velocity_after_contact_m_per_s: f64,
+    pub tolerance_m: f64,
+    pub plant_time_ns: u64,
+}
+
+impl CycleEvent {
+    pub fn event_kind(&self) -> Option<CycleEventKind> {
+        CycleEventKind::from_code(self.kind)
+    }
+}

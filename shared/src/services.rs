@@ -1,0 +1,197 @@
+//! Every service of the cell, defined once: name (under the cell's prefix), payload type and
+//! QoS. All processes open services through these definitions, so their settings can never
+//! disagree (iceoryx2 refuses to open a service whose settings differ from its creator's).
+
+use core::fmt::Debug;
+use core::marker::PhantomData;
+use core::time::Duration;
+
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+use crate::messages::*;
+
+/// Publish-subscribe QoS of one topic.
+#[derive(Debug, Clone, Copy)]
+pub struct Qos {
+    /// Samples a late-joining subscriber receives.
+    pub history: usize,
+    /// Samples a subscriber can hold before the oldest is overwritten (safe overflow).
+    pub buffer: usize,
+    pub max_publishers: usize,
+    pub max_subscribers: usize,
+}
+
+/// A typed publish-subscribe service of the cell.
+pub struct Topic<T> {
+    pub suffix: &'static str,
+    pub qos: Qos,
+    _payload: PhantomData<fn() -> T>,
+}
+
+impl<T> Topic<T> {
+    const fn new(suffix: &'static str, qos: Qos) -> Self {
+        Self { suffix, qos, _payload: PhantomData }
+    }
+}
+
+/// An event service, used to wake a process when a sample was published.
+pub struct Wakeup {
+    pub suffix: &'static str,
+}
+
+const STREAM: Qos = Qos { history: 0, buffer: 16, max_publishers: 2, max_subscribers: 8 };
+const STATUS: Qos = Qos { history: 1, buffer: 4, max_publishers: 2, max_subscribers: 16 };
+
+/// Plant → motion, planner: one sample per servo period. The planner needs a whole table
+/// revolution buffered when it runs behind (lockstep runs faster than real time).
+pub const SENSOR: Topic<SensorSample> =
+    Topic::new("sensor", Qos { history: 0, buffer: 8192, max_publishers: 1, max_subscribers: 8 });
+/// Motion → plant.
+pub const DRIVE: Topic<DriveCommand> = Topic::new("drive", STREAM);
+/// Planner → motion.
+pub const IMPULSE: Topic<ImpulseCommand> = Topic::new("impulse", STREAM);
+/// Motion → planner.
+pub const IMPULSE_REPORT: Topic<ImpulseReport> = Topic::new("impulse-report", STREAM);
+/// Supervisor CLIs → motion, planner.
+pub const CONTROL: Topic<ControlRequest> =
+    Topic::new("control", Qos { history: 0, buffer: 16, max_publishers: 8, max_subscribers: 8 });
+/// Planner → supervisor: the cycle's story.
+pub const CYCLE_EVENTS: Topic<CycleEvent> =
+    Topic::new("cycle-events", Qos { history: 4, buffer: 256, max_publishers: 1, max_subscribers: 8 });
+pub const MOTION_STATUS: Topic<MotionStatus> = Topic::new("status/motion", STATUS);
+pub const PLANNER_STATUS: Topic<PlannerStatus> = Topic::new("status/planner", STATUS);
+pub const PLANT_STATUS: Topic<PlantStatus> = Topic::new("status/plant-sim", STATUS);
+/// Plant → supervisor, tests. Simulation only.
+pub const GROUND_TRUTH: Topic<GroundTruth> =
+    Topic::new("ground-truth", Qos { history: 1, buffer: 64, max_publishers: 1, max_subscribers: 8 });
+
+/// Plant notifies after each sensor sample (motion waits on it).
+pub const SENSOR_WAKEUP: Wakeup = Wakeup { suffix: "sensor-wakeup" };
+/// Motion notifies after each drive command (the lockstep plant waits on it).
+pub const DRIVE_WAKEUP: Wakeup = Wakeup { suffix: "drive-wakeup" };
+
+/// Names of the daemons' nodes, `<prefix>/<role>`.
+pub const ROLES: [&str; 4] = ["plant-sim", "motion", "planner", "supervisor"];
+
+/// Full service name under a cell prefix.
+pub fn service_name(prefix: &str, suffix: &str) -> String {
+    format!("{prefix}/{suffix}")
+}
+
+/// Failure to open one of the cell's services.
+#[derive(Debug)]
+pub struct OpenError {
+    pub service: String,
+    pub detail: String,
+}
+
+impl core::fmt::Display for OpenError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "cannot open service '{}': {}. Another cell build with a different message contract \
+             may be running on this prefix, or stale resources remain: stop it, or run \
+             `supervisor down` on that prefix.",
+            self.service, self.detail
+        )
+    }
+}
+
+impl std::error::Error for OpenError {}
+
+impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
+    pub fn open(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<PubSubFactory<ipc::Service, T, ()>, OpenError> {
+        let name = service_name(prefix, self.suffix);
+        let err = |detail: String| OpenError { service: name.clone(), detail };
+        let service_name: ServiceName = name.as_str().try_into().map_err(|e| err(format!("{e:?}")))?;
+        node.service_builder(&service_name)
+            .publish_subscribe::<T>()
+            .enable_safe_overflow(true)
+            .history_size(self.qos.history)
+            .subscriber_max_buffer_size(self.qos.buffer)
+            .max_publishers(self.qos.max_publishers)
+            .max_subscribers(self.qos.max_subscribers)
+            .max_nodes(16)
+            .open_or_create()
+            .map_err(|e| err(format!("{e:?}")))
+    }
+}
+
+impl Wakeup {
+    pub fn open(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<EventFactory<ipc::Service>, OpenError> {
+        let name = service_name(prefix, self.suffix);
+        let err = |detail: String| OpenError { service: name.clone(), detail };
+        let service_name: ServiceName = name.as_str().try_into().map_err(|e| err(format!("{e:?}")))?;
+        node.service_builder(&service_name)
+            .event()
+            .max_notifiers(2)
+            .max_listeners(4)
+            .max_nodes(16)
+            .open_or_create()
+            .map_err(|e| err(format!("{e:?}")))
+    }
+}
+
+/// Creates the process's node, `<prefix>/<role>`. Signal handling stays ours
+/// (see [`crate::process`]), so iceoryx2 installs no handlers.
+pub fn create_node(prefix: &str, role: &str) -> Result<Node<ipc::Service>, OpenError> {
+    let name = format!("{prefix}/{role}");
+    let err = |detail: String| OpenError { service: name.clone(), detail };
+    let node_name: NodeName = name.as_str().try_into().map_err(|e| err(format!("{e:?}")))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| err(format!("{e:?}")))
+}
+
+/// A node of this cell as seen in iceoryx2's node registry.
+#[derive(Debug, Clone)]
+pub struct NodeEntry {
+    pub role: String,
+    pub process_id: i32,
+    pub alive: bool,
+}
+
+/// Lists the nodes of one cell prefix. Dead nodes' stale resources are removed on the way,
+/// so a crashed run never blocks the next one.
+pub fn list_cell_nodes(prefix: &str) -> Vec<NodeEntry> {
+    let mut entries = Vec::new();
+    let config = Config::global_config();
+    let node_prefix = format!("{prefix}/");
+    let _ = Node::<ipc::Service>::list(config, |state| {
+        let (view_details, alive) = match &state {
+            NodeState::Alive(view) => (view.details().clone(), true),
+            NodeState::Dead(view) => (view.details().clone(), false),
+            _ => return CallbackProgression::Continue,
+        };
+        if let Some(details) = view_details {
+            if let Some(role) = details.name().as_str().strip_prefix(&node_prefix) {
+                entries.push(NodeEntry {
+                    role: role.to_string(),
+                    process_id: details.process_id().value(),
+                    alive,
+                });
+                if let NodeState::Dead(view) = state {
+                    let _ = view.try_remove_stale_resources();
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    entries
+}
+
+/// How long daemons sleep between polls of slow (non-servo) inputs.
+pub const POLL_INTERVAL: Duration = Duration::from_millis(2);
