@@ -202,7 +202,7 @@ impl Default for MotionSection {
             strike_acceleration_m_per_s2: 2.0,
             strike_settle_s: 0.040,
             strike_margin_m: 0.5e-3,
-            contact_search_m: 3.0e-3,
+            contact_search_m: 1.0e-3,
             measure_table_velocity_rad_per_s: core::f64::consts::PI, // 30 rpm
             align_tolerance_rad: 2.0e-4,
             align_timeout_s: 5.0,

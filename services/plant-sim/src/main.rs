@@ -1,1 +1,154 @@
-fn main(){}
+//! `plant-sim`: the simulated cell behind the same services a hardware bridge would offer.
+//! Publishes one sensor sample per servo period and applies the drive command that answers
+//! it; in `realtime` the period is wall-clock time, in `lockstep` the plant advances as soon
+//! as the command arrives.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use cell_shared::config::{CellConfig, ClockMode};
+use cell_shared::messages::{DriveCommand, PlantStatus, DRIVE_ENABLED};
+use cell_shared::{exit, process, services};
+use clap::Parser;
+use plant_sim::{Plant, PlantInputs};
+
+#[derive(Parser)]
+#[command(version, about = "Simulated positioning cell (slide, table, part, probe)")]
+struct Args {
+    /// Cell configuration file (TOML).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one key, e.g. --set plant.initial_offset_m=0.01 (repeatable).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    overrides: Vec<String>,
+}
+
+const STATUS_EVERY_PERIODS: u64 = 100;
+
+fn main() {
+    let args = Args::parse();
+    process::init_logging();
+    let config = match CellConfig::load(args.config.as_deref(), &args.overrides) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("plant-sim: {e}");
+            std::process::exit(exit::USAGE);
+        }
+    };
+    process::install_termination_handler();
+    if let Err(e) = run(&config) {
+        tracing::error!("{e}");
+        std::process::exit(exit::INTERNAL);
+    }
+}
+
+fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
+    let prefix = &config.cell.prefix;
+    let node = services::create_node(prefix, "plant-sim")?;
+    let sensor = services::SENSOR.open(&node, prefix)?.publisher_builder().create()?;
+    let truth = services::GROUND_TRUTH.open(&node, prefix)?.publisher_builder().create()?;
+    let status = services::PLANT_STATUS.open(&node, prefix)?.publisher_builder().create()?;
+    let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
+    let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
+    let drive_arrived = services::DRIVE_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
+
+    let lockstep = config.cell.clock == ClockMode::Lockstep;
+    let period_ns = (config.servo_period_s() * 1e9).round() as u64;
+    let lockstep_timeout = Duration::from_millis(config.plant.lockstep_timeout_ms as u64);
+    let watchdog_periods = config.plant.watchdog_periods as u64;
+    let mut plant = Plant::new(config);
+    let mut inputs = Inputs::default();
+    let mut periods_without_command = watchdog_periods; // torque off until motion speaks
+    let mut late_commands = 0u64;
+    let mut watchdog_tripped = false;
+    let mut next_tick_ns = process::monotonic_ns();
+    tracing::info!(prefix = %prefix, lockstep, rate_hz = config.cell.servo_rate_hz, "plant-sim running");
+
+    while !process::termination_requested() {
+        let sample = plant.sample();
+        sensor.send_copy(sample)?;
+        wake_motion.notify()?;
+        truth.send_copy(plant.ground_truth())?;
+
+        if lockstep {
+            // Advance as soon as the answer to this sample arrives (or after the timeout).
+            let deadline = std::time::Instant::now() + lockstep_timeout;
+            while latest_answer(&drive, sample.sequence)?.map(|c| apply(&mut inputs, &c)).is_none() {
+                let left = deadline.saturating_duration_since(std::time::Instant::now());
+                if left.is_zero() || process::termination_requested() {
+                    break;
+                }
+                drive_arrived.timed_wait(|_| {}, left)?;
+            }
+        } else {
+            next_tick_ns += period_ns;
+            process::sleep_until_ns(next_tick_ns);
+        }
+        let answered = if lockstep {
+            inputs.answered == Some(sample.sequence)
+        } else {
+            latest_answer(&drive, sample.sequence)?.map(|c| apply(&mut inputs, &c)).is_some()
+        };
+        if answered {
+            periods_without_command = 0;
+        } else {
+            periods_without_command += 1;
+            late_commands += 1;
+        }
+        let tripped = periods_without_command >= watchdog_periods;
+        if tripped != watchdog_tripped {
+            if tripped {
+                tracing::warn!(periods = periods_without_command, "drive watchdog: no drive command, torque off");
+            } else {
+                tracing::info!("drive watchdog: commands resumed, torque on");
+            }
+            watchdog_tripped = tripped;
+        }
+        let mut applied = inputs.drive;
+        applied.enabled &= !tripped;
+        plant.step_period(&applied);
+
+        if sample.sequence % STATUS_EVERY_PERIODS == 0 {
+            status.send_copy(PlantStatus {
+                process_id: std::process::id(),
+                lockstep: lockstep as u32,
+                time_ns: plant.time_ns(),
+                periods: sample.sequence,
+                late_commands,
+                strikes: plant.contacts(),
+            })?;
+        }
+    }
+    tracing::info!(late_commands, "plant-sim stopped");
+    Ok(())
+}
+
+/// The drive inputs in force and which sample they answered.
+#[derive(Default)]
+struct Inputs {
+    drive: PlantInputs,
+    answered: Option<u64>,
+}
+
+type DriveSubscriber = iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, DriveCommand, ()>;
+
+/// Drains the drive service; returns the newest command that answers `sequence`.
+/// Older answers are discarded (they arrived too late to matter).
+fn latest_answer(drive: &DriveSubscriber, sequence: u64) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
+    let mut found = None;
+    while let Some(cmd) = drive.receive()? {
+        if cmd.answers_sequence == sequence {
+            found = Some(*cmd);
+        }
+    }
+    Ok(found)
+}
+
+fn apply(inputs: &mut Inputs, cmd: &DriveCommand) {
+    inputs.answered = Some(cmd.answers_sequence);
+    inputs.drive = PlantInputs {
+        slide_force_n: cmd.slide_force_n,
+        table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
+        enabled: cmd.flags & DRIVE_ENABLED != 0,
+    };
+}

@@ -1,0 +1,532 @@
+//! The slide/table axis: a PLCopen-like state machine that executes impulse commands
+//! (align → approach → strike → coast → brake → retract) and the slide's position
+//! controller. One call per sensor sample; the output is written into a caller-owned
+//! buffer so the loop never allocates.
+
+use cell_shared::config::CellConfig;
+use cell_shared::geometry::{wrap_pi, Encoders};
+use cell_shared::messages::{
+    AxisState, ControlKind, ControlRequest, DriveCommand, ImpulseCommand, ImpulseOutcome, ImpulseReport,
+    MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
+};
+
+use crate::trajectory::{Goal, Reference};
+use crate::validate::{check_impulse, ImpulseLimits};
+
+/// Samples averaged for the velocity before contact (and needed before detection arms).
+const VELOCITY_WINDOW: usize = 8;
+/// Contact is declared when the measured velocity falls this fraction below the cruise mean.
+const CONTACT_DROP_FRACTION: f64 = 0.08;
+/// ...and at least this many encoder counts per period below it (quantisation noise).
+const CONTACT_DROP_MIN_COUNTS: f64 = 3.0;
+/// Periods the table must stay inside the alignment tolerance.
+const ALIGN_SETTLE_PERIODS: u32 = 10;
+/// Periods held at rest after braking before retracting.
+const BRAKE_HOLD_PERIODS: u32 = 10;
+/// Proportional gain of the table's angle hold (1/s).
+const TABLE_ANGLE_GAIN_PER_S: f64 = 20.0;
+/// Slide is "home" within this distance.
+const HOME_TOLERANCE_M: f64 = 10e-6;
+
+/// What one period produces: the drive command (always) and, sometimes, a report.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AxisOutput {
+    pub drive: DriveCommand,
+    pub report: Option<ImpulseReport>,
+}
+
+/// Sub-phase of the strike.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum StrikePhase {
+    /// Ramping to, then holding, the strike velocity; detection armed once the window fills.
+    Cruise,
+    /// Contact detected: torque only compensates friction for a few periods, so the free
+    /// velocity after contact can be measured.
+    Coast { remaining: u32 },
+}
+
+/// The impulse being executed and what was measured of it.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    cmd: ImpulseCommand,
+    table_target_rad: f64,
+    report: ImpulseReport,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Measured {
+    sequence: u64,
+    time_ns: u64,
+    slide_m: f64,
+    slide_velocity_m_per_s: f64,
+    table_rad: f64,
+    table_rate_rad_per_s: f64,
+}
+
+pub struct Axis {
+    limits: ImpulseLimits,
+    encoders: Encoders,
+    period_s: f64,
+    slide_mass_kg: f64,
+    max_force_n: f64,
+    kp_n_per_m: f64,
+    kd_n_s_per_m: f64,
+    friction_n: f64,
+    viscous_n_s_per_m: f64,
+    home_m: f64,
+    approach_velocity_m_per_s: f64,
+    approach_acceleration_m_per_s2: f64,
+    table_measure_rad_per_s: f64,
+    table_max_rad_per_s: f64,
+    table_max_accel_rad_per_s2: f64,
+    align_tolerance_rad: f64,
+    align_timeout_periods: u64,
+
+    state: AxisState,
+    last_reason: Reason,
+    active_cycle_id: u64,
+    last_strike_number: u32,
+    last_request_id: u64,
+    job: Option<Job>,
+    strike_phase: StrikePhase,
+    reference: Reference,
+    table_hold_rad: f64,
+    now: Option<Measured>,
+    periods_in_state: u64,
+    aligned_periods: u32,
+    velocities: [f64; VELOCITY_WINDOW],
+    velocity_count: usize,
+    periods: u64,
+    missed_periods: u64,
+}
+
+impl Axis {
+    pub fn new(config: &CellConfig) -> Self {
+        let a = &config.axes;
+        let m = &config.motion;
+        let omega = core::f64::consts::TAU * m.position_bandwidth_hz;
+        let period_s = config.servo_period_s();
+        Self {
+            limits: ImpulseLimits::new(config),
+            encoders: Encoders::new(a),
+            period_s,
+            slide_mass_kg: a.slide_mass_kg,
+            max_force_n: a.slide_max_force_n,
+            kp_n_per_m: a.slide_mass_kg * omega * omega,
+            kd_n_s_per_m: 2.0 * 0.8 * a.slide_mass_kg * omega,
+            friction_n: m.slide_friction_n,
+            viscous_n_s_per_m: m.slide_viscous_n_s_per_m,
+            home_m: a.slide_home_m,
+            approach_velocity_m_per_s: m.approach_velocity_m_per_s,
+            approach_acceleration_m_per_s2: 0.25 * a.slide_max_acceleration_m_per_s2,
+            table_measure_rad_per_s: m.measure_table_velocity_rad_per_s,
+            table_max_rad_per_s: a.table_max_velocity_rad_per_s,
+            table_max_accel_rad_per_s2: a.table_max_acceleration_rad_per_s2,
+            align_tolerance_rad: m.align_tolerance_rad,
+            align_timeout_periods: (m.align_timeout_s / period_s) as u64,
+            state: AxisState::Disabled,
+            last_reason: Reason::None,
+            active_cycle_id: 0,
+            last_strike_number: 0,
+            last_request_id: 0,
+            job: None,
+            strike_phase: StrikePhase::Cruise,
+            reference: Reference::default(),
+            table_hold_rad: 0.0,
+            now: None,
+            periods_in_state: 0,
+            aligned_periods: 0,
+            velocities: [0.0; VELOCITY_WINDOW],
+            velocity_count: 0,
+            periods: 0,
+            missed_periods: 0,
+        }
+    }
+
+    pub fn state(&self) -> AxisState {
+        self.state
+    }
+
+    pub fn last_reason(&self) -> Reason {
+        self.last_reason
+    }
+
+    /// True when nothing moves the slide (safe to shut down).
+    pub fn at_rest(&self) -> bool {
+        matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop)
+            && self.reference.velocity_m_per_s == 0.0
+    }
+
+    /// Applies a supervisor request. Returns a report when it ends an impulse (abort).
+    pub fn handle_control(&mut self, req: &ControlRequest) -> Option<ImpulseReport> {
+        self.last_request_id = req.request_id;
+        match ControlKind::from_code(req.kind) {
+            Some(ControlKind::StartCycle) => {
+                self.active_cycle_id = req.request_id;
+                self.last_strike_number = 0;
+                None
+            }
+            Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
+                self.active_cycle_id = 0;
+                if !matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop) {
+                    self.enter(AxisState::Stopping);
+                }
+                self.finish_job(ImpulseOutcome::Failed, Reason::Aborted)
+            }
+            Some(ControlKind::Reset) => {
+                if self.state == AxisState::ErrorStop {
+                    self.last_reason = Reason::None;
+                    self.enter(AxisState::Retract);
+                }
+                None
+            }
+            None => {
+                self.last_reason = Reason::UnknownCode;
+                None
+            }
+        }
+    }
+
+    /// Accepts or refuses an impulse command. A refusal comes back as a report at once.
+    pub fn handle_impulse(&mut self, cmd: &ImpulseCommand) -> Option<ImpulseReport> {
+        let refuse = |reason: Reason| {
+            Some(ImpulseReport {
+                cycle_id: cmd.cycle_id,
+                strike_number: cmd.strike_number,
+                outcome: ImpulseOutcome::Refused.code(),
+                reason: reason.code(),
+                commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
+                ..Default::default()
+            })
+        };
+        if let Err(reason) = check_impulse(cmd, &self.limits) {
+            self.last_reason = reason;
+            return refuse(reason);
+        }
+        let reason = if self.state == AxisState::ErrorStop {
+            Some(Reason::InErrorStop)
+        } else if self.active_cycle_id == 0 {
+            Some(Reason::NoActiveCycle)
+        } else if cmd.cycle_id != self.active_cycle_id {
+            Some(Reason::WrongCycle)
+        } else if cmd.strike_number <= self.last_strike_number {
+            Some(Reason::Duplicate)
+        } else if self.state != AxisState::Standstill || self.job.is_some() {
+            Some(Reason::Busy)
+        } else {
+            None
+        };
+        if let Some(reason) = reason {
+            self.last_reason = reason;
+            return refuse(reason);
+        }
+        let table_now = self.now.map_or(0.0, |m| m.table_rad);
+        self.last_strike_number = cmd.strike_number;
+        self.job = Some(Job {
+            cmd: *cmd,
+            // Shortest way round to the commanded orientation.
+            table_target_rad: table_now + wrap_pi(cmd.table_angle_rad - table_now),
+            report: ImpulseReport {
+                cycle_id: cmd.cycle_id,
+                strike_number: cmd.strike_number,
+                commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
+                ..Default::default()
+            },
+        });
+        self.enter(AxisState::Aligning);
+        None
+    }
+
+    /// Samples stopped arriving: latch error-stop. (No drive command can be sent without a
+    /// sample to answer; the plant's own watchdog takes torque off.)
+    pub fn on_sensor_timeout(&mut self) -> Option<ImpulseReport> {
+        if self.state == AxisState::Disabled || self.state == AxisState::ErrorStop {
+            return None;
+        }
+        self.fault(Reason::SensorTimeout)
+    }
+
+    /// One servo period: measure, step the state machine, compute the drive command.
+    pub fn on_sample(&mut self, sample: &SensorSample, out: &mut AxisOutput) {
+        out.report = None;
+        let Some(m) = self.measure(sample) else {
+            // Duplicate or out-of-order sample: answer with the previous command unchanged.
+            out.drive.answers_sequence = sample.sequence;
+            return;
+        };
+        self.periods += 1;
+        self.periods_in_state += 1;
+
+        if self.state != AxisState::ErrorStop
+            && (m.slide_m > self.limits.travel_max_m || m.slide_m < self.limits.travel_min_m)
+        {
+            out.report = self.fault(Reason::SoftLimit);
+        }
+        let table_velocity = self.step_state(&m, out);
+        out.drive = DriveCommand {
+            answers_sequence: sample.sequence,
+            slide_force_n: self.slide_force(&m),
+            table_velocity_rad_per_s: table_velocity.clamp(-self.table_max_rad_per_s, self.table_max_rad_per_s),
+            flags: if self.state == AxisState::Disabled { 0 } else { DRIVE_ENABLED },
+            _reserved: 0,
+        };
+    }
+
+    fn measure(&mut self, sample: &SensorSample) -> Option<Measured> {
+        let slide_m = self.encoders.slide_position_m(sample.slide_encoder_counts);
+        let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
+        let measured = match self.now {
+            None => Measured { sequence: sample.sequence, time_ns: sample.time_ns, slide_m, table_rad, ..Default::default() },
+            Some(prev) => {
+                if sample.sequence <= prev.sequence {
+                    return None;
+                }
+                let gap = sample.sequence - prev.sequence;
+                self.missed_periods += gap - 1;
+                let dt = gap as f64 * self.period_s;
+                Measured {
+                    sequence: sample.sequence,
+                    time_ns: sample.time_ns,
+                    slide_m,
+                    slide_velocity_m_per_s: (slide_m - prev.slide_m) / dt,
+                    table_rad,
+                    table_rate_rad_per_s: (table_rad - prev.table_rad) / dt,
+                }
+            }
+        };
+        self.now = Some(measured);
+        Some(measured)
+    }
+
+    /// Advances the state machine; returns the table velocity set-point.
+    fn step_state(&mut self, m: &Measured, out: &mut AxisOutput) -> f64 {
+        let t = self.period_s;
+        let slide_hold = |r: &mut Reference| {
+            r.advance(Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: 0.0 }, t);
+        };
+        match self.state {
+            AxisState::Disabled => {
+                self.reference = Reference::at_rest(m.slide_m);
+                self.table_hold_rad = m.table_rad;
+                let next = if (m.slide_m - self.home_m).abs() > HOME_TOLERANCE_M {
+                    AxisState::Retract
+                } else {
+                    AxisState::Standstill
+                };
+                self.enter(next);
+                0.0
+            }
+            AxisState::Standstill => {
+                slide_hold(&mut self.reference);
+                self.table_hold_rad = m.table_rad;
+                self.table_measure_rad_per_s
+            }
+            AxisState::Aligning => {
+                slide_hold(&mut self.reference);
+                let target = self.job.map_or(m.table_rad, |j| j.table_target_rad);
+                self.table_hold_rad = target;
+                let aligned = (target - m.table_rad).abs() < self.align_tolerance_rad
+                    && m.table_rate_rad_per_s.abs() < 10.0 * self.align_tolerance_rad / t;
+                self.aligned_periods = if aligned { self.aligned_periods + 1 } else { 0 };
+                if self.aligned_periods >= ALIGN_SETTLE_PERIODS {
+                    self.enter(AxisState::Approach);
+                } else if self.periods_in_state >= self.align_timeout_periods {
+                    out.report = self.fail_and_retract(Reason::AlignTimeout);
+                }
+                self.table_velocity_to(target, m)
+            }
+            AxisState::Approach => {
+                let job = self.job.expect("approach has a job");
+                let v = job.cmd.strike_velocity_m_per_s;
+                let start = job.cmd.expected_contact_m - self.limits.strike_run_up_m(v);
+                let goal = Goal::Position {
+                    target_m: start,
+                    max_velocity_m_per_s: self.approach_velocity_m_per_s,
+                    acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
+                };
+                if self.reference.advance(goal, t) {
+                    self.velocity_count = 0;
+                    self.strike_phase = StrikePhase::Cruise;
+                    self.enter(AxisState::Strike);
+                }
+                self.table_velocity_to(self.table_hold_rad, m)
+            }
+            AxisState::Strike => {
+                self.step_strike(m, out);
+                self.table_velocity_to(self.table_hold_rad, m)
+            }
+            AxisState::Brake | AxisState::Stopping | AxisState::ErrorStop => {
+                let goal = Goal::Velocity {
+                    target_m_per_s: 0.0,
+                    acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
+                };
+                let stopped = self.reference.advance(goal, t);
+                if let Some(job) = self.job.as_mut() {
+                    job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
+                }
+                if !stopped {
+                    self.periods_in_state = 0;
+                }
+                match self.state {
+                    AxisState::Brake if self.periods_in_state >= BRAKE_HOLD_PERIODS as u64 => self.enter(AxisState::Retract),
+                    AxisState::Stopping if stopped => self.enter(AxisState::Retract),
+                    _ => {}
+                }
+                if self.state == AxisState::Brake {
+                    self.table_velocity_to(self.table_hold_rad, m)
+                } else {
+                    0.0
+                }
+            }
+            AxisState::Retract => {
+                let goal = Goal::Position {
+                    target_m: self.home_m,
+                    max_velocity_m_per_s: self.approach_velocity_m_per_s,
+                    acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
+                };
+                if self.reference.advance(goal, t) {
+                    self.enter(AxisState::Standstill);
+                    out.report = self.finish_job(ImpulseOutcome::Completed, Reason::None);
+                }
+                0.0
+            }
+        }
+    }
+
+    fn step_strike(&mut self, m: &Measured, out: &mut AxisOutput) {
+        let t = self.period_s;
+        let job = self.job.expect("strike has a job");
+        let v_strike = job.cmd.strike_velocity_m_per_s;
+        match self.strike_phase {
+            StrikePhase::Cruise => {
+                let at_speed = self.reference.advance(
+                    Goal::Velocity { target_m_per_s: v_strike, acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2 },
+                    t,
+                );
+                if !at_speed {
+                    self.velocity_count = 0;
+                    return;
+                }
+                if self.velocity_count >= VELOCITY_WINDOW {
+                    let mean = self.velocities.iter().sum::<f64>() / VELOCITY_WINDOW as f64;
+                    let threshold = (CONTACT_DROP_FRACTION * v_strike)
+                        .max(CONTACT_DROP_MIN_COUNTS * self.encoders.slide_resolution_m / t);
+                    if m.slide_velocity_m_per_s < mean - threshold {
+                        let report = &mut self.job.as_mut().expect("job").report;
+                        report.velocity_before_contact_m_per_s = mean;
+                        report.contact_position_m = m.slide_m;
+                        report.contact_time_ns = m.time_ns;
+                        report.max_position_m = m.slide_m;
+                        self.strike_phase = StrikePhase::Coast { remaining: self.limits.coast_periods };
+                        return;
+                    }
+                }
+                self.velocities[self.velocity_count % VELOCITY_WINDOW] = m.slide_velocity_m_per_s;
+                self.velocity_count += 1;
+                if m.slide_m > job.cmd.expected_contact_m + self.limits.contact_search_m {
+                    out.report = self.fail_and_brake(Reason::NoContact, m);
+                }
+            }
+            StrikePhase::Coast { remaining } => {
+                if remaining > 1 {
+                    self.strike_phase = StrikePhase::Coast { remaining: remaining - 1 };
+                    return;
+                }
+                // This period's displacement was free of contact and of braking.
+                let report = &mut self.job.as_mut().expect("job").report;
+                report.velocity_after_contact_m_per_s = m.slide_velocity_m_per_s;
+                report.max_position_m = m.slide_m;
+                self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+                self.enter(AxisState::Brake);
+            }
+        }
+    }
+
+    /// Force for the slide: feed-forward plus PD on the reference; only friction
+    /// compensation while coasting after contact.
+    fn slide_force(&self, m: &Measured) -> f64 {
+        let friction_ff = |v: f64| {
+            let direction = if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 };
+            self.friction_n * direction + self.viscous_n_s_per_m * v
+        };
+        if self.state == AxisState::Disabled {
+            return 0.0;
+        }
+        let force = if self.state == AxisState::Strike && matches!(self.strike_phase, StrikePhase::Coast { .. }) {
+            friction_ff(m.slide_velocity_m_per_s)
+        } else {
+            let r = &self.reference;
+            self.slide_mass_kg * r.acceleration_m_per_s2
+                + self.kp_n_per_m * (r.position_m - m.slide_m)
+                + self.kd_n_s_per_m * (r.velocity_m_per_s - m.slide_velocity_m_per_s)
+                + friction_ff(r.velocity_m_per_s)
+        };
+        force.clamp(-self.max_force_n, self.max_force_n)
+    }
+
+    /// Velocity set-point that brings the table to an angle and holds it there.
+    fn table_velocity_to(&self, target_rad: f64, m: &Measured) -> f64 {
+        let error = target_rad - m.table_rad;
+        // Speed from which the table can still stop in the remaining angle (half its
+        // acceleration as margin), and a proportional hold close in.
+        let braking = (self.table_max_accel_rad_per_s2 * error.abs()).sqrt();
+        error.signum() * braking.min(TABLE_ANGLE_GAIN_PER_S * error.abs()).min(self.table_max_rad_per_s)
+    }
+
+    fn enter(&mut self, state: AxisState) {
+        if state == AxisState::Stopping || state == AxisState::ErrorStop {
+            if let Some(m) = self.now {
+                // Brake from where the slide really is, not where it was told to be.
+                self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+            }
+        }
+        self.state = state;
+        self.periods_in_state = 0;
+        self.aligned_periods = 0;
+    }
+
+    fn fault(&mut self, reason: Reason) -> Option<ImpulseReport> {
+        self.last_reason = reason;
+        self.enter(AxisState::ErrorStop);
+        self.finish_job(ImpulseOutcome::Failed, reason)
+    }
+
+    fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
+        self.last_reason = reason;
+        self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+        self.enter(AxisState::Brake);
+        self.finish_job(ImpulseOutcome::Failed, reason)
+    }
+
+    fn fail_and_retract(&mut self, reason: Reason) -> Option<ImpulseReport> {
+        self.last_reason = reason;
+        self.enter(AxisState::Retract);
+        self.finish_job(ImpulseOutcome::Failed, reason)
+    }
+
+    fn finish_job(&mut self, outcome: ImpulseOutcome, reason: Reason) -> Option<ImpulseReport> {
+        let mut job = self.job.take()?;
+        job.report.outcome = outcome.code();
+        job.report.reason = reason.code();
+        Some(job.report)
+    }
+
+    /// Status snapshot for the supervisor.
+    pub fn status(&self, realtime: bool) -> MotionStatus {
+        let m = self.now.unwrap_or_default();
+        MotionStatus {
+            process_id: std::process::id(),
+            state: self.state.code(),
+            last_reason: self.last_reason.code(),
+            realtime: realtime as u32,
+            active_cycle_id: self.active_cycle_id,
+            last_handled_request_id: self.last_request_id,
+            periods: self.periods,
+            missed_periods: self.missed_periods,
+            slide_position_m: m.slide_m,
+            slide_velocity_m_per_s: m.slide_velocity_m_per_s,
+            table_angle_rad: m.table_rad,
+            last_sample_time_ns: m.time_ns,
+        }
+    }
+}

@@ -1,0 +1,153 @@
+//! Motion's axis against the simulated plant, in one process (no IPC): the strike is held
+//! at the commanded velocity, contact is found from the encoder alone, and the measured
+//! velocities agree with the plant's truth.
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::{AxisState, ControlKind, ControlRequest, ImpulseCommand, ImpulseOutcome, ImpulseReport};
+use motion::{Axis, AxisOutput};
+use plant_sim::{Plant, PlantInputs};
+
+struct Loop {
+    axis: Axis,
+    plant: Plant,
+    out: AxisOutput,
+    max_slide_m: f64,
+}
+
+impl Loop {
+    fn new(config: &CellConfig) -> Self {
+        Self { axis: Axis::new(config), plant: Plant::new(config), out: AxisOutput::default(), max_slide_m: f64::MIN }
+    }
+
+    /// Runs until a report arrives or `periods` pass; records the truth at contact.
+    fn run(&mut self, periods: usize, mut on_period: impl FnMut(&Plant, &AxisOutput)) -> Option<ImpulseReport> {
+        for _ in 0..periods {
+            let sample = self.plant.sample();
+            self.axis.on_sample(&sample, &mut self.out);
+            let d = self.out.drive;
+            self.plant.step_period(&PlantInputs {
+                slide_force_n: d.slide_force_n,
+                table_velocity_rad_per_s: d.table_velocity_rad_per_s,
+                enabled: d.flags != 0,
+            });
+            self.max_slide_m = self.max_slide_m.max(self.plant.ground_truth().slide_position_m);
+            on_period(&self.plant, &self.out);
+            if let Some(report) = self.out.report {
+                return Some(report);
+            }
+        }
+        None
+    }
+
+    fn start_cycle(&mut self, id: u64) {
+        self.axis.handle_control(&ControlRequest { request_id: id, kind: ControlKind::StartCycle.code(), ..Default::default() });
+    }
+}
+
+fn config() -> CellConfig {
+    CellConfig::from_toml_with_overrides("", &["plant.initial_angle_rad=3.141592653589793".into()]).unwrap()
+}
+
+/// Strike the part (20 mm off-centre, already on the slide axis) at `v`.
+fn strike(v: f64) -> (ImpulseReport, f64, Loop) {
+    let c = config();
+    let mut l = Loop::new(&c);
+    l.run(50, |_, _| {});
+    assert_eq!(l.axis.state(), AxisState::Standstill);
+    l.start_cycle(7);
+    // The table spins while standing still; command it back to angle 0 (the part on -x).
+    let cmd = ImpulseCommand {
+        cycle_id: 7,
+        strike_number: 1,
+        table_angle_rad: 0.0,
+        expected_contact_m: -0.020 - c.part.radius_m,
+        strike_velocity_m_per_s: v,
+        ..Default::default()
+    };
+    assert!(l.axis.handle_impulse(&cmd).is_none(), "refused");
+    let mut slide_before_contact = 0.0;
+    
+    let report = l
+        .run(20_000, |plant, _| {
+            let truth = plant.ground_truth();
+            if truth.contacts == 0 {
+                slide_before_contact = truth.slide_velocity_m_per_s;
+            }
+        })
+        .expect("report");
+    (report, slide_before_contact, l)
+}
+
+#[test]
+fn strike_holds_velocity_and_measures_contact() {
+    for v in [0.005, 0.03, 5.0 / 60.0] {
+        let (report, truth_before, l) = strike(v);
+        assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "v {v}: reason {}", report.reason);
+        // Held to ±1 % (or ±1 mm/min) at contact, by the plant's truth.
+        let tolerance = (0.01 * v).max(1.0 / 60_000.0);
+        assert!((truth_before - v).abs() <= tolerance, "v {v}: truth at contact {truth_before}");
+        // Motion's encoder-only measurements agree with the truth.
+        assert!((report.velocity_before_contact_m_per_s - v).abs() <= tolerance, "before {}", report.velocity_before_contact_m_per_s);
+        // Momentum + restitution: slide after = v (m_s - ε m_p)/(m_s + m_p).
+        let expected_after = v * (5.07 - 0.85 * 0.8) / (5.07 + 0.8);
+        let after = report.velocity_after_contact_m_per_s;
+        assert!((after - expected_after).abs() <= 0.02 * v, "v {v}: after {after} vs {expected_after}");
+        assert!(l.max_slide_m <= report.max_position_m + 1e-6);
+        assert!(l.max_slide_m < c_travel_max());
+        assert_eq!(l.axis.state(), AxisState::Standstill);
+    }
+}
+
+fn c_travel_max() -> f64 {
+    config().axes.slide_travel_max_m
+}
+
+#[test]
+fn abort_mid_strike_stops_the_slide() {
+    let c = config();
+    let mut l = Loop::new(&c);
+    l.run(50, |_, _| {});
+    l.start_cycle(9);
+    let v = 0.08;
+    let cmd = ImpulseCommand {
+        cycle_id: 9,
+        strike_number: 1,
+        table_angle_rad: 0.0,
+        expected_contact_m: -0.050,
+        strike_velocity_m_per_s: v,
+        ..Default::default()
+    };
+    assert!(l.axis.handle_impulse(&cmd).is_none());
+    let mut periods = 0;
+    while !(l.axis.state() == AxisState::Strike && l.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
+        l.run(1, |_, _| {});
+        periods += 1;
+        assert!(periods < 20_000, "never reached the strike");
+    }
+    let report = l
+        .axis
+        .handle_control(&ControlRequest { request_id: 10, kind: ControlKind::Abort.code(), ..Default::default() })
+        .expect("abort ends the impulse");
+    assert_eq!(report.outcome, ImpulseOutcome::Failed.code());
+    assert_eq!(l.axis.state(), AxisState::Stopping);
+    let at_abort = l.plant.ground_truth().slide_position_m;
+    // Braking at 0.9 * 200 m/s² from 80 mm/s takes < 1 ms; allow a few periods.
+    let mut periods = 0;
+    let mut furthest = at_abort;
+    while l.axis.state() == AxisState::Stopping {
+        l.run(1, |p, _| furthest = furthest.max(p.ground_truth().slide_position_m));
+        periods += 1;
+        assert!(periods <= 5, "still stopping after {periods} periods");
+    }
+    // Stopped: forward motion is over (the servo may dip back a little while settling).
+    assert!(l.plant.ground_truth().slide_velocity_m_per_s <= 0.0);
+    assert!(furthest - at_abort < 0.1e-3, "ran {} m past the abort", furthest - at_abort);
+    let truth = l.plant.ground_truth();
+    assert_eq!(truth.contacts, 0, "the aborted strike must not hit the part");
+    // Then it retracts home and stands still; a new impulse is refused without a cycle.
+    l.run(5_000, |_, _| {});
+    assert_eq!(l.axis.state(), AxisState::Standstill);
+    let again = ImpulseCommand { strike_number: 2, ..cmd };
+    let refused = l.axis.handle_impulse(&again).expect("refused");
+    assert_eq!(refused.reason, cell_shared::messages::Reason::NoActiveCycle.code());
+}

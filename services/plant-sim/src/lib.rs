@@ -1,0 +1,8 @@
+//! The simulated cell: slide, rotary table, part, contact, encoders and probe. Pure logic;
+//! `main.rs` wires it to iceoryx2.
+
+pub mod contact;
+pub mod plant;
+pub mod rng;
+
+pub use plant::{Plant, PlantInputs};
