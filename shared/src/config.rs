@@ -53,6 +53,8 @@ pub struct AxesSection {
     pub slide_home_m: f64,
     pub table_max_velocity_rad_per_s: f64,
     pub table_max_acceleration_rad_per_s2: f64,
+    /// Angle of the radial probe's line in the world frame (the slide pushes along +x).
+    pub probe_angle_rad: f64,
 }
 
 /// The nominal part, as the operator knows it.
@@ -79,8 +81,6 @@ pub struct PlantSection {
     pub slide_friction_n: f64,
     pub slide_viscous_n_s_per_m: f64,
     pub probe_noise_m: f64,
-    /// Angle of the probe's radial line in the world frame.
-    pub probe_angle_rad: f64,
     /// Integration sub-steps per servo period.
     pub substeps: u32,
     /// Drive watchdog: torque off after this many periods without a drive command.
@@ -110,6 +110,10 @@ pub struct MotionSection {
     /// Slide friction feed-forward (should match the slide's bearings).
     pub slide_friction_n: f64,
     pub slide_viscous_n_s_per_m: f64,
+    /// SCHED_FIFO priority of the servo thread (0: normal scheduling).
+    pub realtime_priority: u32,
+    /// CPU to pin the servo thread to (-1: no pinning).
+    pub cpu: i32,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -163,6 +167,7 @@ impl Default for AxesSection {
             slide_home_m: -0.100,
             table_max_velocity_rad_per_s: 2.0 * core::f64::consts::PI,
             table_max_acceleration_rad_per_s2: 20.0,
+            probe_angle_rad: core::f64::consts::FRAC_PI_2,
         }
     }
 }
@@ -186,7 +191,6 @@ impl Default for PlantSection {
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
             probe_noise_m: 0.25e-6,
-            probe_angle_rad: core::f64::consts::FRAC_PI_2,
             substeps: 200,
             watchdog_periods: 20,
             lockstep_timeout_ms: 100,
@@ -209,6 +213,8 @@ impl Default for MotionSection {
             sensor_timeout_periods: 3,
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
+            realtime_priority: 80,
+            cpu: -1,
         }
     }
 }
@@ -317,6 +323,7 @@ impl CellConfig {
         v.range("axes.slide_home_m", a.slide_home_m, a.slide_travel_min_m, a.slide_travel_max_m);
         v.range("axes.table_max_velocity_rad_per_s", a.table_max_velocity_rad_per_s, 0.01, 100.0);
         v.range("axes.table_max_acceleration_rad_per_s2", a.table_max_acceleration_rad_per_s2, 0.01, 1000.0);
+        v.range("axes.probe_angle_rad", a.probe_angle_rad, -10.0, 10.0);
         if v.ok() && a.slide_max_force_n < a.slide_mass_kg * a.slide_max_acceleration_m_per_s2 {
             v.fail(
                 "axes.slide_max_force_n",
@@ -339,7 +346,6 @@ impl CellConfig {
         v.range("plant.slide_friction_n", p.slide_friction_n, 0.0, a.slide_max_force_n);
         v.range("plant.slide_viscous_n_s_per_m", p.slide_viscous_n_s_per_m, 0.0, 1e4);
         v.range("plant.probe_noise_m", p.probe_noise_m, 0.0, 1e-3);
-        v.range("plant.probe_angle_rad", p.probe_angle_rad, -10.0, 10.0);
         v.range_u("plant.substeps", p.substeps as u64, 10, 10_000);
         v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 2, 10_000);
         v.range_u("plant.lockstep_timeout_ms", p.lockstep_timeout_ms as u64, 1, 10_000);
@@ -371,6 +377,8 @@ impl CellConfig {
         v.range_u("motion.sensor_timeout_periods", m.sensor_timeout_periods as u64, 1, 1000);
         v.range("motion.slide_friction_n", m.slide_friction_n, 0.0, a.slide_max_force_n);
         v.range("motion.slide_viscous_n_s_per_m", m.slide_viscous_n_s_per_m, 0.0, 1e4);
+        v.range_u("motion.realtime_priority", m.realtime_priority as u64, 0, 99);
+        v.range("motion.cpu", m.cpu as f64, -1.0, 1023.0);
 
         let pl = &c.planner;
         v.range("planner.constant_velocity_m_per_s", pl.constant_velocity_m_per_s, 1e-5, a.slide_max_velocity_m_per_s);

@@ -127,6 +127,9 @@ coded_enum!(
         Aborted = 3 => "aborted",
         MotionFault = 4 => "motion refused or failed a strike",
         BadMeasurement = 5 => "offset measurement failed",
+        Busy = 6 => "a cycle is already running",
+        InvalidRequest = 7 => "start request has a value outside the allowed range",
+        Timeout = 8 => "motion did not report the strike in time",
     }
 );
 

@@ -1,1 +1,97 @@
-fn main(){}
+//! `planner`: measures the part's offset from probe runout and plans each strike. Event
+//! driven and allowed to be slow: motion never waits for it.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::ControlKind;
+use cell_shared::{exit, process, services};
+use clap::Parser;
+use planner::cycle::{Output, Planner};
+
+#[derive(Parser)]
+#[command(version, about = "Strike planner of the positioning cell")]
+struct Args {
+    /// Cell configuration file (TOML).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one key, e.g. --set planner.strategy=constant (repeatable).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    overrides: Vec<String>,
+}
+
+const STATUS_INTERVAL: Duration = Duration::from_millis(100);
+
+fn main() {
+    let args = Args::parse();
+    process::init_logging();
+    let config = match CellConfig::load(args.config.as_deref(), &args.overrides) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("planner: {e}");
+            std::process::exit(exit::USAGE);
+        }
+    };
+    process::install_termination_handler();
+    if let Err(e) = run(&config) {
+        tracing::error!("{e}");
+        std::process::exit(exit::INTERNAL);
+    }
+}
+
+fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
+    let prefix = &config.cell.prefix;
+    let node = services::create_node(prefix, "planner")?;
+    let sensor = services::SENSOR.open(&node, prefix)?.subscriber_builder().create()?;
+    let reports = services::IMPULSE_REPORT.open(&node, prefix)?.subscriber_builder().create()?;
+    let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
+    let impulses = services::IMPULSE.open(&node, prefix)?.publisher_builder().create()?;
+    let events = services::CYCLE_EVENTS.open(&node, prefix)?.publisher_builder().create()?;
+    let status = services::PLANNER_STATUS.open(&node, prefix)?.publisher_builder().create()?;
+
+    let mut planner = Planner::new(config);
+    let mut out = Vec::with_capacity(16);
+    let mut next_status = Instant::now();
+    tracing::info!(prefix = %prefix, strategy = ?config.planner.strategy, "planner running");
+
+    while !process::termination_requested() {
+        while let Some(request) = control.receive()? {
+            if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
+                process::request_termination();
+            }
+            planner.on_control(&request, &mut out);
+        }
+        while let Some(report) = reports.receive()? {
+            planner.on_report(&report, &mut out);
+        }
+        while let Some(sample) = sensor.receive()? {
+            planner.on_sample(&sample, &mut out);
+            if !out.is_empty() {
+                break; // act on a decision before reading further samples
+            }
+        }
+        for item in out.drain(..) {
+            match item {
+                Output::Impulse(cmd) => {
+                    tracing::info!(
+                        strike = cmd.strike_number,
+                        velocity_mm_per_min = cmd.strike_velocity_m_per_s * 60_000.0,
+                        "strike planned"
+                    );
+                    impulses.send_copy(cmd)?;
+                }
+                Output::Event(event) => {
+                    events.send_copy(event)?;
+                }
+            }
+        }
+        if Instant::now() >= next_status {
+            status.send_copy(planner.status())?;
+            next_status = Instant::now() + STATUS_INTERVAL;
+        }
+        std::thread::sleep(services::POLL_INTERVAL);
+    }
+    tracing::info!("planner stopped");
+    Ok(())
+}

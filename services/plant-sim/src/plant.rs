@@ -92,7 +92,7 @@ impl Plant {
                 mu_kinetic: pl.friction_kinetic,
                 mu_static: pl.friction_static,
                 probe_noise_m: pl.probe_noise_m,
-                probe_direction: Vector2::new(pl.probe_angle_rad.cos(), pl.probe_angle_rad.sin()),
+                probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
             },
             contact: ContactLaw::tuned(pl.contact_stiffness_n_per_m, reduced_mass, pl.restitution),
             encoders: Encoders::new(a),

@@ -1,1 +1,42 @@
-fn main(){}
+//! `supervisor`: the operator's command line. See `supervisor --help`.
+
+use cell_shared::messages::ControlKind;
+use cell_shared::{exit, process};
+use clap::Parser;
+use supervisor::cli::{Cli, Command, ConfigAction};
+use supervisor::commands;
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { exit::USAGE } else { exit::OK };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    process::init_logging();
+    process::install_termination_handler();
+    let cell = &cli.cell;
+    let result = match &cli.command {
+        Command::Run { fast, cycle } => commands::run(cell, *fast, cycle),
+        Command::Up { detach, fast } => commands::up(cell, *detach, *fast),
+        Command::Start { detach, cycle } => commands::start(cell, *detach, cycle),
+        Command::Abort => commands::control(cell, ControlKind::Abort),
+        Command::Reset => commands::control(cell, ControlKind::Reset),
+        Command::Status => commands::status(cell),
+        Command::Down => commands::down(cell),
+        Command::Config { action: ConfigAction::Default } => commands::config_default(),
+        Command::Config { action: ConfigAction::Check { file } } => commands::config_check(cell, file),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            if cell.json {
+                println!("{}", serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message}));
+            }
+            eprintln!("supervisor: {}", e.message);
+            std::process::exit(e.code);
+        }
+    }
+}

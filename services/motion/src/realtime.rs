@@ -1,0 +1,53 @@
+//! Real-time set-up of the servo thread. Each step is tried; a missing privilege is
+//! reported (never fatal) so the cell still runs on a developer's machine.
+
+/// What the set-up achieved.
+#[derive(Debug, Clone, Default)]
+pub struct RealtimeSetup {
+    /// SCHED_FIFO is in force.
+    pub fifo: bool,
+    pub pinned_cpu: Option<i32>,
+    /// Steps that failed, with the reason (for the log and the status).
+    pub missing: Vec<String>,
+}
+
+impl RealtimeSetup {
+    pub fn realtime(&self) -> bool {
+        self.fifo
+    }
+}
+
+/// Applies scheduling policy, CPU pinning and minimal timer slack to the calling thread.
+pub fn apply(priority: u32, cpu: i32) -> RealtimeSetup {
+    let mut setup = RealtimeSetup::default();
+    // SAFETY: plain syscalls on the calling thread with valid arguments.
+    unsafe {
+        if priority > 0 {
+            let param = libc::sched_param { sched_priority: priority as i32 };
+            if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 {
+                setup.fifo = true;
+            } else {
+                setup.missing.push(format!(
+                    "SCHED_FIFO priority {priority}: {} (needs CAP_SYS_NICE or an rtprio limit)",
+                    std::io::Error::last_os_error()
+                ));
+            }
+        } else {
+            setup.missing.push("SCHED_FIFO: disabled by motion.realtime_priority = 0".into());
+        }
+        if cpu >= 0 {
+            let mut set: libc::cpu_set_t = core::mem::zeroed();
+            libc::CPU_SET(cpu as usize, &mut set);
+            if libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0 {
+                setup.pinned_cpu = Some(cpu);
+            } else {
+                setup.missing.push(format!("pin to CPU {cpu}: {}", std::io::Error::last_os_error()));
+            }
+        }
+        // 1 ns timer slack: wake-ups as precise as the kernel allows.
+        if libc::prctl(libc::PR_SET_TIMERSLACK, 1u64, 0u64, 0u64, 0u64) != 0 {
+            setup.missing.push(format!("timer slack: {}", std::io::Error::last_os_error()));
+        }
+    }
+    setup
+}

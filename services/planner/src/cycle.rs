@@ -1,0 +1,405 @@
+//! One positioning cycle: measure → strike → measure … until the offset is inside the
+//! tolerance (with the fit's standard error counted) or the strike limit is reached.
+//! Pure logic: samples, reports and requests go in; impulse commands and cycle events
+//! come out.
+
+use core::f64::consts::PI;
+
+use cell_shared::config::CellConfig;
+use cell_shared::geometry::Encoders;
+use cell_shared::messages::{
+    ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
+    ImpulseReport, PlannerPhase, PlannerStatus, SensorSample, Strategy,
+};
+
+use crate::estimate::{OffsetEstimate, RunoutFit};
+use crate::strategy::{strike_velocity, StrikeModel};
+
+/// Plant time motion has to finish a strike before the cycle gives up.
+const STRIKE_TIMEOUT_NS: u64 = 30_000_000_000;
+/// Standard errors added to the measured offset before comparing with the tolerance.
+const CONFIDENCE_SIGMAS: f64 = 2.0;
+
+/// What the planner sends.
+#[derive(Debug, Clone, Copy)]
+pub enum Output {
+    Impulse(ImpulseCommand),
+    Event(CycleEvent),
+}
+
+/// Start parameters, validated.
+#[derive(Debug, Clone, Copy)]
+struct Settings {
+    cycle_id: u64,
+    strategy: Strategy,
+    tolerance_m: f64,
+    max_strikes: u32,
+    constant_velocity_m_per_s: f64,
+}
+
+#[derive(Debug, Clone)]
+enum Phase {
+    /// Waiting for the part to come to rest before measuring.
+    Settling { until_ns: u64 },
+    /// Collecting one table revolution of probe runout.
+    Measuring { fit: RunoutFit, start_rad: f64 },
+    /// Waiting for motion's report on the strike.
+    Striking { sent_ns: u64 },
+}
+
+#[derive(Debug, Clone)]
+struct Active {
+    settings: Settings,
+    phase: Phase,
+    strikes: u32,
+    estimate: Option<OffsetEstimate>,
+    /// The strike in flight and its report, published once the next measurement is in.
+    strike: Option<(ImpulseCommand, OffsetEstimate, Option<ImpulseReport>)>,
+}
+
+pub struct Planner {
+    model: StrikeModel,
+    encoders: Encoders,
+    probe_angle_rad: f64,
+    part_radius_m: f64,
+    settle_ns: u64,
+    tolerance_min_m: f64,
+    defaults: Settings,
+    active: Option<Active>,
+    last: PlannerStatus,
+    latest_time_ns: u64,
+}
+
+impl Planner {
+    pub fn new(config: &CellConfig) -> Self {
+        let p = &config.planner;
+        Self {
+            model: StrikeModel {
+                friction_kinetic: p.friction_kinetic,
+                restitution: p.restitution,
+                slide_mass_kg: config.axes.slide_mass_kg,
+                part_mass_kg: config.part.mass_kg,
+                max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
+            },
+            encoders: Encoders::new(&config.axes),
+            probe_angle_rad: config.axes.probe_angle_rad,
+            part_radius_m: config.part.radius_m,
+            settle_ns: (p.settle_s * 1e9) as u64,
+            tolerance_min_m: config.axes.slide_encoder_resolution_m,
+            defaults: Settings {
+                cycle_id: 0,
+                strategy: p.strategy.strategy(),
+                tolerance_m: p.tolerance_m,
+                max_strikes: p.max_strikes,
+                constant_velocity_m_per_s: p.constant_velocity_m_per_s,
+            },
+            active: None,
+            last: PlannerStatus::default(),
+            latest_time_ns: 0,
+        }
+    }
+
+    pub fn phase(&self) -> PlannerPhase {
+        match self.active.as_ref().map(|a| &a.phase) {
+            None => PlannerPhase::Idle,
+            Some(Phase::Striking { .. }) => PlannerPhase::Striking,
+            Some(_) => PlannerPhase::Measuring,
+        }
+    }
+
+    pub fn status(&self) -> PlannerStatus {
+        let mut s = self.last;
+        s.process_id = std::process::id();
+        s.phase = self.phase().code();
+        if let Some(a) = &self.active {
+            s.cycle_id = a.settings.cycle_id;
+            s.strikes = a.strikes;
+            s.strategy = a.settings.strategy.code();
+            s.last_offset_m = a.estimate.map_or(f64::NAN, |e| e.magnitude_m);
+        }
+        s
+    }
+
+    /// Start and abort requests. Zero values in a start request mean "configured default".
+    pub fn on_control(&mut self, req: &ControlRequest, out: &mut Vec<Output>) {
+        match ControlKind::from_code(req.kind) {
+            Some(ControlKind::StartCycle) => self.start(req, out),
+            Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
+                if self.active.is_some() {
+                    self.finish(CycleEnd::Aborted, 0, out);
+                }
+            }
+            Some(ControlKind::Reset) | None => {}
+        }
+    }
+
+    fn start(&mut self, req: &ControlRequest, out: &mut Vec<Output>) {
+        let reject = |end: CycleEnd, out: &mut Vec<Output>| {
+            out.push(Output::Event(CycleEvent {
+                cycle_id: req.request_id,
+                kind: CycleEventKind::Rejected.code(),
+                end: end.code(),
+                ..Default::default()
+            }))
+        };
+        if self.active.is_some() {
+            return reject(CycleEnd::Busy, out);
+        }
+        let d = self.defaults;
+        let or = |v: f64, default: f64| if v == 0.0 { default } else { v };
+        let settings = Settings {
+            cycle_id: req.request_id,
+            strategy: match Strategy::from_code(req.strategy) {
+                Some(s) => s,
+                None => return reject(CycleEnd::InvalidRequest, out),
+            },
+            tolerance_m: or(req.tolerance_m, d.tolerance_m),
+            max_strikes: if req.max_strikes == 0 { d.max_strikes } else { req.max_strikes },
+            constant_velocity_m_per_s: or(req.constant_velocity_m_per_s, d.constant_velocity_m_per_s),
+        };
+        let valid = req.request_id != 0
+            && settings.tolerance_m.is_finite()
+            && settings.tolerance_m >= self.tolerance_min_m
+            && settings.tolerance_m <= 1e-2
+            && settings.max_strikes <= 1000
+            && settings.constant_velocity_m_per_s.is_finite()
+            && settings.constant_velocity_m_per_s > 0.0
+            && settings.constant_velocity_m_per_s <= self.model.max_velocity_m_per_s;
+        if !valid {
+            return reject(CycleEnd::InvalidRequest, out);
+        }
+        out.push(Output::Event(CycleEvent {
+            cycle_id: settings.cycle_id,
+            kind: CycleEventKind::Accepted.code(),
+            strategy: settings.strategy.code(),
+            max_strikes: settings.max_strikes,
+            tolerance_m: settings.tolerance_m,
+            plant_time_ns: self.latest_time_ns,
+            ..Default::default()
+        }));
+        self.active = Some(Active {
+            settings,
+            phase: Phase::Settling { until_ns: self.latest_time_ns },
+            strikes: 0,
+            estimate: None,
+            strike: None,
+        });
+    }
+
+    pub fn on_sample(&mut self, sample: &SensorSample, out: &mut Vec<Output>) {
+        self.latest_time_ns = sample.time_ns;
+        let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
+        let Some(active) = self.active.as_mut() else { return };
+        match &mut active.phase {
+            Phase::Settling { until_ns } => {
+                if sample.time_ns >= *until_ns {
+                    active.phase = Phase::Measuring { fit: RunoutFit::default(), start_rad: table_rad };
+                }
+            }
+            Phase::Measuring { fit, start_rad } => {
+                if sample.probe_runout_m.is_finite() {
+                    fit.add(table_rad, sample.probe_runout_m);
+                }
+                if (table_rad - *start_rad).abs() >= core::f64::consts::TAU {
+                    let result = fit.estimate(self.probe_angle_rad);
+                    match result {
+                        Ok(estimate) => self.measured(estimate, table_rad, sample.time_ns, out),
+                        Err(_) => self.finish(CycleEnd::BadMeasurement, 0, out),
+                    }
+                }
+            }
+            Phase::Striking { sent_ns } => {
+                if sample.time_ns.saturating_sub(*sent_ns) > STRIKE_TIMEOUT_NS {
+                    self.finish(CycleEnd::Timeout, 0, out);
+                }
+            }
+        }
+    }
+
+    fn measured(&mut self, estimate: OffsetEstimate, table_rad: f64, time_ns: u64, out: &mut Vec<Output>) {
+        let active = self.active.as_mut().expect("measuring needs a cycle");
+        let s = active.settings;
+        active.estimate = Some(estimate);
+        out.push(Output::Event(CycleEvent {
+            cycle_id: s.cycle_id,
+            kind: CycleEventKind::Measured.code(),
+            strike_number: active.strikes,
+            strategy: s.strategy.code(),
+            offset_before_m: estimate.magnitude_m,
+            offset_phase_rad: estimate.table_frame_angle_rad,
+            tolerance_m: s.tolerance_m,
+            plant_time_ns: time_ns,
+            ..Default::default()
+        }));
+        if let Some((cmd, before, report)) = active.strike.take() {
+            let report = report.unwrap_or_default();
+            out.push(Output::Event(CycleEvent {
+                cycle_id: s.cycle_id,
+                kind: CycleEventKind::Strike.code(),
+                strike_number: cmd.strike_number,
+                strategy: s.strategy.code(),
+                max_strikes: s.max_strikes,
+                offset_before_m: before.magnitude_m,
+                offset_phase_rad: before.table_frame_angle_rad,
+                offset_after_m: estimate.magnitude_m,
+                commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
+                velocity_before_contact_m_per_s: report.velocity_before_contact_m_per_s,
+                velocity_after_contact_m_per_s: report.velocity_after_contact_m_per_s,
+                tolerance_m: s.tolerance_m,
+                plant_time_ns: time_ns,
+                ..Default::default()
+            }));
+        }
+        if estimate.magnitude_m + CONFIDENCE_SIGMAS * estimate.magnitude_std_error_m < s.tolerance_m {
+            return self.finish(CycleEnd::Converged, 0, out);
+        }
+        if active.strikes >= s.max_strikes {
+            return self.finish(CycleEnd::StrikeLimit, 0, out);
+        }
+        let velocity = strike_velocity(s.strategy, &self.model, estimate.magnitude_m, s.constant_velocity_m_per_s);
+        active.strikes += 1;
+        let cmd = ImpulseCommand {
+            cycle_id: s.cycle_id,
+            strike_number: active.strikes,
+            _reserved: 0,
+            // Turn the table so the offset points from the slide toward the axis (world −x).
+            table_angle_rad: table_rad + cell_shared::geometry::wrap_pi(PI - estimate.table_frame_angle_rad - table_rad),
+            expected_contact_m: -(estimate.magnitude_m + self.part_radius_m),
+            strike_velocity_m_per_s: velocity,
+        };
+        active.strike = Some((cmd, estimate, None));
+        active.phase = Phase::Striking { sent_ns: time_ns };
+        out.push(Output::Impulse(cmd));
+    }
+
+    pub fn on_report(&mut self, report: &ImpulseReport, out: &mut Vec<Output>) {
+        let settle_ns = self.settle_ns;
+        let now = self.latest_time_ns;
+        let Some(active) = self.active.as_mut() else { return };
+        let Some((cmd, _, stored)) = active.strike.as_mut() else { return };
+        if report.cycle_id != cmd.cycle_id || report.strike_number != cmd.strike_number {
+            return; // an old cycle's report
+        }
+        if ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Completed) {
+            *stored = Some(*report);
+            active.phase = Phase::Settling { until_ns: now + settle_ns };
+        } else {
+            self.finish(CycleEnd::MotionFault, report.reason, out);
+        }
+    }
+
+    fn finish(&mut self, end: CycleEnd, motion_reason: u32, out: &mut Vec<Output>) {
+        let Some(active) = self.active.take() else { return };
+        let s = active.settings;
+        let event = CycleEvent {
+            cycle_id: s.cycle_id,
+            kind: CycleEventKind::Done.code(),
+            strike_number: active.strikes,
+            strategy: s.strategy.code(),
+            end: end.code(),
+            motion_reason,
+            max_strikes: s.max_strikes,
+            offset_after_m: active.estimate.map_or(f64::NAN, |e| e.magnitude_m),
+            tolerance_m: s.tolerance_m,
+            plant_time_ns: self.latest_time_ns,
+            ..Default::default()
+        };
+        self.last = PlannerStatus {
+            cycle_id: s.cycle_id,
+            strikes: active.strikes,
+            strategy: s.strategy.code(),
+            last_offset_m: event.offset_after_m,
+            ..Default::default()
+        };
+        out.push(Output::Event(event));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn start(planner: &mut Planner, id: u64, strategy: Strategy) -> Vec<Output> {
+        let mut out = Vec::new();
+        planner.on_control(
+            &ControlRequest { request_id: id, kind: ControlKind::StartCycle.code(), strategy: strategy.code(), ..Default::default() },
+            &mut out,
+        );
+        out
+    }
+
+    /// Feeds a revolution of exact runout for a part at `d` along table-frame angle `psi`.
+    fn revolution(planner: &mut Planner, d: f64, psi: f64, t0_ns: &mut u64, out: &mut Vec<Output>) {
+        let config = CellConfig::default();
+        let enc = Encoders::new(&config.axes);
+        for i in 0..2100u64 {
+            let table = i as f64 * PI / 1000.0;
+            let world = psi + table;
+            let along = d * (world - config.axes.probe_angle_rad).cos();
+            let r = config.part.radius_m;
+            *t0_ns += 1_000_000;
+            planner.on_sample(
+                &SensorSample {
+                    sequence: *t0_ns / 1_000_000,
+                    time_ns: *t0_ns,
+                    table_encoder_counts: enc.table_counts(table),
+                    probe_runout_m: along + (r * r - d * d + along * along).sqrt() - r,
+                    ..Default::default()
+                },
+                out,
+            );
+        }
+    }
+
+    #[test]
+    fn first_measurement_plans_a_capped_strike_toward_the_axis() {
+        let mut p = Planner::new(&CellConfig::default());
+        let accepted = start(&mut p, 5, Strategy::EnergyEq13);
+        assert!(matches!(accepted[0], Output::Event(e) if e.kind == CycleEventKind::Accepted.code()));
+        let mut out = Vec::new();
+        let mut t = 0;
+        revolution(&mut p, 0.020, 1.0, &mut t, &mut out);
+        let cmd = out
+            .iter()
+            .find_map(|o| if let Output::Impulse(c) = o { Some(*c) } else { None })
+            .expect("a strike");
+        assert_eq!(cmd.strike_number, 1);
+        assert_eq!(cmd.strike_velocity_m_per_s, 5.0 / 60.0);
+        assert!((cmd.expected_contact_m + 0.050).abs() < 1e-5, "{}", cmd.expected_contact_m);
+        // At that table angle the offset (table frame 1.0 rad) points along world −x.
+        assert!(cell_shared::geometry::wrap_pi(1.0 + cmd.table_angle_rad - PI).abs() < 1e-3);
+        assert_eq!(p.phase(), PlannerPhase::Striking);
+    }
+
+    #[test]
+    fn converges_when_inside_tolerance_and_rejects_a_second_start() {
+        let mut p = Planner::new(&CellConfig::default());
+        start(&mut p, 5, Strategy::EnergyEq13);
+        let busy = start(&mut p, 6, Strategy::EnergyEq13);
+        assert!(matches!(busy[0], Output::Event(e) if e.kind == CycleEventKind::Rejected.code() && e.end == CycleEnd::Busy.code()));
+        let mut out = Vec::new();
+        let mut t = 0;
+        revolution(&mut p, 1.0e-6, 0.0, &mut t, &mut out);
+        let done = out.iter().find_map(|o| match o {
+            Output::Event(e) if e.kind == CycleEventKind::Done.code() => Some(*e),
+            _ => None,
+        });
+        assert_eq!(done.expect("done").end, CycleEnd::Converged.code());
+        assert_eq!(p.phase(), PlannerPhase::Idle);
+    }
+
+    #[test]
+    fn a_refused_strike_ends_the_cycle_with_motions_reason() {
+        let mut p = Planner::new(&CellConfig::default());
+        start(&mut p, 5, Strategy::Constant);
+        let mut out = Vec::new();
+        let mut t = 0;
+        revolution(&mut p, 0.010, 0.0, &mut t, &mut out);
+        out.clear();
+        p.on_report(
+            &ImpulseReport { cycle_id: 5, strike_number: 1, outcome: ImpulseOutcome::Refused.code(), reason: 3, ..Default::default() },
+            &mut out,
+        );
+        assert!(matches!(out[0], Output::Event(e) if e.end == CycleEnd::MotionFault.code() && e.motion_reason == 3));
+    }
+}

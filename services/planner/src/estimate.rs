@@ -1,0 +1,149 @@
+//! Offset of the part from probe runout over a table revolution.
+//!
+//! The runout a radial probe reads of a disc of radius R whose centre sits at distance d
+//! from the table axis is `d·cos β + sqrt(R² − d² sin² β) − R`, β the angle between the
+//! offset and the probe line. The square root holds only even harmonics, so the first
+//! harmonic of the runout over a revolution is exactly `d·cos β`. A least-squares fit of a
+//! constant plus the first two harmonics of the table angle gives d and its direction; the
+//! normal equations accumulate sample by sample, so nothing is buffered.
+
+use nalgebra::{SMatrix, SVector};
+
+const TERMS: usize = 5;
+
+/// The fitted offset, in the table's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OffsetEstimate {
+    pub magnitude_m: f64,
+    /// Direction of the offset in the table frame (world direction = this + table angle).
+    pub table_frame_angle_rad: f64,
+    /// Standard error of the magnitude.
+    pub magnitude_std_error_m: f64,
+    /// RMS of the fit residual.
+    pub residual_rms_m: f64,
+    pub samples: usize,
+}
+
+/// Why no estimate could be made.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EstimateError {
+    TooFewSamples { samples: usize, needed: usize },
+    Singular,
+}
+
+impl core::fmt::Display for EstimateError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            EstimateError::TooFewSamples { samples, needed } => {
+                write!(f, "only {samples} probe samples, need at least {needed}")
+            }
+            EstimateError::Singular => f.write_str("probe samples do not span the table revolution"),
+        }
+    }
+}
+
+/// Accumulates (table angle, runout) pairs.
+#[derive(Debug, Clone, Default)]
+pub struct RunoutFit {
+    ata: SMatrix<f64, TERMS, TERMS>,
+    aty: SVector<f64, TERMS>,
+    yty: f64,
+    samples: usize,
+}
+
+fn regressors(table_angle_rad: f64) -> SVector<f64, TERMS> {
+    let (s1, c1) = table_angle_rad.sin_cos();
+    let (s2, c2) = (2.0 * table_angle_rad).sin_cos();
+    SVector::<f64, TERMS>::from([1.0, c1, s1, c2, s2])
+}
+
+impl RunoutFit {
+    pub fn add(&mut self, table_angle_rad: f64, runout_m: f64) {
+        let a = regressors(table_angle_rad);
+        self.ata += a * a.transpose();
+        self.aty += a * runout_m;
+        self.yty += runout_m * runout_m;
+        self.samples += 1;
+    }
+
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// Solves the fit. `probe_angle_rad` is the probe line's direction in the world frame.
+    pub fn estimate(&self, probe_angle_rad: f64) -> Result<OffsetEstimate, EstimateError> {
+        let needed = 4 * TERMS;
+        if self.samples < needed {
+            return Err(EstimateError::TooFewSamples { samples: self.samples, needed });
+        }
+        let inverse = self.ata.try_inverse().ok_or(EstimateError::Singular)?;
+        let beta = inverse * self.aty;
+        let residual_ss = (self.yty - 2.0 * beta.dot(&self.aty) + (beta.transpose() * self.ata * beta)[0]).max(0.0);
+        let dof = (self.samples - TERMS) as f64;
+        let sigma2 = residual_ss / dof;
+        let (a, b) = (beta[1], beta[2]);
+        let magnitude = a.hypot(b);
+        // Var(|(a,b)|) by the delta method.
+        let magnitude_var = if magnitude > 0.0 {
+            let (ua, ub) = (a / magnitude, b / magnitude);
+            sigma2 * (ua * ua * inverse[(1, 1)] + 2.0 * ua * ub * inverse[(1, 2)] + ub * ub * inverse[(2, 2)])
+        } else {
+            sigma2 * inverse[(1, 1)]
+        };
+        // a = d cos(ψ − α), b = −d sin(ψ − α).
+        Ok(OffsetEstimate {
+            magnitude_m: magnitude,
+            table_frame_angle_rad: probe_angle_rad + (-b).atan2(a),
+            magnitude_std_error_m: magnitude_var.max(0.0).sqrt(),
+            residual_rms_m: (residual_ss / self.samples as f64).sqrt(),
+            samples: self.samples,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f64::consts::{FRAC_PI_2, TAU};
+
+    /// Exact runout of a disc (radius r, centre at d along ψ in the table frame).
+    fn runout(d: f64, psi: f64, r: f64, table: f64, probe: f64) -> f64 {
+        let world = psi + table;
+        let along = d * (world - probe).cos();
+        along + (r * r - d * d + along * along).sqrt() - r
+    }
+
+    fn fit(d: f64, psi: f64, noise: impl Fn(usize) -> f64) -> OffsetEstimate {
+        let mut f = RunoutFit::default();
+        let n = 2000;
+        for i in 0..n {
+            let table = 0.3 + TAU * i as f64 / n as f64;
+            f.add(table, runout(d, psi, 0.03, table, FRAC_PI_2) + noise(i));
+        }
+        f.estimate(FRAC_PI_2).unwrap()
+    }
+
+    #[test]
+    fn large_offset_is_exact_despite_the_even_harmonics() {
+        let e = fit(0.020, 1.0, |_| 0.0);
+        assert!((e.magnitude_m - 0.020).abs() < 2e-6, "{e:?}");
+        assert!(cell_shared::geometry::wrap_pi(e.table_frame_angle_rad - 1.0).abs() < 1e-3, "{e:?}");
+    }
+
+    #[test]
+    fn micrometre_offset_under_probe_noise() {
+        // Deterministic pseudo-noise of 0.25 µm rms.
+        let noise = |i: usize| 0.25e-6 * 2f64.sqrt() * ((i as f64) * 12.9898).sin();
+        let e = fit(3.0e-6, -2.0, noise);
+        assert!((e.magnitude_m - 3.0e-6).abs() < 0.1e-6, "{e:?}");
+        assert!(e.magnitude_std_error_m > 0.0 && e.magnitude_std_error_m < 0.05e-6, "{e:?}");
+        assert!((e.residual_rms_m - 0.25e-6).abs() < 0.03e-6, "{e:?}");
+    }
+
+    #[test]
+    fn too_few_samples_is_an_error() {
+        let mut f = RunoutFit::default();
+        f.add(0.0, 0.0);
+        assert!(matches!(f.estimate(0.0), Err(EstimateError::TooFewSamples { samples: 1, .. })));
+    }
+}

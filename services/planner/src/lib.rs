@@ -1,0 +1,6 @@
+//! The planner's logic, free of IPC: offset estimation from probe runout, strike planning,
+//! and the cycle that strings measurements and strikes together.
+
+pub mod cycle;
+pub mod estimate;
+pub mod strategy;

@@ -1,0 +1,106 @@
+//! Command line of `supervisor`. Exit codes: 0 success (part centred), 1 cycle failed,
+//! 2 bad usage or value, 3 cell not running, 4 busy, 5 timeout, 6 internal error.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Operate the impulsive-actuation positioning cell",
+    after_help = "Exit codes: 0 ok (part centred) · 1 cycle failed · 2 bad usage or value · \
+                  3 cell not running · 4 busy (cycle running / cell already up) · 5 timeout · 6 internal error"
+)]
+pub struct Cli {
+    #[command(flatten)]
+    pub cell: CellArgs,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Which cell, with which configuration. Accepted by every subcommand.
+#[derive(Args, Clone, Default)]
+pub struct CellArgs {
+    /// Cell configuration file (TOML); see `supervisor config default`.
+    #[arg(long, global = true)]
+    pub config: Option<PathBuf>,
+    /// Override one key, e.g. --set planner.strategy=constant (repeatable).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE", global = true)]
+    pub overrides: Vec<String>,
+    /// One JSON object per line instead of text.
+    #[arg(long, global = true)]
+    pub json: bool,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Bring a simulated cell up, run one positioning cycle, bring it down.
+    Run {
+        /// Lockstep clock: deterministic and faster than real time.
+        #[arg(long)]
+        fast: bool,
+        #[command(flatten)]
+        cycle: CycleArgs,
+    },
+    /// Start plant-sim, motion and planner as daemons.
+    Up {
+        /// Leave the daemons running and return once they are ready.
+        #[arg(long)]
+        detach: bool,
+        /// Lockstep clock.
+        #[arg(long)]
+        fast: bool,
+    },
+    /// Start a positioning cycle on a running cell.
+    Start {
+        /// Return once the cycle was accepted instead of following it.
+        #[arg(long)]
+        detach: bool,
+        #[command(flatten)]
+        cycle: CycleArgs,
+    },
+    /// Abort the running cycle: the slide comes to a controlled stop.
+    Abort,
+    /// Leave motion's error-stop.
+    Reset,
+    /// Show every daemon: alive, state, fault, timing, current cycle.
+    Status,
+    /// Stop the daemons (motion first brings the slide to rest).
+    Down,
+    /// Print or check configuration.
+    Config {
+        #[command(subcommand)]
+        action: ConfigAction,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum ConfigAction {
+    /// Print the complete default configuration.
+    Default,
+    /// Validate a configuration file (with any --set overrides).
+    Check { file: PathBuf },
+}
+
+#[derive(Args, Clone, Default)]
+pub struct CycleArgs {
+    /// Strike strategy (default: planner.strategy).
+    #[arg(long, value_enum)]
+    pub strategy: Option<StrategyArg>,
+    /// Tolerance on the final offset in micrometres (default: planner.tolerance_m).
+    #[arg(long)]
+    pub tolerance_um: Option<f64>,
+    /// Strike limit (default: planner.max_strikes).
+    #[arg(long)]
+    pub max_strikes: Option<u32>,
+    /// Strike velocity of the constant strategy in mm/min (default: planner.constant_velocity_m_per_s).
+    #[arg(long)]
+    pub velocity_mm_per_min: Option<f64>,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum StrategyArg {
+    Constant,
+    EnergyEq13,
+}

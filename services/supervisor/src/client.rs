@@ -1,0 +1,119 @@
+//! The ports a supervisor CLI opens on a running cell.
+
+use std::time::{Duration, Instant};
+
+use cell_shared::messages::*;
+use cell_shared::services::{self, *};
+use cell_shared::{config::CellConfig, exit};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+use crate::{CliError, CliResult};
+
+type Sub<T> = Subscriber<ipc::Service, T, ()>;
+
+/// Latest status of each daemon.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct CellStatus {
+    pub motion: Option<MotionStatus>,
+    pub planner: Option<PlannerStatus>,
+    pub plant: Option<PlantStatus>,
+    pub truth: Option<GroundTruth>,
+}
+
+pub struct CellClient {
+    _node: Node<ipc::Service>,
+    control: Publisher<ipc::Service, ControlRequest, ()>,
+    events: Sub<CycleEvent>,
+    motion: Sub<MotionStatus>,
+    planner: Sub<PlannerStatus>,
+    plant: Sub<PlantStatus>,
+    truth: Sub<GroundTruth>,
+    pub status: CellStatus,
+}
+
+impl CellClient {
+    pub fn open(config: &CellConfig) -> CliResult<Self> {
+        let prefix = &config.cell.prefix;
+        let node = services::create_node(prefix, "supervisor")?;
+        Ok(Self {
+            control: CONTROL.open(&node, prefix)?.publisher_builder().create()?,
+            events: CYCLE_EVENTS.open(&node, prefix)?.subscriber_builder().create()?,
+            motion: MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
+            planner: PLANNER_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
+            plant: PLANT_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
+            truth: GROUND_TRUTH.open(&node, prefix)?.subscriber_builder().create()?,
+            _node: node,
+            status: CellStatus::default(),
+        })
+    }
+
+    pub fn send(&self, request: ControlRequest) -> CliResult<()> {
+        self.control.send_copy(request)?;
+        Ok(())
+    }
+
+    /// Drains the status services, keeping the newest of each.
+    pub fn poll_status(&mut self) -> CliResult<CellStatus> {
+        fn newest<T: Copy + core::fmt::Debug + ZeroCopySend>(sub: &Sub<T>, slot: &mut Option<T>) -> CliResult<()> {
+            while let Some(s) = sub.receive()? {
+                *slot = Some(*s);
+            }
+            Ok(())
+        }
+        newest(&self.motion, &mut self.status.motion)?;
+        newest(&self.planner, &mut self.status.planner)?;
+        newest(&self.plant, &mut self.status.plant)?;
+        newest(&self.truth, &mut self.status.truth)?;
+        Ok(self.status)
+    }
+
+    /// The next cycle event (of any cycle), if one is waiting.
+    pub fn next_event(&self) -> CliResult<Option<CycleEvent>> {
+        Ok(self.events.receive()?.map(|s| *s))
+    }
+
+    /// Drops queued events (history of earlier cycles).
+    pub fn discard_events(&self) -> CliResult<()> {
+        while self.events.receive()?.is_some() {}
+        Ok(())
+    }
+
+    /// Waits until all three daemons report and motion stands still with its sensor
+    /// stream flowing.
+    pub fn wait_ready(&mut self, timeout: Duration, mut abort_check: impl FnMut() -> Option<String>) -> CliResult<()> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let s = self.poll_status()?;
+            let motion_ready = s.motion.is_some_and(|m| AxisState::from_code(m.state) == Some(AxisState::Standstill));
+            if motion_ready && s.planner.is_some() && s.plant.is_some() {
+                return Ok(());
+            }
+            if let Some(why) = abort_check() {
+                return Err(CliError::new(exit::INTERNAL, format!("cell failed to come up: {why}")));
+            }
+            if Instant::now() > deadline {
+                return Err(CliError::new(
+                    exit::TIMEOUT,
+                    format!(
+                        "cell not ready after {timeout:?} (motion: {}, planner: {}, plant-sim: {})",
+                        s.motion.map_or("silent".to_string(), |m| AxisState::from_code(m.state).map_or("?".into(), |a| a.to_string())),
+                        if s.planner.is_some() { "ok" } else { "silent" },
+                        if s.plant.is_some() { "ok" } else { "silent" },
+                    ),
+                ));
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+/// A request id that no earlier request on this machine used: nanoseconds since the epoch.
+pub fn new_request_id() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(1)
+        .max(1)
+}

@@ -1,0 +1,423 @@
+//! One function per subcommand. Each returns the process exit code or a [`CliError`].
+
+use std::time::{Duration, Instant};
+
+use cell_shared::config::{CellConfig, ConfigError};
+use cell_shared::messages::*;
+use cell_shared::{exit, process};
+use serde_json::json;
+
+use crate::cli::{CellArgs, CycleArgs, StrategyArg};
+use crate::client::{new_request_id, CellClient};
+use crate::daemons::{self, Daemons};
+use crate::output::{self, CycleSummary, Printer};
+use crate::{CliError, CliResult};
+
+const READY_TIMEOUT: Duration = Duration::from_secs(20);
+const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
+/// Generous wall-time bound per strike (a real-time strike takes a few seconds).
+const STRIKE_WALL_TIMEOUT: Duration = Duration::from_secs(60);
+
+fn usage(e: ConfigError) -> CliError {
+    CliError::new(exit::USAGE, e.to_string())
+}
+
+/// The configuration from `--config`, `--set` and any subcommand options (as overrides).
+pub fn load_config(cell: &CellArgs, extra: &[String]) -> CliResult<CellConfig> {
+    let mut overrides = cell.overrides.clone();
+    overrides.extend_from_slice(extra);
+    CellConfig::load(cell.config.as_deref(), &overrides).map_err(usage)
+}
+
+fn cycle_overrides(c: &CycleArgs) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Some(s) = c.strategy {
+        let name = match s {
+            StrategyArg::Constant => "constant",
+            StrategyArg::EnergyEq13 => "energy-eq13",
+        };
+        v.push(format!("planner.strategy={name}"));
+    }
+    if let Some(t) = c.tolerance_um {
+        v.push(format!("planner.tolerance_m={:e}", t * 1e-6));
+    }
+    if let Some(n) = c.max_strikes {
+        v.push(format!("planner.max_strikes={n}"));
+    }
+    if let Some(mm) = c.velocity_mm_per_min {
+        v.push(format!("planner.constant_velocity_m_per_s={:e}", mm / 60_000.0));
+    }
+    v
+}
+
+fn start_request(config: &CellConfig) -> ControlRequest {
+    let p = &config.planner;
+    ControlRequest {
+        request_id: new_request_id(),
+        kind: ControlKind::StartCycle.code(),
+        strategy: p.strategy.strategy().code(),
+        tolerance_m: p.tolerance_m,
+        constant_velocity_m_per_s: p.constant_velocity_m_per_s,
+        max_strikes: p.max_strikes,
+        _reserved: 0,
+    }
+}
+
+fn summary_code(s: &CycleSummary) -> i32 {
+    if s.converged {
+        exit::OK
+    } else {
+        exit::CYCLE_FAILED
+    }
+}
+
+/// `run`: a whole cell, one cycle, and down again.
+pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
+    let mut extra = cycle_overrides(cycle);
+    if fast {
+        extra.push("cell.clock=lockstep".into());
+    }
+    let config = load_config(cell, &extra)?;
+    let printer = Printer { json: cell.json };
+    daemons::ensure_not_up(&config.cell.prefix)?;
+    let mut daemons = Daemons::spawn(&config, false)?;
+    let result = (|| -> CliResult<CycleSummary> {
+        let mut client = CellClient::open(&config)?;
+        client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
+        let summary = follow_cycle(&mut client, &config, &printer, || daemons.exited())?;
+        client.send(ControlRequest { kind: ControlKind::Shutdown.code(), request_id: new_request_id(), ..Default::default() })?;
+        Ok(summary)
+    })();
+    daemons.stop();
+    let summary = result?;
+    printer.emit(output::done_json(&summary), || output::done_text(&summary));
+    Ok(summary_code(&summary))
+}
+
+/// Sends a start request and follows the cycle to its end, printing each strike.
+fn follow_cycle(
+    client: &mut CellClient,
+    config: &CellConfig,
+    printer: &Printer,
+    mut daemon_gone: impl FnMut() -> Option<String>,
+) -> CliResult<CycleSummary> {
+    let request = start_request(config);
+    let id = request.request_id;
+    client.discard_events()?;
+    client.send(request)?;
+    let started = Instant::now();
+    let deadline = started + STRIKE_WALL_TIMEOUT * (config.planner.max_strikes + 1);
+    let mut accepted = false;
+    let mut abort_sent = false;
+    loop {
+        while let Some(event) = client.next_event()? {
+            if event.cycle_id != id {
+                continue;
+            }
+            match event.event_kind() {
+                Some(CycleEventKind::Accepted) => {
+                    accepted = true;
+                    printer.emit(
+                        json!({"event": "cycle_started", "cycle_id": id, "strategy": strategy_of(&event).describe(),
+                               "max_strikes": event.max_strikes, "tolerance_um": event.tolerance_m * 1e6}),
+                        || format!("cycle {id} started: {}, tolerance {:.3} µm, at most {} strikes",
+                                   strategy_of(&event), event.tolerance_m * 1e6, event.max_strikes),
+                    );
+                }
+                Some(CycleEventKind::Rejected) => {
+                    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
+                    let code = if end == CycleEnd::Busy { exit::BUSY } else { exit::USAGE };
+                    return Err(CliError::new(code, format!("planner refused the cycle: {end}")));
+                }
+                Some(CycleEventKind::Strike) => {
+                    printer.emit(output::strike_json(&event), || output::strike_text(&event));
+                }
+                Some(CycleEventKind::Done) => {
+                    let truth = client.poll_status()?.truth.map(|t| t.offset_m());
+                    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::None);
+                    return Ok(CycleSummary {
+                        cycle_id: id,
+                        converged: end == CycleEnd::Converged,
+                        strikes: event.strike_number,
+                        final_offset_m: event.offset_after_m,
+                        true_offset_m: truth,
+                        strategy: strategy_of(&event),
+                        end,
+                        motion_reason: Reason::from_code(event.motion_reason).filter(|r| *r != Reason::None),
+                        tolerance_m: event.tolerance_m,
+                    });
+                }
+                Some(CycleEventKind::Measured) | None => {}
+            }
+        }
+        if !accepted && started.elapsed() > ANSWER_TIMEOUT {
+            return Err(CliError::new(exit::TIMEOUT, "the planner did not answer the start request within 5 s"));
+        }
+        if process::termination_requested() && !abort_sent {
+            abort_sent = true;
+            client.send(ControlRequest { request_id: new_request_id(), kind: ControlKind::Abort.code(), ..Default::default() })?;
+        }
+        if let Some(why) = daemon_gone() {
+            return Err(CliError::new(exit::CYCLE_FAILED, format!("cycle lost: {why}")));
+        }
+        if Instant::now() > deadline {
+            return Err(CliError::new(exit::TIMEOUT, "cycle did not finish in time"));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn strategy_of(e: &CycleEvent) -> Strategy {
+    Strategy::from_code(e.strategy).unwrap_or(Strategy::EnergyEq13)
+}
+
+/// `up`: daemons in the foreground (until Ctrl-C) or detached.
+pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
+    let extra: Vec<String> = if fast { vec!["cell.clock=lockstep".into()] } else { vec![] };
+    let config = load_config(cell, &extra)?;
+    let printer = Printer { json: cell.json };
+    let prefix = config.cell.prefix.clone();
+    daemons::ensure_not_up(&prefix)?;
+    let mut daemons = Daemons::spawn(&config, detach)?;
+    let mut client = CellClient::open(&config)?;
+    client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
+    let pids: Vec<String> = daemons::alive_nodes(&prefix)
+        .iter()
+        .filter(|n| n.role != "supervisor")
+        .map(|n| format!("{} pid {}", n.role, n.process_id))
+        .collect();
+    printer.emit(
+        json!({"event": "up", "prefix": prefix, "daemons": pids, "logs": daemons.log_dir}),
+        || format!("cell '{prefix}' up ({}); logs in {}", pids.join(", "), daemons.log_dir.display()),
+    );
+    if detach {
+        daemons.release();
+        return Ok(exit::OK);
+    }
+    let mut failure = None;
+    while !process::termination_requested() {
+        if let Some(why) = daemons.exited() {
+            failure = Some(why);
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    client.send(ControlRequest { kind: ControlKind::Shutdown.code(), request_id: new_request_id(), ..Default::default() })?;
+    daemons.stop();
+    match failure {
+        Some(why) => Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
+        None => {
+            printer.info("down", &format!("cell '{prefix}' down"));
+            Ok(exit::OK)
+        }
+    }
+}
+
+/// Fails with NOT_RUNNING unless all three daemons are alive on the prefix.
+fn require_up(prefix: &str) -> CliResult<()> {
+    let alive = daemons::alive_nodes(prefix);
+    let missing: Vec<&str> =
+        daemons::DAEMONS.iter().copied().filter(|r| !alive.iter().any(|n| n.role == *r)).collect();
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::new(
+            exit::NOT_RUNNING,
+            format!("cell '{prefix}' is not running ({} missing); start it with `supervisor up`", missing.join(", ")),
+        ))
+    }
+}
+
+/// `start`: a cycle on a running cell.
+pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
+    let config = load_config(cell, &cycle_overrides(cycle))?;
+    let printer = Printer { json: cell.json };
+    let prefix = config.cell.prefix.clone();
+    require_up(&prefix)?;
+    let mut client = CellClient::open(&config)?;
+    if detach {
+        return start_detached(&client, &config, &printer);
+    }
+    let summary = follow_cycle(&mut client, &config, &printer, || {
+        require_up(&prefix).err().map(|e| e.message)
+    })?;
+    printer.emit(output::done_json(&summary), || output::done_text(&summary));
+    Ok(summary_code(&summary))
+}
+
+fn start_detached(client: &CellClient, config: &CellConfig, printer: &Printer) -> CliResult {
+    let request = start_request(config);
+    client.discard_events()?;
+    client.send(request)?;
+    let deadline = Instant::now() + ANSWER_TIMEOUT;
+    while Instant::now() < deadline {
+        while let Some(e) = client.next_event()? {
+            if e.cycle_id != request.request_id {
+                continue;
+            }
+            match e.event_kind() {
+                Some(CycleEventKind::Accepted) => {
+                    printer.emit(json!({"event": "cycle_started", "cycle_id": e.cycle_id}), || {
+                        format!("cycle {} started", e.cycle_id)
+                    });
+                    return Ok(exit::OK);
+                }
+                Some(CycleEventKind::Rejected) => {
+                    let end = CycleEnd::from_code(e.end).unwrap_or(CycleEnd::InvalidRequest);
+                    let code = if end == CycleEnd::Busy { exit::BUSY } else { exit::USAGE };
+                    return Err(CliError::new(code, format!("planner refused the cycle: {end}")));
+                }
+                _ => {}
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Err(CliError::new(exit::TIMEOUT, "the planner did not answer the start request within 5 s"))
+}
+
+/// `abort` and `reset`: a control request that motion must acknowledge.
+pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let printer = Printer { json: cell.json };
+    require_up(&config.cell.prefix)?;
+    let mut client = CellClient::open(&config)?;
+    let id = new_request_id();
+    client.send(ControlRequest { request_id: id, kind: kind.code(), ..Default::default() })?;
+    let deadline = Instant::now() + ANSWER_TIMEOUT;
+    while Instant::now() < deadline {
+        if let Some(m) = client.poll_status()?.motion {
+            if m.last_handled_request_id == id {
+                let state = AxisState::from_code(m.state).map_or("?", AxisState::describe);
+                printer.emit(json!({"event": kind.describe(), "request_id": id, "motion_state": state}), || {
+                    format!("{kind}: done, motion is {state}")
+                });
+                return Ok(exit::OK);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Err(CliError::new(exit::TIMEOUT, format!("motion did not acknowledge the {kind} request within 5 s")))
+}
+
+/// `status`: every daemon, from the node registry and the status services.
+pub fn status(cell: &CellArgs) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let prefix = config.cell.prefix.clone();
+    let nodes = daemons::alive_nodes(&prefix);
+    let alive = |role: &str| nodes.iter().find(|n| n.role == role).map(|n| n.process_id);
+    let mut client = CellClient::open(&config)?;
+    // Status services keep their last sample; give live publishers one status interval.
+    let deadline = Instant::now() + Duration::from_millis(300);
+    while Instant::now() < deadline {
+        client.poll_status()?;
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let s = client.status;
+    let motion = s.motion.filter(|_| alive("motion").is_some());
+    let planner = s.planner.filter(|_| alive("planner").is_some());
+    let plant = s.plant.filter(|_| alive("plant-sim").is_some());
+    let value = json!({
+        "event": "status",
+        "prefix": prefix,
+        "motion": motion.map(|m| json!({
+            "pid": alive("motion"),
+            "state": AxisState::from_code(m.state).map(AxisState::describe),
+            "last_fault": Reason::from_code(m.last_reason).map(Reason::describe),
+            "realtime": m.realtime != 0,
+            "periods": m.periods,
+            "missed_periods": m.missed_periods,
+            "active_cycle_id": m.active_cycle_id,
+            "slide_position_mm": m.slide_position_m * 1e3,
+        })),
+        "planner": planner.map(|p| json!({
+            "pid": alive("planner"),
+            "phase": PlannerPhase::from_code(p.phase).map(PlannerPhase::describe),
+            "cycle_id": p.cycle_id,
+            "strikes": p.strikes,
+            "last_offset_um": if p.last_offset_m.is_finite() { json!(p.last_offset_m * 1e6) } else { json!(null) },
+        })),
+        "plant_sim": plant.map(|p| json!({
+            "pid": alive("plant-sim"),
+            "lockstep": p.lockstep != 0,
+            "time_s": p.time_ns as f64 * 1e-9,
+            "late_commands": p.late_commands,
+            "contacts": p.strikes,
+        })),
+    });
+    let printer = Printer { json: cell.json };
+    printer.emit(value.clone(), || {
+        let mut lines = vec![format!("cell '{prefix}'")];
+        lines.push(match motion {
+            Some(m) => format!(
+                "  motion     pid {:<7} {:<12} fault: {:<28} realtime: {:<5} periods {} missed {}",
+                alive("motion").unwrap_or(0),
+                AxisState::from_code(m.state).map_or("?", AxisState::describe),
+                Reason::from_code(m.last_reason).map_or("?", Reason::describe),
+                m.realtime != 0,
+                m.periods,
+                m.missed_periods
+            ),
+            None => "  motion     not running".into(),
+        });
+        lines.push(match planner {
+            Some(p) => format!(
+                "  planner    pid {:<7} {:<12} cycle {} strikes {} offset {:.3} µm",
+                alive("planner").unwrap_or(0),
+                PlannerPhase::from_code(p.phase).map_or("?", PlannerPhase::describe),
+                p.cycle_id,
+                p.strikes,
+                p.last_offset_m * 1e6
+            ),
+            None => "  planner    not running".into(),
+        });
+        lines.push(match plant {
+            Some(p) => format!(
+                "  plant-sim  pid {:<7} {} t = {:.1} s, late commands {}",
+                alive("plant-sim").unwrap_or(0),
+                if p.lockstep != 0 { "lockstep" } else { "realtime" },
+                p.time_ns as f64 * 1e-9,
+                p.late_commands
+            ),
+            None => "  plant-sim  not running".into(),
+        });
+        lines.join("\n")
+    });
+    if motion.is_none() && planner.is_none() && plant.is_none() {
+        return Ok(exit::NOT_RUNNING);
+    }
+    Ok(exit::OK)
+}
+
+/// `down`: stops the daemons of a prefix, whoever started them.
+pub fn down(cell: &CellArgs) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let prefix = config.cell.prefix.clone();
+    let printer = Printer { json: cell.json };
+    let running = daemons::alive_nodes(&prefix).iter().any(|n| daemons::DAEMONS.contains(&n.role.as_str()));
+    if !running {
+        return Err(CliError::new(exit::NOT_RUNNING, format!("cell '{prefix}' is not running")));
+    }
+    {
+        let client = CellClient::open(&config)?;
+        client.send(ControlRequest { request_id: new_request_id(), kind: ControlKind::Shutdown.code(), ..Default::default() })?;
+    }
+    let killed = daemons::stop_foreign(&prefix, Duration::from_secs(5));
+    if killed.is_empty() {
+        printer.info("down", &format!("cell '{prefix}' down"));
+    } else {
+        printer.info("down", &format!("cell '{prefix}' down; killed after no response: {}", killed.join(", ")));
+    }
+    Ok(exit::OK)
+}
+
+/// `config default` and `config check`.
+pub fn config_default() -> CliResult {
+    print!("{}", CellConfig::default().to_toml());
+    Ok(exit::OK)
+}
+
+pub fn config_check(cell: &CellArgs, file: &std::path::Path) -> CliResult {
+    CellConfig::load(Some(file), &cell.overrides).map_err(usage)?;
+    Printer { json: cell.json }.info("config_ok", &format!("{}: valid", file.display()));
+    Ok(exit::OK)
+}

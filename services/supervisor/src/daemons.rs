@@ -1,0 +1,221 @@
+//! Spawning, watching and stopping the cell's daemons.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use cell_shared::config::CellConfig;
+use cell_shared::exit;
+use cell_shared::services::{list_cell_nodes, NodeEntry};
+
+use crate::{CliError, CliResult};
+
+/// The daemons in start order (stop order is motion and planner first, then the plant).
+pub const DAEMONS: [&str; 3] = ["plant-sim", "motion", "planner"];
+
+/// Where a daemon's binary is: `CELL_BIN_DIR`, else next to this executable.
+pub fn binary_path(name: &str) -> CliResult<PathBuf> {
+    let dir = match std::env::var_os("CELL_BIN_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => std::env::current_exe()?.parent().map(Path::to_path_buf).unwrap_or_default(),
+    };
+    let path = dir.join(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(CliError::new(
+            exit::INTERNAL,
+            format!(
+                "cannot find the '{name}' daemon at {} — build the whole workspace first \
+                 (cargo build --release), or point CELL_BIN_DIR at the folder holding it",
+                path.display()
+            ),
+        ))
+    }
+}
+
+/// Per-cell state folder: the effective configuration and the daemons' logs.
+pub fn state_dir(prefix: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("cell-{prefix}"))
+}
+
+/// Writes a file atomically: a crash leaves the old file or the new one, never half.
+pub fn write_atomically(path: &Path, contents: &str) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, contents)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// Alive nodes of this cell, by role.
+pub fn alive_nodes(prefix: &str) -> Vec<NodeEntry> {
+    list_cell_nodes(prefix).into_iter().filter(|n| n.alive && pid_alive(n.process_id)).collect()
+}
+
+/// Refuses to start a second cell on a prefix that already has daemons.
+pub fn ensure_not_up(prefix: &str) -> CliResult<()> {
+    let running: Vec<String> = alive_nodes(prefix)
+        .into_iter()
+        .filter(|n| DAEMONS.contains(&n.role.as_str()))
+        .map(|n| format!("{} (pid {})", n.role, n.process_id))
+        .collect();
+    if running.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::new(
+            exit::BUSY,
+            format!(
+                "cell '{prefix}' is already up: {}. Use it, or run `supervisor down` first.",
+                running.join(", ")
+            ),
+        ))
+    }
+}
+
+pub fn pid_alive(pid: i32) -> bool {
+    // SAFETY: signal 0 only checks for existence and permission.
+    pid > 0 && unsafe { libc::kill(pid, 0) } == 0
+}
+
+pub fn signal(pid: i32, sig: libc::c_int) {
+    // SAFETY: sending a signal has no memory-safety implications.
+    unsafe {
+        libc::kill(pid, sig);
+    }
+}
+
+/// Daemons this supervisor started.
+pub struct Daemons {
+    children: Vec<(&'static str, Child)>,
+    pub log_dir: PathBuf,
+}
+
+impl Daemons {
+    /// Writes the effective configuration and starts the three daemons with it.
+    /// Detached daemons get their own session, so a terminal's Ctrl-C does not reach them.
+    pub fn spawn(config: &CellConfig, detach: bool) -> CliResult<Self> {
+        let dir = state_dir(&config.cell.prefix);
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot create {}: {e}", dir.display())))?;
+        let config_path = dir.join("config.toml");
+        write_atomically(&config_path, &config.to_toml())
+            .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot write {}: {e}", config_path.display())))?;
+        let mut daemons = Daemons { children: Vec::new(), log_dir: dir.clone() };
+        for role in DAEMONS {
+            let binary = binary_path(role)?;
+            let log = std::fs::File::create(dir.join(format!("{role}.log")))?;
+            let mut command = Command::new(&binary);
+            command
+                .arg("--config")
+                .arg(&config_path)
+                .stdin(Stdio::null())
+                .stdout(log.try_clone()?)
+                .stderr(log);
+            if detach {
+                // SAFETY: setsid is async-signal-safe and touches no Rust state.
+                unsafe {
+                    command.pre_exec(|| {
+                        libc::setsid();
+                        Ok(())
+                    });
+                }
+            }
+            let child = command
+                .spawn()
+                .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot start {}: {e}", binary.display())))?;
+            daemons.children.push((role, child));
+        }
+        Ok(daemons)
+    }
+
+    /// The first daemon that has exited, with its status.
+    pub fn exited(&mut self) -> Option<String> {
+        for (role, child) in &mut self.children {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Some(format!("{role} exited ({status}); see {}", self.log_dir.join(format!("{role}.log")).display()));
+            }
+        }
+        None
+    }
+
+    /// Leaves the daemons running (after `up --detach`).
+    pub fn release(mut self) {
+        self.children.clear();
+    }
+
+    /// Stops the daemons: motion and planner were asked to shut down by the caller; the
+    /// plant is stopped once motion has brought the slide to rest and exited.
+    pub fn stop(mut self) {
+        let grace = Duration::from_secs(5);
+        wait_exit(&mut self.children, &["motion", "planner"], grace);
+        for (role, child) in &mut self.children {
+            if *role == "plant-sim" || matches!(child.try_wait(), Ok(None)) {
+                signal(child.id() as i32, libc::SIGTERM);
+            }
+        }
+        wait_exit(&mut self.children, &DAEMONS, grace);
+        for (_, child) in &mut self.children {
+            if matches!(child.try_wait(), Ok(None)) {
+                let _ = child.kill();
+            }
+            let _ = child.wait(); // reap: a zombie would look alive
+        }
+        self.children.clear();
+    }
+}
+
+impl Drop for Daemons {
+    fn drop(&mut self) {
+        for (_, child) in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+fn wait_exit(children: &mut [(&'static str, Child)], roles: &[&str], timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    while Instant::now() < deadline {
+        let running = children
+            .iter_mut()
+            .filter(|(role, _)| roles.contains(role))
+            .any(|(_, child)| matches!(child.try_wait(), Ok(None)));
+        if !running {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Stops daemons this process did not start (for `down`): by node registry and pid.
+pub fn stop_foreign(prefix: &str, timeout: Duration) -> Vec<String> {
+    let wait_gone = |roles: &[&str]| {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            if !alive_nodes(prefix).iter().any(|n| roles.contains(&n.role.as_str())) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
+    };
+    wait_gone(&["motion", "planner"]);
+    for n in alive_nodes(prefix) {
+        if DAEMONS.contains(&n.role.as_str()) {
+            signal(n.process_id, libc::SIGTERM);
+        }
+    }
+    let mut killed = Vec::new();
+    if !wait_gone(&DAEMONS) {
+        for n in alive_nodes(prefix) {
+            if DAEMONS.contains(&n.role.as_str()) {
+                signal(n.process_id, libc::SIGKILL);
+                killed.push(format!("{} (pid {})", n.role, n.process_id));
+            }
+        }
+    }
+    // Let the registry forget the dead.
+    std::thread::sleep(Duration::from_millis(50));
+    let _ = list_cell_nodes(prefix);
+    killed
+}

@@ -1,0 +1,34 @@
+//! The supervisor: the operator's CLI and the keeper of the cell's daemons.
+//!
+//! - [`cli`]: the command line;
+//! - [`daemons`]: finding, spawning, watching and stopping plant-sim, motion and planner;
+//! - [`client`]: the iceoryx2 ports a CLI uses to talk to a running cell;
+//! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
+//! - [`commands`]: one function per subcommand.
+
+pub mod cli;
+pub mod client;
+pub mod commands;
+pub mod daemons;
+pub mod output;
+
+/// A failed command: what to tell the operator and which exit code to return.
+#[derive(Debug)]
+pub struct CliError {
+    pub code: i32,
+    pub message: String,
+}
+
+impl CliError {
+    pub fn new(code: i32, message: impl Into<String>) -> Self {
+        Self { code, message: message.into() }
+    }
+}
+
+impl<E: std::error::Error> From<E> for CliError {
+    fn from(e: E) -> Self {
+        CliError::new(cell_shared::exit::INTERNAL, e.to_string())
+    }
+}
+
+pub type CliResult<T = i32> = Result<T, CliError>;
