@@ -39,8 +39,9 @@ pub fn init_logging() {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::stderr().is_terminal())
         .try_init();
-    // iceoryx2 logs through its own logger; keep it to warnings and above.
-    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Warn);
+    // iceoryx2 logs through its own logger; keep it to errors (it warns, for instance, that
+    // no iceoryx2 config file exists, which is the normal case here).
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
 }
 
 /// Monotonic clock in nanoseconds.

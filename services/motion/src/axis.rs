@@ -1,5 +1,5 @@
 //! The slide/table axis: a PLCopen-like state machine that executes impulse commands
-//! (align → approach → strike → coast → brake → retract) and the slide's position
+//! (align → approach → strike → brake → retract) and the slide's position
 //! controller. One call per sensor sample; the output is written into a caller-owned
 //! buffer so the loop never allocates.
 
@@ -16,7 +16,7 @@ use crate::validate::{check_impulse, ImpulseLimits};
 /// Samples averaged for the velocity before contact (and needed before detection arms).
 const VELOCITY_WINDOW: usize = 8;
 /// Contact is declared when the measured velocity falls this fraction below the cruise mean.
-const CONTACT_DROP_FRACTION: f64 = 0.08;
+const CONTACT_DROP_FRACTION: f64 = 0.12;
 /// ...and at least this many encoder counts per period below it (quantisation noise).
 const CONTACT_DROP_MIN_COUNTS: f64 = 3.0;
 /// Periods the table must stay inside the alignment tolerance.
@@ -33,16 +33,6 @@ const HOME_TOLERANCE_M: f64 = 10e-6;
 pub struct AxisOutput {
     pub drive: DriveCommand,
     pub report: Option<ImpulseReport>,
-}
-
-/// Sub-phase of the strike.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum StrikePhase {
-    /// Ramping to, then holding, the strike velocity; detection armed once the window fills.
-    Cruise,
-    /// Contact detected: torque only compensates friction for a few periods, so the free
-    /// velocity after contact can be measured.
-    Coast { remaining: u32 },
 }
 
 /// The impulse being executed and what was measured of it.
@@ -88,7 +78,6 @@ pub struct Axis {
     last_strike_number: u32,
     last_request_id: u64,
     job: Option<Job>,
-    strike_phase: StrikePhase,
     reference: Reference,
     table_hold_rad: f64,
     now: Option<Measured>,
@@ -96,6 +85,17 @@ pub struct Axis {
     aligned_periods: u32,
     velocities: [f64; VELOCITY_WINDOW],
     velocity_count: usize,
+    cruise_periods: u64,
+    arm_after_periods: u64,
+    /// Force beyond friction compensation commanded for the period just applied.
+    last_force_excess_n: f64,
+    /// Force commanded for the period just applied.
+    last_force_n: f64,
+    /// Servo impulse that acted on the slide during the contact (removed from the
+    /// after-contact velocity).
+    servo_impulse_n_s: f64,
+    /// The first braking period still has to yield the after-contact velocity.
+    after_velocity_pending: bool,
     periods: u64,
     missed_periods: u64,
 }
@@ -130,7 +130,6 @@ impl Axis {
             last_strike_number: 0,
             last_request_id: 0,
             job: None,
-            strike_phase: StrikePhase::Cruise,
             reference: Reference::default(),
             table_hold_rad: 0.0,
             now: None,
@@ -138,6 +137,12 @@ impl Axis {
             aligned_periods: 0,
             velocities: [0.0; VELOCITY_WINDOW],
             velocity_count: 0,
+            cruise_periods: 0,
+            arm_after_periods: ((0.5 * m.strike_settle_s / period_s) as u64).max(VELOCITY_WINDOW as u64),
+            last_force_excess_n: 0.0,
+            servo_impulse_n_s: 0.0,
+            last_force_n: 0.0,
+            after_velocity_pending: false,
             periods: 0,
             missed_periods: 0,
         }
@@ -263,9 +268,12 @@ impl Axis {
             out.report = self.fault(Reason::SoftLimit);
         }
         let table_velocity = self.step_state(&m, out);
+        let force = self.slide_force(&m);
+        self.last_force_n = force;
+        self.last_force_excess_n = force - self.friction_feed_forward(self.reference.velocity_m_per_s);
         out.drive = DriveCommand {
             answers_sequence: sample.sequence,
-            slide_force_n: self.slide_force(&m),
+            slide_force_n: force,
             table_velocity_rad_per_s: table_velocity.clamp(-self.table_max_rad_per_s, self.table_max_rad_per_s),
             flags: if self.state == AxisState::Disabled { 0 } else { DRIVE_ENABLED },
             _reserved: 0,
@@ -346,7 +354,8 @@ impl Axis {
                 };
                 if self.reference.advance(goal, t) {
                     self.velocity_count = 0;
-                    self.strike_phase = StrikePhase::Cruise;
+                    self.cruise_periods = 0;
+                    self.servo_impulse_n_s = 0.0;
                     self.enter(AxisState::Strike);
                 }
                 self.table_velocity_to(self.table_hold_rad, m)
@@ -356,6 +365,9 @@ impl Axis {
                 self.table_velocity_to(self.table_hold_rad, m)
             }
             AxisState::Brake | AxisState::Stopping | AxisState::ErrorStop => {
+                if self.after_velocity_pending {
+                    self.record_after_contact_velocity(m);
+                }
                 let goal = Goal::Velocity {
                     target_m_per_s: 0.0,
                     acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
@@ -397,70 +409,91 @@ impl Axis {
         let t = self.period_s;
         let job = self.job.expect("strike has a job");
         let v_strike = job.cmd.strike_velocity_m_per_s;
-        match self.strike_phase {
-            StrikePhase::Cruise => {
-                let at_speed = self.reference.advance(
-                    Goal::Velocity { target_m_per_s: v_strike, acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2 },
-                    t,
-                );
-                if !at_speed {
-                    self.velocity_count = 0;
-                    return;
-                }
-                if self.velocity_count >= VELOCITY_WINDOW {
-                    let mean = self.velocities.iter().sum::<f64>() / VELOCITY_WINDOW as f64;
-                    let threshold = (CONTACT_DROP_FRACTION * v_strike)
-                        .max(CONTACT_DROP_MIN_COUNTS * self.encoders.slide_resolution_m / t);
-                    if m.slide_velocity_m_per_s < mean - threshold {
-                        let report = &mut self.job.as_mut().expect("job").report;
-                        report.velocity_before_contact_m_per_s = mean;
-                        report.contact_position_m = m.slide_m;
-                        report.contact_time_ns = m.time_ns;
-                        report.max_position_m = m.slide_m;
-                        self.strike_phase = StrikePhase::Coast { remaining: self.limits.coast_periods };
-                        return;
-                    }
-                }
-                self.velocities[self.velocity_count % VELOCITY_WINDOW] = m.slide_velocity_m_per_s;
-                self.velocity_count += 1;
-                if m.slide_m > job.cmd.expected_contact_m + self.limits.contact_search_m {
-                    out.report = self.fail_and_brake(Reason::NoContact, m);
-                }
-            }
-            StrikePhase::Coast { remaining } => {
-                if remaining > 1 {
-                    self.strike_phase = StrikePhase::Coast { remaining: remaining - 1 };
-                    return;
-                }
-                // This period's displacement was free of contact and of braking.
+        let at_speed = self.reference.advance(
+            Goal::Velocity { target_m_per_s: v_strike, acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2 },
+            t,
+        );
+        if m.slide_m > job.cmd.expected_contact_m + self.limits.contact_search_m {
+            out.report = self.fail_and_brake(Reason::NoContact, m);
+            return;
+        }
+        if !at_speed {
+            self.cruise_periods = 0;
+            return;
+        }
+        self.cruise_periods += 1;
+        // Let the servo settle on the strike velocity before judging velocity drops.
+        if self.cruise_periods <= self.arm_after_periods {
+            return;
+        }
+        if self.velocity_count >= VELOCITY_WINDOW {
+            let mean = self.velocities.iter().sum::<f64>() / VELOCITY_WINDOW as f64;
+            let threshold = (CONTACT_DROP_FRACTION * v_strike)
+                .max(CONTACT_DROP_MIN_COUNTS * self.encoders.slide_resolution_m / t);
+            if m.slide_velocity_m_per_s < mean - threshold {
+                // The newest window entry may already hold the start of the contact.
+                let newest = self.velocities[(self.velocity_count - 1) % VELOCITY_WINDOW];
+                let before = (mean * VELOCITY_WINDOW as f64 - newest) / (VELOCITY_WINDOW - 1) as f64;
                 let report = &mut self.job.as_mut().expect("job").report;
-                report.velocity_after_contact_m_per_s = m.slide_velocity_m_per_s;
+                report.velocity_before_contact_m_per_s = before;
+                report.contact_position_m = m.slide_m;
+                report.contact_time_ns = m.time_ns;
                 report.max_position_m = m.slide_m;
+                // The period before detection may have seen the contact begin and the servo
+                // push against the slow-down: that impulse is not the contact's doing.
+                self.servo_impulse_n_s = self.last_force_excess_n * t;
+                self.after_velocity_pending = true;
+                // Brake at once: a slow part stops within a few milliseconds and the slide
+                // must not catch it again. The first period halves the speed (the slide keeps
+                // moving forward, so its velocity can be read back from that period).
                 self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+                let half_speed = Goal::Velocity {
+                    target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
+                    acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
+                };
+                self.reference.advance(half_speed, t);
                 self.enter(AxisState::Brake);
+                return;
             }
         }
+        self.velocities[self.velocity_count % VELOCITY_WINDOW] = m.slide_velocity_m_per_s;
+        self.velocity_count += 1;
     }
 
-    /// Force for the slide: feed-forward plus PD on the reference; only friction
-    /// compensation while coasting after contact.
-    fn slide_force(&self, m: &Measured) -> f64 {
-        let friction_ff = |v: f64| {
-            let direction = if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 };
-            self.friction_n * direction + self.viscous_n_s_per_m * v
+    /// First braking period after a contact: under a constant force F the slide moves
+    /// x₁ = x₀ + v₀T + ½(F − friction)/m·T², so the velocity at the start of the period is
+    /// the mean velocity minus half the velocity change. The servo's impulse during the
+    /// contact is removed, leaving the velocity the contact itself left the slide with.
+    fn record_after_contact_velocity(&mut self, m: &Measured) {
+        let t = self.period_s;
+        let accel = (self.last_force_n - self.friction_feed_forward(m.slide_velocity_m_per_s)) / self.slide_mass_kg;
+        let at_contact_end = m.slide_velocity_m_per_s - 0.5 * accel * t;
+        if let Some(job) = self.job.as_mut() {
+            job.report.velocity_after_contact_m_per_s = at_contact_end - self.servo_impulse_n_s / self.slide_mass_kg;
+        }
+        self.after_velocity_pending = false;
+    }
+
+    fn friction_feed_forward(&self, velocity_m_per_s: f64) -> f64 {
+        let direction = if velocity_m_per_s > 0.0 {
+            1.0
+        } else if velocity_m_per_s < 0.0 {
+            -1.0
+        } else {
+            0.0
         };
+        self.friction_n * direction + self.viscous_n_s_per_m * velocity_m_per_s
+    }
+
+    fn slide_force(&self, m: &Measured) -> f64 {
         if self.state == AxisState::Disabled {
             return 0.0;
         }
-        let force = if self.state == AxisState::Strike && matches!(self.strike_phase, StrikePhase::Coast { .. }) {
-            friction_ff(m.slide_velocity_m_per_s)
-        } else {
-            let r = &self.reference;
-            self.slide_mass_kg * r.acceleration_m_per_s2
-                + self.kp_n_per_m * (r.position_m - m.slide_m)
-                + self.kd_n_s_per_m * (r.velocity_m_per_s - m.slide_velocity_m_per_s)
-                + friction_ff(r.velocity_m_per_s)
-        };
+        let r = &self.reference;
+        let force = self.slide_mass_kg * r.acceleration_m_per_s2
+            + self.kp_n_per_m * (r.position_m - m.slide_m)
+            + self.kd_n_s_per_m * (r.velocity_m_per_s - m.slide_velocity_m_per_s)
+            + self.friction_feed_forward(r.velocity_m_per_s);
         force.clamp(-self.max_force_n, self.max_force_n)
     }
 
@@ -475,6 +508,7 @@ impl Axis {
 
     fn enter(&mut self, state: AxisState) {
         if state == AxisState::Stopping || state == AxisState::ErrorStop {
+                self.after_velocity_pending = false;
             if let Some(m) = self.now {
                 // Brake from where the slide really is, not where it was told to be.
                 self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };

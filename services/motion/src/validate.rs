@@ -16,8 +16,8 @@ pub struct ImpulseLimits {
     pub strike_settle_s: f64,
     pub strike_margin_m: f64,
     pub contact_search_m: f64,
-    /// Periods the slide coasts after contact before braking (velocity measurement).
-    pub coast_periods: u32,
+    /// Periods between the contact and the start of braking, at worst (detection delay).
+    pub detection_delay_periods: u32,
     pub period_s: f64,
 }
 
@@ -34,7 +34,7 @@ impl ImpulseLimits {
             strike_settle_s: m.strike_settle_s,
             strike_margin_m: m.strike_margin_m,
             contact_search_m: m.contact_search_m,
-            coast_periods: 2,
+            detection_delay_periods: 2,
             period_s: config.servo_period_s(),
         }
     }
@@ -48,10 +48,10 @@ impl ImpulseLimits {
     }
 
     /// Furthest the tip may travel past the expected contact: the search distance, the
-    /// coast after contact and the braking distance, one period of detection delay included.
+    /// detection delay and the braking distance.
     pub fn overtravel_m(&self, velocity_m_per_s: f64) -> f64 {
         self.contact_search_m
-            + velocity_m_per_s * self.period_s * (self.coast_periods + 2) as f64
+            + velocity_m_per_s * self.period_s * (self.detection_delay_periods + 1) as f64
             + stopping_distance_m(velocity_m_per_s, self.brake_deceleration_m_per_s2)
     }
 }

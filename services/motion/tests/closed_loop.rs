@@ -48,9 +48,18 @@ fn config() -> CellConfig {
     CellConfig::from_toml_with_overrides("", &["plant.initial_angle_rad=3.141592653589793".into()]).unwrap()
 }
 
+/// Part/table friction off: the contact then obeys momentum and restitution alone, so the
+/// slide's velocity after contact has a closed form to check motion's measurement against.
+fn frictionless_part_config() -> CellConfig {
+    let mut c = config();
+    c.plant.friction_kinetic = 0.0;
+    c.plant.friction_static = 0.0;
+    c
+}
+
 /// Strike the part (20 mm off-centre, already on the slide axis) at `v`.
 fn strike(v: f64) -> (ImpulseReport, f64, Loop) {
-    let c = config();
+    let c = frictionless_part_config();
     let mut l = Loop::new(&c);
     l.run(50, |_, _| {});
     assert_eq!(l.axis.state(), AxisState::Standstill);
@@ -80,7 +89,7 @@ fn strike(v: f64) -> (ImpulseReport, f64, Loop) {
 
 #[test]
 fn strike_holds_velocity_and_measures_contact() {
-    for v in [0.005, 0.03, 5.0 / 60.0] {
+    for v in [0.002, 0.005, 0.03, 5.0 / 60.0] {
         let (report, truth_before, l) = strike(v);
         assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "v {v}: reason {}", report.reason);
         // Held to ±1 % (or ±1 mm/min) at contact, by the plant's truth.
@@ -91,7 +100,9 @@ fn strike_holds_velocity_and_measures_contact() {
         // Momentum + restitution: slide after = v (m_s - ε m_p)/(m_s + m_p).
         let expected_after = v * (5.07 - 0.85 * 0.8) / (5.07 + 0.8);
         let after = report.velocity_after_contact_m_per_s;
-        assert!((after - expected_after).abs() <= 0.02 * v, "v {v}: after {after} vs {expected_after}");
+        // One encoder count per period (50 nm / 1 ms) of quantisation on top.
+        let quantum = 50e-9 / 1e-3;
+        assert!((after - expected_after).abs() <= 0.005 * v + quantum, "v {v}: after {after} vs {expected_after}");
         assert!(l.max_slide_m <= report.max_position_m + 1e-6);
         assert!(l.max_slide_m < c_travel_max());
         assert_eq!(l.axis.state(), AxisState::Standstill);
