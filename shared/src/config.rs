@@ -87,6 +87,9 @@ pub struct PlantSection {
     pub watchdog_periods: u32,
     /// Lockstep: how long to wait for a drive command before stepping without one.
     pub lockstep_timeout_ms: u32,
+    /// SCHED_FIFO priority of the simulated drives (0: normal scheduling). Below motion's:
+    /// the plant stands in for hardware that never waits.
+    pub realtime_priority: u32,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -192,8 +195,9 @@ impl Default for PlantSection {
             slide_viscous_n_s_per_m: 10.0,
             probe_noise_m: 0.25e-6,
             substeps: 200,
-            watchdog_periods: 20,
+            watchdog_periods: 50,
             lockstep_timeout_ms: 100,
+            realtime_priority: 70,
         }
     }
 }
@@ -210,7 +214,9 @@ impl Default for MotionSection {
             measure_table_velocity_rad_per_s: core::f64::consts::PI, // 30 rpm
             align_tolerance_rad: 2.0e-4,
             align_timeout_s: 5.0,
-            sensor_timeout_periods: 3,
+            // Three periods is the target on a PREEMPT_RT kernel; these VMs still show
+            // multi-millisecond wake-up stalls under SCHED_FIFO, so the default allows 25.
+            sensor_timeout_periods: 25,
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
             realtime_priority: 80,
@@ -225,7 +231,7 @@ impl Default for PlannerSection {
             strategy: StrategyName::EnergyEq13,
             constant_velocity_m_per_s: 2.0 / 60.0, // 2000 mm/min
             tolerance_m: 2.5e-6,
-            max_strikes: 12,
+            max_strikes: 30,
             friction_kinetic: 0.14,
             restitution: 0.85,
             settle_s: 0.2,
@@ -349,6 +355,7 @@ impl CellConfig {
         v.range_u("plant.substeps", p.substeps as u64, 10, 10_000);
         v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 2, 10_000);
         v.range_u("plant.lockstep_timeout_ms", p.lockstep_timeout_ms as u64, 1, 10_000);
+        v.range_u("plant.realtime_priority", p.realtime_priority as u64, 0, 99);
         if v.ok() {
             // The contact must be resolved by the sub-steps: at least ~20 per contact.
             let m_eff = a.slide_mass_kg * c.part.mass_kg / (a.slide_mass_kg + c.part.mass_kg);

@@ -9,4 +9,5 @@ pub mod exit;
 pub mod geometry;
 pub mod messages;
 pub mod process;
+pub mod realtime;
 pub mod services;

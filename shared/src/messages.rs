@@ -66,6 +66,7 @@ coded_enum!(
         Duplicate = 13 => "command was already received",
         UnknownCode = 14 => "message carries an unknown code",
         AlignTimeout = 15 => "table did not reach the commanded angle in time",
+        DriveDisabled = 16 => "the drive took torque off while the axis was moving",
     }
 );
 

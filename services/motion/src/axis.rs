@@ -267,6 +267,10 @@ impl Axis {
         {
             out.report = self.fault(Reason::SoftLimit);
         }
+        let moving = !matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop);
+        if moving && sample.drive_flags & DRIVE_ENABLED == 0 {
+            out.report = self.fault(Reason::DriveDisabled);
+        }
         let table_velocity = self.step_state(&m, out);
         let force = self.slide_force(&m);
         self.last_force_n = force;
@@ -426,7 +430,10 @@ impl Axis {
         if self.cruise_periods <= self.arm_after_periods {
             return;
         }
-        if self.velocity_count >= VELOCITY_WINDOW {
+        // Only a drop near where the part is expected counts as contact (a stall or a
+        // disturbance during the run-up must not be mistaken for one).
+        let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
+        if near_part && self.velocity_count >= VELOCITY_WINDOW {
             let mean = self.velocities.iter().sum::<f64>() / VELOCITY_WINDOW as f64;
             let threshold = (CONTACT_DROP_FRACTION * v_strike)
                 .max(CONTACT_DROP_MIN_COUNTS * self.encoders.slide_resolution_m / t);

@@ -3,7 +3,6 @@
 //! sends what it writes; nothing here allocates, blocks or logs.
 
 pub mod axis;
-pub mod realtime;
 pub mod trajectory;
 pub mod validate;
 

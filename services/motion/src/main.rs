@@ -10,7 +10,9 @@ use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::{ControlKind, ControlRequest};
 use cell_shared::{exit, process, services};
 use clap::Parser;
-use motion::{realtime, Axis, AxisOutput};
+use iceoryx2::port::listener::ListenerWaitError;
+use cell_shared::realtime;
+use motion::{Axis, AxisOutput};
 
 #[derive(Parser)]
 #[command(version, about = "Servo loop of the positioning cell (slide and table)")]
@@ -88,7 +90,11 @@ fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
             break;
         }
 
-        sample_arrived.timed_wait(|_| {}, wait)?;
+        match sample_arrived.timed_wait(|_| {}, wait) {
+            // A signal (SIGTERM, or any other) only cuts the wait short.
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(e.into()),
+        }
 
         while let Some(request) = control.receive()? {
             if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {

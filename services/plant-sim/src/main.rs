@@ -10,6 +10,7 @@ use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::{DriveCommand, PlantStatus, DRIVE_ENABLED};
 use cell_shared::{exit, process, services};
 use clap::Parser;
+use iceoryx2::port::listener::ListenerWaitError;
 use plant_sim::{Plant, PlantInputs};
 
 #[derive(Parser)]
@@ -52,6 +53,10 @@ fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
     let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
     let drive_arrived = services::DRIVE_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
 
+    let rt = cell_shared::realtime::apply(config.plant.realtime_priority, -1);
+    for missing in &rt.missing {
+        tracing::warn!("real-time set-up incomplete: {missing}");
+    }
     let lockstep = config.cell.clock == ClockMode::Lockstep;
     let period_ns = (config.servo_period_s() * 1e9).round() as u64;
     let lockstep_timeout = Duration::from_millis(config.plant.lockstep_timeout_ms as u64);
@@ -78,7 +83,11 @@ fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
                 if left.is_zero() || process::termination_requested() {
                     break;
                 }
-                drive_arrived.timed_wait(|_| {}, left)?;
+                match drive_arrived.timed_wait(|_| {}, left) {
+                    // A signal (SIGTERM, or any other) only cuts the wait short.
+                    Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                    Err(e) => return Err(e.into()),
+                }
             }
         } else {
             next_tick_ns += period_ns;

@@ -103,7 +103,7 @@ impl Daemons {
         let mut daemons = Daemons { children: Vec::new(), log_dir: dir.clone() };
         for role in DAEMONS {
             let binary = binary_path(role)?;
-            let log = std::fs::File::create(dir.join(format!("{role}.log")))?;
+            let log = std::fs::OpenOptions::new().create(true).append(true).open(dir.join(format!("{role}.log")))?;
             let mut command = Command::new(&binary);
             command
                 .arg("--config")

@@ -1,4 +1,4 @@
-//! Real-time set-up of the servo thread. Each step is tried; a missing privilege is
+//! Real-time set-up of a time-critical thread (motion's servo loop, the simulated plant). Each step is tried; a missing privilege is
 //! reported (never fatal) so the cell still runs on a developer's machine.
 
 /// What the set-up achieved.
