@@ -51,3 +51,17 @@ pub fn apply(priority: u32, cpu: i32) -> RealtimeSetup {
     }
     setup
 }
+
+/// As [`apply`], except under the lockstep clock: there the plant and motion hand each
+/// period back and forth as fast as they can, which under SCHED_FIFO would be a busy loop
+/// that starves everything else (and trips the kernel's RT throttle). Simulated time needs
+/// no real-time scheduling.
+pub fn apply_unless_lockstep(config: &crate::config::CellConfig, priority: u32, cpu: i32) -> RealtimeSetup {
+    if config.cell.clock == crate::config::ClockMode::Lockstep {
+        let mut setup = apply(0, cpu);
+        setup.missing.retain(|m| !m.starts_with("SCHED_FIFO"));
+        setup.missing.push("SCHED_FIFO: not used under the lockstep clock (simulated time)".into());
+        return setup;
+    }
+    apply(priority, cpu)
+}

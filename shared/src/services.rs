@@ -58,7 +58,8 @@ pub const IMPULSE_REPORT: Topic<ImpulseReport> = Topic::new("impulse-report", ST
 /// Supervisor CLIs → motion, planner.
 pub const CONTROL: Topic<ControlRequest> =
     Topic::new("control", Qos { history: 0, buffer: 16, max_publishers: 8, max_subscribers: 8 });
-/// Planner → supervisor: the cycle's story.
+/// Planner → supervisor, motion: the cycle's story (motion accepts impulses only for the
+/// cycle the planner announced).
 pub const CYCLE_EVENTS: Topic<CycleEvent> =
     Topic::new("cycle-events", Qos { history: 4, buffer: 256, max_publishers: 1, max_subscribers: 8 });
 pub const MOTION_STATUS: Topic<MotionStatus> = Topic::new("status/motion", STATUS);

@@ -6,7 +6,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::{wrap_pi, Encoders};
 use cell_shared::messages::{
-    AxisState, ControlKind, ControlRequest, DriveCommand, ImpulseCommand, ImpulseOutcome, ImpulseReport,
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand, ImpulseOutcome, ImpulseReport,
     MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
 };
 
@@ -166,11 +166,10 @@ impl Axis {
     pub fn handle_control(&mut self, req: &ControlRequest) -> Option<ImpulseReport> {
         self.last_request_id = req.request_id;
         match ControlKind::from_code(req.kind) {
-            Some(ControlKind::StartCycle) => {
-                self.active_cycle_id = req.request_id;
-                self.last_strike_number = 0;
-                None
-            }
+            // The planner decides whether a start is accepted; motion follows its
+            // announcement (see `handle_cycle_event`), so a refused second start cannot
+            // displace the running cycle.
+            Some(ControlKind::StartCycle) => None,
             Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
                 self.active_cycle_id = 0;
                 if !matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop) {
@@ -189,6 +188,19 @@ impl Axis {
                 self.last_reason = Reason::UnknownCode;
                 None
             }
+        }
+    }
+
+    /// Follows the planner's cycle announcements: impulses are accepted only for the cycle
+    /// the planner accepted and has not yet ended.
+    pub fn handle_cycle_event(&mut self, event: &CycleEvent) {
+        match event.event_kind() {
+            Some(CycleEventKind::Accepted) => {
+                self.active_cycle_id = event.cycle_id;
+                self.last_strike_number = 0;
+            }
+            Some(CycleEventKind::Done) if event.cycle_id == self.active_cycle_id => self.active_cycle_id = 0,
+            _ => {}
         }
     }
 

@@ -52,11 +52,12 @@ fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
     let impulses = services::IMPULSE.open(&node, prefix)?.subscriber_builder().create()?;
     let reports = services::IMPULSE_REPORT.open(&node, prefix)?.publisher_builder().create()?;
     let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
+    let cycles = services::CYCLE_EVENTS.open(&node, prefix)?.subscriber_builder().create()?;
     let status = services::MOTION_STATUS.open(&node, prefix)?.publisher_builder().create()?;
     let sample_arrived = services::SENSOR_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
     let wake_plant = services::DRIVE_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
 
-    let rt = realtime::apply(config.motion.realtime_priority, config.motion.cpu);
+    let rt = realtime::apply_unless_lockstep(config, config.motion.realtime_priority, config.motion.cpu);
     if rt.missing.is_empty() {
         tracing::info!(pinned_cpu = ?rt.pinned_cpu, "servo thread is real-time (SCHED_FIFO)");
     } else {
@@ -103,6 +104,9 @@ fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
             if let Some(report) = axis.handle_control(&request) {
                 reports.send_copy(report)?;
             }
+        }
+        while let Some(event) = cycles.receive()? {
+            axis.handle_cycle_event(&event);
         }
         while let Some(cmd) = impulses.receive()? {
             if let Some(refusal) = axis.handle_impulse(&cmd) {

@@ -3,7 +3,9 @@
 //! velocities agree with the plant's truth.
 
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{AxisState, ControlKind, ControlRequest, ImpulseCommand, ImpulseOutcome, ImpulseReport};
+use cell_shared::messages::{
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome, ImpulseReport,
+};
 use motion::{Axis, AxisOutput};
 use plant_sim::{Plant, PlantInputs};
 
@@ -40,7 +42,7 @@ impl Loop {
     }
 
     fn start_cycle(&mut self, id: u64) {
-        self.axis.handle_control(&ControlRequest { request_id: id, kind: ControlKind::StartCycle.code(), ..Default::default() });
+        self.axis.handle_cycle_event(&CycleEvent { cycle_id: id, kind: CycleEventKind::Accepted.code(), ..Default::default() });
     }
 }
 

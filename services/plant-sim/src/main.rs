@@ -53,7 +53,7 @@ fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
     let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
     let drive_arrived = services::DRIVE_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
 
-    let rt = cell_shared::realtime::apply(config.plant.realtime_priority, -1);
+    let rt = cell_shared::realtime::apply_unless_lockstep(config, config.plant.realtime_priority, -1);
     for missing in &rt.missing {
         tracing::warn!("real-time set-up incomplete: {missing}");
     }

@@ -1,0 +1,114 @@
+//! Whole positioning cycles through all four real processes over iceoryx2.
+
+use std::time::Duration;
+
+use cell_tests::{cycle_done, describe, json_lines, Cell};
+
+/// `supervisor run --fast --json` from the default 20 mm: centred, checked against the
+/// simulator's truth, within the strike budget.
+#[test]
+fn lockstep_run_centres_the_part() {
+    let cell = Cell::new("");
+    let out = cell.supervisor(&["run", "--fast", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let lines = json_lines(&out);
+    let done = cycle_done(&lines);
+    assert_eq!(done["converged"], true, "{done}");
+    assert_eq!(done["strategy"], "energy-eq13");
+    let strikes = done["strikes"].as_u64().unwrap();
+    assert!((4..=8).contains(&strikes), "{strikes} strikes");
+    let truth_um = done["true_offset_um"].as_f64().unwrap();
+    assert!(truth_um < 2.5, "true offset {truth_um} µm");
+    let measured_um = done["final_offset_um"].as_f64().unwrap();
+    assert!((measured_um - truth_um).abs() < 0.5, "measured {measured_um} vs true {truth_um}");
+    // One strike line per strike, numbered 1..n, each starting where the last ended.
+    let strike_lines: Vec<_> = lines.iter().filter(|v| v["event"] == "strike").collect();
+    assert_eq!(strike_lines.len() as u64, strikes);
+    assert!((strike_lines[0]["offset_before_um"].as_f64().unwrap() - 20_000.0).abs() < 20.0);
+    for (k, pair) in strike_lines.windows(2).enumerate() {
+        assert_eq!(pair[0]["strike"].as_u64(), Some(k as u64 + 1));
+        assert_eq!(pair[0]["offset_after_um"], pair[1]["offset_before_um"]);
+    }
+}
+
+/// Daemons up, a cycle started by the CLI, and the result compared with ground truth read
+/// by the test itself.
+#[test]
+fn daemon_cycle_agrees_with_ground_truth() {
+    let cell = Cell::new("");
+    let up = cell.supervisor(&["up", "--detach", "--fast"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let mut truth = cell.ground_truth();
+    let out = cell.supervisor(&["start", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let lines = json_lines(&out);
+    let done = cycle_done(&lines);
+    let observed = truth.wait_for(Duration::from_secs(2), |_| true).expect("ground truth flows");
+    let observed_um = observed.offset_m() * 1e6;
+    assert!(observed_um < 2.5, "truth says {observed_um} µm");
+    assert!((done["true_offset_um"].as_f64().unwrap() - observed_um).abs() < 0.01, "{done} vs {observed_um}");
+    assert!((done["final_offset_um"].as_f64().unwrap() - observed_um).abs() < 0.5);
+    assert!(observed.contacts >= 4, "{} contacts", observed.contacts);
+    let down = cell.supervisor(&["down"]);
+    assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+}
+
+/// The paper's baseline at 2000 mm/min limit-cycles: no convergence within the strike
+/// limit, the offset swinging in the hundreds of micrometres.
+#[test]
+fn constant_velocity_limit_cycles() {
+    let cell = Cell::new("");
+    let out = cell.supervisor(&[
+        "run", "--fast", "--json",
+        "--set", "planner.strategy=constant",
+        "--set", "planner.constant_velocity_m_per_s=0.03333333333333333",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", describe(&out));
+    let lines = json_lines(&out);
+    let done = cycle_done(&lines);
+    assert_eq!(done["converged"], false);
+    assert_eq!(done["end"], "strike limit reached");
+    let strikes: Vec<f64> = lines
+        .iter()
+        .filter(|v| v["event"] == "strike")
+        .map(|v| v["offset_after_um"].as_f64().unwrap())
+        .collect();
+    assert_eq!(strikes.len() as u64, done["strikes"].as_u64().unwrap());
+    let tail = &strikes[strikes.len() - 6..];
+    for offset in tail {
+        assert!((100.0..1500.0).contains(offset), "limit cycle offsets {tail:?}");
+    }
+}
+
+/// Abort while the slide is cruising into the part: the slide stops short of it, the cycle
+/// ends as aborted, and motion returns to standstill.
+#[test]
+fn abort_mid_strike_stops_the_slide() {
+    // A long strike run-up (0.5 s at the strike velocity) so the abort lands mid-strike.
+    let mut cell = Cell::new("[motion]\nstrike_settle_s = 0.5\n");
+    let up = cell.supervisor(&["up", "--detach"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let mut truth = cell.ground_truth();
+    let start = cell.spawn_supervisor(&["start", "--json"]);
+    // The approach moves at ≤ 50 mm/s; above 70 mm/s the slide is in the strike.
+    let striking = truth
+        .wait_for(Duration::from_secs(20), |t| t.slide_velocity_m_per_s > 0.07)
+        .expect("the strike began");
+    assert_eq!(striking.contacts, 0);
+    let abort = cell.supervisor(&["abort", "--json"]);
+    assert_eq!(abort.status.code(), Some(0), "{}", describe(&abort));
+    let stopped = truth
+        .wait_for(Duration::from_secs(2), |t| t.slide_velocity_m_per_s.abs() < 1e-4)
+        .expect("the slide stopped");
+    assert_eq!(stopped.contacts, 0, "the aborted strike hit the part");
+    // The part's edge is at -50 mm; the slide stopped short of it.
+    assert!(stopped.slide_position_m < -0.0501, "slide at {}", stopped.slide_position_m);
+    let started = cell.wait_supervisor(start, Duration::from_secs(10));
+    assert_eq!(started.status.code(), Some(1), "{}", describe(&started));
+    let lines = json_lines(&started);
+    assert_eq!(cycle_done(&lines)["end"], "aborted");
+    let status = cell.supervisor(&["status", "--json"]);
+    let status = &json_lines(&status)[0];
+    let state = status["motion"]["state"].as_str().unwrap();
+    assert!(state == "retract" || state == "standstill", "motion is {state}");
+}

@@ -1,0 +1,165 @@
+//! Test harness: a cell of real processes on a prefix of its own.
+//!
+//! Each [`Cell`] writes its own configuration file (so every process, and the clean-up,
+//! sees the same prefix), runs the real `supervisor` binary against it, and on drop stops
+//! whatever is still running on that prefix and reaps every child.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use cell_shared::messages::GroundTruth;
+use cell_shared::services;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use serde_json::Value;
+
+/// Cells run one at a time within a test binary: each has real-time threads and the
+/// machine has two cores.
+static ONE_CELL_AT_A_TIME: Mutex<()> = Mutex::new(());
+static NEXT_CELL: AtomicU32 = AtomicU32::new(0);
+
+/// Folder holding the built binaries (the test executable lives in `<that>/deps`).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe.parent().and_then(Path::parent).expect("target/<profile>").to_path_buf();
+    for name in ["supervisor", "plant-sim", "motion", "planner"] {
+        assert!(
+            dir.join(name).is_file(),
+            "{} not built; run `cargo build --release --workspace` before the tests (see README)",
+            dir.join(name).display()
+        );
+    }
+    dir
+}
+
+pub struct Cell {
+    pub prefix: String,
+    pub config_path: PathBuf,
+    dir: PathBuf,
+    children: Vec<Child>,
+    _serial: MutexGuard<'static, ()>,
+}
+
+impl Cell {
+    /// A cell whose config file holds `toml_body` plus its own prefix.
+    pub fn new(toml_body: &str) -> Self {
+        let serial = ONE_CELL_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let prefix = format!("t{}x{}", std::process::id(), NEXT_CELL.fetch_add(1, Ordering::Relaxed));
+        let dir = std::env::temp_dir().join(format!("cell-test-{prefix}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let config_path = dir.join("cell.toml");
+        let body = format!("[cell]\nprefix = \"{prefix}\"\n{toml_body}");
+        std::fs::write(&config_path, body).unwrap();
+        Cell { prefix, config_path, dir, children: Vec::new(), _serial: serial }
+    }
+
+    fn command(&self, args: &[&str]) -> Command {
+        let mut c = Command::new(bin_dir().join("supervisor"));
+        c.arg("--config").arg(&self.config_path).args(args).env("CELL_BIN_DIR", bin_dir());
+        c
+    }
+
+    /// Runs the supervisor to completion.
+    pub fn supervisor(&self, args: &[&str]) -> Output {
+        self.command(args).stdin(Stdio::null()).output().expect("run supervisor")
+    }
+
+    /// Starts the supervisor in the background; reaped on drop.
+    pub fn spawn_supervisor(&mut self, args: &[&str]) -> usize {
+        let child = self.command(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        self.children.push(child);
+        self.children.len() - 1
+    }
+
+    /// Waits for a background supervisor and returns its output.
+    pub fn wait_supervisor(&mut self, index: usize, timeout: Duration) -> Output {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(_status) = self.children[index].try_wait().unwrap() {
+                let child = std::mem::replace(&mut self.children[index], Command::new("true").spawn().unwrap());
+                return child.wait_with_output().unwrap();
+            }
+            assert!(Instant::now() < deadline, "supervisor did not finish within {timeout:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Opens the simulator's ground truth, as a test-only observer.
+    pub fn ground_truth(&self) -> Truth {
+        let node = services::create_node(&self.prefix, "test-observer").unwrap();
+        let sub = services::GROUND_TRUTH.open(&node, &self.prefix).unwrap().subscriber_builder().create().unwrap();
+        Truth { _node: node, sub, latest: None }
+    }
+}
+
+impl Drop for Cell {
+    fn drop(&mut self) {
+        let _ = self.command(&["down"]).stdout(Stdio::null()).stderr(Stdio::null()).status();
+        for child in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        // Anything still registered on this prefix is dead now: listing removes it.
+        let _ = services::list_cell_nodes(&self.prefix);
+        let _ = std::fs::remove_dir_all(&self.dir);
+        let _ = std::fs::remove_dir_all(std::env::temp_dir().join(format!("cell-{}", self.prefix)));
+    }
+}
+
+/// The newest ground-truth sample.
+pub struct Truth {
+    _node: Node<ipc::Service>,
+    sub: Subscriber<ipc::Service, GroundTruth, ()>,
+    latest: Option<GroundTruth>,
+}
+
+impl Truth {
+    pub fn poll(&mut self) -> Option<GroundTruth> {
+        while let Some(s) = self.sub.receive().unwrap() {
+            self.latest = Some(*s);
+        }
+        self.latest
+    }
+
+    /// Polls until `pred` holds or the timeout passes; returns the sample that satisfied it.
+    pub fn wait_for(&mut self, timeout: Duration, mut pred: impl FnMut(&GroundTruth) -> bool) -> Option<GroundTruth> {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            while let Some(s) = self.sub.receive().unwrap() {
+                self.latest = Some(*s);
+                if pred(&s) {
+                    return Some(*s);
+                }
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        None
+    }
+}
+
+/// Parses JSON lines of a supervisor's stdout.
+pub fn json_lines(output: &Output) -> Vec<Value> {
+    String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l}")))
+        .collect()
+}
+
+/// The one `cycle_done` object of a run.
+pub fn cycle_done(lines: &[Value]) -> &Value {
+    let done: Vec<&Value> = lines.iter().filter(|v| v["event"] == "cycle_done").collect();
+    assert_eq!(done.len(), 1, "expected one cycle_done in {lines:#?}");
+    done[0]
+}
+
+pub fn describe(output: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        output.status.code(),
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    )
+}
