@@ -59,9 +59,13 @@ fn daemon_cycle_agrees_with_ground_truth() {
 fn constant_velocity_limit_cycles() {
     let cell = Cell::new("");
     let out = cell.supervisor(&[
-        "run", "--fast", "--json",
-        "--set", "planner.strategy=constant",
-        "--set", "planner.constant_velocity_m_per_s=0.03333333333333333",
+        "run",
+        "--fast",
+        "--json",
+        "--set",
+        "planner.strategy=constant",
+        "--set",
+        "planner.constant_velocity_m_per_s=0.03333333333333333",
     ]);
     assert_eq!(out.status.code(), Some(1), "{}", describe(&out));
     let lines = json_lines(&out);

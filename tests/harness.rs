@@ -69,7 +69,13 @@ impl Cell {
 
     /// Starts the supervisor in the background; reaped on drop.
     pub fn spawn_supervisor(&mut self, args: &[&str]) -> usize {
-        let child = self.command(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        let child = self
+            .command(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
         self.children.push(child);
         self.children.len() - 1
     }
@@ -79,7 +85,8 @@ impl Cell {
         let deadline = Instant::now() + timeout;
         loop {
             if let Some(_status) = self.children[index].try_wait().unwrap() {
-                let child = std::mem::replace(&mut self.children[index], Command::new("true").spawn().unwrap());
+                let child =
+                    std::mem::replace(&mut self.children[index], Command::new("true").spawn().unwrap());
                 return child.wait_with_output().unwrap();
             }
             assert!(Instant::now() < deadline, "supervisor did not finish within {timeout:?}");
@@ -90,7 +97,8 @@ impl Cell {
     /// Opens the simulator's ground truth, as a test-only observer.
     pub fn ground_truth(&self) -> Truth {
         let node = services::create_node(&self.prefix, "test-observer").unwrap();
-        let sub = services::GROUND_TRUTH.open(&node, &self.prefix).unwrap().subscriber_builder().create().unwrap();
+        let sub =
+            services::GROUND_TRUTH.open(&node, &self.prefix).unwrap().subscriber_builder().create().unwrap();
         Truth { _node: node, sub, latest: None }
     }
 }
@@ -125,7 +133,11 @@ impl Truth {
     }
 
     /// Polls until `pred` holds or the timeout passes; returns the sample that satisfied it.
-    pub fn wait_for(&mut self, timeout: Duration, mut pred: impl FnMut(&GroundTruth) -> bool) -> Option<GroundTruth> {
+    pub fn wait_for(
+        &mut self,
+        timeout: Duration,
+        mut pred: impl FnMut(&GroundTruth) -> bool,
+    ) -> Option<GroundTruth> {
         let deadline = Instant::now() + timeout;
         while Instant::now() < deadline {
             while let Some(s) = self.sub.receive().unwrap() {

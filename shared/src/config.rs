@@ -334,7 +334,10 @@ impl CellConfig {
             v.fail(
                 "axes.slide_max_force_n",
                 a.slide_max_force_n,
-                format!(">= slide_mass_kg * slide_max_acceleration_m_per_s2 = {}", a.slide_mass_kg * a.slide_max_acceleration_m_per_s2),
+                format!(
+                    ">= slide_mass_kg * slide_max_acceleration_m_per_s2 = {}",
+                    a.slide_mass_kg * a.slide_max_acceleration_m_per_s2
+                ),
             );
         }
 
@@ -365,20 +368,38 @@ impl CellConfig {
                 v.fail(
                     "plant.substeps",
                     p.substeps as f64,
-                    format!("high enough that a contact ({:.1} us) spans 20 sub-steps: >= {}",
-                        contact_s * 1e6, (20.0 * c.servo_period_s() / contact_s).ceil()),
+                    format!(
+                        "high enough that a contact ({:.1} us) spans 20 sub-steps: >= {}",
+                        contact_s * 1e6,
+                        (20.0 * c.servo_period_s() / contact_s).ceil()
+                    ),
                 );
             }
         }
 
         let m = &c.motion;
         v.range("motion.position_bandwidth_hz", m.position_bandwidth_hz, 1.0, c.cell.servo_rate_hz / 10.0);
-        v.range("motion.approach_velocity_m_per_s", m.approach_velocity_m_per_s, 1e-4, a.slide_max_velocity_m_per_s);
-        v.range("motion.strike_acceleration_m_per_s2", m.strike_acceleration_m_per_s2, 0.01, a.slide_max_acceleration_m_per_s2);
+        v.range(
+            "motion.approach_velocity_m_per_s",
+            m.approach_velocity_m_per_s,
+            1e-4,
+            a.slide_max_velocity_m_per_s,
+        );
+        v.range(
+            "motion.strike_acceleration_m_per_s2",
+            m.strike_acceleration_m_per_s2,
+            0.01,
+            a.slide_max_acceleration_m_per_s2,
+        );
         v.range("motion.strike_settle_s", m.strike_settle_s, 0.0, 1.0);
         v.range("motion.strike_margin_m", m.strike_margin_m, 0.0, 0.01);
         v.range("motion.contact_search_m", m.contact_search_m, 1e-4, 0.02);
-        v.range("motion.measure_table_velocity_rad_per_s", m.measure_table_velocity_rad_per_s, 0.1, a.table_max_velocity_rad_per_s);
+        v.range(
+            "motion.measure_table_velocity_rad_per_s",
+            m.measure_table_velocity_rad_per_s,
+            0.1,
+            a.table_max_velocity_rad_per_s,
+        );
         v.range("motion.align_tolerance_rad", m.align_tolerance_rad, 1e-6, 0.1);
         v.range("motion.align_timeout_s", m.align_timeout_s, 0.1, 60.0);
         v.range_u("motion.sensor_timeout_periods", m.sensor_timeout_periods as u64, 1, 1000);
@@ -388,7 +409,12 @@ impl CellConfig {
         v.range("motion.cpu", m.cpu as f64, -1.0, 1023.0);
 
         let pl = &c.planner;
-        v.range("planner.constant_velocity_m_per_s", pl.constant_velocity_m_per_s, 1e-5, a.slide_max_velocity_m_per_s);
+        v.range(
+            "planner.constant_velocity_m_per_s",
+            pl.constant_velocity_m_per_s,
+            1e-5,
+            a.slide_max_velocity_m_per_s,
+        );
         v.range("planner.tolerance_m", pl.tolerance_m, a.slide_encoder_resolution_m, 1e-2);
         v.range_u("planner.max_strikes", pl.max_strikes as u64, 1, 1000);
         v.range("planner.friction_kinetic", pl.friction_kinetic, 1e-3, 2.0);
@@ -454,9 +480,7 @@ fn apply_override(table: &mut toml::Table, item: &str) -> Result<(), ConfigError
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(raw.to_string()));
-    let entry = table
-        .entry(section.to_string())
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let entry = table.entry(section.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
     let section_table = entry.as_table_mut().ok_or_else(|| bad("section is not a table"))?;
     section_table.insert(key.to_string(), value);
     Ok(())
@@ -477,7 +501,11 @@ mod tests {
     fn override_sets_strings_and_numbers() {
         let c = CellConfig::from_toml_with_overrides(
             "",
-            &["planner.strategy=constant".into(), "planner.max_strikes=20".into(), "cell.clock=lockstep".into()],
+            &[
+                "planner.strategy=constant".into(),
+                "planner.max_strikes=20".into(),
+                "cell.clock=lockstep".into(),
+            ],
         )
         .unwrap();
         assert_eq!(c.planner.strategy, StrategyName::Constant);

@@ -5,6 +5,7 @@
 //! a process built from another commit refuses to connect instead of misreading memory.
 
 pub mod config;
+pub mod daemon;
 pub mod exit;
 pub mod geometry;
 pub mod messages;

@@ -6,8 +6,8 @@
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::{wrap_pi, Encoders};
 use cell_shared::messages::{
-    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand, ImpulseOutcome, ImpulseReport,
-    MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand,
+    ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
 };
 
 use crate::trajectory::{Goal, Reference};
@@ -279,7 +279,8 @@ impl Axis {
         {
             out.report = self.fault(Reason::SoftLimit);
         }
-        let moving = !matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop);
+        let moving =
+            !matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop);
         if moving && sample.drive_flags & DRIVE_ENABLED == 0 {
             out.report = self.fault(Reason::DriveDisabled);
         }
@@ -290,7 +291,8 @@ impl Axis {
         out.drive = DriveCommand {
             answers_sequence: sample.sequence,
             slide_force_n: force,
-            table_velocity_rad_per_s: table_velocity.clamp(-self.table_max_rad_per_s, self.table_max_rad_per_s),
+            table_velocity_rad_per_s: table_velocity
+                .clamp(-self.table_max_rad_per_s, self.table_max_rad_per_s),
             flags: if self.state == AxisState::Disabled { 0 } else { DRIVE_ENABLED },
             _reserved: 0,
         };
@@ -300,7 +302,13 @@ impl Axis {
         let slide_m = self.encoders.slide_position_m(sample.slide_encoder_counts);
         let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
         let measured = match self.now {
-            None => Measured { sequence: sample.sequence, time_ns: sample.time_ns, slide_m, table_rad, ..Default::default() },
+            None => Measured {
+                sequence: sample.sequence,
+                time_ns: sample.time_ns,
+                slide_m,
+                table_rad,
+                ..Default::default()
+            },
             Some(prev) => {
                 if sample.sequence <= prev.sequence {
                     return None;
@@ -396,7 +404,9 @@ impl Axis {
                     self.periods_in_state = 0;
                 }
                 match self.state {
-                    AxisState::Brake if self.periods_in_state >= BRAKE_HOLD_PERIODS as u64 => self.enter(AxisState::Retract),
+                    AxisState::Brake if self.periods_in_state >= BRAKE_HOLD_PERIODS as u64 => {
+                        self.enter(AxisState::Retract)
+                    }
                     AxisState::Stopping if stopped => self.enter(AxisState::Retract),
                     _ => {}
                 }
@@ -426,7 +436,10 @@ impl Axis {
         let job = self.job.expect("strike has a job");
         let v_strike = job.cmd.strike_velocity_m_per_s;
         let at_speed = self.reference.advance(
-            Goal::Velocity { target_m_per_s: v_strike, acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2 },
+            Goal::Velocity {
+                target_m_per_s: v_strike,
+                acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
+            },
             t,
         );
         if m.slide_m > job.cmd.expected_contact_m + self.limits.contact_search_m {
@@ -465,7 +478,11 @@ impl Axis {
                 // Brake at once: a slow part stops within a few milliseconds and the slide
                 // must not catch it again. The first period halves the speed (the slide keeps
                 // moving forward, so its velocity can be read back from that period).
-                self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+                self.reference = Reference {
+                    position_m: m.slide_m,
+                    velocity_m_per_s: m.slide_velocity_m_per_s,
+                    acceleration_m_per_s2: 0.0,
+                };
                 let half_speed = Goal::Velocity {
                     target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
                     acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
@@ -485,10 +502,12 @@ impl Axis {
     /// contact is removed, leaving the velocity the contact itself left the slide with.
     fn record_after_contact_velocity(&mut self, m: &Measured) {
         let t = self.period_s;
-        let accel = (self.last_force_n - self.friction_feed_forward(m.slide_velocity_m_per_s)) / self.slide_mass_kg;
+        let accel =
+            (self.last_force_n - self.friction_feed_forward(m.slide_velocity_m_per_s)) / self.slide_mass_kg;
         let at_contact_end = m.slide_velocity_m_per_s - 0.5 * accel * t;
         if let Some(job) = self.job.as_mut() {
-            job.report.velocity_after_contact_m_per_s = at_contact_end - self.servo_impulse_n_s / self.slide_mass_kg;
+            job.report.velocity_after_contact_m_per_s =
+                at_contact_end - self.servo_impulse_n_s / self.slide_mass_kg;
         }
         self.after_velocity_pending = false;
     }
@@ -527,10 +546,14 @@ impl Axis {
 
     fn enter(&mut self, state: AxisState) {
         if state == AxisState::Stopping || state == AxisState::ErrorStop {
-                self.after_velocity_pending = false;
+            self.after_velocity_pending = false;
             if let Some(m) = self.now {
                 // Brake from where the slide really is, not where it was told to be.
-                self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+                self.reference = Reference {
+                    position_m: m.slide_m,
+                    velocity_m_per_s: m.slide_velocity_m_per_s,
+                    acceleration_m_per_s2: 0.0,
+                };
             }
         }
         self.state = state;
@@ -546,7 +569,11 @@ impl Axis {
 
     fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
         self.last_reason = reason;
-        self.reference = Reference { position_m: m.slide_m, velocity_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+        self.reference = Reference {
+            position_m: m.slide_m,
+            velocity_m_per_s: m.slide_velocity_m_per_s,
+            acceleration_m_per_s2: 0.0,
+        };
         self.enter(AxisState::Brake);
         self.finish_job(ImpulseOutcome::Failed, reason)
     }

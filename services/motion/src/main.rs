@@ -3,48 +3,23 @@
 //! before the loop; inside the loop there is no allocation beyond iceoryx2's per-sample
 //! bookkeeping, no logging and no blocking call other than the wait for the next sample.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use cell_shared::config::{CellConfig, ClockMode};
+use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{ControlKind, ControlRequest};
-use cell_shared::{exit, process, services};
-use clap::Parser;
-use iceoryx2::port::listener::ListenerWaitError;
 use cell_shared::realtime;
+use cell_shared::{process, services};
+use iceoryx2::port::listener::ListenerWaitError;
 use motion::{Axis, AxisOutput};
-
-#[derive(Parser)]
-#[command(version, about = "Servo loop of the positioning cell (slide and table)")]
-struct Args {
-    /// Cell configuration file (TOML).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one key, e.g. --set motion.realtime_priority=0 (repeatable).
-    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
-    overrides: Vec<String>,
-}
 
 const STATUS_EVERY_PERIODS: u64 = 100;
 
 fn main() {
-    let args = Args::parse();
-    process::init_logging();
-    let config = match CellConfig::load(args.config.as_deref(), &args.overrides) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("motion: {e}");
-            std::process::exit(exit::USAGE);
-        }
-    };
-    process::install_termination_handler();
-    if let Err(e) = run(&config) {
-        tracing::error!("{e}");
-        std::process::exit(exit::INTERNAL);
-    }
+    cell_shared::daemon::run_daemon("motion", "Servo loop of the positioning cell (slide and table)", run)
 }
 
-fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
+fn run(config: &CellConfig) -> DaemonResult {
     let prefix = &config.cell.prefix;
     let node = services::create_node(prefix, "motion")?;
     let sensor = services::SENSOR.open(&node, prefix)?.subscriber_builder().create()?;

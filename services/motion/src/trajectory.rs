@@ -27,7 +27,9 @@ impl Reference {
     pub fn advance(&mut self, goal: Goal, period_s: f64) -> bool {
         let v = self.velocity_m_per_s;
         let (desired_v, accel) = match goal {
-            Goal::Velocity { target_m_per_s, acceleration_m_per_s2 } => (target_m_per_s, acceleration_m_per_s2),
+            Goal::Velocity { target_m_per_s, acceleration_m_per_s2 } => {
+                (target_m_per_s, acceleration_m_per_s2)
+            }
             Goal::Position { target_m, max_velocity_m_per_s, acceleration_m_per_s2 } => {
                 let error = target_m - self.position_m;
                 let step = acceleration_m_per_s2 * period_s;
@@ -39,7 +41,8 @@ impl Reference {
                 }
                 // Fastest speed from which the remaining distance still allows a stop,
                 // one period of look-ahead included.
-                let braking = (2.0 * acceleration_m_per_s2 * (error.abs() - v.abs() * period_s).max(0.0)).sqrt();
+                let braking =
+                    (2.0 * acceleration_m_per_s2 * (error.abs() - v.abs() * period_s).max(0.0)).sqrt();
                 (error.signum() * braking.min(max_velocity_m_per_s), acceleration_m_per_s2)
             }
         };
@@ -65,7 +68,8 @@ mod tests {
     #[test]
     fn position_move_arrives_without_overshoot() {
         let mut r = Reference::at_rest(-0.1);
-        let goal = Goal::Position { target_m: -0.06, max_velocity_m_per_s: 0.05, acceleration_m_per_s2: 50.0 };
+        let goal =
+            Goal::Position { target_m: -0.06, max_velocity_m_per_s: 0.05, acceleration_m_per_s2: 50.0 };
         let mut max_pos = f64::MIN;
         let mut periods = 0;
         while !r.advance(goal, 1e-3) {

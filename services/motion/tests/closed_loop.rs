@@ -4,7 +4,8 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
-    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome, ImpulseReport,
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
+    ImpulseReport,
 };
 use motion::{Axis, AxisOutput};
 use plant_sim::{Plant, PlantInputs};
@@ -18,11 +19,20 @@ struct Loop {
 
 impl Loop {
     fn new(config: &CellConfig) -> Self {
-        Self { axis: Axis::new(config), plant: Plant::new(config), out: AxisOutput::default(), max_slide_m: f64::MIN }
+        Self {
+            axis: Axis::new(config),
+            plant: Plant::new(config),
+            out: AxisOutput::default(),
+            max_slide_m: f64::MIN,
+        }
     }
 
     /// Runs until a report arrives or `periods` pass; records the truth at contact.
-    fn run(&mut self, periods: usize, mut on_period: impl FnMut(&Plant, &AxisOutput)) -> Option<ImpulseReport> {
+    fn run(
+        &mut self,
+        periods: usize,
+        mut on_period: impl FnMut(&Plant, &AxisOutput),
+    ) -> Option<ImpulseReport> {
         for _ in 0..periods {
             let sample = self.plant.sample();
             self.axis.on_sample(&sample, &mut self.out);
@@ -42,7 +52,11 @@ impl Loop {
     }
 
     fn start_cycle(&mut self, id: u64) {
-        self.axis.handle_cycle_event(&CycleEvent { cycle_id: id, kind: CycleEventKind::Accepted.code(), ..Default::default() });
+        self.axis.handle_cycle_event(&CycleEvent {
+            cycle_id: id,
+            kind: CycleEventKind::Accepted.code(),
+            ..Default::default()
+        });
     }
 }
 
@@ -77,7 +91,7 @@ fn strike(v: f64) -> (ImpulseReport, f64, Loop) {
     };
     assert!(l.axis.handle_impulse(&cmd).is_none(), "refused");
     let mut slide_before_contact = 0.0;
-    
+
     let report = l
         .run(20_000, |plant, _| {
             let truth = plant.ground_truth();
@@ -98,13 +112,20 @@ fn strike_holds_velocity_and_measures_contact() {
         let tolerance = (0.01 * v).max(1.0 / 60_000.0);
         assert!((truth_before - v).abs() <= tolerance, "v {v}: truth at contact {truth_before}");
         // Motion's encoder-only measurements agree with the truth.
-        assert!((report.velocity_before_contact_m_per_s - v).abs() <= tolerance, "before {}", report.velocity_before_contact_m_per_s);
+        assert!(
+            (report.velocity_before_contact_m_per_s - v).abs() <= tolerance,
+            "before {}",
+            report.velocity_before_contact_m_per_s
+        );
         // Momentum + restitution: slide after = v (m_s - ε m_p)/(m_s + m_p).
         let expected_after = v * (5.07 - 0.85 * 0.8) / (5.07 + 0.8);
         let after = report.velocity_after_contact_m_per_s;
         // One encoder count per period (50 nm / 1 ms) of quantisation on top.
         let quantum = 50e-9 / 1e-3;
-        assert!((after - expected_after).abs() <= 0.005 * v + quantum, "v {v}: after {after} vs {expected_after}");
+        assert!(
+            (after - expected_after).abs() <= 0.005 * v + quantum,
+            "v {v}: after {after} vs {expected_after}"
+        );
         assert!(l.max_slide_m <= report.max_position_m + 1e-6);
         assert!(l.max_slide_m < c_travel_max());
         assert_eq!(l.axis.state(), AxisState::Standstill);
@@ -139,7 +160,11 @@ fn abort_mid_strike_stops_the_slide() {
     }
     let report = l
         .axis
-        .handle_control(&ControlRequest { request_id: 10, kind: ControlKind::Abort.code(), ..Default::default() })
+        .handle_control(&ControlRequest {
+            request_id: 10,
+            kind: ControlKind::Abort.code(),
+            ..Default::default()
+        })
         .expect("abort ends the impulse");
     assert_eq!(report.outcome, ImpulseOutcome::Failed.code());
     assert_eq!(l.axis.state(), AxisState::Stopping);

@@ -256,14 +256,16 @@ impl Planner {
         if active.strikes >= s.max_strikes {
             return self.finish(CycleEnd::StrikeLimit, 0, out);
         }
-        let velocity = strike_velocity(s.strategy, &self.model, estimate.magnitude_m, s.constant_velocity_m_per_s);
+        let velocity =
+            strike_velocity(s.strategy, &self.model, estimate.magnitude_m, s.constant_velocity_m_per_s);
         active.strikes += 1;
         let cmd = ImpulseCommand {
             cycle_id: s.cycle_id,
             strike_number: active.strikes,
             _reserved: 0,
             // Turn the table so the offset points from the slide toward the axis (world −x).
-            table_angle_rad: table_rad + cell_shared::geometry::wrap_pi(PI - estimate.table_frame_angle_rad - table_rad),
+            table_angle_rad: table_rad
+                + cell_shared::geometry::wrap_pi(PI - estimate.table_frame_angle_rad - table_rad),
             expected_contact_m: -(estimate.magnitude_m + self.part_radius_m),
             strike_velocity_m_per_s: velocity,
         };
@@ -322,7 +324,12 @@ mod tests {
     fn start(planner: &mut Planner, id: u64, strategy: Strategy) -> Vec<Output> {
         let mut out = Vec::new();
         planner.on_control(
-            &ControlRequest { request_id: id, kind: ControlKind::StartCycle.code(), strategy: strategy.code(), ..Default::default() },
+            &ControlRequest {
+                request_id: id,
+                kind: ControlKind::StartCycle.code(),
+                strategy: strategy.code(),
+                ..Default::default()
+            },
             &mut out,
         );
         out
@@ -376,7 +383,9 @@ mod tests {
         let mut p = Planner::new(&CellConfig::default());
         start(&mut p, 5, Strategy::EnergyEq13);
         let busy = start(&mut p, 6, Strategy::EnergyEq13);
-        assert!(matches!(busy[0], Output::Event(e) if e.kind == CycleEventKind::Rejected.code() && e.end == CycleEnd::Busy.code()));
+        assert!(
+            matches!(busy[0], Output::Event(e) if e.kind == CycleEventKind::Rejected.code() && e.end == CycleEnd::Busy.code())
+        );
         let mut out = Vec::new();
         let mut t = 0;
         revolution(&mut p, 1.0e-6, 0.0, &mut t, &mut out);
@@ -397,9 +406,17 @@ mod tests {
         revolution(&mut p, 0.010, 0.0, &mut t, &mut out);
         out.clear();
         p.on_report(
-            &ImpulseReport { cycle_id: 5, strike_number: 1, outcome: ImpulseOutcome::Refused.code(), reason: 3, ..Default::default() },
+            &ImpulseReport {
+                cycle_id: 5,
+                strike_number: 1,
+                outcome: ImpulseOutcome::Refused.code(),
+                reason: 3,
+                ..Default::default()
+            },
             &mut out,
         );
-        assert!(matches!(out[0], Output::Event(e) if e.end == CycleEnd::MotionFault.code() && e.motion_reason == 3));
+        assert!(
+            matches!(out[0], Output::Event(e) if e.end == CycleEnd::MotionFault.code() && e.motion_reason == 3)
+        );
     }
 }

@@ -78,7 +78,8 @@ impl RunoutFit {
         }
         let inverse = self.ata.try_inverse().ok_or(EstimateError::Singular)?;
         let beta = inverse * self.aty;
-        let residual_ss = (self.yty - 2.0 * beta.dot(&self.aty) + (beta.transpose() * self.ata * beta)[0]).max(0.0);
+        let residual_ss =
+            (self.yty - 2.0 * beta.dot(&self.aty) + (beta.transpose() * self.ata * beta)[0]).max(0.0);
         let dof = (self.samples - TERMS) as f64;
         let sigma2 = residual_ss / dof;
         let (a, b) = (beta[1], beta[2]);

@@ -1,46 +1,21 @@
 //! `planner`: measures the part's offset from probe runout and plans each strike. Event
 //! driven and allowed to be slow: motion never waits for it.
 
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use cell_shared::config::CellConfig;
+use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::ControlKind;
-use cell_shared::{exit, process, services};
-use clap::Parser;
+use cell_shared::{process, services};
 use planner::cycle::{Output, Planner};
-
-#[derive(Parser)]
-#[command(version, about = "Strike planner of the positioning cell")]
-struct Args {
-    /// Cell configuration file (TOML).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one key, e.g. --set planner.strategy=constant (repeatable).
-    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
-    overrides: Vec<String>,
-}
 
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
 
 fn main() {
-    let args = Args::parse();
-    process::init_logging();
-    let config = match CellConfig::load(args.config.as_deref(), &args.overrides) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("planner: {e}");
-            std::process::exit(exit::USAGE);
-        }
-    };
-    process::install_termination_handler();
-    if let Err(e) = run(&config) {
-        tracing::error!("{e}");
-        std::process::exit(exit::INTERNAL);
-    }
+    cell_shared::daemon::run_daemon("planner", "Strike planner of the positioning cell", run)
 }
 
-fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
+fn run(config: &CellConfig) -> DaemonResult {
     let prefix = &config.cell.prefix;
     let node = services::create_node(prefix, "planner")?;
     let sensor = services::SENSOR.open(&node, prefix)?.subscriber_builder().create()?;

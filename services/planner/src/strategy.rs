@@ -23,7 +23,8 @@ impl StrikeModel {
     /// Slide velocity that gives the part `part_velocity`: momentum and Newton's
     /// restitution, v = (m_s + m_p) / (m_s (1 + ε)) · v0 (paper eq. 13).
     pub fn slide_velocity_for_part_velocity(&self, part_velocity_m_per_s: f64) -> f64 {
-        (self.slide_mass_kg + self.part_mass_kg) / (self.slide_mass_kg * (1.0 + self.restitution)) * part_velocity_m_per_s
+        (self.slide_mass_kg + self.part_mass_kg) / (self.slide_mass_kg * (1.0 + self.restitution))
+            * part_velocity_m_per_s
     }
 
     /// Distance one strike at the velocity cap moves the part.
@@ -35,7 +36,12 @@ impl StrikeModel {
 }
 
 /// Strike velocity for a part `distance_m` from the centre.
-pub fn strike_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> f64 {
+pub fn strike_velocity(
+    strategy: Strategy,
+    model: &StrikeModel,
+    distance_m: f64,
+    constant_m_per_s: f64,
+) -> f64 {
     let v = match strategy {
         Strategy::Constant => constant_m_per_s,
         Strategy::EnergyEq13 => model.slide_velocity_for_part_velocity(model.part_velocity_for(distance_m)),

@@ -3,47 +3,26 @@
 //! it; in `realtime` the period is wall-clock time, in `lockstep` the plant advances as soon
 //! as the command arrives.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use cell_shared::config::{CellConfig, ClockMode};
+use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{DriveCommand, PlantStatus, DRIVE_ENABLED};
-use cell_shared::{exit, process, services};
-use clap::Parser;
+use cell_shared::{process, services};
 use iceoryx2::port::listener::ListenerWaitError;
 use plant_sim::{Plant, PlantInputs};
-
-#[derive(Parser)]
-#[command(version, about = "Simulated positioning cell (slide, table, part, probe)")]
-struct Args {
-    /// Cell configuration file (TOML).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one key, e.g. --set plant.initial_offset_m=0.01 (repeatable).
-    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
-    overrides: Vec<String>,
-}
 
 const STATUS_EVERY_PERIODS: u64 = 100;
 
 fn main() {
-    let args = Args::parse();
-    process::init_logging();
-    let config = match CellConfig::load(args.config.as_deref(), &args.overrides) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("plant-sim: {e}");
-            std::process::exit(exit::USAGE);
-        }
-    };
-    process::install_termination_handler();
-    if let Err(e) = run(&config) {
-        tracing::error!("{e}");
-        std::process::exit(exit::INTERNAL);
-    }
+    cell_shared::daemon::run_daemon(
+        "plant-sim",
+        "Simulated positioning cell (slide, table, part, probe)",
+        run,
+    )
 }
 
-fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
+fn run(config: &CellConfig) -> DaemonResult {
     let prefix = &config.cell.prefix;
     let node = services::create_node(prefix, "plant-sim")?;
     let sensor = services::SENSOR.open(&node, prefix)?.publisher_builder().create()?;
@@ -107,7 +86,10 @@ fn run(config: &CellConfig) -> Result<(), Box<dyn std::error::Error>> {
         let tripped = periods_without_command >= watchdog_periods;
         if tripped != watchdog_tripped {
             if tripped {
-                tracing::warn!(periods = periods_without_command, "drive watchdog: no drive command, torque off");
+                tracing::warn!(
+                    periods = periods_without_command,
+                    "drive watchdog: no drive command, torque off"
+                );
             } else {
                 tracing::info!("drive watchdog: commands resumed, torque on");
             }
@@ -139,11 +121,15 @@ struct Inputs {
     answered: Option<u64>,
 }
 
-type DriveSubscriber = iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, DriveCommand, ()>;
+type DriveSubscriber =
+    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, DriveCommand, ()>;
 
 /// Drains the drive service; returns the newest command that answers `sequence`.
 /// Older answers are discarded (they arrived too late to matter).
-fn latest_answer(drive: &DriveSubscriber, sequence: u64) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
+fn latest_answer(
+    drive: &DriveSubscriber,
+    sequence: u64,
+) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
     let mut found = None;
     while let Some(cmd) = drive.receive()? {
         if cmd.answers_sequence == sequence {

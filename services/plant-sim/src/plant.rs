@@ -115,9 +115,8 @@ impl Plant {
 
     /// Advances one servo period under constant drive inputs.
     pub fn step_period(&mut self, input: &PlantInputs) {
-        self.drive_enabled = input.enabled
-            && input.slide_force_n.is_finite()
-            && input.table_velocity_rad_per_s.is_finite();
+        self.drive_enabled =
+            input.enabled && input.slide_force_n.is_finite() && input.table_velocity_rad_per_s.is_finite();
         let force = if self.drive_enabled {
             input.slide_force_n.clamp(-self.p.slide_max_force_n, self.p.slide_max_force_n)
         } else {
@@ -379,7 +378,11 @@ mod tests {
         let mut plant = Plant::new(&c);
         let start = plant.ground_truth();
         for _ in 0..2000 {
-            plant.step_period(&PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 1.0, enabled: true });
+            plant.step_period(&PlantInputs {
+                slide_force_n: 0.0,
+                table_velocity_rad_per_s: 1.0,
+                enabled: true,
+            });
         }
         let end = plant.ground_truth();
         assert!(plant.part_stuck());

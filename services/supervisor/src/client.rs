@@ -56,7 +56,10 @@ impl CellClient {
 
     /// Drains the status services, keeping the newest of each.
     pub fn poll_status(&mut self) -> CliResult<CellStatus> {
-        fn newest<T: Copy + core::fmt::Debug + ZeroCopySend>(sub: &Sub<T>, slot: &mut Option<T>) -> CliResult<()> {
+        fn newest<T: Copy + core::fmt::Debug + ZeroCopySend>(
+            sub: &Sub<T>,
+            slot: &mut Option<T>,
+        ) -> CliResult<()> {
             while let Some(s) = sub.receive()? {
                 *slot = Some(*s);
             }
@@ -82,11 +85,16 @@ impl CellClient {
 
     /// Waits until all three daemons report and motion stands still with its sensor
     /// stream flowing.
-    pub fn wait_ready(&mut self, timeout: Duration, mut abort_check: impl FnMut() -> Option<String>) -> CliResult<()> {
+    pub fn wait_ready(
+        &mut self,
+        timeout: Duration,
+        mut abort_check: impl FnMut() -> Option<String>,
+    ) -> CliResult<()> {
         let deadline = Instant::now() + timeout;
         loop {
             let s = self.poll_status()?;
-            let motion_ready = s.motion.is_some_and(|m| AxisState::from_code(m.state) == Some(AxisState::Standstill));
+            let motion_ready =
+                s.motion.is_some_and(|m| AxisState::from_code(m.state) == Some(AxisState::Standstill));
             if motion_ready && s.planner.is_some() && s.plant.is_some() {
                 return Ok(());
             }
@@ -98,7 +106,8 @@ impl CellClient {
                     exit::TIMEOUT,
                     format!(
                         "cell not ready after {timeout:?} (motion: {}, planner: {}, plant-sim: {})",
-                        s.motion.map_or("silent".to_string(), |m| AxisState::from_code(m.state).map_or("?".into(), |a| a.to_string())),
+                        s.motion.map_or("silent".to_string(), |m| AxisState::from_code(m.state)
+                            .map_or("?".into(), |a| a.to_string())),
                         if s.planner.is_some() { "ok" } else { "silent" },
                         if s.plant.is_some() { "ok" } else { "silent" },
                     ),

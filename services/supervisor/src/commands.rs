@@ -85,7 +85,11 @@ pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
         let mut client = CellClient::open(&config)?;
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
         let summary = follow_cycle(&mut client, &config, &printer, || daemons.exited())?;
-        client.send(ControlRequest { kind: ControlKind::Shutdown.code(), request_id: new_request_id(), ..Default::default() })?;
+        client.send(ControlRequest {
+            kind: ControlKind::Shutdown.code(),
+            request_id: new_request_id(),
+            ..Default::default()
+        })?;
         Ok(summary)
     })();
     daemons.stop();
@@ -151,11 +155,18 @@ fn follow_cycle(
             }
         }
         if !accepted && started.elapsed() > ANSWER_TIMEOUT {
-            return Err(CliError::new(exit::TIMEOUT, "the planner did not answer the start request within 5 s"));
+            return Err(CliError::new(
+                exit::TIMEOUT,
+                "the planner did not answer the start request within 5 s",
+            ));
         }
         if process::termination_requested() && !abort_sent {
             abort_sent = true;
-            client.send(ControlRequest { request_id: new_request_id(), kind: ControlKind::Abort.code(), ..Default::default() })?;
+            client.send(ControlRequest {
+                request_id: new_request_id(),
+                kind: ControlKind::Abort.code(),
+                ..Default::default()
+            })?;
         }
         if let Some(why) = daemon_gone() {
             return Err(CliError::new(exit::CYCLE_FAILED, format!("cycle lost: {why}")));
@@ -186,10 +197,9 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         .filter(|n| n.role != "supervisor")
         .map(|n| format!("{} pid {}", n.role, n.process_id))
         .collect();
-    printer.emit(
-        json!({"event": "up", "prefix": prefix, "daemons": pids, "logs": daemons.log_dir}),
-        || format!("cell '{prefix}' up ({}); logs in {}", pids.join(", "), daemons.log_dir.display()),
-    );
+    printer.emit(json!({"event": "up", "prefix": prefix, "daemons": pids, "logs": daemons.log_dir}), || {
+        format!("cell '{prefix}' up ({}); logs in {}", pids.join(", "), daemons.log_dir.display())
+    });
     if detach {
         daemons.release();
         return Ok(exit::OK);
@@ -202,7 +212,11 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    client.send(ControlRequest { kind: ControlKind::Shutdown.code(), request_id: new_request_id(), ..Default::default() })?;
+    client.send(ControlRequest {
+        kind: ControlKind::Shutdown.code(),
+        request_id: new_request_id(),
+        ..Default::default()
+    })?;
     daemons.stop();
     match failure {
         Some(why) => Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
@@ -223,7 +237,10 @@ fn require_up(prefix: &str) -> CliResult<()> {
     } else {
         Err(CliError::new(
             exit::NOT_RUNNING,
-            format!("cell '{prefix}' is not running ({} missing); start it with `supervisor up`", missing.join(", ")),
+            format!(
+                "cell '{prefix}' is not running ({} missing); start it with `supervisor up`",
+                missing.join(", ")
+            ),
         ))
     }
 }
@@ -238,9 +255,8 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     if detach {
         return start_detached(&client, &config, &printer);
     }
-    let summary = follow_cycle(&mut client, &config, &printer, || {
-        require_up(&prefix).err().map(|e| e.message)
-    })?;
+    let summary =
+        follow_cycle(&mut client, &config, &printer, || require_up(&prefix).err().map(|e| e.message))?;
     printer.emit(output::done_json(&summary), || output::done_text(&summary));
     Ok(summary_code(&summary))
 }
@@ -288,9 +304,10 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
         if let Some(m) = client.poll_status()?.motion {
             if m.last_handled_request_id == id {
                 let state = AxisState::from_code(m.state).map_or("?", AxisState::describe);
-                printer.emit(json!({"event": kind.describe(), "request_id": id, "motion_state": state}), || {
-                    format!("{kind}: done, motion is {state}")
-                });
+                printer
+                    .emit(json!({"event": kind.describe(), "request_id": id, "motion_state": state}), || {
+                        format!("{kind}: done, motion is {state}")
+                    });
                 return Ok(exit::OK);
             }
         }
@@ -399,13 +416,18 @@ pub fn down(cell: &CellArgs) -> CliResult {
     }
     {
         let client = CellClient::open(&config)?;
-        client.send(ControlRequest { request_id: new_request_id(), kind: ControlKind::Shutdown.code(), ..Default::default() })?;
+        client.send(ControlRequest {
+            request_id: new_request_id(),
+            kind: ControlKind::Shutdown.code(),
+            ..Default::default()
+        })?;
     }
     let killed = daemons::stop_foreign(&prefix, Duration::from_secs(5));
     if killed.is_empty() {
         printer.info("down", &format!("cell '{prefix}' down"));
     } else {
-        printer.info("down", &format!("cell '{prefix}' down; killed after no response: {}", killed.join(", ")));
+        printer
+            .info("down", &format!("cell '{prefix}' down; killed after no response: {}", killed.join(", ")));
     }
     Ok(exit::OK)
 }

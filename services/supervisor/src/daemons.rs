@@ -98,12 +98,16 @@ impl Daemons {
         std::fs::create_dir_all(&dir)
             .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot create {}: {e}", dir.display())))?;
         let config_path = dir.join("config.toml");
-        write_atomically(&config_path, &config.to_toml())
-            .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot write {}: {e}", config_path.display())))?;
+        write_atomically(&config_path, &config.to_toml()).map_err(|e| {
+            CliError::new(exit::INTERNAL, format!("cannot write {}: {e}", config_path.display()))
+        })?;
         let mut daemons = Daemons { children: Vec::new(), log_dir: dir.clone() };
         for role in DAEMONS {
             let binary = binary_path(role)?;
-            let log = std::fs::OpenOptions::new().create(true).append(true).open(dir.join(format!("{role}.log")))?;
+            let log = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(dir.join(format!("{role}.log")))?;
             let mut command = Command::new(&binary);
             command
                 .arg("--config")
@@ -120,9 +124,9 @@ impl Daemons {
                     });
                 }
             }
-            let child = command
-                .spawn()
-                .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot start {}: {e}", binary.display())))?;
+            let child = command.spawn().map_err(|e| {
+                CliError::new(exit::INTERNAL, format!("cannot start {}: {e}", binary.display()))
+            })?;
             daemons.children.push((role, child));
         }
         Ok(daemons)
@@ -132,7 +136,10 @@ impl Daemons {
     pub fn exited(&mut self) -> Option<String> {
         for (role, child) in &mut self.children {
             if let Ok(Some(status)) = child.try_wait() {
-                return Some(format!("{role} exited ({status}); see {}", self.log_dir.join(format!("{role}.log")).display()));
+                return Some(format!(
+                    "{role} exited ({status}); see {}",
+                    self.log_dir.join(format!("{role}.log")).display()
+                ));
             }
         }
         None

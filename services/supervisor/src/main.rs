@@ -33,7 +33,10 @@ fn main() {
         Ok(code) => std::process::exit(code),
         Err(e) => {
             if cell.json {
-                println!("{}", serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message}));
+                println!(
+                    "{}",
+                    serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message})
+                );
             }
             eprintln!("supervisor: {}", e.message);
             std::process::exit(e.code);

@@ -15,7 +15,12 @@ fn config_default_prints_every_section() {
 fn config_check_names_the_bad_key() {
     let path = std::env::temp_dir().join(format!("bad-{}.toml", std::process::id()));
     std::fs::write(&path, "[planner]\ntolerance_m = -1.0\n").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_supervisor")).arg("config").arg("check").arg(&path).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_supervisor"))
+        .arg("config")
+        .arg("check")
+        .arg(&path)
+        .output()
+        .unwrap();
     let _ = std::fs::remove_file(&path);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("planner.tolerance_m"));
