@@ -17,6 +17,8 @@ use crate::strategy::{strike_velocity, StrikeModel};
 
 /// Plant time motion has to finish a strike before the cycle gives up.
 const STRIKE_TIMEOUT_NS: u64 = 30_000_000_000;
+/// A measurement revolution may take this many nominal revolution times.
+const MEASURE_TIMEOUT_REVOLUTIONS: f64 = 3.0;
 /// Standard errors added to the measured offset before comparing with the tolerance.
 const CONFIDENCE_SIGMAS: f64 = 2.0;
 
@@ -42,7 +44,7 @@ enum Phase {
     /// Waiting for the part to come to rest before measuring.
     Settling { until_ns: u64 },
     /// Collecting one table revolution of probe runout.
-    Measuring { fit: RunoutFit, start_rad: f64 },
+    Measuring { fit: RunoutFit, start_rad: f64, deadline_ns: u64 },
     /// Waiting for motion's report on the strike.
     Striking { sent_ns: u64 },
 }
@@ -63,6 +65,8 @@ pub struct Planner {
     probe_angle_rad: f64,
     part_radius_m: f64,
     settle_ns: u64,
+    /// Plant time a revolution of runout may take before the measurement is given up.
+    measure_timeout_ns: u64,
     tolerance_min_m: f64,
     defaults: Settings,
     active: Option<Active>,
@@ -85,6 +89,9 @@ impl Planner {
             probe_angle_rad: config.axes.probe_angle_rad,
             part_radius_m: config.part.radius_m,
             settle_ns: (p.settle_s * 1e9) as u64,
+            measure_timeout_ns: (MEASURE_TIMEOUT_REVOLUTIONS * core::f64::consts::TAU
+                / config.motion.measure_table_velocity_rad_per_s
+                * 1e9) as u64,
             tolerance_min_m: config.axes.slide_encoder_resolution_m,
             defaults: Settings {
                 cycle_id: 0,
@@ -193,10 +200,18 @@ impl Planner {
         match &mut active.phase {
             Phase::Settling { until_ns } => {
                 if sample.time_ns >= *until_ns {
-                    active.phase = Phase::Measuring { fit: RunoutFit::default(), start_rad: table_rad };
+                    active.phase = Phase::Measuring {
+                        fit: RunoutFit::default(),
+                        start_rad: table_rad,
+                        deadline_ns: sample.time_ns + self.measure_timeout_ns,
+                    };
                 }
             }
-            Phase::Measuring { fit, start_rad } => {
+            Phase::Measuring { fit, start_rad, deadline_ns } => {
+                if sample.time_ns > *deadline_ns {
+                    // The table stopped turning (motion in error-stop, say): no estimate.
+                    return self.finish(CycleEnd::BadMeasurement, 0, out);
+                }
                 if sample.probe_runout_m.is_finite() {
                     fit.add(table_rad, sample.probe_runout_m);
                 }
@@ -395,6 +410,22 @@ mod tests {
         });
         assert_eq!(done.expect("done").end, CycleEnd::Converged.code());
         assert_eq!(p.phase(), PlannerPhase::Idle);
+    }
+
+    #[test]
+    fn a_table_that_stops_turning_ends_the_measurement() {
+        let mut p = Planner::new(&CellConfig::default());
+        start(&mut p, 5, Strategy::EnergyEq13);
+        let mut out = Vec::new();
+        // Samples keep coming but the table angle never changes.
+        for k in 1..=7_000u64 {
+            p.on_sample(&SensorSample { sequence: k, time_ns: k * 1_000_000, ..Default::default() }, &mut out);
+        }
+        let done = out.iter().find_map(|o| match o {
+            Output::Event(e) if e.kind == CycleEventKind::Done.code() => Some(*e),
+            _ => None,
+        });
+        assert_eq!(done.expect("gave up").end, CycleEnd::BadMeasurement.code());
     }
 
     #[test]
