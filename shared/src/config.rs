@@ -75,12 +75,28 @@ pub struct PlantSection {
     pub initial_angle_rad: f64,
     pub friction_kinetic: f64,
     pub friction_static: f64,
+    /// Stribeck velocity: friction rises from kinetic toward static below about this speed.
+    pub stribeck_velocity_m_per_s: f64,
+    /// Viscous friction of the part on the table.
+    pub friction_viscous_n_s_per_m: f64,
+    /// Relative standard deviation of the friction coefficients, drawn anew per strike.
+    pub friction_scatter: f64,
     pub restitution: f64,
+    /// Relative standard deviation of the restitution, drawn anew per strike.
+    pub restitution_scatter: f64,
+    /// Contact patch sampling (rings × sectors of equal area).
+    pub patch_rings: u32,
+    pub patch_sectors: u32,
     /// Tip/part contact stiffness; the damping is derived from `restitution`.
     pub contact_stiffness_n_per_m: f64,
     pub slide_friction_n: f64,
     pub slide_viscous_n_s_per_m: f64,
     pub probe_noise_m: f64,
+    /// Once-per-revolution spindle error seen by the probe (amplitude and phase).
+    pub probe_spindle_error_m: f64,
+    pub probe_spindle_phase_rad: f64,
+    /// Hard stops sit this far beyond the soft travel limits.
+    pub slide_hard_stop_margin_m: f64,
     /// Integration sub-steps per servo period.
     pub substeps: u32,
     /// Drive watchdog: torque off after this many periods without a drive command.
@@ -189,11 +205,20 @@ impl Default for PlantSection {
             initial_angle_rad: 1.0,
             friction_kinetic: 0.14,
             friction_static: 0.17,
+            stribeck_velocity_m_per_s: 1.0e-3,
+            friction_viscous_n_s_per_m: 0.4,
+            friction_scatter: 0.03,
             restitution: 0.85,
+            restitution_scatter: 0.02,
+            patch_rings: 6,
+            patch_sectors: 12,
             contact_stiffness_n_per_m: 5.0e7,
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
             probe_noise_m: 0.25e-6,
+            probe_spindle_error_m: 0.0,
+            probe_spindle_phase_rad: 0.0,
+            slide_hard_stop_margin_m: 2.0e-3,
             substeps: 200,
             watchdog_periods: 50,
             lockstep_timeout_ms: 100,
@@ -350,7 +375,16 @@ impl CellConfig {
         v.range("plant.initial_angle_rad", p.initial_angle_rad, -1e3, 1e3);
         v.range("plant.friction_kinetic", p.friction_kinetic, 0.0, 2.0);
         v.range("plant.friction_static", p.friction_static, p.friction_kinetic, 2.0);
+        v.range("plant.stribeck_velocity_m_per_s", p.stribeck_velocity_m_per_s, 1e-6, 1.0);
+        v.range("plant.friction_viscous_n_s_per_m", p.friction_viscous_n_s_per_m, 0.0, 1e3);
+        v.range("plant.friction_scatter", p.friction_scatter, 0.0, 0.3);
         v.range("plant.restitution", p.restitution, 0.05, 0.99);
+        v.range("plant.restitution_scatter", p.restitution_scatter, 0.0, 0.3);
+        v.range_u("plant.patch_rings", p.patch_rings as u64, 1, 64);
+        v.range_u("plant.patch_sectors", p.patch_sectors as u64, 4, 256);
+        v.range("plant.probe_spindle_error_m", p.probe_spindle_error_m, 0.0, 1e-3);
+        v.range("plant.probe_spindle_phase_rad", p.probe_spindle_phase_rad, -10.0, 10.0);
+        v.range("plant.slide_hard_stop_margin_m", p.slide_hard_stop_margin_m, 1e-4, 0.05);
         v.range("plant.contact_stiffness_n_per_m", p.contact_stiffness_n_per_m, 1e4, 1e10);
         v.range("plant.slide_friction_n", p.slide_friction_n, 0.0, a.slide_max_force_n);
         v.range("plant.slide_viscous_n_s_per_m", p.slide_viscous_n_s_per_m, 0.0, 1e4);

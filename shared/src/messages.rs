@@ -286,7 +286,7 @@ pub struct PlantStatus {
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
 /// by motion or the planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
-#[type_name("cell.GroundTruth.v1")]
+#[type_name("cell.GroundTruth.v2")]
 #[repr(C)]
 pub struct GroundTruth {
     pub time_ns: u64,
@@ -295,13 +295,35 @@ pub struct GroundTruth {
     pub part_x_m: f64,
     pub part_y_m: f64,
     pub part_speed_m_per_s: f64,
+    /// Part orientation and spin in the world frame.
+    pub part_angle_rad: f64,
+    pub part_spin_rad_per_s: f64,
     pub slide_position_m: f64,
     pub slide_velocity_m_per_s: f64,
     pub table_angle_rad: f64,
     pub contact_force_n: f64,
     /// Number of tip/part contacts so far.
     pub contacts: u64,
+    /// Duration and peak force of the last completed contact.
+    pub last_contact_duration_s: f64,
+    pub last_contact_peak_force_n: f64,
+    /// Friction multiplier and restitution drawn for the current strike (scatter).
+    pub friction_scale: f64,
+    pub restitution: f64,
+    /// `TRUTH_*` bits.
+    pub flags: u32,
+    pub _reserved: u32,
 }
+
+/// `GroundTruth::flags`: the drive watchdog has taken torque off.
+pub const TRUTH_WATCHDOG_TRIPPED: u32 = 1;
+/// `GroundTruth::flags`: the slide is against a travel hard stop.
+pub const TRUTH_HARD_STOP: u32 = 2;
+/// `GroundTruth::flags`: the part slips on the table with no tip contact (placed too far out
+/// for the table speed, or the table accelerates too hard).
+pub const TRUTH_PART_SLIPPING_UNPUSHED: u32 = 4;
+/// `GroundTruth::flags`: the part's edge has left the probe's reach / the table.
+pub const TRUTH_PART_LOST: u32 = 8;
 
 impl GroundTruth {
     pub fn offset_m(&self) -> f64 {

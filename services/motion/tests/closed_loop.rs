@@ -37,11 +37,11 @@ impl Loop {
             let sample = self.plant.sample();
             self.axis.on_sample(&sample, &mut self.out);
             let d = self.out.drive;
-            self.plant.step_period(&PlantInputs {
+            self.plant.step_period(Some(&PlantInputs {
                 slide_force_n: d.slide_force_n,
                 table_velocity_rad_per_s: d.table_velocity_rad_per_s,
                 enabled: d.flags != 0,
-            });
+            }));
             self.max_slide_m = self.max_slide_m.max(self.plant.ground_truth().slide_position_m);
             on_period(&self.plant, &self.out);
             if let Some(report) = self.out.report {
@@ -70,6 +70,9 @@ fn frictionless_part_config() -> CellConfig {
     let mut c = config();
     c.plant.friction_kinetic = 0.0;
     c.plant.friction_static = 0.0;
+    c.plant.friction_viscous_n_s_per_m = 0.0;
+    c.plant.friction_scatter = 0.0;
+    c.plant.restitution_scatter = 0.0;
     c
 }
 

@@ -39,12 +39,9 @@ fn run(config: &CellConfig) -> DaemonResult {
     let lockstep = config.cell.clock == ClockMode::Lockstep;
     let period_ns = (config.servo_period_s() * 1e9).round() as u64;
     let lockstep_timeout = Duration::from_millis(config.plant.lockstep_timeout_ms as u64);
-    let watchdog_periods = config.plant.watchdog_periods as u64;
     let mut plant = Plant::new(config);
-    let mut inputs = Inputs::default();
-    let mut periods_without_command = watchdog_periods; // torque off until motion speaks
     let mut late_commands = 0u64;
-    let mut watchdog_tripped = false;
+    let mut watchdog_tripped = plant.watchdog_tripped();
     let mut next_tick_ns = process::monotonic_ns();
     tracing::info!(prefix = %prefix, lockstep, rate_hz = config.cell.servo_rate_hz, "plant-sim running");
 
@@ -54,12 +51,13 @@ fn run(config: &CellConfig) -> DaemonResult {
         wake_motion.notify()?;
         truth.send_copy(plant.ground_truth())?;
 
+        let mut answer = latest_answer(&drive, sample.sequence)?;
         if lockstep {
             // Advance as soon as the answer to this sample arrives (or after the timeout).
             let deadline = std::time::Instant::now() + lockstep_timeout;
-            while latest_answer(&drive, sample.sequence)?.map(|c| apply(&mut inputs, &c)).is_none() {
+            while answer.is_none() && !process::termination_requested() {
                 let left = deadline.saturating_duration_since(std::time::Instant::now());
-                if left.is_zero() || process::termination_requested() {
+                if left.is_zero() {
                     break;
                 }
                 match drive_arrived.timed_wait(|_| {}, left) {
@@ -67,37 +65,25 @@ fn run(config: &CellConfig) -> DaemonResult {
                     Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                     Err(e) => return Err(e.into()),
                 }
+                answer = latest_answer(&drive, sample.sequence)?;
             }
         } else {
             next_tick_ns += period_ns;
             process::sleep_until_ns(next_tick_ns);
+            answer = latest_answer(&drive, sample.sequence)?.or(answer);
         }
-        let answered = if lockstep {
-            inputs.answered == Some(sample.sequence)
-        } else {
-            latest_answer(&drive, sample.sequence)?.map(|c| apply(&mut inputs, &c)).is_some()
-        };
-        if answered {
-            periods_without_command = 0;
-        } else {
-            periods_without_command += 1;
+        if answer.is_none() {
             late_commands += 1;
         }
-        let tripped = periods_without_command >= watchdog_periods;
-        if tripped != watchdog_tripped {
-            if tripped {
-                tracing::warn!(
-                    periods = periods_without_command,
-                    "drive watchdog: no drive command, torque off"
-                );
+        plant.step_period(answer.as_ref());
+        if plant.watchdog_tripped() != watchdog_tripped {
+            watchdog_tripped = plant.watchdog_tripped();
+            if watchdog_tripped {
+                tracing::warn!(periods = config.plant.watchdog_periods, "drive watchdog: no drive command, torque off");
             } else {
                 tracing::info!("drive watchdog: commands resumed, torque on");
             }
-            watchdog_tripped = tripped;
         }
-        let mut applied = inputs.drive;
-        applied.enabled &= !tripped;
-        plant.step_period(&applied);
 
         if sample.sequence % STATUS_EVERY_PERIODS == 0 {
             status.send_copy(PlantStatus {
@@ -114,36 +100,21 @@ fn run(config: &CellConfig) -> DaemonResult {
     Ok(())
 }
 
-/// The drive inputs in force and which sample they answered.
-#[derive(Default)]
-struct Inputs {
-    drive: PlantInputs,
-    answered: Option<u64>,
-}
-
 type DriveSubscriber =
     iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, DriveCommand, ()>;
 
-/// Drains the drive service; returns the newest command that answers `sequence`.
-/// Older answers are discarded (they arrived too late to matter).
-fn latest_answer(
-    drive: &DriveSubscriber,
-    sequence: u64,
-) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
+/// Drains the drive service; returns the newest command that answers `sequence`, as drive
+/// inputs. Older answers are discarded (they arrived too late to matter).
+fn latest_answer(drive: &DriveSubscriber, sequence: u64) -> Result<Option<PlantInputs>, Box<dyn std::error::Error>> {
     let mut found = None;
     while let Some(cmd) = drive.receive()? {
         if cmd.answers_sequence == sequence {
-            found = Some(*cmd);
+            found = Some(PlantInputs {
+                slide_force_n: cmd.slide_force_n,
+                table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
+                enabled: cmd.flags & DRIVE_ENABLED != 0,
+            });
         }
     }
     Ok(found)
-}
-
-fn apply(inputs: &mut Inputs, cmd: &DriveCommand) {
-    inputs.answered = Some(cmd.answers_sequence);
-    inputs.drive = PlantInputs {
-        slide_force_n: cmd.slide_force_n,
-        table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
-        enabled: cmd.flags & DRIVE_ENABLED != 0,
-    };
 }

@@ -3,27 +3,34 @@
 //!
 //! Frames: the world frame has its origin on the table axis, +x along the slide's push.
 //! The slide's tip is a point on the x axis at `slide_x_m`, approaching from negative x.
-//! Friction acts on the slip between the part and the table surface under it, so a part
-//! on a turning table is carried along (stick) until a force above μs·W breaks it loose.
+//!
+//! Friction (see [`crate::friction`]) acts on the slip between the part and the table
+//! surface under it, integrated over the contact patch, so sliding and spinning decay
+//! together and a part on a turning table is carried along. Stick follows Karnopp: inside a
+//! small slip-velocity band the part locks to the table as long as holding it there needs
+//! less than μs·W of force and (2/3)·μs·W·R of torque; locked, it moves exactly with the
+//! table, so integration error cannot make it creep.
 
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
-use cell_shared::messages::{GroundTruth, SensorSample, DRIVE_ENABLED};
+use cell_shared::messages::{
+    GroundTruth, SensorSample, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
+    TRUTH_WATCHDOG_TRIPPED,
+};
 use nalgebra::Vector2;
 
 use crate::contact::ContactLaw;
+use crate::friction::{FrictionLaw, Patch};
 use crate::rng::Rng;
 
-const GRAVITY_M_PER_S2: f64 = 9.80665;
-/// Below this slip speed a slipping part may re-stick.
-const STICK_SPEED_M_PER_S: f64 = 1e-7;
+pub const GRAVITY_M_PER_S2: f64 = 9.80665;
 
 /// What the drives receive for one period.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct PlantInputs {
     pub slide_force_n: f64,
     pub table_velocity_rad_per_s: f64,
-    /// Torque on. False: the slide coasts against its own friction, the table holds speed 0.
+    /// Torque on. False: the slide coasts against its own friction, the table brakes to 0.
     pub enabled: bool,
 }
 
@@ -36,21 +43,35 @@ struct Params {
     slide_max_force_n: f64,
     slide_friction_n: f64,
     slide_viscous_n_s_per_m: f64,
+    hard_stop_min_m: f64,
+    hard_stop_max_m: f64,
     table_max_velocity_rad_per_s: f64,
     table_max_acceleration_rad_per_s2: f64,
     part_mass_kg: f64,
+    part_inertia_kg_m2: f64,
     part_radius_m: f64,
-    mu_kinetic: f64,
-    mu_static: f64,
+    friction: FrictionLaw,
+    friction_scatter: f64,
+    restitution: f64,
+    restitution_scatter: f64,
+    contact_stiffness_n_per_m: f64,
+    reduced_mass_kg: f64,
     probe_noise_m: f64,
     probe_direction: Vector2<f64>,
+    spindle_error_m: f64,
+    spindle_phase_rad: f64,
+    watchdog_periods: u32,
 }
 
 /// The simulated cell.
 #[derive(Debug, Clone)]
 pub struct Plant {
     p: Params,
+    patch: Patch,
     contact: ContactLaw,
+    friction: FrictionLaw,
+    friction_scale: f64,
+    restitution_now: f64,
     encoders: Encoders,
     rng: Rng,
     time_ns: u64,
@@ -61,11 +82,21 @@ pub struct Plant {
     table_rate_rad_per_s: f64,
     part_position_m: Vector2<f64>,
     part_velocity_m_per_s: Vector2<f64>,
+    part_angle_rad: f64,
+    part_spin_rad_per_s: f64,
     part_stuck: bool,
     contact_force_n: f64,
     in_contact: bool,
     contacts: u64,
+    contact_started_s: f64,
+    contact_peak_n: f64,
+    last_contact_duration_s: f64,
+    last_contact_peak_n: f64,
+    elapsed_s: f64,
     drive_enabled: bool,
+    last_inputs: PlantInputs,
+    periods_without_command: u32,
+    flags: u32,
 }
 
 impl Plant {
@@ -73,9 +104,16 @@ impl Plant {
         let a = &config.axes;
         let pl = &config.plant;
         let part_mass = config.part.mass_kg;
+        let radius = config.part.radius_m;
         let reduced_mass = a.slide_mass_kg * part_mass / (a.slide_mass_kg + part_mass);
         let period_s = config.servo_period_s();
         let angle = pl.initial_angle_rad;
+        let friction = FrictionLaw {
+            mu_kinetic: pl.friction_kinetic,
+            mu_static: pl.friction_static,
+            stribeck_velocity_m_per_s: pl.stribeck_velocity_m_per_s,
+            viscous_n_s_per_m: pl.friction_viscous_n_s_per_m,
+        };
         Self {
             p: Params {
                 period_s,
@@ -85,16 +123,30 @@ impl Plant {
                 slide_max_force_n: a.slide_max_force_n,
                 slide_friction_n: pl.slide_friction_n,
                 slide_viscous_n_s_per_m: pl.slide_viscous_n_s_per_m,
+                hard_stop_min_m: a.slide_travel_min_m - pl.slide_hard_stop_margin_m,
+                hard_stop_max_m: a.slide_travel_max_m + pl.slide_hard_stop_margin_m,
                 table_max_velocity_rad_per_s: a.table_max_velocity_rad_per_s,
                 table_max_acceleration_rad_per_s2: a.table_max_acceleration_rad_per_s2,
                 part_mass_kg: part_mass,
-                part_radius_m: config.part.radius_m,
-                mu_kinetic: pl.friction_kinetic,
-                mu_static: pl.friction_static,
+                part_inertia_kg_m2: 0.5 * part_mass * radius * radius,
+                part_radius_m: radius,
+                friction,
+                friction_scatter: pl.friction_scatter,
+                restitution: pl.restitution,
+                restitution_scatter: pl.restitution_scatter,
+                contact_stiffness_n_per_m: pl.contact_stiffness_n_per_m,
+                reduced_mass_kg: reduced_mass,
                 probe_noise_m: pl.probe_noise_m,
                 probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
+                spindle_error_m: pl.probe_spindle_error_m,
+                spindle_phase_rad: pl.probe_spindle_phase_rad,
+                watchdog_periods: pl.watchdog_periods,
             },
+            patch: Patch::new(radius, pl.patch_rings as usize, pl.patch_sectors as usize),
             contact: ContactLaw::tuned(pl.contact_stiffness_n_per_m, reduced_mass, pl.restitution),
+            friction,
+            friction_scale: 1.0,
+            restitution_now: pl.restitution,
             encoders: Encoders::new(a),
             rng: Rng::new(pl.seed),
             time_ns: 0,
@@ -105,18 +157,41 @@ impl Plant {
             table_rate_rad_per_s: 0.0,
             part_position_m: Vector2::new(angle.cos(), angle.sin()) * pl.initial_offset_m,
             part_velocity_m_per_s: Vector2::zeros(),
+            part_angle_rad: 0.0,
+            part_spin_rad_per_s: 0.0,
             part_stuck: true,
             contact_force_n: 0.0,
             in_contact: false,
             contacts: 0,
+            contact_started_s: 0.0,
+            contact_peak_n: 0.0,
+            last_contact_duration_s: 0.0,
+            last_contact_peak_n: 0.0,
+            elapsed_s: 0.0,
             drive_enabled: false,
+            last_inputs: PlantInputs::default(),
+            // Torque stays off until the first drive command arrives.
+            periods_without_command: pl.watchdog_periods,
+            flags: TRUTH_WATCHDOG_TRIPPED,
         }
     }
 
-    /// Advances one servo period under constant drive inputs.
-    pub fn step_period(&mut self, input: &PlantInputs) {
+    /// Advances one servo period. `command` is this period's drive command, or `None` when
+    /// none arrived in time: the drive then holds the last one, and after
+    /// `plant.watchdog_periods` such periods in a row takes torque off.
+    pub fn step_period(&mut self, command: Option<&PlantInputs>) {
+        match command {
+            Some(c) => {
+                self.last_inputs = *c;
+                self.periods_without_command = 0;
+            }
+            None => self.periods_without_command = self.periods_without_command.saturating_add(1),
+        }
+        let tripped = self.periods_without_command >= self.p.watchdog_periods;
+        self.set_flag(TRUTH_WATCHDOG_TRIPPED, tripped);
+        let input = self.last_inputs;
         self.drive_enabled =
-            input.enabled && input.slide_force_n.is_finite() && input.table_velocity_rad_per_s.is_finite();
+            !tripped && input.enabled && input.slide_force_n.is_finite() && input.table_velocity_rad_per_s.is_finite();
         let force = if self.drive_enabled {
             input.slide_force_n.clamp(-self.p.slide_max_force_n, self.p.slide_max_force_n)
         } else {
@@ -137,15 +212,36 @@ impl Plant {
         self.sequence += 1;
     }
 
+    pub fn watchdog_tripped(&self) -> bool {
+        self.flags & TRUTH_WATCHDOG_TRIPPED != 0
+    }
+
+    fn set_flag(&mut self, flag: u32, on: bool) {
+        if on {
+            self.flags |= flag;
+        } else {
+            self.flags &= !flag;
+        }
+    }
+
     fn substep(&mut self, h: f64, motor_force_n: f64, table_target_rad_per_s: f64) {
-        // Table: a velocity-mode drive with an acceleration limit.
+        // Table: a velocity-mode drive with an acceleration (torque) limit.
         let max_dw = self.p.table_max_acceleration_rad_per_s2 * h;
         let dw = (table_target_rad_per_s - self.table_rate_rad_per_s).clamp(-max_dw, max_dw);
         let table_accel = dw / h;
         self.table_rate_rad_per_s += dw;
         let table_rate = self.table_rate_rad_per_s;
 
-        // Contact: point tip on the x axis against the part's circular edge.
+        let contact_on_part = self.contact_force(h);
+        self.step_slide(h, motor_force_n - contact_on_part.x);
+        self.step_part(h, contact_on_part, table_rate, table_accel);
+        self.table_angle_rad += table_rate * h;
+        self.elapsed_s += h;
+    }
+
+    /// Point tip on the x axis against the part's circular edge (the normal passes through
+    /// the part's centre, so the contact exerts no torque on it).
+    fn contact_force(&mut self, _h: f64) -> Vector2<f64> {
         let tip = Vector2::new(self.slide_x_m, 0.0);
         let to_centre = self.part_position_m - tip;
         let distance = to_centre.norm();
@@ -153,17 +249,33 @@ impl Plant {
         let penetration = self.p.part_radius_m - distance;
         let tip_velocity = Vector2::new(self.slide_v_m_per_s, 0.0);
         let penetration_rate = (tip_velocity - self.part_velocity_m_per_s).dot(&normal);
-        let contact_n = self.contact.force_n(penetration, penetration_rate);
-        if contact_n > 0.0 && !self.in_contact {
-            self.contacts += 1;
+        if penetration > 0.0 && !self.in_contact && penetration_rate > 0.0 {
+            self.begin_contact();
         }
-        self.in_contact = contact_n > 0.0;
-        self.contact_force_n = contact_n;
-        let contact_on_part = normal * contact_n;
+        let force = self.contact.force_n(penetration, penetration_rate);
+        if force > 0.0 {
+            self.in_contact = true;
+            self.contact_peak_n = self.contact_peak_n.max(force);
+        } else if self.in_contact {
+            self.in_contact = false;
+            self.last_contact_duration_s = self.elapsed_s - self.contact_started_s;
+            self.last_contact_peak_n = self.contact_peak_n;
+        }
+        self.contact_force_n = force;
+        normal * force
+    }
 
-        self.step_slide(h, motor_force_n - contact_on_part.x);
-        self.step_part(h, contact_on_part, table_rate, table_accel);
-        self.table_angle_rad += table_rate * h;
+    /// A new strike: draw this strike's friction and restitution from the scatter.
+    fn begin_contact(&mut self) {
+        self.contacts += 1;
+        self.contact_started_s = self.elapsed_s;
+        self.contact_peak_n = 0.0;
+        self.friction_scale = (1.0 + self.p.friction_scatter * self.rng.normal()).max(0.0);
+        self.friction = self.p.friction.scaled(self.friction_scale);
+        self.restitution_now =
+            (self.p.restitution * (1.0 + self.p.restitution_scatter * self.rng.normal())).clamp(0.05, 0.99);
+        self.contact =
+            ContactLaw::tuned(self.p.contact_stiffness_n_per_m, self.p.reduced_mass_kg, self.restitution_now);
     }
 
     fn step_slide(&mut self, h: f64, applied_n: f64) {
@@ -185,6 +297,13 @@ impl Plant {
         };
         self.slide_v_m_per_s = new_v;
         self.slide_x_m += new_v * h;
+        // Travel hard stops: an inelastic end stop beyond each soft limit.
+        let at_stop = self.slide_x_m >= self.p.hard_stop_max_m || self.slide_x_m <= self.p.hard_stop_min_m;
+        if at_stop {
+            self.slide_x_m = self.slide_x_m.clamp(self.p.hard_stop_min_m, self.p.hard_stop_max_m);
+            self.slide_v_m_per_s = 0.0;
+        }
+        self.set_flag(TRUTH_HARD_STOP, at_stop);
     }
 
     fn step_part(&mut self, h: f64, contact_on_part: Vector2<f64>, table_rate: f64, table_accel: f64) {
@@ -196,52 +315,77 @@ impl Plant {
         let surface_accel = -r * table_rate * table_rate + perp * table_accel;
 
         if self.part_stuck {
-            let friction_needed = surface_accel * m - contact_on_part;
-            if friction_needed.norm() <= self.p.mu_static * weight {
+            if self.can_stick(surface_accel, table_accel, contact_on_part) {
                 let (s, c) = (table_rate * h).sin_cos();
                 self.part_position_m = Vector2::new(c * r.x - s * r.y, s * r.x + c * r.y);
                 self.part_velocity_m_per_s =
                     Vector2::new(-self.part_position_m.y, self.part_position_m.x) * table_rate;
+                self.part_spin_rad_per_s = table_rate;
+                self.part_angle_rad += table_rate * h;
                 return;
             }
             self.part_stuck = false;
         }
+        self.set_flag(TRUTH_PART_SLIPPING_UNPUSHED, contact_on_part.norm() == 0.0 && !self.in_contact_recently());
 
-        let surface_velocity = perp * table_rate;
-        let slip = self.part_velocity_m_per_s - surface_velocity;
-        let slip_speed = slip.norm();
-        let slip_direction = if slip_speed > 0.0 {
-            slip / slip_speed
+        let slip = self.part_velocity_m_per_s - perp * table_rate;
+        let spin = self.part_spin_rad_per_s - table_rate;
+        let (friction, torque) = if slip.norm() > 0.0 || spin != 0.0 {
+            self.patch.force_and_torque(&self.friction, weight, slip, spin)
         } else {
-            // Breaking loose: friction opposes the force that tears the part from the table.
+            // Breaking loose from rest: friction opposes the force that tears the part away.
             let tearing = contact_on_part - surface_accel * m;
-            tearing / tearing.norm().max(f64::MIN_POSITIVE)
+            (-tearing / tearing.norm().max(f64::MIN_POSITIVE) * self.friction.mu_static * weight, 0.0)
         };
-        let friction = -slip_direction * self.p.mu_kinetic * weight;
         self.part_velocity_m_per_s += (contact_on_part + friction) / m * h;
+        self.part_spin_rad_per_s += torque / self.p.part_inertia_kg_m2 * h;
         self.part_position_m += self.part_velocity_m_per_s * h;
+        self.part_angle_rad += self.part_spin_rad_per_s * h;
 
+        // Karnopp band: slip below what one sub-step of static friction can change.
+        let band = 2.0 * self.friction.mu_static * GRAVITY_M_PER_S2 * h;
         let r = self.part_position_m;
         let surface_velocity = Vector2::new(-r.y, r.x) * table_rate;
         let new_slip = self.part_velocity_m_per_s - surface_velocity;
-        let reversed = new_slip.dot(&slip) <= 0.0 || new_slip.norm() < STICK_SPEED_M_PER_S;
-        if reversed && contact_on_part.norm() == 0.0 {
-            let friction_needed = (-r * table_rate * table_rate + Vector2::new(-r.y, r.x) * table_accel) * m;
-            if friction_needed.norm() <= self.p.mu_static * weight {
+        let new_spin = self.part_spin_rad_per_s - table_rate;
+        let slip_stopped = new_slip.norm() < band || new_slip.dot(&slip) < 0.0;
+        let spin_stopped = (new_spin * self.p.part_radius_m).abs() < band || new_spin * spin < 0.0;
+        if slip_stopped && spin_stopped && contact_on_part.norm() == 0.0 {
+            let surface_accel = (-r * table_rate * table_rate + Vector2::new(-r.y, r.x) * table_accel) * 1.0;
+            if self.can_stick(surface_accel, table_accel, Vector2::zeros()) {
                 self.part_stuck = true;
                 self.part_velocity_m_per_s = surface_velocity;
+                self.part_spin_rad_per_s = table_rate;
             }
         }
+        let lost = r.norm() > self.p.part_radius_m * 0.999; // centre past the edge of the probe's reach
+        self.set_flag(TRUTH_PART_LOST, lost);
     }
 
-    /// The sensor sample at the current instant (encoders quantised, probe with noise).
+    /// Whether static friction can hold the part on the table surface.
+    fn can_stick(&self, surface_accel: Vector2<f64>, table_accel: f64, contact_on_part: Vector2<f64>) -> bool {
+        let weight = self.p.part_mass_kg * GRAVITY_M_PER_S2;
+        let force_needed = surface_accel * self.p.part_mass_kg - contact_on_part;
+        let torque_needed = self.p.part_inertia_kg_m2 * table_accel;
+        let force_ok = force_needed.norm() <= self.friction.mu_static * weight;
+        let torque_ok = torque_needed.abs() <= 2.0 / 3.0 * self.friction.mu_static * weight * self.p.part_radius_m;
+        force_ok && torque_ok
+    }
+
+    fn in_contact_recently(&self) -> bool {
+        self.in_contact || self.contacts > 0 && self.elapsed_s - self.contact_started_s < 1.0
+    }
+
+    /// The sensor sample at the current instant (encoders quantised, probe with noise and
+    /// the spindle's once-per-revolution error).
     pub fn sample(&mut self) -> SensorSample {
+        let spindle = self.p.spindle_error_m * (self.table_angle_rad + self.p.spindle_phase_rad).cos();
         SensorSample {
             sequence: self.sequence,
             time_ns: self.time_ns,
             slide_encoder_counts: self.encoders.slide_counts(self.slide_x_m),
             table_encoder_counts: self.encoders.table_counts(self.table_angle_rad),
-            probe_runout_m: self.probe_runout_m() + self.p.probe_noise_m * self.rng.normal(),
+            probe_runout_m: self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal(),
             drive_flags: if self.drive_enabled { DRIVE_ENABLED } else { 0 },
             _reserved: 0,
         }
@@ -268,11 +412,19 @@ impl Plant {
             part_x_m: self.part_position_m.x,
             part_y_m: self.part_position_m.y,
             part_speed_m_per_s: self.part_velocity_m_per_s.norm(),
+            part_angle_rad: self.part_angle_rad,
+            part_spin_rad_per_s: self.part_spin_rad_per_s,
             slide_position_m: self.slide_x_m,
             slide_velocity_m_per_s: self.slide_v_m_per_s,
             table_angle_rad: self.table_angle_rad,
             contact_force_n: self.contact_force_n,
             contacts: self.contacts,
+            last_contact_duration_s: self.last_contact_duration_s,
+            last_contact_peak_force_n: self.last_contact_peak_n,
+            friction_scale: self.friction_scale,
+            restitution: self.restitution_now,
+            flags: self.flags,
+            _reserved: 0,
         }
     }
 
@@ -294,10 +446,16 @@ impl Plant {
         self.slide_v_m_per_s = velocity_m_per_s;
     }
 
-    /// Test and scenario hook: gives the part a velocity in the world frame.
-    pub fn set_part_velocity(&mut self, velocity_m_per_s: Vector2<f64>) {
+    /// Test and scenario hook: sets the part's velocity and spin in the world frame.
+    pub fn set_part_motion(&mut self, velocity_m_per_s: Vector2<f64>, spin_rad_per_s: f64) {
         self.part_velocity_m_per_s = velocity_m_per_s;
-        self.part_stuck = velocity_m_per_s.norm() == 0.0;
+        self.part_spin_rad_per_s = spin_rad_per_s;
+        self.part_stuck = false;
+    }
+
+    /// Test and scenario hook: sets the table's speed (the part keeps its own motion).
+    pub fn set_table_rate(&mut self, rate_rad_per_s: f64) {
+        self.table_rate_rad_per_s = rate_rad_per_s;
     }
 }
 
@@ -305,71 +463,259 @@ impl Plant {
 mod tests {
     use super::*;
 
+    /// Defaults without scatter (so each test's numbers are exact), plus overrides.
     fn config(set: &[&str]) -> CellConfig {
-        let overrides: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        let mut overrides: Vec<String> =
+            vec!["plant.friction_scatter=0.0".into(), "plant.restitution_scatter=0.0".into()];
+        overrides.extend(set.iter().map(|s| s.to_string()));
         CellConfig::from_toml_with_overrides("", &overrides).unwrap()
     }
 
-    fn coast() -> PlantInputs {
-        PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 0.0, enabled: true }
+    const COAST: PlantInputs = PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 0.0, enabled: true };
+
+    fn run(plant: &mut Plant, periods: usize) {
+        for _ in 0..periods {
+            plant.step_period(Some(&COAST));
+        }
     }
 
-    /// Paper's free impact: 5.07 kg slide at 139 mm/s on a resting 0.8 kg part, ε 0.85.
-    fn free_impact(speed_m_per_s: f64) -> (f64, f64) {
-        let mut c = config(&[
+    /// Paper's free impact: 5.07 kg slide at `speed` on a resting 0.8 kg part, ε 0.85,
+    /// part–table friction off.
+    fn free_impact(speed_m_per_s: f64) -> (f64, f64, GroundTruth) {
+        let c = config(&[
             "plant.friction_kinetic=0.0",
             "plant.friction_static=0.0",
+            "plant.friction_viscous_n_s_per_m=0.0",
             "plant.slide_friction_n=0.0",
             "plant.slide_viscous_n_s_per_m=0.0",
             "plant.initial_angle_rad=3.141592653589793",
+            "plant.initial_offset_m=0.040",
         ]);
-        c.plant.initial_offset_m = 0.040;
         let mut plant = Plant::new(&c);
         // Tip 0.05 mm before the part's edge at x = -0.070.
         plant.set_slide(-0.07005, speed_m_per_s);
-        for _ in 0..50 {
-            plant.step_period(&coast());
-        }
+        run(&mut plant, 20);
         assert_eq!(plant.contacts(), 1);
         let truth = plant.ground_truth();
-        (truth.slide_velocity_m_per_s, truth.part_speed_m_per_s)
+        (truth.slide_velocity_m_per_s, truth.part_speed_m_per_s, truth)
     }
 
     #[test]
     fn free_impact_matches_paper() {
-        let (slide, part) = free_impact(0.139);
+        let (slide, part, truth) = free_impact(0.139);
         assert!((part - 0.222).abs() < 0.002, "part {part}");
         assert!((slide - 0.104).abs() < 0.002, "slide {slide}");
+        // Contact duration π·sqrt(m_eff/k) ≈ 0.37 ms for k = 5e7 N/m; a real, finite force.
+        assert!((0.2e-3..0.5e-3).contains(&truth.last_contact_duration_s), "{}", truth.last_contact_duration_s);
+        assert!(truth.last_contact_peak_force_n > 100.0, "{}", truth.last_contact_peak_force_n);
     }
 
     #[test]
     fn restitution_holds_across_speeds() {
         for v in [0.010, 0.050, 0.139] {
-            let (slide, part) = free_impact(v);
+            let (slide, part, _) = free_impact(v);
             let e = (part - slide) / v;
             assert!((e - 0.85).abs() < 0.01, "v {v}: e {e}");
         }
     }
 
+    /// Slides a part from rest-on-a-still-table with `v0` along +x; returns (distance, time).
+    fn free_slide(c: &CellConfig, v0: f64) -> (f64, f64) {
+        let mut plant = Plant::new(c);
+        plant.set_part_motion(Vector2::new(v0, 0.0), 0.0);
+        let mut periods = 0;
+        while !plant.part_stuck() {
+            plant.step_period(Some(&COAST));
+            periods += 1;
+            assert!(periods < 10_000, "never stopped");
+        }
+        (plant.ground_truth().part_x_m, periods as f64 * c.servo_period_s())
+    }
+
     #[test]
     fn coulomb_free_slide_matches_analytic() {
         // v0 = 0.1 m/s, μk 0.14: d = v²/(2μg) = 3.641 mm in t = v/(μg) = 72.8 ms.
-        let c = config(&["plant.initial_offset_m=0.0"]);
-        let mut plant = Plant::new(&c);
-        plant.set_part_velocity(Vector2::new(0.1, 0.0));
-        let mut stop_time_s = None;
-        for k in 0..200 {
-            plant.step_period(&coast());
-            if stop_time_s.is_none() && plant.part_stuck() {
-                stop_time_s = Some((k + 1) as f64 * c.servo_period_s());
-            }
-        }
-        let d = plant.ground_truth().part_x_m;
+        let c = config(&[
+            "plant.initial_offset_m=0.0",
+            "plant.friction_static=0.14",
+            "plant.friction_viscous_n_s_per_m=0.0",
+        ]);
+        let (d, t) = free_slide(&c, 0.1);
         let expected_d = 0.1f64.powi(2) / (2.0 * 0.14 * GRAVITY_M_PER_S2);
         assert!((d - expected_d).abs() / expected_d < 0.005, "d {d} vs {expected_d}");
-        let t = stop_time_s.expect("part stopped");
         let expected_t = 0.1 / (0.14 * GRAVITY_M_PER_S2);
-        assert!((t - expected_t).abs() / expected_t < 0.015, "t {t} vs {expected_t}");
+        assert!((t - expected_t).abs() / expected_t < 0.01, "t {t} vs {expected_t}");
+    }
+
+    #[test]
+    fn stribeck_and_viscous_free_slide_matches_the_integral() {
+        // d = ∫ v dv / a(v), a(v) = g [μk + (μs − μk) exp(−(v/vs)²)] + (c/m) v, by Simpson.
+        let c = config(&["plant.initial_offset_m=0.0"]);
+        let pl = &c.plant;
+        let m = c.part.mass_kg;
+        let a = |v: f64| {
+            GRAVITY_M_PER_S2
+                * (pl.friction_kinetic
+                    + (pl.friction_static - pl.friction_kinetic) * (-(v / pl.stribeck_velocity_m_per_s).powi(2)).exp())
+                + pl.friction_viscous_n_s_per_m / m * v
+        };
+        for v0 in [2.6e-3, 50e-3] {
+            let n = 20_000;
+            let h = v0 / n as f64;
+            let f = |v: f64| v / a(v);
+            let expected = (1..n).map(|i| f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 }).sum::<f64>()
+                * h
+                / 3.0
+                + (f(0.0) + f(v0)) * h / 3.0;
+            let (d, _) = free_slide(&c, v0);
+            assert!((d - expected).abs() / expected < 0.01, "v0 {v0}: d {d} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn sliding_and_spinning_disc_stops_both_together() {
+        let c = config(&[
+            "plant.initial_offset_m=0.0",
+            "plant.friction_static=0.14",
+            "plant.friction_viscous_n_s_per_m=0.0",
+            "plant.patch_rings=12",
+            "plant.patch_sectors=24",
+        ]);
+        let radius = c.part.radius_m;
+        let mut plant = Plant::new(&c);
+        plant.set_part_motion(Vector2::new(0.1, 0.0), 0.1 / radius);
+        let mut last_ratio = f64::NAN;
+        let mut periods = 0;
+        while !plant.part_stuck() {
+            let t = plant.ground_truth();
+            if t.part_speed_m_per_s > 1e-3 {
+                last_ratio = t.part_speed_m_per_s / (t.part_spin_rad_per_s * radius);
+            }
+            plant.step_period(Some(&COAST));
+            periods += 1;
+            assert!(periods < 10_000);
+        }
+        // Uniform-pressure disc: v/(ωR) tends to 0.653 as it stops (a thin ring: 1.0).
+        assert!((last_ratio - 0.653).abs() < 0.02, "v/(ωR) = {last_ratio}");
+        // Both reach zero in the same instant: the stop found both slip and spin in the band.
+        let t = plant.ground_truth();
+        assert_eq!(t.part_speed_m_per_s, 0.0);
+        assert_eq!(t.part_spin_rad_per_s, 0.0);
+    }
+
+    #[test]
+    fn strike_on_a_turning_table_curves() {
+        // Table at 1.047 rad/s, the part 1 mm from the axis on −x, turning with it; a strike
+        // gives it the radial speed that slides 1 mm: it misses the axis sideways by ≈ Ω·v0³/(3a²).
+        let c = config(&[
+            "plant.initial_offset_m=0.001",
+            "plant.initial_angle_rad=3.141592653589793",
+            "plant.friction_static=0.14",
+            "plant.friction_viscous_n_s_per_m=0.0",
+        ]);
+        let omega = 1.047;
+        let mut plant = Plant::new(&c);
+        plant.set_table_rate(omega);
+        let p = Vector2::new(-0.001, 0.0);
+        let a = c.plant.friction_kinetic * GRAVITY_M_PER_S2;
+        let v0 = (2.0 * a * 0.001).sqrt();
+        plant.set_part_motion(Vector2::new(v0, 0.0) + Vector2::new(-p.y, p.x) * omega, omega);
+        let spin = PlantInputs { table_velocity_rad_per_s: omega, ..COAST };
+        let mut periods = 0;
+        while !plant.part_stuck() {
+            plant.step_period(Some(&spin));
+            periods += 1;
+            assert!(periods < 10_000);
+        }
+        let miss = plant.ground_truth().offset_m();
+        let expected = omega * v0.powi(3) / (3.0 * a * a);
+        assert!((miss - 27e-6).abs() < 0.2 * 27e-6, "miss {miss} (estimate {expected})");
+    }
+
+    /// Pushes a resting part with a steady tip force and reports its displacement.
+    fn push_with(force_fraction_of_static: f64) -> (f64, f64) {
+        let c = config(&[
+            "plant.initial_angle_rad=3.141592653589793",
+            "plant.slide_friction_n=0.0",
+            "plant.slide_viscous_n_s_per_m=0.0",
+        ]);
+        let mut plant = Plant::new(&c);
+        // Tip touching the part's edge at x = −0.050.
+        plant.set_slide(-0.050, 0.0);
+        let weight = c.part.mass_kg * GRAVITY_M_PER_S2;
+        let push = PlantInputs { slide_force_n: force_fraction_of_static * c.plant.friction_static * weight, ..COAST };
+        // Ramp the load over 0.5 s: a step would ring the stiff contact above the target.
+        for k in 0..1000 {
+            let ramp = (k as f64 / 500.0).min(1.0);
+            plant.step_period(Some(&PlantInputs { slide_force_n: push.slide_force_n * ramp, ..push }));
+        }
+        let after_1s = plant.ground_truth().part_x_m;
+        for _ in 0..9000 {
+            plant.step_period(Some(&push));
+        }
+        (after_1s - (-0.020), plant.ground_truth().part_x_m - after_1s)
+    }
+
+    #[test]
+    fn stick_holds_below_static_friction_without_creep() {
+        let (first, creep) = push_with(0.9);
+        assert!(first.abs() < 50e-9, "moved {first} m");
+        assert!(creep.abs() < 50e-9, "crept {creep} m over 9 s");
+        let (broke, _) = push_with(1.1);
+        assert!(broke > 1e-3, "above μs·W the part must slide, moved {broke}");
+    }
+
+    fn scripted_trace(seed: u64) -> Vec<(SensorSample, GroundTruth)> {
+        let c = config(&[
+            &format!("plant.seed={seed}"),
+            "plant.friction_scatter=0.03",
+            "plant.restitution_scatter=0.02",
+            "plant.initial_angle_rad=3.141592653589793",
+        ]);
+        let mut plant = Plant::new(&c);
+        let mut trace = Vec::new();
+        for k in 0..400 {
+            // Accelerate into the part, then coast: two strikes' worth of contact draws.
+            let force = if k < 200 { 40.0 } else { 0.0 };
+            plant.step_period(Some(&PlantInputs { slide_force_n: force, table_velocity_rad_per_s: 1.0, enabled: true }));
+            trace.push((plant.sample(), plant.ground_truth()));
+        }
+        trace
+    }
+
+    fn same(a: &[(SensorSample, GroundTruth)], b: &[(SensorSample, GroundTruth)]) -> bool {
+        a.iter().zip(b).all(|((sa, ta), (sb, tb))| {
+            sa.probe_runout_m.to_bits() == sb.probe_runout_m.to_bits()
+                && sa.slide_encoder_counts == sb.slide_encoder_counts
+                && ta.part_x_m.to_bits() == tb.part_x_m.to_bits()
+                && ta.part_y_m.to_bits() == tb.part_y_m.to_bits()
+                && ta.friction_scale.to_bits() == tb.friction_scale.to_bits()
+        })
+    }
+
+    #[test]
+    fn same_seed_is_bit_identical_and_another_seed_differs() {
+        let a = scripted_trace(11);
+        assert!(a.last().unwrap().1.contacts >= 1, "the script must strike the part");
+        assert!(same(&a, &scripted_trace(11)));
+        assert!(!same(&a, &scripted_trace(12)));
+    }
+
+    #[test]
+    fn watchdog_takes_torque_off_after_the_configured_periods() {
+        let c = config(&["plant.watchdog_periods=7"]);
+        let mut plant = Plant::new(&c);
+        assert_eq!(plant.sample().drive_flags & DRIVE_ENABLED, 0, "torque off before the first command");
+        run(&mut plant, 5);
+        assert_ne!(plant.sample().drive_flags & DRIVE_ENABLED, 0);
+        for missed in 1..=7 {
+            plant.step_period(None);
+            let enabled = plant.sample().drive_flags & DRIVE_ENABLED != 0;
+            assert_eq!(enabled, missed < 7, "after {missed} missed periods");
+        }
+        assert!(plant.watchdog_tripped());
+        run(&mut plant, 1);
+        assert!(!plant.watchdog_tripped(), "a command re-arms the drive");
     }
 
     #[test]
@@ -377,18 +723,30 @@ mod tests {
         let c = config(&["plant.probe_noise_m=0.0"]);
         let mut plant = Plant::new(&c);
         let start = plant.ground_truth();
+        let turn = PlantInputs { table_velocity_rad_per_s: 1.0, ..COAST };
         for _ in 0..2000 {
-            plant.step_period(&PlantInputs {
-                slide_force_n: 0.0,
-                table_velocity_rad_per_s: 1.0,
-                enabled: true,
-            });
+            plant.step_period(Some(&turn));
         }
         let end = plant.ground_truth();
         assert!(plant.part_stuck());
         assert!((start.offset_m() - end.offset_m()).abs() < 1e-9, "offset changed");
         let turned = end.part_y_m.atan2(end.part_x_m) - start.part_y_m.atan2(start.part_x_m);
         assert!((cell_shared::geometry::wrap_pi(turned - end.table_angle_rad)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn part_too_far_out_for_the_table_speed_slides_outward() {
+        // μs g / Ω² = 0.17 · 9.81 / 4π² ≈ 42 mm: at 2π rad/s a part 50 mm out cannot stay.
+        let c = config(&["plant.initial_offset_m=0.050"]);
+        let mut plant = Plant::new(&c);
+        let fast = PlantInputs { table_velocity_rad_per_s: core::f64::consts::TAU, ..COAST };
+        let mut flagged = false;
+        for _ in 0..2000 {
+            plant.step_period(Some(&fast));
+            flagged |= plant.ground_truth().flags & TRUTH_PART_SLIPPING_UNPUSHED != 0;
+        }
+        assert!(flagged, "the slip was not reported");
+        assert!(plant.ground_truth().offset_m() > 0.055, "{}", plant.ground_truth().offset_m());
     }
 
     #[test]
@@ -405,5 +763,19 @@ mod tests {
         let mut plant = Plant::new(&c);
         plant.set_slide(-0.05000002, 0.0);
         assert_eq!(plant.sample().slide_encoder_counts, -1_000_000);
+    }
+
+    #[test]
+    fn hard_stop_holds_the_slide() {
+        let c = config(&[]);
+        let mut plant = Plant::new(&c);
+        let push_out = PlantInputs { slide_force_n: -500.0, ..COAST };
+        for _ in 0..500 {
+            plant.step_period(Some(&push_out));
+        }
+        let t = plant.ground_truth();
+        assert!(t.flags & TRUTH_HARD_STOP != 0);
+        let stop = c.axes.slide_travel_min_m - c.plant.slide_hard_stop_margin_m;
+        assert!((t.slide_position_m - stop).abs() < 1e-12, "{}", t.slide_position_m);
     }
 }
