@@ -270,12 +270,15 @@ pub struct PlannerStatus {
 
 /// Plant simulator's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
-#[type_name("cell.PlantStatus.v1")]
+#[type_name("cell.PlantStatus.v2")]
 #[repr(C)]
 pub struct PlantStatus {
     pub process_id: u32,
     /// 1 lockstep, 0 realtime.
     pub lockstep: u32,
+    /// `TRUTH_*` bits of the current simulated state (watchdog, hard stop, slipping part).
+    pub flags: u32,
+    pub _reserved: u32,
     pub time_ns: u64,
     pub periods: u64,
     /// Periods that ended without a drive command for the sample before.

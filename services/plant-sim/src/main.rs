@@ -7,7 +7,10 @@ use std::time::Duration;
 
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::daemon::DaemonResult;
-use cell_shared::messages::{DriveCommand, PlantStatus, DRIVE_ENABLED};
+use cell_shared::messages::{
+    DriveCommand, PlantStatus, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
+    TRUTH_WATCHDOG_TRIPPED,
+};
 use cell_shared::{process, services};
 use iceoryx2::port::listener::ListenerWaitError;
 use plant_sim::{Plant, PlantInputs};
@@ -41,7 +44,7 @@ fn run(config: &CellConfig) -> DaemonResult {
     let lockstep_timeout = Duration::from_millis(config.plant.lockstep_timeout_ms as u64);
     let mut plant = Plant::new(config);
     let mut late_commands = 0u64;
-    let mut watchdog_tripped = plant.watchdog_tripped();
+    let mut flags = plant.ground_truth().flags;
     let mut next_tick_ns = process::monotonic_ns();
     tracing::info!(prefix = %prefix, lockstep, rate_hz = config.cell.servo_rate_hz, "plant-sim running");
 
@@ -76,19 +79,18 @@ fn run(config: &CellConfig) -> DaemonResult {
             late_commands += 1;
         }
         plant.step_period(answer.as_ref());
-        if plant.watchdog_tripped() != watchdog_tripped {
-            watchdog_tripped = plant.watchdog_tripped();
-            if watchdog_tripped {
-                tracing::warn!(periods = config.plant.watchdog_periods, "drive watchdog: no drive command, torque off");
-            } else {
-                tracing::info!("drive watchdog: commands resumed, torque on");
-            }
+        let now = plant.ground_truth().flags;
+        if now != flags {
+            report_flag_changes(flags, now, config.plant.watchdog_periods);
+            flags = now;
         }
 
         if sample.sequence % STATUS_EVERY_PERIODS == 0 {
             status.send_copy(PlantStatus {
                 process_id: std::process::id(),
                 lockstep: lockstep as u32,
+                flags,
+                _reserved: 0,
                 time_ns: plant.time_ns(),
                 periods: sample.sequence,
                 late_commands,
@@ -98,6 +100,27 @@ fn run(config: &CellConfig) -> DaemonResult {
     }
     tracing::info!(late_commands, "plant-sim stopped");
     Ok(())
+}
+
+/// Logs what changed in the simulated world's condition (never in a hot path: only on change).
+fn report_flag_changes(before: u32, now: u32, watchdog_periods: u32) {
+    let rose = |bit: u32| now & bit != 0 && before & bit == 0;
+    let fell = |bit: u32| now & bit == 0 && before & bit != 0;
+    if rose(TRUTH_WATCHDOG_TRIPPED) {
+        tracing::warn!(periods = watchdog_periods, "drive watchdog: no drive command, torque off");
+    }
+    if fell(TRUTH_WATCHDOG_TRIPPED) {
+        tracing::info!("drive watchdog: commands resumed, torque on");
+    }
+    if rose(TRUTH_HARD_STOP) {
+        tracing::error!("slide hit a travel hard stop");
+    }
+    if rose(TRUTH_PART_SLIPPING_UNPUSHED) {
+        tracing::warn!("part slips on the table without being pushed (too far out for the table speed?)");
+    }
+    if rose(TRUTH_PART_LOST) {
+        tracing::error!("part is beyond the probe's reach");
+    }
 }
 
 type DriveSubscriber =

@@ -112,6 +112,7 @@ fn follow_cycle(
     let started = Instant::now();
     let deadline = started + STRIKE_WALL_TIMEOUT * (config.planner.max_strikes + 1);
     let mut accepted = false;
+    let mut started_plant_ns = 0;
     let mut abort_sent = false;
     loop {
         while let Some(event) = client.next_event()? {
@@ -121,6 +122,7 @@ fn follow_cycle(
             match event.event_kind() {
                 Some(CycleEventKind::Accepted) => {
                     accepted = true;
+                    started_plant_ns = event.plant_time_ns;
                     printer.emit(
                         json!({"event": "cycle_started", "cycle_id": id, "strategy": strategy_of(&event).describe(),
                                "max_strikes": event.max_strikes, "tolerance_um": event.tolerance_m * 1e6}),
@@ -149,6 +151,8 @@ fn follow_cycle(
                         end,
                         motion_reason: Reason::from_code(event.motion_reason).filter(|r| *r != Reason::None),
                         tolerance_m: event.tolerance_m,
+                        plant_time_s: event.plant_time_ns.saturating_sub(started_plant_ns) as f64 * 1e-9,
+                        wall_time_s: started.elapsed().as_secs_f64(),
                     });
                 }
                 Some(CycleEventKind::Measured) | None => {}
@@ -359,6 +363,9 @@ pub fn status(cell: &CellArgs) -> CliResult {
             "time_s": p.time_ns as f64 * 1e-9,
             "late_commands": p.late_commands,
             "contacts": p.strikes,
+            "drive_watchdog_tripped": p.flags & TRUTH_WATCHDOG_TRIPPED != 0,
+            "slide_at_hard_stop": p.flags & TRUTH_HARD_STOP != 0,
+            "part_slipping_unpushed": p.flags & TRUTH_PART_SLIPPING_UNPUSHED != 0,
         })),
     });
     let printer = Printer { json: cell.json };
@@ -389,11 +396,12 @@ pub fn status(cell: &CellArgs) -> CliResult {
         });
         lines.push(match plant {
             Some(p) => format!(
-                "  plant-sim  pid {:<7} {} t = {:.1} s, late commands {}",
+                "  plant-sim  pid {:<7} {} t = {:.1} s, late commands {}{}",
                 alive("plant-sim").unwrap_or(0),
                 if p.lockstep != 0 { "lockstep" } else { "realtime" },
                 p.time_ns as f64 * 1e-9,
-                p.late_commands
+                p.late_commands,
+                plant_conditions(p.flags)
             ),
             None => "  plant-sim  not running".into(),
         });
@@ -403,6 +411,22 @@ pub fn status(cell: &CellArgs) -> CliResult {
         return Ok(exit::NOT_RUNNING);
     }
     Ok(exit::OK)
+}
+
+fn plant_conditions(flags: u32) -> String {
+    let mut text = String::new();
+    for (bit, what) in [
+        (TRUTH_WATCHDOG_TRIPPED, "drive watchdog tripped (torque off)"),
+        (TRUTH_HARD_STOP, "slide at a hard stop"),
+        (TRUTH_PART_SLIPPING_UNPUSHED, "part slipping on the table"),
+        (TRUTH_PART_LOST, "part beyond the probe"),
+    ] {
+        if flags & bit != 0 {
+            text.push_str(", ");
+            text.push_str(what);
+        }
+    }
+    text
 }
 
 /// `down`: stops the daemons of a prefix, whoever started them.

@@ -16,6 +16,9 @@ pub struct CycleSummary {
     pub end: CycleEnd,
     pub motion_reason: Option<Reason>,
     pub tolerance_m: f64,
+    /// Simulated (plant) time and wall time the cycle took.
+    pub plant_time_s: f64,
+    pub wall_time_s: f64,
 }
 
 fn um(m: f64) -> Value {
@@ -70,6 +73,8 @@ pub fn done_json(s: &CycleSummary) -> Value {
         "strategy": s.strategy.describe(),
         "end": s.end.describe(),
         "motion_reason": s.motion_reason.map(Reason::describe),
+        "plant_time_s": s.plant_time_s,
+        "wall_time_s": s.wall_time_s,
     })
 }
 
@@ -137,6 +142,8 @@ mod tests {
             end: CycleEnd::Converged,
             motion_reason: None,
             tolerance_m: 2.5e-6,
+            plant_time_s: 20.0,
+            wall_time_s: 1.0,
         };
         let v = done_json(&s);
         for key in ["converged", "strikes", "final_offset_um", "true_offset_um", "strategy"] {
