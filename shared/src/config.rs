@@ -126,6 +126,8 @@ pub struct MotionSection {
     pub align_timeout_s: f64,
     /// Missing sensor periods before error-stop.
     pub sensor_timeout_periods: u32,
+    /// Oldest measurement (plant time) an impulse command may have been planned from.
+    pub max_command_age_s: f64,
     /// Slide friction feed-forward (should match the slide's bearings).
     pub slide_friction_n: f64,
     pub slide_viscous_n_s_per_m: f64,
@@ -242,6 +244,7 @@ impl Default for MotionSection {
             // Three periods is the target on a PREEMPT_RT kernel; these VMs still show
             // multi-millisecond wake-up stalls under SCHED_FIFO, so the default allows 25.
             sensor_timeout_periods: 25,
+            max_command_age_s: 5.0,
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
             realtime_priority: 80,
@@ -437,6 +440,7 @@ impl CellConfig {
         v.range("motion.align_tolerance_rad", m.align_tolerance_rad, 1e-6, 0.1);
         v.range("motion.align_timeout_s", m.align_timeout_s, 0.1, 60.0);
         v.range_u("motion.sensor_timeout_periods", m.sensor_timeout_periods as u64, 1, 1000);
+        v.range("motion.max_command_age_s", m.max_command_age_s, 0.01, 600.0);
         v.range("motion.slide_friction_n", m.slide_friction_n, 0.0, a.slide_max_force_n);
         v.range("motion.slide_viscous_n_s_per_m", m.slide_viscous_n_s_per_m, 0.0, 1e4);
         v.range_u("motion.realtime_priority", m.realtime_priority as u64, 0, 99);

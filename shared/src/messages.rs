@@ -67,6 +67,7 @@ coded_enum!(
         UnknownCode = 14 => "message carries an unknown code",
         AlignTimeout = 15 => "table did not reach the commanded angle in time",
         DriveDisabled = 16 => "the drive took torque off while the axis was moving",
+        Stale = 17 => "the command was planned from a measurement too old to trust",
     }
 );
 
@@ -139,13 +140,15 @@ pub const DRIVE_ENABLED: u32 = 1;
 
 /// One servo period's measurement, published by the plant (or a hardware bridge).
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
-#[type_name("cell.SensorSample.v1")]
+#[type_name("cell.SensorSample.v2")]
 #[repr(C)]
 pub struct SensorSample {
     /// Increments by one per servo period; never repeats within a plant's life.
     pub sequence: u64,
     /// Plant time at the moment of sampling.
     pub time_ns: u64,
+    /// CLOCK_MONOTONIC when the sample was published (for latency accounting on this host).
+    pub published_ns: u64,
     /// Slide tip position in encoder counts (see `axes.slide_encoder_resolution_m`).
     pub slide_encoder_counts: i64,
     /// Accumulated table angle in encoder counts (see `axes.table_encoder_counts_per_rev`).
@@ -173,10 +176,13 @@ pub struct DriveCommand {
 
 /// One tap, as the planner asks for it.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
-#[type_name("cell.ImpulseCommand.v1")]
+#[type_name("cell.ImpulseCommand.v2")]
 #[repr(C)]
 pub struct ImpulseCommand {
     pub cycle_id: u64,
+    /// Plant time of the measurement the strike was planned from; motion refuses a command
+    /// whose measurement is too old to describe the part's position.
+    pub measured_at_ns: u64,
     /// 1-based strike number within the cycle; motion refuses a repeat.
     pub strike_number: u32,
     pub _reserved: u32,
@@ -233,7 +239,7 @@ pub struct ControlRequest {
 
 /// Motion's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
-#[type_name("cell.MotionStatus.v1")]
+#[type_name("cell.MotionStatus.v2")]
 #[repr(C)]
 pub struct MotionStatus {
     pub process_id: u32,
@@ -241,17 +247,39 @@ pub struct MotionStatus {
     pub state: u32,
     /// [`Reason`] of the last fault or refusal.
     pub last_reason: u32,
-    /// 1 when the servo thread runs with real-time scheduling.
+    /// 1 when the servo thread runs with real-time scheduling (SCHED_FIFO).
     pub realtime: u32,
+    /// `RT_*` bits of the real-time set-up steps that failed.
+    pub realtime_missing: u32,
+    /// [`Reason`] of the outcome of the last control request (0 when accepted).
+    pub last_request_result: u32,
     pub active_cycle_id: u64,
     pub last_handled_request_id: u64,
     pub periods: u64,
     pub missed_periods: u64,
+    pub overruns: u64,
     pub slide_position_m: f64,
     pub slide_velocity_m_per_s: f64,
     pub table_angle_rad: f64,
     pub last_sample_time_ns: u64,
+    /// Wake-up lateness (sample published → motion awake) percentiles.
+    pub wake_p50_ns: u64,
+    pub wake_p99_ns: u64,
+    pub wake_p999_ns: u64,
+    pub wake_max_ns: u64,
+    /// Sample published → drive command sent.
+    pub latency_p50_ns: u64,
+    pub latency_p99_ns: u64,
+    pub latency_p999_ns: u64,
+    pub latency_max_ns: u64,
 }
+
+/// `MotionStatus::realtime_missing`: SCHED_FIFO could not be set.
+pub const RT_NO_FIFO: u32 = 1;
+/// `MotionStatus::realtime_missing`: memory could not be locked.
+pub const RT_NO_MEMLOCK: u32 = 2;
+/// `MotionStatus::realtime_missing`: CPU pinning was asked for and failed.
+pub const RT_NO_PIN: u32 = 4;
 
 /// Planner's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
@@ -310,6 +338,9 @@ pub struct GroundTruth {
     /// Duration and peak force of the last completed contact.
     pub last_contact_duration_s: f64,
     pub last_contact_peak_force_n: f64,
+    /// Slide velocity when the last contact began and when it ended.
+    pub last_contact_slide_velocity_before_m_per_s: f64,
+    pub last_contact_slide_velocity_after_m_per_s: f64,
     /// Friction multiplier and restitution drawn for the current strike (scatter).
     pub friction_scale: f64,
     pub restitution: f64,

@@ -71,6 +71,7 @@ pub struct Axis {
     table_max_accel_rad_per_s2: f64,
     align_tolerance_rad: f64,
     align_timeout_periods: u64,
+    max_command_age_ns: u64,
 
     state: AxisState,
     last_reason: Reason,
@@ -97,7 +98,6 @@ pub struct Axis {
     /// The first braking period still has to yield the after-contact velocity.
     after_velocity_pending: bool,
     periods: u64,
-    missed_periods: u64,
 }
 
 impl Axis {
@@ -124,6 +124,7 @@ impl Axis {
             table_max_accel_rad_per_s2: a.table_max_acceleration_rad_per_s2,
             align_tolerance_rad: m.align_tolerance_rad,
             align_timeout_periods: (m.align_timeout_s / period_s) as u64,
+            max_command_age_ns: (m.max_command_age_s * 1e9) as u64,
             state: AxisState::Disabled,
             last_reason: Reason::None,
             active_cycle_id: 0,
@@ -144,7 +145,6 @@ impl Axis {
             last_force_n: 0.0,
             after_velocity_pending: false,
             periods: 0,
-            missed_periods: 0,
         }
     }
 
@@ -220,6 +220,7 @@ impl Axis {
             self.last_reason = reason;
             return refuse(reason);
         }
+        let now_ns = self.now.map_or(0, |m| m.time_ns);
         let reason = if self.state == AxisState::ErrorStop {
             Some(Reason::InErrorStop)
         } else if self.active_cycle_id == 0 {
@@ -228,6 +229,9 @@ impl Axis {
             Some(Reason::WrongCycle)
         } else if cmd.strike_number <= self.last_strike_number {
             Some(Reason::Duplicate)
+        } else if cmd.measured_at_ns > now_ns || now_ns - cmd.measured_at_ns > self.max_command_age_ns {
+            // From the future, or from a measurement the part may since have left.
+            Some(Reason::Stale)
         } else if self.state != AxisState::Standstill || self.job.is_some() {
             Some(Reason::Busy)
         } else {
@@ -314,7 +318,6 @@ impl Axis {
                     return None;
                 }
                 let gap = sample.sequence - prev.sequence;
-                self.missed_periods += gap - 1;
                 let dt = gap as f64 * self.period_s;
                 Measured {
                     sequence: sample.sequence,
@@ -602,11 +605,11 @@ impl Axis {
             active_cycle_id: self.active_cycle_id,
             last_handled_request_id: self.last_request_id,
             periods: self.periods,
-            missed_periods: self.missed_periods,
             slide_position_m: m.slide_m,
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
             table_angle_rad: m.table_rad,
             last_sample_time_ns: m.time_ns,
+            ..Default::default()
         }
     }
 }

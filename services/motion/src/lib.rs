@@ -1,8 +1,10 @@
-//! The hard servo loop's logic, free of IPC: command validation, trajectory references,
-//! the axis state machine and its controllers. `main.rs` feeds it samples and commands and
-//! sends what it writes; nothing here allocates, blocks or logs.
+//! The hard servo loop: command validation, trajectory references, the axis state machine
+//! and its controllers (pure logic, no IPC), the loop's timing accounting, and the loop that
+//! wires them to iceoryx2 ([`servo`]).
 
 pub mod axis;
+pub mod servo;
+pub mod timing;
 pub mod trajectory;
 pub mod validate;
 

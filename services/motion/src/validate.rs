@@ -66,7 +66,9 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
     if v <= 0.0 {
         return Err(Reason::VelocityNotPositive);
     }
-    if v > limits.max_velocity_m_per_s {
+    // A relative 1e-9 allowance: 5000 mm/min written as 5000 / 60000 must not be refused
+    // for a rounding error in the last bit.
+    if v > limits.max_velocity_m_per_s * (1.0 + 1e-9) {
         return Err(Reason::VelocityAboveLimit);
     }
     let start = contact - limits.strike_run_up_m(v);

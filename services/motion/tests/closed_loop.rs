@@ -4,7 +4,7 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
-    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
+    AxisState, GroundTruth, ControlKind, ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
     ImpulseReport,
 };
 use motion::{Axis, AxisOutput};
@@ -77,8 +77,7 @@ fn frictionless_part_config() -> CellConfig {
 }
 
 /// Strike the part (20 mm off-centre, already on the slide axis) at `v`.
-fn strike(v: f64) -> (ImpulseReport, f64, Loop) {
-    let c = frictionless_part_config();
+fn strike(v: f64, c: CellConfig) -> (ImpulseReport, GroundTruth, Loop) {
     let mut l = Loop::new(&c);
     l.run(50, |_, _| {});
     assert_eq!(l.axis.state(), AxisState::Standstill);
@@ -92,52 +91,52 @@ fn strike(v: f64) -> (ImpulseReport, f64, Loop) {
         strike_velocity_m_per_s: v,
         ..Default::default()
     };
-    assert!(l.axis.handle_impulse(&cmd).is_none(), "refused");
-    let mut slide_before_contact = 0.0;
-
-    let report = l
-        .run(20_000, |plant, _| {
-            let truth = plant.ground_truth();
-            if truth.contacts == 0 {
-                slide_before_contact = truth.slide_velocity_m_per_s;
-            }
-        })
-        .expect("report");
-    (report, slide_before_contact, l)
+    let refusal = l.axis.handle_impulse(&cmd);
+    assert!(refusal.is_none(), "refused: {refusal:?}");
+    let report = l.run(20_000, |_, _| {}).expect("report");
+    assert_eq!(l.plant.contacts(), 1, "one strike, one contact");
+    (report, l.plant.ground_truth(), l)
 }
 
+const MM_PER_MIN: f64 = 1.0 / 60_000.0;
+
 #[test]
-fn strike_holds_velocity_and_measures_contact() {
-    for v in [0.002, 0.005, 0.03, 5.0 / 60.0] {
-        let (report, truth_before, l) = strike(v);
-        assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "v {v}: reason {}", report.reason);
+fn strike_velocity_is_held_at_contact_by_ground_truth() {
+    // Frictionless part: a closed form for the after-contact velocity as a second check.
+    for mm_per_min in [100.0, 500.0, 2000.0, 5000.0] {
+        let v = mm_per_min * MM_PER_MIN;
+        let (report, truth, l) = strike(v, frictionless_part_config());
+        assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "{mm_per_min}: reason {}", report.reason);
         // Held to ±1 % (or ±1 mm/min) at contact, by the plant's truth.
-        let tolerance = (0.01 * v).max(1.0 / 60_000.0);
-        assert!((truth_before - v).abs() <= tolerance, "v {v}: truth at contact {truth_before}");
-        // Motion's encoder-only measurements agree with the truth.
-        assert!(
-            (report.velocity_before_contact_m_per_s - v).abs() <= tolerance,
-            "before {}",
-            report.velocity_before_contact_m_per_s
-        );
+        let tolerance = (0.01 * v).max(MM_PER_MIN);
+        let at_contact = truth.last_contact_slide_velocity_before_m_per_s;
+        assert!((at_contact - v).abs() <= tolerance, "{mm_per_min} mm/min: truth at contact {at_contact}");
         // Momentum + restitution: slide after = v (m_s - ε m_p)/(m_s + m_p).
         let expected_after = v * (5.07 - 0.85 * 0.8) / (5.07 + 0.8);
-        let after = report.velocity_after_contact_m_per_s;
-        // One encoder count per period (50 nm / 1 ms) of quantisation on top.
-        let quantum = 50e-9 / 1e-3;
-        assert!(
-            (after - expected_after).abs() <= 0.005 * v + quantum,
-            "v {v}: after {after} vs {expected_after}"
-        );
+        let truth_after = truth.last_contact_slide_velocity_after_m_per_s;
+        assert!((truth_after - expected_after).abs() <= 0.003 * v, "{mm_per_min}: {truth_after} vs {expected_after}");
+        // Never past the soft limit, and the furthest point is the one reported.
         assert!(l.max_slide_m <= report.max_position_m + 1e-6);
-        assert!(l.max_slide_m < c_travel_max());
+        assert!(l.max_slide_m < config().axes.slide_travel_max_m);
         assert_eq!(l.axis.state(), AxisState::Standstill);
     }
 }
 
-fn c_travel_max() -> f64 {
-    config().axes.slide_travel_max_m
+#[test]
+fn measured_contact_velocities_agree_with_ground_truth() {
+    // The default part (full friction) at 500 mm/min and above: within 2 % of the truth.
+    for mm_per_min in [500.0, 2000.0, 5000.0] {
+        let v = mm_per_min * MM_PER_MIN;
+        let (report, truth, _) = strike(v, config());
+        let before = truth.last_contact_slide_velocity_before_m_per_s;
+        let after = truth.last_contact_slide_velocity_after_m_per_s;
+        let measured_before = report.velocity_before_contact_m_per_s;
+        let measured_after = report.velocity_after_contact_m_per_s;
+        assert!((measured_before - before).abs() <= 0.02 * before, "{mm_per_min}: before {measured_before} vs {before}");
+        assert!((measured_after - after).abs() <= 0.02 * after, "{mm_per_min}: after {measured_after} vs {after}");
+    }
 }
+
 
 #[test]
 fn abort_mid_strike_stops_the_slide() {

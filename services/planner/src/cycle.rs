@@ -276,6 +276,7 @@ impl Planner {
         active.strikes += 1;
         let cmd = ImpulseCommand {
             cycle_id: s.cycle_id,
+            measured_at_ns: time_ns,
             strike_number: active.strikes,
             _reserved: 0,
             // Turn the table so the offset points from the slide toward the axis (world −x).

@@ -49,7 +49,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     tracing::info!(prefix = %prefix, lockstep, rate_hz = config.cell.servo_rate_hz, "plant-sim running");
 
     while !process::termination_requested() {
-        let sample = plant.sample();
+        let mut sample = plant.sample();
+        sample.published_ns = process::monotonic_ns();
         sensor.send_copy(sample)?;
         wake_motion.notify()?;
         truth.send_copy(plant.ground_truth())?;

@@ -92,6 +92,8 @@ pub struct Plant {
     contact_peak_n: f64,
     last_contact_duration_s: f64,
     last_contact_peak_n: f64,
+    contact_slide_velocity_before: f64,
+    contact_slide_velocity_after: f64,
     elapsed_s: f64,
     drive_enabled: bool,
     last_inputs: PlantInputs,
@@ -167,6 +169,8 @@ impl Plant {
             contact_peak_n: 0.0,
             last_contact_duration_s: 0.0,
             last_contact_peak_n: 0.0,
+            contact_slide_velocity_before: 0.0,
+            contact_slide_velocity_after: 0.0,
             elapsed_s: 0.0,
             drive_enabled: false,
             last_inputs: PlantInputs::default(),
@@ -260,6 +264,7 @@ impl Plant {
             self.in_contact = false;
             self.last_contact_duration_s = self.elapsed_s - self.contact_started_s;
             self.last_contact_peak_n = self.contact_peak_n;
+            self.contact_slide_velocity_after = self.slide_v_m_per_s;
         }
         self.contact_force_n = force;
         normal * force
@@ -269,6 +274,7 @@ impl Plant {
     fn begin_contact(&mut self) {
         self.contacts += 1;
         self.contact_started_s = self.elapsed_s;
+        self.contact_slide_velocity_before = self.slide_v_m_per_s;
         self.contact_peak_n = 0.0;
         self.friction_scale = (1.0 + self.p.friction_scatter * self.rng.normal()).max(0.0);
         self.friction = self.p.friction.scaled(self.friction_scale);
@@ -388,6 +394,7 @@ impl Plant {
             probe_runout_m: self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal(),
             drive_flags: if self.drive_enabled { DRIVE_ENABLED } else { 0 },
             _reserved: 0,
+            published_ns: 0,
         }
     }
 
@@ -421,6 +428,8 @@ impl Plant {
             contacts: self.contacts,
             last_contact_duration_s: self.last_contact_duration_s,
             last_contact_peak_force_n: self.last_contact_peak_n,
+            last_contact_slide_velocity_before_m_per_s: self.contact_slide_velocity_before,
+            last_contact_slide_velocity_after_m_per_s: self.contact_slide_velocity_after,
             friction_scale: self.friction_scale,
             restitution: self.restitution_now,
             flags: self.flags,

@@ -345,8 +345,13 @@ pub fn status(cell: &CellArgs) -> CliResult {
             "state": AxisState::from_code(m.state).map(AxisState::describe),
             "last_fault": Reason::from_code(m.last_reason).map(Reason::describe),
             "realtime": m.realtime != 0,
+            "realtime_missing": realtime_missing(m.realtime_missing),
             "periods": m.periods,
             "missed_periods": m.missed_periods,
+            "overruns": m.overruns,
+            "wake_lateness_us": percentiles_us(m.wake_p50_ns, m.wake_p99_ns, m.wake_p999_ns, m.wake_max_ns),
+            "latency_us": percentiles_us(m.latency_p50_ns, m.latency_p99_ns, m.latency_p999_ns, m.latency_max_ns),
+            "last_request_result": Reason::from_code(m.last_request_result).map(Reason::describe),
             "active_cycle_id": m.active_cycle_id,
             "slide_position_mm": m.slide_position_m * 1e3,
         })),
@@ -373,13 +378,24 @@ pub fn status(cell: &CellArgs) -> CliResult {
         let mut lines = vec![format!("cell '{prefix}'")];
         lines.push(match motion {
             Some(m) => format!(
-                "  motion     pid {:<7} {:<12} fault: {:<28} realtime: {:<5} periods {} missed {}",
+                "  motion     pid {:<7} {:<12} fault: {}\n             realtime: {}{}  periods {} missed {} overruns {}\n             \
+                 wake-up lateness p50/p99/p99.9/max {:.0}/{:.0}/{:.0}/{:.0} µs  latency {:.0}/{:.0}/{:.0}/{:.0} µs",
                 alive("motion").unwrap_or(0),
                 AxisState::from_code(m.state).map_or("?", AxisState::describe),
                 Reason::from_code(m.last_reason).map_or("?", Reason::describe),
                 m.realtime != 0,
+                if m.realtime_missing != 0 { format!(" (missing: {})", realtime_missing(m.realtime_missing).join(", ")) } else { String::new() },
                 m.periods,
-                m.missed_periods
+                m.missed_periods,
+                m.overruns,
+                m.wake_p50_ns as f64 / 1e3,
+                m.wake_p99_ns as f64 / 1e3,
+                m.wake_p999_ns as f64 / 1e3,
+                m.wake_max_ns as f64 / 1e3,
+                m.latency_p50_ns as f64 / 1e3,
+                m.latency_p99_ns as f64 / 1e3,
+                m.latency_p999_ns as f64 / 1e3,
+                m.latency_max_ns as f64 / 1e3,
             ),
             None => "  motion     not running".into(),
         });
@@ -411,6 +427,18 @@ pub fn status(cell: &CellArgs) -> CliResult {
         return Ok(exit::NOT_RUNNING);
     }
     Ok(exit::OK)
+}
+
+fn realtime_missing(bits: u32) -> Vec<&'static str> {
+    [(RT_NO_FIFO, "SCHED_FIFO"), (RT_NO_MEMLOCK, "memory lock"), (RT_NO_PIN, "CPU pinning")]
+        .into_iter()
+        .filter(|(bit, _)| bits & bit != 0)
+        .map(|(_, what)| what)
+        .collect()
+}
+
+fn percentiles_us(p50: u64, p99: u64, p999: u64, max: u64) -> serde_json::Value {
+    json!({"p50": p50 as f64 / 1e3, "p99": p99 as f64 / 1e3, "p99_9": p999 as f64 / 1e3, "max": max as f64 / 1e3})
 }
 
 fn plant_conditions(flags: u32) -> String {
