@@ -47,6 +47,7 @@ impl Cell {
     /// A cell whose config file holds `toml_body` plus its own prefix.
     pub fn new(toml_body: &str) -> Self {
         let serial = ONE_CELL_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
         let prefix = format!("t{}x{}", std::process::id(), NEXT_CELL.fetch_add(1, Ordering::Relaxed));
         let dir = std::env::temp_dir().join(format!("cell-test-{prefix}"));
         std::fs::create_dir_all(&dir).unwrap();
@@ -92,6 +93,25 @@ impl Cell {
             assert!(Instant::now() < deadline, "supervisor did not finish within {timeout:?}");
             std::thread::sleep(Duration::from_millis(20));
         }
+    }
+
+    /// Starts one daemon binary (plant-sim, motion, planner) on this cell's config; reaped on drop.
+    pub fn spawn_daemon(&mut self, role: &str) -> u32 {
+        let child = Command::new(bin_dir().join(role))
+            .arg("--config")
+            .arg(&self.config_path)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let pid = child.id();
+        self.children.push(child);
+        pid
+    }
+
+    pub fn config(&self) -> cell_shared::config::CellConfig {
+        cell_shared::config::CellConfig::load(Some(&self.config_path), &[]).unwrap()
     }
 
     /// Opens the simulator's ground truth, as a test-only observer.

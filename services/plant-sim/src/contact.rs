@@ -11,13 +11,9 @@ pub struct ContactLaw {
 }
 
 impl ContactLaw {
-    /// A contact between two masses (their reduced mass) with the given restitution.
-    pub fn tuned(stiffness_n_per_m: f64, reduced_mass_kg: f64, restitution: f64) -> Self {
-        let zeta = damping_ratio_for_restitution(restitution);
-        Self {
-            stiffness_n_per_m,
-            damping_n_s_per_m: 2.0 * zeta * (stiffness_n_per_m * reduced_mass_kg).sqrt(),
-        }
+    /// A contact between two masses (their reduced mass) with the given damping ratio.
+    pub fn with_damping_ratio(stiffness_n_per_m: f64, reduced_mass_kg: f64, zeta: f64) -> Self {
+        Self { stiffness_n_per_m, damping_n_s_per_m: 2.0 * zeta * (stiffness_n_per_m * reduced_mass_kg).sqrt() }
     }
 
     /// Compressive force for a penetration and its rate (zero when apart or pulling).
@@ -31,10 +27,11 @@ impl ContactLaw {
 
 /// Restitution of the clamped normalised contact x'' = -(x + 2ζx'), x(0)=0, x'(0)=1.
 pub fn restitution_for_damping_ratio(zeta: f64) -> f64 {
-    let dt = 1e-4;
+    // The contact lasts about π in normalised time; RK4 at 1e-3 is exact to ~1e-12 there.
+    let dt = 1e-3;
     let (mut x, mut v) = (0.0f64, 1.0f64);
     let accel = |x: f64, v: f64| -((x + 2.0 * zeta * v).max(0.0));
-    for _ in 0..200_000 {
+    for _ in 0..20_000 {
         // RK4 on the clamped law.
         let (k1x, k1v) = (v, accel(x, v));
         let (k2x, k2v) = (v + 0.5 * dt * k1v, accel(x + 0.5 * dt * k1x, v + 0.5 * dt * k1v));
@@ -64,9 +61,49 @@ pub fn damping_ratio_for_restitution(restitution: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// Damping ratios for a band of restitutions, computed once, so a strike whose restitution
+/// is drawn from the scatter gets its contact law in nanoseconds instead of a bisection
+/// (which would stall the plant's servo period).
+#[derive(Debug, Clone)]
+pub struct RestitutionTable {
+    first: f64,
+    step: f64,
+    zeta: Vec<f64>,
+}
+
+impl RestitutionTable {
+    const POINTS: usize = 41;
+
+    /// Covers `restitution ± spread` (clamped to [0.05, 0.99]).
+    pub fn around(restitution: f64, spread: f64) -> Self {
+        let first = (restitution - spread).max(0.05);
+        let last = (restitution + spread).min(0.99).max(first + 1e-6);
+        let step = (last - first) / (Self::POINTS - 1) as f64;
+        let zeta = (0..Self::POINTS).map(|i| damping_ratio_for_restitution(first + i as f64 * step)).collect();
+        Self { first, step, zeta }
+    }
+
+    /// Linear interpolation; outside the band the nearest end is used.
+    pub fn damping_ratio(&self, restitution: f64) -> f64 {
+        let x = ((restitution - self.first) / self.step).clamp(0.0, (Self::POINTS - 1) as f64);
+        let i = (x.floor() as usize).min(Self::POINTS - 2);
+        let frac = x - i as f64;
+        self.zeta[i] * (1.0 - frac) + self.zeta[i + 1] * frac
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn table_interpolates_to_the_exact_ratio() {
+        let table = RestitutionTable::around(0.85, 0.1);
+        for e in [0.75, 0.8, 0.8321, 0.85, 0.9, 0.95] {
+            let got = restitution_for_damping_ratio(table.damping_ratio(e));
+            assert!((got - e).abs() < 1e-4, "e {e}: {got}");
+        }
+    }
 
     #[test]
     fn undamped_contact_is_elastic() {

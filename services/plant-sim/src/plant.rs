@@ -19,7 +19,7 @@ use cell_shared::messages::{
 };
 use nalgebra::Vector2;
 
-use crate::contact::ContactLaw;
+use crate::contact::{ContactLaw, RestitutionTable};
 use crate::friction::{FrictionLaw, Patch};
 use crate::rng::Rng;
 
@@ -68,6 +68,7 @@ struct Params {
 pub struct Plant {
     p: Params,
     patch: Patch,
+    restitution_table: RestitutionTable,
     contact: ContactLaw,
     friction: FrictionLaw,
     friction_scale: f64,
@@ -145,7 +146,16 @@ impl Plant {
                 watchdog_periods: pl.watchdog_periods,
             },
             patch: Patch::new(radius, pl.patch_rings as usize, pl.patch_sectors as usize),
-            contact: ContactLaw::tuned(pl.contact_stiffness_n_per_m, reduced_mass, pl.restitution),
+            // Five standard deviations of the scatter either side of the nominal restitution.
+            restitution_table: RestitutionTable::around(
+                pl.restitution,
+                (5.0 * pl.restitution_scatter * pl.restitution).max(0.01),
+            ),
+            contact: ContactLaw::with_damping_ratio(
+                pl.contact_stiffness_n_per_m,
+                reduced_mass,
+                crate::contact::damping_ratio_for_restitution(pl.restitution),
+            ),
             friction,
             friction_scale: 1.0,
             restitution_now: pl.restitution,
@@ -280,8 +290,11 @@ impl Plant {
         self.friction = self.p.friction.scaled(self.friction_scale);
         self.restitution_now =
             (self.p.restitution * (1.0 + self.p.restitution_scatter * self.rng.normal())).clamp(0.05, 0.99);
-        self.contact =
-            ContactLaw::tuned(self.p.contact_stiffness_n_per_m, self.p.reduced_mass_kg, self.restitution_now);
+        self.contact = ContactLaw::with_damping_ratio(
+            self.p.contact_stiffness_n_per_m,
+            self.p.reduced_mass_kg,
+            self.restitution_table.damping_ratio(self.restitution_now),
+        );
     }
 
     fn step_slide(&mut self, h: f64, applied_n: f64) {

@@ -1,0 +1,109 @@
+//! Motion's real servo loop, run in this process under a counting allocator against the
+//! real plant-sim and planner processes over iceoryx2, through a cycle with strikes: in
+//! steady state it allocates nothing but iceoryx2's one bookkeeping record per published
+//! sample (upstream iceoryx2 issue #101).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell as StdCell;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use cell_shared::messages::{ControlKind, ControlRequest, Strategy};
+use cell_shared::{process, services};
+use cell_tests::Cell;
+use motion::servo::{RealtimeState, Servo, ServoPorts};
+
+struct CountingAllocator;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    static COUNTING: StdCell<bool> = const { StdCell::new(false) };
+}
+
+fn counted() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        counted();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        counted();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        counted();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// iceoryx2 0.10 allocates one reference-counted record per published sample.
+const ALLOCATIONS_PER_PUBLISHED_SAMPLE: u64 = 1;
+const WARM_UP_PERIODS: u64 = 1_000;
+const MEASURED_PERIODS: u64 = 12_000;
+
+#[test]
+fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
+    let mut cell = Cell::new("clock = \"lockstep\"\n");
+    let config = cell.config();
+    let prefix = config.cell.prefix.clone();
+    cell.spawn_daemon("plant-sim");
+    cell.spawn_daemon("planner");
+    let mut truth = cell.ground_truth();
+
+    let node = services::create_node(&prefix, "motion").unwrap();
+    let ports = ServoPorts::open(&node, &prefix).unwrap();
+    let control = services::CONTROL.open(&node, &prefix).unwrap().publisher_builder().create().unwrap();
+    let mut servo = Servo::new(&config, RealtimeState::default(), process::monotonic_ns());
+
+    let mut started = false;
+    let mut published_at_start = 0;
+    let mut measured = None;
+    servo
+        .run(&ports, process::monotonic_ns, |servo, _| {
+            let periods = servo.timing().latency.count();
+            if !started && periods == 200 {
+                // Act as the supervisor: start a cycle (outside the counted window).
+                started = true;
+                let start = ControlRequest {
+                    request_id: 42,
+                    kind: ControlKind::StartCycle.code(),
+                    strategy: Strategy::EnergyEq13.code(),
+                    ..Default::default()
+                };
+                control.send_copy(start).unwrap();
+            }
+            if periods == WARM_UP_PERIODS && !COUNTING.with(|c| c.get()) && measured.is_none() {
+                published_at_start = servo.published();
+                ALLOCATIONS.store(0, Ordering::Relaxed);
+                COUNTING.with(|c| c.set(true));
+            }
+            if periods >= WARM_UP_PERIODS + MEASURED_PERIODS {
+                COUNTING.with(|c| c.set(false));
+                measured = Some((ALLOCATIONS.load(Ordering::Relaxed), servo.published() - published_at_start));
+                return false;
+            }
+            true
+        })
+        .unwrap();
+
+    let (allocations, published) = measured.expect("the loop ran the measured window");
+    let contacts = truth.wait_for(Duration::from_secs(2), |_| true).expect("ground truth").contacts;
+    assert!(contacts >= 2, "the measured window must include strikes, saw {contacts} contacts");
+    assert!(published >= MEASURED_PERIODS, "one drive command per period at least: {published}");
+    assert_eq!(
+        allocations,
+        published * ALLOCATIONS_PER_PUBLISHED_SAMPLE,
+        "{allocations} allocations for {published} published samples over {MEASURED_PERIODS} periods"
+    );
+}
