@@ -143,10 +143,19 @@ pub struct PlannerSection {
     pub strategy: StrategyName,
     pub constant_velocity_m_per_s: f64,
     pub tolerance_m: f64,
+    /// Tolerance in micrometres; when given it replaces `tolerance_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance_um: Option<f64>,
     pub max_strikes: u32,
-    /// The planner's model of the part/table friction and the tip/part restitution.
+    /// The planner's model of the part/table friction and the tip/part restitution (the
+    /// starting point of `adaptive`'s identification).
     pub friction_kinetic: f64,
+    pub friction_static: f64,
+    pub stribeck_velocity_m_per_s: f64,
+    pub friction_viscous_n_s_per_m: f64,
     pub restitution: f64,
+    /// Largest RMS residual of the runout fit that still counts as a measurement.
+    pub max_fit_residual_m: f64,
     /// Time to wait after a strike for the part to come to rest before measuring.
     pub settle_s: f64,
 }
@@ -157,6 +166,8 @@ pub struct PlannerSection {
 pub enum StrategyName {
     Constant,
     EnergyEq13,
+    EnergyEq15,
+    Adaptive,
 }
 
 impl StrategyName {
@@ -164,6 +175,8 @@ impl StrategyName {
         match self {
             StrategyName::Constant => Strategy::Constant,
             StrategyName::EnergyEq13 => Strategy::EnergyEq13,
+            StrategyName::EnergyEq15 => Strategy::EnergyEq15,
+            StrategyName::Adaptive => Strategy::Adaptive,
         }
     }
 }
@@ -256,12 +269,17 @@ impl Default for MotionSection {
 impl Default for PlannerSection {
     fn default() -> Self {
         Self {
-            strategy: StrategyName::EnergyEq13,
+            strategy: StrategyName::Adaptive,
             constant_velocity_m_per_s: 2.0 / 60.0, // 2000 mm/min
             tolerance_m: 2.5e-6,
+            tolerance_um: None,
             max_strikes: 30,
             friction_kinetic: 0.14,
+            friction_static: 0.17,
+            stribeck_velocity_m_per_s: 1.0e-3,
+            friction_viscous_n_s_per_m: 0.4,
             restitution: 0.85,
+            max_fit_residual_m: 2.0e-6,
             settle_s: 0.2,
         }
     }
@@ -332,6 +350,11 @@ impl CellConfig {
 
     pub fn to_toml(&self) -> String {
         toml::to_string_pretty(self).expect("configuration always serialises")
+    }
+
+    /// The tolerance in force: `planner.tolerance_um` when given, else `planner.tolerance_m`.
+    pub fn tolerance_m(&self) -> f64 {
+        self.planner.tolerance_um.map_or(self.planner.tolerance_m, |um| um * 1e-6)
     }
 
     pub fn servo_period_s(&self) -> f64 {
@@ -454,9 +477,16 @@ impl CellConfig {
             a.slide_max_velocity_m_per_s,
         );
         v.range("planner.tolerance_m", pl.tolerance_m, a.slide_encoder_resolution_m, 1e-2);
+        if let Some(um) = pl.tolerance_um {
+            v.range("planner.tolerance_um", um, a.slide_encoder_resolution_m * 1e6, 1e4);
+        }
         v.range_u("planner.max_strikes", pl.max_strikes as u64, 1, 1000);
         v.range("planner.friction_kinetic", pl.friction_kinetic, 1e-3, 2.0);
+        v.range("planner.friction_static", pl.friction_static, pl.friction_kinetic, 2.0);
+        v.range("planner.stribeck_velocity_m_per_s", pl.stribeck_velocity_m_per_s, 1e-6, 1.0);
+        v.range("planner.friction_viscous_n_s_per_m", pl.friction_viscous_n_s_per_m, 0.0, 1e3);
         v.range("planner.restitution", pl.restitution, 0.0, 1.0);
+        v.range("planner.max_fit_residual_m", pl.max_fit_residual_m, 1e-9, 1e-3);
         v.range("planner.settle_s", pl.settle_s, 0.0, 10.0);
         v.finish()
     }

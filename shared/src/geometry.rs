@@ -4,6 +4,9 @@ use core::f64::consts::{PI, TAU};
 
 use crate::config::AxesSection;
 
+/// Gravity as the paper's numbers use it.
+pub const GRAVITY_M_PER_S2: f64 = 9.81;
+
 /// Encoder scaling of the two axes.
 #[derive(Debug, Clone, Copy)]
 pub struct Encoders {

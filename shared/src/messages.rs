@@ -97,6 +97,11 @@ coded_enum!(
         Constant = 0 => "constant",
         /// Energy balance including the slide/part mass ratio (paper eq. 13).
         EnergyEq13 = 1 => "energy-eq13",
+        /// Energy balance for an infinitely heavy slide (paper eq. 15).
+        EnergyEq15 = 2 => "energy-eq15",
+        /// Energy balance with friction and restitution identified from every strike, and
+        /// Stribeck/viscous friction in the free-slide distance.
+        Adaptive = 3 => "adaptive",
     }
 );
 
@@ -132,6 +137,8 @@ coded_enum!(
         Busy = 6 => "a cycle is already running",
         InvalidRequest = 7 => "start request has a value outside the allowed range",
         Timeout = 8 => "motion did not report the strike in time",
+        PartStuck = 9 => "the part does not move when struck",
+        PartLost = 10 => "the part left the measurable range",
     }
 );
 
@@ -367,7 +374,7 @@ impl GroundTruth {
 
 /// The cycle's story, as the planner tells it: one event per step.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
-#[type_name("cell.CycleEvent.v1")]
+#[type_name("cell.CycleEvent.v2")]
 #[repr(C)]
 pub struct CycleEvent {
     pub cycle_id: u64,
@@ -391,6 +398,9 @@ pub struct CycleEvent {
     pub velocity_after_contact_m_per_s: f64,
     pub tolerance_m: f64,
     pub plant_time_ns: u64,
+    /// The planner's friction coefficient (μk) and restitution after this strike.
+    pub friction_estimate: f64,
+    pub restitution_estimate: f64,
 }
 
 impl CycleEvent {

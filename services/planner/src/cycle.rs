@@ -13,6 +13,7 @@ use cell_shared::messages::{
 };
 
 use crate::estimate::{OffsetEstimate, RunoutFit};
+use crate::identify::{Identifier, StrikeObservation};
 use crate::strategy::{strike_velocity, StrikeModel};
 
 /// Plant time motion has to finish a strike before the cycle gives up.
@@ -21,6 +22,15 @@ const STRIKE_TIMEOUT_NS: u64 = 30_000_000_000;
 const MEASURE_TIMEOUT_REVOLUTIONS: f64 = 3.0;
 /// Standard errors added to the measured offset before comparing with the tolerance.
 const CONFIDENCE_SIGMAS: f64 = 2.0;
+
+/// Distance the part moved along the strike's direction (toward the axis), from the
+/// offset vectors before and after (both in the table frame, where the resting part stays).
+pub fn travel_along_strike(before: &OffsetEstimate, after: &OffsetEstimate) -> f64 {
+    let (sb, cb) = before.table_frame_angle_rad.sin_cos();
+    let (sa, ca) = after.table_frame_angle_rad.sin_cos();
+    let along_after = after.magnitude_m * (ca * cb + sa * sb);
+    before.magnitude_m - along_after
+}
 
 /// What the planner sends.
 #[derive(Debug, Clone, Copy)]
@@ -54,13 +64,21 @@ struct Active {
     settings: Settings,
     phase: Phase,
     strikes: u32,
+    /// Consecutive strikes that moved the part less than a tenth of what was planned.
+    strikes_without_effect: u32,
     estimate: Option<OffsetEstimate>,
     /// The strike in flight and its report, published once the next measurement is in.
     strike: Option<(ImpulseCommand, OffsetEstimate, Option<ImpulseReport>)>,
 }
 
 pub struct Planner {
+    /// The configured (prior) model.
     model: StrikeModel,
+    /// Friction and restitution learnt from the strikes so far (kept across cycles).
+    identifier: Identifier,
+    max_fit_residual_m: f64,
+    /// Beyond this offset the part is out of the slide's reach.
+    max_offset_m: f64,
     encoders: Encoders,
     probe_angle_rad: f64,
     part_radius_m: f64,
@@ -77,14 +95,24 @@ pub struct Planner {
 impl Planner {
     pub fn new(config: &CellConfig) -> Self {
         let p = &config.planner;
+        let model = StrikeModel {
+            friction_kinetic: p.friction_kinetic,
+            friction_static: p.friction_static,
+            stribeck_velocity_m_per_s: p.stribeck_velocity_m_per_s,
+            friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
+            restitution: p.restitution,
+            slide_mass_kg: config.axes.slide_mass_kg,
+            part_mass_kg: config.part.mass_kg,
+            max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
+        };
         Self {
-            model: StrikeModel {
-                friction_kinetic: p.friction_kinetic,
-                restitution: p.restitution,
-                slide_mass_kg: config.axes.slide_mass_kg,
-                part_mass_kg: config.part.mass_kg,
-                max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
-            },
+            model,
+            identifier: Identifier::new(
+                &model,
+                config.axes.slide_encoder_resolution_m / config.servo_period_s(),
+            ),
+            max_fit_residual_m: p.max_fit_residual_m,
+            max_offset_m: -config.axes.slide_home_m - config.part.radius_m,
             encoders: Encoders::new(&config.axes),
             probe_angle_rad: config.axes.probe_angle_rad,
             part_radius_m: config.part.radius_m,
@@ -96,7 +124,7 @@ impl Planner {
             defaults: Settings {
                 cycle_id: 0,
                 strategy: p.strategy.strategy(),
-                tolerance_m: p.tolerance_m,
+                tolerance_m: config.tolerance_m(),
                 max_strikes: p.max_strikes,
                 constant_velocity_m_per_s: p.constant_velocity_m_per_s,
             },
@@ -188,6 +216,7 @@ impl Planner {
             settings,
             phase: Phase::Settling { until_ns: self.latest_time_ns },
             strikes: 0,
+            strikes_without_effect: 0,
             estimate: None,
             strike: None,
         });
@@ -232,9 +261,31 @@ impl Planner {
     }
 
     fn measured(&mut self, estimate: OffsetEstimate, table_rad: f64, time_ns: u64, out: &mut Vec<Output>) {
+        if estimate.residual_rms_m > self.max_fit_residual_m {
+            // Noise, a probe fault, or the part moving while the table turned.
+            return self.finish(CycleEnd::BadMeasurement, 0, out);
+        }
+        let prior = self.model;
         let active = self.active.as_mut().expect("measuring needs a cycle");
         let s = active.settings;
         active.estimate = Some(estimate);
+        if let Some((_, before, Some(report))) = active.strike {
+            let travel = travel_along_strike(&before, &estimate);
+            let planned = (before.magnitude_m).min(self.model.capped_strike_distance_m(s.strategy));
+            self.identifier.observe(
+                &prior,
+                &StrikeObservation {
+                    velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
+                    velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
+                    travel_m: travel,
+                    travel_std_m: (before.magnitude_std_error_m.powi(2) + estimate.magnitude_std_error_m.powi(2))
+                        .sqrt()
+                        .max(1e-8),
+                },
+            );
+            active.strikes_without_effect =
+                if travel < 0.1 * planned { active.strikes_without_effect + 1 } else { 0 };
+        }
         out.push(Output::Event(CycleEvent {
             cycle_id: s.cycle_id,
             kind: CycleEventKind::Measured.code(),
@@ -262,6 +313,8 @@ impl Planner {
                 velocity_after_contact_m_per_s: report.velocity_after_contact_m_per_s,
                 tolerance_m: s.tolerance_m,
                 plant_time_ns: time_ns,
+                friction_estimate: self.identifier.model(&prior).friction_kinetic,
+                restitution_estimate: self.identifier.restitution.value,
                 ..Default::default()
             }));
         }
@@ -271,8 +324,17 @@ impl Planner {
         if active.strikes >= s.max_strikes {
             return self.finish(CycleEnd::StrikeLimit, 0, out);
         }
-        let velocity =
-            strike_velocity(s.strategy, &self.model, estimate.magnitude_m, s.constant_velocity_m_per_s);
+        if active.strikes_without_effect >= 2 {
+            return self.finish(CycleEnd::PartStuck, 0, out);
+        }
+        if estimate.magnitude_m > self.max_offset_m {
+            return self.finish(CycleEnd::PartLost, 0, out);
+        }
+        let model = match s.strategy {
+            Strategy::Adaptive => self.identifier.model(&prior),
+            _ => prior,
+        };
+        let velocity = strike_velocity(s.strategy, &model, estimate.magnitude_m, s.constant_velocity_m_per_s);
         active.strikes += 1;
         let cmd = ImpulseCommand {
             cycle_id: s.cycle_id,

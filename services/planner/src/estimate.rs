@@ -4,12 +4,14 @@
 //! from the table axis is `d·cos β + sqrt(R² − d² sin² β) − R`, β the angle between the
 //! offset and the probe line. The square root holds only even harmonics, so the first
 //! harmonic of the runout over a revolution is exactly `d·cos β`. A least-squares fit of a
-//! constant plus the first two harmonics of the table angle gives d and its direction; the
+//! constant, the first harmonic and the even harmonics 2 to 8 of the table angle gives d
+//! and its direction (the even terms soak up the geometry, so the residual is noise); the
 //! normal equations accumulate sample by sample, so nothing is buffered.
 
 use nalgebra::{SMatrix, SVector};
 
-const TERMS: usize = 5;
+/// Constant, first harmonic, and the even harmonics 2, 4, 6, 8 of the disc's geometry.
+const TERMS: usize = 11;
 
 /// The fitted offset, in the table's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,7 +56,10 @@ pub struct RunoutFit {
 fn regressors(table_angle_rad: f64) -> SVector<f64, TERMS> {
     let (s1, c1) = table_angle_rad.sin_cos();
     let (s2, c2) = (2.0 * table_angle_rad).sin_cos();
-    SVector::<f64, TERMS>::from([1.0, c1, s1, c2, s2])
+    let (s4, c4) = (4.0 * table_angle_rad).sin_cos();
+    let (s6, c6) = (6.0 * table_angle_rad).sin_cos();
+    let (s8, c8) = (8.0 * table_angle_rad).sin_cos();
+    SVector::<f64, TERMS>::from([1.0, c1, s1, c2, s2, c4, s4, c6, s6, c8, s8])
 }
 
 impl RunoutFit {
@@ -125,10 +130,13 @@ mod tests {
     }
 
     #[test]
-    fn large_offset_is_exact_despite_the_even_harmonics() {
-        let e = fit(0.020, 1.0, |_| 0.0);
-        assert!((e.magnitude_m - 0.020).abs() < 2e-6, "{e:?}");
-        assert!(cell_shared::geometry::wrap_pi(e.table_frame_angle_rad - 1.0).abs() < 1e-3, "{e:?}");
+    fn recovers_20_mm_at_40_degrees_from_noiseless_runout() {
+        let psi = 40f64.to_radians();
+        let e = fit(0.020, psi, |_| 0.0);
+        assert!((e.magnitude_m - 0.020).abs() < 0.5e-6, "{e:?}");
+        let angle = cell_shared::geometry::wrap_pi(e.table_frame_angle_rad).to_degrees();
+        assert!((angle - 40.0).abs() < 0.0005, "{angle}°");
+        assert!(e.residual_rms_m < 2e-6, "residual {} m", e.residual_rms_m);
     }
 
     #[test]

@@ -3,4 +3,5 @@
 
 pub mod cycle;
 pub mod estimate;
+pub mod identify;
 pub mod strategy;

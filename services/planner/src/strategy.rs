@@ -1,13 +1,18 @@
-//! How hard to strike: the paper's energy balance, or its constant-velocity baseline.
+//! How hard to strike: the paper's energy balance (eq. 13, eq. 15), its constant-velocity
+//! baseline, and the adaptive plan that uses identified friction and restitution and the
+//! Stribeck/viscous free-slide distance.
 
 use cell_shared::messages::Strategy;
 
-pub const GRAVITY_M_PER_S2: f64 = 9.80665;
+pub use cell_shared::geometry::GRAVITY_M_PER_S2;
 
 /// What the planner believes about the cell.
 #[derive(Debug, Clone, Copy)]
 pub struct StrikeModel {
     pub friction_kinetic: f64,
+    pub friction_static: f64,
+    pub stribeck_velocity_m_per_s: f64,
+    pub friction_viscous_n_s_per_m: f64,
     pub restitution: f64,
     pub slide_mass_kg: f64,
     pub part_mass_kg: f64,
@@ -15,53 +20,102 @@ pub struct StrikeModel {
 }
 
 impl StrikeModel {
-    /// Part speed needed to slide `distance_m` to rest: v0 = sqrt(2 μk g d) (paper eq. 7).
+    /// Part speed that slides `distance_m` to rest under Coulomb friction: v0 = sqrt(2 μk g d)
+    /// (paper eq. 7).
     pub fn part_velocity_for(&self, distance_m: f64) -> f64 {
         (2.0 * self.friction_kinetic * GRAVITY_M_PER_S2 * distance_m.max(0.0)).sqrt()
     }
 
+    /// Deceleration of a sliding part at speed v: g·[μk + (μs − μk)·exp(−(v/vs)²)] + (c/m)·v.
+    pub fn deceleration(&self, v: f64) -> f64 {
+        let x = v / self.stribeck_velocity_m_per_s;
+        GRAVITY_M_PER_S2 * (self.friction_kinetic + (self.friction_static - self.friction_kinetic) * (-x * x).exp())
+            + self.friction_viscous_n_s_per_m / self.part_mass_kg * v
+    }
+
+    /// Free-slide distance from v0 with Stribeck and viscous friction: ∫₀^v0 v dv / a(v).
+    pub fn slide_distance_stribeck(&self, v0: f64) -> f64 {
+        let n = 200;
+        let h = v0 / n as f64;
+        let f = |v: f64| v / self.deceleration(v);
+        let inner: f64 = (1..n).map(|i| f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 }).sum();
+        (inner + f(0.0) + f(v0)) * h / 3.0
+    }
+
+    /// Inverse of [`Self::slide_distance_stribeck`] (bisection: the distance grows with v0).
+    pub fn part_velocity_for_stribeck(&self, distance_m: f64) -> f64 {
+        if distance_m <= 0.0 {
+            return 0.0;
+        }
+        let (mut lo, mut hi) = (0.0, 4.0 * self.part_velocity_for(distance_m).max(1e-6));
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if self.slide_distance_stribeck(mid) < distance_m {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
     /// Slide velocity that gives the part `part_velocity`: momentum and Newton's
     /// restitution, v = (m_s + m_p) / (m_s (1 + ε)) · v0 (paper eq. 13).
-    pub fn slide_velocity_for_part_velocity(&self, part_velocity_m_per_s: f64) -> f64 {
+    pub fn slide_velocity_eq13(&self, part_velocity_m_per_s: f64) -> f64 {
         (self.slide_mass_kg + self.part_mass_kg) / (self.slide_mass_kg * (1.0 + self.restitution))
             * part_velocity_m_per_s
     }
 
-    /// Distance one strike at the velocity cap moves the part.
-    pub fn capped_strike_distance_m(&self) -> f64 {
-        let v0 = self.max_velocity_m_per_s * self.slide_mass_kg * (1.0 + self.restitution)
-            / (self.slide_mass_kg + self.part_mass_kg);
+    /// The same for an infinitely heavy slide: v = v0 / (1 + ε) (paper eq. 15).
+    pub fn slide_velocity_eq15(&self, part_velocity_m_per_s: f64) -> f64 {
+        part_velocity_m_per_s / (1.0 + self.restitution)
+    }
+
+    /// Part speed a slide velocity gives (inverse of eq. 13).
+    pub fn part_velocity_from_slide(&self, slide_velocity_m_per_s: f64) -> f64 {
+        slide_velocity_m_per_s * self.slide_mass_kg * (1.0 + self.restitution)
+            / (self.slide_mass_kg + self.part_mass_kg)
+    }
+
+    /// Distance one strike at the velocity cap moves the part under this plan (Coulomb).
+    pub fn capped_strike_distance_m(&self, strategy: Strategy) -> f64 {
+        let v0 = match strategy {
+            Strategy::EnergyEq15 => self.max_velocity_m_per_s * (1.0 + self.restitution),
+            _ => self.part_velocity_from_slide(self.max_velocity_m_per_s),
+        };
         v0 * v0 / (2.0 * self.friction_kinetic * GRAVITY_M_PER_S2)
     }
 }
 
-/// Strike velocity for a part `distance_m` from the centre.
-pub fn strike_velocity(
-    strategy: Strategy,
-    model: &StrikeModel,
-    distance_m: f64,
-    constant_m_per_s: f64,
-) -> f64 {
+/// Strike velocity for a part `distance_m` from the centre, capped at the slide's limit.
+pub fn strike_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> f64 {
     let v = match strategy {
         Strategy::Constant => constant_m_per_s,
-        Strategy::EnergyEq13 => model.slide_velocity_for_part_velocity(model.part_velocity_for(distance_m)),
+        Strategy::EnergyEq13 => model.slide_velocity_eq13(model.part_velocity_for(distance_m)),
+        Strategy::EnergyEq15 => model.slide_velocity_eq15(model.part_velocity_for(distance_m)),
+        Strategy::Adaptive => model.slide_velocity_eq13(model.part_velocity_for_stribeck(distance_m)),
     };
     v.min(model.max_velocity_m_per_s)
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn model() -> StrikeModel {
+    pub(crate) fn model() -> StrikeModel {
         StrikeModel {
             friction_kinetic: 0.14,
+            friction_static: 0.17,
+            stribeck_velocity_m_per_s: 1e-3,
+            friction_viscous_n_s_per_m: 0.4,
             restitution: 0.85,
             slide_mass_kg: 5.07,
             part_mass_kg: 0.8,
             max_velocity_m_per_s: 5.0 / 60.0,
         }
     }
+
+    const MM_PER_MIN: f64 = 60_000.0;
 
     #[test]
     fn eq7_free_slide() {
@@ -70,20 +124,48 @@ mod tests {
     }
 
     #[test]
+    fn eq15_and_eq13_for_one_millimetre() {
+        // d = 1 mm, μk 0.14, ε 0.85, 0.8 kg on 5.07 kg: 1699.8 / 1968.0 mm/min.
+        let m = model();
+        let v15 = strike_velocity(Strategy::EnergyEq15, &m, 1e-3, 0.0) * MM_PER_MIN;
+        let v13 = strike_velocity(Strategy::EnergyEq13, &m, 1e-3, 0.0) * MM_PER_MIN;
+        assert!((v15 - 1699.8).abs() < 0.1, "eq15 {v15}");
+        assert!((v13 - 1968.0).abs() < 0.1, "eq13 {v13}");
+    }
+
+    #[test]
+    fn longest_single_strike_at_the_cap() {
+        let m = model();
+        let d15 = m.capped_strike_distance_m(Strategy::EnergyEq15) * 1e3;
+        let d13 = m.capped_strike_distance_m(Strategy::EnergyEq13) * 1e3;
+        assert!((d15 - 8.653).abs() < 0.001, "eq15 {d15} mm");
+        assert!((d13 - 6.455).abs() < 0.001, "eq13 {d13} mm");
+        // So 20 mm takes three capped strikes and a final one under eq. 13.
+        assert_eq!((20.0 / d13).floor(), 3.0);
+        assert_eq!(strike_velocity(Strategy::EnergyEq13, &m, 0.020, 0.0), 5.0 / 60.0);
+    }
+
+    #[test]
     fn eq13_reproduces_the_paper_impact() {
         // The paper's impact: slide 139 mm/s gives the part 222 mm/s.
-        let v = model().slide_velocity_for_part_velocity(0.222);
+        let v = model().slide_velocity_eq13(0.222);
         assert!((v - 0.139).abs() < 0.002, "{v}");
     }
 
     #[test]
-    fn capped_at_5000_mm_per_min() {
-        let v = strike_velocity(Strategy::EnergyEq13, &model(), 0.020, 0.0);
-        assert_eq!(v, 5.0 / 60.0);
-        // One capped strike moves the part ≈ 6.45 mm, so 20 mm needs three and a final one.
-        let d = model().capped_strike_distance_m();
-        assert!((d - 6.45e-3).abs() < 0.05e-3, "{d}");
-        assert_eq!((0.020 / d).floor(), 3.0);
+    fn stribeck_and_viscous_friction_ask_for_more_speed() {
+        let m = model();
+        // 2.5 µm (v0 ≈ 2.6 mm/s) ends in the Stribeck region: 1.4 % more speed than Coulomb
+        // says, i.e. 2.9 % more distance that eq. 7 would leave short.
+        let short = m.part_velocity_for_stribeck(2.5e-6) / m.part_velocity_for(2.5e-6);
+        assert!((1.01..1.02).contains(&short), "{short}");
+        // At 5 mm (v0 ≈ 120 mm/s) the Stribeck term is gone but the viscous one (c/m·v ≈ 4 %
+        // of μg at the start) asks for about as much again.
+        let long = m.part_velocity_for_stribeck(5e-3) / m.part_velocity_for(5e-3);
+        assert!((1.005..1.03).contains(&long), "{long}");
+        // And the inverse is consistent.
+        let v0 = m.part_velocity_for_stribeck(1e-4);
+        assert!((m.slide_distance_stribeck(v0) - 1e-4).abs() < 1e-10);
     }
 
     #[test]

@@ -23,7 +23,7 @@ use crate::contact::{ContactLaw, RestitutionTable};
 use crate::friction::{FrictionLaw, Patch};
 use crate::rng::Rng;
 
-pub const GRAVITY_M_PER_S2: f64 = 9.80665;
+pub use cell_shared::geometry::GRAVITY_M_PER_S2;
 
 /// What the drives receive for one period.
 #[derive(Debug, Clone, Copy, Default)]

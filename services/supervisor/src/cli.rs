@@ -103,4 +103,6 @@ pub struct CycleArgs {
 pub enum StrategyArg {
     Constant,
     EnergyEq13,
+    EnergyEq15,
+    Adaptive,
 }

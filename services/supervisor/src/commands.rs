@@ -35,11 +35,13 @@ fn cycle_overrides(c: &CycleArgs) -> Vec<String> {
         let name = match s {
             StrategyArg::Constant => "constant",
             StrategyArg::EnergyEq13 => "energy-eq13",
+            StrategyArg::EnergyEq15 => "energy-eq15",
+            StrategyArg::Adaptive => "adaptive",
         };
         v.push(format!("planner.strategy={name}"));
     }
     if let Some(t) = c.tolerance_um {
-        v.push(format!("planner.tolerance_m={:e}", t * 1e-6));
+        v.push(format!("planner.tolerance_um={t:e}"));
     }
     if let Some(n) = c.max_strikes {
         v.push(format!("planner.max_strikes={n}"));
@@ -56,7 +58,7 @@ fn start_request(config: &CellConfig) -> ControlRequest {
         request_id: new_request_id(),
         kind: ControlKind::StartCycle.code(),
         strategy: p.strategy.strategy().code(),
-        tolerance_m: p.tolerance_m,
+        tolerance_m: config.tolerance_m(),
         constant_velocity_m_per_s: p.constant_velocity_m_per_s,
         max_strikes: p.max_strikes,
         _reserved: 0,
@@ -183,7 +185,7 @@ fn follow_cycle(
 }
 
 fn strategy_of(e: &CycleEvent) -> Strategy {
-    Strategy::from_code(e.strategy).unwrap_or(Strategy::EnergyEq13)
+    Strategy::from_code(e.strategy).unwrap_or(Strategy::Adaptive)
 }
 
 /// `up`: daemons in the foreground (until Ctrl-C) or detached.
