@@ -14,7 +14,7 @@ fn lockstep_run_centres_the_part() {
     let lines = json_lines(&out);
     let done = cycle_done(&lines);
     assert_eq!(done["converged"], true, "{done}");
-    assert_eq!(done["strategy"], "energy-eq13");
+    assert_eq!(done["strategy"], "adaptive");
     let strikes = done["strikes"].as_u64().unwrap();
     assert!((4..=8).contains(&strikes), "{strikes} strikes");
     let truth_um = done["true_offset_um"].as_f64().unwrap();
