@@ -269,9 +269,10 @@ impl Planner {
         let active = self.active.as_mut().expect("measuring needs a cycle");
         let s = active.settings;
         active.estimate = Some(estimate);
-        if let Some((_, before, Some(report))) = active.strike {
+        if let Some((cmd, before, Some(report))) = active.strike {
             let travel = travel_along_strike(&before, &estimate);
-            let planned = (before.magnitude_m).min(self.model.capped_strike_distance_m(s.strategy));
+            // What the configured model expects this strike velocity to do.
+            let planned = prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s));
             self.identifier.observe(
                 &prior,
                 &StrikeObservation {

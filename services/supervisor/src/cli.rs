@@ -68,10 +68,36 @@ pub enum Command {
     Status,
     /// Stop the daemons (motion first brings the slide to rest).
     Down,
+    /// Experiments on the in-process lockstep cell, written to a run folder.
+    Experiment {
+        #[command(subcommand)]
+        which: ExperimentKind,
+        /// Folder the run folder is created in.
+        #[arg(long, default_value = "runs", global = true)]
+        out: PathBuf,
+    },
     /// Print or check configuration.
     Config {
         #[command(subcommand)]
         action: ConfigAction,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum ExperimentKind {
+    /// Constant velocity at 500/1000/2000 mm/min beside energy balance (paper Figs. 2–9).
+    Paper {
+        /// Initial offset for every run, in mm.
+        #[arg(long, default_value_t = 2.0)]
+        offset_mm: f64,
+    },
+    /// Strikes to tolerance per strategy over seeded scatter, beside the lower bound.
+    Montecarlo {
+        #[arg(long, default_value_t = 200)]
+        runs: u32,
+        /// Relative error of the planner's initial friction guess (0.3: 30 % too high).
+        #[arg(long, default_value_t = 0.0)]
+        friction_bias: f64,
     },
 }
 

@@ -4,12 +4,14 @@
 //! - [`daemons`]: finding, spawning, watching and stopping plant-sim, motion and planner;
 //! - [`client`]: the iceoryx2 ports a CLI uses to talk to a running cell;
 //! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
-//! - [`commands`]: one function per subcommand.
+//! - [`commands`]: one function per subcommand;
+//! - [`experiment`]: the paper's comparisons and Monte Carlo runs on the in-process cell.
 
 pub mod cli;
 pub mod client;
 pub mod commands;
 pub mod daemons;
+pub mod experiment;
 pub mod output;
 
 /// A failed command: what to tell the operator and which exit code to return.

@@ -3,7 +3,7 @@
 use cell_shared::messages::ControlKind;
 use cell_shared::{exit, process};
 use clap::Parser;
-use supervisor::cli::{Cli, Command, ConfigAction};
+use supervisor::cli::{Cli, Command, ConfigAction, ExperimentKind};
 use supervisor::commands;
 
 fn main() {
@@ -26,6 +26,15 @@ fn main() {
         Command::Reset => commands::control(cell, ControlKind::Reset),
         Command::Status => commands::status(cell),
         Command::Down => commands::down(cell),
+        Command::Experiment { which, out } => commands::load_config(cell, &[]).and_then(|config| {
+            let printer = supervisor::output::Printer { json: cell.json };
+            match which {
+                ExperimentKind::Paper { offset_mm } => supervisor::experiment::paper(&config, *offset_mm, out, &printer),
+                ExperimentKind::Montecarlo { runs, friction_bias } => {
+                    supervisor::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
+                }
+            }
+        }),
         Command::Config { action: ConfigAction::Default } => commands::config_default(),
         Command::Config { action: ConfigAction::Check { file } } => commands::config_check(cell, file),
     };

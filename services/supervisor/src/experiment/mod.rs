@@ -1,0 +1,277 @@
+//! `supervisor experiment`: the paper's comparisons and Monte Carlo statistics, run on the
+//! in-process lockstep cell ([`sim`]), written to a run folder with tables and plots.
+
+pub mod sim;
+pub mod svg;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use cell_shared::config::{CellConfig, StrategyName};
+use cell_shared::exit;
+use serde_json::json;
+
+use crate::output::Printer;
+use crate::{CliError, CliResult};
+use sim::{run_cycle, CycleResult};
+use svg::Series;
+
+const MAX_PERIODS: u64 = 2_000_000;
+
+fn run_folder(base: &Path, name: &str) -> CliResult<PathBuf> {
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let dir = base.join(format!("{name}-{stamp}"));
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot create run folder {}: {e}", dir.display())))?;
+    Ok(dir)
+}
+
+fn write(dir: &Path, file: &str, text: &str) -> CliResult<()> {
+    crate::daemons::write_atomically(&dir.join(file), text)
+        .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot write {}: {e} (is the disk full?)", dir.join(file).display())))
+}
+
+fn with(config: &CellConfig, strategy: StrategyName, edit: impl FnOnce(&mut CellConfig)) -> CellConfig {
+    let mut c = config.clone();
+    c.planner.strategy = strategy;
+    edit(&mut c);
+    c
+}
+
+fn strikes_csv(rows: &[(String, &CycleResult)]) -> String {
+    let mut csv = String::from(
+        "run,strategy,strike,commanded_velocity_mm_per_min,measured_offset_before_um,measured_offset_after_um,true_offset_after_um,friction_estimate,restitution_estimate\n",
+    );
+    for (label, r) in rows {
+        for s in &r.strikes {
+            let _ = writeln!(
+                csv,
+                "{label},{},{},{:.3},{:.4},{:.4},{:.4},{:.5},{:.5}",
+                r.strategy.describe(),
+                s.number,
+                s.commanded_velocity_m_per_s * 60_000.0,
+                s.measured_offset_before_m * 1e6,
+                s.measured_offset_after_m * 1e6,
+                s.true_offset_m() * 1e6,
+                s.friction_estimate,
+                s.restitution_estimate
+            );
+        }
+    }
+    csv
+}
+
+/// Mean measured offset once the part has first been driven past the axis (the offset grew
+/// from one strike to the next): the size of the limit cycle. None if it never crossed.
+fn limit_cycle_um(r: &CycleResult) -> Option<f64> {
+    let first = r.strikes.iter().position(|s| s.measured_offset_after_m > s.measured_offset_before_m)?;
+    let cycle = &r.strikes[first..];
+    Some(cycle.iter().map(|s| s.measured_offset_after_m).sum::<f64>() / cycle.len() as f64 * 1e6)
+}
+
+/// Strikes that happened to leave the part within `tolerance_m` (by the truth).
+fn lucky_strikes(r: &CycleResult, tolerance_m: f64) -> usize {
+    r.strikes.iter().filter(|s| s.true_offset_m() < tolerance_m).count()
+}
+
+/// The paper's comparison: constant velocity at 500, 1000 and 2000 mm/min and the energy
+/// balance (eq. 13 and adaptive) on the same simulated cell from the same start. The
+/// constant-velocity runs do not stop at the tolerance (they would only by chance: the
+/// limit cycle is a random walk with the scatter); they strike 60 times, so the limit cycle
+/// shows, and the table counts the strikes that landed inside the tolerance anyway.
+pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer) -> CliResult {
+    let start = |c: &mut CellConfig| c.plant.initial_offset_m = offset_mm * 1e-3;
+    let mut runs: Vec<(String, CycleResult)> = Vec::new();
+    for mm_per_min in [500.0, 1000.0, 2000.0] {
+        let c = with(config, StrategyName::Constant, |c| {
+            start(c);
+            c.planner.constant_velocity_m_per_s = mm_per_min / 60_000.0;
+            c.planner.max_strikes = 60;
+            c.planner.tolerance_um = Some(2.0 * c.axes.slide_encoder_resolution_m * 1e6);
+        });
+        runs.push((format!("constant {mm_per_min} mm/min"), run_cycle(&c, MAX_PERIODS)));
+    }
+    for strategy in [StrategyName::EnergyEq13, StrategyName::Adaptive] {
+        let c = with(config, strategy, start);
+        let label = c.planner.strategy.strategy().describe().to_string();
+        runs.push((label, run_cycle(&c, MAX_PERIODS)));
+    }
+    let dir = run_folder(out, "paper")?;
+    let tolerance_um = config.tolerance_m() * 1e6;
+    let series = |polar: bool| -> Vec<Series> {
+        runs.iter()
+            .map(|(label, r)| Series {
+                label: label.clone(),
+                points: if polar {
+                    std::iter::once((r.start_m.0 * 1e6, r.start_m.1 * 1e6))
+                        .chain(r.strikes.iter().map(|s| (s.true_x_m * 1e6, s.true_y_m * 1e6)))
+                        .collect()
+                } else {
+                    std::iter::once((0.0, offset_mm * 1e3))
+                        .chain(r.strikes.iter().map(|s| (s.number as f64, s.measured_offset_after_m * 1e6)))
+                        .collect()
+                },
+            })
+            .collect()
+    };
+    let title = format!("Off-centre distance vs strike, from {offset_mm} mm (paper Figs. 3, 6, 7, 9)");
+    write(&dir, "offset.svg", &svg::offset_chart(&title, &series(false), tolerance_um))?;
+    write(&dir, "polar.svg", &svg::polar_chart("Part path in the table frame (paper Figs. 2, 4, 5, 8)", &series(true), tolerance_um))?;
+    let rows: Vec<(String, &CycleResult)> = runs.iter().map(|(l, r)| (l.clone(), r)).collect();
+    write(&dir, "strikes.csv", &strikes_csv(&rows))?;
+
+    let tolerance_m = config.tolerance_m();
+    let mut table = String::from(
+        "| run | strikes | result | final true offset (µm) | limit cycle: mean offset after first crossing (µm) | strikes landing < tolerance |\n|---|---|---|---|---|---|\n",
+    );
+    for (label, r) in &runs {
+        let _ = writeln!(
+            table,
+            "| {label} | {} | {} | {:.3} | {} | {} |",
+            r.strikes.len(),
+            r.end.describe(),
+            r.final_true_offset_m * 1e6,
+            limit_cycle_um(r).map_or("–".into(), |v| format!("{v:.1}")),
+            lucky_strikes(r, tolerance_m)
+        );
+    }
+    let ratio = limit_cycle_um(&runs[2].1).unwrap_or(f64::NAN) / limit_cycle_um(&runs[0].1).unwrap_or(f64::NAN);
+    let _ = writeln!(table, "\nLimit-cycle size 2000 vs 500 mm/min: ratio {ratio:.1} (v² ratio 16).");
+    write(&dir, "summary.md", &format!("# Paper experiment\n\nStart {offset_mm} mm off-centre; tolerance {tolerance_um} µm.\n\n{table}"))?;
+    printer.emit(json!({"event": "experiment_done", "experiment": "paper", "folder": dir, "limit_cycle_ratio_2000_vs_500": ratio}), || {
+        format!("{table}\nwritten to {}", dir.display())
+    });
+    Ok(exit::OK)
+}
+
+/// Strikes a perfectly informed planner needs for this start and scatter: the capped
+/// strikes, the final one, and the corrections the scatter forces (each strike's travel
+/// is off by the friction and restitution scatter; a correction is needed while the
+/// residual exceeds the tolerance).
+fn lower_bound(config: &CellConfig, seed: u64) -> usize {
+    let p = &config.plant;
+    let ms = config.axes.slide_mass_kg;
+    let mp = config.part.mass_kg;
+    let v0 = config.axes.slide_max_velocity_m_per_s * ms * (1.0 + p.restitution) / (ms + mp);
+    let capped_distance = v0 * v0 / (2.0 * p.friction_kinetic * cell_shared::geometry::GRAVITY_M_PER_S2);
+    let capped = (p.initial_offset_m / capped_distance).floor() as usize;
+    let mut residual = p.initial_offset_m - capped as f64 * capped_distance;
+    let sigma = (p.friction_scatter.powi(2) + (2.0 * p.restitution_scatter * p.restitution / (1.0 + p.restitution)).powi(2)).sqrt();
+    let mut rng = Lcg(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut strikes = capped + 1;
+    loop {
+        residual *= sigma * rng.normal().abs();
+        if residual < config.tolerance_m() || strikes > 50 {
+            return strikes;
+        }
+        strikes += 1;
+    }
+}
+
+/// A small Gaussian source for the bound (independent of the plant's own stream).
+struct Lcg(u64);
+
+impl Lcg {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        (-2.0 * self.uniform().ln()).sqrt() * (core::f64::consts::TAU * self.uniform()).cos()
+    }
+}
+
+fn percentile(sorted: &[usize], q: f64) -> usize {
+    sorted[((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
+}
+
+/// N lockstep cycles per strategy over seeded scatter (and start angles).
+pub fn montecarlo(config: &CellConfig, runs: u32, friction_bias: f64, out: &Path, printer: &Printer) -> CliResult {
+    if runs == 0 || runs > 100_000 {
+        return Err(CliError::new(exit::USAGE, format!("--runs {runs} is not allowed: must be in 1..=100000")));
+    }
+    if !(friction_bias.is_finite() && friction_bias > -0.9 && friction_bias < 5.0) {
+        return Err(CliError::new(exit::USAGE, format!("--friction-bias {friction_bias} is not allowed: must be in (-0.9, 5)")));
+    }
+    let strategies = [StrategyName::Adaptive, StrategyName::EnergyEq13, StrategyName::EnergyEq15];
+    let configs: Vec<CellConfig> = (1..=runs as u64)
+        .map(|seed| {
+            let mut c = config.clone();
+            c.plant.seed = seed;
+            c.plant.initial_angle_rad = (seed as f64 * 2.399963).rem_euclid(core::f64::consts::TAU);
+            c.planner.friction_kinetic *= 1.0 + friction_bias;
+            c.planner.friction_static *= 1.0 + friction_bias;
+            c
+        })
+        .collect();
+    let mut table = String::from("| strategy | runs | reached tolerance | median strikes | p90 | max | mean |\n|---|---|---|---|---|---|---|\n");
+    let mut csv = String::from("strategy,seed,strikes_to_tolerance,end,final_true_offset_um\n");
+    let mut summary = Vec::new();
+    for strategy in strategies {
+        let results: Vec<CycleResult> = parallel_map(&configs, |c| run_cycle(&with(c, strategy, |_| {}), MAX_PERIODS));
+        let mut counts = Vec::new();
+        for (c, r) in configs.iter().zip(&results) {
+            let n = r.strikes_to_tolerance();
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{:.4}",
+                strategy.strategy().describe(),
+                c.plant.seed,
+                n.map_or("".into(), |n| n.to_string()),
+                r.end.describe(),
+                r.final_true_offset_m * 1e6
+            );
+            if let Some(n) = n {
+                counts.push(n);
+            }
+        }
+        counts.sort_unstable();
+        let row = stats_row(strategy.strategy().describe(), runs as usize, &counts);
+        table.push_str(&row.0);
+        summary.push(json!({"strategy": strategy.strategy().describe(), "reached": counts.len(), "median": row.1, "p90": row.2}));
+    }
+    let mut bounds: Vec<usize> = configs.iter().map(|c| lower_bound(c, c.plant.seed)).collect();
+    bounds.sort_unstable();
+    table.push_str(&stats_row("lower bound (perfect knowledge)", runs as usize, &bounds).0);
+    let dir = run_folder(out, "montecarlo")?;
+    write(&dir, "runs.csv", &csv)?;
+    let bias = if friction_bias != 0.0 { format!(" Planner's initial friction guess off by {:+.0} %.", friction_bias * 100.0) } else { String::new() };
+    write(
+        &dir,
+        "summary.md",
+        &format!("# Monte Carlo: strikes to tolerance\n\n{runs} seeded runs per strategy, default scatter (σμ {} %, σε {} %), start {} mm, tolerance {} µm.{bias}\n\n{table}",
+            config.plant.friction_scatter * 100.0, config.plant.restitution_scatter * 100.0,
+            config.plant.initial_offset_m * 1e3, config.tolerance_m() * 1e6),
+    )?;
+    printer.emit(json!({"event": "experiment_done", "experiment": "montecarlo", "folder": dir, "strategies": summary}), || {
+        format!("{table}\nwritten to {}", dir.display())
+    });
+    Ok(exit::OK)
+}
+
+fn stats_row(name: &str, runs: usize, sorted: &[usize]) -> (String, usize, usize) {
+    if sorted.is_empty() {
+        return (format!("| {name} | {runs} | 0 | – | – | – | – |\n"), 0, 0);
+    }
+    let median = percentile(sorted, 0.5);
+    let p90 = percentile(sorted, 0.9);
+    let mean = sorted.iter().sum::<usize>() as f64 / sorted.len() as f64;
+    (
+        format!("| {name} | {runs} | {} | {median} | {p90} | {} | {mean:.2} |\n", sorted.len(), sorted[sorted.len() - 1]),
+        median,
+        p90,
+    )
+}
+
+/// Maps over the items on every core (cycles are independent and deterministic).
+fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len().max(1));
+    let chunk = items.len().div_ceil(workers);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = items.chunks(chunk.max(1)).map(|part| scope.spawn(|| part.iter().map(&f).collect::<Vec<R>>())).collect();
+        handles.into_iter().flat_map(|h| h.join().expect("experiment worker")).collect()
+    })
+}
