@@ -25,6 +25,11 @@ use crate::rng::Rng;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
 
+/// Acceleration of the table surface at `r` (centripetal and tangential).
+fn surface_acceleration(r: Vector2<f64>, rate: f64, accel: f64) -> Vector2<f64> {
+    -r * rate * rate + Vector2::new(-r.y, r.x) * accel
+}
+
 /// What the drives receive for one period.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct PlantInputs {
@@ -246,7 +251,7 @@ impl Plant {
         self.table_rate_rad_per_s += dw;
         let table_rate = self.table_rate_rad_per_s;
 
-        let contact_on_part = self.contact_force(h);
+        let contact_on_part = self.contact_force();
         self.step_slide(h, motor_force_n - contact_on_part.x);
         self.step_part(h, contact_on_part, table_rate, table_accel);
         self.table_angle_rad += table_rate * h;
@@ -255,7 +260,7 @@ impl Plant {
 
     /// Point tip on the x axis against the part's circular edge (the normal passes through
     /// the part's centre, so the contact exerts no torque on it).
-    fn contact_force(&mut self, _h: f64) -> Vector2<f64> {
+    fn contact_force(&mut self) -> Vector2<f64> {
         let tip = Vector2::new(self.slide_x_m, 0.0);
         let to_centre = self.part_position_m - tip;
         let distance = to_centre.norm();
@@ -330,8 +335,7 @@ impl Plant {
         let weight = m * GRAVITY_M_PER_S2;
         let r = self.part_position_m;
         let perp = Vector2::new(-r.y, r.x);
-        // Acceleration of the table surface under the part's centre.
-        let surface_accel = -r * table_rate * table_rate + perp * table_accel;
+        let surface_accel = surface_acceleration(r, table_rate, table_accel);
 
         if self.part_stuck {
             if self.can_stick(surface_accel, table_accel, contact_on_part) {
@@ -370,8 +374,7 @@ impl Plant {
         let slip_stopped = new_slip.norm() < band || new_slip.dot(&slip) < 0.0;
         let spin_stopped = (new_spin * self.p.part_radius_m).abs() < band || new_spin * spin < 0.0;
         if slip_stopped && spin_stopped && contact_on_part.norm() == 0.0 {
-            let surface_accel = (-r * table_rate * table_rate + Vector2::new(-r.y, r.x) * table_accel) * 1.0;
-            if self.can_stick(surface_accel, table_accel, Vector2::zeros()) {
+            if self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros()) {
                 self.part_stuck = true;
                 self.part_velocity_m_per_s = surface_velocity;
                 self.part_spin_rad_per_s = table_rate;
