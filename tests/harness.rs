@@ -59,7 +59,8 @@ impl Cell {
 
     fn command(&self, args: &[&str]) -> Command {
         let mut c = Command::new(bin_dir().join("supervisor"));
-        c.arg("--config").arg(&self.config_path).args(args).env("CELL_BIN_DIR", bin_dir());
+        // Run records (`supervisor.runs_dir`, relative) land in this cell's own folder.
+        c.arg("--config").arg(&self.config_path).args(args).env("CELL_BIN_DIR", bin_dir()).current_dir(&self.dir);
         c
     }
 
@@ -108,6 +109,11 @@ impl Cell {
         let pid = child.id();
         self.children.push(child);
         pid
+    }
+
+    /// This cell's own folder (config file, run records).
+    pub fn dir(&self) -> &Path {
+        &self.dir
     }
 
     pub fn config(&self) -> cell_shared::config::CellConfig {

@@ -15,6 +15,23 @@ pub struct CellConfig {
     pub plant: PlantSection,
     pub motion: MotionSection,
     pub planner: PlannerSection,
+    pub supervisor: SupervisorSection,
+}
+
+/// The supervisor: where run records go, how daemons are kept.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SupervisorSection {
+    /// Folder of the run records (relative to the working directory).
+    pub runs_dir: String,
+    /// How often `up` restarts a planner that died (motion is never restarted).
+    pub planner_restarts: u32,
+}
+
+impl Default for SupervisorSection {
+    fn default() -> Self {
+        Self { runs_dir: "runs".into(), planner_restarts: 3 }
+    }
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
@@ -294,6 +311,7 @@ impl Default for CellConfig {
             plant: PlantSection::default(),
             motion: MotionSection::default(),
             planner: PlannerSection::default(),
+            supervisor: SupervisorSection::default(),
         }
     }
 }
@@ -487,6 +505,10 @@ impl CellConfig {
         v.range("planner.friction_viscous_n_s_per_m", pl.friction_viscous_n_s_per_m, 0.0, 1e3);
         v.range("planner.restitution", pl.restitution, 0.0, 1.0);
         v.range("planner.max_fit_residual_m", pl.max_fit_residual_m, 1e-9, 1e-3);
+        if c.supervisor.runs_dir.is_empty() && v.ok() {
+            v.fail("supervisor.runs_dir", f64::NAN, "a folder path".into());
+        }
+        v.range_u("supervisor.planner_restarts", c.supervisor.planner_restarts as u64, 0, 100);
         v.range("planner.settle_s", pl.settle_s, 0.0, 10.0);
         v.finish()
     }

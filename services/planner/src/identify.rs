@@ -86,8 +86,9 @@ impl Identifier {
             return;
         }
         let (ms, mp) = (prior.slide_mass_kg, prior.part_mass_kg);
-        // Velocity error: a count per period, or 0.3 % of the reading, whichever is larger.
-        let sigma_va = self.velocity_resolution_m_per_s.max(0.003 * va.abs());
+        // Velocity error: a count per period, or 1 % of the reading (the after-contact
+        // velocity is recovered through the servo's own force), whichever is larger.
+        let sigma_va = self.velocity_resolution_m_per_s.max(0.01 * va.abs());
         let eps_obs = ((ms / mp) * (vb - va) - va) / vb;
         let eps_std = (ms / mp + 1.0) * sigma_va / vb;
         if eps_obs.is_finite() && (0.0..1.2).contains(&eps_obs) {

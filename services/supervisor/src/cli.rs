@@ -76,6 +76,11 @@ pub enum Command {
         #[arg(long, default_value = "runs", global = true)]
         out: PathBuf,
     },
+    /// The run records of past cycles.
+    Runs {
+        #[command(subcommand)]
+        action: RunsAction,
+    },
     /// Print or check configuration.
     Config {
         #[command(subcommand)]
@@ -99,6 +104,14 @@ pub enum ExperimentKind {
         #[arg(long, default_value_t = 0.0)]
         friction_bias: f64,
     },
+}
+
+#[derive(Subcommand)]
+pub enum RunsAction {
+    /// One line per run record, newest first.
+    List,
+    /// A run record's summary.
+    Show { id: String },
 }
 
 #[derive(Subcommand)]

@@ -11,6 +11,7 @@ use crate::cli::{CellArgs, CycleArgs, StrategyArg};
 use crate::client::{new_request_id, CellClient};
 use crate::daemons::{self, Daemons};
 use crate::output::{self, CycleSummary, Printer};
+use crate::record::{self, CycleRecorder};
 use crate::{CliError, CliResult};
 
 const READY_TIMEOUT: Duration = Duration::from_secs(20);
@@ -114,6 +115,7 @@ fn follow_cycle(
     let started = Instant::now();
     let deadline = started + STRIKE_WALL_TIMEOUT * (config.planner.max_strikes + 1);
     let mut accepted = false;
+    let mut recorder = CycleRecorder::default();
     let mut started_plant_ns = 0;
     let mut abort_sent = false;
     loop {
@@ -121,6 +123,7 @@ fn follow_cycle(
             if event.cycle_id != id {
                 continue;
             }
+            recorder.on_event(&event);
             match event.event_kind() {
                 Some(CycleEventKind::Accepted) => {
                     accepted = true;
@@ -143,7 +146,7 @@ fn follow_cycle(
                 Some(CycleEventKind::Done) => {
                     let truth = client.poll_status()?.truth.map(|t| t.offset_m());
                     let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::None);
-                    return Ok(CycleSummary {
+                    let summary = CycleSummary {
                         cycle_id: id,
                         converged: end == CycleEnd::Converged,
                         strikes: event.strike_number,
@@ -155,7 +158,18 @@ fn follow_cycle(
                         tolerance_m: event.tolerance_m,
                         plant_time_s: event.plant_time_ns.saturating_sub(started_plant_ns) as f64 * 1e-9,
                         wall_time_s: started.elapsed().as_secs_f64(),
-                    });
+                    };
+                    // A record that cannot be written (full disk, say) is reported; the
+                    // cycle's result stands.
+                    match recorder.write(config, &summary) {
+                        Ok(dir) => printer.emit(json!({"event": "run_record", "folder": dir}), || {
+                            format!("run record: {}", dir.display())
+                        }),
+                        Err(why) => printer.emit(json!({"event": "run_record_failed", "message": why}), || {
+                            format!("warning: {why}")
+                        }),
+                    }
+                    return Ok(summary);
                 }
                 Some(CycleEventKind::Measured) | None => {}
             }
@@ -482,6 +496,48 @@ pub fn down(cell: &CellArgs) -> CliResult {
     } else {
         printer
             .info("down", &format!("cell '{prefix}' down; killed after no response: {}", killed.join(", ")));
+    }
+    Ok(exit::OK)
+}
+
+/// `runs list`: the run records, newest first.
+pub fn runs_list(cell: &CellArgs) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let printer = Printer { json: cell.json };
+    let dir = std::path::Path::new(&config.supervisor.runs_dir);
+    let rows = record::list(dir).map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", dir.display())))?;
+    for (name, summary) in rows {
+        match summary {
+            Some(v) => {
+                let r = &v["result"];
+                printer.emit(json!({"event": "run", "id": name, "result": r}), || {
+                    format!(
+                        "{name}  {:<12} {:<11} {:>2} strikes  final {:>9.3} µm",
+                        r["strategy"].as_str().unwrap_or("?"),
+                        if r["converged"] == true { "centred" } else { "not centred" },
+                        r["strikes"],
+                        r["final_offset_um"].as_f64().unwrap_or(f64::NAN)
+                    )
+                });
+            }
+            None => printer.emit(json!({"event": "run", "id": name, "incomplete": true}), || format!("{name}  (incomplete)")),
+        }
+    }
+    Ok(exit::OK)
+}
+
+/// `runs show ID`: one record's summary.
+pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let path = std::path::Path::new(&config.supervisor.runs_dir).join(id).join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        CliError::new(exit::USAGE, format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()))
+    })?;
+    if cell.json {
+        let v: serde_json::Value = serde_json::from_str(&text)?;
+        println!("{v}");
+    } else {
+        println!("{text}");
     }
     Ok(exit::OK)
 }

@@ -4,6 +4,7 @@
 //! - [`daemons`]: finding, spawning, watching and stopping plant-sim, motion and planner;
 //! - [`client`]: the iceoryx2 ports a CLI uses to talk to a running cell;
 //! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
+//! - [`record`]: the run record each cycle leaves;
 //! - [`commands`]: one function per subcommand;
 //! - [`experiment`]: the paper's comparisons and Monte Carlo runs on the in-process cell.
 
@@ -13,6 +14,7 @@ pub mod commands;
 pub mod daemons;
 pub mod experiment;
 pub mod output;
+pub mod record;
 
 /// A failed command: what to tell the operator and which exit code to return.
 #[derive(Debug)]

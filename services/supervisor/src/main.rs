@@ -3,7 +3,7 @@
 use cell_shared::messages::ControlKind;
 use cell_shared::{exit, process};
 use clap::Parser;
-use supervisor::cli::{Cli, Command, ConfigAction, ExperimentKind};
+use supervisor::cli::{Cli, Command, ConfigAction, ExperimentKind, RunsAction};
 use supervisor::commands;
 
 fn main() {
@@ -35,6 +35,8 @@ fn main() {
                 }
             }
         }),
+        Command::Runs { action: RunsAction::List } => commands::runs_list(cell),
+        Command::Runs { action: RunsAction::Show { id } } => commands::runs_show(cell, id),
         Command::Config { action: ConfigAction::Default } => commands::config_default(),
         Command::Config { action: ConfigAction::Check { file } } => commands::config_check(cell, file),
     };

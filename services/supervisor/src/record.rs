@@ -1,0 +1,128 @@
+//! Run records: every cycle the supervisor follows leaves a folder
+//! `<supervisor.runs_dir>/<cycle id>/` with `summary.json` (configuration, result, per-strike
+//! table), `strikes.csv`, `offset.svg` and `polar.svg`. The files are written into
+//! `<cycle id>.incomplete/` and the folder is renamed when all are in place, so a crash
+//! leaves either a complete record or one clearly marked incomplete, never a torn file.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::*;
+use serde_json::{json, Value};
+
+use crate::experiment::svg::{self, Series};
+use crate::output::{self, CycleSummary};
+
+const INCOMPLETE: &str = ".incomplete";
+
+/// Collects a cycle's events as they stream in.
+#[derive(Debug, Default)]
+pub struct CycleRecorder {
+    /// Every measurement: (magnitude, table-frame angle).
+    measurements: Vec<(f64, f64)>,
+    strikes: Vec<CycleEvent>,
+}
+
+impl CycleRecorder {
+    pub fn on_event(&mut self, event: &CycleEvent) {
+        match event.event_kind() {
+            Some(CycleEventKind::Measured) => self.measurements.push((event.offset_before_m, event.offset_phase_rad)),
+            Some(CycleEventKind::Strike) => self.strikes.push(*event),
+            _ => {}
+        }
+    }
+
+    /// Writes the record; returns its folder.
+    pub fn write(&self, config: &CellConfig, summary: &CycleSummary) -> Result<PathBuf, String> {
+        let base = Path::new(&config.supervisor.runs_dir);
+        let final_dir = base.join(summary.cycle_id.to_string());
+        let partial = base.join(format!("{}{INCOMPLETE}", summary.cycle_id));
+        let fail = |what: &str, e: std::io::Error| format!("run record {}: {what}: {e}", final_dir.display());
+        std::fs::create_dir_all(&partial).map_err(|e| fail("cannot create the folder", e))?;
+        let files = [
+            ("summary.json", serde_json::to_string_pretty(&self.summary_json(config, summary)).expect("json")),
+            ("strikes.csv", self.strikes_csv()),
+            ("offset.svg", self.offset_svg(summary)),
+            ("polar.svg", self.polar_svg(summary)),
+        ];
+        for (name, text) in files {
+            crate::daemons::write_atomically(&partial.join(name), &text).map_err(|e| fail(name, e))?;
+        }
+        std::fs::rename(&partial, &final_dir).map_err(|e| fail("cannot complete the folder", e))?;
+        Ok(final_dir)
+    }
+
+    fn summary_json(&self, config: &CellConfig, summary: &CycleSummary) -> Value {
+        let mut result = output::done_json(summary);
+        result.as_object_mut().expect("object").remove("event");
+        json!({
+            "cycle_id": summary.cycle_id,
+            "recorded_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
+            "result": result,
+            "strikes": self.strikes.iter().map(output::strike_json).collect::<Vec<_>>(),
+            "measurements_um": self.measurements.iter().map(|(m, a)| json!({"offset_um": m * 1e6, "angle_rad": a})).collect::<Vec<_>>(),
+            "config": config,
+        })
+    }
+
+    fn strikes_csv(&self) -> String {
+        let mut csv = String::from(
+            "strike,offset_before_um,offset_after_um,commanded_velocity_mm_per_min,velocity_before_contact_mm_per_s,velocity_after_contact_mm_per_s,friction_estimate,restitution_estimate\n",
+        );
+        for e in &self.strikes {
+            let _ = writeln!(
+                csv,
+                "{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5}",
+                e.strike_number,
+                e.offset_before_m * 1e6,
+                e.offset_after_m * 1e6,
+                e.commanded_velocity_m_per_s * 60_000.0,
+                e.velocity_before_contact_m_per_s * 1e3,
+                e.velocity_after_contact_m_per_s * 1e3,
+                e.friction_estimate,
+                e.restitution_estimate
+            );
+        }
+        csv
+    }
+
+    fn offset_svg(&self, summary: &CycleSummary) -> String {
+        let start = self.measurements.first().map_or(f64::NAN, |m| m.0 * 1e6);
+        let points = std::iter::once((0.0, start))
+            .chain(self.strikes.iter().map(|e| (e.strike_number as f64, e.offset_after_m * 1e6)))
+            .collect();
+        let series = [Series { label: summary.strategy.describe().into(), points }];
+        svg::offset_chart(&format!("Cycle {}: off-centre distance vs strike", summary.cycle_id), &series, summary.tolerance_m * 1e6)
+    }
+
+    fn polar_svg(&self, summary: &CycleSummary) -> String {
+        let points = self.measurements.iter().map(|(m, a)| (m * a.cos() * 1e6, m * a.sin() * 1e6)).collect();
+        let series = [Series { label: "measured".into(), points }];
+        svg::polar_chart(&format!("Cycle {}: part path (table frame, measured)", summary.cycle_id), &series, summary.tolerance_m * 1e6)
+    }
+}
+
+/// One line per record in the runs folder, newest first: (folder name, summary or None if
+/// incomplete).
+pub fn list(runs_dir: &Path) -> std::io::Result<Vec<(String, Option<Value>)>> {
+    let mut rows = Vec::new();
+    if !runs_dir.exists() {
+        return Ok(rows);
+    }
+    for entry in std::fs::read_dir(runs_dir)? {
+        let entry = entry?;
+        if !entry.file_type()?.is_dir() {
+            continue;
+        }
+        let name = entry.file_name().to_string_lossy().to_string();
+        let summary = if name.ends_with(INCOMPLETE) {
+            None
+        } else {
+            std::fs::read_to_string(entry.path().join("summary.json")).ok().and_then(|t| serde_json::from_str(&t).ok())
+        };
+        rows.push((name, summary));
+    }
+    rows.sort_by(|a, b| b.0.cmp(&a.0));
+    Ok(rows)
+}
