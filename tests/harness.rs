@@ -82,6 +82,10 @@ impl Cell {
         self.children.len() - 1
     }
 
+    pub fn child_pid(&self, index: usize) -> i32 {
+        self.children[index].id() as i32
+    }
+
     /// Waits for a background supervisor and returns its output.
     pub fn wait_supervisor(&mut self, index: usize, timeout: Duration) -> Output {
         let deadline = Instant::now() + timeout;
@@ -98,7 +102,12 @@ impl Cell {
 
     /// Starts one daemon binary (plant-sim, motion, planner) on this cell's config; reaped on drop.
     pub fn spawn_daemon(&mut self, role: &str) -> u32 {
+        self.spawn_daemon_with_env(role, &[])
+    }
+
+    pub fn spawn_daemon_with_env(&mut self, role: &str, env: &[(&str, &str)]) -> u32 {
         let child = Command::new(bin_dir().join(role))
+            .envs(env.iter().copied())
             .arg("--config")
             .arg(&self.config_path)
             .stdin(Stdio::null())

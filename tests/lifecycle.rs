@@ -63,3 +63,46 @@ fn operator_session_through_the_cli() {
     let down_again = cell.supervisor(&["down"]);
     assert_eq!(down_again.status.code(), Some(3));
 }
+
+fn status_json(cell: &Cell) -> (Option<i32>, Value) {
+    let out = cell.supervisor(&["status", "--json"]);
+    let v = json_lines(&out).remove(0);
+    (out.status.code(), v)
+}
+
+/// Foreground `up` restarts a dead planner (bounded) and comes down cleanly on Ctrl-C.
+#[test]
+fn foreground_up_restarts_a_dead_planner() {
+    use std::time::{Duration, Instant};
+    let mut cell = Cell::new("[supervisor]\nplanner_restarts = 1\n");
+    let up = cell.spawn_supervisor(&["up", "--fast", "--json"]);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let first_pid = loop {
+        let (code, v) = status_json(&cell);
+        if code == Some(0) && v["planner"]["pid"].is_i64() && v["motion"]["state"] == "standstill" {
+            break v["planner"]["pid"].as_i64().unwrap();
+        }
+        assert!(Instant::now() < deadline, "cell never came up: {v}");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    // SAFETY: signalling processes of this test.
+    unsafe { libc::kill(first_pid as i32, libc::SIGKILL) };
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let (_, v) = status_json(&cell);
+        if let Some(pid) = v["planner"]["pid"].as_i64() {
+            if pid != first_pid {
+                break;
+            }
+        }
+        assert!(Instant::now() < deadline, "planner was not restarted: {v}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    unsafe { libc::kill(cell.child_pid(up), libc::SIGINT) };
+    let out = cell.wait_supervisor(up, Duration::from_secs(15));
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let lines = json_lines(&out);
+    assert!(lines.iter().any(|v| v["event"] == "restart" && v["daemon"] == "planner"), "{lines:?}");
+    assert_eq!(lines.last().unwrap()["event"], "down");
+    assert_eq!(cell.supervisor(&["status"]).status.code(), Some(3));
+}

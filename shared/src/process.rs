@@ -71,3 +71,54 @@ pub fn sleep_until_ns(deadline_ns: u64) {
         }
     }
 }
+
+/// Sends a state line to systemd (`READY=1`, `WATCHDOG=1`, `STATUS=...`) when the process
+/// runs under a unit with `NOTIFY_SOCKET`; does nothing otherwise. Never call it from the
+/// servo loop (it is a syscall).
+pub fn notify_systemd(state: &str) {
+    use std::os::unix::net::UnixDatagram;
+    let Some(path) = std::env::var_os("NOTIFY_SOCKET") else { return };
+    let Ok(socket) = UnixDatagram::unbound() else { return };
+    let bytes = path.as_encoded_bytes();
+    let result = if let Some(name) = bytes.strip_prefix(b"@") {
+        use std::os::linux::net::SocketAddrExt;
+        std::os::unix::net::SocketAddr::from_abstract_name(name).and_then(|addr| socket.send_to_addr(state.as_bytes(), &addr))
+    } else {
+        socket.send_to(state.as_bytes(), std::path::Path::new(&path))
+    };
+    if let Err(e) = result {
+        tracing::warn!("sd_notify '{state}' failed: {e}");
+    }
+}
+
+/// The systemd watchdog interval, when the unit asks for one (`WatchdogSec=`).
+pub fn systemd_watchdog_interval() -> Option<std::time::Duration> {
+    let usec: u64 = std::env::var("WATCHDOG_USEC").ok()?.parse().ok()?;
+    // The watchdog is meant for this process only if WATCHDOG_PID is unset or ours.
+    if let Ok(pid) = std::env::var("WATCHDOG_PID") {
+        if pid.parse::<u32>().ok()? != std::process::id() {
+            return None;
+        }
+    }
+    Some(std::time::Duration::from_micros(usec))
+}
+
+/// Feeds the systemd watchdog from a thread of its own, but only while `progress` keeps
+/// changing: a hung loop stops the feeding and systemd restarts or flags the unit.
+pub fn spawn_watchdog_feeder(progress: std::sync::Arc<std::sync::atomic::AtomicU64>) {
+    let Some(interval) = systemd_watchdog_interval() else { return };
+    std::thread::Builder::new()
+        .name("sd-watchdog".into())
+        .spawn(move || {
+            let mut last = progress.load(Ordering::Relaxed);
+            while !termination_requested() {
+                std::thread::sleep(interval / 3);
+                let now = progress.load(Ordering::Relaxed);
+                if now != last {
+                    notify_systemd("WATCHDOG=1");
+                    last = now;
+                }
+            }
+        })
+        .expect("spawn the watchdog feeder");
+}

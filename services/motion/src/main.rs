@@ -27,6 +27,9 @@ fn run(config: &CellConfig) -> DaemonResult {
     }
     let mut servo =
         Servo::new(config, RealtimeState { fifo: rt.fifo, missing_bits: rt.missing_bits }, process::monotonic_ns());
+    // systemd: ready now; its watchdog is fed only while the loop answers samples.
+    process::spawn_watchdog_feeder(servo.progress());
+    process::notify_systemd("READY=1");
     tracing::info!(prefix = %prefix, rate_hz = config.cell.servo_rate_hz, "motion running");
     servo.run(&ports, process::monotonic_ns, |servo, ports| {
         if process::termination_requested() {

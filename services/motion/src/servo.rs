@@ -73,6 +73,8 @@ pub struct Servo {
     shutting_down: bool,
     published: u64,
     last_request_result: Reason,
+    /// Answered samples, shared with the watchdog feeder (a plain atomic store per period).
+    progress: std::sync::Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl Servo {
@@ -97,6 +99,7 @@ impl Servo {
             shutting_down: false,
             published: 0,
             last_request_result: Reason::None,
+            progress: Default::default(),
         }
     }
 
@@ -106,6 +109,11 @@ impl Servo {
 
     pub fn timing(&self) -> &LoopTiming {
         &self.timing
+    }
+
+    /// A counter of answered samples, for a watchdog outside the loop.
+    pub fn progress(&self) -> std::sync::Arc<std::sync::atomic::AtomicU64> {
+        self.progress.clone()
     }
 
     /// Samples this loop has published (each costs iceoryx2 one allocation).
@@ -214,6 +222,7 @@ impl Servo {
         };
         self.last_sequence = Some(sample.sequence);
         self.timing.record(sample.published_ns, woke_ns, sent_ns, self.period_ns, skipped, self.realtime_clock);
+        self.progress.store(self.timing.latency.count(), std::sync::atomic::Ordering::Relaxed);
         if let Some(report) = self.out.report {
             self.publish_report(ports, report)?;
         }

@@ -28,6 +28,9 @@ fn run(config: &CellConfig) -> DaemonResult {
     let mut planner = Planner::new(config);
     let mut out = Vec::with_capacity(16);
     let mut next_status = Instant::now();
+    let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    process::spawn_watchdog_feeder(progress.clone());
+    process::notify_systemd("READY=1");
     tracing::info!(prefix = %prefix, strategy = ?config.planner.strategy, "planner running");
 
     while !process::termination_requested() {
@@ -65,6 +68,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             status.send_copy(planner.status())?;
             next_status = Instant::now() + STATUS_INTERVAL;
         }
+        progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         std::thread::sleep(services::POLL_INTERVAL);
     }
     tracing::info!("planner stopped");

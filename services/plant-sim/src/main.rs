@@ -46,6 +46,9 @@ fn run(config: &CellConfig) -> DaemonResult {
     let mut late_commands = 0u64;
     let mut flags = plant.ground_truth().flags;
     let mut next_tick_ns = process::monotonic_ns();
+    let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    process::spawn_watchdog_feeder(progress.clone());
+    process::notify_systemd("READY=1");
     tracing::info!(prefix = %prefix, lockstep, rate_hz = config.cell.servo_rate_hz, "plant-sim running");
 
     while !process::termination_requested() {
@@ -80,6 +83,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             late_commands += 1;
         }
         plant.step_period(answer.as_ref());
+        progress.store(sample.sequence, std::sync::atomic::Ordering::Relaxed);
         let now = plant.ground_truth().flags;
         if now != flags {
             report_flag_changes(flags, now, config.plant.watchdog_periods);

@@ -224,9 +224,21 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         daemons.release();
         return Ok(exit::OK);
     }
+    // Watch the daemons. A dead planner is restarted within `supervisor.planner_restarts`
+    // (the servo never waits on it); a dead motion or plant brings the cell down — motion is
+    // never restarted silently after a fault.
     let mut failure = None;
+    let mut restarts_left = config.supervisor.planner_restarts;
     while !process::termination_requested() {
-        if let Some(why) = daemons.exited() {
+        if let Some((role, why)) = daemons.exited_role() {
+            if role == "planner" && restarts_left > 0 {
+                restarts_left -= 1;
+                printer.emit(json!({"event": "restart", "daemon": role, "why": why, "restarts_left": restarts_left}), || {
+                    format!("{why}: restarting it ({restarts_left} restarts left)")
+                });
+                daemons.restart(role)?;
+                continue;
+            }
             failure = Some(why);
             break;
         }

@@ -88,6 +88,8 @@ pub fn signal(pid: i32, sig: libc::c_int) {
 pub struct Daemons {
     children: Vec<(&'static str, Child)>,
     pub log_dir: PathBuf,
+    config_path: PathBuf,
+    detach: bool,
 }
 
 impl Daemons {
@@ -101,45 +103,54 @@ impl Daemons {
         write_atomically(&config_path, &config.to_toml()).map_err(|e| {
             CliError::new(exit::INTERNAL, format!("cannot write {}: {e}", config_path.display()))
         })?;
-        let mut daemons = Daemons { children: Vec::new(), log_dir: dir.clone() };
+        let mut daemons = Daemons { children: Vec::new(), log_dir: dir, config_path, detach };
         for role in DAEMONS {
-            let binary = binary_path(role)?;
-            let log = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(dir.join(format!("{role}.log")))?;
-            let mut command = Command::new(&binary);
-            command
-                .arg("--config")
-                .arg(&config_path)
-                .stdin(Stdio::null())
-                .stdout(log.try_clone()?)
-                .stderr(log);
-            if detach {
-                // SAFETY: setsid is async-signal-safe and touches no Rust state.
-                unsafe {
-                    command.pre_exec(|| {
-                        libc::setsid();
-                        Ok(())
-                    });
-                }
-            }
-            let child = command.spawn().map_err(|e| {
-                CliError::new(exit::INTERNAL, format!("cannot start {}: {e}", binary.display()))
-            })?;
+            let child = daemons.start(role)?;
             daemons.children.push((role, child));
         }
         Ok(daemons)
     }
 
+    fn start(&self, role: &'static str) -> CliResult<Child> {
+        let binary = binary_path(role)?;
+        let log =
+            std::fs::OpenOptions::new().create(true).append(true).open(self.log_dir.join(format!("{role}.log")))?;
+        let mut command = Command::new(&binary);
+        command.arg("--config").arg(&self.config_path).stdin(Stdio::null()).stdout(log.try_clone()?).stderr(log);
+        if self.detach {
+            // SAFETY: setsid is async-signal-safe and touches no Rust state.
+            unsafe {
+                command.pre_exec(|| {
+                    libc::setsid();
+                    Ok(())
+                });
+            }
+        }
+        command
+            .spawn()
+            .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot start {}: {e}", binary.display())))
+    }
+
+    /// Restarts one daemon that has exited (reaping the old process).
+    pub fn restart(&mut self, role: &str) -> CliResult<()> {
+        let index = self.children.iter().position(|(r, _)| *r == role).expect("a known role");
+        let _ = self.children[index].1.wait();
+        let role = self.children[index].0;
+        self.children[index].1 = self.start(role)?;
+        Ok(())
+    }
+
     /// The first daemon that has exited, with its status.
     pub fn exited(&mut self) -> Option<String> {
+        self.exited_role().map(|(_, why)| why)
+    }
+
+    /// The first daemon that has exited: its role and a description.
+    pub fn exited_role(&mut self) -> Option<(&'static str, String)> {
         for (role, child) in &mut self.children {
             if let Ok(Some(status)) = child.try_wait() {
-                return Some(format!(
-                    "{role} exited ({status}); see {}",
-                    self.log_dir.join(format!("{role}.log")).display()
-                ));
+                let log = self.log_dir.join(format!("{role}.log"));
+                return Some((role, format!("{role} exited ({status}); see {}", log.display())));
             }
         }
         None
