@@ -8,7 +8,7 @@ use std::cell::Cell as StdCell;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use cell_shared::messages::{ControlKind, ControlRequest, Strategy};
+use cell_shared::messages::{AxisState, ControlKind, ControlRequest, Strategy};
 use cell_shared::{process, services};
 use cell_tests::Cell;
 use motion::servo::{RealtimeState, Servo, ServoPorts};
@@ -68,6 +68,8 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
 
     let mut started = false;
     let mut published_at_start = 0;
+    let mut counting_from: Option<u64> = None;
+    let mut first_strike_seen = false;
     let mut measured = None;
     servo
         .run(&ports, process::monotonic_ns, |servo, _| {
@@ -83,12 +85,20 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
                 };
                 control.send_copy(start).unwrap();
             }
-            if periods == WARM_UP_PERIODS && !COUNTING.with(|c| c.get()) && measured.is_none() {
+            // Steady state: every peer has sent at least once. iceoryx2 maps a publisher's
+            // data segment (allocating, once: ~19 allocations) when its first sample is
+            // received — for the planner's impulse publisher that is the first strike. So
+            // the window opens after the first strike is back at standstill.
+            let state = servo.axis().state();
+            first_strike_seen |= state == AxisState::Strike;
+            let steady = first_strike_seen && state == AxisState::Standstill;
+            if counting_from.is_none() && steady && periods >= WARM_UP_PERIODS {
+                counting_from = Some(periods);
                 published_at_start = servo.published();
                 ALLOCATIONS.store(0, Ordering::Relaxed);
                 COUNTING.with(|c| c.set(true));
             }
-            if periods >= WARM_UP_PERIODS + MEASURED_PERIODS {
+            if counting_from.is_some_and(|from| periods >= from + MEASURED_PERIODS) {
                 COUNTING.with(|c| c.set(false));
                 measured = Some((ALLOCATIONS.load(Ordering::Relaxed), servo.published() - published_at_start));
                 return false;
@@ -99,7 +109,7 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
 
     let (allocations, published) = measured.expect("the loop ran the measured window");
     let contacts = truth.wait_for(Duration::from_secs(2), |_| true).expect("ground truth").contacts;
-    assert!(contacts >= 2, "the measured window must include strikes, saw {contacts} contacts");
+    assert!(contacts >= 3, "the measured window must include strikes after the first, saw {contacts} contacts");
     assert!(published >= MEASURED_PERIODS, "one drive command per period at least: {published}");
     assert_eq!(
         allocations,
