@@ -428,6 +428,11 @@ pub fn status(cell: &CellArgs) -> CliResult {
             None => "  motion     not running".into(),
         });
         lines.push(match planner {
+            Some(p) if p.cycle_id == 0 => format!(
+                "  planner    pid {:<7} {:<12} no cycle yet",
+                alive("planner").unwrap_or(0),
+                PlannerPhase::from_code(p.phase).map_or("?", PlannerPhase::describe)
+            ),
             Some(p) => format!(
                 "  planner    pid {:<7} {:<12} cycle {} strikes {} offset {:.3} µm",
                 alive("planner").unwrap_or(0),
