@@ -36,6 +36,7 @@ fn operator_session_through_the_cli() {
     let svg = std::fs::read_to_string(folder.join("offset.svg")).unwrap();
     assert_eq!(svg.matches("<circle").count(), strikes + 1, "start + one point per strike");
     assert!(std::fs::read_to_string(folder.join("polar.svg")).unwrap().contains("<polyline"));
+    check_recording(&folder.join("recording.mcap"), strikes, &summary);
     let listed = ok(&cell, &["runs", "list", "--json"]);
     assert_eq!(listed.len(), 1);
     assert_eq!(listed[0]["result"]["converged"], true);
@@ -105,4 +106,39 @@ fn foreground_up_restarts_a_dead_planner() {
     assert!(lines.iter().any(|v| v["event"] == "restart" && v["daemon"] == "planner"), "{lines:?}");
     assert_eq!(lines.last().unwrap()["event"], "down");
     assert_eq!(cell.supervisor(&["status"]).status.code(), Some(3));
+}
+
+/// The MCAP recording holds the cycle's whole story: every strike's report and event, and
+/// the sensor stream without a gap.
+fn check_recording(path: &std::path::Path, strikes: usize, summary: &Value) {
+    let records = supervisor::mcap::read_records(&std::fs::read(path).unwrap()).unwrap();
+    let mut channels = std::collections::HashMap::new();
+    let mut messages: Vec<(u16, Value)> = Vec::new();
+    for (opcode, body) in &records {
+        match opcode {
+            0x04 => {
+                let id = u16::from_le_bytes([body[0], body[1]]);
+                let len = u32::from_le_bytes(body[4..8].try_into().unwrap()) as usize;
+                channels.insert(id, String::from_utf8(body[8..8 + len].to_vec()).unwrap());
+            }
+            0x05 => {
+                let id = u16::from_le_bytes([body[0], body[1]]);
+                messages.push((id, serde_json::from_slice(&body[22..]).unwrap()));
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(channels.len(), 10, "{channels:?}");
+    let on = |suffix: &str| {
+        let id = *channels.iter().find(|(_, t)| t.ends_with(suffix)).unwrap().0;
+        messages.iter().filter(move |(c, _)| *c == id).map(|(_, v)| v)
+    };
+    let completed = on("/impulse-report").filter(|v| v["outcome"] == 0).count();
+    assert_eq!(completed, strikes, "completed impulse reports");
+    let strike_events = on("/cycle-events").filter(|v| v["kind"] == 3).count();
+    assert_eq!(strike_events, strikes);
+    let sequences: Vec<u64> = on("/sensor").map(|v| v["sequence"].as_u64().unwrap()).collect();
+    assert!(sequences.len() > 1000, "{} sensor samples", sequences.len());
+    assert!(sequences.windows(2).all(|w| w[1] == w[0] + 1), "a gap in the recorded sensor stream");
+    assert_eq!(summary["recording"]["messages"].as_u64().unwrap() as usize, messages.len());
 }

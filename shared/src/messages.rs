@@ -3,6 +3,7 @@
 //! pattern, so every receiver decodes with `from_code` and refuses unknown values).
 
 use iceoryx2::prelude::ZeroCopySend;
+use serde::Serialize;
 
 /// Declares a `u32`-coded enumeration with a human description per variant.
 macro_rules! coded_enum {
@@ -146,7 +147,7 @@ coded_enum!(
 pub const DRIVE_ENABLED: u32 = 1;
 
 /// One servo period's measurement, published by the plant (or a hardware bridge).
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.SensorSample.v2")]
 #[repr(C)]
 pub struct SensorSample {
@@ -168,7 +169,7 @@ pub struct SensorSample {
 }
 
 /// Motion's answer to one sensor sample: slide force and table velocity set-points.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.DriveCommand.v1")]
 #[repr(C)]
 pub struct DriveCommand {
@@ -182,7 +183,7 @@ pub struct DriveCommand {
 }
 
 /// One tap, as the planner asks for it.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.ImpulseCommand.v2")]
 #[repr(C)]
 pub struct ImpulseCommand {
@@ -203,7 +204,7 @@ pub struct ImpulseCommand {
 }
 
 /// What motion did with an [`ImpulseCommand`].
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.ImpulseReport.v1")]
 #[repr(C)]
 pub struct ImpulseReport {
@@ -228,7 +229,7 @@ pub struct ImpulseReport {
 }
 
 /// A request from a supervisor CLI. Broadcast to motion and planner.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.ControlRequest.v1")]
 #[repr(C)]
 pub struct ControlRequest {
@@ -245,7 +246,7 @@ pub struct ControlRequest {
 }
 
 /// Motion's periodic status.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.MotionStatus.v2")]
 #[repr(C)]
 pub struct MotionStatus {
@@ -289,7 +290,7 @@ pub const RT_NO_MEMLOCK: u32 = 2;
 pub const RT_NO_PIN: u32 = 4;
 
 /// Planner's periodic status.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.PlannerStatus.v1")]
 #[repr(C)]
 pub struct PlannerStatus {
@@ -304,7 +305,7 @@ pub struct PlannerStatus {
 }
 
 /// Plant simulator's periodic status.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.PlantStatus.v2")]
 #[repr(C)]
 pub struct PlantStatus {
@@ -323,7 +324,7 @@ pub struct PlantStatus {
 
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
 /// by motion or the planner.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.GroundTruth.v2")]
 #[repr(C)]
 pub struct GroundTruth {
@@ -373,7 +374,7 @@ impl GroundTruth {
 }
 
 /// The cycle's story, as the planner tells it: one event per step.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
 #[type_name("cell.CycleEvent.v2")]
 #[repr(C)]
 pub struct CycleEvent {

@@ -49,8 +49,9 @@ const STATUS: Qos = Qos { history: 1, buffer: 4, max_publishers: 2, max_subscrib
 /// revolution buffered when it runs behind (lockstep runs faster than real time).
 pub const SENSOR: Topic<SensorSample> =
     Topic::new("sensor", Qos { history: 0, buffer: 8192, max_publishers: 1, max_subscribers: 8 });
-/// Motion → plant.
-pub const DRIVE: Topic<DriveCommand> = Topic::new("drive", STREAM);
+/// Motion → plant (and the supervisor's recorder, which reads in bursts: a deep buffer).
+pub const DRIVE: Topic<DriveCommand> =
+    Topic::new("drive", Qos { history: 0, buffer: 8192, max_publishers: 2, max_subscribers: 8 });
 /// Planner → motion.
 pub const IMPULSE: Topic<ImpulseCommand> = Topic::new("impulse", STREAM);
 /// Motion → planner.
@@ -67,7 +68,7 @@ pub const PLANNER_STATUS: Topic<PlannerStatus> = Topic::new("status/planner", ST
 pub const PLANT_STATUS: Topic<PlantStatus> = Topic::new("status/plant-sim", STATUS);
 /// Plant → supervisor, tests. Simulation only.
 pub const GROUND_TRUTH: Topic<GroundTruth> =
-    Topic::new("ground-truth", Qos { history: 1, buffer: 64, max_publishers: 1, max_subscribers: 8 });
+    Topic::new("ground-truth", Qos { history: 1, buffer: 8192, max_publishers: 1, max_subscribers: 8 });
 
 /// Plant notifies after each sensor sample (motion waits on it).
 pub const SENSOR_WAKEUP: Wakeup = Wakeup { suffix: "sensor-wakeup" };

@@ -111,11 +111,13 @@ fn follow_cycle(
     let request = start_request(config);
     let id = request.request_id;
     client.discard_events()?;
+    // Recording starts before the request, so it holds the whole exchange.
+    let mut recorder = CycleRecorder::start(config, id);
+    recorder.poll();
     client.send(request)?;
     let started = Instant::now();
     let deadline = started + STRIKE_WALL_TIMEOUT * (config.planner.max_strikes + 1);
     let mut accepted = false;
-    let mut recorder = CycleRecorder::default();
     let mut started_plant_ns = 0;
     let mut abort_sent = false;
     loop {
@@ -174,6 +176,7 @@ fn follow_cycle(
                 Some(CycleEventKind::Measured) | None => {}
             }
         }
+        recorder.poll();
         if !accepted && started.elapsed() > ANSWER_TIMEOUT {
             return Err(CliError::new(
                 exit::TIMEOUT,

@@ -14,7 +14,9 @@ pub mod commands;
 pub mod daemons;
 pub mod experiment;
 pub mod output;
+pub mod mcap;
 pub mod record;
+pub mod recorder;
 
 /// A failed command: what to tell the operator and which exit code to return.
 #[derive(Debug)]

@@ -1,6 +1,7 @@
 //! Run records: every cycle the supervisor follows leaves a folder
 //! `<supervisor.runs_dir>/<cycle id>/` with `summary.json` (configuration, result, per-strike
-//! table), `strikes.csv`, `offset.svg` and `polar.svg`. The files are written into
+//! table), `strikes.csv`, `offset.svg`, `polar.svg` and `recording.mcap` (every service's
+//! traffic, for Foxglove). The files are written into
 //! `<cycle id>.incomplete/` and the folder is renamed when all are in place, so a crash
 //! leaves either a complete record or one clearly marked incomplete, never a torn file.
 
@@ -13,18 +14,42 @@ use serde_json::{json, Value};
 
 use crate::experiment::svg::{self, Series};
 use crate::output::{self, CycleSummary};
+use crate::recorder::TrafficRecorder;
 
 const INCOMPLETE: &str = ".incomplete";
 
-/// Collects a cycle's events as they stream in.
-#[derive(Debug, Default)]
+/// Collects a cycle's events as they stream in, and records all traffic meanwhile.
 pub struct CycleRecorder {
+    partial: PathBuf,
+    traffic: Option<TrafficRecorder>,
+    traffic_error: Option<String>,
     /// Every measurement: (magnitude, table-frame angle).
     measurements: Vec<(f64, f64)>,
     strikes: Vec<CycleEvent>,
 }
 
 impl CycleRecorder {
+    /// Opens `<runs_dir>/<cycle id>.incomplete/` and starts `recording.mcap` there. Failing
+    /// to record (full disk, no permission) is reported, never fatal to the cycle.
+    pub fn start(config: &CellConfig, cycle_id: u64) -> Self {
+        let partial = Path::new(&config.supervisor.runs_dir).join(format!("{cycle_id}{INCOMPLETE}"));
+        let traffic = std::fs::create_dir_all(&partial)
+            .map_err(|e| format!("cannot create {}: {e}", partial.display()))
+            .and_then(|_| TrafficRecorder::start(config, &partial.join("recording.mcap")));
+        let (traffic, traffic_error) = match traffic {
+            Ok(t) => (Some(t), None),
+            Err(e) => (None, Some(e)),
+        };
+        Self { partial, traffic, traffic_error, measurements: Vec::new(), strikes: Vec::new() }
+    }
+
+    /// Moves recorded traffic to the file; call often.
+    pub fn poll(&mut self) {
+        if let Some(t) = self.traffic.as_mut() {
+            t.poll();
+        }
+    }
+
     pub fn on_event(&mut self, event: &CycleEvent) {
         match event.event_kind() {
             Some(CycleEventKind::Measured) => self.measurements.push((event.offset_before_m, event.offset_phase_rad)),
@@ -33,15 +58,22 @@ impl CycleRecorder {
         }
     }
 
-    /// Writes the record; returns its folder.
-    pub fn write(&self, config: &CellConfig, summary: &CycleSummary) -> Result<PathBuf, String> {
+    /// Finishes the recording and writes the record; returns its folder.
+    pub fn write(mut self, config: &CellConfig, summary: &CycleSummary) -> Result<PathBuf, String> {
         let base = Path::new(&config.supervisor.runs_dir);
         let final_dir = base.join(summary.cycle_id.to_string());
-        let partial = base.join(format!("{}{INCOMPLETE}", summary.cycle_id));
+        let partial = self.partial.clone();
+        let recording = match self.traffic.take().map(TrafficRecorder::finish) {
+            Some(Ok(messages)) => json!({"file": "recording.mcap", "messages": messages}),
+            Some(Err(e)) => json!({"file": "recording.mcap", "error": e}),
+            None => json!({"error": self.traffic_error.clone().unwrap_or_default()}),
+        };
         let fail = |what: &str, e: std::io::Error| format!("run record {}: {what}: {e}", final_dir.display());
         std::fs::create_dir_all(&partial).map_err(|e| fail("cannot create the folder", e))?;
+        let mut summary_json = self.summary_json(config, summary);
+        summary_json["recording"] = recording;
         let files = [
-            ("summary.json", serde_json::to_string_pretty(&self.summary_json(config, summary)).expect("json")),
+            ("summary.json", serde_json::to_string_pretty(&summary_json).expect("json")),
             ("strikes.csv", self.strikes_csv()),
             ("offset.svg", self.offset_svg(summary)),
             ("polar.svg", self.polar_svg(summary)),
