@@ -100,7 +100,8 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
             }
             if counting_from.is_some_and(|from| periods >= from + MEASURED_PERIODS) {
                 COUNTING.with(|c| c.set(false));
-                measured = Some((ALLOCATIONS.load(Ordering::Relaxed), servo.published() - published_at_start));
+                measured =
+                    Some((ALLOCATIONS.load(Ordering::Relaxed), servo.published() - published_at_start));
                 return false;
             }
             true
@@ -109,7 +110,10 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
 
     let (allocations, published) = measured.expect("the loop ran the measured window");
     let contacts = truth.wait_for(Duration::from_secs(2), |_| true).expect("ground truth").contacts;
-    assert!(contacts >= 3, "the measured window must include strikes after the first, saw {contacts} contacts");
+    assert!(
+        contacts >= 3,
+        "the measured window must include strikes after the first, saw {contacts} contacts"
+    );
     assert!(published >= MEASURED_PERIODS, "one drive command per period at least: {published}");
     assert_eq!(
         allocations,

@@ -20,7 +20,9 @@ fn systemd_units_verify() {
         if !(name.ends_with(".service") || name.ends_with(".target")) {
             continue;
         }
-        let text = std::fs::read_to_string(&path).unwrap().replace("/usr/local/bin/", &format!("{}/", bins.display()));
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace("/usr/local/bin/", &format!("{}/", bins.display()));
         std::fs::write(dir.join(&name), text).unwrap();
         units.push(dir.join(&name));
     }

@@ -57,7 +57,10 @@ fn planner_stall_kill_and_cpu_hog_leave_the_servo_alone() {
         "missed fraction: baseline {baseline:.4}, planner stopped {stalled:.4}, core burnt {hogged:.4}, planner killed {killed:.4}"
     );
     for (what, fraction) in [("stopped", stalled), ("core burnt", hogged), ("killed", killed)] {
-        assert!(fraction <= margin(baseline), "planner {what}: {fraction:.4} of periods missed vs baseline {baseline:.4}");
+        assert!(
+            fraction <= margin(baseline),
+            "planner {what}: {fraction:.4} of periods missed vs baseline {baseline:.4}"
+        );
     }
 
     // Safe state: motion finishes whatever strike was under way and holds at standstill,
@@ -80,7 +83,11 @@ fn planner_stall_kill_and_cpu_hog_leave_the_servo_alone() {
     std::thread::sleep(Duration::from_millis(500));
     let after = truth.poll().unwrap();
     assert!(after.slide_velocity_m_per_s.abs() < 1e-6, "slide moving at {}", after.slide_velocity_m_per_s);
-    assert!((after.slide_position_m - config.axes.slide_home_m).abs() < 20e-6, "slide at {}", after.slide_position_m);
+    assert!(
+        (after.slide_position_m - config.axes.slide_home_m).abs() < 20e-6,
+        "slide at {}",
+        after.slide_position_m
+    );
     assert!((after.offset_m() - before.offset_m()).abs() < 1e-9, "the part moved on the table");
 }
 

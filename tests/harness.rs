@@ -60,7 +60,11 @@ impl Cell {
     fn command(&self, args: &[&str]) -> Command {
         let mut c = Command::new(bin_dir().join("supervisor"));
         // Run records (`supervisor.runs_dir`, relative) land in this cell's own folder.
-        c.arg("--config").arg(&self.config_path).args(args).env("CELL_BIN_DIR", bin_dir()).current_dir(&self.dir);
+        c.arg("--config")
+            .arg(&self.config_path)
+            .args(args)
+            .env("CELL_BIN_DIR", bin_dir())
+            .current_dir(&self.dir);
         c
     }
 

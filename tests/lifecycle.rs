@@ -24,7 +24,8 @@ fn operator_session_through_the_cli() {
     let strikes = done["strikes"].as_u64().unwrap() as usize;
     let record = lines.iter().find(|v| v["event"] == "run_record").expect("a run record");
     let folder = cell.dir().join(record["folder"].as_str().unwrap());
-    let summary: Value = serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["result"]["strikes"].as_u64().unwrap() as usize, strikes);
     assert_eq!(summary["strikes"].as_array().unwrap().len(), strikes);
     assert_eq!(summary["result"]["final_offset_um"], done["final_offset_um"]);
@@ -46,8 +47,11 @@ fn operator_session_through_the_cli() {
     assert_eq!(status[0]["planner"]["phase"], "idle");
     assert_eq!(status[0]["plant_sim"]["lockstep"], true);
 
-    // Start detached, abort, reset, start again.
+    // Start detached, watch it for a moment, abort, reset, start again.
     let started = ok(&cell, &["start", "--detach", "--json"]);
+    let watched = ok(&cell, &["watch", "--for-seconds", "1.5", "--json"]);
+    assert!(watched.iter().any(|v| v["event"] == "state"), "{watched:?}");
+    assert!(watched.iter().any(|v| v["event"] == "timing"), "{watched:?}");
     assert_eq!(started[0]["event"], "cycle_started");
     let aborted = ok(&cell, &["abort", "--json"]);
     assert_eq!(aborted[0]["event"], "abort");

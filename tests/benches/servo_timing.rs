@@ -49,7 +49,8 @@ fn percentiles(v: &serde_json::Value) -> Percentiles {
 
 /// The real cell (plant-sim, motion, planner idle) for `seconds`; motion's own histograms.
 fn cell_run(rate_hz: u32, fifo: bool, load: bool, seconds: f64) -> Row {
-    let priority = if fifo { "" } else { "[motion]\nrealtime_priority = 0\n[plant]\nrealtime_priority = 0\n" };
+    let priority =
+        if fifo { "" } else { "[motion]\nrealtime_priority = 0\n[plant]\nrealtime_priority = 0\n" };
     let mut cell = Cell::new(&format!("servo_rate_hz = {rate_hz}\n{priority}"));
     let up = cell.supervisor(&["up", "--detach"]);
     assert_eq!(up.status.code(), Some(0), "{}", cell_tests::describe(&up));
@@ -82,14 +83,24 @@ fn main() {
             for load in [false, true] {
                 let mut hog = None;
                 if load {
-                    hog = Some(std::process::Command::new(cell_tests::bin_dir().join("burn-core")).spawn().unwrap());
+                    hog = Some(
+                        std::process::Command::new(cell_tests::bin_dir().join("burn-core")).spawn().unwrap(),
+                    );
                 }
                 let wake = bare_loop(rate_hz, fifo, seconds / 2.0);
                 if let Some(mut h) = hog {
                     let _ = h.kill();
                     let _ = h.wait();
                 }
-                rows.push(Row { what: "bare clock_nanosleep".into(), rate_hz, fifo, load, wake, latency: None, missed: None });
+                rows.push(Row {
+                    what: "bare clock_nanosleep".into(),
+                    rate_hz,
+                    fifo,
+                    load,
+                    wake,
+                    latency: None,
+                    missed: None,
+                });
                 rows.push(cell_run(rate_hz, fifo, load, seconds));
             }
         }
@@ -97,7 +108,9 @@ fn main() {
     println!("| loop | rate | SCHED_FIFO | core burnt | wake-up lateness p50 / p99 / p99.9 / max (µs) | sample→command latency p50 / p99 / p99.9 / max (µs) | missed periods |");
     println!("|---|---|---|---|---|---|---|");
     for r in rows {
-        let fmt = |p: &Percentiles| format!("{:.0} / {:.0} / {:.0} / {:.0}", us(p.p50_ns), us(p.p99_ns), us(p.p999_ns), us(p.max_ns));
+        let fmt = |p: &Percentiles| {
+            format!("{:.0} / {:.0} / {:.0} / {:.0}", us(p.p50_ns), us(p.p99_ns), us(p.p999_ns), us(p.max_ns))
+        };
         println!(
             "| {} | {} Hz | {} | {} | {} | {} | {} |",
             r.what,
@@ -106,7 +119,8 @@ fn main() {
             if r.load { "yes" } else { "no" },
             fmt(&r.wake),
             r.latency.as_ref().map_or("–".into(), fmt),
-            r.missed.map_or("–".into(), |(m, p)| format!("{m} of {p} ({:.2} %)", 100.0 * m as f64 / p as f64)),
+            r.missed
+                .map_or("–".into(), |(m, p)| format!("{m} of {p} ({:.2} %)", 100.0 * m as f64 / p as f64)),
         );
     }
 }

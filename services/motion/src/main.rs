@@ -25,8 +25,11 @@ fn run(config: &CellConfig) -> DaemonResult {
     for missing in &rt.missing {
         tracing::warn!(realtime = rt.realtime(), "real-time set-up incomplete: {missing}");
     }
-    let mut servo =
-        Servo::new(config, RealtimeState { fifo: rt.fifo, missing_bits: rt.missing_bits }, process::monotonic_ns());
+    let mut servo = Servo::new(
+        config,
+        RealtimeState { fifo: rt.fifo, missing_bits: rt.missing_bits },
+        process::monotonic_ns(),
+    );
     // systemd: ready now; its watchdog is fed only while the loop answers samples.
     process::spawn_watchdog_feeder(servo.progress());
     process::notify_systemd("READY=1");

@@ -186,8 +186,11 @@ impl Servo {
             if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
                 self.begin_shutdown(ports)?;
             }
-            self.last_request_result =
-                if ControlKind::from_code(request.kind).is_some() { Reason::None } else { Reason::UnknownCode };
+            self.last_request_result = if ControlKind::from_code(request.kind).is_some() {
+                Reason::None
+            } else {
+                Reason::UnknownCode
+            };
             if let Some(report) = self.axis.handle_control(&request) {
                 self.publish_report(ports, report)?;
             }
@@ -221,7 +224,14 @@ impl Servo {
             _ => 0,
         };
         self.last_sequence = Some(sample.sequence);
-        self.timing.record(sample.published_ns, woke_ns, sent_ns, self.period_ns, skipped, self.realtime_clock);
+        self.timing.record(
+            sample.published_ns,
+            woke_ns,
+            sent_ns,
+            self.period_ns,
+            skipped,
+            self.realtime_clock,
+        );
         self.progress.store(self.timing.latency.count(), std::sync::atomic::Ordering::Relaxed);
         if let Some(report) = self.out.report {
             self.publish_report(ports, report)?;

@@ -97,7 +97,15 @@ pub struct LoopTiming {
 
 impl LoopTiming {
     /// Accounts one answered sample. `skipped` samples were never seen.
-    pub fn record(&mut self, published_ns: u64, woke_ns: u64, sent_ns: u64, period_ns: u64, skipped: u64, realtime: bool) {
+    pub fn record(
+        &mut self,
+        published_ns: u64,
+        woke_ns: u64,
+        sent_ns: u64,
+        period_ns: u64,
+        skipped: u64,
+        realtime: bool,
+    ) {
         let lateness = woke_ns.saturating_sub(published_ns);
         let latency = sent_ns.saturating_sub(published_ns);
         self.wake_lateness.record(lateness);

@@ -4,8 +4,8 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
-    AxisState, GroundTruth, ControlKind, ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
-    ImpulseReport,
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand,
+    ImpulseOutcome, ImpulseReport,
 };
 use motion::{Axis, AxisOutput};
 use plant_sim::{Plant, PlantInputs};
@@ -106,7 +106,12 @@ fn strike_velocity_is_held_at_contact_by_ground_truth() {
     for mm_per_min in [100.0, 500.0, 2000.0, 5000.0] {
         let v = mm_per_min * MM_PER_MIN;
         let (report, truth, l) = strike(v, frictionless_part_config());
-        assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "{mm_per_min}: reason {}", report.reason);
+        assert_eq!(
+            report.outcome,
+            ImpulseOutcome::Completed.code(),
+            "{mm_per_min}: reason {}",
+            report.reason
+        );
         // Held to ±1 % (or ±1 mm/min) at contact, by the plant's truth.
         let tolerance = (0.01 * v).max(MM_PER_MIN);
         let at_contact = truth.last_contact_slide_velocity_before_m_per_s;
@@ -114,7 +119,10 @@ fn strike_velocity_is_held_at_contact_by_ground_truth() {
         // Momentum + restitution: slide after = v (m_s - ε m_p)/(m_s + m_p).
         let expected_after = v * (5.07 - 0.85 * 0.8) / (5.07 + 0.8);
         let truth_after = truth.last_contact_slide_velocity_after_m_per_s;
-        assert!((truth_after - expected_after).abs() <= 0.003 * v, "{mm_per_min}: {truth_after} vs {expected_after}");
+        assert!(
+            (truth_after - expected_after).abs() <= 0.003 * v,
+            "{mm_per_min}: {truth_after} vs {expected_after}"
+        );
         // Never past the soft limit, and the furthest point is the one reported.
         assert!(l.max_slide_m <= report.max_position_m + 1e-6);
         assert!(l.max_slide_m < config().axes.slide_travel_max_m);
@@ -132,11 +140,16 @@ fn measured_contact_velocities_agree_with_ground_truth() {
         let after = truth.last_contact_slide_velocity_after_m_per_s;
         let measured_before = report.velocity_before_contact_m_per_s;
         let measured_after = report.velocity_after_contact_m_per_s;
-        assert!((measured_before - before).abs() <= 0.02 * before, "{mm_per_min}: before {measured_before} vs {before}");
-        assert!((measured_after - after).abs() <= 0.02 * after, "{mm_per_min}: after {measured_after} vs {after}");
+        assert!(
+            (measured_before - before).abs() <= 0.02 * before,
+            "{mm_per_min}: before {measured_before} vs {before}"
+        );
+        assert!(
+            (measured_after - after).abs() <= 0.02 * after,
+            "{mm_per_min}: after {measured_after} vs {after}"
+        );
     }
 }
-
 
 #[test]
 fn abort_mid_strike_stops_the_slide() {

@@ -272,16 +272,18 @@ impl Planner {
         if let Some((cmd, before, Some(report))) = active.strike {
             let travel = travel_along_strike(&before, &estimate);
             // What the configured model expects this strike velocity to do.
-            let planned = prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s));
+            let planned =
+                prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s));
             self.identifier.observe(
                 &prior,
                 &StrikeObservation {
                     velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
                     velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
                     travel_m: travel,
-                    travel_std_m: (before.magnitude_std_error_m.powi(2) + estimate.magnitude_std_error_m.powi(2))
-                        .sqrt()
-                        .max(1e-8),
+                    travel_std_m: (before.magnitude_std_error_m.powi(2)
+                        + estimate.magnitude_std_error_m.powi(2))
+                    .sqrt()
+                    .max(1e-8),
                 },
             );
             active.strikes_without_effect =
@@ -483,7 +485,10 @@ mod tests {
         let mut out = Vec::new();
         // Samples keep coming but the table angle never changes.
         for k in 1..=7_000u64 {
-            p.on_sample(&SensorSample { sequence: k, time_ns: k * 1_000_000, ..Default::default() }, &mut out);
+            p.on_sample(
+                &SensorSample { sequence: k, time_ns: k * 1_000_000, ..Default::default() },
+                &mut out,
+            );
         }
         let done = out.iter().find_map(|o| match o {
             Output::Event(e) if e.kind == CycleEventKind::Done.code() => Some(*e),

@@ -64,7 +64,11 @@ impl Identifier {
         Self {
             // Prior: ±30 % on friction, ±10 % on restitution; drift 1 % per strike.
             friction_scale: ScalarKalman::new(1.0, 0.3, 0.01),
-            restitution: ScalarKalman::new(prior.restitution, 0.1 * prior.restitution, 0.01 * prior.restitution),
+            restitution: ScalarKalman::new(
+                prior.restitution,
+                0.1 * prior.restitution,
+                0.01 * prior.restitution,
+            ),
             velocity_resolution_m_per_s,
         }
     }
@@ -99,7 +103,8 @@ impl Identifier {
             let vp = current.part_velocity_from_slide(vb);
             // Scale of the prior friction curve that slides the part exactly the measured
             // distance (distance ∝ 1/scale for Coulomb friction; near enough with the rest).
-            let scale_obs = self.friction_scale.value.clamp(0.2, 5.0) * current.slide_distance_stribeck(vp) / o.travel_m;
+            let scale_obs =
+                self.friction_scale.value.clamp(0.2, 5.0) * current.slide_distance_stribeck(vp) / o.travel_m;
             // Relative error: the travel's, and twice the part speed's (through ε̂).
             let relative = ((o.travel_std_m / o.travel_m).powi(2)
                 + (2.0 * eps_std / (1.0 + current.restitution)).powi(2))
@@ -130,7 +135,15 @@ mod tests {
         prior.slide_mass_kg = slide_mass;
         let mut id = Identifier::new(&prior, 5e-5);
         for _ in 0..20 {
-            id.observe(&prior, &StrikeObservation { velocity_before_m_per_s: vb, velocity_after_m_per_s: va, travel_m: 0.0, travel_std_m: 1.0 });
+            id.observe(
+                &prior,
+                &StrikeObservation {
+                    velocity_before_m_per_s: vb,
+                    velocity_after_m_per_s: va,
+                    travel_m: 0.0,
+                    travel_std_m: 1.0,
+                },
+            );
         }
         assert!((id.restitution.value - 0.849).abs() < 0.005, "{}", id.restitution.value);
     }
@@ -144,9 +157,18 @@ mod tests {
         let mut id = Identifier::new(&prior, 5e-5);
         for &vb in &[0.0833, 0.0833, 0.03] {
             let vp = truth.part_velocity_from_slide(vb);
-            let va = vb * (prior.slide_mass_kg - prior.restitution * prior.part_mass_kg) / (prior.slide_mass_kg + prior.part_mass_kg);
+            let va = vb * (prior.slide_mass_kg - prior.restitution * prior.part_mass_kg)
+                / (prior.slide_mass_kg + prior.part_mass_kg);
             let travel = truth.slide_distance_stribeck(vp);
-            id.observe(&prior, &StrikeObservation { velocity_before_m_per_s: vb, velocity_after_m_per_s: va, travel_m: travel, travel_std_m: 1e-8 });
+            id.observe(
+                &prior,
+                &StrikeObservation {
+                    velocity_before_m_per_s: vb,
+                    velocity_after_m_per_s: va,
+                    travel_m: travel,
+                    travel_std_m: 1e-8,
+                },
+            );
         }
         assert!((id.friction_scale.value - 1.3).abs() < 0.03, "{}", id.friction_scale.value);
     }

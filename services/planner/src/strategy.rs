@@ -29,7 +29,8 @@ impl StrikeModel {
     /// Deceleration of a sliding part at speed v: g·[μk + (μs − μk)·exp(−(v/vs)²)] + (c/m)·v.
     pub fn deceleration(&self, v: f64) -> f64 {
         let x = v / self.stribeck_velocity_m_per_s;
-        GRAVITY_M_PER_S2 * (self.friction_kinetic + (self.friction_static - self.friction_kinetic) * (-x * x).exp())
+        GRAVITY_M_PER_S2
+            * (self.friction_kinetic + (self.friction_static - self.friction_kinetic) * (-x * x).exp())
             + self.friction_viscous_n_s_per_m / self.part_mass_kg * v
     }
 
@@ -88,7 +89,12 @@ impl StrikeModel {
 }
 
 /// Strike velocity for a part `distance_m` from the centre, capped at the slide's limit.
-pub fn strike_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> f64 {
+pub fn strike_velocity(
+    strategy: Strategy,
+    model: &StrikeModel,
+    distance_m: f64,
+    constant_m_per_s: f64,
+) -> f64 {
     let v = match strategy {
         Strategy::Constant => constant_m_per_s,
         Strategy::EnergyEq13 => model.slide_velocity_eq13(model.part_velocity_for(distance_m)),

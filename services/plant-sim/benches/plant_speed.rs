@@ -30,7 +30,11 @@ fn measure(name: &str, config: &CellConfig, periods: usize, setup: impl Fn(&mut 
 
 fn main() {
     let config = CellConfig::default();
-    println!("plant-sim alone, {} sub-steps per {} ms period", config.plant.substeps, config.servo_period_s() * 1e3);
+    println!(
+        "plant-sim alone, {} sub-steps per {} ms period",
+        config.plant.substeps,
+        config.servo_period_s() * 1e3
+    );
     measure("part resting on the table", &config, 20_000, |_| {});
     // Low friction keeps the part sliding for the whole measurement (0.1 m/s stops in ~1 s).
     let mut sliding = config.clone();

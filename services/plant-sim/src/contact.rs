@@ -13,7 +13,10 @@ pub struct ContactLaw {
 impl ContactLaw {
     /// A contact between two masses (their reduced mass) with the given damping ratio.
     pub fn with_damping_ratio(stiffness_n_per_m: f64, reduced_mass_kg: f64, zeta: f64) -> Self {
-        Self { stiffness_n_per_m, damping_n_s_per_m: 2.0 * zeta * (stiffness_n_per_m * reduced_mass_kg).sqrt() }
+        Self {
+            stiffness_n_per_m,
+            damping_n_s_per_m: 2.0 * zeta * (stiffness_n_per_m * reduced_mass_kg).sqrt(),
+        }
     }
 
     /// Compressive force for a penetration and its rate (zero when apart or pulling).
@@ -79,7 +82,8 @@ impl RestitutionTable {
         let first = (restitution - spread).max(0.05);
         let last = (restitution + spread).min(0.99).max(first + 1e-6);
         let step = (last - first) / (Self::POINTS - 1) as f64;
-        let zeta = (0..Self::POINTS).map(|i| damping_ratio_for_restitution(first + i as f64 * step)).collect();
+        let zeta =
+            (0..Self::POINTS).map(|i| damping_ratio_for_restitution(first + i as f64 * step)).collect();
         Self { first, step, zeta }
     }
 

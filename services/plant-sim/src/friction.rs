@@ -97,7 +97,12 @@ mod tests {
     use super::*;
 
     fn law() -> FrictionLaw {
-        FrictionLaw { mu_kinetic: 0.14, mu_static: 0.17, stribeck_velocity_m_per_s: 1e-3, viscous_n_s_per_m: 0.0 }
+        FrictionLaw {
+            mu_kinetic: 0.14,
+            mu_static: 0.17,
+            stribeck_velocity_m_per_s: 1e-3,
+            viscous_n_s_per_m: 0.0,
+        }
     }
 
     #[test]

@@ -133,7 +133,10 @@ type DriveSubscriber =
 
 /// Drains the drive service; returns the newest command that answers `sequence`, as drive
 /// inputs. Older answers are discarded (they arrived too late to matter).
-fn latest_answer(drive: &DriveSubscriber, sequence: u64) -> Result<Option<PlantInputs>, Box<dyn std::error::Error>> {
+fn latest_answer(
+    drive: &DriveSubscriber,
+    sequence: u64,
+) -> Result<Option<PlantInputs>, Box<dyn std::error::Error>> {
     let mut found = None;
     while let Some(cmd) = drive.receive()? {
         if cmd.answers_sequence == sequence {

@@ -209,8 +209,10 @@ impl Plant {
         let tripped = self.periods_without_command >= self.p.watchdog_periods;
         self.set_flag(TRUTH_WATCHDOG_TRIPPED, tripped);
         let input = self.last_inputs;
-        self.drive_enabled =
-            !tripped && input.enabled && input.slide_force_n.is_finite() && input.table_velocity_rad_per_s.is_finite();
+        self.drive_enabled = !tripped
+            && input.enabled
+            && input.slide_force_n.is_finite()
+            && input.table_velocity_rad_per_s.is_finite();
         let force = if self.drive_enabled {
             input.slide_force_n.clamp(-self.p.slide_max_force_n, self.p.slide_max_force_n)
         } else {
@@ -349,7 +351,10 @@ impl Plant {
             }
             self.part_stuck = false;
         }
-        self.set_flag(TRUTH_PART_SLIPPING_UNPUSHED, contact_on_part.norm() == 0.0 && !self.in_contact_recently());
+        self.set_flag(
+            TRUTH_PART_SLIPPING_UNPUSHED,
+            contact_on_part.norm() == 0.0 && !self.in_contact_recently(),
+        );
 
         let slip = self.part_velocity_m_per_s - perp * table_rate;
         let spin = self.part_spin_rad_per_s - table_rate;
@@ -374,7 +379,8 @@ impl Plant {
         let slip_stopped = new_slip.norm() < band || new_slip.dot(&slip) < 0.0;
         let spin_stopped = (new_spin * self.p.part_radius_m).abs() < band || new_spin * spin < 0.0;
         if slip_stopped && spin_stopped && contact_on_part.norm() == 0.0 {
-            if self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros()) {
+            if self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros())
+            {
                 self.part_stuck = true;
                 self.part_velocity_m_per_s = surface_velocity;
                 self.part_spin_rad_per_s = table_rate;
@@ -385,12 +391,18 @@ impl Plant {
     }
 
     /// Whether static friction can hold the part on the table surface.
-    fn can_stick(&self, surface_accel: Vector2<f64>, table_accel: f64, contact_on_part: Vector2<f64>) -> bool {
+    fn can_stick(
+        &self,
+        surface_accel: Vector2<f64>,
+        table_accel: f64,
+        contact_on_part: Vector2<f64>,
+    ) -> bool {
         let weight = self.p.part_mass_kg * GRAVITY_M_PER_S2;
         let force_needed = surface_accel * self.p.part_mass_kg - contact_on_part;
         let torque_needed = self.p.part_inertia_kg_m2 * table_accel;
         let force_ok = force_needed.norm() <= self.friction.mu_static * weight;
-        let torque_ok = torque_needed.abs() <= 2.0 / 3.0 * self.friction.mu_static * weight * self.p.part_radius_m;
+        let torque_ok =
+            torque_needed.abs() <= 2.0 / 3.0 * self.friction.mu_static * weight * self.p.part_radius_m;
         force_ok && torque_ok
     }
 
@@ -496,7 +508,8 @@ mod tests {
         CellConfig::from_toml_with_overrides("", &overrides).unwrap()
     }
 
-    const COAST: PlantInputs = PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 0.0, enabled: true };
+    const COAST: PlantInputs =
+        PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 0.0, enabled: true };
 
     fn run(plant: &mut Plant, periods: usize) {
         for _ in 0..periods {
@@ -531,7 +544,11 @@ mod tests {
         assert!((part - 0.222).abs() < 0.002, "part {part}");
         assert!((slide - 0.104).abs() < 0.002, "slide {slide}");
         // Contact duration π·sqrt(m_eff/k) ≈ 0.37 ms for k = 5e7 N/m; a real, finite force.
-        assert!((0.2e-3..0.5e-3).contains(&truth.last_contact_duration_s), "{}", truth.last_contact_duration_s);
+        assert!(
+            (0.2e-3..0.5e-3).contains(&truth.last_contact_duration_s),
+            "{}",
+            truth.last_contact_duration_s
+        );
         assert!(truth.last_contact_peak_force_n > 100.0, "{}", truth.last_contact_peak_force_n);
     }
 
@@ -581,17 +598,17 @@ mod tests {
         let a = |v: f64| {
             GRAVITY_M_PER_S2
                 * (pl.friction_kinetic
-                    + (pl.friction_static - pl.friction_kinetic) * (-(v / pl.stribeck_velocity_m_per_s).powi(2)).exp())
+                    + (pl.friction_static - pl.friction_kinetic)
+                        * (-(v / pl.stribeck_velocity_m_per_s).powi(2)).exp())
                 + pl.friction_viscous_n_s_per_m / m * v
         };
         for v0 in [2.6e-3, 50e-3] {
             let n = 20_000;
             let h = v0 / n as f64;
             let f = |v: f64| v / a(v);
-            let expected = (1..n).map(|i| f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 }).sum::<f64>()
-                * h
-                / 3.0
-                + (f(0.0) + f(v0)) * h / 3.0;
+            let expected =
+                (1..n).map(|i| f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 }).sum::<f64>() * h / 3.0
+                    + (f(0.0) + f(v0)) * h / 3.0;
             let (d, _) = free_slide(&c, v0);
             assert!((d - expected).abs() / expected < 0.01, "v0 {v0}: d {d} vs {expected}");
         }
@@ -668,7 +685,10 @@ mod tests {
         // Tip touching the part's edge at x = −0.050.
         plant.set_slide(-0.050, 0.0);
         let weight = c.part.mass_kg * GRAVITY_M_PER_S2;
-        let push = PlantInputs { slide_force_n: force_fraction_of_static * c.plant.friction_static * weight, ..COAST };
+        let push = PlantInputs {
+            slide_force_n: force_fraction_of_static * c.plant.friction_static * weight,
+            ..COAST
+        };
         // Ramp the load over 0.5 s: a step would ring the stiff contact above the target.
         for k in 0..1000 {
             let ramp = (k as f64 / 500.0).min(1.0);
@@ -702,7 +722,11 @@ mod tests {
         for k in 0..400 {
             // Accelerate into the part, then coast: two strikes' worth of contact draws.
             let force = if k < 200 { 40.0 } else { 0.0 };
-            plant.step_period(Some(&PlantInputs { slide_force_n: force, table_velocity_rad_per_s: 1.0, enabled: true }));
+            plant.step_period(Some(&PlantInputs {
+                slide_force_n: force,
+                table_velocity_rad_per_s: 1.0,
+                enabled: true,
+            }));
             trace.push((plant.sample(), plant.ground_truth()));
         }
         trace

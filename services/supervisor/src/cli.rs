@@ -66,6 +66,12 @@ pub enum Command {
     Reset,
     /// Show every daemon: alive, state, fault, timing, current cycle.
     Status,
+    /// Live view of the running cell: state changes, measurements, strikes, loop timing.
+    Watch {
+        /// Stop after this many seconds (default: until Ctrl-C).
+        #[arg(long)]
+        for_seconds: Option<f64>,
+    },
     /// Stop the daemons (motion first brings the slide to rest).
     Down,
     /// Experiments on the in-process lockstep cell, written to a run folder.

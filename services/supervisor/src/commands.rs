@@ -167,9 +167,10 @@ fn follow_cycle(
                         Ok(dir) => printer.emit(json!({"event": "run_record", "folder": dir}), || {
                             format!("run record: {}", dir.display())
                         }),
-                        Err(why) => printer.emit(json!({"event": "run_record_failed", "message": why}), || {
-                            format!("warning: {why}")
-                        }),
+                        Err(why) => printer
+                            .emit(json!({"event": "run_record_failed", "message": why}), || {
+                                format!("warning: {why}")
+                            }),
                     }
                     return Ok(summary);
                 }
@@ -236,9 +237,10 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         if let Some((role, why)) = daemons.exited_role() {
             if role == "planner" && restarts_left > 0 {
                 restarts_left -= 1;
-                printer.emit(json!({"event": "restart", "daemon": role, "why": why, "restarts_left": restarts_left}), || {
-                    format!("{why}: restarting it ({restarts_left} restarts left)")
-                });
+                printer.emit(
+                    json!({"event": "restart", "daemon": role, "why": why, "restarts_left": restarts_left}),
+                    || format!("{why}: restarting it ({restarts_left} restarts left)"),
+                );
                 daemons.restart(role)?;
                 continue;
             }
@@ -493,6 +495,57 @@ fn plant_conditions(flags: u32) -> String {
     text
 }
 
+/// `watch`: one line per change (motion state, planner phase, measurement, strike, cycle
+/// end) and a timing line every few seconds, until Ctrl-C or `--for-seconds`.
+pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let printer = Printer { json: cell.json };
+    require_up(&config.cell.prefix)?;
+    let mut client = CellClient::open(&config)?;
+    let until = for_seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    let mut last = (None, None);
+    let mut next_timing = Instant::now();
+    while !process::termination_requested() && until.is_none_or(|t| Instant::now() < t) {
+        let s = client.poll_status()?;
+        let states = (s.motion.map(|m| m.state), s.planner.map(|p| p.phase));
+        if states != last {
+            last = states;
+            let motion = states.0.and_then(AxisState::from_code).map_or("?", AxisState::describe);
+            let planner = states.1.and_then(PlannerPhase::from_code).map_or("?", PlannerPhase::describe);
+            printer.emit(json!({"event": "state", "motion": motion, "planner": planner}), || {
+                format!("state: motion {motion}, planner {planner}")
+            });
+        }
+        while let Some(e) = client.next_event()? {
+            match e.event_kind() {
+                Some(CycleEventKind::Measured) => printer.emit(
+                    json!({"event": "measured", "cycle_id": e.cycle_id, "after_strikes": e.strike_number, "offset_um": e.offset_before_m * 1e6}),
+                    || format!("measured {:.3} µm after {} strikes", e.offset_before_m * 1e6, e.strike_number),
+                ),
+                Some(CycleEventKind::Strike) => printer.emit(output::strike_json(&e), || output::strike_text(&e)),
+                Some(CycleEventKind::Done) => {
+                    let end = CycleEnd::from_code(e.end).unwrap_or(CycleEnd::None);
+                    printer.emit(json!({"event": "cycle_end", "cycle_id": e.cycle_id, "end": end.describe()}), || {
+                        format!("cycle {} ended: {end}", e.cycle_id)
+                    });
+                }
+                _ => {}
+            }
+        }
+        if Instant::now() >= next_timing {
+            next_timing = Instant::now() + Duration::from_secs(5);
+            if let Some(m) = s.motion {
+                printer.emit(
+                    json!({"event": "timing", "missed_periods": m.missed_periods, "wake_p99_us": m.wake_p99_ns as f64 / 1e3, "latency_p99_us": m.latency_p99_ns as f64 / 1e3}),
+                    || format!("timing: missed {} periods, wake-up p99 {:.0} µs, latency p99 {:.0} µs", m.missed_periods, m.wake_p99_ns as f64 / 1e3, m.latency_p99_ns as f64 / 1e3),
+                );
+            }
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Ok(exit::OK)
+}
+
 /// `down`: stops the daemons of a prefix, whoever started them.
 pub fn down(cell: &CellArgs) -> CliResult {
     let config = load_config(cell, &[])?;
@@ -525,7 +578,8 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
     let config = load_config(cell, &[])?;
     let printer = Printer { json: cell.json };
     let dir = std::path::Path::new(&config.supervisor.runs_dir);
-    let rows = record::list(dir).map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", dir.display())))?;
+    let rows = record::list(dir)
+        .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", dir.display())))?;
     for (name, summary) in rows {
         match summary {
             Some(v) => {
@@ -540,7 +594,9 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
                     )
                 });
             }
-            None => printer.emit(json!({"event": "run", "id": name, "incomplete": true}), || format!("{name}  (incomplete)")),
+            None => printer.emit(json!({"event": "run", "id": name, "incomplete": true}), || {
+                format!("{name}  (incomplete)")
+            }),
         }
     }
     Ok(exit::OK)
@@ -551,7 +607,10 @@ pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
     let config = load_config(cell, &[])?;
     let path = std::path::Path::new(&config.supervisor.runs_dir).join(id).join("summary.json");
     let text = std::fs::read_to_string(&path).map_err(|e| {
-        CliError::new(exit::USAGE, format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()))
+        CliError::new(
+            exit::USAGE,
+            format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()),
+        )
     })?;
     if cell.json {
         let v: serde_json::Value = serde_json::from_str(&text)?;

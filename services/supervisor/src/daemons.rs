@@ -113,10 +113,17 @@ impl Daemons {
 
     fn start(&self, role: &'static str) -> CliResult<Child> {
         let binary = binary_path(role)?;
-        let log =
-            std::fs::OpenOptions::new().create(true).append(true).open(self.log_dir.join(format!("{role}.log")))?;
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.log_dir.join(format!("{role}.log")))?;
         let mut command = Command::new(&binary);
-        command.arg("--config").arg(&self.config_path).stdin(Stdio::null()).stdout(log.try_clone()?).stderr(log);
+        command
+            .arg("--config")
+            .arg(&self.config_path)
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log);
         if self.detach {
             // SAFETY: setsid is async-signal-safe and touches no Rust state.
             unsafe {

@@ -13,8 +13,8 @@ pub mod client;
 pub mod commands;
 pub mod daemons;
 pub mod experiment;
-pub mod output;
 pub mod mcap;
+pub mod output;
 pub mod record;
 pub mod recorder;
 

@@ -25,11 +25,14 @@ fn main() {
         Command::Abort => commands::control(cell, ControlKind::Abort),
         Command::Reset => commands::control(cell, ControlKind::Reset),
         Command::Status => commands::status(cell),
+        Command::Watch { for_seconds } => commands::watch(cell, *for_seconds),
         Command::Down => commands::down(cell),
         Command::Experiment { which, out } => commands::load_config(cell, &[]).and_then(|config| {
             let printer = supervisor::output::Printer { json: cell.json };
             match which {
-                ExperimentKind::Paper { offset_mm } => supervisor::experiment::paper(&config, *offset_mm, out, &printer),
+                ExperimentKind::Paper { offset_mm } => {
+                    supervisor::experiment::paper(&config, *offset_mm, out, &printer)
+                }
                 ExperimentKind::Montecarlo { runs, friction_bias } => {
                     supervisor::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
                 }

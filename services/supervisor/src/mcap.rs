@@ -80,7 +80,10 @@ impl<W: Write> McapWriter<W> {
 /// Reads back the records of a file written by [`McapWriter`]: (opcode, content). For tests
 /// and `runs show`.
 pub fn read_records(bytes: &[u8]) -> Result<Vec<(u8, Vec<u8>)>, String> {
-    if bytes.len() < 2 * MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC || &bytes[bytes.len() - MAGIC.len()..] != MAGIC {
+    if bytes.len() < 2 * MAGIC.len()
+        || &bytes[..MAGIC.len()] != MAGIC
+        || &bytes[bytes.len() - MAGIC.len()..] != MAGIC
+    {
         return Err("not an MCAP file (magic missing at start or end)".into());
     }
     let mut at = MAGIC.len();
@@ -88,7 +91,8 @@ pub fn read_records(bytes: &[u8]) -> Result<Vec<(u8, Vec<u8>)>, String> {
     let mut records = Vec::new();
     while at < end {
         let opcode = bytes[at];
-        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().map_err(|_| "truncated record")?) as usize;
+        let len =
+            u64::from_le_bytes(bytes[at + 1..at + 9].try_into().map_err(|_| "truncated record")?) as usize;
         let start = at + 9;
         if start + len > end {
             return Err(format!("record at byte {at} runs past the end"));

@@ -52,7 +52,9 @@ impl CycleRecorder {
 
     pub fn on_event(&mut self, event: &CycleEvent) {
         match event.event_kind() {
-            Some(CycleEventKind::Measured) => self.measurements.push((event.offset_before_m, event.offset_phase_rad)),
+            Some(CycleEventKind::Measured) => {
+                self.measurements.push((event.offset_before_m, event.offset_phase_rad))
+            }
             Some(CycleEventKind::Strike) => self.strikes.push(*event),
             _ => {}
         }
@@ -125,13 +127,21 @@ impl CycleRecorder {
             .chain(self.strikes.iter().map(|e| (e.strike_number as f64, e.offset_after_m * 1e6)))
             .collect();
         let series = [Series { label: summary.strategy.describe().into(), points }];
-        svg::offset_chart(&format!("Cycle {}: off-centre distance vs strike", summary.cycle_id), &series, summary.tolerance_m * 1e6)
+        svg::offset_chart(
+            &format!("Cycle {}: off-centre distance vs strike", summary.cycle_id),
+            &series,
+            summary.tolerance_m * 1e6,
+        )
     }
 
     fn polar_svg(&self, summary: &CycleSummary) -> String {
         let points = self.measurements.iter().map(|(m, a)| (m * a.cos() * 1e6, m * a.sin() * 1e6)).collect();
         let series = [Series { label: "measured".into(), points }];
-        svg::polar_chart(&format!("Cycle {}: part path (table frame, measured)", summary.cycle_id), &series, summary.tolerance_m * 1e6)
+        svg::polar_chart(
+            &format!("Cycle {}: part path (table frame, measured)", summary.cycle_id),
+            &series,
+            summary.tolerance_m * 1e6,
+        )
     }
 }
 
@@ -151,7 +161,9 @@ pub fn list(runs_dir: &Path) -> std::io::Result<Vec<(String, Option<Value>)>> {
         let summary = if name.ends_with(INCOMPLETE) {
             None
         } else {
-            std::fs::read_to_string(entry.path().join("summary.json")).ok().and_then(|t| serde_json::from_str(&t).ok())
+            std::fs::read_to_string(entry.path().join("summary.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok())
         };
         rows.push((name, summary));
     }

@@ -66,10 +66,17 @@ impl TrafficRecorder {
             writer: &mut Writer,
             taps: &mut Vec<Box<dyn Tap>>,
         ) -> Result<(), String> {
-            let sub = topic.open(node, prefix).map_err(|e| e.to_string())?.subscriber_builder().create().map_err(|e| format!("{e:?}"))?;
+            let sub = topic
+                .open(node, prefix)
+                .map_err(|e| e.to_string())?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| format!("{e:?}"))?;
             // SAFETY: reading the type name the payload was registered with.
             let type_name = unsafe { <T as ZeroCopySend>::type_name() };
-            writer.channel(channel, &services::service_name(prefix, topic.suffix), type_name).map_err(|e| e.to_string())?;
+            writer
+                .channel(channel, &services::service_name(prefix, topic.suffix), type_name)
+                .map_err(|e| e.to_string())?;
             taps.push(Box::new(TopicTap { channel, sub }));
             Ok(())
         }

@@ -19,19 +19,22 @@ use svg::Series;
 const MAX_PERIODS: u64 = 2_000_000;
 
 fn run_folder(base: &Path, name: &str) -> CliResult<PathBuf> {
-    let stamp = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
+    let stamp =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
     let dir = base.join(format!("{name}-{stamp}"));
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot create run folder {}: {e}", dir.display())))?;
+    std::fs::create_dir_all(&dir).map_err(|e| {
+        CliError::new(exit::INTERNAL, format!("cannot create run folder {}: {e}", dir.display()))
+    })?;
     Ok(dir)
 }
 
 fn write(dir: &Path, file: &str, text: &str) -> CliResult<()> {
-    crate::daemons::write_atomically(&dir.join(file), text)
-        .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot write {}: {e} (is the disk full?)", dir.join(file).display())))
+    crate::daemons::write_atomically(&dir.join(file), text).map_err(|e| {
+        CliError::new(
+            exit::INTERNAL,
+            format!("cannot write {}: {e} (is the disk full?)", dir.join(file).display()),
+        )
+    })
 }
 
 fn with(config: &CellConfig, strategy: StrategyName, edit: impl FnOnce(&mut CellConfig)) -> CellConfig {
@@ -119,7 +122,15 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
     };
     let title = format!("Off-centre distance vs strike, from {offset_mm} mm (paper Figs. 3, 6, 7, 9)");
     write(&dir, "offset.svg", &svg::offset_chart(&title, &series(false), tolerance_um))?;
-    write(&dir, "polar.svg", &svg::polar_chart("Part path in the table frame (paper Figs. 2, 4, 5, 8)", &series(true), tolerance_um))?;
+    write(
+        &dir,
+        "polar.svg",
+        &svg::polar_chart(
+            "Part path in the table frame (paper Figs. 2, 4, 5, 8)",
+            &series(true),
+            tolerance_um,
+        ),
+    )?;
     let rows: Vec<(String, &CycleResult)> = runs.iter().map(|(l, r)| (l.clone(), r)).collect();
     write(&dir, "strikes.csv", &strikes_csv(&rows))?;
 
@@ -138,9 +149,16 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
             lucky_strikes(r, tolerance_m)
         );
     }
-    let ratio = limit_cycle_um(&runs[2].1).unwrap_or(f64::NAN) / limit_cycle_um(&runs[0].1).unwrap_or(f64::NAN);
+    let ratio =
+        limit_cycle_um(&runs[2].1).unwrap_or(f64::NAN) / limit_cycle_um(&runs[0].1).unwrap_or(f64::NAN);
     let _ = writeln!(table, "\nLimit-cycle size 2000 vs 500 mm/min: ratio {ratio:.1} (v² ratio 16).");
-    write(&dir, "summary.md", &format!("# Paper experiment\n\nStart {offset_mm} mm off-centre; tolerance {tolerance_um} µm.\n\n{table}"))?;
+    write(
+        &dir,
+        "summary.md",
+        &format!(
+            "# Paper experiment\n\nStart {offset_mm} mm off-centre; tolerance {tolerance_um} µm.\n\n{table}"
+        ),
+    )?;
     printer.emit(json!({"event": "experiment_done", "experiment": "paper", "folder": dir, "limit_cycle_ratio_2000_vs_500": ratio}), || {
         format!("{table}\nwritten to {}", dir.display())
     });
@@ -159,7 +177,9 @@ fn lower_bound(config: &CellConfig, seed: u64) -> usize {
     let capped_distance = v0 * v0 / (2.0 * p.friction_kinetic * cell_shared::geometry::GRAVITY_M_PER_S2);
     let capped = (p.initial_offset_m / capped_distance).floor() as usize;
     let mut residual = p.initial_offset_m - capped as f64 * capped_distance;
-    let sigma = (p.friction_scatter.powi(2) + (2.0 * p.restitution_scatter * p.restitution / (1.0 + p.restitution)).powi(2)).sqrt();
+    let sigma = (p.friction_scatter.powi(2)
+        + (2.0 * p.restitution_scatter * p.restitution / (1.0 + p.restitution)).powi(2))
+    .sqrt();
     let mut rng = Lcg(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
     let mut strikes = capped + 1;
     loop {
@@ -189,12 +209,24 @@ fn percentile(sorted: &[usize], q: f64) -> usize {
 }
 
 /// N lockstep cycles per strategy over seeded scatter (and start angles).
-pub fn montecarlo(config: &CellConfig, runs: u32, friction_bias: f64, out: &Path, printer: &Printer) -> CliResult {
+pub fn montecarlo(
+    config: &CellConfig,
+    runs: u32,
+    friction_bias: f64,
+    out: &Path,
+    printer: &Printer,
+) -> CliResult {
     if runs == 0 || runs > 100_000 {
-        return Err(CliError::new(exit::USAGE, format!("--runs {runs} is not allowed: must be in 1..=100000")));
+        return Err(CliError::new(
+            exit::USAGE,
+            format!("--runs {runs} is not allowed: must be in 1..=100000"),
+        ));
     }
     if !(friction_bias.is_finite() && friction_bias > -0.9 && friction_bias < 5.0) {
-        return Err(CliError::new(exit::USAGE, format!("--friction-bias {friction_bias} is not allowed: must be in (-0.9, 5)")));
+        return Err(CliError::new(
+            exit::USAGE,
+            format!("--friction-bias {friction_bias} is not allowed: must be in (-0.9, 5)"),
+        ));
     }
     let strategies = [StrategyName::Adaptive, StrategyName::EnergyEq13, StrategyName::EnergyEq15];
     let configs: Vec<CellConfig> = (1..=runs as u64)
@@ -211,7 +243,8 @@ pub fn montecarlo(config: &CellConfig, runs: u32, friction_bias: f64, out: &Path
     let mut csv = String::from("strategy,seed,strikes_to_tolerance,end,final_true_offset_um\n");
     let mut summary = Vec::new();
     for strategy in strategies {
-        let results: Vec<CycleResult> = parallel_map(&configs, |c| run_cycle(&with(c, strategy, |_| {}), MAX_PERIODS));
+        let results: Vec<CycleResult> =
+            parallel_map(&configs, |c| run_cycle(&with(c, strategy, |_| {}), MAX_PERIODS));
         let mut counts = Vec::new();
         for (c, r) in configs.iter().zip(&results) {
             let n = r.strikes_to_tolerance();
@@ -238,7 +271,11 @@ pub fn montecarlo(config: &CellConfig, runs: u32, friction_bias: f64, out: &Path
     table.push_str(&stats_row("lower bound (perfect knowledge)", runs as usize, &bounds).0);
     let dir = run_folder(out, "montecarlo")?;
     write(&dir, "runs.csv", &csv)?;
-    let bias = if friction_bias != 0.0 { format!(" Planner's initial friction guess off by {:+.0} %.", friction_bias * 100.0) } else { String::new() };
+    let bias = if friction_bias != 0.0 {
+        format!(" Planner's initial friction guess off by {:+.0} %.", friction_bias * 100.0)
+    } else {
+        String::new()
+    };
     write(
         &dir,
         "summary.md",
@@ -246,9 +283,10 @@ pub fn montecarlo(config: &CellConfig, runs: u32, friction_bias: f64, out: &Path
             config.plant.friction_scatter * 100.0, config.plant.restitution_scatter * 100.0,
             config.plant.initial_offset_m * 1e3, config.tolerance_m() * 1e6),
     )?;
-    printer.emit(json!({"event": "experiment_done", "experiment": "montecarlo", "folder": dir, "strategies": summary}), || {
-        format!("{table}\nwritten to {}", dir.display())
-    });
+    printer.emit(
+        json!({"event": "experiment_done", "experiment": "montecarlo", "folder": dir, "strategies": summary}),
+        || format!("{table}\nwritten to {}", dir.display()),
+    );
     Ok(exit::OK)
 }
 
@@ -260,7 +298,11 @@ fn stats_row(name: &str, runs: usize, sorted: &[usize]) -> (String, usize, usize
     let p90 = percentile(sorted, 0.9);
     let mean = sorted.iter().sum::<usize>() as f64 / sorted.len() as f64;
     (
-        format!("| {name} | {runs} | {} | {median} | {p90} | {} | {mean:.2} |\n", sorted.len(), sorted[sorted.len() - 1]),
+        format!(
+            "| {name} | {runs} | {} | {median} | {p90} | {} | {mean:.2} |\n",
+            sorted.len(),
+            sorted[sorted.len() - 1]
+        ),
         median,
         p90,
     )
@@ -271,7 +313,10 @@ fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Ve
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len().max(1));
     let chunk = items.len().div_ceil(workers);
     std::thread::scope(|scope| {
-        let handles: Vec<_> = items.chunks(chunk.max(1)).map(|part| scope.spawn(|| part.iter().map(&f).collect::<Vec<R>>())).collect();
+        let handles: Vec<_> = items
+            .chunks(chunk.max(1))
+            .map(|part| scope.spawn(|| part.iter().map(&f).collect::<Vec<R>>()))
+            .collect();
         handles.into_iter().flat_map(|h| h.join().expect("experiment worker")).collect()
     })
 }

@@ -6,8 +6,8 @@
 use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
 use motion::{Axis, AxisOutput};
-use plant_sim::{Plant, PlantInputs};
 use planner::cycle::{Output, Planner};
+use plant_sim::{Plant, PlantInputs};
 
 /// One strike as the experiment records it.
 #[derive(Debug, Clone, Copy)]
