@@ -109,7 +109,7 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
         .unwrap();
 
     let (allocations, published) = measured.expect("the loop ran the measured window");
-    let contacts = truth.wait_for(Duration::from_secs(2), |_| true).expect("ground truth").contacts;
+    let contacts = truth.latest(Duration::from_secs(2)).expect("ground truth").contacts;
     assert!(
         contacts >= 3,
         "the measured window must include strikes after the first, saw {contacts} contacts"

@@ -43,7 +43,7 @@ fn daemon_cycle_agrees_with_ground_truth() {
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
     let lines = json_lines(&out);
     let done = cycle_done(&lines);
-    let observed = truth.wait_for(Duration::from_secs(2), |_| true).expect("ground truth flows");
+    let observed = truth.latest(Duration::from_secs(2)).expect("ground truth flows");
     let observed_um = observed.offset_m() * 1e6;
     assert!(observed_um < 2.5, "truth says {observed_um} µm");
     assert!((done["true_offset_um"].as_f64().unwrap() - observed_um).abs() < 0.01, "{done} vs {observed_um}");

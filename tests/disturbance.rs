@@ -79,7 +79,7 @@ fn planner_stall_kill_and_cpu_hog_leave_the_servo_alone() {
         std::thread::sleep(Duration::from_millis(200));
     }
     let config = cell.config();
-    let before = truth.wait_for(Duration::from_secs(1), |_| true).expect("truth");
+    let before = truth.latest(Duration::from_secs(1)).expect("truth");
     std::thread::sleep(Duration::from_millis(500));
     let after = truth.poll().unwrap();
     assert!(after.slide_velocity_m_per_s.abs() < 1e-6, "slide moving at {}", after.slide_velocity_m_per_s);

@@ -171,7 +171,22 @@ impl Truth {
         self.latest
     }
 
-    /// Polls until `pred` holds or the timeout passes; returns the sample that satisfied it.
+    /// The newest sample, waiting up to `timeout` for the first one.
+    pub fn latest(&mut self, timeout: Duration) -> Option<GroundTruth> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(t) = self.poll() {
+                return Some(t);
+            }
+            if Instant::now() > deadline {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Polls until `pred` holds or the timeout passes; returns the sample that satisfied it
+    /// (samples are examined oldest first).
     pub fn wait_for(
         &mut self,
         timeout: Duration,
