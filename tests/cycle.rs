@@ -71,7 +71,7 @@ fn constant_velocity_limit_cycles() {
     let lines = json_lines(&out);
     let done = cycle_done(&lines);
     assert_eq!(done["converged"], false);
-    assert_eq!(done["end"], "strike limit reached");
+    assert_eq!(done["end"], "strike limit reached", "{done}");
     let strikes: Vec<f64> = lines
         .iter()
         .filter(|v| v["event"] == "strike")

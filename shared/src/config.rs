@@ -274,7 +274,9 @@ impl Default for MotionSection {
             // Three periods is the target on a PREEMPT_RT kernel; these VMs still show
             // multi-millisecond wake-up stalls under SCHED_FIFO, so the default allows 25.
             sensor_timeout_periods: 25,
-            max_command_age_s: 5.0,
+            // Plant time: under the lockstep clock the plant may run far ahead of a busy
+            // planner. Measurements older than the last strike are refused regardless.
+            max_command_age_s: 60.0,
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
             realtime_priority: 80,

@@ -72,6 +72,8 @@ pub struct Axis {
     align_tolerance_rad: f64,
     align_timeout_periods: u64,
     max_command_age_ns: u64,
+    /// Plant time the last impulse ended: measurements before it are out of date.
+    last_impulse_end_ns: u64,
 
     state: AxisState,
     last_reason: Reason,
@@ -125,6 +127,7 @@ impl Axis {
             align_tolerance_rad: m.align_tolerance_rad,
             align_timeout_periods: (m.align_timeout_s / period_s) as u64,
             max_command_age_ns: (m.max_command_age_s * 1e9) as u64,
+            last_impulse_end_ns: 0,
             state: AxisState::Disabled,
             last_reason: Reason::None,
             active_cycle_id: 0,
@@ -229,8 +232,11 @@ impl Axis {
             Some(Reason::WrongCycle)
         } else if cmd.strike_number <= self.last_strike_number {
             Some(Reason::Duplicate)
-        } else if cmd.measured_at_ns > now_ns || now_ns - cmd.measured_at_ns > self.max_command_age_ns {
-            // From the future, or from a measurement the part may since have left.
+        } else if cmd.measured_at_ns > now_ns
+            || cmd.measured_at_ns < self.last_impulse_end_ns
+            || now_ns - cmd.measured_at_ns > self.max_command_age_ns
+        {
+            // From the future, from before the last strike moved the part, or simply old.
             Some(Reason::Stale)
         } else if self.state != AxisState::Standstill || self.job.is_some() {
             Some(Reason::Busy)
@@ -589,6 +595,7 @@ impl Axis {
 
     fn finish_job(&mut self, outcome: ImpulseOutcome, reason: Reason) -> Option<ImpulseReport> {
         let mut job = self.job.take()?;
+        self.last_impulse_end_ns = self.now.map_or(0, |m| m.time_ns);
         job.report.outcome = outcome.code();
         job.report.reason = reason.code();
         Some(job.report)

@@ -204,3 +204,24 @@ fn abort_mid_strike_stops_the_slide() {
     let refused = l.axis.handle_impulse(&again).expect("refused");
     assert_eq!(refused.reason, cell_shared::messages::Reason::NoActiveCycle.code());
 }
+
+#[test]
+fn a_command_planned_before_the_last_strike_is_stale() {
+    let c = frictionless_part_config();
+    let (_, _, mut l) = strike(0.03, c);
+    // Strike 2 planned from a measurement taken before strike 1 finished: refused.
+    let old = ImpulseCommand {
+        cycle_id: 7,
+        strike_number: 2,
+        measured_at_ns: 1_000_000,
+        table_angle_rad: 0.0,
+        expected_contact_m: -0.05,
+        strike_velocity_m_per_s: 0.01,
+        ..Default::default()
+    };
+    let refusal = l.axis.handle_impulse(&old).expect("refused");
+    assert_eq!(refusal.reason, cell_shared::messages::Reason::Stale.code());
+    // From the future: refused as well.
+    let future = ImpulseCommand { measured_at_ns: u64::MAX / 2, strike_number: 3, ..old };
+    assert_eq!(l.axis.handle_impulse(&future).unwrap().reason, cell_shared::messages::Reason::Stale.code());
+}
