@@ -205,7 +205,7 @@ pub struct ImpulseCommand {
 
 /// What motion did with an [`ImpulseCommand`].
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.ImpulseReport.v1")]
+#[type_name("cell.ImpulseReport.v2")]
 #[repr(C)]
 pub struct ImpulseReport {
     pub cycle_id: u64,
@@ -226,6 +226,9 @@ pub struct ImpulseReport {
     pub max_position_m: f64,
     /// Plant time of the contact detection.
     pub contact_time_ns: u64,
+    /// Plant time the impulse ended (slide back home, or refused/failed): the part may have
+    /// moved until then, so measurements must start after it.
+    pub completed_at_ns: u64,
 }
 
 /// A request from a supervisor CLI. Broadcast to motion and planner.

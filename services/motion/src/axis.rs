@@ -596,6 +596,7 @@ impl Axis {
     fn finish_job(&mut self, outcome: ImpulseOutcome, reason: Reason) -> Option<ImpulseReport> {
         let mut job = self.job.take()?;
         self.last_impulse_end_ns = self.now.map_or(0, |m| m.time_ns);
+        job.report.completed_at_ns = self.last_impulse_end_ns;
         job.report.outcome = outcome.code();
         job.report.reason = reason.code();
         Some(job.report)

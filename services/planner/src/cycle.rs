@@ -365,7 +365,9 @@ impl Planner {
         }
         if ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Completed) {
             *stored = Some(*report);
-            active.phase = Phase::Settling { until_ns: now + settle_ns };
+            // From when the strike ended, not from how far this planner has read: a planner
+            // running behind would otherwise measure samples taken while the part moved.
+            active.phase = Phase::Settling { until_ns: now.max(report.completed_at_ns) + settle_ns };
         } else {
             self.finish(CycleEnd::MotionFault, report.reason, out);
         }
@@ -418,9 +420,14 @@ mod tests {
 
     /// Feeds a revolution of exact runout for a part at `d` along table-frame angle `psi`.
     fn revolution(planner: &mut Planner, d: f64, psi: f64, t0_ns: &mut u64, out: &mut Vec<Output>) {
+        turn(planner, d, psi, 2100, t0_ns, out)
+    }
+
+    /// Feeds `samples` periods (1 ms, table at π rad/s) of exact runout.
+    fn turn(planner: &mut Planner, d: f64, psi: f64, samples: u64, t0_ns: &mut u64, out: &mut Vec<Output>) {
         let config = CellConfig::default();
         let enc = Encoders::new(&config.axes);
-        for i in 0..2100u64 {
+        for i in 0..samples {
             let table = i as f64 * PI / 1000.0;
             let world = psi + table;
             let along = d * (world - config.axes.probe_angle_rad).cos();
@@ -476,6 +483,40 @@ mod tests {
         });
         assert_eq!(done.expect("done").end, CycleEnd::Converged.code());
         assert_eq!(p.phase(), PlannerPhase::Idle);
+    }
+
+    #[test]
+    fn a_lagging_planner_measures_only_after_the_strike_ended() {
+        let mut p = Planner::new(&CellConfig::default());
+        start(&mut p, 5, Strategy::EnergyEq13);
+        let mut out = Vec::new();
+        let mut t = 0;
+        revolution(&mut p, 0.020, 1.0, &mut t, &mut out);
+        // Motion finished the strike 3 s (plant time) after the newest sample read so far.
+        let completed_at = t + 3_000_000_000;
+        p.on_report(
+            &ImpulseReport {
+                cycle_id: 5,
+                strike_number: 1,
+                outcome: ImpulseOutcome::Completed.code(),
+                completed_at_ns: completed_at,
+                ..Default::default()
+            },
+            &mut out,
+        );
+        out.clear();
+        // Two more revolutions of samples, all taken before the strike ended: none may count.
+        revolution(&mut p, 0.013, 1.0, &mut t, &mut out);
+        assert!(t < completed_at);
+        assert!(out.is_empty(), "measured from samples taken during the strike: {out:?}");
+        // Samples after the end (plus the settle time) do.
+        t = completed_at;
+        turn(&mut p, 0.013, 1.0, 2400, &mut t, &mut out);
+        let measured = out.iter().find_map(|o| match o {
+            Output::Event(e) if e.kind == CycleEventKind::Measured.code() => Some(*e),
+            _ => None,
+        });
+        assert!((measured.expect("a measurement").offset_before_m - 0.013).abs() < 1e-5);
     }
 
     #[test]
