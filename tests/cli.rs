@@ -68,3 +68,47 @@ fn second_up_and_second_start_are_refused_as_busy() {
     let abort = cell.supervisor(&["abort"]);
     assert_eq!(abort.status.code(), Some(0), "{}", describe(&abort));
 }
+
+/// Two cells on different prefixes run side by side without seeing each other.
+#[test]
+fn two_cells_side_by_side() {
+    let (mut a, mut b) = Cell::pair("");
+    let first = a.spawn_supervisor(&["run", "--fast", "--json"]);
+    let second = b.spawn_supervisor(&["run", "--fast", "--json"]);
+    for (cell, index) in [(&mut a, first), (&mut b, second)] {
+        let out = cell.wait_supervisor(index, std::time::Duration::from_secs(120));
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        let lines = json_lines(&out);
+        let done = lines.iter().find(|v| v["event"] == "cycle_done").unwrap();
+        assert_eq!(done["converged"], true);
+        assert!(done["true_offset_um"].as_f64().unwrap() < 2.5);
+    }
+}
+
+/// Configuration files that are wrong in each way refuse to start, naming the key.
+#[test]
+fn bad_config_files_exit_2_naming_the_key() {
+    let cell = Cell::new("");
+    for (text, key) in [
+        ("[part]\nmass_kg = \"heavy\"\n", "mass_kg"),
+        ("[part]\nmass_kg = -0.8\n", "part.mass_kg"),
+        ("[planner]\ncolour = 1\n", "colour"),
+        ("[plant]\nfriction_kinetic = nan\n", "plant.friction_kinetic"),
+        ("[planner]\nconstant_velocity_m_per_s = 0.2\n", "planner.constant_velocity_m_per_s"),
+        ("[planner]\ntolerance_m = 1e-8\n", "planner.tolerance_m"),
+        ("[cell]\nprefix = \"a b\"\n", "cell.prefix"),
+        ("[cell]\nservo_rate_hz = 50\n", "cell.servo_rate_hz"),
+        ("not toml at all [", "invalid configuration"),
+    ] {
+        let path = cell.dir().join("bad.toml");
+        std::fs::write(&path, text).unwrap();
+        let out = cell.supervisor(&["config", "check", path.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{text}: {}", describe(&out));
+        assert!(String::from_utf8_lossy(&out.stderr).contains(key), "{text}: {}", describe(&out));
+        let up = cell.supervisor_with_config(&path, &["up", "--detach"]);
+        assert_eq!(up.status.code(), Some(2), "{text}: up must refuse too: {}", describe(&up));
+        assert!(String::from_utf8_lossy(&up.stderr).contains(key), "{text}: {}", describe(&up));
+    }
+    let status = cell.supervisor(&["status"]);
+    assert_eq!(status.status.code(), Some(3), "nothing was started");
+}

@@ -40,13 +40,23 @@ pub struct Cell {
     pub config_path: PathBuf,
     dir: PathBuf,
     children: Vec<Child>,
-    _serial: MutexGuard<'static, ()>,
+    _serial: Option<MutexGuard<'static, ()>>,
 }
 
 impl Cell {
     /// A cell whose config file holds `toml_body` plus its own prefix.
     pub fn new(toml_body: &str) -> Self {
         let serial = ONE_CELL_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        Self::with_guard(toml_body, Some(serial))
+    }
+
+    /// Two cells on different prefixes, side by side.
+    pub fn pair(toml_body: &str) -> (Self, Self) {
+        let serial = ONE_CELL_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        (Self::with_guard(toml_body, Some(serial)), Self::with_guard(toml_body, None))
+    }
+
+    fn with_guard(toml_body: &str, serial: Option<MutexGuard<'static, ()>>) -> Self {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
         let prefix = format!("t{}x{}", std::process::id(), NEXT_CELL.fetch_add(1, Ordering::Relaxed));
         let dir = std::env::temp_dir().join(format!("cell-test-{prefix}"));
@@ -66,6 +76,19 @@ impl Cell {
             .env("CELL_BIN_DIR", bin_dir())
             .current_dir(&self.dir);
         c
+    }
+
+    /// Runs the supervisor with another configuration file than the cell's own.
+    pub fn supervisor_with_config(&self, config: &Path, args: &[&str]) -> Output {
+        Command::new(bin_dir().join("supervisor"))
+            .arg("--config")
+            .arg(config)
+            .args(args)
+            .env("CELL_BIN_DIR", bin_dir())
+            .current_dir(&self.dir)
+            .stdin(Stdio::null())
+            .output()
+            .expect("run supervisor")
     }
 
     /// Runs the supervisor to completion.

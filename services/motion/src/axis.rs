@@ -74,6 +74,9 @@ pub struct Axis {
     max_command_age_ns: u64,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
+    /// The planner may read a sample before motion has answered it (the command is drained
+    /// before the sample that woke motion): a few periods "ahead" is not the future.
+    future_allowance_ns: u64,
 
     state: AxisState,
     last_reason: Reason,
@@ -128,6 +131,7 @@ impl Axis {
             align_timeout_periods: (m.align_timeout_s / period_s) as u64,
             max_command_age_ns: (m.max_command_age_s * 1e9) as u64,
             last_impulse_end_ns: 0,
+            future_allowance_ns: (10.0 * period_s * 1e9) as u64,
             state: AxisState::Disabled,
             last_reason: Reason::None,
             active_cycle_id: 0,
@@ -232,7 +236,7 @@ impl Axis {
             Some(Reason::WrongCycle)
         } else if cmd.strike_number <= self.last_strike_number {
             Some(Reason::Duplicate)
-        } else if cmd.measured_at_ns > now_ns
+        } else if cmd.measured_at_ns > now_ns + self.future_allowance_ns
             || cmd.measured_at_ns < self.last_impulse_end_ns
             || now_ns - cmd.measured_at_ns > self.max_command_age_ns
         {

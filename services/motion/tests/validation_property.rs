@@ -1,0 +1,114 @@
+//! Whatever the planner (or anyone) sends — NaN, infinities, absurd velocities, positions
+//! off the machine, wrong cycles, repeats, stale or future measurements, unknown control
+//! codes — motion executes nothing outside the limits: every accepted impulse passes the
+//! limit check, and the slide (by the simulator's truth) never leaves its soft travel or
+//! exceeds its velocity limit.
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::{ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, DRIVE_ENABLED};
+use motion::validate::{check_impulse, ImpulseLimits};
+use motion::{Axis, AxisOutput};
+use plant_sim::{Plant, PlantInputs};
+use proptest::prelude::*;
+
+fn wild_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        any::<f64>(),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(f64::NEG_INFINITY),
+        -0.2..0.2f64,
+        -0.06..-0.02f64,
+        0.0..0.2f64,
+    ]
+}
+
+#[derive(Debug, Clone)]
+struct Wild {
+    cmd: ImpulseCommand,
+    fresh_measurement: bool,
+    control_kind: Option<u32>,
+    periods_after: u32,
+}
+
+fn wild() -> impl Strategy<Value = Wild> {
+    (
+        prop_oneof![Just(7u64), any::<u64>()],
+        prop_oneof![1u32..6, any::<u32>()],
+        wild_f64(),
+        wild_f64(),
+        wild_f64(),
+        any::<bool>(),
+        prop::option::of(prop_oneof![1u32..5, any::<u32>()]),
+        0u32..1500,
+    )
+        .prop_map(|(cycle_id, strike_number, table_angle_rad, expected_contact_m, v, fresh, control_kind, periods_after)| {
+            Wild {
+                cmd: ImpulseCommand {
+                    cycle_id,
+                    strike_number,
+                    table_angle_rad,
+                    expected_contact_m,
+                    strike_velocity_m_per_s: v,
+                    measured_at_ns: 0,
+                    _reserved: 0,
+                },
+                fresh_measurement: fresh,
+                control_kind,
+                periods_after,
+            }
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
+
+    #[test]
+    fn nothing_outside_the_limits_is_executed(messages in prop::collection::vec(wild(), 1..6)) {
+        let config = CellConfig::default();
+        let limits = ImpulseLimits::new(&config);
+        let mut axis = Axis::new(&config);
+        let mut plant = Plant::new(&config);
+        let mut out = AxisOutput::default();
+        let a = &config.axes;
+        let mut step = |axis: &mut Axis, plant: &mut Plant| -> Result<(), TestCaseError> {
+            let sample = plant.sample();
+            axis.on_sample(&sample, &mut out);
+            let d = out.drive;
+            plant.step_period(Some(&PlantInputs {
+                slide_force_n: d.slide_force_n,
+                table_velocity_rad_per_s: d.table_velocity_rad_per_s,
+                enabled: d.flags & DRIVE_ENABLED != 0,
+            }));
+            let t = plant.ground_truth();
+            prop_assert!(t.slide_position_m <= a.slide_travel_max_m && t.slide_position_m >= a.slide_travel_min_m,
+                "slide at {} m", t.slide_position_m);
+            prop_assert!(t.slide_velocity_m_per_s.abs() <= 1.1 * a.slide_max_velocity_m_per_s,
+                "slide at {} m/s", t.slide_velocity_m_per_s);
+            Ok(())
+        };
+        for _ in 0..50 {
+            step(&mut axis, &mut plant)?;
+        }
+        axis.handle_cycle_event(&CycleEvent { cycle_id: 7, kind: CycleEventKind::Accepted.code(), ..Default::default() });
+        for m in messages {
+            let mut cmd = m.cmd;
+            if m.fresh_measurement {
+                cmd.measured_at_ns = plant.ground_truth().time_ns;
+            }
+            if let Some(kind) = m.control_kind {
+                axis.handle_control(&ControlRequest { request_id: 99, kind, ..Default::default() });
+            }
+            if axis.handle_impulse(&cmd).is_none() {
+                prop_assert!(check_impulse(&cmd, &limits).is_ok(), "executed {cmd:?}");
+                prop_assert!(cmd.strike_velocity_m_per_s <= a.slide_max_velocity_m_per_s * (1.0 + 1e-9));
+            }
+            for _ in 0..m.periods_after {
+                step(&mut axis, &mut plant)?;
+            }
+        }
+        for _ in 0..3000 {
+            step(&mut axis, &mut plant)?;
+        }
+    }
+}
