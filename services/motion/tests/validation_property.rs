@@ -32,13 +32,14 @@ struct Wild {
 }
 
 fn wild() -> impl Strategy<Value = Wild> {
+    // Mostly plausible values (so many commands are accepted and executed), the rest wild.
     (
-        prop_oneof![Just(7u64), any::<u64>()],
-        prop_oneof![1u32..6, any::<u32>()],
-        wild_f64(),
-        wild_f64(),
-        wild_f64(),
-        any::<bool>(),
+        prop_oneof![3 => Just(7u64), 1 => any::<u64>()],
+        prop_oneof![3 => 1u32..6, 1 => any::<u32>()],
+        prop_oneof![3 => -4.0..4.0f64, 1 => wild_f64()],
+        prop_oneof![3 => -0.07..-0.025f64, 1 => wild_f64()],
+        prop_oneof![3 => 0.0..0.1f64, 1 => wild_f64()],
+        prop_oneof![3 => Just(true), 1 => Just(false)],
         prop::option::of(prop_oneof![1u32..5, any::<u32>()]),
         0u32..1500,
     )
@@ -60,10 +61,13 @@ fn wild() -> impl Strategy<Value = Wild> {
         })
 }
 
+/// Commands accepted over all cases (checked below, so the property is not vacuous).
+static ACCEPTED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
 
-    #[test]
+    /// The property; run by the test below, which also checks it was not vacuous.
     fn nothing_outside_the_limits_is_executed(messages in prop::collection::vec(wild(), 1..6)) {
         let config = CellConfig::default();
         let limits = ImpulseLimits::new(&config);
@@ -100,6 +104,7 @@ proptest! {
                 axis.handle_control(&ControlRequest { request_id: 99, kind, ..Default::default() });
             }
             if axis.handle_impulse(&cmd).is_none() {
+                ACCEPTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 prop_assert!(check_impulse(&cmd, &limits).is_ok(), "executed {cmd:?}");
                 prop_assert!(cmd.strike_velocity_m_per_s <= a.slide_max_velocity_m_per_s * (1.0 + 1e-9));
             }
@@ -111,4 +116,11 @@ proptest! {
             step(&mut axis, &mut plant)?;
         }
     }
+}
+
+#[test]
+fn nothing_outside_the_limits_is_executed_whatever_is_sent() {
+    nothing_outside_the_limits_is_executed();
+    // The property must have watched real, accepted strikes, not only refusals.
+    assert!(ACCEPTED.load(std::sync::atomic::Ordering::Relaxed) >= 5, "too few accepted commands");
 }
