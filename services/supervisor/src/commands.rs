@@ -292,8 +292,15 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     if detach {
         return start_detached(&client, &config, &printer);
     }
-    let summary =
-        follow_cycle(&mut client, &config, &printer, || require_up(&prefix).err().map(|e| e.message))?;
+    // The node registry is a folder scan: look at it twice a second, not every poll.
+    let mut next_check = Instant::now();
+    let summary = follow_cycle(&mut client, &config, &printer, || {
+        if Instant::now() < next_check {
+            return None;
+        }
+        next_check = Instant::now() + Duration::from_millis(500);
+        require_up(&prefix).err().map(|e| e.message)
+    })?;
     printer.emit(output::done_json(&summary), || output::done_text(&summary));
     Ok(summary_code(&summary))
 }
