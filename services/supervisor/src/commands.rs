@@ -540,8 +540,8 @@ pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
             }
         }
         if Instant::now() >= next_timing {
-            next_timing = Instant::now() + Duration::from_secs(5);
             if let Some(m) = s.motion {
+                next_timing = Instant::now() + Duration::from_secs(5);
                 printer.emit(
                     json!({"event": "timing", "missed_periods": m.missed_periods, "wake_p99_us": m.wake_p99_ns as f64 / 1e3, "latency_p99_us": m.latency_p99_ns as f64 / 1e3}),
                     || format!("timing: missed {} periods, wake-up p99 {:.0} µs, latency p99 {:.0} µs", m.missed_periods, m.wake_p99_ns as f64 / 1e3, m.latency_p99_ns as f64 / 1e3),
