@@ -68,15 +68,15 @@ pub const PLANNER_STATUS: Topic<PlannerStatus> = Topic::new("status/planner", ST
 pub const PLANT_STATUS: Topic<PlantStatus> = Topic::new("status/plant-sim", STATUS);
 /// Plant → supervisor, tests. Simulation only.
 pub const GROUND_TRUTH: Topic<GroundTruth> =
-    Topic::new("ground-truth", Qos { history: 1, buffer: 8192, max_publishers: 1, max_subscribers: 8 });
+    Topic::new("ground-truth", Qos { history: 1, buffer: 2048, max_publishers: 1, max_subscribers: 8 });
 
 /// Plant notifies after each sensor sample (motion waits on it).
 pub const SENSOR_WAKEUP: Wakeup = Wakeup { suffix: "sensor-wakeup" };
 /// Motion notifies after each drive command (the lockstep plant waits on it).
 pub const DRIVE_WAKEUP: Wakeup = Wakeup { suffix: "drive-wakeup" };
 
-/// Names of the daemons' nodes, `<prefix>/<role>`.
-pub const ROLES: [&str; 4] = ["plant-sim", "motion", "planner", "supervisor"];
+/// Plant and motion publish their status every this many servo periods.
+pub const STATUS_EVERY_PERIODS: u64 = 100;
 
 /// Full service name under a cell prefix.
 pub fn service_name(prefix: &str, suffix: &str) -> String {

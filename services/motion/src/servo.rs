@@ -58,8 +58,6 @@ pub struct RealtimeState {
     pub missing_bits: u32,
 }
 
-const STATUS_EVERY_PERIODS: u64 = 100;
-
 pub struct Servo {
     axis: Axis,
     out: AxisOutput,
@@ -236,7 +234,7 @@ impl Servo {
         if let Some(report) = self.out.report {
             self.publish_report(ports, report)?;
         }
-        if sample.sequence % STATUS_EVERY_PERIODS == 0 {
+        if sample.sequence % services::STATUS_EVERY_PERIODS == 0 {
             self.publish_status(ports)?;
         }
         Ok(())

@@ -43,22 +43,33 @@ fn wild() -> impl Strategy<Value = Wild> {
         prop::option::of(prop_oneof![1u32..5, any::<u32>()]),
         0u32..4000,
     )
-        .prop_map(|(cycle_id, strike_number, table_angle_rad, expected_contact_m, v, fresh, control_kind, periods_after)| {
-            Wild {
-                cmd: ImpulseCommand {
-                    cycle_id,
-                    strike_number,
-                    table_angle_rad,
-                    expected_contact_m,
-                    strike_velocity_m_per_s: v,
-                    measured_at_ns: 0,
-                    _reserved: 0,
-                },
-                fresh_measurement: fresh,
+        .prop_map(
+            |(
+                cycle_id,
+                strike_number,
+                table_angle_rad,
+                expected_contact_m,
+                v,
+                fresh,
                 control_kind,
                 periods_after,
-            }
-        })
+            )| {
+                Wild {
+                    cmd: ImpulseCommand {
+                        cycle_id,
+                        strike_number,
+                        table_angle_rad,
+                        expected_contact_m,
+                        strike_velocity_m_per_s: v,
+                        measured_at_ns: 0,
+                        _reserved: 0,
+                    },
+                    fresh_measurement: fresh,
+                    control_kind,
+                    periods_after,
+                }
+            },
+        )
 }
 
 /// Commands accepted over all cases (checked below, so the property is not vacuous).

@@ -15,8 +15,6 @@ use cell_shared::{process, services};
 use iceoryx2::port::listener::ListenerWaitError;
 use plant_sim::{Plant, PlantInputs};
 
-const STATUS_EVERY_PERIODS: u64 = 100;
-
 fn main() {
     cell_shared::daemon::run_daemon(
         "plant-sim",
@@ -90,7 +88,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             flags = now;
         }
 
-        if sample.sequence % STATUS_EVERY_PERIODS == 0 {
+        if sample.sequence % services::STATUS_EVERY_PERIODS == 0 {
             status.send_copy(PlantStatus {
                 process_id: std::process::id(),
                 lockstep: lockstep as u32,

@@ -29,12 +29,24 @@ pub struct CellClient {
     motion: Sub<MotionStatus>,
     planner: Sub<PlannerStatus>,
     plant: Sub<PlantStatus>,
-    truth: Sub<GroundTruth>,
+    /// Only for commands that report the simulator's truth (`run`, `start`): every new
+    /// subscriber makes the plant's publisher set up a connection in its loop.
+    truth: Option<Sub<GroundTruth>>,
     pub status: CellStatus,
 }
 
 impl CellClient {
+    /// Ports for control and status (no ground truth).
     pub fn open(config: &CellConfig) -> CliResult<Self> {
+        Self::open_with(config, false)
+    }
+
+    /// Ports including the simulator's ground truth.
+    pub fn open_with_truth(config: &CellConfig) -> CliResult<Self> {
+        Self::open_with(config, true)
+    }
+
+    fn open_with(config: &CellConfig, with_truth: bool) -> CliResult<Self> {
         let prefix = &config.cell.prefix;
         let node = services::create_node(prefix, "supervisor")?;
         Ok(Self {
@@ -43,7 +55,11 @@ impl CellClient {
             motion: MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
             planner: PLANNER_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
             plant: PLANT_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
-            truth: GROUND_TRUTH.open(&node, prefix)?.subscriber_builder().create()?,
+            truth: if with_truth {
+                Some(GROUND_TRUTH.open(&node, prefix)?.subscriber_builder().create()?)
+            } else {
+                None
+            },
             _node: node,
             status: CellStatus::default(),
         })
@@ -68,7 +84,9 @@ impl CellClient {
         newest(&self.motion, &mut self.status.motion)?;
         newest(&self.planner, &mut self.status.planner)?;
         newest(&self.plant, &mut self.status.plant)?;
-        newest(&self.truth, &mut self.status.truth)?;
+        if let Some(truth) = &self.truth {
+            newest(truth, &mut self.status.truth)?;
+        }
         Ok(self.status)
     }
 

@@ -85,7 +85,7 @@ pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
     daemons::ensure_not_up(&config.cell.prefix)?;
     let mut daemons = Daemons::spawn(&config, false)?;
     let result = (|| -> CliResult<CycleSummary> {
-        let mut client = CellClient::open(&config)?;
+        let mut client = CellClient::open_with_truth(&config)?;
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
         let summary = follow_cycle(&mut client, &config, &printer, || daemons.exited())?;
         client.send(ControlRequest {
@@ -288,7 +288,7 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     let printer = Printer { json: cell.json };
     let prefix = config.cell.prefix.clone();
     require_up(&prefix)?;
-    let mut client = CellClient::open(&config)?;
+    let mut client = CellClient::open_with_truth(&config)?;
     if detach {
         return start_detached(&client, &config, &printer);
     }
