@@ -23,6 +23,8 @@ const CONTACT_DROP_MIN_COUNTS: f64 = 3.0;
 const ALIGN_SETTLE_PERIODS: u32 = 10;
 /// Periods held at rest after braking before retracting.
 const BRAKE_HOLD_PERIODS: u32 = 10;
+/// A controlled stop (abort, fault) takes at least this many periods.
+const STOP_PERIODS: f64 = 4.0;
 /// Proportional gain of the table's angle hold (1/s).
 const TABLE_ANGLE_GAIN_PER_S: f64 = 20.0;
 /// Slide is "home" within this distance.
@@ -95,6 +97,8 @@ pub struct Axis {
     arm_after_periods: u64,
     /// Force beyond friction compensation commanded for the period just applied.
     last_force_excess_n: f64,
+    /// Deceleration of the controlled stop in progress.
+    stop_deceleration_m_per_s2: f64,
     /// Force commanded for the period just applied.
     last_force_n: f64,
     /// Servo impulse that acted on the slide during the contact (removed from the
@@ -148,6 +152,7 @@ impl Axis {
             cruise_periods: 0,
             arm_after_periods: ((0.5 * m.strike_settle_s / period_s) as u64).max(VELOCITY_WINDOW as u64),
             last_force_excess_n: 0.0,
+            stop_deceleration_m_per_s2: 1e-3,
             servo_impulse_n_s: 0.0,
             last_force_n: 0.0,
             after_velocity_pending: false,
@@ -405,10 +410,15 @@ impl Axis {
                 if self.after_velocity_pending {
                     self.record_after_contact_velocity(m);
                 }
-                let goal = Goal::Velocity {
-                    target_m_per_s: 0.0,
-                    acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
+                // After a contact: the full brake (the part must not be hit twice). A stop from
+                // anywhere else (abort, fault) spreads over at least STOP_PERIODS periods: a
+                // one-period stop makes the position loop overshoot into reverse.
+                let deceleration = if self.state == AxisState::Brake {
+                    self.limits.brake_deceleration_m_per_s2
+                } else {
+                    self.stop_deceleration_m_per_s2
                 };
+                let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration };
                 let stopped = self.reference.advance(goal, t);
                 if let Some(job) = self.job.as_mut() {
                     job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
@@ -567,6 +577,9 @@ impl Axis {
                     velocity_m_per_s: m.slide_velocity_m_per_s,
                     acceleration_m_per_s2: 0.0,
                 };
+                self.stop_deceleration_m_per_s2 = (m.slide_velocity_m_per_s.abs()
+                    / (STOP_PERIODS * self.period_s))
+                    .clamp(1e-3, self.limits.brake_deceleration_m_per_s2);
             }
         }
         self.state = state;

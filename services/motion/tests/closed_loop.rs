@@ -36,12 +36,7 @@ impl Loop {
         for _ in 0..periods {
             let sample = self.plant.sample();
             self.axis.on_sample(&sample, &mut self.out);
-            let d = self.out.drive;
-            self.plant.step_period(Some(&PlantInputs {
-                slide_force_n: d.slide_force_n,
-                table_velocity_rad_per_s: d.table_velocity_rad_per_s,
-                enabled: d.flags != 0,
-            }));
+            self.plant.step_period(Some(&PlantInputs::from_command(&self.out.drive)));
             self.max_slide_m = self.max_slide_m.max(self.plant.ground_truth().slide_position_m);
             on_period(&self.plant, &self.out);
             if let Some(report) = self.out.report {
@@ -184,17 +179,17 @@ fn abort_mid_strike_stops_the_slide() {
     assert_eq!(report.outcome, ImpulseOutcome::Failed.code());
     assert_eq!(l.axis.state(), AxisState::Stopping);
     let at_abort = l.plant.ground_truth().slide_position_m;
-    // Braking at 0.9 * 200 m/s² from 80 mm/s takes < 1 ms; allow a few periods.
+    // A controlled stop spreads over at least 4 periods (no overshoot into reverse).
     let mut periods = 0;
     let mut furthest = at_abort;
     while l.axis.state() == AxisState::Stopping {
         l.run(1, |p, _| furthest = furthest.max(p.ground_truth().slide_position_m));
         periods += 1;
-        assert!(periods <= 5, "still stopping after {periods} periods");
+        assert!(periods <= 8, "still stopping after {periods} periods");
     }
     // Stopped: forward motion is over (the servo may dip back a little while settling).
     assert!(l.plant.ground_truth().slide_velocity_m_per_s <= 0.0);
-    assert!(furthest - at_abort < 0.1e-3, "ran {} m past the abort", furthest - at_abort);
+    assert!(furthest - at_abort < 0.3e-3, "ran {} m past the abort", furthest - at_abort);
     let truth = l.plant.ground_truth();
     assert_eq!(truth.contacts, 0, "the aborted strike must not hit the part");
     // Then it retracts home and stands still; a new impulse is refused without a cycle.

@@ -5,7 +5,7 @@
 //! exceeds its velocity limit.
 
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand, DRIVE_ENABLED};
+use cell_shared::messages::{ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand};
 use motion::validate::{check_impulse, ImpulseLimits};
 use motion::{Axis, AxisOutput};
 use plant_sim::{Plant, PlantInputs};
@@ -89,12 +89,7 @@ proptest! {
         let mut step = |axis: &mut Axis, plant: &mut Plant| -> Result<(), TestCaseError> {
             let sample = plant.sample();
             axis.on_sample(&sample, &mut out);
-            let d = out.drive;
-            plant.step_period(Some(&PlantInputs {
-                slide_force_n: d.slide_force_n,
-                table_velocity_rad_per_s: d.table_velocity_rad_per_s,
-                enabled: d.flags & DRIVE_ENABLED != 0,
-            }));
+            plant.step_period(Some(&PlantInputs::from_command(&out.drive)));
             let t = plant.ground_truth();
             prop_assert!(t.slide_position_m <= a.slide_travel_max_m && t.slide_position_m >= a.slide_travel_min_m,
                 "slide at {} m", t.slide_position_m);

@@ -8,7 +8,7 @@ use std::time::Duration;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{
-    DriveCommand, PlantStatus, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
+    DriveCommand, PlantStatus, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
     TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_shared::{process, services};
@@ -138,11 +138,7 @@ fn latest_answer(
     let mut found = None;
     while let Some(cmd) = drive.receive()? {
         if cmd.answers_sequence == sequence {
-            found = Some(PlantInputs {
-                slide_force_n: cmd.slide_force_n,
-                table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
-                enabled: cmd.flags & DRIVE_ENABLED != 0,
-            });
+            found = Some(PlantInputs::from_command(&cmd));
         }
     }
     Ok(found)

@@ -14,8 +14,8 @@
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
-    GroundTruth, SensorSample, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
-    TRUTH_WATCHDOG_TRIPPED,
+    DriveCommand, GroundTruth, SensorSample, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST,
+    TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
 use nalgebra::Vector2;
 
@@ -37,6 +37,17 @@ pub struct PlantInputs {
     pub table_velocity_rad_per_s: f64,
     /// Torque on. False: the slide coasts against its own friction, the table brakes to 0.
     pub enabled: bool,
+}
+
+impl PlantInputs {
+    /// What the drives take from motion's drive command.
+    pub fn from_command(cmd: &DriveCommand) -> Self {
+        Self {
+            slide_force_n: cmd.slide_force_n,
+            table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
+            enabled: cmd.flags & DRIVE_ENABLED != 0,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]

@@ -83,12 +83,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
     for period in 0..max_periods {
         let sample = plant.sample();
         axis.on_sample(&sample, &mut out);
-        let d = out.drive;
-        plant.step_period(Some(&PlantInputs {
-            slide_force_n: d.slide_force_n,
-            table_velocity_rad_per_s: d.table_velocity_rad_per_s,
-            enabled: d.flags & DRIVE_ENABLED != 0,
-        }));
+        plant.step_period(Some(&PlantInputs::from_command(&out.drive)));
         if period == 20 {
             planner.on_control(&start_request, &mut outputs);
         }
