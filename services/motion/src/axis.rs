@@ -76,8 +76,9 @@ pub struct Axis {
     max_command_age_ns: u64,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
-    /// The planner may read a sample before motion has answered it (the command is drained
-    /// before the sample that woke motion): a few periods "ahead" is not the future.
+    /// The planner may read samples motion has not processed yet (commands are drained before
+    /// the newest sample; a lockstep plant steps on without a slow motion): up to 1 s of plant
+    /// time "ahead" is not the future.
     future_allowance_ns: u64,
 
     state: AxisState,
@@ -135,7 +136,7 @@ impl Axis {
             align_timeout_periods: (m.align_timeout_s / period_s) as u64,
             max_command_age_ns: (m.max_command_age_s * 1e9) as u64,
             last_impulse_end_ns: 0,
-            future_allowance_ns: (10.0 * period_s * 1e9) as u64,
+            future_allowance_ns: 1_000_000_000,
             state: AxisState::Disabled,
             last_reason: Reason::None,
             active_cycle_id: 0,
