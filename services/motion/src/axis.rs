@@ -165,9 +165,6 @@ impl Axis {
         self.state
     }
 
-    pub fn last_reason(&self) -> Reason {
-        self.last_reason
-    }
 
     /// True when nothing moves the slide (safe to shut down).
     pub fn at_rest(&self) -> bool {
