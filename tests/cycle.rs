@@ -55,8 +55,8 @@ fn daemon_cycle_agrees_with_ground_truth() {
 
 /// The paper's baseline at 2000 mm/min limit-cycles: no convergence within the strike
 /// limit, the offset swinging in the hundreds of micrometres. Scatter off: with it, the
-/// cycle is a random walk that lands inside the tolerance by chance about once in twenty
-/// runs (see `supervisor experiment paper`), which would make this test a lottery.
+/// cycle is a random walk that now and then lands inside the tolerance by chance (3 of 60
+/// strikes in `supervisor experiment paper`), which would make this test a lottery.
 #[test]
 fn constant_velocity_limit_cycles() {
     let cell = Cell::new("");
