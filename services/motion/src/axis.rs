@@ -241,9 +241,11 @@ impl Axis {
             Some(Reason::Duplicate)
         } else if cmd.measured_at_ns > now_ns + self.future_allowance_ns
             || cmd.measured_at_ns < self.last_impulse_end_ns
-            || now_ns - cmd.measured_at_ns > self.max_command_age_ns
+            || now_ns.saturating_sub(cmd.measured_at_ns) > self.max_command_age_ns
         {
             // From the future, from before the last strike moved the part, or simply old.
+            // (A measurement a little ahead of `now_ns` is allowed and has age zero: an unsigned
+            // difference would wrap and call it ancient.)
             Some(Reason::Stale)
         } else if self.state != AxisState::Standstill || self.job.is_some() {
             Some(Reason::Busy)

@@ -220,3 +220,24 @@ fn a_command_planned_before_the_last_strike_is_stale() {
     let future = ImpulseCommand { measured_at_ns: u64::MAX / 2, strike_number: 3, ..old };
     assert_eq!(l.axis.handle_impulse(&future).unwrap().reason, cell_shared::messages::Reason::Stale.code());
 }
+
+#[test]
+fn a_command_measured_slightly_ahead_of_motion_is_accepted() {
+    // The planner can read a sample motion has not processed yet (CI caught the unsigned age
+    // wrapping and refusing such a command as ancient).
+    let c = frictionless_part_config();
+    let (_, _, mut l) = strike(0.03, c);
+    l.run(3_000, |_, _| {});
+    assert_eq!(l.axis.state(), AxisState::Standstill);
+    let now_ns = l.plant.ground_truth().time_ns;
+    let ahead = ImpulseCommand {
+        cycle_id: 7,
+        strike_number: 2,
+        measured_at_ns: now_ns + 2_000_000,
+        table_angle_rad: 0.0,
+        expected_contact_m: -0.05,
+        strike_velocity_m_per_s: 0.01,
+        ..Default::default()
+    };
+    assert!(l.axis.handle_impulse(&ahead).is_none(), "a command measured 2 ms ahead was refused");
+}
