@@ -16,6 +16,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde_json::Value;
 
+pub mod pingpong;
+
 /// Cells run one at a time within a test binary: each has real-time threads and the
 /// machine has two cores.
 static ONE_CELL_AT_A_TIME: Mutex<()> = Mutex::new(());
@@ -133,15 +135,21 @@ impl Cell {
     }
 
     pub fn spawn_daemon_with_env(&mut self, role: &str, env: &[(&str, &str)]) -> u32 {
-        let child = Command::new(bin_dir().join(role))
-            .envs(env.iter().copied())
-            .arg("--config")
-            .arg(&self.config_path)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut command = Command::new(bin_dir().join(role));
+        command.envs(env.iter().copied()).arg("--config").arg(&self.config_path).stderr(Stdio::null());
+        self.adopt(command)
+    }
+
+    /// Starts any binary of [`bin_dir`] with `args` (no configuration file; its errors go
+    /// to our stderr); reaped on drop.
+    pub fn spawn_binary(&mut self, name: &str, args: &[&str]) -> u32 {
+        let mut command = Command::new(bin_dir().join(name));
+        command.args(args);
+        self.adopt(command)
+    }
+
+    fn adopt(&mut self, mut command: Command) -> u32 {
+        let child = command.stdin(Stdio::null()).stdout(Stdio::null()).spawn().unwrap();
         let pid = child.id();
         self.children.push(child);
         pid

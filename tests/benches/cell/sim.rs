@@ -1,0 +1,80 @@
+//! 3. Simulation speed: simulated seconds per wall second of a whole lockstep cycle through
+//! all four processes (`supervisor run --fast --json`: `plant_time_s` / `wall_time_s` of its
+//! `cycle_done`), and of the plant alone, stepped in this process with no IPC.
+
+use std::time::Instant;
+
+use cell_shared::config::CellConfig;
+use cell_tests::{cycle_done, json_lines, Cell};
+use nalgebra::Vector2;
+use plant_sim::{Plant, PlantInputs};
+
+use crate::report::Report;
+use crate::Options;
+
+/// Periods of `plant` per wall second while it is commanded to hold still (torque on).
+fn plant_periods_per_s(mut plant: Plant, periods: u32) -> f64 {
+    let hold = PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 0.0, enabled: true };
+    let t = Instant::now();
+    for _ in 0..periods {
+        plant.step_period(Some(&hold));
+        std::hint::black_box(plant.sample());
+    }
+    periods as f64 / t.elapsed().as_secs_f64()
+}
+
+pub fn run(opts: &Options, report: &mut Report) {
+    let cycles = opts.pick(3, 1);
+    report.section(
+        "3. Simulation speed",
+        &format!(
+            "Simulated seconds per wall second. Lockstep cycle: `supervisor run --fast --json` from the \
+             default 20 mm start ({cycles} run(s), seeds 1..), plant-sim, motion, planner and supervisor \
+             as separate processes, the plant advancing one period per drive command. Plant alone: \
+             `plant_sim::Plant` stepped in this process (no IPC), the part resting on the table, and \
+             sliding and spinning after a strike (low friction keeps it sliding)."
+        ),
+    );
+    let mut rows = Vec::new();
+    for seed in 1..=cycles {
+        let cell = Cell::new("");
+        let out = cell.supervisor(&["--set", &format!("plant.seed={seed}"), "run", "--fast", "--json"]);
+        let lines = json_lines(&out);
+        let done = cycle_done(&lines);
+        let plant_s = done["plant_time_s"].as_f64().unwrap_or(f64::NAN);
+        let wall_s = done["wall_time_s"].as_f64().unwrap_or(f64::NAN);
+        rows.push(vec![
+            format!(
+                "lockstep cycle, 4 processes (seed {seed}: {} strikes, {})",
+                done["strikes"],
+                done["end"].as_str().unwrap_or("?")
+            ),
+            format!("{plant_s:.1}"),
+            format!("{wall_s:.2}"),
+            format!("{:.1}", plant_s / wall_s),
+        ]);
+    }
+    let config = CellConfig::default();
+    let period_s = config.servo_period_s();
+    let periods = opts.pick(20_000, 3_000);
+    let resting = plant_periods_per_s(Plant::new(&config), periods);
+    let mut sliding_config = config.clone();
+    sliding_config.plant.friction_kinetic = 0.01;
+    sliding_config.plant.friction_static = 0.01;
+    let mut sliding = Plant::new(&sliding_config);
+    sliding.set_part_motion(Vector2::new(0.1, 0.0), 1.0);
+    let sliding = plant_periods_per_s(sliding, periods / 20);
+    for (what, rate, n) in [
+        ("plant alone, part resting", resting, periods),
+        ("plant alone, part sliding", sliding, periods / 20),
+    ] {
+        let simulated = n as f64 * period_s;
+        rows.push(vec![
+            format!("{what} ({} sub-steps per period)", config.plant.substeps),
+            format!("{simulated:.1}"),
+            format!("{:.2}", n as f64 / rate),
+            format!("{:.1}", rate * period_s),
+        ]);
+    }
+    report.table(&["what", "simulated s", "wall s", "simulated s per wall s"], &rows);
+}
