@@ -31,6 +31,23 @@ fn lockstep_run_centres_the_part() {
     }
 }
 
+/// A residual below what the slowest strike (120 mm/min) would move: `adaptive` pushes it
+/// instead, through the four processes, and lands inside a 1 µm tolerance by the truth.
+#[test]
+fn a_small_residual_is_pushed_not_struck() {
+    let cell = Cell::new("[plant]\ninitial_offset_m = 3e-6\n");
+    let out = cell.supervisor(&["run", "--fast", "--json", "--set", "planner.tolerance_um=1.0"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let lines = json_lines(&out);
+    let done = cycle_done(&lines);
+    assert_eq!(done["converged"], true, "{done}");
+    let impulses: Vec<_> = lines.iter().filter(|v| v["event"] == "strike").collect();
+    assert_eq!(impulses.len(), 1, "one push: {impulses:?}");
+    assert_eq!(impulses[0]["mode"], "push");
+    let truth_um = done["true_offset_um"].as_f64().unwrap();
+    assert!(truth_um < 1.0, "true offset {truth_um} µm");
+}
+
 /// Daemons up, a cycle started by the CLI, and the result compared with ground truth read
 /// by the test itself.
 #[test]

@@ -31,8 +31,10 @@ fn operator_session_through_the_cli() {
     assert_eq!(summary["result"]["final_offset_um"], done["final_offset_um"]);
     let csv = std::fs::read_to_string(folder.join("strikes.csv")).unwrap();
     assert_eq!(csv.lines().count(), strikes + 1, "header + one row per strike");
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let after = header.iter().position(|h| *h == "offset_after_um").expect("offset_after_um column");
     let last_row: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
-    let csv_final: f64 = last_row[2].parse().unwrap();
+    let csv_final: f64 = last_row[after].parse().unwrap();
     assert!((csv_final - done["final_offset_um"].as_f64().unwrap()).abs() < 0.001);
     let svg = std::fs::read_to_string(folder.join("offset.svg")).unwrap();
     assert_eq!(svg.matches("<circle").count(), strikes + 1, "start + one point per strike");

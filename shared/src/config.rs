@@ -62,6 +62,11 @@ pub struct AxesSection {
     /// Effective free mass of the slide (motor, carriage, tip).
     pub slide_mass_kg: f64,
     pub slide_max_velocity_m_per_s: f64,
+    /// Slowest strike the slide delivers faithfully: below it encoder quantisation (3 counts
+    /// per period = 0.15 mm/s at 1 kHz) is a large share of the velocity, so contact
+    /// detection and the before/after measurement lose their precision, and the part's free
+    /// slide is dominated by near-static friction. Smaller moves are pushed instead.
+    pub slide_min_strike_velocity_m_per_s: f64,
     pub slide_max_acceleration_m_per_s2: f64,
     pub slide_max_force_n: f64,
     /// Soft travel limits of the tip position (world x; the table axis is at 0).
@@ -145,6 +150,8 @@ pub struct MotionSection {
     pub sensor_timeout_periods: u32,
     /// Oldest measurement (plant time) an impulse command may have been planned from.
     pub max_command_age_s: f64,
+    /// Longest push motion accepts (a push is for residuals, not for travel).
+    pub max_push_distance_m: f64,
     /// Slide friction feed-forward (should match the slide's bearings).
     pub slide_friction_n: f64,
     pub slide_viscous_n_s_per_m: f64,
@@ -175,6 +182,9 @@ pub struct PlannerSection {
     pub max_fit_residual_m: f64,
     /// Time to wait after a strike for the part to come to rest before measuring.
     pub settle_s: f64,
+    /// Creep velocity of the slow-push fallback (`adaptive` pushes residuals that the slowest
+    /// strike would overshoot). Slow, so the part stops with the tip instead of sliding on.
+    pub push_velocity_m_per_s: f64,
 }
 
 /// Strategy names as written in TOML and on the command line.
@@ -211,6 +221,7 @@ impl Default for AxesSection {
             table_encoder_counts_per_rev: 1 << 20,
             slide_mass_kg: 5.07,
             slide_max_velocity_m_per_s: 5.0 / 60.0, // 5000 mm/min
+            slide_min_strike_velocity_m_per_s: 2.0e-3, // 120 mm/min
             slide_max_acceleration_m_per_s2: 200.0, // 2e5 mm/s²
             slide_max_force_n: 1500.0,
             slide_travel_min_m: -0.120,
@@ -277,6 +288,7 @@ impl Default for MotionSection {
             // Plant time: under the lockstep clock the plant may run far ahead of a busy
             // planner. Measurements older than the last strike are refused regardless.
             max_command_age_s: 60.0,
+            max_push_distance_m: 50e-6,
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
             realtime_priority: 80,
@@ -300,6 +312,7 @@ impl Default for PlannerSection {
             restitution: 0.85,
             max_fit_residual_m: 2.0e-6,
             settle_s: 0.2,
+            push_velocity_m_per_s: 0.1e-3, // 6 mm/min
         }
     }
 }
@@ -393,6 +406,12 @@ impl CellConfig {
         v.range_u("axes.table_encoder_counts_per_rev", a.table_encoder_counts_per_rev as u64, 360, 1 << 30);
         v.range("axes.slide_mass_kg", a.slide_mass_kg, 0.1, 100.0);
         v.range("axes.slide_max_velocity_m_per_s", a.slide_max_velocity_m_per_s, 1e-4, 1.0);
+        v.range(
+            "axes.slide_min_strike_velocity_m_per_s",
+            a.slide_min_strike_velocity_m_per_s,
+            1e-5,
+            a.slide_max_velocity_m_per_s,
+        );
         v.range("axes.slide_max_acceleration_m_per_s2", a.slide_max_acceleration_m_per_s2, 0.1, 1000.0);
         v.range("axes.slide_max_force_n", a.slide_max_force_n, 1.0, 1e5);
         v.range("axes.slide_travel_min_m", a.slide_travel_min_m, -1.0, 0.0);
@@ -484,6 +503,7 @@ impl CellConfig {
         v.range("motion.align_timeout_s", m.align_timeout_s, 0.1, 60.0);
         v.range_u("motion.sensor_timeout_periods", m.sensor_timeout_periods as u64, 1, 1000);
         v.range("motion.max_command_age_s", m.max_command_age_s, 0.01, 600.0);
+        v.range("motion.max_push_distance_m", m.max_push_distance_m, 1e-7, 1e-3);
         v.range("motion.slide_friction_n", m.slide_friction_n, 0.0, a.slide_max_force_n);
         v.range("motion.slide_viscous_n_s_per_m", m.slide_viscous_n_s_per_m, 0.0, 1e4);
         v.range_u("motion.realtime_priority", m.realtime_priority as u64, 0, 99);
@@ -493,8 +513,14 @@ impl CellConfig {
         v.range(
             "planner.constant_velocity_m_per_s",
             pl.constant_velocity_m_per_s,
-            1e-5,
+            a.slide_min_strike_velocity_m_per_s,
             a.slide_max_velocity_m_per_s,
+        );
+        v.range(
+            "planner.push_velocity_m_per_s",
+            pl.push_velocity_m_per_s,
+            1e-5,
+            a.slide_min_strike_velocity_m_per_s,
         );
         v.range("planner.tolerance_m", pl.tolerance_m, a.slide_encoder_resolution_m, 1e-2);
         if let Some(um) = pl.tolerance_um {

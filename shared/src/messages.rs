@@ -45,6 +45,8 @@ coded_enum!(
         Retract = 6 => "retract",
         Stopping = 7 => "stopping",
         ErrorStop = 8 => "error-stop",
+        /// Creeping the part along in sustained contact (the slow-push fallback).
+        Push = 9 => "push",
     }
 );
 
@@ -69,6 +71,8 @@ coded_enum!(
         AlignTimeout = 15 => "table did not reach the commanded angle in time",
         DriveDisabled = 16 => "the drive took torque off while the axis was moving",
         Stale = 17 => "the command was planned from a measurement too old to trust",
+        VelocityBelowMinimum = 18 => "strike velocity is below the slowest strike the slide delivers (push instead)",
+        PushOutOfRange = 19 => "push velocity or distance is outside what motion allows for a push",
     }
 );
 
@@ -78,6 +82,17 @@ coded_enum!(
         Completed = 0 => "completed",
         Refused = 1 => "refused",
         Failed = 2 => "failed",
+    }
+);
+
+coded_enum!(
+    /// How an impulse moves the part.
+    ImpulseMode {
+        /// Strike at a velocity and let the part slide free (the paper's method).
+        Strike = 0 => "strike",
+        /// Creep into the part and push it a distance in sustained contact: for residuals
+        /// below what the slowest strike would move.
+        Push = 1 => "push",
     }
 );
 
@@ -184,23 +199,32 @@ pub struct DriveCommand {
 
 /// One tap, as the planner asks for it.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.ImpulseCommand.v2")]
+#[type_name("cell.ImpulseCommand.v3")]
 #[repr(C)]
 pub struct ImpulseCommand {
     pub cycle_id: u64,
     /// Plant time of the measurement the strike was planned from; motion refuses a command
     /// whose measurement is too old to describe the part's position.
     pub measured_at_ns: u64,
-    /// 1-based strike number within the cycle; motion refuses a repeat.
+    /// 1-based strike number within the cycle (pushes count too); motion refuses a repeat.
     pub strike_number: u32,
-    pub _reserved: u32,
+    /// [`ImpulseMode`] code.
+    pub mode: u32,
     /// Table angle (accumulated, as the encoder counts it) at which the part's offset
     /// points along the slide axis.
     pub table_angle_rad: f64,
     /// Slide position at which the tip is expected to touch the part.
     pub expected_contact_m: f64,
-    /// Slide velocity to hold at contact.
+    /// Slide velocity to hold at contact (for a push: the creep velocity).
     pub strike_velocity_m_per_s: f64,
+    /// Push only: how far past `expected_contact_m` the tip carries the part.
+    pub push_distance_m: f64,
+}
+
+impl ImpulseCommand {
+    pub fn impulse_mode(&self) -> Option<ImpulseMode> {
+        ImpulseMode::from_code(self.mode)
+    }
 }
 
 /// What motion did with an [`ImpulseCommand`].
@@ -378,7 +402,7 @@ impl GroundTruth {
 
 /// The cycle's story, as the planner tells it: one event per step.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.CycleEvent.v2")]
+#[type_name("cell.CycleEvent.v3")]
 #[repr(C)]
 pub struct CycleEvent {
     pub cycle_id: u64,
@@ -392,6 +416,9 @@ pub struct CycleEvent {
     /// [`Reason`] code motion gave, if any.
     pub motion_reason: u32,
     pub max_strikes: u32,
+    /// [`ImpulseMode`] code of the strike (for `Strike`).
+    pub mode: u32,
+    pub _reserved: u32,
     /// Offset measured before this strike (or the measurement itself for `Measured`).
     pub offset_before_m: f64,
     pub offset_phase_rad: f64,

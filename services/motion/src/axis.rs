@@ -1,5 +1,5 @@
 //! The slide/table axis: a PLCopen-like state machine that executes impulse commands
-//! (align → approach → strike → brake → retract) and the slide's position
+//! (align → approach → strike or push → brake → retract) and the slide's position
 //! controller. One call per sensor sample; the output is written into a caller-owned
 //! buffer so the loop never allocates.
 
@@ -7,11 +7,11 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::{wrap_pi, Encoders};
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand,
-    ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
+    ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
 };
 
 use crate::trajectory::{Goal, Reference};
-use crate::validate::{check_impulse, ImpulseLimits};
+use crate::validate::{check_impulse, ImpulseLimits, PUSH_SLOW_ZONE_M};
 
 /// Samples averaged for the velocity before contact (and needed before detection arms).
 const VELOCITY_WINDOW: usize = 8;
@@ -388,7 +388,9 @@ impl Axis {
             AxisState::Approach => {
                 let job = self.job.expect("approach has a job");
                 let v = job.cmd.strike_velocity_m_per_s;
-                let start = job.cmd.expected_contact_m - self.limits.strike_run_up_m(v);
+                let push = job.cmd.impulse_mode() == Some(ImpulseMode::Push);
+                let run_up = if push { self.limits.push_run_up_m() } else { self.limits.strike_run_up_m(v) };
+                let start = job.cmd.expected_contact_m - run_up;
                 let goal = Goal::Position {
                     target_m: start,
                     max_velocity_m_per_s: self.approach_velocity_m_per_s,
@@ -398,12 +400,23 @@ impl Axis {
                     self.velocity_count = 0;
                     self.cruise_periods = 0;
                     self.servo_impulse_n_s = 0.0;
-                    self.enter(AxisState::Strike);
+                    if push {
+                        if let Some(job) = self.job.as_mut() {
+                            job.report.max_position_m = m.slide_m;
+                        }
+                        self.enter(AxisState::Push);
+                    } else {
+                        self.enter(AxisState::Strike);
+                    }
                 }
                 self.table_velocity_to(self.table_hold_rad, m)
             }
             AxisState::Strike => {
                 self.step_strike(m, out);
+                self.table_velocity_to(self.table_hold_rad, m)
+            }
+            AxisState::Push => {
+                self.step_push(m);
                 self.table_velocity_to(self.table_hold_rad, m)
             }
             AxisState::Brake | AxisState::Stopping | AxisState::ErrorStop => {
@@ -517,6 +530,35 @@ impl Axis {
         }
         self.velocities[self.velocity_count % VELOCITY_WINDOW] = m.slide_velocity_m_per_s;
         self.velocity_count += 1;
+    }
+
+    /// Slow push: creep at the push velocity until the encoder shows the tip at the target,
+    /// then stop the reference where the slide is. While pushing, the reference leads the
+    /// slide by the part's friction over the position gain (≈3 µm at 40 Hz), so the target
+    /// is judged by the encoder, not the reference; stopped there, the damping, the slide's
+    /// and the part's friction bring both to rest within nanometres at creep speed (the
+    /// creep's resolution is one period's travel: 0.1 µm at 6 mm/min).
+    fn step_push(&mut self, m: &Measured) {
+        let job = self.job.as_mut().expect("push has a job");
+        let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
+        job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
+        if m.slide_m >= target_m {
+            job.report.contact_position_m = target_m;
+            job.report.contact_time_ns = m.time_ns;
+            self.reference = Reference::at_rest(m.slide_m);
+            self.enter(AxisState::Brake);
+            return;
+        }
+        let far = m.slide_m < job.cmd.expected_contact_m - PUSH_SLOW_ZONE_M;
+        let creep = Goal::Velocity {
+            target_m_per_s: if far {
+                self.limits.min_strike_velocity_m_per_s
+            } else {
+                job.cmd.strike_velocity_m_per_s
+            },
+            acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
+        };
+        self.reference.advance(creep, self.period_s);
     }
 
     /// First braking period after a contact: under a constant force F the slide moves

@@ -1,14 +1,22 @@
 //! Every impulse command is checked against the axis limits before it can move anything.
 
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{ImpulseCommand, Reason};
+use cell_shared::messages::{ImpulseCommand, ImpulseMode, Reason};
 
 use crate::trajectory::stopping_distance_m;
+
+/// A push creeps at its own (slowest) velocity over this last distance before the expected
+/// contact: the residual is measured to a fraction of a micrometre, so the part is not
+/// met earlier, and the creep stays short.
+pub const PUSH_SLOW_ZONE_M: f64 = 50e-6;
 
 /// The limits an impulse must respect, derived once from the configuration.
 #[derive(Debug, Clone, Copy)]
 pub struct ImpulseLimits {
     pub max_velocity_m_per_s: f64,
+    /// Slowest strike; a push creeps no faster than this.
+    pub min_strike_velocity_m_per_s: f64,
+    pub max_push_distance_m: f64,
     pub travel_min_m: f64,
     pub travel_max_m: f64,
     pub brake_deceleration_m_per_s2: f64,
@@ -27,6 +35,8 @@ impl ImpulseLimits {
         let m = &config.motion;
         Self {
             max_velocity_m_per_s: a.slide_max_velocity_m_per_s,
+            min_strike_velocity_m_per_s: a.slide_min_strike_velocity_m_per_s,
+            max_push_distance_m: m.max_push_distance_m,
             travel_min_m: a.slide_travel_min_m,
             travel_max_m: a.slide_travel_max_m,
             brake_deceleration_m_per_s2: 0.9 * a.slide_max_acceleration_m_per_s2,
@@ -47,6 +57,14 @@ impl ImpulseLimits {
             + self.strike_margin_m
     }
 
+    /// Distance before the expected contact at which a push starts creeping: the approach
+    /// margin, crossed at the slowest strike velocity until [`PUSH_SLOW_ZONE_M`] before the
+    /// part, then at the push's own creep velocity.
+    pub fn push_run_up_m(&self) -> f64 {
+        stopping_distance_m(self.min_strike_velocity_m_per_s, self.strike_acceleration_m_per_s2)
+            + self.strike_margin_m.max(PUSH_SLOW_ZONE_M)
+    }
+
     /// Furthest the tip may travel past the expected contact: the search distance, the
     /// detection delay and the braking distance.
     pub fn overtravel_m(&self, velocity_m_per_s: f64) -> f64 {
@@ -60,6 +78,9 @@ impl ImpulseLimits {
 pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(), Reason> {
     let v = cmd.strike_velocity_m_per_s;
     let contact = cmd.expected_contact_m;
+    let Some(mode) = cmd.impulse_mode() else {
+        return Err(Reason::UnknownCode);
+    };
     if !(v.is_finite() && contact.is_finite() && cmd.table_angle_rad.is_finite()) {
         return Err(Reason::NotFinite);
     }
@@ -68,11 +89,33 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
     }
     // A relative 1e-9 allowance: 5000 mm/min written as 5000 / 60000 must not be refused
     // for a rounding error in the last bit.
-    if v > limits.max_velocity_m_per_s * (1.0 + 1e-9) {
-        return Err(Reason::VelocityAboveLimit);
-    }
-    let start = contact - limits.strike_run_up_m(v);
-    let end = contact + limits.overtravel_m(v);
+    let within = |limit: f64| v <= limit * (1.0 + 1e-9);
+    let (start, end) = match mode {
+        ImpulseMode::Strike => {
+            if !within(limits.max_velocity_m_per_s) {
+                return Err(Reason::VelocityAboveLimit);
+            }
+            if v < limits.min_strike_velocity_m_per_s * (1.0 - 1e-9) {
+                return Err(Reason::VelocityBelowMinimum);
+            }
+            (contact - limits.strike_run_up_m(v), contact + limits.overtravel_m(v))
+        }
+        ImpulseMode::Push => {
+            let d = cmd.push_distance_m;
+            if !d.is_finite() {
+                return Err(Reason::NotFinite);
+            }
+            if !within(limits.min_strike_velocity_m_per_s) || !(d > 0.0 && d <= limits.max_push_distance_m) {
+                return Err(Reason::PushOutOfRange);
+            }
+            // The push stops where it was told to: no contact search, no braking distance
+            // worth the name at creep speed.
+            (
+                contact - limits.push_run_up_m(),
+                contact + d + stopping_distance_m(v, limits.brake_deceleration_m_per_s2),
+            )
+        }
+    };
     if start < limits.travel_min_m || end > limits.travel_max_m {
         return Err(Reason::ContactOutOfTravel);
     }
@@ -114,6 +157,32 @@ mod tests {
         assert_eq!(check_impulse(&cmd(5001.0 / 60_000.0, -0.05), &l), Err(Reason::VelocityAboveLimit));
         assert_eq!(check_impulse(&cmd(0.05, -0.029), &l), Err(Reason::ContactOutOfTravel));
         assert_eq!(check_impulse(&cmd(0.05, -0.119), &l), Err(Reason::ContactOutOfTravel));
+    }
+
+    fn push(v: f64, contact: f64, distance: f64) -> ImpulseCommand {
+        ImpulseCommand { mode: ImpulseMode::Push.code(), push_distance_m: distance, ..cmd(v, contact) }
+    }
+
+    #[test]
+    fn strikes_below_the_slowest_deliverable_are_refused() {
+        let l = limits();
+        // 120 mm/min is the slowest strike; 119 mm/min is refused, and so is an unknown mode.
+        assert_eq!(check_impulse(&cmd(120.0 / 60_000.0, -0.05), &l), Ok(()));
+        assert_eq!(check_impulse(&cmd(119.0 / 60_000.0, -0.05), &l), Err(Reason::VelocityBelowMinimum));
+        assert_eq!(check_impulse(&ImpulseCommand { mode: 7, ..cmd(0.05, -0.05) }, &l), Err(Reason::UnknownCode));
+    }
+
+    #[test]
+    fn pushes_are_slow_and_short() {
+        let l = limits();
+        assert_eq!(check_impulse(&push(0.5e-3, -0.05, 3e-6), &l), Ok(()));
+        // Faster than the slowest strike, longer than 50 um, or not forward: refused.
+        assert_eq!(check_impulse(&push(3e-3, -0.05, 3e-6), &l), Err(Reason::PushOutOfRange));
+        assert_eq!(check_impulse(&push(0.5e-3, -0.05, 51e-6), &l), Err(Reason::PushOutOfRange));
+        assert_eq!(check_impulse(&push(0.5e-3, -0.05, 0.0), &l), Err(Reason::PushOutOfRange));
+        assert_eq!(check_impulse(&push(0.5e-3, -0.05, f64::NAN), &l), Err(Reason::NotFinite));
+        // A push that would carry the tip past the soft limit.
+        assert_eq!(check_impulse(&push(0.5e-3, l.travel_max_m - 1e-6, 2e-6), &l), Err(Reason::ContactOutOfTravel));
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! velocities agree with the plant's truth.
 
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{
+use cell_shared::messages::{ImpulseMode, 
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand,
     ImpulseOutcome, ImpulseReport,
 };
@@ -98,7 +98,8 @@ const MM_PER_MIN: f64 = 1.0 / 60_000.0;
 #[test]
 fn strike_velocity_is_held_at_contact_by_ground_truth() {
     // Frictionless part: a closed form for the after-contact velocity as a second check.
-    for mm_per_min in [100.0, 500.0, 2000.0, 5000.0] {
+    // From the slowest strike the slide delivers to the fastest.
+    for mm_per_min in [120.0, 500.0, 2000.0, 5000.0] {
         let v = mm_per_min * MM_PER_MIN;
         let (report, truth, l) = strike(v, frictionless_part_config());
         assert_eq!(
@@ -240,4 +241,46 @@ fn a_command_measured_slightly_ahead_of_motion_is_accepted() {
         ..Default::default()
     };
     assert!(l.axis.handle_impulse(&ahead).is_none(), "a command measured 2 ms ahead was refused");
+}
+
+#[test]
+fn a_slow_push_carries_the_part_onto_the_axis() {
+    // A residual of 3 µm, below what the slowest strike (120 mm/min) would move: pushed at
+    // 6 mm/min, with the part's real friction (it must stop with the tip, not slide on).
+    for offset_m in [3e-6, 1.5e-6, 20e-6] {
+        let mut c = config();
+        c.plant.initial_offset_m = offset_m;
+        c.plant.friction_scatter = 0.0;
+        let mut l = Loop::new(&c);
+        l.run(50, |_, _| {});
+        l.start_cycle(7);
+        let cmd = ImpulseCommand {
+            cycle_id: 7,
+            strike_number: 1,
+            mode: ImpulseMode::Push.code(),
+            table_angle_rad: 0.0,
+            expected_contact_m: -offset_m - c.part.radius_m,
+            strike_velocity_m_per_s: 0.1e-3,
+            push_distance_m: offset_m,
+            ..Default::default()
+        };
+        assert!(l.axis.handle_impulse(&cmd).is_none());
+        let mut pushing = 0;
+        let report = l
+            .run(20_000, |_, _| pushing += 1)
+            .expect("report");
+        assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "reason {}", report.reason);
+        let truth = l.plant.ground_truth();
+        assert!(truth.contacts >= 1, "the tip never touched the part");
+        assert!(
+            truth.offset_m() < 0.1e-6,
+            "{offset_m} m pushed: {} µm left (part at x {} µm)",
+            truth.offset_m() * 1e6,
+            truth.part_x_m * 1e6
+        );
+        // The slide stopped where it was told (within a fraction of a micrometre) and is home.
+        assert!(report.max_position_m < -c.part.radius_m + 0.5e-6, "{}", report.max_position_m);
+        assert_eq!(l.axis.state(), AxisState::Standstill);
+        assert!(pushing > 0);
+    }
 }

@@ -38,10 +38,13 @@ fn wild() -> impl Strategy<Value = Wild> {
         prop_oneof![3 => 1u32..6, 1 => any::<u32>()],
         prop_oneof![3 => -4.0..4.0f64, 1 => wild_f64()],
         prop_oneof![3 => -0.07..-0.025f64, 1 => wild_f64()],
-        prop_oneof![3 => 0.0..0.1f64, 1 => wild_f64()],
+        prop_oneof![3 => 0.0..0.1f64, 1 => 0.0..0.003f64, 1 => wild_f64()],
         prop_oneof![3 => Just(true), 1 => Just(false)],
         prop::option::of(prop_oneof![1u32..5, any::<u32>()]),
         0u32..4000,
+        // Strike, push, or an unknown mode; push distances mostly plausible.
+        prop_oneof![3 => Just(0u32), 2 => Just(1u32), 1 => any::<u32>()],
+        prop_oneof![3 => 0.0..60e-6f64, 1 => wild_f64()],
     )
         .prop_map(
             |(
@@ -53,6 +56,8 @@ fn wild() -> impl Strategy<Value = Wild> {
                 fresh,
                 control_kind,
                 periods_after,
+                mode,
+                push_distance_m,
             )| {
                 Wild {
                     cmd: ImpulseCommand {
@@ -62,7 +67,8 @@ fn wild() -> impl Strategy<Value = Wild> {
                         expected_contact_m,
                         strike_velocity_m_per_s: v,
                         measured_at_ns: 0,
-                        _reserved: 0,
+                        mode,
+                        push_distance_m,
                     },
                     fresh_measurement: fresh,
                     control_kind,

@@ -9,12 +9,12 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
     ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
-    ImpulseReport, PlannerPhase, PlannerStatus, SensorSample, Strategy,
+    ImpulseMode, ImpulseReport, PlannerPhase, PlannerStatus, SensorSample, Strategy,
 };
 
 use crate::estimate::{OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
-use crate::strategy::{strike_velocity, StrikeModel};
+use crate::strategy::{plan_impulse, Impulse, StrikeModel};
 
 /// Plant time motion has to finish a strike before the cycle gives up.
 const STRIKE_TIMEOUT_NS: u64 = 30_000_000_000;
@@ -83,6 +83,7 @@ pub struct Planner {
     probe_angle_rad: f64,
     part_radius_m: f64,
     settle_ns: u64,
+    push_velocity_m_per_s: f64,
     /// Plant time a revolution of runout may take before the measurement is given up.
     measure_timeout_ns: u64,
     tolerance_min_m: f64,
@@ -95,16 +96,7 @@ pub struct Planner {
 impl Planner {
     pub fn new(config: &CellConfig) -> Self {
         let p = &config.planner;
-        let model = StrikeModel {
-            friction_kinetic: p.friction_kinetic,
-            friction_static: p.friction_static,
-            stribeck_velocity_m_per_s: p.stribeck_velocity_m_per_s,
-            friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
-            restitution: p.restitution,
-            slide_mass_kg: config.axes.slide_mass_kg,
-            part_mass_kg: config.part.mass_kg,
-            max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
-        };
+        let model = StrikeModel::prior(config);
         Self {
             model,
             identifier: Identifier::new(
@@ -117,6 +109,7 @@ impl Planner {
             probe_angle_rad: config.axes.probe_angle_rad,
             part_radius_m: config.part.radius_m,
             settle_ns: (p.settle_s * 1e9) as u64,
+            push_velocity_m_per_s: p.push_velocity_m_per_s,
             measure_timeout_ns: (MEASURE_TIMEOUT_REVOLUTIONS * core::f64::consts::TAU
                 / config.motion.measure_table_velocity_rad_per_s
                 * 1e9) as u64,
@@ -271,21 +264,25 @@ impl Planner {
         active.estimate = Some(estimate);
         if let Some((cmd, before, Some(report))) = active.strike {
             let travel = travel_along_strike(&before, &estimate);
-            // What the configured model expects this strike velocity to do.
-            let planned =
-                prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s));
-            self.identifier.observe(
-                &prior,
-                &StrikeObservation {
-                    velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
-                    velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
-                    travel_m: travel,
-                    travel_std_m: (before.magnitude_std_error_m.powi(2)
-                        + estimate.magnitude_std_error_m.powi(2))
-                    .sqrt()
-                    .max(1e-8),
-                },
-            );
+            let planned = if cmd.impulse_mode() == Some(ImpulseMode::Push) {
+                // A push tells nothing about free-slide friction or restitution.
+                cmd.push_distance_m
+            } else {
+                self.identifier.observe(
+                    &prior,
+                    &StrikeObservation {
+                        velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
+                        velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
+                        travel_m: travel,
+                        travel_std_m: (before.magnitude_std_error_m.powi(2)
+                            + estimate.magnitude_std_error_m.powi(2))
+                        .sqrt()
+                        .max(1e-8),
+                    },
+                );
+                // What the configured model expects this strike velocity to do.
+                prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s))
+            };
             active.strikes_without_effect =
                 if travel < 0.1 * planned { active.strikes_without_effect + 1 } else { 0 };
         }
@@ -308,6 +305,7 @@ impl Planner {
                 strike_number: cmd.strike_number,
                 strategy: s.strategy.code(),
                 max_strikes: s.max_strikes,
+                mode: cmd.mode,
                 offset_before_m: before.magnitude_m,
                 offset_phase_rad: before.table_frame_angle_rad,
                 offset_after_m: estimate.magnitude_m,
@@ -337,18 +335,23 @@ impl Planner {
             Strategy::Adaptive => self.identifier.model(&prior),
             _ => prior,
         };
-        let velocity = strike_velocity(s.strategy, &model, estimate.magnitude_m, s.constant_velocity_m_per_s);
+        let (mode, velocity, push_distance_m) =
+            match plan_impulse(s.strategy, &model, estimate.magnitude_m, s.constant_velocity_m_per_s) {
+                Impulse::Strike { velocity_m_per_s } => (ImpulseMode::Strike, velocity_m_per_s, 0.0),
+                Impulse::Push { distance_m } => (ImpulseMode::Push, self.push_velocity_m_per_s, distance_m),
+            };
         active.strikes += 1;
         let cmd = ImpulseCommand {
             cycle_id: s.cycle_id,
             measured_at_ns: time_ns,
             strike_number: active.strikes,
-            _reserved: 0,
+            mode: mode.code(),
             // Turn the table so the offset points from the slide toward the axis (world −x).
             table_angle_rad: table_rad
                 + cell_shared::geometry::wrap_pi(PI - estimate.table_frame_angle_rad - table_rad),
             expected_contact_m: -(estimate.magnitude_m + self.part_radius_m),
             strike_velocity_m_per_s: velocity,
+            push_distance_m,
         };
         active.strike = Some((cmd, estimate, None));
         active.phase = Phase::Striking { sent_ns: time_ns };

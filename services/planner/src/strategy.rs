@@ -2,6 +2,7 @@
 //! baseline, and the adaptive plan that uses identified friction and restitution and the
 //! Stribeck/viscous free-slide distance.
 
+use cell_shared::config::CellConfig;
 use cell_shared::messages::Strategy;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
@@ -17,9 +18,65 @@ pub struct StrikeModel {
     pub slide_mass_kg: f64,
     pub part_mass_kg: f64,
     pub max_velocity_m_per_s: f64,
+    /// Slowest strike the slide delivers (motion refuses slower ones).
+    pub min_velocity_m_per_s: f64,
+}
+
+/// Friction and restitution of a part on the table.
+#[derive(Debug, Clone, Copy)]
+struct Surface {
+    friction_kinetic: f64,
+    friction_static: f64,
+    stribeck_velocity_m_per_s: f64,
+    friction_viscous_n_s_per_m: f64,
+    restitution: f64,
 }
 
 impl StrikeModel {
+    /// What the planner is configured to believe (the prior `adaptive` starts from).
+    pub fn prior(config: &CellConfig) -> Self {
+        let p = &config.planner;
+        Self::for_surface(
+            config,
+            Surface {
+                friction_kinetic: p.friction_kinetic,
+                friction_static: p.friction_static,
+                stribeck_velocity_m_per_s: p.stribeck_velocity_m_per_s,
+                friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
+                restitution: p.restitution,
+            },
+        )
+    }
+
+    /// The simulated plant's true (mean) parameters: perfect knowledge, for bounds.
+    pub fn plant_truth(config: &CellConfig) -> Self {
+        let p = &config.plant;
+        Self::for_surface(
+            config,
+            Surface {
+                friction_kinetic: p.friction_kinetic,
+                friction_static: p.friction_static,
+                stribeck_velocity_m_per_s: p.stribeck_velocity_m_per_s,
+                friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
+                restitution: p.restitution,
+            },
+        )
+    }
+
+    fn for_surface(config: &CellConfig, s: Surface) -> Self {
+        Self {
+            friction_kinetic: s.friction_kinetic,
+            friction_static: s.friction_static,
+            stribeck_velocity_m_per_s: s.stribeck_velocity_m_per_s,
+            friction_viscous_n_s_per_m: s.friction_viscous_n_s_per_m,
+            restitution: s.restitution,
+            slide_mass_kg: config.axes.slide_mass_kg,
+            part_mass_kg: config.part.mass_kg,
+            max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
+            min_velocity_m_per_s: config.axes.slide_min_strike_velocity_m_per_s,
+        }
+    }
+
     /// Part speed that slides `distance_m` to rest under Coulomb friction: v0 = sqrt(2 μk g d)
     /// (paper eq. 7).
     pub fn part_velocity_for(&self, distance_m: f64) -> f64 {
@@ -88,20 +145,50 @@ impl StrikeModel {
     }
 }
 
-/// Strike velocity for a part `distance_m` from the centre, capped at the slide's limit.
+/// Strike velocity for a part `distance_m` from the centre, inside what the slide delivers.
 pub fn strike_velocity(
     strategy: Strategy,
     model: &StrikeModel,
     distance_m: f64,
     constant_m_per_s: f64,
 ) -> f64 {
-    let v = match strategy {
+    required_velocity(strategy, model, distance_m, constant_m_per_s)
+        .clamp(model.min_velocity_m_per_s, model.max_velocity_m_per_s)
+}
+
+/// The velocity the strategy's model asks for, before the slide's limits.
+fn required_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> f64 {
+    match strategy {
         Strategy::Constant => constant_m_per_s,
         Strategy::EnergyEq13 => model.slide_velocity_eq13(model.part_velocity_for(distance_m)),
         Strategy::EnergyEq15 => model.slide_velocity_eq15(model.part_velocity_for(distance_m)),
         Strategy::Adaptive => model.slide_velocity_eq13(model.part_velocity_for_stribeck(distance_m)),
-    };
-    v.min(model.max_velocity_m_per_s)
+    }
+}
+
+/// The next impulse.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Impulse {
+    Strike { velocity_m_per_s: f64 },
+    /// Push the part `distance_m` in sustained contact.
+    Push { distance_m: f64 },
+}
+
+/// What to do about a part `distance_m` from the centre. `adaptive` falls back to a slow
+/// push when even the slowest strike would send the part further than the residual (the
+/// paper's methods keep striking at the slowest velocity and overshoot).
+pub fn plan_impulse(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> Impulse {
+    let required = required_velocity(strategy, model, distance_m, constant_m_per_s);
+    if strategy == Strategy::Adaptive && required < model.min_velocity_m_per_s {
+        return Impulse::Push { distance_m };
+    }
+    Impulse::Strike { velocity_m_per_s: strike_velocity(strategy, model, distance_m, constant_m_per_s) }
+}
+
+/// Smallest residual `adaptive` still strikes (the slowest strike's free slide); below it
+/// the part is pushed.
+pub fn smallest_strike_distance_m(model: &StrikeModel) -> f64 {
+    model.slide_distance_stribeck(model.part_velocity_from_slide(model.min_velocity_m_per_s))
 }
 
 #[cfg(test)]
@@ -118,6 +205,7 @@ pub(crate) mod tests {
             slide_mass_kg: 5.07,
             part_mass_kg: 0.8,
             max_velocity_m_per_s: 5.0 / 60.0,
+            min_velocity_m_per_s: 2.0e-3,
         }
     }
 
@@ -172,6 +260,30 @@ pub(crate) mod tests {
         // And the inverse is consistent.
         let v0 = m.part_velocity_for_stribeck(1e-4);
         assert!((m.slide_distance_stribeck(v0) - 1e-4).abs() < 1e-10);
+    }
+
+    #[test]
+    fn adaptive_pushes_what_the_slowest_strike_would_overshoot() {
+        let m = model();
+        // 120 mm/min gives the part 3.20 mm/s (eq. 13), which slides 3.72 µm under Coulomb
+        // friction (eq. 7) and a little less with the viscous and Stribeck terms: residuals
+        // below that are pushed.
+        let v0 = m.part_velocity_from_slide(2.0e-3);
+        assert!((v0 - 3.196e-3).abs() < 1e-6, "{v0}");
+        let smallest = smallest_strike_distance_m(&m);
+        let coulomb = v0 * v0 / (2.0 * m.friction_kinetic * GRAVITY_M_PER_S2);
+        assert!((coulomb - 3.72e-6).abs() < 0.01e-6, "{coulomb}");
+        assert!((3.5e-6..coulomb).contains(&smallest), "{smallest}");
+        assert_eq!(plan_impulse(Strategy::Adaptive, &m, 2.9e-6, 0.0), Impulse::Push { distance_m: 2.9e-6 });
+        let Impulse::Strike { velocity_m_per_s } = plan_impulse(Strategy::Adaptive, &m, 10e-6, 0.0) else {
+            panic!("10 µm is struck")
+        };
+        assert!(velocity_m_per_s > 2.0e-3);
+        // The paper's methods strike at the slowest velocity instead.
+        assert_eq!(
+            plan_impulse(Strategy::EnergyEq13, &m, 1e-6, 0.0),
+            Impulse::Strike { velocity_m_per_s: 2.0e-3 }
+        );
     }
 
     #[test]

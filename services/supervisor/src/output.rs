@@ -33,12 +33,17 @@ fn strategy_name(code: u32) -> &'static str {
     Strategy::from_code(code).map_or("unknown", Strategy::describe)
 }
 
+pub fn mode_name(code: u32) -> &'static str {
+    ImpulseMode::from_code(code).map_or("unknown", ImpulseMode::describe)
+}
+
 pub fn strike_json(e: &CycleEvent) -> Value {
     json!({
         "event": "strike",
         "cycle_id": e.cycle_id,
         "strike": e.strike_number,
         "max_strikes": e.max_strikes,
+        "mode": mode_name(e.mode),
         "offset_before_um": um(e.offset_before_m),
         "offset_after_um": um(e.offset_after_m),
         "commanded_velocity_mm_per_min": e.commanded_velocity_m_per_s * 60_000.0,
@@ -49,6 +54,16 @@ pub fn strike_json(e: &CycleEvent) -> Value {
 }
 
 pub fn strike_text(e: &CycleEvent) -> String {
+    if ImpulseMode::from_code(e.mode) == Some(ImpulseMode::Push) {
+        return format!(
+            "push   {:>2}/{}  offset {:>10.3} µm -> {:>10.3} µm  at {:>7.1} mm/min (slow push: the slowest strike would overshoot)",
+            e.strike_number,
+            e.max_strikes,
+            e.offset_before_m * 1e6,
+            e.offset_after_m * 1e6,
+            e.commanded_velocity_m_per_s * 60_000.0,
+        );
+    }
     format!(
         "strike {:>2}/{}  offset {:>10.3} µm -> {:>10.3} µm  at {:>7.1} mm/min  slide {:.2} -> {:.2} mm/s",
         e.strike_number,
@@ -83,9 +98,10 @@ pub fn done_text(s: &CycleSummary) -> String {
     let reason = s.motion_reason.map_or(String::new(), |r| format!(" (motion: {r})"));
     let verdict = if s.converged { "centred" } else { "NOT centred" };
     format!(
-        "{verdict}: {}{reason} after {} strikes — measured {:.3} µm{truth} (tolerance {:.3} µm, {})",
+        "{verdict}: {}{reason} after {} strike{} — measured {:.3} µm{truth} (tolerance {:.3} µm, {})",
         s.end,
         s.strikes,
+        if s.strikes == 1 { "" } else { "s" },
         s.final_offset_m * 1e6,
         s.tolerance_m * 1e6,
         s.strategy

@@ -102,13 +102,14 @@ impl CycleRecorder {
 
     fn strikes_csv(&self) -> String {
         let mut csv = String::from(
-            "strike,offset_before_um,offset_after_um,commanded_velocity_mm_per_min,velocity_before_contact_mm_per_s,velocity_after_contact_mm_per_s,friction_estimate,restitution_estimate\n",
+            "strike,mode,offset_before_um,offset_after_um,commanded_velocity_mm_per_min,velocity_before_contact_mm_per_s,velocity_after_contact_mm_per_s,friction_estimate,restitution_estimate\n",
         );
         for e in &self.strikes {
             let _ = writeln!(
                 csv,
-                "{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5}",
+                "{},{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5}",
                 e.strike_number,
+                crate::output::mode_name(e.mode),
                 e.offset_before_m * 1e6,
                 e.offset_after_m * 1e6,
                 e.commanded_velocity_m_per_s * 60_000.0,

@@ -168,9 +168,12 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
 /// Strikes a perfectly informed planner needs for this start and scatter: the capped
 /// strikes, the final one, and the corrections the scatter forces (each strike's travel
 /// is off by the friction and restitution scatter; a correction is needed while the
-/// residual exceeds the tolerance).
+/// residual exceeds the tolerance). A residual below the slowest strike's free slide takes
+/// one push (the slow-push fallback), which ends the cycle.
 fn lower_bound(config: &CellConfig, seed: u64) -> usize {
     let p = &config.plant;
+    let truth = planner::strategy::StrikeModel::plant_truth(config);
+    let smallest_strike_m = planner::strategy::smallest_strike_distance_m(&truth);
     let ms = config.axes.slide_mass_kg;
     let mp = config.part.mass_kg;
     let v0 = config.axes.slide_max_velocity_m_per_s * ms * (1.0 + p.restitution) / (ms + mp);
@@ -188,6 +191,9 @@ fn lower_bound(config: &CellConfig, seed: u64) -> usize {
             return strikes;
         }
         strikes += 1;
+        if residual < smallest_strike_m {
+            return strikes;
+        }
     }
 }
 
@@ -242,6 +248,7 @@ pub fn montecarlo(
     let mut table = String::from("| strategy | runs | reached tolerance | median strikes | p90 | max | mean |\n|---|---|---|---|---|---|---|\n");
     let mut csv = String::from("strategy,seed,strikes_to_tolerance,end,final_true_offset_um\n");
     let mut summary = Vec::new();
+    let mut notes = String::new();
     for strategy in strategies {
         let results: Vec<CycleResult> =
             parallel_map(&configs, |c| run_cycle(&with(c, strategy, |_| {}), MAX_PERIODS));
@@ -262,6 +269,15 @@ pub fn montecarlo(
             }
         }
         counts.sort_unstable();
+        let pushes: usize = results.iter().map(|r| r.strikes.iter().filter(|s| s.pushed).count()).sum();
+        if pushes > 0 {
+            let runs_pushing = results.iter().filter(|r| r.strikes.iter().any(|s| s.pushed)).count();
+            let _ = writeln!(
+                notes,
+                "{}: {pushes} slow pushes (residual below the slowest strike's reach) in {runs_pushing} of {runs} runs.",
+                strategy.strategy().describe()
+            );
+        }
         let row = stats_row(strategy.strategy().describe(), runs as usize, &counts);
         table.push_str(&row.0);
         summary.push(json!({"strategy": strategy.strategy().describe(), "reached": counts.len(), "median": row.1, "p90": row.2}));
@@ -269,6 +285,10 @@ pub fn montecarlo(
     let mut bounds: Vec<usize> = configs.iter().map(|c| lower_bound(c, c.plant.seed)).collect();
     bounds.sort_unstable();
     table.push_str(&stats_row("lower bound (perfect knowledge)", runs as usize, &bounds).0);
+    if !notes.is_empty() {
+        table.push('\n');
+        table.push_str(&notes);
+    }
     let dir = run_folder(out, "montecarlo")?;
     write(&dir, "runs.csv", &csv)?;
     let bias = if friction_bias != 0.0 {

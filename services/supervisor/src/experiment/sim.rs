@@ -13,6 +13,8 @@ use plant_sim::{Plant, PlantInputs};
 #[derive(Debug, Clone, Copy)]
 pub struct StrikeRecord {
     pub number: u32,
+    /// A slow push rather than a strike.
+    pub pushed: bool,
     pub commanded_velocity_m_per_s: f64,
     pub measured_offset_before_m: f64,
     pub measured_offset_after_m: f64,
@@ -106,6 +108,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
                                 let (x, y) = table_frame(&plant.ground_truth());
                                 result.strikes.push(StrikeRecord {
                                     number: event.strike_number,
+                                    pushed: ImpulseMode::from_code(event.mode) == Some(ImpulseMode::Push),
                                     commanded_velocity_m_per_s: event.commanded_velocity_m_per_s,
                                     measured_offset_before_m: event.offset_before_m,
                                     measured_offset_after_m: event.offset_after_m,
