@@ -112,3 +112,38 @@ fn bad_config_files_exit_2_naming_the_key() {
     let status = cell.supervisor(&["status"]);
     assert_eq!(status.status.code(), Some(3), "nothing was started");
 }
+
+/// On a terminal a followed cycle redraws a progress line (strike k of at most N, current
+/// offset) in place; piped, the output is plain lines with no control characters. The
+/// terminal is a real pseudo-terminal from util-linux `script`.
+#[test]
+fn progress_line_on_a_terminal_only() {
+    let cell = Cell::new("");
+    let piped = cell.supervisor(&["run", "--fast"]);
+    assert_eq!(piped.status.code(), Some(0), "{}", describe(&piped));
+    let all = [piped.stdout.as_slice(), piped.stderr.as_slice()].concat();
+    assert!(!all.contains(&b'\r') && !all.contains(&0x1b), "control characters when piped");
+    assert!(String::from_utf8_lossy(&piped.stdout).contains("strike  1/30"));
+
+    let command = format!(
+        "{} --config {} run --fast",
+        cell_tests::bin_dir().join("supervisor").display(),
+        cell.config_path.display()
+    );
+    let tty = std::process::Command::new("script")
+        .args(["-qec", &command, "/dev/null"])
+        .env("CELL_BIN_DIR", cell_tests::bin_dir())
+        .current_dir(cell.dir())
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("util-linux `script` runs the supervisor on a pseudo-terminal");
+    assert_eq!(tty.status.code(), Some(0), "{}", describe(&tty));
+    let text = String::from_utf8_lossy(&tty.stdout);
+    let redraws: Vec<&str> = text.split('\r').filter(|s| s.starts_with("\x1b[2K[")).collect();
+    assert!(redraws.len() >= 3, "progress redrawn in place: {text}");
+    assert!(
+        redraws.iter().any(|r| r.contains("] strike 1/30  offset ")),
+        "progress names strike k of at most N and the offset: {redraws:?}"
+    );
+    assert!(text.contains("centred"), "{text}");
+}

@@ -81,7 +81,7 @@ pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
         extra.push("cell.clock=lockstep".into());
     }
     let config = load_config(cell, &extra)?;
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     daemons::ensure_not_up(&config.cell.prefix)?;
     let mut daemons = Daemons::spawn(&config, false)?;
     let result = (|| -> CliResult<CycleSummary> {
@@ -120,6 +120,9 @@ fn follow_cycle(
     let mut accepted = false;
     let mut started_plant_ns = 0;
     let mut abort_sent = false;
+    let mut progress = output::CycleProgress { offset_m: f64::NAN, ..Default::default() };
+    let mut activity = String::from("starting");
+    let mut activity_polled = Instant::now();
     loop {
         while let Some(event) = client.next_event()? {
             if event.cycle_id != id {
@@ -127,9 +130,17 @@ fn follow_cycle(
             }
             recorder.on_event(&event);
             match event.event_kind() {
+                Some(CycleEventKind::Measured) => {
+                    if progress.start_offset_m == 0.0 {
+                        progress.start_offset_m = event.offset_before_m;
+                    }
+                    progress.offset_m = event.offset_before_m;
+                }
                 Some(CycleEventKind::Accepted) => {
                     accepted = true;
                     started_plant_ns = event.plant_time_ns;
+                    progress.max_strikes = event.max_strikes;
+                    progress.tolerance_m = event.tolerance_m;
                     printer.emit(
                         json!({"event": "cycle_started", "cycle_id": id, "strategy": strategy_of(&event).describe(),
                                "max_strikes": event.max_strikes, "tolerance_um": event.tolerance_m * 1e6}),
@@ -143,6 +154,8 @@ fn follow_cycle(
                     return Err(CliError::new(code, format!("planner refused the cycle: {end}")));
                 }
                 Some(CycleEventKind::Strike) => {
+                    progress.strikes = event.strike_number;
+                    progress.offset_m = event.offset_after_m;
                     printer.emit(output::strike_json(&event), || output::strike_text(&event));
                 }
                 Some(CycleEventKind::Done) => {
@@ -174,10 +187,23 @@ fn follow_cycle(
                     }
                     return Ok(summary);
                 }
-                Some(CycleEventKind::Measured) | None => {}
+                None => {}
             }
         }
         recorder.poll();
+        if activity_polled.elapsed() > Duration::from_millis(200) {
+            activity_polled = Instant::now();
+            let status = client.poll_status()?;
+            activity = format!(
+                "planner {}, motion {}",
+                status.planner.and_then(|p| PlannerPhase::from_code(p.phase)).map_or("?", PlannerPhase::describe),
+                status.motion.and_then(|m| AxisState::from_code(m.state)).map_or("?", AxisState::describe),
+            );
+        }
+        if accepted {
+            progress.elapsed_s = started.elapsed().as_secs_f64();
+            printer.progress(|| progress.line(&activity));
+        }
         if !accepted && started.elapsed() > ANSWER_TIMEOUT {
             return Err(CliError::new(
                 exit::TIMEOUT,
@@ -210,7 +236,7 @@ fn strategy_of(e: &CycleEvent) -> Strategy {
 pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
     let extra: Vec<String> = if fast { vec!["cell.clock=lockstep".into()] } else { vec![] };
     let config = load_config(cell, &extra)?;
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     let prefix = config.cell.prefix.clone();
     daemons::ensure_not_up(&prefix)?;
     let mut daemons = Daemons::spawn(&config, detach)?;
@@ -285,7 +311,7 @@ fn require_up(prefix: &str) -> CliResult<()> {
 /// `start`: a cycle on a running cell.
 pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     let config = load_config(cell, &cycle_overrides(cycle))?;
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     let prefix = config.cell.prefix.clone();
     require_up(&prefix)?;
     let mut client = CellClient::open_with_truth(&config)?;
@@ -338,7 +364,7 @@ fn start_detached(client: &CellClient, config: &CellConfig, printer: &Printer) -
 /// `abort` and `reset`: a control request that motion must acknowledge.
 pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
     let config = load_config(cell, &[])?;
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
     let id = new_request_id();
@@ -413,7 +439,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
             "part_slipping_unpushed": p.flags & TRUTH_PART_SLIPPING_UNPUSHED != 0,
         })),
     });
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     printer.emit(value.clone(), || {
         let mut lines = vec![format!("cell '{prefix}'")];
         lines.push(match motion {
@@ -506,7 +532,7 @@ fn plant_conditions(flags: u32) -> String {
 /// end) and a timing line every few seconds, until Ctrl-C or `--for-seconds`.
 pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
     let config = load_config(cell, &[])?;
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
     let until = for_seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
@@ -557,7 +583,7 @@ pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
 pub fn down(cell: &CellArgs) -> CliResult {
     let config = load_config(cell, &[])?;
     let prefix = config.cell.prefix.clone();
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     let running = daemons::alive_nodes(&prefix).iter().any(|n| daemons::DAEMONS.contains(&n.role.as_str()));
     if !running {
         return Err(CliError::new(exit::NOT_RUNNING, format!("cell '{prefix}' is not running")));
@@ -583,7 +609,7 @@ pub fn down(cell: &CellArgs) -> CliResult {
 /// `runs list`: the run records, newest first.
 pub fn runs_list(cell: &CellArgs) -> CliResult {
     let config = load_config(cell, &[])?;
-    let printer = Printer { json: cell.json };
+    let printer = Printer::new(cell.json);
     let dir = std::path::Path::new(&config.supervisor.runs_dir);
     let rows = record::list(dir)
         .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", dir.display())))?;
@@ -636,6 +662,6 @@ pub fn config_default() -> CliResult {
 
 pub fn config_check(cell: &CellArgs, file: &std::path::Path) -> CliResult {
     CellConfig::load(Some(file), &cell.overrides).map_err(usage)?;
-    Printer { json: cell.json }.info("config_ok", &format!("{}: valid", file.display()));
+    Printer::new(cell.json).info("config_ok", &format!("{}: valid", file.display()));
     Ok(exit::OK)
 }

@@ -28,7 +28,7 @@ fn main() {
         Command::Watch { for_seconds } => commands::watch(cell, *for_seconds),
         Command::Down => commands::down(cell),
         Command::Experiment { which, out } => commands::load_config(cell, &[]).and_then(|config| {
-            let printer = supervisor::output::Printer { json: cell.json };
+            let printer = supervisor::output::Printer::new(cell.json);
             match which {
                 ExperimentKind::Paper { offset_mm } => {
                     supervisor::experiment::paper(&config, *offset_mm, out, &printer)

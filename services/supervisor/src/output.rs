@@ -3,6 +3,9 @@
 
 use cell_shared::messages::*;
 use serde_json::{json, Value};
+use std::cell::Cell;
+use std::io::{IsTerminal, Write};
+use std::time::{Duration, Instant};
 
 /// How a cycle ended, as `run` and `start` report it.
 #[derive(Debug, Clone)]
@@ -109,12 +112,32 @@ pub fn done_text(s: &CycleSummary) -> String {
 }
 
 /// Prints a line in the chosen format.
+/// Writes results to stdout: JSON lines or text, and on a terminal a progress line (on
+/// stderr, redrawn in place) that each result line clears first. Piped or `--json`, the
+/// output stays line-oriented with no progress line at all.
 pub struct Printer {
     pub json: bool,
+    progress: bool,
+    progress_shown: Cell<bool>,
+    progress_drawn_at: Cell<Option<Instant>>,
 }
 
+/// Redraw the progress line at most this often.
+const PROGRESS_REDRAW: Duration = Duration::from_millis(100);
+
 impl Printer {
+    pub fn new(json: bool) -> Self {
+        let terminal = std::io::stdout().is_terminal() && std::io::stderr().is_terminal();
+        Self {
+            json,
+            progress: terminal && !json,
+            progress_shown: Cell::new(false),
+            progress_drawn_at: Cell::new(None),
+        }
+    }
+
     pub fn emit(&self, value: Value, text: impl FnOnce() -> String) {
+        self.clear_progress();
         if self.json {
             println!("{value}");
         } else {
@@ -125,11 +148,101 @@ impl Printer {
     pub fn info(&self, event: &str, text: &str) {
         self.emit(json!({"event": event, "message": text}), || text.to_string());
     }
+
+    /// Redraws the progress line (terminal only; rate-limited).
+    pub fn progress(&self, text: impl FnOnce() -> String) {
+        if !self.progress || self.progress_drawn_at.get().is_some_and(|t| t.elapsed() < PROGRESS_REDRAW) {
+            return;
+        }
+        let mut err = std::io::stderr().lock();
+        let _ = write!(err, "\r\x1b[2K{}", text());
+        let _ = err.flush();
+        self.progress_shown.set(true);
+        self.progress_drawn_at.set(Some(Instant::now()));
+    }
+
+    fn clear_progress(&self) {
+        if self.progress_shown.replace(false) {
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r\x1b[2K");
+            let _ = err.flush();
+            self.progress_drawn_at.set(None);
+        }
+    }
+}
+
+impl Drop for Printer {
+    fn drop(&mut self) {
+        self.clear_progress();
+    }
+}
+
+/// Where a running cycle stands, for the progress line.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CycleProgress {
+    pub strikes: u32,
+    pub max_strikes: u32,
+    pub start_offset_m: f64,
+    pub offset_m: f64,
+    pub tolerance_m: f64,
+    pub elapsed_s: f64,
+}
+
+impl CycleProgress {
+    /// Share of the way from the first measured offset to the tolerance, on a log scale
+    /// (each strike removes a roughly constant factor, so this advances evenly).
+    pub fn fraction(&self) -> f64 {
+        let (d0, d, tol) = (self.start_offset_m, self.offset_m, self.tolerance_m);
+        if !(d0 > tol && d.is_finite() && d > 0.0) {
+            return if d.is_finite() && d <= tol { 1.0 } else { 0.0 };
+        }
+        ((d0 / d).ln() / (d0 / tol).ln()).clamp(0.0, 1.0)
+    }
+
+    pub fn line(&self, activity: &str) -> String {
+        const WIDTH: usize = 24;
+        let filled = (self.fraction() * WIDTH as f64).round() as usize;
+        let offset = if self.offset_m.is_finite() {
+            format!("offset {:.3} µm", self.offset_m * 1e6)
+        } else {
+            "offset not measured yet".to_string()
+        };
+        format!(
+            "[{}{}] strike {}/{}  {offset}  {activity}  {:.1} s",
+            "#".repeat(filled),
+            "-".repeat(WIDTH - filled),
+            self.strikes,
+            self.max_strikes,
+            self.elapsed_s
+        )
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn progress_advances_on_a_log_scale_toward_the_tolerance() {
+        let mut p = CycleProgress {
+            strikes: 2,
+            max_strikes: 30,
+            start_offset_m: 20e-3,
+            offset_m: f64::NAN,
+            tolerance_m: 2.5e-6,
+            elapsed_s: 1.3,
+        };
+        assert_eq!(p.fraction(), 0.0);
+        assert!(p.line("measuring").contains("offset not measured yet"));
+        // 20 mm → 2.5 µm is a factor 8000; halfway on the log scale is √8000 ≈ 223.6 µm.
+        p.offset_m = 20e-3 / 8000f64.sqrt();
+        assert!((p.fraction() - 0.5).abs() < 1e-12);
+        let line = p.line("striking");
+        assert!(line.starts_with("[############------------] strike 2/30"), "{line}");
+        assert!(line.contains("offset 223.607 µm") && line.ends_with("striking  1.3 s"), "{line}");
+        p.offset_m = 1e-6;
+        assert_eq!(p.fraction(), 1.0);
+    }
 
     #[test]
     fn strike_json_reports_operator_units() {
