@@ -12,7 +12,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use cell_shared::messages::{DriveCommand, SensorSample};
-use cell_shared::services;
+use cell_shared::services::{self, Topic, Wakeup};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -37,29 +37,37 @@ pub struct Endpoint<Out: Debug + ZeroCopySend + 'static, In: Debug + ZeroCopySen
     spin: bool,
 }
 
+impl<Out: Debug + ZeroCopySend + 'static, In: Debug + ZeroCopySend + 'static> Endpoint<Out, In> {
+    /// One side of a pair of the cell's services, opened through their shared definitions.
+    fn cell(
+        node: &Node<ipc::Service>,
+        prefix: &str,
+        (out, wake_peer): (&Topic<Out>, &Wakeup),
+        (inn, woken): (&Topic<In>, &Wakeup),
+    ) -> Result<Self, Error> {
+        Ok(Self {
+            tx: out.open(node, prefix)?.publisher_builder().create()?,
+            wake_peer: wake_peer.open(node, prefix)?.notifier_builder().create()?,
+            rx: inn.open(node, prefix)?.subscriber_builder().create()?,
+            woken: woken.open(node, prefix)?.listener_builder().create()?,
+            spin: false,
+        })
+    }
+}
+
 impl Endpoint<SensorSample, DriveCommand> {
     /// The plant's side of the cell's servo services, opened exactly as plant-sim opens them.
     pub fn plant(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, Error> {
-        Ok(Self {
-            tx: services::SENSOR.open(node, prefix)?.publisher_builder().create()?,
-            wake_peer: services::SENSOR_WAKEUP.open(node, prefix)?.notifier_builder().create()?,
-            rx: services::DRIVE.open(node, prefix)?.subscriber_builder().create()?,
-            woken: services::DRIVE_WAKEUP.open(node, prefix)?.listener_builder().create()?,
-            spin: false,
-        })
+        use services::*;
+        Self::cell(node, prefix, (&SENSOR, &SENSOR_WAKEUP), (&DRIVE, &DRIVE_WAKEUP))
     }
 }
 
 impl Endpoint<DriveCommand, SensorSample> {
     /// Motion's side of the same services, for a peer that answers without any servo logic.
     pub fn motion(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, Error> {
-        Ok(Self {
-            tx: services::DRIVE.open(node, prefix)?.publisher_builder().create()?,
-            wake_peer: services::DRIVE_WAKEUP.open(node, prefix)?.notifier_builder().create()?,
-            rx: services::SENSOR.open(node, prefix)?.subscriber_builder().create()?,
-            woken: services::SENSOR_WAKEUP.open(node, prefix)?.listener_builder().create()?,
-            spin: false,
-        })
+        use services::*;
+        Self::cell(node, prefix, (&DRIVE, &DRIVE_WAKEUP), (&SENSOR, &SENSOR_WAKEUP))
     }
 }
 
@@ -194,11 +202,12 @@ pub fn uds_echo(path: &Path, request: usize, response: usize, spin: bool) -> Res
     }
 }
 
-/// `read_exact` that also works on a non-blocking socket (retrying `WouldBlock`, spinning).
-pub fn read_full(stream: &mut UnixStream, buf: &mut [u8]) -> std::io::Result<()> {
+/// Runs `step(done)` until `len` bytes are done; `WouldBlock` (a non-blocking socket) is
+/// retried in a busy loop; a step of 0 bytes is the peer hanging up.
+fn transfer(len: usize, mut step: impl FnMut(usize) -> std::io::Result<usize>) -> std::io::Result<()> {
     let mut done = 0;
-    while done < buf.len() {
-        match stream.read(&mut buf[done..]) {
+    while done < len {
+        match step(done) {
             Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
             Ok(n) => done += n,
             Err(e)
@@ -212,21 +221,14 @@ pub fn read_full(stream: &mut UnixStream, buf: &mut [u8]) -> std::io::Result<()>
     Ok(())
 }
 
+/// `read_exact` that also works on a non-blocking socket.
+pub fn read_full(stream: &mut UnixStream, buf: &mut [u8]) -> std::io::Result<()> {
+    transfer(buf.len(), |done| stream.read(&mut buf[done..]))
+}
+
 /// `write_all` that also works on a non-blocking socket.
 pub fn write_full(stream: &mut UnixStream, buf: &[u8]) -> std::io::Result<()> {
-    let mut done = 0;
-    while done < buf.len() {
-        match stream.write(&buf[done..]) {
-            Ok(n) => done += n,
-            Err(e)
-                if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::Interrupted) =>
-            {
-                std::hint::spin_loop()
-            }
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(())
+    transfer(buf.len(), |done| stream.write(&buf[done..]))
 }
 
 /// `count` extra subscribers on the cell's sensor service, one thread and node each, that

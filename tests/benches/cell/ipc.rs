@@ -1,4 +1,4 @@
-//! 1. IPC round trip: sensor sample → motion → drive command through the real motion daemon
+//! Section 1, IPC round trip: sensor sample → motion → drive command through the real motion daemon
 //! (the bench plays the plant), beside a bare iceoryx2 ping-pong of the same payload types
 //! on the same service definitions (peer: `ipc-echo cell`, no servo logic) and a
 //! Unix-domain-socket ping-pong of the same byte sizes (`ipc-echo uds`). Every peer is a

@@ -1,4 +1,4 @@
-//! 4. Positioning: strikes to tolerance per strategy from `supervisor experiment
+//! Section 4, positioning: strikes to tolerance per strategy from `supervisor experiment
 //! montecarlo` (seeded scatter, the daemons' libraries stepped together in one process),
 //! beside the lower bound a perfectly informed planner needs for the same scatter.
 

@@ -1,4 +1,4 @@
-//! 5. Scaling: the round trip against payload size (bare iceoryx2 and UDS, `[u8; N]` both
+//! Section 5, scaling: the round trip against payload size (bare iceoryx2 and UDS, `[u8; N]` both
 //! ways, back to back and paced at 1 kHz as the servo is), and the real-motion round trip
 //! and motion's servo timing against the number of subscribers on the sensor service.
 

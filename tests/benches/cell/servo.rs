@@ -1,4 +1,4 @@
-//! 2. Servo timing: motion's own wake-up lateness and sample→command latency histograms
+//! Section 2, servo timing: motion's own wake-up lateness and sample→command latency histograms
 //! (read from `supervisor status --json`) in a real cell at 1 and 4 kHz, idle and with a
 //! core burnt, beside a bare absolute-deadline `clock_nanosleep` loop measured in the same
 //! run (the floor this machine allows). Also used by the subscriber sweep ([`crate::scaling`]).

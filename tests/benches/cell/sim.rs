@@ -1,4 +1,4 @@
-//! 3. Simulation speed: simulated seconds per wall second of a whole lockstep cycle through
+//! Section 3, simulation speed: simulated seconds per wall second of a whole lockstep cycle through
 //! all four processes (`supervisor run --fast --json`: `plant_time_s` / `wall_time_s` of its
 //! `cycle_done`), and of the plant alone, stepped in this process with no IPC.
 
