@@ -114,27 +114,27 @@ fn foreground_up_restarts_a_dead_planner() {
     assert_eq!(cell.supervisor(&["status"]).status.code(), Some(3));
 }
 
-/// The MCAP recording holds the cycle's whole story: every strike's report and event, and
-/// the sensor stream without a gap.
+/// The MCAP recording, read back with the `mcap` crate, holds the cycle's whole story: every
+/// strike's report and event, the sensor stream without a gap, and a summary (statistics,
+/// chunk indexes) whose per-channel counts match the messages in the file.
 fn check_recording(path: &std::path::Path, strikes: usize, summary: &Value) {
-    let records = supervisor::mcap::read_records(&std::fs::read(path).unwrap()).unwrap();
+    let bytes = std::fs::read(path).unwrap();
     let mut channels = std::collections::HashMap::new();
     let mut messages: Vec<(u16, Value)> = Vec::new();
-    for (opcode, body) in &records {
-        match opcode {
-            0x04 => {
-                let id = u16::from_le_bytes([body[0], body[1]]);
-                let len = u32::from_le_bytes(body[4..8].try_into().unwrap()) as usize;
-                channels.insert(id, String::from_utf8(body[8..8 + len].to_vec()).unwrap());
-            }
-            0x05 => {
-                let id = u16::from_le_bytes([body[0], body[1]]);
-                messages.push((id, serde_json::from_slice(&body[22..]).unwrap()));
-            }
-            _ => {}
-        }
+    for message in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let message = message.expect("a readable message");
+        channels.insert(message.channel.id, message.channel.topic.clone());
+        messages.push((message.channel.id, serde_json::from_slice(&message.data).unwrap()));
     }
-    assert_eq!(channels.len(), 10, "{channels:?}");
+    let index = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
+    let stats = index.stats.expect("statistics");
+    assert_eq!(stats.message_count as usize, messages.len());
+    assert_eq!(stats.channel_count, 10);
+    assert!(!index.chunk_indexes.is_empty(), "chunk indexes for seeking");
+    for (id, count) in &stats.channel_message_counts {
+        let read = messages.iter().filter(|(c, _)| c == id).count() as u64;
+        assert_eq!(read, *count, "channel {id}: {read} messages read, statistics say {count}");
+    }
     let on = |suffix: &str| {
         let id = *channels.iter().find(|(_, t)| t.ends_with(suffix)).unwrap().0;
         messages.iter().filter(move |(c, _)| *c == id).map(|(_, v)| v)

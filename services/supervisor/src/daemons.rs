@@ -42,8 +42,17 @@ pub fn state_dir(prefix: &str) -> PathBuf {
 
 /// Writes a file atomically: a crash leaves the old file or the new one, never half.
 pub fn write_atomically(path: &Path, contents: &str) -> std::io::Result<()> {
+    use std::io::Write as _;
     let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, contents)?;
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(contents.as_bytes())?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
+        // No half-written file left behind (a full disk, say).
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
     std::fs::rename(&tmp, path)
 }
 

@@ -13,7 +13,6 @@ pub mod client;
 pub mod commands;
 pub mod daemons;
 pub mod experiment;
-pub mod mcap;
 pub mod output;
 pub mod record;
 pub mod recorder;

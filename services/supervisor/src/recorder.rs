@@ -1,11 +1,12 @@
-//! Records every service's traffic of a cycle to MCAP (JSON messages), in the supervisor —
-//! never in motion's loop. A write failure (full disk) stops the recording and is reported;
-//! the cycle carries on.
+//! Records every service's traffic of a cycle to MCAP (JSON messages, chunked with message
+//! and chunk indexes and statistics, so Foxglove can seek), in the supervisor — never in
+//! motion's loop. A write failure (full disk) stops the recording and is reported; the cycle
+//! carries on.
 
 use std::fmt::Debug;
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use cell_shared::config::CellConfig;
 use cell_shared::services::{self, Topic};
@@ -13,25 +14,34 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::Serialize;
 
-use crate::mcap::McapWriter;
+type Writer = mcap::Writer<BufWriter<File>>;
 
-type Writer = McapWriter<BufWriter<File>>;
+/// Uncompressed chunk size: small enough that a killed supervisor loses little.
+const CHUNK_BYTES: u64 = 1 << 20;
 
 trait Tap {
-    fn drain(&self, writer: &mut Writer, log_time_ns: u64) -> Result<u64, String>;
+    fn drain(&mut self, writer: &mut Writer, log_time_ns: u64) -> Result<u64, String>;
 }
 
 struct TopicTap<T: Debug + ZeroCopySend + 'static> {
     channel: u16,
+    sequence: u32,
     sub: Subscriber<ipc::Service, T, ()>,
 }
 
 impl<T: Debug + ZeroCopySend + Serialize + 'static> Tap for TopicTap<T> {
-    fn drain(&self, writer: &mut Writer, log_time_ns: u64) -> Result<u64, String> {
+    fn drain(&mut self, writer: &mut Writer, log_time_ns: u64) -> Result<u64, String> {
         let mut n = 0;
         while let Some(sample) = self.sub.receive().map_err(|e| format!("{e:?}"))? {
             let json = serde_json::to_vec(&*sample).map_err(|e| e.to_string())?;
-            writer.message(self.channel, log_time_ns, &json).map_err(|e| e.to_string())?;
+            let header = mcap::records::MessageHeader {
+                channel_id: self.channel,
+                sequence: self.sequence,
+                log_time: log_time_ns,
+                publish_time: log_time_ns,
+            };
+            writer.write_to_known_channel(&header, &json).map_err(|e| with_causes(&e))?;
+            self.sequence = self.sequence.wrapping_add(1);
             n += 1;
         }
         Ok(n)
@@ -40,10 +50,23 @@ impl<T: Debug + ZeroCopySend + Serialize + 'static> Tap for TopicTap<T> {
 
 pub struct TrafficRecorder {
     _node: Node<ipc::Service>,
+    path: PathBuf,
     taps: Vec<Box<dyn Tap>>,
     writer: Option<Writer>,
     pub messages: u64,
     pub error: Option<String>,
+}
+
+/// An error and its causes ("I/O error …: No space left on device").
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
 }
 
 fn unix_ns() -> u64 {
@@ -56,13 +79,18 @@ impl TrafficRecorder {
         let prefix = &config.cell.prefix;
         let node = services::create_node(prefix, "recorder").map_err(|e| e.to_string())?;
         let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-        let mut writer = McapWriter::new(BufWriter::new(file)).map_err(|e| e.to_string())?;
+        let mut writer = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library("impulsive-actuation cell supervisor")
+            .chunk_size(Some(CHUNK_BYTES))
+            .create(BufWriter::new(file))
+            .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
         let mut taps: Vec<Box<dyn Tap>> = Vec::new();
         fn tap<T: Debug + ZeroCopySend + Serialize + 'static>(
             node: &Node<ipc::Service>,
             prefix: &str,
             topic: &Topic<T>,
-            channel: u16,
             writer: &mut Writer,
             taps: &mut Vec<Box<dyn Tap>>,
         ) -> Result<(), String> {
@@ -74,35 +102,44 @@ impl TrafficRecorder {
                 .map_err(|e| format!("{e:?}"))?;
             // SAFETY: reading the type name the payload was registered with.
             let type_name = unsafe { <T as ZeroCopySend>::type_name() };
-            writer
-                .channel(channel, &services::service_name(prefix, topic.suffix), type_name)
+            let schema = writer
+                .add_schema(type_name, "jsonschema", br#"{"type":"object"}"#)
                 .map_err(|e| e.to_string())?;
-            taps.push(Box::new(TopicTap { channel, sub }));
+            let channel = writer
+                .add_channel(schema, &services::service_name(prefix, topic.suffix), "json", &Default::default())
+                .map_err(|e| e.to_string())?;
+            taps.push(Box::new(TopicTap { channel, sequence: 0, sub }));
             Ok(())
         }
-        tap(&node, prefix, &services::SENSOR, 1, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::DRIVE, 2, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::IMPULSE, 3, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::IMPULSE_REPORT, 4, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::CONTROL, 5, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::CYCLE_EVENTS, 6, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::MOTION_STATUS, 7, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::PLANNER_STATUS, 8, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::PLANT_STATUS, 9, &mut writer, &mut taps)?;
-        tap(&node, prefix, &services::GROUND_TRUTH, 10, &mut writer, &mut taps)?;
-        Ok(Self { _node: node, taps, writer: Some(writer), messages: 0, error: None })
+        tap(&node, prefix, &services::SENSOR, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::DRIVE, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::IMPULSE, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::IMPULSE_REPORT, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::CONTROL, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::CYCLE_EVENTS, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::MOTION_STATUS, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::PLANNER_STATUS, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::PLANT_STATUS, &mut writer, &mut taps)?;
+        tap(&node, prefix, &services::GROUND_TRUTH, &mut writer, &mut taps)?;
+        Ok(Self { _node: node, path: path.to_path_buf(), taps, writer: Some(writer), messages: 0, error: None })
     }
 
     /// Drains every service into the file (call often: subscriber buffers are finite).
     pub fn poll(&mut self) {
         let Some(writer) = self.writer.as_mut() else { return };
         let now = unix_ns();
-        for tap in &self.taps {
+        for tap in &mut self.taps {
             match tap.drain(writer, now) {
                 Ok(n) => self.messages += n,
                 Err(e) => {
-                    self.error = Some(format!("recording stopped: {e}"));
+                    // A torn recording is worth less than the space it holds (the disk is
+                    // likely full): drop it, so the summary and plots still fit.
                     self.writer = None;
+                    let removed = std::fs::remove_file(&self.path).is_ok();
+                    self.error = Some(format!(
+                        "recording stopped: {e}{}",
+                        if removed { " (the partial recording was removed)" } else { "" }
+                    ));
                     return;
                 }
             }
@@ -115,8 +152,8 @@ impl TrafficRecorder {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let writer = self.writer.take().expect("writer");
-        writer.finish().map_err(|e| format!("recording not finished: {e}"))?;
+        let mut writer = self.writer.take().expect("writer");
+        writer.finish().map_err(|e| format!("recording not finished: {}", with_causes(&e)))?;
         Ok(self.messages)
     }
 }

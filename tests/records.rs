@@ -1,0 +1,164 @@
+//! Run records under hostile conditions: a supervisor killed at any moment of a cycle (and of
+//! writing its record), and a disk that fills up. A record is either complete and consistent
+//! or clearly marked incomplete; the cycle's result never depends on the record.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use cell_tests::{cycle_done, describe, json_lines, Cell};
+use serde_json::Value;
+
+/// A complete run folder: every file present and parseable, the recording readable to its
+/// summary (or its failure stated in summary.json), no temporary file left over.
+fn assert_complete(folder: &Path) {
+    let summary: Value = serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap())
+        .unwrap_or_else(|e| panic!("{}: summary.json torn: {e}", folder.display()));
+    let strikes = summary["strikes"].as_array().unwrap().len();
+    let csv = std::fs::read_to_string(folder.join("strikes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), strikes + 1, "{}", folder.display());
+    for svg in ["offset.svg", "polar.svg"] {
+        let text = std::fs::read_to_string(folder.join(svg)).unwrap();
+        assert!(text.trim_end().ends_with("</svg>"), "{}/{svg} torn", folder.display());
+    }
+    match summary["recording"]["error"].as_str() {
+        Some(why) => assert!(!why.is_empty()),
+        None => {
+            let bytes = std::fs::read(folder.join("recording.mcap")).unwrap();
+            let index = mcap::Summary::read(&bytes).unwrap().expect("recording has its summary");
+            assert_eq!(index.stats.unwrap().message_count, summary["recording"]["messages"].as_u64().unwrap());
+        }
+    }
+    for entry in std::fs::read_dir(folder).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        assert!(!name.ends_with(".tmp"), "{}: temporary file {name} left", folder.display());
+    }
+}
+
+/// Every entry of the runs folder: complete (checked) or named `<id>.incomplete`.
+fn check_runs(runs: &Path) -> (usize, usize) {
+    let (mut complete, mut incomplete) = (0, 0);
+    let Ok(entries) = std::fs::read_dir(runs) else { return (0, 0) };
+    for entry in entries {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_str().unwrap().to_string();
+        if name.ends_with(".incomplete") {
+            incomplete += 1;
+        } else {
+            assert_complete(&path);
+            complete += 1;
+        }
+    }
+    (complete, incomplete)
+}
+
+/// A small LCG: the kill moments are seeded, so a failure can be replayed.
+fn kill_fractions(seed: u64, n: usize) -> Vec<f64> {
+    let mut x = seed;
+    (0..n)
+        .map(|_| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            0.3 + 0.85 * ((x >> 11) as f64 / (1u64 << 53) as f64)
+        })
+        .collect()
+}
+
+#[test]
+fn a_killed_supervisor_leaves_complete_or_marked_records() {
+    let mut cell = Cell::new("");
+    // How long a whole lockstep run takes here; kills land between 30 % and 115 % of it,
+    // many of them in the last moments, while the record is written.
+    let started = Instant::now();
+    let first = cell.supervisor(&["run", "--fast", "--json"]);
+    assert_eq!(first.status.code(), Some(0), "{}", describe(&first));
+    let whole = started.elapsed();
+    let runs = cell.dir().join("runs");
+    for (round, fraction) in kill_fractions(7, 6).into_iter().enumerate() {
+        let index = cell.spawn_supervisor(&["run", "--fast", "--json"]);
+        std::thread::sleep(whole.mul_f64(fraction));
+        // SAFETY: our own child.
+        unsafe { libc::kill(cell.child_pid(index), libc::SIGKILL) };
+        let _ = cell.wait_supervisor(index, Duration::from_secs(30));
+        // The orphaned daemons are stopped the documented way.
+        let _ = cell.supervisor(&["down"]);
+        let (complete, incomplete) = check_runs(&runs);
+        assert!(complete >= 1, "round {round}: the first run's record is gone");
+        let listed = json_lines(&cell.supervisor(&["runs", "list", "--json"]));
+        assert_eq!(listed.len(), complete + incomplete, "round {round}: {listed:?}");
+        let marked = listed.iter().filter(|v| v["incomplete"] == true).count();
+        assert_eq!(marked, incomplete, "round {round}: incomplete records listed as such");
+    }
+    let (_, incomplete) = check_runs(&runs);
+    assert!(incomplete >= 1, "no kill landed mid-cycle: the test did not test");
+    // Nothing left behind stops the next cycle.
+    let after = cell.supervisor(&["run", "--fast", "--json"]);
+    assert_eq!(after.status.code(), Some(0), "{}", describe(&after));
+    assert_eq!(cycle_done(&json_lines(&after))["converged"], true);
+    check_runs(&runs);
+}
+
+/// A tmpfs of `size` mounted on the cell's runs folder, unmounted on drop.
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    fn mount(at: PathBuf, size: &str) -> Result<Self, String> {
+        std::fs::create_dir_all(&at).unwrap();
+        let out = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(&at)
+            .output()
+            .map_err(|e| e.to_string())?;
+        if !out.status.success() {
+            return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+        }
+        Ok(Self(at))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
+    }
+}
+
+/// A disk that fills up during the recording: reported, the cycle's result unaffected, the
+/// record either complete (the failure stated in it) or marked incomplete.
+#[test]
+fn a_full_disk_is_reported_and_the_cycle_stands() {
+    for size in ["512k", "16k"] {
+        let cell = Cell::new("");
+        let disk = match SmallDisk::mount(cell.dir().join("runs"), size) {
+            Ok(d) => d,
+            Err(why) => {
+                // Mounting needs root (CAP_SYS_ADMIN); CI and this machine have it.
+                eprintln!("SKIPPED a_full_disk_is_reported_and_the_cycle_stands: cannot mount a tmpfs: {why}");
+                return;
+            }
+        };
+        let out = cell.supervisor(&["run", "--fast", "--json"]);
+        assert_eq!(out.status.code(), Some(0), "{size}: {}", describe(&out));
+        let lines = json_lines(&out);
+        let done = cycle_done(&lines);
+        assert_eq!(done["converged"], true, "{size}: {done}");
+        assert!(done["true_offset_um"].as_f64().unwrap() < 2.5);
+        let runs = cell.dir().join("runs");
+        match lines.iter().find(|v| v["event"] == "run_record" || v["event"] == "run_record_failed") {
+            Some(v) if v["event"] == "run_record" => {
+                // Written without its recording (dropped for space), and says so.
+                let folder = cell.dir().join(v["folder"].as_str().unwrap());
+                assert_complete(&folder);
+                let summary: Value =
+                    serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+                let why = summary["recording"]["error"].as_str().expect("the recording failure is stated");
+                assert!(why.contains("space"), "{size}: {why}");
+            }
+            Some(v) => {
+                let why = v["message"].as_str().unwrap();
+                assert!(why.contains("space"), "{size}: {why}");
+                assert_eq!(check_runs(&runs).0, 0, "{size}: nothing claims to be complete");
+            }
+            None => panic!("{size}: the record's fate was not reported: {lines:?}"),
+        }
+        drop(disk);
+    }
+}
