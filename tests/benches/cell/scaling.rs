@@ -61,7 +61,7 @@ fn payload(opts: &Options, report: &mut Report) {
 
 fn subscribers(opts: &Options, report: &mut Report) {
     let count = opts.pick(50_000, 5_000);
-    let seconds = opts.pick(4.0, 1.0);
+    let seconds = opts.pick(4.0, 0.7);
     report.section(
         "5b. Scaling with sensor subscribers",
         &format!(

@@ -110,7 +110,7 @@ pub fn cell_run(rate_hz: u32, fifo: bool, load: bool, sinks: Option<usize>, seco
 }
 
 pub fn run(opts: &Options, report: &mut Report) {
-    let seconds = opts.pick(4.0, 1.5);
+    let seconds = opts.pick(4.0, 1.0);
     let fifo_modes: &[bool] = match (opts.fifo, opts.quick) {
         (true, false) => &[true, false],
         (true, true) => &[true],
