@@ -1,0 +1,554 @@
+//! Fault matrix (issue 7): SIGKILL and SIGSTOP/SIGCONT of each process of the cell in turn —
+//! plant-sim, motion, planner and the foreground supervisor (`up --fast`) — at a seeded random
+//! point of a lockstep cycle. After each fault the survivors must reach their defined safe
+//! state and the supervisor must say which process failed and why; after the recovery (a new
+//! `up` on the same prefix, or `reset`) a new cycle must converge.
+//!
+//! `CELL_FAULT_ROUNDS` rounds per (process, fault), default 2; `CELL_FAULT_SEED` replaces each
+//! test's base seed. Every round prints its seed first (shown when a test fails); round 0 uses
+//! the base seed itself, so `CELL_FAULT_SEED=<seed> CELL_FAULT_ROUNDS=1` replays one round.
+//! Each test prints a tally (faults per phase, outcomes) at its end.
+
+use std::collections::BTreeMap;
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use cell_shared::messages::{
+    AxisState, CycleEnd, CycleEventKind, PlannerPhase, TRUTH_WATCHDOG_TRIPPED,
+};
+use cell_tests::{cycle_done, describe, json_lines, Cell};
+use serde_json::Value;
+use supervisor::client::CellClient;
+
+/// A small LCG (Knuth's MMIX constants); the high bits are the draw.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        self.0 >> 33
+    }
+
+    /// Uniform in `lo..=hi`.
+    fn between(&mut self, lo: Duration, hi: Duration) -> Duration {
+        let span = (hi - lo).as_micros() as u64;
+        lo + Duration::from_micros(self.next() % (span + 1))
+    }
+}
+
+fn rounds() -> usize {
+    std::env::var("CELL_FAULT_ROUNDS").ok().map_or(2, |v| v.parse().expect("CELL_FAULT_ROUNDS: a number"))
+}
+
+/// The seeds of this test's rounds: the base seed, then the LCG's successive states.
+fn round_seeds(base: u64) -> Vec<u64> {
+    let mut lcg = Lcg(std::env::var("CELL_FAULT_SEED").ok().map_or(base, |v| v.parse().expect("a seed")));
+    let mut seeds = vec![lcg.0];
+    while seeds.len() < rounds() {
+        lcg.next();
+        seeds.push(lcg.0);
+    }
+    seeds
+}
+
+/// Wall time of one undisturbed lockstep cycle on this machine (measured once per test
+/// binary, before any round's cell exists): faults are injected within it.
+fn cycle_wall_time() -> Duration {
+    static WALL: OnceLock<Duration> = OnceLock::new();
+    *WALL.get_or_init(|| {
+        let cell = Cell::new("");
+        let out = cell.supervisor(&["run", "--fast", "--json"]);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        let wall = cycle_done(&json_lines(&out))["wall_time_s"].as_f64().unwrap();
+        eprintln!("undisturbed lockstep cycle: {wall:.2} s of wall time");
+        Duration::from_secs_f64(wall)
+    })
+}
+
+fn signal(pid: i32, sig: libc::c_int) {
+    // SAFETY: signalling a process of this test's cell.
+    assert_eq!(unsafe { libc::kill(pid, sig) }, 0, "kill({pid}, {sig})");
+}
+
+/// Daemons orphaned by a killed supervisor become children of this process (a child
+/// subreaper), so they can be reaped: a zombie looks alive to `kill(pid, 0)`.
+fn become_subreaper() {
+    // SAFETY: prctl with integer arguments only.
+    assert_eq!(unsafe { libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) }, 0);
+}
+
+/// Waits for each pid that is (now) a child of this process to exit, and reaps it.
+fn reap(pids: &[i32], timeout: Duration) {
+    let deadline = Instant::now() + timeout;
+    for &pid in pids {
+        loop {
+            let mut status = 0;
+            // SAFETY: waitpid on one specific pid, never on "any child" (the harness owns those).
+            let r = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
+            if r != 0 {
+                break; // reaped, or not our child (its parent reaps it)
+            }
+            assert!(Instant::now() < deadline, "pid {pid} did not exit within {timeout:?}");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+/// True while `pid` exists and is not a zombie.
+fn running(pid: i32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| s.rsplit_once(')').map(|(_, rest)| !rest.trim_start().starts_with('Z')))
+        .unwrap_or(false)
+}
+
+fn status(cell: &Cell) -> (Option<i32>, Value) {
+    let out = cell.supervisor(&["status", "--json"]);
+    (out.status.code(), json_lines(&out).remove(0))
+}
+
+/// The pids of plant-sim, motion and planner once `status` shows all three up and motion at
+/// standstill.
+fn wait_all_up(cell: &Cell) -> [i32; 3] {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let (code, v) = status(cell);
+        let pid = |role: &str| v[role]["pid"].as_i64().map(|p| p as i32);
+        if let (Some(0), Some(plant), Some(motion), Some(planner), "standstill") =
+            (code, pid("plant_sim"), pid("motion"), pid("planner"), v["motion"]["state"].as_str().unwrap_or(""))
+        {
+            return [plant, motion, planner];
+        }
+        assert!(Instant::now() < deadline, "cell never came up: {v}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// A followed cycle that must converge: converged, true offset inside 2.5 µm.
+fn assert_cycle_converges(cell: &Cell) {
+    let out = cell.supervisor(&["start", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "recovery cycle: {}", describe(&out));
+    let lines = json_lines(&out);
+    let done = cycle_done(&lines);
+    assert_eq!(done["converged"], true, "{done}");
+    assert!(done["true_offset_um"].as_f64().unwrap() < 2.5, "{done}");
+}
+
+/// Ends a foreground `up` with Ctrl-C: it must bring the cell down cleanly.
+fn interrupt_up(cell: &mut Cell, up: usize) -> Vec<Value> {
+    signal(cell.child_pid(up), libc::SIGINT);
+    let out = cell.wait_supervisor(up, Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(0), "up after Ctrl-C: {}", describe(&out));
+    let lines = json_lines(&out);
+    assert_eq!(lines.last().unwrap()["event"], "down", "{lines:?}");
+    lines
+}
+
+/// The foreground `up` exited 6 naming the daemon that died and how.
+fn assert_up_failed_naming(out: &std::process::Output, daemon: &str) {
+    assert_eq!(out.status.code(), Some(6), "{}", describe(out));
+    let last = json_lines(out).pop().unwrap();
+    let message = last["message"].as_str().unwrap_or("");
+    assert!(
+        last["event"] == "error" && message.contains(&format!("{daemon} exited (signal: 9 (SIGKILL))")),
+        "up must name {daemon} and why: {last}"
+    );
+}
+
+/// Where the cell was when the fault hit, from the newest status samples: motion's state
+/// while it moves, else the planner's phase.
+fn phase(client: &mut CellClient, cycle_done: bool) -> String {
+    let s = client.poll_status().unwrap();
+    let motion = s.motion.and_then(|m| AxisState::from_code(m.state)).expect("motion status");
+    let planner = s.planner.and_then(|p| PlannerPhase::from_code(p.phase)).expect("planner status");
+    match (motion, planner) {
+        _ if cycle_done => "after the cycle".into(),
+        (AxisState::Standstill, PlannerPhase::Measuring) => "measuring".into(),
+        (AxisState::Standstill, PlannerPhase::Striking) => "planning".into(),
+        (AxisState::Standstill, p) => format!("standstill/{p}"),
+        (m, _) => m.describe().into(),
+    }
+}
+
+/// A running cycle, watched from the test through the cell's status and event services.
+struct Watch {
+    client: CellClient,
+    cycle_id: u64,
+    end: Option<CycleEnd>,
+}
+
+impl Watch {
+    /// Starts a cycle detached and watches it.
+    fn start(cell: &Cell) -> Self {
+        let client = CellClient::open(&cell.config()).unwrap();
+        let out = cell.supervisor(&["start", "--detach", "--json"]);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        let cycle_id = json_lines(&out)[0]["cycle_id"].as_u64().unwrap();
+        Watch { client, cycle_id, end: None }
+    }
+
+    fn poll(&mut self) -> Option<AxisState> {
+        while let Some(e) = self.client.next_event().unwrap() {
+            if e.cycle_id == self.cycle_id && e.event_kind() == Some(CycleEventKind::Done) {
+                self.end = CycleEnd::from_code(e.end);
+            }
+        }
+        self.client.poll_status().unwrap().motion.and_then(|m| AxisState::from_code(m.state))
+    }
+
+    /// Polls for `delay`; returns the phase at its end.
+    fn run_for(&mut self, delay: Duration) -> String {
+        let until = Instant::now() + delay;
+        while Instant::now() < until {
+            self.poll();
+            std::thread::sleep(Duration::from_micros(500));
+        }
+        self.poll();
+        phase(&mut self.client, self.end.is_some())
+    }
+
+    /// Waits for the cycle's end, asserting `check` on motion's state all the while.
+    fn wait_end(&mut self, timeout: Duration, mut check: impl FnMut(Option<AxisState>)) -> CycleEnd {
+        let deadline = Instant::now() + timeout;
+        loop {
+            check(self.poll());
+            if let Some(end) = self.end {
+                return end;
+            }
+            assert!(Instant::now() < deadline, "cycle {} did not end within {timeout:?}", self.cycle_id);
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Polls until motion is in `wanted`; returns false at the deadline.
+    fn wait_motion(&mut self, wanted: AxisState, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            if self.poll() == Some(wanted) {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        false
+    }
+}
+
+/// Faults injected per phase and outcomes, printed at the end of a test.
+#[derive(Default)]
+struct Tally {
+    phases: BTreeMap<String, usize>,
+    outcomes: BTreeMap<String, usize>,
+}
+
+impl Tally {
+    fn add(&mut self, phase: &str, outcome: impl Into<String>) {
+        *self.phases.entry(phase.to_string()).or_default() += 1;
+        *self.outcomes.entry(outcome.into()).or_default() += 1;
+    }
+
+    fn print(&self, name: &str, started: Instant) {
+        eprintln!("fault matrix {name}: {:.1} s", started.elapsed().as_secs_f64());
+        for (what, map) in [("phase", &self.phases), ("outcome", &self.outcomes)] {
+            for (key, n) in map {
+                eprintln!("  {what:<8} {key:<58} {n:>3}");
+            }
+        }
+    }
+}
+
+/// Runs `round` once per seed, each on a fresh cell, and prints the tally.
+fn matrix(name: &str, base_seed: u64, mut round: impl FnMut(&mut Cell, &mut Lcg, &mut Tally)) {
+    become_subreaper();
+    cycle_wall_time();
+    let started = Instant::now();
+    let mut tally = Tally::default();
+    for (i, seed) in round_seeds(base_seed).into_iter().enumerate() {
+        eprintln!("{name} round {i}: seed {seed} (CELL_FAULT_SEED={seed} CELL_FAULT_ROUNDS=1 replays it)");
+        let mut cell = Cell::new("");
+        round(&mut cell, &mut Lcg(seed), &mut tally);
+    }
+    tally.print(name, started);
+}
+
+/// The foreground supervisor of a round (the "supervisor" process of the matrix).
+const UP: &[&str] = &["up", "--fast", "--json"];
+
+/// When the fault hits after the cycle's start: from its first milliseconds to a little
+/// past its usual end.
+fn fault_delay(lcg: &mut Lcg) -> Duration {
+    lcg.between(Duration::from_millis(3), cycle_wall_time().mul_f64(1.2))
+}
+
+#[test]
+fn plant_sim_sigkill() {
+    matrix("plant-sim SIGKILL", 0x5EED_0001, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let [plant, _, _] = wait_all_up(cell);
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        signal(plant, libc::SIGKILL);
+        let out = cell.wait_supervisor(up, Duration::from_secs(30));
+        assert_up_failed_naming(&out, "plant-sim");
+        let (code, v) = status(cell);
+        assert_eq!(code, Some(3), "the cell must be down: {v}");
+        tally.add(&phase, "up exit 6 naming plant-sim, cell down");
+        drop(watch);
+        recover_with_new_up(cell);
+    });
+}
+
+#[test]
+fn motion_sigkill() {
+    matrix("motion SIGKILL", 0x5EED_0002, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let [_, motion, _] = wait_all_up(cell);
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        signal(motion, libc::SIGKILL);
+        let out = cell.wait_supervisor(up, Duration::from_secs(30));
+        assert_up_failed_naming(&out, "motion");
+        let (code, v) = status(cell);
+        assert_eq!(code, Some(3), "the cell must be down: {v}");
+        tally.add(&phase, "up exit 6 naming motion, cell down");
+        drop(watch);
+        recover_with_new_up(cell);
+    });
+}
+
+/// A new foreground `up` on the same prefix comes up (nothing stale in its way) and a
+/// cycle converges.
+fn recover_with_new_up(cell: &mut Cell) {
+    let up = cell.spawn_supervisor(UP);
+    wait_all_up(cell);
+    assert_cycle_converges(cell);
+    interrupt_up(cell, up);
+}
+
+/// Without a watcher (`up --detach`) nobody brings the cell down when motion dies: the
+/// plant's drive watchdog takes torque off, and the survivors stay up until `down`. (Under a
+/// foreground `up` the plant is stopped within ~0.1 s of motion's death, long before the
+/// lockstep plant's 50 silent periods of 100 ms each.)
+#[test]
+fn motion_sigkill_without_a_watcher() {
+    matrix("motion SIGKILL, detached cell", 0x5EED_0003, |cell, lcg, tally| {
+        let up = cell.supervisor(&["up", "--detach", "--fast", "--json"]);
+        assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+        let [plant, motion, planner] = wait_all_up(cell);
+        let mut truth = cell.ground_truth();
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        signal(motion, libc::SIGKILL);
+        reap(&[motion], Duration::from_secs(5));
+        let tripped = truth.wait_for(Duration::from_secs(30), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
+        assert!(tripped.is_some(), "the drive watchdog never took torque off after motion died");
+        let (code, v) = status(cell);
+        assert_eq!(code, Some(0), "{v}");
+        assert!(v["motion"].is_null(), "motion is dead: {v}");
+        assert_eq!(v["plant_sim"]["drive_watchdog_tripped"], true, "{v}");
+        assert_eq!(v["planner"]["pid"], planner, "{v}");
+        tally.add(&phase, "watchdog tripped, status: motion not running, torque off");
+        drop((watch, truth));
+        let down = cell.supervisor(&["down", "--json"]);
+        assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+        reap(&[plant, planner], Duration::from_secs(15));
+        assert_eq!(status(cell).0, Some(3));
+        recover_with_new_up(cell);
+    });
+}
+
+/// Resets motion out of error-stop and waits for it to stand still.
+fn reset_to_standstill(cell: &Cell, watch: &mut Watch) {
+    let reset = cell.supervisor(&["reset", "--json"]);
+    assert_eq!(reset.status.code(), Some(0), "{}", describe(&reset));
+    assert!(watch.wait_motion(AxisState::Standstill, Duration::from_secs(20)), "reset: no standstill");
+}
+
+#[test]
+fn plant_sim_sigstop() {
+    matrix("plant-sim SIGSTOP/SIGCONT", 0x5EED_0004, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let [plant, motion, _] = wait_all_up(cell);
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        // Lockstep: motion's sensor timeout is 1 s of wall time (the plant's clock is not).
+        let hold = lcg.between(Duration::from_millis(1500), Duration::from_millis(2500));
+        signal(plant, libc::SIGSTOP);
+        std::thread::sleep(hold);
+        let latched = watch.wait_motion(AxisState::ErrorStop, Duration::from_secs(10));
+        signal(plant, libc::SIGCONT);
+        assert!(latched, "motion did not latch error-stop while the plant was stopped");
+        std::thread::sleep(Duration::from_millis(500));
+        let (code, v) = status(cell);
+        assert_eq!(code, Some(0), "{v}");
+        assert_eq!(v["motion"]["state"], "error-stop", "error-stop must latch after samples resume: {v}");
+        assert_eq!(v["motion"]["last_fault"], "sensor samples stopped", "{v}");
+        assert_eq!((v["plant_sim"]["pid"].as_i64(), v["motion"]["pid"].as_i64()), (Some(plant.into()), Some(motion.into())));
+        assert!(running(cell.child_pid(up)), "the foreground up keeps watching");
+        let end = watch.wait_end(Duration::from_secs(60), |_| {});
+        tally.add(&phase, format!("error-stop (sensor samples stopped); cycle: {end}"));
+        reset_to_standstill(cell, &mut watch);
+        assert_cycle_converges(cell);
+        interrupt_up(cell, up);
+    });
+}
+
+#[test]
+fn motion_sigstop() {
+    matrix("motion SIGSTOP/SIGCONT", 0x5EED_0005, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let [_, motion, _] = wait_all_up(cell);
+        let mut truth = cell.ground_truth();
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        let extra = lcg.between(Duration::ZERO, Duration::from_millis(1000));
+        signal(motion, libc::SIGSTOP);
+        // Lockstep: the plant steps on every 100 ms without an answer; 50 such periods trip it.
+        let tripped = truth.wait_for(Duration::from_secs(30), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
+        std::thread::sleep(extra);
+        signal(motion, libc::SIGCONT);
+        assert!(tripped.is_some(), "the drive watchdog never took torque off while motion was stopped");
+        // Motion must not carry on as if nothing happened: its drive took torque off.
+        let latched = watch.wait_motion(AxisState::ErrorStop, Duration::from_secs(5));
+        let (code, v) = status(cell);
+        assert_eq!(code, Some(0), "{v}");
+        assert!(latched, "after its own stall ({phase}) motion carried on without error-stop: {v}");
+        let fault = v["motion"]["last_fault"].as_str().unwrap_or("").to_string();
+        assert!(
+            ["the drive took torque off while the axis was moving", "sensor samples stopped"].contains(&fault.as_str()),
+            "{v}"
+        );
+        assert!(running(cell.child_pid(up)), "the foreground up keeps watching");
+        let end = watch.wait_end(Duration::from_secs(60), |_| {});
+        tally.add(&phase, format!("watchdog tripped, error-stop ({fault}); cycle: {end}"));
+        drop(truth);
+        reset_to_standstill(cell, &mut watch);
+        assert_cycle_converges(cell);
+        interrupt_up(cell, up);
+    });
+}
+
+#[test]
+fn planner_sigkill() {
+    matrix("planner SIGKILL", 0x5EED_0006, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let [_, _, planner] = wait_all_up(cell);
+        let mut truth = cell.ground_truth();
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        signal(planner, libc::SIGKILL);
+        // The cell holds: motion ends what it was doing and stands still, never in error-stop.
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while watch.poll() != Some(AxisState::Standstill) {
+            assert!(Instant::now() < deadline, "motion never came to standstill without its planner");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        // The supervisor restarts the planner.
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            let (_, v) = status(cell);
+            assert_eq!(v["motion"]["state"], "standstill", "{v}");
+            if v["planner"]["pid"].as_i64().is_some_and(|p| p != planner as i64) {
+                break;
+            }
+            assert!(Instant::now() < deadline, "the planner was not restarted: {v}");
+        }
+        // ...and nothing strikes on its own: slide at home and at rest, the part still.
+        std::thread::sleep(Duration::from_millis(300));
+        let before = truth.latest(Duration::from_secs(5)).expect("ground truth");
+        std::thread::sleep(Duration::from_secs(1));
+        let after = truth.poll().unwrap();
+        assert!(after.sequence > before.sequence + 1000, "the plant stopped stepping");
+        assert_eq!(after.contacts, before.contacts, "a strike without a planner");
+        assert!(after.slide_velocity_m_per_s.abs() < 1e-6, "slide moving at {}", after.slide_velocity_m_per_s);
+        let home = cell.config().axes.slide_home_m;
+        assert!((after.slide_position_m - home).abs() < 20e-6, "slide at {}", after.slide_position_m);
+        assert!((after.offset_m() - before.offset_m()).abs() < 1e-9, "the part moved on the table");
+        assert_eq!(watch.poll(), Some(AxisState::Standstill));
+        tally.add(&phase, "motion held at standstill, planner restarted");
+        drop((watch, truth));
+        assert_cycle_converges(cell);
+        let lines = interrupt_up(cell, up);
+        let restart = lines.iter().find(|l| l["event"] == "restart").expect("a restart event");
+        assert_eq!(restart["daemon"], "planner", "{restart}");
+        assert!(restart["why"].as_str().unwrap().contains("planner exited (signal: 9 (SIGKILL))"), "{restart}");
+    });
+}
+
+#[test]
+fn planner_sigstop() {
+    matrix("planner SIGSTOP/SIGCONT", 0x5EED_0007, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let [_, _, planner] = wait_all_up(cell);
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        let hold = lcg.between(Duration::from_millis(300), Duration::from_millis(2000));
+        let servo_ok = |s: Option<AxisState>| assert_ne!(s, Some(AxisState::ErrorStop), "motion faulted");
+        let periods = |w: &mut Watch| w.client.status.motion.map_or(0, |m| m.periods);
+        let periods_before = periods(&mut watch);
+        signal(planner, libc::SIGSTOP);
+        let until = Instant::now() + hold;
+        while Instant::now() < until {
+            servo_ok(watch.poll());
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let periods_stopped = periods(&mut watch);
+        signal(planner, libc::SIGCONT);
+        assert!(periods_stopped > periods_before + 1000, "the servo stalled with its planner");
+        let end = watch.wait_end(Duration::from_secs(60), servo_ok);
+        assert_ne!(end, CycleEnd::None, "a cycle ends with a stated reason");
+        tally.add(&phase, format!("servo went on; cycle: {end}"));
+        assert!(watch.wait_motion(AxisState::Standstill, Duration::from_secs(20)));
+        drop(watch);
+        assert_cycle_converges(cell);
+        interrupt_up(cell, up);
+    });
+}
+
+#[test]
+fn supervisor_sigkill() {
+    matrix("supervisor SIGKILL", 0x5EED_0008, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let pids = wait_all_up(cell);
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        signal(cell.child_pid(up), libc::SIGKILL);
+        let out = cell.wait_supervisor(up, Duration::from_secs(10));
+        use std::os::unix::process::ExitStatusExt;
+        assert_eq!(out.status.signal(), Some(libc::SIGKILL));
+        // The daemons carry on: the running cycle finishes, and they stay controllable.
+        let end = watch.wait_end(Duration::from_secs(60), |s| assert_ne!(s, Some(AxisState::ErrorStop)));
+        assert_eq!(end, CycleEnd::Converged);
+        assert_eq!(wait_all_up(cell), pids, "the same daemons, still up");
+        drop(watch);
+        let down = cell.supervisor(&["down", "--json"]);
+        assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+        let message = json_lines(&down)[0]["message"].as_str().unwrap().to_string();
+        assert!(!message.contains("killed"), "down had to kill: {message}");
+        reap(&pids, Duration::from_secs(15));
+        assert_eq!(status(cell).0, Some(3));
+        tally.add(&phase, "daemons carried on, cycle converged, down stopped them");
+        recover_with_new_up(cell);
+    });
+}
+
+#[test]
+fn supervisor_sigstop() {
+    matrix("supervisor SIGSTOP/SIGCONT", 0x5EED_0009, |cell, lcg, tally| {
+        let up = cell.spawn_supervisor(UP);
+        let pids = wait_all_up(cell);
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        let hold = lcg.between(Duration::from_millis(300), Duration::from_millis(2000));
+        signal(cell.child_pid(up), libc::SIGSTOP);
+        std::thread::sleep(hold);
+        signal(cell.child_pid(up), libc::SIGCONT);
+        let end = watch.wait_end(Duration::from_secs(60), |s| assert_ne!(s, Some(AxisState::ErrorStop)));
+        assert_eq!(end, CycleEnd::Converged);
+        assert_eq!(wait_all_up(cell), pids, "the same daemons, still up");
+        assert!(running(cell.child_pid(up)), "the foreground up goes on watching");
+        tally.add(&phase, "nothing broke, cycle converged");
+        drop(watch);
+        assert_cycle_converges(cell);
+        interrupt_up(cell, up);
+    });
+}
