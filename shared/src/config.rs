@@ -6,6 +6,26 @@ use serde::{Deserialize, Serialize};
 
 use crate::messages::Strategy;
 
+/// A fault the simulated plant injects into its sensor stream (for fault-detection tests:
+/// what a broken cable, a stuck gauge or a misbehaving bridge would send).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum StreamFault {
+    None,
+    /// Both encoders read zero counts (signal lost).
+    EncoderDropout,
+    /// The probe repeats its last reading.
+    FrozenProbe,
+    /// Every sample is sent twice.
+    Duplicate,
+    /// After each sample, the previous one is sent again (an older sample arrives late).
+    OutOfOrder,
+    /// Time stamps 1 s ahead of the sample's sequence.
+    Future,
+    /// Time stamps 1 s behind the sample's sequence.
+    Past,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct CellConfig {
@@ -128,6 +148,11 @@ pub struct PlantSection {
     /// SCHED_FIFO priority of the simulated drives (0: normal scheduling). Below motion's:
     /// the plant stands in for hardware that never waits.
     pub realtime_priority: u32,
+    /// Sensor-stream fault to inject, from `stream_fault_after_s` of plant time for
+    /// `stream_fault_duration_s`.
+    pub stream_fault: StreamFault,
+    pub stream_fault_after_s: f64,
+    pub stream_fault_duration_s: f64,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -266,6 +291,9 @@ impl Default for PlantSection {
             watchdog_periods: 50,
             lockstep_timeout_ms: 100,
             realtime_priority: 70,
+            stream_fault: StreamFault::None,
+            stream_fault_after_s: 0.0,
+            stream_fault_duration_s: 0.0,
         }
     }
 }
@@ -458,6 +486,8 @@ impl CellConfig {
         v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 2, 10_000);
         v.range_u("plant.lockstep_timeout_ms", p.lockstep_timeout_ms as u64, 1, 10_000);
         v.range_u("plant.realtime_priority", p.realtime_priority as u64, 0, 99);
+        v.range("plant.stream_fault_after_s", p.stream_fault_after_s, 0.0, 1e6);
+        v.range("plant.stream_fault_duration_s", p.stream_fault_duration_s, 0.0, 1e6);
         if v.ok() {
             // The contact must be resolved by the sub-steps: at least ~20 per contact.
             let m_eff = a.slide_mass_kg * c.part.mass_kg / (a.slide_mass_kg + c.part.mass_kg);

@@ -12,3 +12,4 @@ pub mod messages;
 pub mod process;
 pub mod realtime;
 pub mod services;
+pub mod stream;

@@ -73,6 +73,8 @@ coded_enum!(
         Stale = 17 => "the command was planned from a measurement too old to trust",
         VelocityBelowMinimum = 18 => "strike velocity is below the slowest strike the slide delivers (push instead)",
         PushOutOfRange = 19 => "push velocity or distance is outside what motion allows for a push",
+        EncoderFault = 20 => "an encoder reading jumped further than the axis can move (encoder or cable fault)",
+        SensorStreamFault = 21 => "sensor samples keep arriving out of sequence or with time stamps inconsistent with their sequence",
     }
 );
 
@@ -155,6 +157,7 @@ coded_enum!(
         Timeout = 8 => "motion did not report the strike in time",
         PartStuck = 9 => "the part does not move when struck",
         PartLost = 10 => "the part left the measurable range",
+        ProbeFrozen = 11 => "the probe reading froze (sensor fault): no offset can be measured",
     }
 );
 
@@ -274,7 +277,7 @@ pub struct ControlRequest {
 
 /// Motion's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.MotionStatus.v2")]
+#[type_name("cell.MotionStatus.v3")]
 #[repr(C)]
 pub struct MotionStatus {
     pub process_id: u32,
@@ -293,6 +296,9 @@ pub struct MotionStatus {
     pub periods: u64,
     pub missed_periods: u64,
     pub overruns: u64,
+    /// Sensor samples refused (repeated, out of order, inconsistent time, encoder jump):
+    /// answered with the previous command, never acted on.
+    pub rejected_samples: u64,
     pub slide_position_m: f64,
     pub slide_velocity_m_per_s: f64,
     pub table_angle_rad: f64,

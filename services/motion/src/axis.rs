@@ -10,6 +10,8 @@ use cell_shared::messages::{
     ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
 };
 
+use cell_shared::stream::SuccessorCheck;
+
 use crate::trajectory::{Goal, Reference};
 use crate::validate::{check_impulse, ImpulseLimits, PUSH_SLOW_ZONE_M};
 
@@ -27,6 +29,8 @@ const BRAKE_HOLD_PERIODS: u32 = 10;
 const STOP_PERIODS: f64 = 4.0;
 /// Proportional gain of the table's angle hold (1/s).
 const TABLE_ANGLE_GAIN_PER_S: f64 = 20.0;
+/// Below this estimated speed a blind (feedback-less) stop counts as at rest.
+const BLIND_AT_REST_M_PER_S: f64 = 1e-4;
 /// Slide is "home" within this distance.
 const HOME_TOLERANCE_M: f64 = 10e-6;
 
@@ -47,7 +51,6 @@ struct Job {
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Measured {
-    sequence: u64,
     time_ns: u64,
     slide_m: f64,
     slide_velocity_m_per_s: f64,
@@ -74,6 +77,15 @@ pub struct Axis {
     align_tolerance_rad: f64,
     align_timeout_periods: u64,
     max_command_age_ns: u64,
+    successor: SuccessorCheck,
+    /// The last sample accepted (the next must be its valid successor).
+    last_valid: Option<SensorSample>,
+    /// Consecutive refused samples after which the stream counts as faulty.
+    stream_fault_limit: u32,
+    rejected_samples: u64,
+    consecutive_rejected: u32,
+    /// Open-loop velocity estimate while braking without valid feedback.
+    blind_velocity_m_per_s: Option<f64>,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
     /// The planner may read samples motion has not processed yet (commands are drained before
@@ -135,6 +147,12 @@ impl Axis {
             align_tolerance_rad: m.align_tolerance_rad,
             align_timeout_periods: (m.align_timeout_s / period_s) as u64,
             max_command_age_ns: (m.max_command_age_s * 1e9) as u64,
+            successor: SuccessorCheck::new(config),
+            last_valid: None,
+            stream_fault_limit: m.sensor_timeout_periods,
+            rejected_samples: 0,
+            consecutive_rejected: 0,
+            blind_velocity_m_per_s: None,
             last_impulse_end_ns: 0,
             future_allowance_ns: 1_000_000_000,
             state: AxisState::Disabled,
@@ -285,11 +303,12 @@ impl Axis {
     /// One servo period: measure, step the state machine, compute the drive command.
     pub fn on_sample(&mut self, sample: &SensorSample, out: &mut AxisOutput) {
         out.report = None;
-        let Some(m) = self.measure(sample) else {
-            // Duplicate or out-of-order sample: answer with the previous command unchanged.
-            out.drive.answers_sequence = sample.sequence;
-            return;
+        let m = match self.measure(sample) {
+            Ok(m) => m,
+            Err(rejection) => return self.reject_sample(sample, rejection, out),
         };
+        self.consecutive_rejected = 0;
+        self.blind_velocity_m_per_s = None;
         self.periods += 1;
         self.periods_in_state += 1;
 
@@ -317,35 +336,77 @@ impl Axis {
         };
     }
 
-    fn measure(&mut self, sample: &SensorSample) -> Option<Measured> {
+    /// Decodes a sample, refusing one that is not a valid successor of the last accepted one
+    /// (see [`SuccessorCheck`]).
+    fn measure(&mut self, sample: &SensorSample) -> Result<Measured, Reason> {
+        let gap = match &self.last_valid {
+            Some(prev) => Some(self.successor.check(prev, sample)?),
+            None => None,
+        };
+        self.last_valid = Some(*sample);
         let slide_m = self.encoders.slide_position_m(sample.slide_encoder_counts);
         let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
-        let measured = match self.now {
-            None => Measured {
-                sequence: sample.sequence,
-                time_ns: sample.time_ns,
-                slide_m,
-                table_rad,
-                ..Default::default()
-            },
-            Some(prev) => {
-                if sample.sequence <= prev.sequence {
-                    return None;
-                }
-                let gap = sample.sequence - prev.sequence;
-                let dt = gap as f64 * self.period_s;
-                Measured {
-                    sequence: sample.sequence,
-                    time_ns: sample.time_ns,
-                    slide_m,
-                    slide_velocity_m_per_s: (slide_m - prev.slide_m) / dt,
-                    table_rad,
-                    table_rate_rad_per_s: (table_rad - prev.table_rad) / dt,
-                }
+        let mut measured =
+            Measured { time_ns: sample.time_ns, slide_m, table_rad, ..Default::default() };
+        if let (Some(gap), Some(prev)) = (gap, self.now) {
+            let dt = gap as f64 * self.period_s;
+            measured.slide_velocity_m_per_s = (slide_m - prev.slide_m) / dt;
+            measured.table_rate_rad_per_s = (table_rad - prev.table_rad) / dt;
+        }
+        self.now = Some(measured);
+        Ok(measured)
+    }
+
+    /// A refused sample is never acted on: it is answered with the previous command (a drive
+    /// holds its set-point for a period). An encoder jump is a fault at once; any other
+    /// refusal becomes one when it persists as long as a sensor timeout. In error-stop
+    /// without valid feedback the stop is finished open-loop on the reference (a drive's
+    /// SS1: brake, then torque off at rest), never left to coast.
+    fn reject_sample(&mut self, sample: &SensorSample, rejection: Reason, out: &mut AxisOutput) {
+        self.rejected_samples += 1;
+        self.consecutive_rejected += 1;
+        out.drive.answers_sequence = sample.sequence;
+        let persistent = self.consecutive_rejected >= self.stream_fault_limit;
+        if self.state != AxisState::ErrorStop && (rejection == Reason::EncoderFault || persistent) {
+            let reason = if rejection == Reason::EncoderFault { rejection } else { Reason::SensorStreamFault };
+            out.report = self.fault(reason);
+        }
+        if self.state == AxisState::ErrorStop {
+            self.brake_blind(out);
+        }
+    }
+
+    /// Error-stop without valid feedback: brake open-loop on an estimate of the slide's
+    /// velocity (from the last valid sample and the force applied since), then take torque
+    /// off at rest — a drive's SS1 stop, never a coast into the part.
+    fn brake_blind(&mut self, out: &mut AxisOutput) {
+        let t = self.period_s;
+        let m = self.slide_mass_kg;
+        let v = match self.blind_velocity_m_per_s {
+            Some(v) => v,
+            None => {
+                // The command of the last valid period is still acting on the slide.
+                let last_v = self.now.map_or(0.0, |n| n.slide_velocity_m_per_s);
+                last_v + (self.last_force_n - self.friction_feed_forward(last_v)) / m * t
             }
         };
-        self.now = Some(measured);
-        Some(measured)
+        out.drive.table_velocity_rad_per_s = 0.0;
+        if v.abs() < BLIND_AT_REST_M_PER_S {
+            self.blind_velocity_m_per_s = Some(0.0);
+            out.drive.slide_force_n = 0.0;
+            out.drive.flags = 0;
+            return;
+        }
+        let decel = (v / t).clamp(-self.limits.brake_deceleration_m_per_s2, self.limits.brake_deceleration_m_per_s2);
+        out.drive.slide_force_n =
+            (-m * decel + self.friction_feed_forward(v)).clamp(-self.max_force_n, self.max_force_n);
+        out.drive.flags = DRIVE_ENABLED;
+        self.blind_velocity_m_per_s = Some(v - decel * t);
+    }
+
+    /// A sample that never reached the axis (an older one behind a newer in the same wake).
+    pub fn note_superseded_sample(&mut self) {
+        self.rejected_samples += 1;
     }
 
     /// Advances the state machine; returns the table velocity set-point.
@@ -676,6 +737,7 @@ impl Axis {
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
             table_angle_rad: m.table_rad,
             last_sample_time_ns: m.time_ns,
+            rejected_samples: self.rejected_samples,
             ..Default::default()
         }
     }

@@ -157,10 +157,14 @@ impl Servo {
             let woke_ns = clock_ns();
             self.drain_commands(ports)?;
 
-            // Answer only the newest sample: older ones are periods already missed.
-            let mut newest = None;
+            // Answer only the newest sample (highest sequence): older ones are periods already
+            // missed, and one arriving behind a newer one (repeated, out of order) is refused.
+            let mut newest: Option<SensorSample> = None;
             while let Some(sample) = ports.sensor.receive()? {
-                newest = Some(*sample);
+                match newest {
+                    Some(n) if sample.sequence <= n.sequence => self.axis.note_superseded_sample(),
+                    _ => newest = Some(*sample),
+                }
             }
             match newest {
                 Some(sample) => self.answer(ports, &sample, woke_ns, &clock_ns)?,

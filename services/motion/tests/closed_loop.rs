@@ -3,9 +3,9 @@
 //! velocities agree with the plant's truth.
 
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{ImpulseMode, 
-    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand,
-    ImpulseOutcome, ImpulseReport,
+use cell_shared::messages::{
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand, ImpulseMode,
+    ImpulseOutcome, ImpulseReport, Reason,
 };
 use motion::{Axis, AxisOutput};
 use plant_sim::{Plant, PlantInputs};
@@ -283,4 +283,49 @@ fn a_slow_push_carries_the_part_onto_the_axis() {
         assert_eq!(l.axis.state(), AxisState::Standstill);
         assert!(pushing > 0);
     }
+}
+
+#[test]
+fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
+    // Full speed toward the part (20 mm off-centre); the encoders read zero for 50 periods.
+    let c = config();
+    let mut l = Loop::new(&c);
+    l.run(50, |_, _| {});
+    l.start_cycle(7);
+    let v = 5.0 / 60.0;
+    let cmd = ImpulseCommand {
+        cycle_id: 7,
+        strike_number: 1,
+        table_angle_rad: 0.0,
+        expected_contact_m: -0.020 - c.part.radius_m,
+        strike_velocity_m_per_s: v,
+        ..Default::default()
+    };
+    assert!(l.axis.handle_impulse(&cmd).is_none());
+    let mut periods = 0;
+    while !(l.axis.state() == AxisState::Strike && l.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
+        l.run(1, |_, _| {});
+        periods += 1;
+        assert!(periods < 20_000, "never reached the strike");
+    }
+    let at_dropout = l.plant.ground_truth().slide_position_m;
+    let mut report = None;
+    for _ in 0..50 {
+        let mut sample = l.plant.sample();
+        sample.slide_encoder_counts = 0;
+        sample.table_encoder_counts = 0;
+        l.axis.on_sample(&sample, &mut l.out);
+        report = report.or(l.out.report);
+        l.plant.step_period(Some(&PlantInputs::from_command(&l.out.drive)));
+    }
+    let report = report.expect("the dropout ends the strike");
+    assert_eq!(report.reason, Reason::EncoderFault.code());
+    assert_eq!(l.axis.state(), AxisState::ErrorStop);
+    let truth = l.plant.ground_truth();
+    // Braked open-loop to rest (not coasting), torque off, short of the part.
+    assert!(truth.slide_velocity_m_per_s.abs() < 1e-4, "still moving at {} m/s", truth.slide_velocity_m_per_s);
+    assert_eq!(l.out.drive.flags, 0, "torque off at rest without feedback");
+    assert!(truth.slide_position_m - at_dropout < 0.5e-3, "ran {} m on", truth.slide_position_m - at_dropout);
+    assert_eq!(truth.contacts, 0, "the blind slide must not hit the part");
+    assert_eq!(l.axis.status(false).rejected_samples, 50);
 }

@@ -7,12 +7,13 @@ use core::f64::consts::PI;
 
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
+use cell_shared::stream::SuccessorCheck;
 use cell_shared::messages::{
     ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
     ImpulseMode, ImpulseReport, PlannerPhase, PlannerStatus, SensorSample, Strategy,
 };
 
-use crate::estimate::{OffsetEstimate, RunoutFit};
+use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
 use crate::strategy::{plan_impulse, Impulse, StrikeModel};
 
@@ -91,6 +92,9 @@ pub struct Planner {
     active: Option<Active>,
     last: PlannerStatus,
     latest_time_ns: u64,
+    successor: SuccessorCheck,
+    last_valid: Option<SensorSample>,
+    rejected_samples: u64,
 }
 
 impl Planner {
@@ -124,7 +128,15 @@ impl Planner {
             active: None,
             last: PlannerStatus::default(),
             latest_time_ns: 0,
+            successor: SuccessorCheck::new(config),
+            last_valid: None,
+            rejected_samples: 0,
         }
+    }
+
+    /// Samples ignored as not a valid successor of the last (see [`SuccessorCheck`]).
+    pub fn rejected_samples(&self) -> u64 {
+        self.rejected_samples
     }
 
     pub fn phase(&self) -> PlannerPhase {
@@ -216,6 +228,15 @@ impl Planner {
     }
 
     pub fn on_sample(&mut self, sample: &SensorSample, out: &mut Vec<Output>) {
+        // Only a valid successor of the last accepted sample counts (motion faults on a
+        // broken stream; the fit must not take a repeated, stale or mis-stamped reading).
+        if let Some(prev) = &self.last_valid {
+            if self.successor.check(prev, sample).is_err() {
+                self.rejected_samples += 1;
+                return;
+            }
+        }
+        self.last_valid = Some(*sample);
         self.latest_time_ns = sample.time_ns;
         let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
         let Some(active) = self.active.as_mut() else { return };
@@ -241,6 +262,7 @@ impl Planner {
                     let result = fit.estimate(self.probe_angle_rad);
                     match result {
                         Ok(estimate) => self.measured(estimate, table_rad, sample.time_ns, out),
+                        Err(EstimateError::ProbeFrozen { .. }) => self.finish(CycleEnd::ProbeFrozen, 0, out),
                         Err(_) => self.finish(CycleEnd::BadMeasurement, 0, out),
                     }
                 }

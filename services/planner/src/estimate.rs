@@ -31,6 +31,9 @@ pub struct OffsetEstimate {
 pub enum EstimateError {
     TooFewSamples { samples: usize, needed: usize },
     Singular,
+    /// A quarter of a revolution or more of bit-identical readings: no working probe on a
+    /// turning part reads that (its noise alone changes every reading).
+    ProbeFrozen { identical_readings: usize },
 }
 
 impl core::fmt::Display for EstimateError {
@@ -40,6 +43,9 @@ impl core::fmt::Display for EstimateError {
                 write!(f, "only {samples} probe samples, need at least {needed}")
             }
             EstimateError::Singular => f.write_str("probe samples do not span the table revolution"),
+            EstimateError::ProbeFrozen { identical_readings } => {
+                write!(f, "the probe repeated one reading {identical_readings} times in a row: it is frozen")
+            }
         }
     }
 }
@@ -51,6 +57,9 @@ pub struct RunoutFit {
     aty: SVector<f64, TERMS>,
     yty: f64,
     samples: usize,
+    last_runout_m: Option<f64>,
+    identical_run: usize,
+    longest_identical_run: usize,
 }
 
 fn regressors(table_angle_rad: f64) -> SVector<f64, TERMS> {
@@ -69,6 +78,9 @@ impl RunoutFit {
         self.aty += a * runout_m;
         self.yty += runout_m * runout_m;
         self.samples += 1;
+        self.identical_run = if self.last_runout_m == Some(runout_m) { self.identical_run + 1 } else { 1 };
+        self.longest_identical_run = self.longest_identical_run.max(self.identical_run);
+        self.last_runout_m = Some(runout_m);
     }
 
     pub fn samples(&self) -> usize {
@@ -80,6 +92,9 @@ impl RunoutFit {
         let needed = 4 * TERMS;
         if self.samples < needed {
             return Err(EstimateError::TooFewSamples { samples: self.samples, needed });
+        }
+        if self.longest_identical_run * 4 >= self.samples {
+            return Err(EstimateError::ProbeFrozen { identical_readings: self.longest_identical_run });
         }
         let inverse = self.ata.try_inverse().ok_or(EstimateError::Singular)?;
         let beta = inverse * self.aty;
@@ -154,5 +169,18 @@ mod tests {
         let mut f = RunoutFit::default();
         f.add(0.0, 0.0);
         assert!(matches!(f.estimate(0.0), Err(EstimateError::TooFewSamples { samples: 1, .. })));
+    }
+
+    #[test]
+    fn a_frozen_probe_is_refused_not_read_as_centred() {
+        // Half a revolution of one repeated reading would fit a small, confident offset.
+        let mut f = RunoutFit::default();
+        let n = 2000;
+        for i in 0..n {
+            let table = TAU * i as f64 / n as f64;
+            let reading = if i < n / 2 { runout(20e-6, 0.5, 0.03, table, FRAC_PI_2) } else { 7e-6 };
+            f.add(table, reading);
+        }
+        assert_eq!(f.estimate(FRAC_PI_2), Err(EstimateError::ProbeFrozen { identical_readings: n / 2 }));
     }
 }

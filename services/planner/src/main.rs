@@ -44,7 +44,15 @@ fn run(config: &CellConfig) -> DaemonResult {
             planner.on_report(&report, &mut out);
         }
         while let Some(sample) = sensor.receive()? {
+            let rejected = planner.rejected_samples();
             planner.on_sample(&sample, &mut out);
+            if planner.rejected_samples() > rejected && rejected % 1000 == 0 {
+                tracing::warn!(
+                    sequence = sample.sequence,
+                    rejected = rejected + 1,
+                    "sensor sample ignored: not a valid successor of the last (repeated, stale, mis-stamped or an encoder jump)"
+                );
+            }
             if !out.is_empty() {
                 break; // act on a decision before reading further samples
             }

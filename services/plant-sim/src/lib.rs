@@ -5,5 +5,6 @@ pub mod contact;
 pub mod friction;
 pub mod plant;
 pub mod rng;
+pub mod stream_fault;
 
 pub use plant::{Plant, PlantInputs};

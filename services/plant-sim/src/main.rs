@@ -8,11 +8,12 @@ use std::time::Duration;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{
-    DriveCommand, PlantStatus, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
+    DriveCommand, PlantStatus, SensorSample, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
     TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_shared::{process, services};
 use iceoryx2::port::listener::ListenerWaitError;
+use plant_sim::stream_fault::StreamFaultInjector;
 use plant_sim::{Plant, PlantInputs};
 
 fn main() {
@@ -41,6 +42,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     let period_ns = (config.servo_period_s() * 1e9).round() as u64;
     let lockstep_timeout = Duration::from_millis(config.plant.lockstep_timeout_ms as u64);
     let mut plant = Plant::new(config);
+    let mut faults = StreamFaultInjector::new(config);
+    let mut published = [SensorSample::default(); 2];
     let mut late_commands = 0u64;
     let mut flags = plant.ground_truth().flags;
     let mut next_tick_ns = process::monotonic_ns();
@@ -52,7 +55,10 @@ fn run(config: &CellConfig) -> DaemonResult {
     while !process::termination_requested() {
         let mut sample = plant.sample();
         sample.published_ns = process::monotonic_ns();
-        sensor.send_copy(sample)?;
+        let count = faults.apply(sample, &mut published);
+        for faulty in &published[..count] {
+            sensor.send_copy(*faulty)?;
+        }
         wake_motion.notify()?;
         truth.send_copy(plant.ground_truth())?;
 

@@ -159,8 +159,15 @@ fn follow_cycle(
                     printer.emit(output::strike_json(&event), || output::strike_text(&event));
                 }
                 Some(CycleEventKind::Done) => {
-                    let truth = client.poll_status()?.truth.map(|t| t.offset_m());
+                    let status = client.poll_status()?;
+                    let truth = status.truth.map(|t| t.offset_m());
                     let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::None);
+                    // A cycle that failed while motion latched error-stop (between strikes,
+                    // say) names motion's fault even when no strike report carried it.
+                    let motion_fault = status
+                        .motion
+                        .filter(|m| end != CycleEnd::Converged && AxisState::from_code(m.state) == Some(AxisState::ErrorStop))
+                        .and_then(|m| Reason::from_code(m.last_reason));
                     let summary = CycleSummary {
                         cycle_id: id,
                         converged: end == CycleEnd::Converged,
@@ -169,7 +176,10 @@ fn follow_cycle(
                         true_offset_m: truth,
                         strategy: strategy_of(&event),
                         end,
-                        motion_reason: Reason::from_code(event.motion_reason).filter(|r| *r != Reason::None),
+                        motion_reason: Reason::from_code(event.motion_reason)
+                            .filter(|r| *r != Reason::None)
+                            .or(motion_fault)
+                            .filter(|r| *r != Reason::None),
                         tolerance_m: event.tolerance_m,
                         plant_time_s: event.plant_time_ns.saturating_sub(started_plant_ns) as f64 * 1e-9,
                         wall_time_s: started.elapsed().as_secs_f64(),
@@ -415,6 +425,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
             "periods": m.periods,
             "missed_periods": m.missed_periods,
             "overruns": m.overruns,
+            "rejected_samples": m.rejected_samples,
             "wake_lateness_us": percentiles_us(m.wake_p50_ns, m.wake_p99_ns, m.wake_p999_ns, m.wake_max_ns),
             "latency_us": percentiles_us(m.latency_p50_ns, m.latency_p99_ns, m.latency_p999_ns, m.latency_max_ns),
             "last_request_result": Reason::from_code(m.last_request_result).map(Reason::describe),
@@ -444,7 +455,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
         let mut lines = vec![format!("cell '{prefix}'")];
         lines.push(match motion {
             Some(m) => format!(
-                "  motion     pid {:<7} {:<12} fault: {}\n             realtime: {}{}  periods {} missed {} overruns {}\n             \
+                "  motion     pid {:<7} {:<12} fault: {}\n             realtime: {}{}  periods {} missed {} overruns {} rejected samples {}\n             \
                  wake-up lateness p50/p99/p99.9/max {:.0}/{:.0}/{:.0}/{:.0} µs  latency {:.0}/{:.0}/{:.0}/{:.0} µs",
                 alive("motion").unwrap_or(0),
                 AxisState::from_code(m.state).map_or("?", AxisState::describe),
@@ -454,6 +465,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
                 m.periods,
                 m.missed_periods,
                 m.overruns,
+                m.rejected_samples,
                 m.wake_p50_ns as f64 / 1e3,
                 m.wake_p99_ns as f64 / 1e3,
                 m.wake_p999_ns as f64 / 1e3,
