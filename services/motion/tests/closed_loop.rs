@@ -95,6 +95,29 @@ fn strike(v: f64, c: CellConfig) -> (ImpulseReport, GroundTruth, Loop) {
 
 const MM_PER_MIN: f64 = 1.0 / 60_000.0;
 
+/// A cell whose slide is in the strike at 90 % of `v` toward a part expected at `contact_m`.
+fn striking(c: &CellConfig, cycle_id: u64, v: f64, contact_m: f64) -> (Loop, ImpulseCommand) {
+    let mut l = Loop::new(c);
+    l.run(50, |_, _| {});
+    l.start_cycle(cycle_id);
+    let cmd = ImpulseCommand {
+        cycle_id,
+        strike_number: 1,
+        table_angle_rad: 0.0,
+        expected_contact_m: contact_m,
+        strike_velocity_m_per_s: v,
+        ..Default::default()
+    };
+    assert!(l.axis.handle_impulse(&cmd).is_none());
+    let mut periods = 0;
+    while !(l.axis.state() == AxisState::Strike && l.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
+        l.run(1, |_, _| {});
+        periods += 1;
+        assert!(periods < 20_000, "never reached the strike");
+    }
+    (l, cmd)
+}
+
 #[test]
 fn strike_velocity_is_held_at_contact_by_ground_truth() {
     // Frictionless part: a closed form for the after-contact velocity as a second check.
@@ -150,25 +173,7 @@ fn measured_contact_velocities_agree_with_ground_truth() {
 #[test]
 fn abort_mid_strike_stops_the_slide() {
     let c = config();
-    let mut l = Loop::new(&c);
-    l.run(50, |_, _| {});
-    l.start_cycle(9);
-    let v = 0.08;
-    let cmd = ImpulseCommand {
-        cycle_id: 9,
-        strike_number: 1,
-        table_angle_rad: 0.0,
-        expected_contact_m: -0.050,
-        strike_velocity_m_per_s: v,
-        ..Default::default()
-    };
-    assert!(l.axis.handle_impulse(&cmd).is_none());
-    let mut periods = 0;
-    while !(l.axis.state() == AxisState::Strike && l.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
-        l.run(1, |_, _| {});
-        periods += 1;
-        assert!(periods < 20_000, "never reached the strike");
-    }
+    let (mut l, cmd) = striking(&c, 9, 0.08, -0.050);
     let report = l
         .axis
         .handle_control(&ControlRequest {
@@ -289,25 +294,7 @@ fn a_slow_push_carries_the_part_onto_the_axis() {
 fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
     // Full speed toward the part (20 mm off-centre); the encoders read zero for 50 periods.
     let c = config();
-    let mut l = Loop::new(&c);
-    l.run(50, |_, _| {});
-    l.start_cycle(7);
-    let v = 5.0 / 60.0;
-    let cmd = ImpulseCommand {
-        cycle_id: 7,
-        strike_number: 1,
-        table_angle_rad: 0.0,
-        expected_contact_m: -0.020 - c.part.radius_m,
-        strike_velocity_m_per_s: v,
-        ..Default::default()
-    };
-    assert!(l.axis.handle_impulse(&cmd).is_none());
-    let mut periods = 0;
-    while !(l.axis.state() == AxisState::Strike && l.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
-        l.run(1, |_, _| {});
-        periods += 1;
-        assert!(periods < 20_000, "never reached the strike");
-    }
+    let (mut l, _) = striking(&c, 7, 5.0 / 60.0, -0.020 - c.part.radius_m);
     let at_dropout = l.plant.ground_truth().slide_position_m;
     let mut report = None;
     for _ in 0..50 {
