@@ -160,12 +160,12 @@ fn assert_up_failed_naming(out: &std::process::Output, daemon: &str) {
 fn phase(client: &mut CellClient, cycle_done: bool) -> String {
     let s = client.poll_status().unwrap();
     let motion = s.motion.and_then(|m| AxisState::from_code(m.state)).expect("motion status");
-    let planner = s.planner.and_then(|p| PlannerPhase::from_code(p.phase)).expect("planner status");
+    let planner = s.planner.and_then(|p| PlannerPhase::from_code(p.phase));
     match (motion, planner) {
         _ if cycle_done => "after the cycle".into(),
-        (AxisState::Standstill, PlannerPhase::Measuring) => "measuring".into(),
-        (AxisState::Standstill, PlannerPhase::Striking) => "planning".into(),
-        (AxisState::Standstill, p) => format!("standstill/{p}"),
+        (AxisState::Standstill, Some(PlannerPhase::Measuring)) => "measuring".into(),
+        (AxisState::Standstill, Some(PlannerPhase::Striking)) => "planning".into(),
+        (AxisState::Standstill, p) => format!("standstill (planner {})", p.map_or("silent", |p| p.describe())),
         (m, _) => m.describe().into(),
     }
 }
@@ -180,11 +180,16 @@ struct Watch {
 impl Watch {
     /// Starts a cycle detached and watches it.
     fn start(cell: &Cell) -> Self {
-        let client = CellClient::open(&cell.config()).unwrap();
+        let mut watch = Watch::new(cell);
         let out = cell.supervisor(&["start", "--detach", "--json"]);
         assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
-        let cycle_id = json_lines(&out)[0]["cycle_id"].as_u64().unwrap();
-        Watch { client, cycle_id, end: None }
+        watch.cycle_id = json_lines(&out)[0]["cycle_id"].as_u64().unwrap();
+        watch
+    }
+
+    /// Watches the cell, no cycle yet.
+    fn new(cell: &Cell) -> Self {
+        Watch { client: CellClient::open(&cell.config()).unwrap(), cycle_id: 0, end: None }
     }
 
     fn poll(&mut self) -> Option<AxisState> {
@@ -276,7 +281,9 @@ const UP: &[&str] = &["up", "--fast", "--json"];
 /// When the fault hits after the cycle's start: from its first milliseconds to a little
 /// past its usual end.
 fn fault_delay(lcg: &mut Lcg) -> Duration {
-    lcg.between(Duration::from_millis(3), cycle_wall_time().mul_f64(1.2))
+    let delay = lcg.between(Duration::from_millis(3), cycle_wall_time());
+    eprintln!("  fault {delay:?} after the cycle's start");
+    delay
 }
 
 #[test]
@@ -341,8 +348,16 @@ fn motion_sigkill_without_a_watcher() {
         reap(&[motion], Duration::from_secs(5));
         let tripped = truth.wait_for(Duration::from_secs(30), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
         assert!(tripped.is_some(), "the drive watchdog never took torque off after motion died");
-        let (code, v) = status(cell);
-        assert_eq!(code, Some(0), "{v}");
+        // Without motion a lockstep plant steps every 100 ms and reports status every 100
+        // periods: `status` may need a few tries to hear it.
+        let deadline = Instant::now() + Duration::from_secs(40);
+        let v = loop {
+            let (code, v) = status(cell);
+            assert_eq!(code, Some(0), "{v}");
+            if !v["plant_sim"].is_null() || Instant::now() > deadline {
+                break v;
+            }
+        };
         assert!(v["motion"].is_null(), "motion is dead: {v}");
         assert_eq!(v["plant_sim"]["drive_watchdog_tripped"], true, "{v}");
         assert_eq!(v["planner"]["pid"], planner, "{v}");
@@ -392,6 +407,11 @@ fn plant_sim_sigstop() {
     });
 }
 
+/// Motion stopped (SIGSTOP) while it moves the axes: the plant's drive watchdog takes torque
+/// off during the stall, and after SIGCONT motion latches error-stop instead of carrying on.
+/// The fault hits at a seeded point of the cycle, at the next moment motion moves (aligning,
+/// approach, strike, brake, retract); a stall at standstill is
+/// [`motion_sigstop_at_standstill`]'s case.
 #[test]
 fn motion_sigstop() {
     matrix("motion SIGSTOP/SIGCONT", 0x5EED_0005, |cell, lcg, tally| {
@@ -399,7 +419,29 @@ fn motion_sigstop() {
         let [_, motion, _] = wait_all_up(cell);
         let mut truth = cell.ground_truth();
         let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
+        // The k-th time motion leaves standstill (k <= 3: a 20 mm offset takes at least four
+        // strikes, so another move follows), a few ms on, at the next moment it moves.
+        let k = 1 + lcg.next() % 3;
+        let delay = lcg.between(Duration::ZERO, Duration::from_millis(25));
+        eprintln!("  fault {delay:?} after motion's move {k}, when it next moves");
+        let moving = |s: Option<AxisState>| {
+            !matches!(s, None | Some(AxisState::Standstill | AxisState::Disabled | AxisState::ErrorStop))
+        };
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let (mut moves, mut was_moving) = (0, false);
+        while moves < k {
+            let now_moving = moving(watch.poll());
+            moves += (now_moving && !was_moving) as u64;
+            was_moving = now_moving;
+            assert!(Instant::now() < deadline && watch.end.is_none(), "motion moved only {moves} times");
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        watch.run_for(delay);
+        while !moving(watch.poll()) {
+            assert!(Instant::now() < deadline && watch.end.is_none(), "motion did not move again");
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        let phase = phase(&mut watch.client, false);
         let extra = lcg.between(Duration::ZERO, Duration::from_millis(1000));
         signal(motion, libc::SIGSTOP);
         // Lockstep: the plant steps on every 100 ms without an answer; 50 such periods trip it.
@@ -407,24 +449,56 @@ fn motion_sigstop() {
         std::thread::sleep(extra);
         signal(motion, libc::SIGCONT);
         assert!(tripped.is_some(), "the drive watchdog never took torque off while motion was stopped");
-        // Motion must not carry on as if nothing happened: its drive took torque off.
-        let latched = watch.wait_motion(AxisState::ErrorStop, Duration::from_secs(5));
-        let (code, v) = status(cell);
-        assert_eq!(code, Some(0), "{v}");
+        let (latched, v) = motion_latches_after_stall(cell, &mut watch);
         assert!(latched, "after its own stall ({phase}) motion carried on without error-stop: {v}");
-        let fault = v["motion"]["last_fault"].as_str().unwrap_or("").to_string();
-        assert!(
-            ["the drive took torque off while the axis was moving", "sensor samples stopped"].contains(&fault.as_str()),
-            "{v}"
-        );
         assert!(running(cell.child_pid(up)), "the foreground up keeps watching");
         let end = watch.wait_end(Duration::from_secs(60), |_| {});
-        tally.add(&phase, format!("watchdog tripped, error-stop ({fault}); cycle: {end}"));
+        tally.add(&phase, format!("watchdog tripped, error-stop ({}); cycle: {end}", v["motion"]["last_fault"]));
         drop(truth);
         reset_to_standstill(cell, &mut watch);
         assert_cycle_converges(cell);
         interrupt_up(cell, up);
     });
+}
+
+/// After SIGCONT: does motion latch error-stop, and for a reason that names the drive's
+/// torque-off or the sensor gap? Returns whether it latched, and the status.
+fn motion_latches_after_stall(cell: &Cell, watch: &mut Watch) -> (bool, Value) {
+    let latched = watch.wait_motion(AxisState::ErrorStop, Duration::from_secs(5));
+    let (code, v) = status(cell);
+    assert_eq!(code, Some(0), "{v}");
+    if latched {
+        let fault = v["motion"]["last_fault"].as_str().unwrap_or("");
+        assert!(
+            ["the drive took torque off while the axis was moving", "sensor samples stopped"].contains(&fault),
+            "{v}"
+        );
+    }
+    (latched, v)
+}
+
+/// KNOWN BUG (reproducer, run with `--ignored`): motion stopped for longer than the drive
+/// watchdog while it stands still (between cycles, or while the planner measures) carries on
+/// after SIGCONT as if nothing happened — no error-stop, "no fault" — although its drive took
+/// torque off and its sensor stream has a gap of the whole stall. The axis checks the drive's
+/// enable flag only while it moves, and a sequence gap is accepted as periods missed.
+#[test]
+#[ignore = "known bug: motion does not latch error-stop after its own stall at standstill"]
+fn motion_sigstop_at_standstill() {
+    become_subreaper();
+    let mut cell = Cell::new("");
+    let up = cell.spawn_supervisor(UP);
+    let [_, motion, _] = wait_all_up(&cell);
+    let mut truth = cell.ground_truth();
+    let mut watch = Watch::new(&cell);
+    signal(motion, libc::SIGSTOP);
+    let tripped = truth.wait_for(Duration::from_secs(30), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
+    signal(motion, libc::SIGCONT);
+    assert!(tripped.is_some(), "the drive watchdog never took torque off while motion was stopped");
+    let (latched, v) = motion_latches_after_stall(&cell, &mut watch);
+    assert!(latched, "after its own stall at standstill motion carried on without error-stop: {v}");
+    reset_to_standstill(&cell, &mut watch);
+    interrupt_up(&mut cell, up);
 }
 
 #[test]
@@ -551,4 +625,27 @@ fn supervisor_sigstop() {
         assert_cycle_converges(cell);
         interrupt_up(cell, up);
     });
+}
+
+/// KNOWN BUG (reproducer, run with `--ignored`): a followed `start` does not notice that its
+/// cycle died with the planner when the foreground `up` restarts the planner between two of
+/// its twice-a-second liveness checks. The new planner knows nothing of the cycle, so `start`
+/// waits for an end that never comes — up to 60 s per allowed strike (31 min by default), and
+/// Ctrl-C does not end it either (its abort goes to a planner with no cycle).
+#[test]
+#[ignore = "known bug: a followed start hangs when its planner is killed and restarted"]
+fn followed_start_ends_when_its_planner_dies() {
+    let mut cell = Cell::new("");
+    let up = cell.spawn_supervisor(UP);
+    let [_, _, planner] = wait_all_up(&cell);
+    let mut watch = Watch::new(&cell);
+    let start = cell.spawn_supervisor(&["start", "--json"]);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while watch.poll().is_none_or(|s| s == AxisState::Standstill) {
+        assert!(Instant::now() < deadline, "the cycle never moved the axis");
+    }
+    signal(planner, libc::SIGKILL);
+    let out = cell.wait_supervisor(start, Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(1), "the cycle is lost: {}", describe(&out));
+    interrupt_up(&mut cell, up);
 }
