@@ -31,6 +31,7 @@ pub fn run_daemon(
 ) -> ! {
     let matches = DaemonArgs::command().name(name).about(about).get_matches();
     let args = DaemonArgs::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    process::restrict_to_owner();
     process::init_logging();
     let config = match CellConfig::load(args.config.as_deref(), &args.overrides) {
         Ok(c) => c,

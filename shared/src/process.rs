@@ -30,6 +30,15 @@ pub fn request_termination() {
 
 /// `tracing` to stderr, filtered by `RUST_LOG` (default `info`). Plain lines, no colour,
 /// when stderr is not a terminal (journald, pipes).
+/// Files this process creates — iceoryx2's shared memory and its node/service entries
+/// included — are owner-only (umask 077): another user on the machine cannot open the cell's
+/// services, read its samples or inject commands. (Set here, not left to the caller's
+/// shell; the systemd units say `UMask=0077` too.)
+pub fn restrict_to_owner() {
+    // SAFETY: umask only sets the process's file-creation mask.
+    unsafe { libc::umask(0o077) };
+}
+
 pub fn init_logging() {
     use std::io::IsTerminal;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()

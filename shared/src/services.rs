@@ -90,8 +90,26 @@ pub struct OpenError {
     pub detail: String,
 }
 
+/// The owner of iceoryx2's resource folder, if it is not this process's user: the cell's
+/// resources are owner-only, so another user's cell cannot be opened at all.
+fn foreign_owner() -> Option<u32> {
+    use std::os::unix::fs::MetadataExt;
+    let owner = std::fs::metadata("/tmp/iceoryx2").ok()?.uid();
+    // SAFETY: geteuid has no preconditions.
+    let me = unsafe { libc::geteuid() };
+    (owner != me).then_some(owner)
+}
+
 impl core::fmt::Display for OpenError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if let Some(owner) = foreign_owner() {
+            return write!(
+                f,
+                "cannot open service '{}': {}. The cell's shared memory belongs to user {owner} and is \
+                 owner-only: run the supervisor as that user.",
+                self.service, self.detail
+            );
+        }
         write!(
             f,
             "cannot open service '{}': {}. Another cell build with a different message contract \

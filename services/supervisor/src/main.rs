@@ -15,6 +15,7 @@ fn main() {
             std::process::exit(code);
         }
     };
+    process::restrict_to_owner();
     process::init_logging();
     process::install_termination_handler();
     let cell = &cli.cell;
