@@ -105,6 +105,8 @@ coded_enum!(
         Abort = 2 => "abort",
         Reset = 3 => "reset",
         Shutdown = 4 => "shutdown",
+        /// Simulator only: the operator places a new part (`part_offset_m`, `part_angle_rad`).
+        PlacePart = 5 => "place a part",
     }
 );
 
@@ -260,7 +262,7 @@ pub struct ImpulseReport {
 
 /// A request from a supervisor CLI. Broadcast to motion and planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.ControlRequest.v1")]
+#[type_name("cell.ControlRequest.v2")]
 #[repr(C)]
 pub struct ControlRequest {
     /// Unique per request; also the cycle id of a start request.
@@ -273,6 +275,9 @@ pub struct ControlRequest {
     pub constant_velocity_m_per_s: f64,
     pub max_strikes: u32,
     pub _reserved: u32,
+    /// Place-part only: offset from the table axis and its direction in the table frame.
+    pub part_offset_m: f64,
+    pub part_angle_rad: f64,
 }
 
 /// Motion's periodic status.

@@ -197,7 +197,7 @@ impl Axis {
             // The planner decides whether a start is accepted; motion follows its
             // announcement (see `handle_cycle_event`), so a refused second start cannot
             // displace the running cycle.
-            Some(ControlKind::StartCycle) => None,
+            Some(ControlKind::StartCycle) | Some(ControlKind::PlacePart) => None,
             Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
                 self.active_cycle_id = 0;
                 if !matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop) {

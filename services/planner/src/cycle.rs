@@ -169,7 +169,7 @@ impl Planner {
                     self.finish(CycleEnd::Aborted, 0, out);
                 }
             }
-            Some(ControlKind::Reset) | None => {}
+            Some(ControlKind::Reset) | Some(ControlKind::PlacePart) | None => {}
         }
     }
 

@@ -8,7 +8,7 @@ use std::time::Duration;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{
-    DriveCommand, PlantStatus, SensorSample, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
+    ControlKind, DriveCommand, PlantStatus, SensorSample, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
     TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_shared::{process, services};
@@ -31,6 +31,9 @@ fn run(config: &CellConfig) -> DaemonResult {
     let truth = services::GROUND_TRUTH.open(&node, prefix)?.publisher_builder().create()?;
     let status = services::PLANT_STATUS.open(&node, prefix)?.publisher_builder().create()?;
     let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
+    let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
+    // A new part may be put down anywhere the slide can still reach.
+    let max_part_offset_m = -config.axes.slide_home_m - config.part.radius_m;
     let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
     let drive_arrived = services::DRIVE_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
 
@@ -53,6 +56,16 @@ fn run(config: &CellConfig) -> DaemonResult {
     tracing::info!(prefix = %prefix, lockstep, rate_hz = config.cell.servo_rate_hz, "plant-sim running");
 
     while !process::termination_requested() {
+        while let Some(request) = control.receive()? {
+            if ControlKind::from_code(request.kind) == Some(ControlKind::PlacePart) {
+                let (offset_m, angle_rad) = (request.part_offset_m, request.part_angle_rad);
+                if plant.place_part(offset_m, angle_rad, max_part_offset_m) {
+                    tracing::info!(offset_mm = offset_m * 1e3, angle_rad, "a new part was placed");
+                } else {
+                    tracing::warn!(offset_m, angle_rad, max_part_offset_m, "place-part refused: offset not in [0, max] or the tip touches the part");
+                }
+            }
+        }
         let mut sample = plant.sample();
         sample.published_ns = process::monotonic_ns();
         let count = faults.apply(sample, &mut published);

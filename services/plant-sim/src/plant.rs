@@ -451,6 +451,22 @@ impl Plant {
         along + disc.sqrt() - radius
     }
 
+    /// The operator takes the part off and puts a new one down, `offset_m` from the axis
+    /// along `angle_rad` in the table frame, at rest. Refused (false) unless the slide is
+    /// clear of it and the distance is on the table (a finite offset under `max_offset_m`).
+    pub fn place_part(&mut self, offset_m: f64, angle_rad: f64, max_offset_m: f64) -> bool {
+        let valid = offset_m.is_finite() && angle_rad.is_finite() && (0.0..=max_offset_m).contains(&offset_m);
+        if !valid || self.in_contact {
+            return false;
+        }
+        let world = angle_rad + self.table_angle_rad;
+        self.part_position_m = Vector2::new(world.cos(), world.sin()) * offset_m;
+        self.part_velocity_m_per_s = Vector2::zeros();
+        self.part_spin_rad_per_s = 0.0;
+        self.part_stuck = true;
+        true
+    }
+
     pub fn ground_truth(&self) -> GroundTruth {
         GroundTruth {
             time_ns: self.time_ns,

@@ -64,6 +64,15 @@ pub enum Command {
     Abort,
     /// Leave motion's error-stop.
     Reset,
+    /// Simulator only: put a new part down, off-centre (the cell must be idle).
+    Place {
+        /// Distance of the part's centre from the table axis.
+        #[arg(long)]
+        offset_mm: f64,
+        /// Direction of the offset in the table's frame.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        angle_deg: f64,
+    },
     /// Show every daemon: alive, state, fault, timing, current cycle.
     Status,
     /// Live view of the running cell: state changes, measurements, strikes, loop timing.

@@ -62,7 +62,7 @@ fn start_request(config: &CellConfig) -> ControlRequest {
         tolerance_m: config.tolerance_m(),
         constant_velocity_m_per_s: p.constant_velocity_m_per_s,
         max_strikes: p.max_strikes,
-        _reserved: 0,
+        ..Default::default()
     }
 }
 
@@ -394,6 +394,55 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
         std::thread::sleep(Duration::from_millis(10));
     }
     Err(CliError::new(exit::TIMEOUT, format!("motion did not acknowledge the {kind} request within 5 s")))
+}
+
+/// `place`: the simulated operator puts a new part down (checked against the plant's truth).
+pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let printer = Printer::new(cell.json);
+    let max_mm = (-config.axes.slide_home_m - config.part.radius_m) * 1e3;
+    if !(offset_mm.is_finite() && (0.0..=max_mm).contains(&offset_mm)) {
+        return Err(CliError::new(
+            exit::USAGE,
+            format!("--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm}] (the slide's reach)"),
+        ));
+    }
+    if !angle_deg.is_finite() {
+        return Err(CliError::new(exit::USAGE, format!("--angle-deg {angle_deg} is not allowed: must be finite")));
+    }
+    require_up(&config.cell.prefix)?;
+    let mut client = CellClient::open_with_truth(&config)?;
+    let deadline = Instant::now() + ANSWER_TIMEOUT;
+    let status = loop {
+        let s = client.poll_status()?;
+        if s.planner.is_some() && s.truth.is_some() || Instant::now() > deadline {
+            break s;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    if status.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) != Some(PlannerPhase::Idle)) {
+        return Err(CliError::new(exit::BUSY, "a cycle is running: abort it before placing a part"));
+    }
+    let offset_m = offset_mm * 1e-3;
+    client.send(ControlRequest {
+        request_id: new_request_id(),
+        kind: ControlKind::PlacePart.code(),
+        part_offset_m: offset_m,
+        part_angle_rad: angle_deg.to_radians(),
+        ..Default::default()
+    })?;
+    while Instant::now() < deadline {
+        if let Some(t) = client.poll_status()?.truth {
+            if (t.offset_m() - offset_m).abs() < 1e-6 {
+                printer.emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
+                    format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
+                });
+                return Ok(exit::OK);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Err(CliError::new(exit::TIMEOUT, "the plant did not place the part within 5 s (only plant-sim can; is the tip touching it?)"))
 }
 
 /// `status`: every daemon, from the node registry and the status services.

@@ -79,7 +79,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
         tolerance_m: config.tolerance_m(),
         constant_velocity_m_per_s: config.planner.constant_velocity_m_per_s,
         max_strikes: config.planner.max_strikes,
-        _reserved: 0,
+        ..Default::default()
     };
     // Let the servo reach standstill before the cycle starts.
     for period in 0..max_periods {
