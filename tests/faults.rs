@@ -134,6 +134,18 @@ fn assert_cycle_converges(cell: &Cell) {
     assert!(done["true_offset_um"].as_f64().unwrap() < 2.5, "{done}");
 }
 
+/// A foreground `up` on the cell, once all its daemons are up: its index and their pids.
+fn up_foreground(cell: &mut Cell) -> (usize, [i32; 3]) {
+    let up = cell.spawn_supervisor(UP);
+    (up, wait_all_up(cell))
+}
+
+/// The end of a round: a cycle converges, then Ctrl-C brings the cell down.
+fn converge_and_interrupt(cell: &mut Cell, up: usize) -> Vec<Value> {
+    assert_cycle_converges(cell);
+    interrupt_up(cell, up)
+}
+
 /// Ends a foreground `up` with Ctrl-C: it must bring the cell down cleanly.
 fn interrupt_up(cell: &mut Cell, up: usize) -> Vec<Value> {
     signal(cell.child_pid(up), libc::SIGINT);
@@ -185,6 +197,13 @@ impl Watch {
         assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
         watch.cycle_id = json_lines(&out)[0]["cycle_id"].as_u64().unwrap();
         watch
+    }
+
+    /// Starts a cycle and follows it to a seeded fault point: the watch and the phase there.
+    fn start_and_run(cell: &Cell, lcg: &mut Lcg) -> (Self, String) {
+        let mut watch = Watch::start(cell);
+        let phase = watch.run_for(fault_delay(lcg));
+        (watch, phase)
     }
 
     /// Watches the cell, no cycle yet.
@@ -286,49 +305,41 @@ fn fault_delay(lcg: &mut Lcg) -> Duration {
     delay
 }
 
-#[test]
-fn plant_sim_sigkill() {
-    matrix("plant-sim SIGKILL", 0x5EED_0001, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let [plant, _, _] = wait_all_up(cell);
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
-        signal(plant, libc::SIGKILL);
+/// A killed plant-sim or motion under the foreground `up`: `up` brings the whole cell down
+/// and exits 6 naming the daemon and the signal; a new `up` on the prefix then works.
+fn killed_daemon_brings_the_cell_down(name: &str, seed: u64, daemon: &str) {
+    matrix(name, seed, |cell, lcg, tally| {
+        let (up, [plant, motion, _]) = up_foreground(cell);
+        let (watch, phase) = Watch::start_and_run(cell, lcg);
+        signal(if daemon == "motion" { motion } else { plant }, libc::SIGKILL);
         let out = cell.wait_supervisor(up, Duration::from_secs(30));
-        assert_up_failed_naming(&out, "plant-sim");
+        assert_up_failed_naming(&out, daemon);
         let (code, v) = status(cell);
         assert_eq!(code, Some(3), "the cell must be down: {v}");
-        tally.add(&phase, "up exit 6 naming plant-sim, cell down");
+        tally.add(&phase, format!("up exit 6 naming {daemon}, cell down"));
         drop(watch);
         recover_with_new_up(cell);
     });
 }
 
 #[test]
+fn plant_sim_sigkill() {
+    killed_daemon_brings_the_cell_down("plant-sim SIGKILL", 0x5EED_0001, "plant-sim");
+}
+
+/// Under the foreground `up` the plant is stopped within ~0.1 s of motion's death, before the
+/// lockstep plant's drive watchdog could trip (50 silent periods of 100 ms):
+/// [`motion_sigkill_without_a_watcher`] checks the watchdog.
+#[test]
 fn motion_sigkill() {
-    matrix("motion SIGKILL", 0x5EED_0002, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let [_, motion, _] = wait_all_up(cell);
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
-        signal(motion, libc::SIGKILL);
-        let out = cell.wait_supervisor(up, Duration::from_secs(30));
-        assert_up_failed_naming(&out, "motion");
-        let (code, v) = status(cell);
-        assert_eq!(code, Some(3), "the cell must be down: {v}");
-        tally.add(&phase, "up exit 6 naming motion, cell down");
-        drop(watch);
-        recover_with_new_up(cell);
-    });
+    killed_daemon_brings_the_cell_down("motion SIGKILL", 0x5EED_0002, "motion");
 }
 
 /// A new foreground `up` on the same prefix comes up (nothing stale in its way) and a
 /// cycle converges.
 fn recover_with_new_up(cell: &mut Cell) {
-    let up = cell.spawn_supervisor(UP);
-    wait_all_up(cell);
-    assert_cycle_converges(cell);
-    interrupt_up(cell, up);
+    let (up, _) = up_foreground(cell);
+    converge_and_interrupt(cell, up);
 }
 
 /// Without a watcher (`up --detach`) nobody brings the cell down when motion dies: the
@@ -342,8 +353,7 @@ fn motion_sigkill_without_a_watcher() {
         assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
         let [plant, motion, planner] = wait_all_up(cell);
         let mut truth = cell.ground_truth();
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
+        let (watch, phase) = Watch::start_and_run(cell, lcg);
         signal(motion, libc::SIGKILL);
         reap(&[motion], Duration::from_secs(5));
         let tripped = truth.wait_for(Duration::from_secs(30), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
@@ -381,10 +391,8 @@ fn reset_to_standstill(cell: &Cell, watch: &mut Watch) {
 #[test]
 fn plant_sim_sigstop() {
     matrix("plant-sim SIGSTOP/SIGCONT", 0x5EED_0004, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let [plant, motion, _] = wait_all_up(cell);
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
+        let (up, [plant, motion, _]) = up_foreground(cell);
+        let (mut watch, phase) = Watch::start_and_run(cell, lcg);
         // Lockstep: motion's sensor timeout is 1 s of wall time (the plant's clock is not).
         let hold = lcg.between(Duration::from_millis(1500), Duration::from_millis(2500));
         signal(plant, libc::SIGSTOP);
@@ -402,8 +410,7 @@ fn plant_sim_sigstop() {
         let end = watch.wait_end(Duration::from_secs(60), |_| {});
         tally.add(&phase, format!("error-stop (sensor samples stopped); cycle: {end}"));
         reset_to_standstill(cell, &mut watch);
-        assert_cycle_converges(cell);
-        interrupt_up(cell, up);
+        converge_and_interrupt(cell, up);
     });
 }
 
@@ -415,8 +422,7 @@ fn plant_sim_sigstop() {
 #[test]
 fn motion_sigstop() {
     matrix("motion SIGSTOP/SIGCONT", 0x5EED_0005, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let [_, motion, _] = wait_all_up(cell);
+        let (up, [_, motion, _]) = up_foreground(cell);
         let mut truth = cell.ground_truth();
         let mut watch = Watch::start(cell);
         // The k-th time motion leaves standstill (k <= 3: a 20 mm offset takes at least four
@@ -456,8 +462,7 @@ fn motion_sigstop() {
         tally.add(&phase, format!("watchdog tripped, error-stop ({}); cycle: {end}", v["motion"]["last_fault"]));
         drop(truth);
         reset_to_standstill(cell, &mut watch);
-        assert_cycle_converges(cell);
-        interrupt_up(cell, up);
+        converge_and_interrupt(cell, up);
     });
 }
 
@@ -504,11 +509,9 @@ fn motion_sigstop_at_standstill() {
 #[test]
 fn planner_sigkill() {
     matrix("planner SIGKILL", 0x5EED_0006, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let [_, _, planner] = wait_all_up(cell);
+        let (up, [_, _, planner]) = up_foreground(cell);
         let mut truth = cell.ground_truth();
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
+        let (mut watch, phase) = Watch::start_and_run(cell, lcg);
         signal(planner, libc::SIGKILL);
         // The cell holds: motion ends what it was doing and stands still, never in error-stop.
         let deadline = Instant::now() + Duration::from_secs(20);
@@ -540,8 +543,7 @@ fn planner_sigkill() {
         assert_eq!(watch.poll(), Some(AxisState::Standstill));
         tally.add(&phase, "motion held at standstill, planner restarted");
         drop((watch, truth));
-        assert_cycle_converges(cell);
-        let lines = interrupt_up(cell, up);
+        let lines = converge_and_interrupt(cell, up);
         let restart = lines.iter().find(|l| l["event"] == "restart").expect("a restart event");
         assert_eq!(restart["daemon"], "planner", "{restart}");
         assert!(restart["why"].as_str().unwrap().contains("planner exited (signal: 9 (SIGKILL))"), "{restart}");
@@ -551,10 +553,8 @@ fn planner_sigkill() {
 #[test]
 fn planner_sigstop() {
     matrix("planner SIGSTOP/SIGCONT", 0x5EED_0007, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let [_, _, planner] = wait_all_up(cell);
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
+        let (up, [_, _, planner]) = up_foreground(cell);
+        let (mut watch, phase) = Watch::start_and_run(cell, lcg);
         let hold = lcg.between(Duration::from_millis(300), Duration::from_millis(2000));
         let servo_ok = |s: Option<AxisState>| assert_ne!(s, Some(AxisState::ErrorStop), "motion faulted");
         let periods = |w: &mut Watch| w.client.status.motion.map_or(0, |m| m.periods);
@@ -573,18 +573,15 @@ fn planner_sigstop() {
         tally.add(&phase, format!("servo went on; cycle: {end}"));
         assert!(watch.wait_motion(AxisState::Standstill, Duration::from_secs(20)));
         drop(watch);
-        assert_cycle_converges(cell);
-        interrupt_up(cell, up);
+        converge_and_interrupt(cell, up);
     });
 }
 
 #[test]
 fn supervisor_sigkill() {
     matrix("supervisor SIGKILL", 0x5EED_0008, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let pids = wait_all_up(cell);
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
+        let (up, pids) = up_foreground(cell);
+        let (mut watch, phase) = Watch::start_and_run(cell, lcg);
         signal(cell.child_pid(up), libc::SIGKILL);
         let out = cell.wait_supervisor(up, Duration::from_secs(10));
         use std::os::unix::process::ExitStatusExt;
@@ -608,10 +605,8 @@ fn supervisor_sigkill() {
 #[test]
 fn supervisor_sigstop() {
     matrix("supervisor SIGSTOP/SIGCONT", 0x5EED_0009, |cell, lcg, tally| {
-        let up = cell.spawn_supervisor(UP);
-        let pids = wait_all_up(cell);
-        let mut watch = Watch::start(cell);
-        let phase = watch.run_for(fault_delay(lcg));
+        let (up, pids) = up_foreground(cell);
+        let (mut watch, phase) = Watch::start_and_run(cell, lcg);
         let hold = lcg.between(Duration::from_millis(300), Duration::from_millis(2000));
         signal(cell.child_pid(up), libc::SIGSTOP);
         std::thread::sleep(hold);
@@ -622,8 +617,7 @@ fn supervisor_sigstop() {
         assert!(running(cell.child_pid(up)), "the foreground up goes on watching");
         tally.add(&phase, "nothing broke, cycle converged");
         drop(watch);
-        assert_cycle_converges(cell);
-        interrupt_up(cell, up);
+        converge_and_interrupt(cell, up);
     });
 }
 
