@@ -1,0 +1,7 @@
+#![no_main]
+//! Any bytes as impulse commands and control requests into motion (see `tests/fuzz_bodies.rs`).
+
+#[path = "../../tests/fuzz_bodies.rs"]
+mod bodies;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| bodies::impulse_bytes(data));
