@@ -147,3 +147,25 @@ fn progress_line_on_a_terminal_only() {
     );
     assert!(text.contains("centred"), "{text}");
 }
+
+/// `abort` from a second CLI while a first one follows the cycle: the follower reports the
+/// abort and exits 1; the slide is at rest and the cell takes the next cycle.
+#[test]
+fn abort_during_a_followed_start() {
+    let mut cell = Cell::new("");
+    let up = cell.supervisor(&["up", "--detach"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let follower = cell.spawn_supervisor(&["start", "--json"]);
+    // Real-time clock: the cycle takes ~30 s, so it is surely running a second from now.
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    let abort = cell.supervisor(&["abort", "--json"]);
+    assert_eq!(abort.status.code(), Some(0), "{}", describe(&abort));
+    let out = cell.wait_supervisor(follower, std::time::Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(1), "{}", describe(&out));
+    let lines = json_lines(&out);
+    let done = lines.iter().find(|v| v["event"] == "cycle_done").expect("the follower reports the end");
+    assert_eq!(done["end"], "aborted", "{done}");
+    assert_eq!(done["converged"], false);
+    let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
+    assert_eq!(status["planner"]["phase"], "idle", "{status}");
+}
