@@ -26,7 +26,7 @@ pub enum StreamFault {
     Past,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct CellConfig {
     pub cell: CellSection,
@@ -341,20 +341,6 @@ impl Default for PlannerSection {
             max_fit_residual_m: 2.0e-6,
             settle_s: 0.2,
             push_velocity_m_per_s: 0.1e-3, // 6 mm/min
-        }
-    }
-}
-
-impl Default for CellConfig {
-    fn default() -> Self {
-        Self {
-            cell: CellSection::default(),
-            axes: AxesSection::default(),
-            part: PartSection::default(),
-            plant: PlantSection::default(),
-            motion: MotionSection::default(),
-            planner: PlannerSection::default(),
-            supervisor: SupervisorSection::default(),
         }
     }
 }

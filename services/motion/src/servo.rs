@@ -238,7 +238,7 @@ impl Servo {
         if let Some(report) = self.out.report {
             self.publish_report(ports, report)?;
         }
-        if sample.sequence % services::STATUS_EVERY_PERIODS == 0 {
+        if sample.sequence.is_multiple_of(services::STATUS_EVERY_PERIODS) {
             self.publish_status(ports)?;
         }
         Ok(())

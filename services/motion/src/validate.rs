@@ -105,7 +105,7 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
             if !d.is_finite() {
                 return Err(Reason::NotFinite);
             }
-            if !within(limits.min_strike_velocity_m_per_s) || !(d > 0.0 && d <= limits.max_push_distance_m) {
+            if !(within(limits.min_strike_velocity_m_per_s) && d > 0.0 && d <= limits.max_push_distance_m) {
                 return Err(Reason::PushOutOfRange);
             }
             // The push stops where it was told to: no contact search, no braking distance

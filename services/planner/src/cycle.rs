@@ -50,6 +50,8 @@ struct Settings {
     constant_velocity_m_per_s: f64,
 }
 
+// The fit is kept inline (≈1 KiB): one Phase per planner, and moving it is not hot.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum Phase {
     /// Waiting for the part to come to rest before measuring.

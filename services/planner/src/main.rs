@@ -46,7 +46,7 @@ fn run(config: &CellConfig) -> DaemonResult {
         while let Some(sample) = sensor.receive()? {
             let rejected = planner.rejected_samples();
             planner.on_sample(&sample, &mut out);
-            if planner.rejected_samples() > rejected && rejected % 1000 == 0 {
+            if planner.rejected_samples() > rejected && rejected.is_multiple_of(1000) {
                 tracing::warn!(
                     sequence = sample.sequence,
                     rejected = rejected + 1,

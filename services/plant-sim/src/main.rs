@@ -107,7 +107,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             flags = now;
         }
 
-        if sample.sequence % services::STATUS_EVERY_PERIODS == 0 {
+        if sample.sequence.is_multiple_of(services::STATUS_EVERY_PERIODS) {
             status.send_copy(PlantStatus {
                 process_id: std::process::id(),
                 lockstep: lockstep as u32,

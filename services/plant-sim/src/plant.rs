@@ -389,13 +389,14 @@ impl Plant {
         let new_spin = self.part_spin_rad_per_s - table_rate;
         let slip_stopped = new_slip.norm() < band || new_slip.dot(&slip) < 0.0;
         let spin_stopped = (new_spin * self.p.part_radius_m).abs() < band || new_spin * spin < 0.0;
-        if slip_stopped && spin_stopped && contact_on_part.norm() == 0.0 {
-            if self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros())
-            {
-                self.part_stuck = true;
-                self.part_velocity_m_per_s = surface_velocity;
-                self.part_spin_rad_per_s = table_rate;
-            }
+        if slip_stopped
+            && spin_stopped
+            && contact_on_part.norm() == 0.0
+            && self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros())
+        {
+            self.part_stuck = true;
+            self.part_velocity_m_per_s = surface_velocity;
+            self.part_spin_rad_per_s = table_rate;
         }
         let lost = r.norm() > self.p.part_radius_m * 0.999; // centre past the edge of the probe's reach
         self.set_flag(TRUTH_PART_LOST, lost);
