@@ -29,6 +29,9 @@ const BRAKE_HOLD_PERIODS: u32 = 10;
 const STOP_PERIODS: f64 = 4.0;
 /// Proportional gain of the table's angle hold (1/s).
 const TABLE_ANGLE_GAIN_PER_S: f64 = 20.0;
+/// Periods of enabling commands after which a disabled drive at standstill is a fault (the
+/// first samples still show the drive as it was before motion enabled it).
+const DRIVE_ENABLE_SETTLE_PERIODS: u32 = 3;
 /// Below this estimated speed a blind (feedback-less) stop counts as at rest.
 const BLIND_AT_REST_M_PER_S: f64 = 1e-4;
 /// Slide is "home" within this distance.
@@ -86,6 +89,8 @@ pub struct Axis {
     consecutive_rejected: u32,
     /// Open-loop velocity estimate while braking without valid feedback.
     blind_velocity_m_per_s: Option<f64>,
+    /// Consecutive periods motion has commanded the drive enabled.
+    enabled_periods: u32,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
     /// The planner may read samples motion has not processed yet (commands are drained before
@@ -153,6 +158,7 @@ impl Axis {
             rejected_samples: 0,
             consecutive_rejected: 0,
             blind_velocity_m_per_s: None,
+            enabled_periods: 0,
             last_impulse_end_ns: 0,
             future_allowance_ns: 1_000_000_000,
             state: AxisState::Disabled,
@@ -317,9 +323,12 @@ impl Axis {
         {
             out.report = self.fault(Reason::SoftLimit);
         }
-        let moving =
-            !matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop);
-        if moving && sample.drive_flags & DRIVE_ENABLED == 0 {
+        // Torque taken off while motion holds it on — moving, or standing still after
+        // commanding it for a while (the drive's watchdog fired because motion itself stalled):
+        // the axis was not under control, so latch error-stop.
+        let holding = !matches!(self.state, AxisState::Disabled | AxisState::ErrorStop)
+            && self.enabled_periods >= DRIVE_ENABLE_SETTLE_PERIODS;
+        if holding && sample.drive_flags & DRIVE_ENABLED == 0 {
             out.report = self.fault(Reason::DriveDisabled);
         }
         let table_velocity = self.step_state(&m, out);
@@ -334,6 +343,8 @@ impl Axis {
             flags: if self.state == AxisState::Disabled { 0 } else { DRIVE_ENABLED },
             _reserved: 0,
         };
+        self.enabled_periods =
+            if out.drive.flags & DRIVE_ENABLED != 0 { self.enabled_periods.saturating_add(1) } else { 0 };
     }
 
     /// Decodes a sample, refusing one that is not a valid successor of the last accepted one
@@ -395,6 +406,7 @@ impl Axis {
             self.blind_velocity_m_per_s = Some(0.0);
             out.drive.slide_force_n = 0.0;
             out.drive.flags = 0;
+            self.enabled_periods = 0;
             return;
         }
         let decel = (v / t).clamp(-self.limits.brake_deceleration_m_per_s2, self.limits.brake_deceleration_m_per_s2);

@@ -123,6 +123,8 @@ fn follow_cycle(
     let mut progress = output::CycleProgress { offset_m: f64::NAN, ..Default::default() };
     let mut activity = String::from("starting");
     let mut activity_polled = Instant::now();
+    let mut cycle_planner_pid = None;
+    let mut foreign_since: Option<Instant> = None;
     loop {
         while let Some(event) = client.next_event()? {
             if event.cycle_id != id {
@@ -204,6 +206,33 @@ fn follow_cycle(
         if activity_polled.elapsed() > Duration::from_millis(200) {
             activity_polled = Instant::now();
             let status = client.poll_status()?;
+            // A planner that restarted (a watcher brought it back) knows nothing of this
+            // cycle: its end will never come. Seen as another pid than the one that ran the
+            // cycle, or as an idle planner on another cycle for a whole second (the first
+            // samples after the start may still be older than the acceptance).
+            if let Some(p) = status.planner.filter(|_| accepted) {
+                let theirs = p.cycle_id != id && PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle);
+                foreign_since = if theirs { foreign_since.or(Some(Instant::now())) } else { None };
+                if p.cycle_id == id && cycle_planner_pid.is_none() {
+                    cycle_planner_pid = Some(p.process_id);
+                }
+                let restarted = cycle_planner_pid.is_some_and(|pid| pid != p.process_id);
+                if restarted || foreign_since.is_some_and(|t| t.elapsed() > Duration::from_secs(1)) {
+                    client.send(ControlRequest {
+                        request_id: new_request_id(),
+                        kind: ControlKind::Abort.code(),
+                        ..Default::default()
+                    })?;
+                    return Err(CliError::new(
+                        exit::CYCLE_FAILED,
+                        format!(
+                            "cycle lost: the planner (now pid {}) does not know it, it must have restarted; \
+                             motion was told to stop; start a new cycle",
+                            p.process_id
+                        ),
+                    ));
+                }
+            }
             activity = format!(
                 "planner {}, motion {}",
                 status.planner.and_then(|p| PlannerPhase::from_code(p.phase)).map_or("?", PlannerPhase::describe),
