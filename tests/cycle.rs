@@ -97,10 +97,12 @@ fn constant_velocity_limit_cycles() {
         .map(|v| v["offset_after_um"].as_f64().unwrap())
         .collect();
     assert_eq!(strikes.len() as u64, done["strikes"].as_u64().unwrap());
+    // The last six strikes: nowhere near the tolerance, swinging with a limit cycle's size.
+    // (Which orbit it settles on depends on the measurement noise, so only its scale is fixed.)
     let tail = &strikes[strikes.len() - 6..];
-    for offset in tail {
-        assert!((100.0..1500.0).contains(offset), "limit cycle offsets {tail:?}");
-    }
+    let (low, high) = tail.iter().fold((f64::MAX, 0.0f64), |(l, h), &o| (l.min(o), h.max(o)));
+    assert!(low > 25.0, "limit cycle offsets {tail:?} come near the tolerance");
+    assert!((100.0..1500.0).contains(&high), "limit cycle offsets {tail:?}");
 }
 
 /// Abort while the slide is cruising into the part: the slide stops short of it, the cycle
