@@ -250,8 +250,9 @@ impl Axis {
                 ..Default::default()
             })
         };
+        // A refusal answers the sender in its report; `last_reason` keeps the last fault (so
+        // status still says why motion latched error-stop after refusing what came next).
         if let Err(reason) = check_impulse(cmd, &self.limits) {
-            self.last_reason = reason;
             return refuse(reason);
         }
         let now_ns = self.now.map_or(0, |m| m.time_ns);
@@ -277,7 +278,6 @@ impl Axis {
             None
         };
         if let Some(reason) = reason {
-            self.last_reason = reason;
             return refuse(reason);
         }
         let table_now = self.now.map_or(0.0, |m| m.table_rad);
