@@ -431,6 +431,9 @@ impl Planner {
 mod tests {
     use super::*;
 
+    /// The slide at home (-100 mm at 50 nm per count): a reading the stream check accepts.
+    const HOME_COUNTS: i64 = -2_000_000;
+
     fn start(planner: &mut Planner, id: u64, strategy: Strategy) -> Vec<Output> {
         let mut out = Vec::new();
         planner.on_control(
@@ -465,6 +468,7 @@ mod tests {
                     sequence: *t0_ns / 1_000_000,
                     time_ns: *t0_ns,
                     table_encoder_counts: enc.table_counts(table),
+                    slide_encoder_counts: HOME_COUNTS,
                     probe_runout_m: along + (r * r - d * d + along * along).sqrt() - r,
                     ..Default::default()
                 },
@@ -554,7 +558,12 @@ mod tests {
         // Samples keep coming but the table angle never changes.
         for k in 1..=7_000u64 {
             p.on_sample(
-                &SensorSample { sequence: k, time_ns: k * 1_000_000, ..Default::default() },
+                &SensorSample {
+                    sequence: k,
+                    time_ns: k * 1_000_000,
+                    slide_encoder_counts: HOME_COUNTS,
+                    ..Default::default()
+                },
                 &mut out,
             );
         }
