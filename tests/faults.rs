@@ -417,13 +417,9 @@ fn plant_sim_sigstop() {
             (v["plant_sim"]["pid"].as_i64(), v["motion"]["pid"].as_i64()),
             (Some(plant.into()), Some(motion.into()))
         );
-        // KNOWN BUG: `last_fault` is motion's last reason of any kind, so an impulse the planner
-        // sends after the latch (refused: in error-stop) overwrites the cause in `status`.
+        // Status keeps the latch cause (a refused impulse after the latch once overwrote it).
         let reported = v["motion"]["last_fault"].as_str().unwrap_or("").to_string();
-        assert!(
-            [Reason::SensorTimeout, Reason::InErrorStop].iter().any(|r| r.describe() == reported),
-            "status must say why motion stopped: {v}"
-        );
+        assert_eq!(reported, Reason::SensorTimeout.describe(), "status must say why motion stopped: {v}");
         assert!(running(cell.child_pid(up)), "the foreground up keeps watching");
         let end = watch.wait_end(Duration::from_secs(60), |_| {});
         tally.add(&phase, format!("error-stop, status says: {reported}; cycle: {end}"));
@@ -471,8 +467,7 @@ fn motion_latches_after_stall(cell: &Cell, watch: &mut Watch) -> (bool, Value) {
     if latched {
         let fault = v["motion"]["last_fault"].as_str().unwrap_or("");
         assert!(
-            ["the drive took torque off while the axis was moving", "sensor samples stopped"]
-                .contains(&fault),
+            [Reason::DriveDisabled.describe(), Reason::SensorTimeout.describe()].contains(&fault),
             "{v}"
         );
     }

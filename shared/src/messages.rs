@@ -69,7 +69,7 @@ coded_enum!(
         Duplicate = 13 => "command was already received",
         UnknownCode = 14 => "message carries an unknown code",
         AlignTimeout = 15 => "table did not reach the commanded angle in time",
-        DriveDisabled = 16 => "the drive took torque off while the axis was moving",
+        DriveDisabled = 16 => "the drive took torque off while motion held the axis",
         Stale = 17 => "the command was planned from a measurement too old to trust",
         VelocityBelowMinimum = 18 => "strike velocity is below the slowest strike the slide delivers (push instead)",
         PushOutOfRange = 19 => "push velocity or distance is outside what motion allows for a push",
