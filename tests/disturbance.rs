@@ -30,10 +30,12 @@ fn signal(pid: i64, sig: libc::c_int) {
 }
 
 /// Allowed missed-period fraction under a disturbance: twice the undisturbed fraction plus
-/// one percent of periods. A servo that waited on the planner would miss ~100 % during the
-/// stall; this VM misses ~1 % undisturbed because of its own scheduling noise.
+/// five percent of periods. A servo that waited on the planner would miss ~100 % during the
+/// stall; this VM misses ~1 % undisturbed because of its own scheduling noise, and one of its
+/// occasional 40–80 ms stalls alone is 2–4 % of a 2 s window (CI saw 4.3 % once with the
+/// planner stopped, 1.0 % baseline).
 fn margin(baseline: f64) -> f64 {
-    2.0 * baseline + 0.01
+    2.0 * baseline + 0.05
 }
 
 #[test]
