@@ -8,7 +8,7 @@
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::time::{Duration, Instant};
 
-use cell_shared::messages::{AxisState, DriveCommand, MotionStatus, Reason, SensorSample};
+use cell_shared::messages::{AxisState, DriveCommand, MotionStatus, Reason, SensorSample, DRIVE_ENABLED};
 use cell_shared::{process, realtime, services};
 use cell_tests::pingpong::{self, Endpoint, Error};
 use cell_tests::Cell;
@@ -133,12 +133,15 @@ fn plant_round_trips(
         let endpoint = Endpoint::plant(&node, prefix)?.spinning(spin);
         let status = services::MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?;
         real_time(if spin { 0 } else { opts.priority(70) });
-        // Sequence numbers (and plant time) count on from the plant's first sample.
+        // Sequence numbers (and plant time) count on from the plant's first sample; the
+        // drive reports itself enabled, as a real one does once motion enables it (motion
+        // latches error-stop if the drive stays off while it holds the axis).
         let base = template.sequence;
         let make = |n: u64| SensorSample {
             sequence: base + n,
             time_ns: template.time_ns + n * period_ns,
             published_ns: process::monotonic_ns(),
+            drive_flags: DRIVE_ENABLED,
             ..template
         };
         let samples = iceoryx2_round_trips(&endpoint, count, None, make, |c: &DriveCommand| {
