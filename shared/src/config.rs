@@ -141,8 +141,12 @@ pub struct PlantSection {
     pub slide_hard_stop_margin_m: f64,
     /// Integration sub-steps per servo period.
     pub substeps: u32,
-    /// Drive watchdog: torque off after this many periods without a drive command.
+    /// Drive watchdog: after this many periods in a row without a drive command the drive
+    /// quick-stops the slide and takes torque off (before that it holds the last velocity
+    /// set-point, never the last force).
     pub watchdog_periods: u32,
+    /// The drive's own quick-stop ramp (watchdog, or motion without feedback).
+    pub drive_quick_stop_deceleration_m_per_s2: f64,
     /// Lockstep: how long to wait for a drive command before stepping without one.
     pub lockstep_timeout_ms: u32,
     /// SCHED_FIFO priority of the simulated drives (0: normal scheduling). Below motion's:
@@ -177,6 +181,14 @@ pub struct MotionSection {
     pub max_command_age_s: f64,
     /// Longest push motion accepts (a push is for residuals, not for travel).
     pub max_push_distance_m: f64,
+    /// Overspeed trip: measured slide speed above the velocity limit by this fraction.
+    pub overspeed_margin: f64,
+    /// Following-error trip: the slide further from its reference than it covers in this
+    /// time at its velocity limit (a contact slows the slide for a period or two before
+    /// motion brakes; anything longer is a slide not under control).
+    pub following_error_time_s: f64,
+    /// Deceleration of error-stop's controlled stop (SS1), after which torque goes off.
+    pub error_stop_deceleration_m_per_s2: f64,
     /// Slide friction feed-forward (should match the slide's bearings).
     pub slide_friction_n: f64,
     pub slide_viscous_n_s_per_m: f64,
@@ -288,7 +300,10 @@ impl Default for PlantSection {
             probe_spindle_phase_rad: 0.0,
             slide_hard_stop_margin_m: 2.0e-3,
             substeps: 200,
-            watchdog_periods: 50,
+            // 10 ms at 1 kHz: longer than this VM's usual scheduling stalls, short enough that
+            // a held set-point drifts under a millimetre.
+            watchdog_periods: 10,
+            drive_quick_stop_deceleration_m_per_s2: 100.0,
             lockstep_timeout_ms: 100,
             realtime_priority: 70,
             stream_fault: StreamFault::None,
@@ -317,6 +332,9 @@ impl Default for MotionSection {
             // planner. Measurements older than the last strike are refused regardless.
             max_command_age_s: 60.0,
             max_push_distance_m: 50e-6,
+            overspeed_margin: 0.05,
+            following_error_time_s: 0.005,
+            error_stop_deceleration_m_per_s2: 100.0,
             slide_friction_n: 2.0,
             slide_viscous_n_s_per_m: 10.0,
             realtime_priority: 80,
@@ -469,7 +487,14 @@ impl CellConfig {
         v.range("plant.slide_viscous_n_s_per_m", p.slide_viscous_n_s_per_m, 0.0, 1e4);
         v.range("plant.probe_noise_m", p.probe_noise_m, 0.0, 1e-3);
         v.range_u("plant.substeps", p.substeps as u64, 10, 10_000);
-        v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 2, 10_000);
+        // Longer and a held set-point drifts too far before the drive stops it.
+        v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 1, 20);
+        v.range(
+            "plant.drive_quick_stop_deceleration_m_per_s2",
+            p.drive_quick_stop_deceleration_m_per_s2,
+            10.0,
+            a.slide_max_acceleration_m_per_s2,
+        );
         v.range_u("plant.lockstep_timeout_ms", p.lockstep_timeout_ms as u64, 1, 10_000);
         v.range_u("plant.realtime_priority", p.realtime_priority as u64, 0, 99);
         v.range("plant.stream_fault_after_s", p.stream_fault_after_s, 0.0, 1e6);
@@ -520,6 +545,15 @@ impl CellConfig {
         v.range_u("motion.sensor_timeout_periods", m.sensor_timeout_periods as u64, 1, 1000);
         v.range("motion.max_command_age_s", m.max_command_age_s, 0.01, 600.0);
         v.range("motion.max_push_distance_m", m.max_push_distance_m, 1e-7, 1e-3);
+        v.range("motion.overspeed_margin", m.overspeed_margin, 0.0, 0.1);
+        // At least two periods: a contact slows the slide for that long before the brake.
+        v.range("motion.following_error_time_s", m.following_error_time_s, 2.0 * c.servo_period_s(), 0.02);
+        v.range(
+            "motion.error_stop_deceleration_m_per_s2",
+            m.error_stop_deceleration_m_per_s2,
+            10.0,
+            a.slide_max_acceleration_m_per_s2,
+        );
         v.range("motion.slide_friction_n", m.slide_friction_n, 0.0, a.slide_max_force_n);
         v.range("motion.slide_viscous_n_s_per_m", m.slide_viscous_n_s_per_m, 0.0, 1e4);
         v.range_u("motion.realtime_priority", m.realtime_priority as u64, 0, 99);

@@ -75,6 +75,9 @@ coded_enum!(
         PushOutOfRange = 19 => "push velocity or distance is outside what motion allows for a push",
         EncoderFault = 20 => "an encoder reading jumped further than the axis can move (encoder or cable fault)",
         SensorStreamFault = 21 => "sensor samples keep arriving out of sequence or with time stamps inconsistent with their sequence",
+        Overspeed = 22 => "the slide moved faster than its velocity limit allows (overspeed)",
+        FollowingError = 23 => "the slide is further from its reference than the following-error bound",
+        DriveFault = 24 => "the drive stopped the slide on its own: its command watchdog fired (motion stalled)",
     }
 );
 
@@ -163,8 +166,17 @@ coded_enum!(
     }
 );
 
-/// `DriveCommand::flags` bit: slide drive enabled (torque on).
+/// `DriveCommand::flags` and `SensorSample::drive_flags` bit: slide drive enabled (torque on).
 pub const DRIVE_ENABLED: u32 = 1;
+/// `DriveCommand::flags` bit: the drive brakes the slide to rest on its own encoder, then
+/// takes torque off (motion has no valid feedback to do it itself).
+pub const DRIVE_QUICK_STOP: u32 = 2;
+/// `DriveCommand::flags` bit: motion has no valid sample to answer (a refused one): the drive
+/// holds the last velocity set-point as if the command were missing (its watchdog counts it).
+pub const DRIVE_HOLD: u32 = 8;
+/// `SensorSample::drive_flags` bit: the drive's command watchdog fired and it stopped the
+/// slide on its own; latched until motion commands torque off at rest.
+pub const DRIVE_FAULT: u32 = 4;
 
 /// One servo period's measurement, published by the plant (or a hardware bridge).
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
@@ -183,21 +195,25 @@ pub struct SensorSample {
     pub table_encoder_counts: i64,
     /// Radial probe runout reading of the part's edge.
     pub probe_runout_m: f64,
-    /// Bit 0: slide drive enabled (torque on).
+    /// `DRIVE_ENABLED` (torque on), `DRIVE_FAULT` (the drive stopped the slide on its own).
     pub drive_flags: u32,
     pub _reserved: u32,
 }
 
 /// Motion's answer to one sensor sample: slide force and table velocity set-points.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.DriveCommand.v1")]
+#[type_name("cell.DriveCommand.v2")]
 #[repr(C)]
 pub struct DriveCommand {
     /// The `SensorSample::sequence` this command answers.
     pub answers_sequence: u64,
     pub slide_force_n: f64,
+    /// The velocity motion's reference has this period: the drive holds it (with its own
+    /// velocity loop) through a missing command instead of holding the force.
+    pub slide_velocity_setpoint_m_per_s: f64,
     pub table_velocity_rad_per_s: f64,
-    /// `DRIVE_ENABLED` or 0 (torque off).
+    /// `DRIVE_ENABLED` (torque on), `DRIVE_QUICK_STOP` (stop on your own), `DRIVE_HOLD` (hold
+    /// the last set-point), or 0 (torque off).
     pub flags: u32,
     pub _reserved: u32,
 }
@@ -344,7 +360,7 @@ pub struct PlannerStatus {
 
 /// Plant simulator's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.PlantStatus.v2")]
+#[type_name("cell.PlantStatus.v3")]
 #[repr(C)]
 pub struct PlantStatus {
     pub process_id: u32,
@@ -358,12 +374,16 @@ pub struct PlantStatus {
     /// Periods that ended without a drive command for the sample before.
     pub late_commands: u64,
     pub strikes: u64,
+    /// Times the plant itself stalled (woke a period or more late) and the periods those
+    /// stalls covered: simulated on the drive's own fault reaction, never replayed.
+    pub stalls: u64,
+    pub stalled_periods: u64,
 }
 
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
 /// by motion or the planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.GroundTruth.v2")]
+#[type_name("cell.GroundTruth.v3")]
 #[repr(C)]
 pub struct GroundTruth {
     pub time_ns: u64,
@@ -390,12 +410,16 @@ pub struct GroundTruth {
     /// Friction multiplier and restitution drawn for the current strike (scatter).
     pub friction_scale: f64,
     pub restitution: f64,
+    /// Fastest the slide has moved since the plant started (every sub-step counts).
+    pub peak_slide_speed_m_per_s: f64,
+    /// Times the slide has run into a travel hard stop.
+    pub hard_stop_hits: u64,
     /// `TRUTH_*` bits.
     pub flags: u32,
     pub _reserved: u32,
 }
 
-/// `GroundTruth::flags`: the drive watchdog has taken torque off.
+/// `GroundTruth::flags`: the drive's command watchdog fired (quick stop, then torque off).
 pub const TRUTH_WATCHDOG_TRIPPED: u32 = 1;
 /// `GroundTruth::flags`: the slide is against a travel hard stop.
 pub const TRUTH_HARD_STOP: u32 = 2;

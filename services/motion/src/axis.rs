@@ -7,7 +7,8 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::{wrap_pi, Encoders};
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand,
-    ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
+    ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, DRIVE_FAULT,
+    DRIVE_HOLD, DRIVE_QUICK_STOP,
 };
 
 use cell_shared::stream::SuccessorCheck;
@@ -23,8 +24,11 @@ const CONTACT_DROP_FRACTION: f64 = 0.12;
 const CONTACT_DROP_MIN_COUNTS: f64 = 3.0;
 /// Periods the table must stay inside the alignment tolerance.
 const ALIGN_SETTLE_PERIODS: u32 = 10;
-/// Periods held at rest after braking before retracting.
+/// Periods the slide must stay settled after a stop (brake, abort, error-stop) before the
+/// next step (retract, torque off).
 const BRAKE_HOLD_PERIODS: u32 = 10;
+/// Settled enough to retract after a brake or an abort.
+const SETTLED_M_PER_S: f64 = 1e-3;
 /// A controlled stop (abort, fault) takes at least this many periods.
 const STOP_PERIODS: f64 = 4.0;
 /// Proportional gain of the table's angle hold (1/s).
@@ -32,8 +36,14 @@ const TABLE_ANGLE_GAIN_PER_S: f64 = 20.0;
 /// Periods of enabling commands after which a disabled drive at standstill is a fault (the
 /// first samples still show the drive as it was before motion enabled it).
 const DRIVE_ENABLE_SETTLE_PERIODS: u32 = 3;
-/// Below this estimated speed a blind (feedback-less) stop counts as at rest.
-const BLIND_AT_REST_M_PER_S: f64 = 1e-4;
+/// Error-stop's controlled stop is complete (torque goes off) once the slide has stayed below
+/// this speed for `BRAKE_HOLD_PERIODS`.
+const SS1_AT_REST_M_PER_S: f64 = 1e-4;
+/// ...or, whatever the slide does, this long after the stop began (then torque off anyway).
+const SS1_MAX_S: f64 = 0.5;
+/// The reference advances by the time since the last valid sample (missed periods happen),
+/// at most this many periods (beyond it the drive's own watchdog has stopped the slide).
+const MAX_REFERENCE_STEP_PERIODS: u64 = 20;
 /// Slide is "home" within this distance.
 const HOME_TOLERANCE_M: f64 = 10e-6;
 
@@ -55,6 +65,9 @@ struct Job {
 #[derive(Debug, Clone, Copy, Default)]
 struct Measured {
     time_ns: u64,
+    /// Sequence distance from the previous valid sample (1 unless periods were missed).
+    periods_since_last: u64,
+    drive_flags: u32,
     slide_m: f64,
     slide_velocity_m_per_s: f64,
     table_rad: f64,
@@ -87,8 +100,20 @@ pub struct Axis {
     stream_fault_limit: u32,
     rejected_samples: u64,
     consecutive_rejected: u32,
-    /// Open-loop velocity estimate while braking without valid feedback.
-    blind_velocity_m_per_s: Option<f64>,
+    /// Monitoring, every period: speed and following-error trips.
+    overspeed_limit_m_per_s: f64,
+    following_error_limit_m: f64,
+    error_stop_deceleration_m_per_s2: f64,
+    /// Time since the previous valid sample (the reference advances by it).
+    dt_s: f64,
+    /// Error-stop began without a fresh measurement (samples stopped or were refused): the
+    /// stop is planned from the next valid sample, never from a stale one.
+    stop_rebase_pending: bool,
+    /// Error-stop's stop is over (or the drive stopped the slide itself): torque off until
+    /// a reset.
+    torque_off: bool,
+    /// Periods in a row the slide has been settled after a stop (see `count_settled`).
+    settled_periods: u32,
     /// Consecutive periods motion has commanded the drive enabled.
     enabled_periods: u32,
     /// Plant time the last impulse ended: measurements before it are out of date.
@@ -145,7 +170,8 @@ impl Axis {
             viscous_n_s_per_m: m.slide_viscous_n_s_per_m,
             home_m: a.slide_home_m,
             approach_velocity_m_per_s: m.approach_velocity_m_per_s,
-            approach_acceleration_m_per_s2: 0.25 * a.slide_max_acceleration_m_per_s2,
+            // A ramp of several periods: a 40 Hz position loop follows it without overshoot.
+            approach_acceleration_m_per_s2: 0.05 * a.slide_max_acceleration_m_per_s2,
             table_measure_rad_per_s: m.measure_table_velocity_rad_per_s,
             table_max_rad_per_s: a.table_max_velocity_rad_per_s,
             table_max_accel_rad_per_s2: a.table_max_acceleration_rad_per_s2,
@@ -157,7 +183,13 @@ impl Axis {
             stream_fault_limit: m.sensor_timeout_periods,
             rejected_samples: 0,
             consecutive_rejected: 0,
-            blind_velocity_m_per_s: None,
+            overspeed_limit_m_per_s: a.slide_max_velocity_m_per_s * (1.0 + m.overspeed_margin),
+            following_error_limit_m: a.slide_max_velocity_m_per_s * m.following_error_time_s,
+            error_stop_deceleration_m_per_s2: m.error_stop_deceleration_m_per_s2,
+            dt_s: period_s,
+            stop_rebase_pending: false,
+            torque_off: false,
+            settled_periods: 0,
             enabled_periods: 0,
             last_impulse_end_ns: 0,
             future_allowance_ns: 1_000_000_000,
@@ -214,6 +246,9 @@ impl Axis {
             Some(ControlKind::Reset) => {
                 if self.state == AxisState::ErrorStop {
                     self.last_reason = Reason::None;
+                    self.torque_off = false;
+                    // Re-enable where the slide is now (it may have moved since the stop).
+                    self.reference = Reference::at_rest(self.now.map_or(self.home_m, |m| m.slide_m));
                     self.enter(AxisState::Retract);
                 }
                 None
@@ -298,12 +333,14 @@ impl Axis {
     }
 
     /// Samples stopped arriving: latch error-stop. (No drive command can be sent without a
-    /// sample to answer; the plant's own watchdog takes torque off.)
+    /// sample to answer; the drive's own watchdog stops the slide and takes torque off.)
     pub fn on_sensor_timeout(&mut self) -> Option<ImpulseReport> {
         if self.state == AxisState::Disabled || self.state == AxisState::ErrorStop {
             return None;
         }
-        self.fault(Reason::SensorTimeout)
+        let report = self.fault(Reason::SensorTimeout);
+        self.stop_rebase_pending = true;
+        report
     }
 
     /// One servo period: measure, step the state machine, compute the drive command.
@@ -314,37 +351,60 @@ impl Axis {
             Err(rejection) => return self.reject_sample(sample, rejection, out),
         };
         self.consecutive_rejected = 0;
-        self.blind_velocity_m_per_s = None;
         self.periods += 1;
         self.periods_in_state += 1;
 
-        if self.state != AxisState::ErrorStop
-            && (m.slide_m > self.limits.travel_max_m || m.slide_m < self.limits.travel_min_m)
-        {
-            out.report = self.fault(Reason::SoftLimit);
-        }
-        // Torque taken off while motion holds it on — moving, or standing still after
-        // commanding it for a while (the drive's watchdog fired because motion itself stalled):
-        // the axis was not under control, so latch error-stop.
-        let holding = !matches!(self.state, AxisState::Disabled | AxisState::ErrorStop)
-            && self.enabled_periods >= DRIVE_ENABLE_SETTLE_PERIODS;
-        if holding && sample.drive_flags & DRIVE_ENABLED == 0 {
-            out.report = self.fault(Reason::DriveDisabled);
+        if let Some(reason) = self.monitor(sample, &m) {
+            out.report = self.fault(reason);
         }
         let table_velocity = self.step_state(&m, out);
+        if self.servoing() && (self.reference_now().0 - m.slide_m).abs() > self.following_error_limit_m {
+            out.report = self.fault(Reason::FollowingError);
+        }
         let force = self.slide_force(&m);
         self.last_force_n = force;
         self.last_force_excess_n = force - self.friction_feed_forward(self.reference.velocity_m_per_s);
+        let torque_on = self.state != AxisState::Disabled && !self.torque_off;
         out.drive = DriveCommand {
             answers_sequence: sample.sequence,
             slide_force_n: force,
+            slide_velocity_setpoint_m_per_s: if torque_on { self.reference.velocity_m_per_s } else { 0.0 },
             table_velocity_rad_per_s: table_velocity
                 .clamp(-self.table_max_rad_per_s, self.table_max_rad_per_s),
-            flags: if self.state == AxisState::Disabled { 0 } else { DRIVE_ENABLED },
+            flags: if torque_on { DRIVE_ENABLED } else { 0 },
             _reserved: 0,
         };
         self.enabled_periods =
             if out.drive.flags & DRIVE_ENABLED != 0 { self.enabled_periods.saturating_add(1) } else { 0 };
+    }
+
+    /// The checks of every period (a drive's safety monitoring): travel, the drive's own
+    /// state, speed. The following error is checked once the reference has advanced.
+    fn monitor(&self, sample: &SensorSample, m: &Measured) -> Option<Reason> {
+        if self.state == AxisState::ErrorStop {
+            return None;
+        }
+        if m.slide_m > self.limits.travel_max_m || m.slide_m < self.limits.travel_min_m {
+            return Some(Reason::SoftLimit);
+        }
+        if self.state != AxisState::Disabled && sample.drive_flags & DRIVE_FAULT != 0 {
+            return Some(Reason::DriveFault);
+        }
+        // Torque taken off while motion holds it on — moving, or standing still after
+        // commanding it for a while: the axis was not under control.
+        let holding = self.state != AxisState::Disabled && self.enabled_periods >= DRIVE_ENABLE_SETTLE_PERIODS;
+        if holding && sample.drive_flags & DRIVE_ENABLED == 0 {
+            return Some(Reason::DriveDisabled);
+        }
+        if m.slide_velocity_m_per_s.abs() > self.overspeed_limit_m_per_s {
+            return Some(Reason::Overspeed);
+        }
+        None
+    }
+
+    /// The slide follows a reference (the following error means something).
+    fn servoing(&self) -> bool {
+        !matches!(self.state, AxisState::Disabled | AxisState::ErrorStop)
     }
 
     /// Decodes a sample, refusing one that is not a valid successor of the last accepted one
@@ -357,9 +417,16 @@ impl Axis {
         self.last_valid = Some(*sample);
         let slide_m = self.encoders.slide_position_m(sample.slide_encoder_counts);
         let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
-        let mut measured =
-            Measured { time_ns: sample.time_ns, slide_m, table_rad, ..Default::default() };
+        let mut measured = Measured {
+            time_ns: sample.time_ns,
+            slide_m,
+            table_rad,
+            periods_since_last: 1,
+            drive_flags: sample.drive_flags,
+            ..Default::default()
+        };
         if let (Some(gap), Some(prev)) = (gap, self.now) {
+            measured.periods_since_last = gap;
             let dt = gap as f64 * self.period_s;
             measured.slide_velocity_m_per_s = (slide_m - prev.slide_m) / dt;
             measured.table_rate_rad_per_s = (table_rad - prev.table_rad) / dt;
@@ -368,11 +435,11 @@ impl Axis {
         Ok(measured)
     }
 
-    /// A refused sample is never acted on: it is answered with the previous command (a drive
-    /// holds its set-point for a period). An encoder jump is a fault at once; any other
-    /// refusal becomes one when it persists as long as a sensor timeout. In error-stop
-    /// without valid feedback the stop is finished open-loop on the reference (a drive's
-    /// SS1: brake, then torque off at rest), never left to coast.
+    /// A refused sample is never acted on: it is answered with `DRIVE_HOLD` (the drive holds
+    /// the last velocity set-point, and its watchdog counts the period as missed). An encoder
+    /// jump is a fault at once; any other refusal becomes one when it persists as long as a
+    /// sensor timeout. In error-stop without valid feedback the drive is told to stop the
+    /// slide itself from its own encoder (quick stop, then torque off), never left to coast.
     fn reject_sample(&mut self, sample: &SensorSample, rejection: Reason, out: &mut AxisOutput) {
         self.rejected_samples += 1;
         self.consecutive_rejected += 1;
@@ -383,37 +450,14 @@ impl Axis {
             out.report = self.fault(reason);
         }
         if self.state == AxisState::ErrorStop {
-            self.brake_blind(out);
-        }
-    }
-
-    /// Error-stop without valid feedback: brake open-loop on an estimate of the slide's
-    /// velocity (from the last valid sample and the force applied since), then take torque
-    /// off at rest — a drive's SS1 stop, never a coast into the part.
-    fn brake_blind(&mut self, out: &mut AxisOutput) {
-        let t = self.period_s;
-        let m = self.slide_mass_kg;
-        let v = match self.blind_velocity_m_per_s {
-            Some(v) => v,
-            None => {
-                // The command of the last valid period is still acting on the slide.
-                let last_v = self.now.map_or(0.0, |n| n.slide_velocity_m_per_s);
-                last_v + (self.last_force_n - self.friction_feed_forward(last_v)) / m * t
-            }
-        };
-        out.drive.table_velocity_rad_per_s = 0.0;
-        if v.abs() < BLIND_AT_REST_M_PER_S {
-            self.blind_velocity_m_per_s = Some(0.0);
+            self.stop_rebase_pending = true;
             out.drive.slide_force_n = 0.0;
-            out.drive.flags = 0;
-            self.enabled_periods = 0;
-            return;
+            out.drive.slide_velocity_setpoint_m_per_s = 0.0;
+            out.drive.table_velocity_rad_per_s = 0.0;
+            out.drive.flags = if self.torque_off { 0 } else { DRIVE_QUICK_STOP };
+        } else {
+            out.drive.flags |= DRIVE_HOLD;
         }
-        let decel = (v / t).clamp(-self.limits.brake_deceleration_m_per_s2, self.limits.brake_deceleration_m_per_s2);
-        out.drive.slide_force_n =
-            (-m * decel + self.friction_feed_forward(v)).clamp(-self.max_force_n, self.max_force_n);
-        out.drive.flags = DRIVE_ENABLED;
-        self.blind_velocity_m_per_s = Some(v - decel * t);
     }
 
     /// A sample that never reached the axis (an older one behind a newer in the same wake).
@@ -423,7 +467,10 @@ impl Axis {
 
     /// Advances the state machine; returns the table velocity set-point.
     fn step_state(&mut self, m: &Measured, out: &mut AxisOutput) -> f64 {
-        let t = self.period_s;
+        // The reference moves on by the time that really passed: after a missed period the
+        // slide has too (the drive held its velocity), so the loop must not pull it back.
+        let t = m.periods_since_last.min(MAX_REFERENCE_STEP_PERIODS) as f64 * self.period_s;
+        self.dt_s = t;
         let slide_hold = |r: &mut Reference| {
             r.advance(Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: 0.0 }, t);
         };
@@ -449,7 +496,7 @@ impl Axis {
                 let target = self.job.map_or(m.table_rad, |j| j.table_target_rad);
                 self.table_hold_rad = target;
                 let aligned = (target - m.table_rad).abs() < self.align_tolerance_rad
-                    && m.table_rate_rad_per_s.abs() < 10.0 * self.align_tolerance_rad / t;
+                    && m.table_rate_rad_per_s.abs() < 10.0 * self.align_tolerance_rad / self.period_s;
                 self.aligned_periods = if aligned { self.aligned_periods + 1 } else { 0 };
                 if self.aligned_periods >= ALIGN_SETTLE_PERIODS {
                     self.enter(AxisState::Approach);
@@ -492,7 +539,11 @@ impl Axis {
                 self.step_push(m);
                 self.table_velocity_to(self.table_hold_rad, m)
             }
-            AxisState::Brake | AxisState::Stopping | AxisState::ErrorStop => {
+            AxisState::ErrorStop => {
+                self.step_error_stop(m);
+                0.0
+            }
+            AxisState::Brake | AxisState::Stopping => {
                 if self.after_velocity_pending {
                     self.record_after_contact_velocity(m);
                 }
@@ -509,15 +560,10 @@ impl Axis {
                 if let Some(job) = self.job.as_mut() {
                     job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
                 }
-                if !stopped {
-                    self.periods_in_state = 0;
-                }
-                match self.state {
-                    AxisState::Brake if self.periods_in_state >= BRAKE_HOLD_PERIODS as u64 => {
-                        self.enter(AxisState::Retract)
-                    }
-                    AxisState::Stopping if stopped => self.enter(AxisState::Retract),
-                    _ => {}
+                // Retract only once the slide itself has settled, not just its reference: a
+                // retract that starts while the stop still rings back adds the two speeds.
+                if self.count_settled(stopped, m, SETTLED_M_PER_S) {
+                    self.enter(AxisState::Retract);
                 }
                 if self.state == AxisState::Brake {
                     self.table_velocity_to(self.table_hold_rad, m)
@@ -541,7 +587,7 @@ impl Axis {
     }
 
     fn step_strike(&mut self, m: &Measured, out: &mut AxisOutput) {
-        let t = self.period_s;
+        let (t, period) = (self.dt_s, self.period_s);
         let job = self.job.expect("strike has a job");
         let v_strike = job.cmd.strike_velocity_m_per_s;
         let at_speed = self.reference.advance(
@@ -570,7 +616,7 @@ impl Axis {
         if near_part && self.velocity_count >= VELOCITY_WINDOW {
             let mean = self.velocities.iter().sum::<f64>() / VELOCITY_WINDOW as f64;
             let threshold = (CONTACT_DROP_FRACTION * v_strike)
-                .max(CONTACT_DROP_MIN_COUNTS * self.encoders.slide_resolution_m / t);
+                .max(CONTACT_DROP_MIN_COUNTS * self.encoders.slide_resolution_m / period);
             if m.slide_velocity_m_per_s < mean - threshold {
                 // The newest window entry may already hold the start of the contact.
                 let newest = self.velocities[(self.velocity_count - 1) % VELOCITY_WINDOW];
@@ -582,7 +628,7 @@ impl Axis {
                 report.max_position_m = m.slide_m;
                 // The period before detection may have seen the contact begin and the servo
                 // push against the slow-down: that impulse is not the contact's doing.
-                self.servo_impulse_n_s = self.last_force_excess_n * t;
+                self.servo_impulse_n_s = self.last_force_excess_n * period;
                 self.after_velocity_pending = true;
                 // Brake at once: a slow part stops within a few milliseconds and the slide
                 // must not catch it again. The first period halves the speed (the slide keeps
@@ -603,6 +649,51 @@ impl Axis {
         }
         self.velocities[self.velocity_count % VELOCITY_WINDOW] = m.slide_velocity_m_per_s;
         self.velocity_count += 1;
+    }
+
+    /// Error-stop (SS1): a controlled stop from where the slide really is, at the configured
+    /// deceleration, then torque off until a reset. Torque goes off at once when the drive
+    /// has stopped the slide itself (its watchdog fired) or took torque off, or the slide
+    /// overspeeds while stopping; and after `SS1_MAX_S` whatever happens.
+    fn step_error_stop(&mut self, m: &Measured) {
+        let drive_stopped = m.drive_flags & DRIVE_FAULT != 0 || m.drive_flags & DRIVE_ENABLED == 0;
+        let overspeed = m.slide_velocity_m_per_s.abs() > self.overspeed_limit_m_per_s;
+        if self.torque_off || drive_stopped || overspeed {
+            self.torque_off = true;
+            self.reference = Reference::at_rest(m.slide_m);
+            return;
+        }
+        if self.stop_rebase_pending || m.periods_since_last > 1 {
+            self.stop_rebase_pending = false;
+            self.plan_stop_from(m);
+        }
+        let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: self.stop_deceleration_m_per_s2 };
+        let stopped = self.reference.advance(goal, self.dt_s);
+        if self.count_settled(stopped, m, SS1_AT_REST_M_PER_S) {
+            self.torque_off = true;
+        }
+    }
+
+    /// Counts periods with the reference stopped and the slide slower than `speed`; true
+    /// after `BRAKE_HOLD_PERIODS` of them in a row (or, whatever the slide does, after
+    /// `SS1_MAX_S` in the state).
+    fn count_settled(&mut self, reference_stopped: bool, m: &Measured, speed_m_per_s: f64) -> bool {
+        let settled = reference_stopped && m.slide_velocity_m_per_s.abs() < speed_m_per_s;
+        self.settled_periods = if settled { self.settled_periods + 1 } else { 0 };
+        self.settled_periods >= BRAKE_HOLD_PERIODS || self.periods_in_state as f64 * self.period_s > SS1_MAX_S
+    }
+
+    /// A controlled stop (abort or fault) from the measured state: spread over at least
+    /// `STOP_PERIODS` periods (a one-period stop makes the position loop overshoot into
+    /// reverse), never harder than the configured error-stop deceleration.
+    fn plan_stop_from(&mut self, m: &Measured) {
+        self.reference = Reference {
+            position_m: m.slide_m,
+            velocity_m_per_s: m.slide_velocity_m_per_s,
+            acceleration_m_per_s2: 0.0,
+        };
+        self.stop_deceleration_m_per_s2 = (m.slide_velocity_m_per_s.abs() / (STOP_PERIODS * self.period_s))
+            .clamp(1e-3, self.error_stop_deceleration_m_per_s2);
     }
 
     /// Slow push: creep at the push velocity until the encoder shows the tip at the target,
@@ -631,7 +722,7 @@ impl Axis {
             },
             acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
         };
-        self.reference.advance(creep, self.period_s);
+        self.reference.advance(creep, self.dt_s);
     }
 
     /// First braking period after a contact: under a constant force F the slide moves
@@ -661,14 +752,28 @@ impl Axis {
         self.friction_n * direction + self.viscous_n_s_per_m * velocity_m_per_s
     }
 
+    /// The reference is advanced to the end of the period the command will act over; the
+    /// encoder shows the start of it (and its velocity is the mean of the last period). The
+    /// loop compares like with like: the reference's position and velocity before this
+    /// period's step. (Compared with the end of the step, the loop chases a one-period lead
+    /// and adds the feed-forward's velocity step a second time: a retract from rest then
+    /// overshoots its speed by half.)
+    fn reference_now(&self) -> (f64, f64) {
+        let r = &self.reference;
+        let t = self.dt_s;
+        let velocity_before = r.velocity_m_per_s - r.acceleration_m_per_s2 * t;
+        (r.position_m - (velocity_before + 0.5 * r.acceleration_m_per_s2 * t) * t, velocity_before)
+    }
+
     fn slide_force(&self, m: &Measured) -> f64 {
-        if self.state == AxisState::Disabled {
+        if self.state == AxisState::Disabled || self.torque_off {
             return 0.0;
         }
         let r = &self.reference;
+        let (position_now, velocity_before) = self.reference_now();
         let force = self.slide_mass_kg * r.acceleration_m_per_s2
-            + self.kp_n_per_m * (r.position_m - m.slide_m)
-            + self.kd_n_s_per_m * (r.velocity_m_per_s - m.slide_velocity_m_per_s)
+            + self.kp_n_per_m * (position_now - m.slide_m)
+            + self.kd_n_s_per_m * (velocity_before - m.slide_velocity_m_per_s)
             + self.friction_feed_forward(r.velocity_m_per_s);
         force.clamp(-self.max_force_n, self.max_force_n)
     }
@@ -685,21 +790,15 @@ impl Axis {
     fn enter(&mut self, state: AxisState) {
         if state == AxisState::Stopping || state == AxisState::ErrorStop {
             self.after_velocity_pending = false;
+            // Brake from where the slide really is, not where it was told to be.
             if let Some(m) = self.now {
-                // Brake from where the slide really is, not where it was told to be.
-                self.reference = Reference {
-                    position_m: m.slide_m,
-                    velocity_m_per_s: m.slide_velocity_m_per_s,
-                    acceleration_m_per_s2: 0.0,
-                };
-                self.stop_deceleration_m_per_s2 = (m.slide_velocity_m_per_s.abs()
-                    / (STOP_PERIODS * self.period_s))
-                    .clamp(1e-3, self.limits.brake_deceleration_m_per_s2);
+                self.plan_stop_from(&m);
             }
         }
         self.state = state;
         self.periods_in_state = 0;
         self.aligned_periods = 0;
+        self.settled_periods = 0;
     }
 
     fn fault(&mut self, reason: Reason) -> Option<ImpulseReport> {

@@ -5,7 +5,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand, ImpulseMode,
-    ImpulseOutcome, ImpulseReport, Reason,
+    ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_QUICK_STOP,
 };
 use motion::{Axis, AxisOutput};
 use plant_sim::{Plant, PlantInputs};
@@ -185,22 +185,24 @@ fn abort_mid_strike_stops_the_slide() {
     assert_eq!(report.outcome, ImpulseOutcome::Failed.code());
     assert_eq!(l.axis.state(), AxisState::Stopping);
     let at_abort = l.plant.ground_truth().slide_position_m;
-    // A controlled stop spreads over at least 4 periods (no overshoot into reverse).
+    // A controlled stop, then the slide settles before the retract begins.
     let mut periods = 0;
     let mut furthest = at_abort;
     while l.axis.state() == AxisState::Stopping {
         l.run(1, |p, _| furthest = furthest.max(p.ground_truth().slide_position_m));
         periods += 1;
-        assert!(periods <= 8, "still stopping after {periods} periods");
+        assert!(periods <= 500, "still stopping after {periods} periods");
     }
-    // Stopped: forward motion is over (the servo may dip back a little while settling).
-    assert!(l.plant.ground_truth().slide_velocity_m_per_s <= 0.0);
+    assert!(l.plant.ground_truth().slide_velocity_m_per_s.abs() < 2e-3, "retract began before the slide settled");
     assert!(furthest - at_abort < 0.3e-3, "ran {} m past the abort", furthest - at_abort);
     let truth = l.plant.ground_truth();
     assert_eq!(truth.contacts, 0, "the aborted strike must not hit the part");
-    // Then it retracts home and stands still; a new impulse is refused without a cycle.
-    l.run(5_000, |_, _| {});
-    assert_eq!(l.axis.state(), AxisState::Standstill);
+    // Then it retracts home, no faster than the approach velocity, and stands still; a new
+    // impulse is refused without a cycle.
+    let mut fastest = 0.0f64;
+    l.run(5_000, |p, _| fastest = fastest.max(p.ground_truth().slide_velocity_m_per_s.abs()));
+    assert!(fastest < 1.1 * c.motion.approach_velocity_m_per_s, "retract at {fastest} m/s");
+    assert_eq!(l.axis.state(), AxisState::Standstill, "{:?}", Reason::from_code(l.axis.status(false).last_reason));
     let again = ImpulseCommand { strike_number: 2, ..cmd };
     let refused = l.axis.handle_impulse(&again).expect("refused");
     assert_eq!(refused.reason, cell_shared::messages::Reason::NoActiveCycle.code());
@@ -309,9 +311,11 @@ fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
     assert_eq!(report.reason, Reason::EncoderFault.code());
     assert_eq!(l.axis.state(), AxisState::ErrorStop);
     let truth = l.plant.ground_truth();
-    // Braked open-loop to rest (not coasting), torque off, short of the part.
+    // Blind, motion has the drive stop the slide on its own encoder (quick stop, then torque
+    // off): at rest, not coasting, short of the part.
     assert!(truth.slide_velocity_m_per_s.abs() < 1e-4, "still moving at {} m/s", truth.slide_velocity_m_per_s);
-    assert_eq!(l.out.drive.flags, 0, "torque off at rest without feedback");
+    assert_eq!(l.out.drive.flags, DRIVE_QUICK_STOP, "motion asks the drive to stop without feedback");
+    assert_eq!(l.plant.sample().drive_flags & DRIVE_ENABLED, 0, "torque off at rest");
     assert!(truth.slide_position_m - at_dropout < 0.5e-3, "ran {} m on", truth.slide_position_m - at_dropout);
     assert_eq!(truth.contacts, 0, "the blind slide must not hit the part");
     assert_eq!(l.axis.status(false).rejected_samples, 50);

@@ -2,6 +2,7 @@
 //! `main.rs` wires it to iceoryx2.
 
 pub mod contact;
+pub mod drive;
 pub mod friction;
 pub mod plant;
 pub mod rng;

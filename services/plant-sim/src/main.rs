@@ -48,6 +48,7 @@ fn run(config: &CellConfig) -> DaemonResult {
     let mut faults = StreamFaultInjector::new(config);
     let mut published = [SensorSample::default(); 2];
     let mut late_commands = 0u64;
+    let mut stalls = Stalls::default();
     let mut flags = plant.ground_truth().flags;
     let mut next_tick_ns = process::monotonic_ns();
     let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -100,6 +101,20 @@ fn run(config: &CellConfig) -> DaemonResult {
             late_commands += 1;
         }
         plant.step_period(answer.as_ref());
+        if !lockstep {
+            // A real plant does not pause: periods this process overslept happened all the
+            // same, with no command reaching the drive (nobody had a sample to answer). The
+            // drive's own fault reaction runs through them; they are never replayed later on
+            // stale commands.
+            let behind = process::monotonic_ns().saturating_sub(next_tick_ns) / period_ns;
+            if behind > 0 {
+                for _ in 0..behind {
+                    plant.step_period(None);
+                }
+                next_tick_ns += behind * period_ns;
+                stalls.count(behind);
+            }
+        }
         progress.store(sample.sequence, std::sync::atomic::Ordering::Relaxed);
         let now = plant.ground_truth().flags;
         if now != flags {
@@ -117,11 +132,30 @@ fn run(config: &CellConfig) -> DaemonResult {
                 periods: sample.sequence,
                 late_commands,
                 strikes: plant.contacts(),
+                stalls: stalls.episodes,
+                stalled_periods: stalls.periods,
             })?;
         }
     }
-    tracing::info!(late_commands, "plant-sim stopped");
+    tracing::info!(late_commands, stalls = stalls.episodes, stalled_periods = stalls.periods, "plant-sim stopped");
     Ok(())
+}
+
+/// Stalls of this process in real time (it woke a whole period or more late).
+#[derive(Default)]
+struct Stalls {
+    episodes: u64,
+    periods: u64,
+}
+
+impl Stalls {
+    fn count(&mut self, periods: u64) {
+        self.episodes += 1;
+        self.periods += periods;
+        if periods >= 10 {
+            tracing::warn!(periods, "plant-sim stalled: the drive ran its own fault reaction through the gap");
+        }
+    }
 }
 
 /// Logs what changed in the simulated world's condition (never in a hot path: only on change).
@@ -129,10 +163,10 @@ fn report_flag_changes(before: u32, now: u32, watchdog_periods: u32) {
     let rose = |bit: u32| now & bit != 0 && before & bit == 0;
     let fell = |bit: u32| now & bit == 0 && before & bit != 0;
     if rose(TRUTH_WATCHDOG_TRIPPED) {
-        tracing::warn!(periods = watchdog_periods, "drive watchdog: no drive command, torque off");
+        tracing::warn!(periods = watchdog_periods, "drive watchdog: no drive command, quick stop then torque off");
     }
     if fell(TRUTH_WATCHDOG_TRIPPED) {
-        tracing::info!("drive watchdog: commands resumed, torque on");
+        tracing::info!("drive watchdog: fault acknowledged by motion (torque off at rest)");
     }
     if rose(TRUTH_HARD_STOP) {
         tracing::error!("slide hit a travel hard stop");

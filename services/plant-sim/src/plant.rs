@@ -14,12 +14,14 @@
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
-    DriveCommand, GroundTruth, SensorSample, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST,
+    GroundTruth, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, TRUTH_HARD_STOP, TRUTH_PART_LOST,
     TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
 use nalgebra::Vector2;
 
 use crate::contact::{ContactLaw, RestitutionTable};
+pub use crate::drive::PlantInputs;
+use crate::drive::SlideDrive;
 use crate::friction::{FrictionLaw, Patch};
 use crate::rng::Rng;
 
@@ -30,38 +32,16 @@ fn surface_acceleration(r: Vector2<f64>, rate: f64, accel: f64) -> Vector2<f64> 
     -r * rate * rate + Vector2::new(-r.y, r.x) * accel
 }
 
-/// What the drives receive for one period.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct PlantInputs {
-    pub slide_force_n: f64,
-    pub table_velocity_rad_per_s: f64,
-    /// Torque on. False: the slide coasts against its own friction, the table brakes to 0.
-    pub enabled: bool,
-}
-
-impl PlantInputs {
-    /// What the drives take from motion's drive command.
-    pub fn from_command(cmd: &DriveCommand) -> Self {
-        Self {
-            slide_force_n: cmd.slide_force_n,
-            table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
-            enabled: cmd.flags & DRIVE_ENABLED != 0,
-        }
-    }
-}
-
 #[derive(Debug, Clone)]
 struct Params {
     period_s: f64,
     period_ns: u64,
     substeps: u32,
     slide_mass_kg: f64,
-    slide_max_force_n: f64,
     slide_friction_n: f64,
     slide_viscous_n_s_per_m: f64,
     hard_stop_min_m: f64,
     hard_stop_max_m: f64,
-    table_max_velocity_rad_per_s: f64,
     table_max_acceleration_rad_per_s2: f64,
     part_mass_kg: f64,
     part_inertia_kg_m2: f64,
@@ -76,7 +56,6 @@ struct Params {
     probe_direction: Vector2<f64>,
     spindle_error_m: f64,
     spindle_phase_rad: f64,
-    watchdog_periods: u32,
 }
 
 /// The simulated cell.
@@ -112,9 +91,11 @@ pub struct Plant {
     contact_slide_velocity_before: f64,
     contact_slide_velocity_after: f64,
     elapsed_s: f64,
-    drive_enabled: bool,
-    last_inputs: PlantInputs,
-    periods_without_command: u32,
+    drive: SlideDrive,
+    /// Fastest the slide has moved, and how often it has run into a hard stop (ground truth
+    /// for safety tests: a stall between two published samples is not missed).
+    peak_slide_speed_m_per_s: f64,
+    hard_stop_hits: u64,
     flags: u32,
 }
 
@@ -139,12 +120,10 @@ impl Plant {
                 period_ns: (period_s * 1e9).round() as u64,
                 substeps: pl.substeps,
                 slide_mass_kg: a.slide_mass_kg,
-                slide_max_force_n: a.slide_max_force_n,
                 slide_friction_n: pl.slide_friction_n,
                 slide_viscous_n_s_per_m: pl.slide_viscous_n_s_per_m,
                 hard_stop_min_m: a.slide_travel_min_m - pl.slide_hard_stop_margin_m,
                 hard_stop_max_m: a.slide_travel_max_m + pl.slide_hard_stop_margin_m,
-                table_max_velocity_rad_per_s: a.table_max_velocity_rad_per_s,
                 table_max_acceleration_rad_per_s2: a.table_max_acceleration_rad_per_s2,
                 part_mass_kg: part_mass,
                 part_inertia_kg_m2: 0.5 * part_mass * radius * radius,
@@ -159,7 +138,6 @@ impl Plant {
                 probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
                 spindle_error_m: pl.probe_spindle_error_m,
                 spindle_phase_rad: pl.probe_spindle_phase_rad,
-                watchdog_periods: pl.watchdog_periods,
             },
             patch: Patch::new(radius, pl.patch_rings as usize, pl.patch_sectors as usize),
             // Five standard deviations of the scatter either side of the nominal restitution.
@@ -198,47 +176,23 @@ impl Plant {
             contact_slide_velocity_before: 0.0,
             contact_slide_velocity_after: 0.0,
             elapsed_s: 0.0,
-            drive_enabled: false,
-            last_inputs: PlantInputs::default(),
             // Torque stays off until the first drive command arrives.
-            periods_without_command: pl.watchdog_periods,
-            flags: TRUTH_WATCHDOG_TRIPPED,
+            drive: SlideDrive::new(config),
+            peak_slide_speed_m_per_s: 0.0,
+            hard_stop_hits: 0,
+            flags: 0,
         }
     }
 
     /// Advances one servo period. `command` is this period's drive command, or `None` when
-    /// none arrived in time: the drive then holds the last one, and after
-    /// `plant.watchdog_periods` such periods in a row takes torque off.
+    /// none arrived in time: the drive then acts on its own (see [`crate::drive`]).
     pub fn step_period(&mut self, command: Option<&PlantInputs>) {
-        match command {
-            Some(c) => {
-                self.last_inputs = *c;
-                self.periods_without_command = 0;
-            }
-            None => self.periods_without_command = self.periods_without_command.saturating_add(1),
-        }
-        let tripped = self.periods_without_command >= self.p.watchdog_periods;
-        self.set_flag(TRUTH_WATCHDOG_TRIPPED, tripped);
-        let input = self.last_inputs;
-        self.drive_enabled = !tripped
-            && input.enabled
-            && input.slide_force_n.is_finite()
-            && input.table_velocity_rad_per_s.is_finite();
-        let force = if self.drive_enabled {
-            input.slide_force_n.clamp(-self.p.slide_max_force_n, self.p.slide_max_force_n)
-        } else {
-            0.0
-        };
-        let table_target = if self.drive_enabled {
-            input
-                .table_velocity_rad_per_s
-                .clamp(-self.p.table_max_velocity_rad_per_s, self.p.table_max_velocity_rad_per_s)
-        } else {
-            0.0
-        };
+        self.drive.on_period(command, self.slide_v_m_per_s);
+        self.set_flag(TRUTH_WATCHDOG_TRIPPED, self.drive.faulted());
         let h = self.p.period_s / self.p.substeps as f64;
         for _ in 0..self.p.substeps {
-            self.substep(h, force, table_target);
+            let out = self.drive.substep(h, self.slide_v_m_per_s);
+            self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s);
         }
         self.time_ns += self.p.period_ns;
         self.sequence += 1;
@@ -335,7 +289,11 @@ impl Plant {
         self.slide_v_m_per_s = new_v;
         self.slide_x_m += new_v * h;
         // Travel hard stops: an inelastic end stop beyond each soft limit.
+        self.peak_slide_speed_m_per_s = self.peak_slide_speed_m_per_s.max(new_v.abs());
         let at_stop = self.slide_x_m >= self.p.hard_stop_max_m || self.slide_x_m <= self.p.hard_stop_min_m;
+        if at_stop && self.flags & TRUTH_HARD_STOP == 0 {
+            self.hard_stop_hits += 1;
+        }
         if at_stop {
             self.slide_x_m = self.slide_x_m.clamp(self.p.hard_stop_min_m, self.p.hard_stop_max_m);
             self.slide_v_m_per_s = 0.0;
@@ -432,7 +390,8 @@ impl Plant {
             slide_encoder_counts: self.encoders.slide_counts(self.slide_x_m),
             table_encoder_counts: self.encoders.table_counts(self.table_angle_rad),
             probe_runout_m: self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal(),
-            drive_flags: if self.drive_enabled { DRIVE_ENABLED } else { 0 },
+            drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
+                | if self.drive.faulted() { DRIVE_FAULT } else { 0 },
             _reserved: 0,
             published_ns: 0,
         }
@@ -488,6 +447,8 @@ impl Plant {
             last_contact_slide_velocity_after_m_per_s: self.contact_slide_velocity_after,
             friction_scale: self.friction_scale,
             restitution: self.restitution_now,
+            peak_slide_speed_m_per_s: self.peak_slide_speed_m_per_s,
+            hard_stop_hits: self.hard_stop_hits,
             flags: self.flags,
             _reserved: 0,
         }
@@ -536,8 +497,7 @@ mod tests {
         CellConfig::from_toml_with_overrides("", &overrides).unwrap()
     }
 
-    const COAST: PlantInputs =
-        PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 0.0, enabled: true };
+    const COAST: PlantInputs = PlantInputs::torque_on(0.0, 0.0);
 
     fn run(plant: &mut Plant, periods: usize) {
         for _ in 0..periods {
@@ -750,11 +710,7 @@ mod tests {
         for k in 0..400 {
             // Accelerate into the part, then coast: two strikes' worth of contact draws.
             let force = if k < 200 { 40.0 } else { 0.0 };
-            plant.step_period(Some(&PlantInputs {
-                slide_force_n: force,
-                table_velocity_rad_per_s: 1.0,
-                enabled: true,
-            }));
+            plant.step_period(Some(&PlantInputs::torque_on(force, 1.0)));
             trace.push((plant.sample(), plant.ground_truth()));
         }
         trace
@@ -778,21 +734,89 @@ mod tests {
         assert!(!same(&a, &scripted_trace(12)));
     }
 
+    /// The slide cruising at `v` under motion's command, with the force of an acceleration
+    /// that would run it away if the drive held it.
+    fn cruising(c: &CellConfig, v: f64) -> Plant {
+        let mut plant = Plant::new(c);
+        run(&mut plant, 2);
+        plant.set_slide(-0.090, v);
+        let accelerate = PlantInputs { slide_velocity_setpoint_m_per_s: v, ..PlantInputs::torque_on(1000.0, 0.0) };
+        plant.step_period(Some(&accelerate));
+        plant.set_slide(-0.090, v);
+        plant
+    }
+
     #[test]
-    fn watchdog_takes_torque_off_after_the_configured_periods() {
+    fn a_missed_command_holds_the_velocity_not_the_force() {
         let c = config(&["plant.watchdog_periods=7"]);
-        let mut plant = Plant::new(&c);
-        assert_eq!(plant.sample().drive_flags & DRIVE_ENABLED, 0, "torque off before the first command");
-        run(&mut plant, 5);
-        assert_ne!(plant.sample().drive_flags & DRIVE_ENABLED, 0);
-        for missed in 1..=7 {
+        let v = 0.05;
+        let mut plant = cruising(&c, v);
+        for missed in 1..7 {
             plant.step_period(None);
-            let enabled = plant.sample().drive_flags & DRIVE_ENABLED != 0;
-            assert_eq!(enabled, missed < 7, "after {missed} missed periods");
+            let t = plant.ground_truth();
+            // 1000 N held for a period would add 0.2 m/s to the 5.07 kg slide.
+            assert!((t.slide_velocity_m_per_s - v).abs() < 1e-3, "missed {missed}: {} m/s", t.slide_velocity_m_per_s);
+            assert_ne!(plant.sample().drive_flags & DRIVE_ENABLED, 0);
+            assert!(!plant.watchdog_tripped());
         }
+    }
+
+    #[test]
+    fn the_watchdog_quick_stops_then_takes_torque_off_and_latches() {
+        let c = config(&["plant.watchdog_periods=3", "plant.drive_quick_stop_deceleration_m_per_s2=50"]);
+        let v = 0.08;
+        let mut plant = cruising(&c, v);
+        for _ in 0..2 {
+            plant.step_period(None);
+        }
+        let tripped_at = plant.ground_truth().slide_position_m;
+        plant.step_period(None);
         assert!(plant.watchdog_tripped());
+        // v²/2a = 64 µm at 50 m/s² (a ramp of 1.6 ms), then torque off.
+        for _ in 0..5 {
+            plant.step_period(None);
+        }
+        let t = plant.ground_truth();
+        let distance = t.slide_position_m - tripped_at;
+        let ramp = v * v / (2.0 * 50.0);
+        assert!(t.slide_velocity_m_per_s == 0.0, "at rest: {} m/s", t.slide_velocity_m_per_s);
+        assert!((distance - ramp).abs() < 5e-6, "{distance} m for a ramp of {ramp} m");
+        let s = plant.sample();
+        assert_eq!(s.drive_flags & DRIVE_ENABLED, 0, "torque off after the quick stop");
+        assert_ne!(s.drive_flags & DRIVE_FAULT, 0, "the fault stays latched");
+        // Commands with torque on are ignored until motion acknowledges with torque off.
+        run(&mut plant, 3);
+        assert!(plant.watchdog_tripped() && plant.sample().drive_flags & DRIVE_ENABLED == 0);
+        let off = PlantInputs { enabled: false, ..COAST };
+        plant.step_period(Some(&off));
+        assert!(!plant.watchdog_tripped(), "acknowledged");
         run(&mut plant, 1);
-        assert!(!plant.watchdog_tripped(), "a command re-arms the drive");
+        assert_ne!(plant.sample().drive_flags & DRIVE_ENABLED, 0, "re-enabled");
+    }
+
+    #[test]
+    fn a_commanded_quick_stop_ramps_from_the_drives_own_encoder() {
+        let c = config(&["plant.drive_quick_stop_deceleration_m_per_s2=100"]);
+        let v = 0.08;
+        let mut plant = cruising(&c, v);
+        let start = plant.ground_truth().slide_position_m;
+        let stop = PlantInputs { quick_stop: true, enabled: false, ..COAST };
+        for _ in 0..4 {
+            plant.step_period(Some(&stop));
+        }
+        let t = plant.ground_truth();
+        let ramp = v * v / (2.0 * 100.0);
+        assert_eq!(t.slide_velocity_m_per_s, 0.0);
+        assert!((t.slide_position_m - start - ramp).abs() < 3e-6, "{} m, ramp {ramp} m", t.slide_position_m - start);
+        assert_eq!(plant.sample().drive_flags & (DRIVE_ENABLED | DRIVE_FAULT), 0, "torque off, no fault");
+    }
+
+    #[test]
+    fn a_command_that_is_not_finite_takes_torque_off() {
+        let c = config(&[]);
+        let mut plant = cruising(&c, 0.01);
+        plant.step_period(Some(&PlantInputs { slide_force_n: f64::NAN, ..COAST }));
+        assert_eq!(plant.sample().drive_flags & DRIVE_ENABLED, 0);
     }
 
     #[test]

@@ -14,7 +14,7 @@ use crate::Options;
 
 /// Periods of `plant` per wall second while it is commanded to hold still (torque on).
 fn plant_periods_per_s(mut plant: Plant, periods: u32) -> f64 {
-    let hold = PlantInputs { slide_force_n: 0.0, table_velocity_rad_per_s: 0.0, enabled: true };
+    let hold = PlantInputs::torque_on(0.0, 0.0);
     let t = Instant::now();
     for _ in 0..periods {
         plant.step_period(Some(&hold));

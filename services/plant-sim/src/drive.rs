@@ -1,0 +1,209 @@
+//! The simulated slide drive: what a real servo drive does between motion's commands and the
+//! motor. It applies each period's commanded force, and it acts on its own when the commands
+//! stop or motion asks it to stop (IEC 61800-5-2 stop functions):
+//!
+//! - **A missed command** (motion late, or `DRIVE_HOLD`: motion has no valid sample to
+//!   answer): the drive holds the *velocity* motion last asked
+//!   for with its own velocity loop, never the last force (a held acceleration or braking
+//!   force runs the slide away within milliseconds).
+//! - **`watchdog_periods` missed in a row** (motion stalled or dead): the fault reaction, a
+//!   quick-stop ramp at `quick_stop_deceleration` to rest, then torque off (SS1). The fault
+//!   stays latched until motion acknowledges it with a torque-off command at rest.
+//! - **`DRIVE_QUICK_STOP` commanded** (motion has no valid feedback): the same ramp from the
+//!   drive's own encoder, then torque off.
+//! - **Torque off, or a command that is not finite**: no force (STO).
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::{DriveCommand, DRIVE_ENABLED, DRIVE_HOLD, DRIVE_QUICK_STOP};
+
+/// Time constant of the drive's own velocity loop (far faster than motion's position loop,
+/// far slower than the plant's sub-step).
+const VELOCITY_LOOP_TIME_CONSTANT_S: f64 = 0.5e-3;
+/// Below this speed a quick stop is complete and torque goes off.
+const AT_REST_M_PER_S: f64 = 20e-6;
+
+/// What the drives receive for one period.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PlantInputs {
+    pub slide_force_n: f64,
+    /// The velocity motion's reference had for this period: what the drive holds when the
+    /// next command is missing.
+    pub slide_velocity_setpoint_m_per_s: f64,
+    pub table_velocity_rad_per_s: f64,
+    /// Torque on. False: the slide coasts against its own friction, the table brakes to 0.
+    pub enabled: bool,
+    /// Motion asks the drive to stop the slide on its own (ramp, then torque off).
+    pub quick_stop: bool,
+    /// Motion has nothing valid to answer with: as if the command were missing.
+    pub hold: bool,
+}
+
+impl PlantInputs {
+    /// Torque on: a slide force and a table velocity (no set-point to hold: zero).
+    pub const fn torque_on(slide_force_n: f64, table_velocity_rad_per_s: f64) -> Self {
+        Self {
+            slide_force_n,
+            slide_velocity_setpoint_m_per_s: 0.0,
+            table_velocity_rad_per_s,
+            enabled: true,
+            quick_stop: false,
+            hold: false,
+        }
+    }
+
+    /// What the drives take from motion's drive command.
+    pub fn from_command(cmd: &DriveCommand) -> Self {
+        Self {
+            slide_force_n: cmd.slide_force_n,
+            slide_velocity_setpoint_m_per_s: cmd.slide_velocity_setpoint_m_per_s,
+            table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
+            enabled: cmd.flags & DRIVE_ENABLED != 0,
+            quick_stop: cmd.flags & DRIVE_QUICK_STOP != 0,
+            hold: cmd.flags & DRIVE_HOLD != 0,
+        }
+    }
+
+    fn finite(&self) -> bool {
+        self.slide_force_n.is_finite()
+            && self.slide_velocity_setpoint_m_per_s.is_finite()
+            && self.table_velocity_rad_per_s.is_finite()
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    /// Torque off.
+    Off,
+    /// Applying motion's force.
+    Following { force_n: f64 },
+    /// A command is missing: hold the last velocity set-point.
+    Holding { velocity_m_per_s: f64, missed: u32 },
+    /// Ramping the velocity set-point to zero, then torque off.
+    QuickStop { velocity_m_per_s: f64 },
+}
+
+/// What the drive does in one sub-step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveOutput {
+    pub slide_force_n: f64,
+    pub table_velocity_rad_per_s: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct SlideDrive {
+    mass_kg: f64,
+    max_force_n: f64,
+    max_velocity_m_per_s: f64,
+    max_table_rad_per_s: f64,
+    quick_stop_m_per_s2: f64,
+    watchdog_periods: u32,
+    mode: Mode,
+    /// The velocity set-point of the last command (held while the next is missing).
+    hold_velocity: f64,
+    table_rad_per_s: f64,
+    /// The command watchdog fired; cleared by a torque-off command once at rest.
+    fault: bool,
+}
+
+impl SlideDrive {
+    pub fn new(config: &CellConfig) -> Self {
+        let a = &config.axes;
+        Self {
+            mass_kg: a.slide_mass_kg,
+            max_force_n: a.slide_max_force_n,
+            max_velocity_m_per_s: a.slide_max_velocity_m_per_s,
+            max_table_rad_per_s: a.table_max_velocity_rad_per_s,
+            quick_stop_m_per_s2: config.plant.drive_quick_stop_deceleration_m_per_s2,
+            watchdog_periods: config.plant.watchdog_periods,
+            mode: Mode::Off,
+            hold_velocity: 0.0,
+            table_rad_per_s: 0.0,
+            fault: false,
+        }
+    }
+
+    /// Takes this period's command (`None`: none arrived in time). `slide_m_per_s` is the
+    /// slide's velocity now (where a quick stop starts its ramp).
+    pub fn on_period(&mut self, command: Option<&PlantInputs>, slide_m_per_s: f64) {
+        let Some(c) = command.filter(|c| !c.hold) else { return self.on_missed_command(slide_m_per_s) };
+        if self.fault || self.quick_stopping() {
+            // A stop in progress finishes whatever motion says; the latch clears only on an
+            // explicit torque-off at rest (motion has seen the fault).
+            if self.mode == Mode::Off && !c.enabled && !c.quick_stop {
+                self.fault = false;
+            }
+            return;
+        }
+        if c.quick_stop {
+            self.mode = Mode::QuickStop { velocity_m_per_s: slide_m_per_s };
+            self.table_rad_per_s = 0.0;
+        } else if !c.enabled || !c.finite() {
+            self.mode = Mode::Off;
+            self.table_rad_per_s = 0.0;
+        } else {
+            self.mode = Mode::Following { force_n: c.slide_force_n.clamp(-self.max_force_n, self.max_force_n) };
+            self.hold_velocity = c
+                .slide_velocity_setpoint_m_per_s
+                .clamp(-self.max_velocity_m_per_s, self.max_velocity_m_per_s);
+            self.table_rad_per_s = c.table_velocity_rad_per_s.clamp(-self.max_table_rad_per_s, self.max_table_rad_per_s);
+        }
+    }
+
+    fn on_missed_command(&mut self, slide_m_per_s: f64) {
+        self.mode = match self.mode {
+            Mode::Following { .. } => Mode::Holding { velocity_m_per_s: self.hold_velocity, missed: 1 },
+            Mode::Holding { velocity_m_per_s, missed } => Mode::Holding { velocity_m_per_s, missed: missed + 1 },
+            other => other,
+        };
+        if let Mode::Holding { missed, .. } = self.mode {
+            if missed >= self.watchdog_periods {
+                self.fault = true;
+                self.table_rad_per_s = 0.0;
+                self.mode = Mode::QuickStop { velocity_m_per_s: slide_m_per_s };
+            }
+        }
+    }
+
+    /// The drive's output for a sub-step of `h` seconds at slide velocity `v`.
+    pub fn substep(&mut self, h: f64, v: f64) -> DriveOutput {
+        let force = match self.mode {
+            Mode::Off => 0.0,
+            Mode::Following { force_n } => force_n,
+            Mode::Holding { velocity_m_per_s, .. } => self.track(velocity_m_per_s, 0.0, v),
+            Mode::QuickStop { velocity_m_per_s } => {
+                let step = self.quick_stop_m_per_s2 * h;
+                let next = if velocity_m_per_s.abs() <= step { 0.0 } else { velocity_m_per_s - step * velocity_m_per_s.signum() };
+                if next == 0.0 && v.abs() < AT_REST_M_PER_S {
+                    self.mode = Mode::Off;
+                    0.0
+                } else {
+                    self.mode = Mode::QuickStop { velocity_m_per_s: next };
+                    self.track(next, (next - velocity_m_per_s) / h, v)
+                }
+            }
+        };
+        DriveOutput { slide_force_n: force, table_velocity_rad_per_s: self.table_rad_per_s }
+    }
+
+    /// The drive's velocity loop: feed-forward of the set-point's acceleration plus a
+    /// proportional correction, within the motor's force.
+    fn track(&self, setpoint_m_per_s: f64, setpoint_accel_m_per_s2: f64, v: f64) -> f64 {
+        let force = self.mass_kg * (setpoint_accel_m_per_s2 + (setpoint_m_per_s - v) / VELOCITY_LOOP_TIME_CONSTANT_S);
+        force.clamp(-self.max_force_n, self.max_force_n)
+    }
+
+    /// Torque on (the drive acts on the slide).
+    pub fn torque_on(&self) -> bool {
+        self.mode != Mode::Off
+    }
+
+    /// The command watchdog fired and motion has not yet acknowledged it.
+    pub fn faulted(&self) -> bool {
+        self.fault
+    }
+
+    /// The drive is stopping the slide on its own (watchdog or commanded quick stop).
+    pub fn quick_stopping(&self) -> bool {
+        matches!(self.mode, Mode::QuickStop { .. })
+    }
+}
