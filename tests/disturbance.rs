@@ -3,6 +3,7 @@
 
 use std::time::{Duration, Instant};
 
+use cell_tests::processes::signal;
 use cell_tests::{describe, json_lines, Cell};
 use serde_json::Value;
 
@@ -24,11 +25,6 @@ fn missed_fraction(cell: &Cell, window: Duration, disturb: impl FnOnce()) -> f64
     (m1 - m0) as f64 / (p1 - p0) as f64
 }
 
-fn signal(pid: i64, sig: libc::c_int) {
-    // SAFETY: sending a signal to a child of this test.
-    assert_eq!(unsafe { libc::kill(pid as i32, sig) }, 0, "kill({pid}, {sig})");
-}
-
 /// Allowed missed-period fraction under a disturbance: twice the undisturbed fraction plus
 /// five percent of periods. A servo that waited on the planner would miss ~100 % during the
 /// stall; this VM misses ~1 % undisturbed because of its own scheduling noise, and one of its
@@ -46,14 +42,14 @@ fn planner_stall_kill_and_cpu_hog_leave_the_servo_alone() {
     let start = cell.supervisor(&["start", "--detach"]);
     assert_eq!(start.status.code(), Some(0), "{}", describe(&start));
     let (_, _, status) = motion_counters(&cell);
-    let planner_pid = status["planner"]["pid"].as_i64().expect("planner pid");
+    let planner_pid = status["planner"]["pid"].as_i64().expect("planner pid") as i32;
 
     let baseline = missed_fraction(&cell, Duration::from_secs(3), || {});
     let stalled = missed_fraction(&cell, Duration::from_secs(2), || signal(planner_pid, libc::SIGSTOP));
     signal(planner_pid, libc::SIGCONT);
     let hog = cell.spawn_daemon("burn-core");
     let hogged = missed_fraction(&cell, Duration::from_secs(3), || {});
-    signal(hog as i64, libc::SIGKILL);
+    signal(hog as i32, libc::SIGKILL);
     let killed = missed_fraction(&cell, Duration::from_secs(2), || signal(planner_pid, libc::SIGKILL));
     eprintln!(
         "missed fraction: baseline {baseline:.4}, planner stopped {stalled:.4}, core burnt {hogged:.4}, planner killed {killed:.4}"
@@ -134,7 +130,7 @@ fn sensor_loss_latches_error_stop_until_reset() {
     assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
     // This VM can stall a few ms now and then; start from a clean standstill.
     let status = reset_until_standstill(&cell);
-    let plant_pid = status["plant_sim"]["pid"].as_i64().unwrap();
+    let plant_pid = status["plant_sim"]["pid"].as_i64().unwrap() as i32;
 
     signal(plant_pid, libc::SIGSTOP);
     let status = wait_for_motion_state(&cell, "error-stop", Duration::from_secs(2));

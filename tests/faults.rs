@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use cell_shared::messages::{
     AxisState, CycleEnd, CycleEventKind, PlannerPhase, Reason, TRUTH_WATCHDOG_TRIPPED,
 };
+use cell_tests::processes::{become_subreaper, reap, running, signal, status, wait_all_up};
 use cell_tests::{cycle_done, describe, json_lines, Cell};
 use serde_json::Value;
 use supervisor::client::CellClient;
@@ -63,69 +64,6 @@ fn cycle_wall_time() -> Duration {
         eprintln!("undisturbed lockstep cycle: {wall:.2} s of wall time");
         Duration::from_secs_f64(wall)
     })
-}
-
-fn signal(pid: i32, sig: libc::c_int) {
-    // SAFETY: signalling a process of this test's cell.
-    assert_eq!(unsafe { libc::kill(pid, sig) }, 0, "kill({pid}, {sig})");
-}
-
-/// Daemons orphaned by a killed supervisor become children of this process (a child
-/// subreaper), so they can be reaped: a zombie looks alive to `kill(pid, 0)`.
-fn become_subreaper() {
-    // SAFETY: prctl with integer arguments only.
-    assert_eq!(unsafe { libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) }, 0);
-}
-
-/// Waits for each pid that is (now) a child of this process to exit, and reaps it.
-fn reap(pids: &[i32], timeout: Duration) {
-    let deadline = Instant::now() + timeout;
-    for &pid in pids {
-        loop {
-            let mut status = 0;
-            // SAFETY: waitpid on one specific pid, never on "any child" (the harness owns those).
-            let r = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
-            if r != 0 {
-                break; // reaped, or not our child (its parent reaps it)
-            }
-            assert!(Instant::now() < deadline, "pid {pid} did not exit within {timeout:?}");
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
-}
-
-/// True while `pid` exists and is not a zombie.
-fn running(pid: i32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .ok()
-        .and_then(|s| s.rsplit_once(')').map(|(_, rest)| !rest.trim_start().starts_with('Z')))
-        .unwrap_or(false)
-}
-
-fn status(cell: &Cell) -> (Option<i32>, Value) {
-    let out = cell.supervisor(&["status", "--json"]);
-    (out.status.code(), json_lines(&out).remove(0))
-}
-
-/// The pids of plant-sim, motion and planner once `status` shows all three up and motion at
-/// standstill.
-fn wait_all_up(cell: &Cell) -> [i32; 3] {
-    let deadline = Instant::now() + Duration::from_secs(30);
-    loop {
-        let (code, v) = status(cell);
-        let pid = |role: &str| v[role]["pid"].as_i64().map(|p| p as i32);
-        if let (Some(0), Some(plant), Some(motion), Some(planner), "standstill") = (
-            code,
-            pid("plant_sim"),
-            pid("motion"),
-            pid("planner"),
-            v["motion"]["state"].as_str().unwrap_or(""),
-        ) {
-            return [plant, motion, planner];
-        }
-        assert!(Instant::now() < deadline, "cell never came up: {v}");
-        std::thread::sleep(Duration::from_millis(100));
-    }
 }
 
 /// A followed cycle that must converge: converged, true offset inside 2.5 µm.
@@ -334,7 +272,7 @@ fn plant_sim_sigkill() {
 }
 
 /// Under the foreground `up` the plant is stopped within ~0.1 s of motion's death, before the
-/// lockstep plant's drive watchdog could trip (50 silent periods of 100 ms):
+/// lockstep plant's drive watchdog could trip (10 silent periods of 100 ms):
 /// [`motion_sigkill_without_a_watcher`] checks the watchdog.
 #[test]
 fn motion_sigkill() {
@@ -351,7 +289,7 @@ fn recover_with_new_up(cell: &mut Cell) {
 /// Without a watcher (`up --detach`) nobody brings the cell down when motion dies: the
 /// plant's drive watchdog takes torque off, and the survivors stay up until `down`. (Under a
 /// foreground `up` the plant is stopped within ~0.1 s of motion's death, long before the
-/// lockstep plant's 50 silent periods of 100 ms each.)
+/// lockstep plant's 10 silent periods of 100 ms each.)
 #[test]
 fn motion_sigkill_without_a_watcher() {
     matrix("motion SIGKILL, detached cell", 0x5EED_0003, |cell, lcg, tally| {
@@ -459,7 +397,8 @@ fn motion_sigstop() {
 }
 
 /// After SIGCONT: does motion latch error-stop, and for a reason that names the drive's
-/// torque-off or the sensor gap? Returns whether it latched, and the status.
+/// own stop (its watchdog fired), its torque-off or the sensor gap? Returns whether it
+/// latched, and the status.
 fn motion_latches_after_stall(cell: &Cell, watch: &mut Watch) -> (bool, Value) {
     let latched = watch.wait_motion(AxisState::ErrorStop, Duration::from_secs(5));
     let (code, v) = status(cell);
@@ -467,7 +406,9 @@ fn motion_latches_after_stall(cell: &Cell, watch: &mut Watch) -> (bool, Value) {
     if latched {
         let fault = v["motion"]["last_fault"].as_str().unwrap_or("");
         assert!(
-            [Reason::DriveDisabled.describe(), Reason::SensorTimeout.describe()].contains(&fault),
+            [Reason::DriveFault, Reason::DriveDisabled, Reason::SensorTimeout]
+                .iter()
+                .any(|r| r.describe() == fault),
             "{v}"
         );
     }

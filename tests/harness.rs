@@ -17,6 +17,7 @@ use iceoryx2::prelude::*;
 use serde_json::Value;
 
 pub mod pingpong;
+pub mod processes;
 
 /// Cells run one at a time within a test binary: each has real-time threads and the
 /// machine has two cores.

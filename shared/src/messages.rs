@@ -172,7 +172,8 @@ pub const DRIVE_ENABLED: u32 = 1;
 /// takes torque off (motion has no valid feedback to do it itself).
 pub const DRIVE_QUICK_STOP: u32 = 2;
 /// `DriveCommand::flags` bit: motion has no valid sample to answer (a refused one): the drive
-/// holds the last velocity set-point as if the command were missing (its watchdog counts it).
+/// holds the last velocity set-point, as through a missed command (motion is alive: its
+/// watchdog does not count it; motion's own stream-fault limit bounds the hold).
 pub const DRIVE_HOLD: u32 = 8;
 /// `SensorSample::drive_flags` bit: the drive's command watchdog fired and it stopped the
 /// slide on its own; latched until motion commands torque off at rest.

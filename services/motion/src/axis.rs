@@ -653,12 +653,11 @@ impl Axis {
 
     /// Error-stop (SS1): a controlled stop from where the slide really is, at the configured
     /// deceleration, then torque off until a reset. Torque goes off at once when the drive
-    /// has stopped the slide itself (its watchdog fired) or took torque off, or the slide
-    /// overspeeds while stopping; and after `SS1_MAX_S` whatever happens.
+    /// has stopped the slide itself (its watchdog fired) or took torque off; and after
+    /// `SS1_MAX_S` whatever happens.
     fn step_error_stop(&mut self, m: &Measured) {
         let drive_stopped = m.drive_flags & DRIVE_FAULT != 0 || m.drive_flags & DRIVE_ENABLED == 0;
-        let overspeed = m.slide_velocity_m_per_s.abs() > self.overspeed_limit_m_per_s;
-        if self.torque_off || drive_stopped || overspeed {
+        if self.torque_off || drive_stopped {
             self.torque_off = true;
             self.reference = Reference::at_rest(m.slide_m);
             return;
@@ -853,3 +852,6 @@ impl Axis {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -19,9 +19,14 @@ struct Loop {
 
 impl Loop {
     fn new(config: &CellConfig) -> Self {
+        Self::believing(config, config)
+    }
+
+    /// Motion configured with `belief`, the plant built from `truth`.
+    fn believing(belief: &CellConfig, truth: &CellConfig) -> Self {
         Self {
-            axis: Axis::new(config),
-            plant: Plant::new(config),
+            axis: Axis::new(belief),
+            plant: Plant::new(truth),
             out: AxisOutput::default(),
             max_slide_m: f64::MIN,
         }
@@ -319,4 +324,61 @@ fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
     assert!(truth.slide_position_m - at_dropout < 0.5e-3, "ran {} m on", truth.slide_position_m - at_dropout);
     assert_eq!(truth.contacts, 0, "the blind slide must not hit the part");
     assert_eq!(l.axis.status(false).rejected_samples, 50);
+}
+
+/// Runs until motion takes torque off (error-stop's stop is over); returns the periods.
+fn until_torque_off(l: &mut Loop, limit: usize) -> usize {
+    let mut periods = 0;
+    while l.out.drive.flags & DRIVE_ENABLED != 0 {
+        l.run(1, |_, _| {});
+        periods += 1;
+        assert!(periods < limit, "torque still on after {periods} periods");
+    }
+    periods
+}
+
+#[test]
+fn a_kicked_slide_trips_overspeed_and_is_stopped() {
+    let c = config();
+    let (mut l, _) = striking(&c, 7, 0.05, -0.020 - c.part.radius_m);
+    // Something knocks the slide to 1.5x its speed limit, a few millimetres short of the part.
+    let x = l.plant.ground_truth().slide_position_m;
+    l.plant.set_slide(x, 1.5 * c.axes.slide_max_velocity_m_per_s);
+    let report = l.run(5, |_, _| {}).expect("the trip ends the strike");
+    assert_eq!(report.reason, Reason::Overspeed.code());
+    assert_eq!(l.axis.state(), AxisState::ErrorStop);
+    until_torque_off(&mut l, 1000);
+    let t = l.plant.ground_truth();
+    assert_eq!(t.slide_velocity_m_per_s, 0.0, "stopped");
+    // 125 mm/s stopped at 100 m/s² is 78 µm, plus a period to see it.
+    assert!(t.slide_position_m - x < 0.4e-3, "ran {} m on", t.slide_position_m - x);
+    assert_eq!(t.contacts, 0);
+}
+
+#[test]
+fn a_motor_weaker_than_believed_trips_following_error() {
+    // Truth: the motor gives 10 N (a failing amplifier); motion believes in 1500 N. The
+    // approach falls behind its reference, never faster than the limit.
+    let belief = config();
+    let mut truth = config();
+    truth.axes.slide_max_force_n = 10.0;
+    let mut l = Loop::believing(&belief, &truth);
+    l.run(50, |_, _| {});
+    l.start_cycle(7);
+    let cmd = ImpulseCommand {
+        cycle_id: 7,
+        strike_number: 1,
+        table_angle_rad: 0.0,
+        expected_contact_m: -0.050,
+        strike_velocity_m_per_s: 0.03,
+        ..Default::default()
+    };
+    assert!(l.axis.handle_impulse(&cmd).is_none());
+    let report = l.run(20_000, |_, _| {}).expect("a report");
+    assert_eq!(report.reason, Reason::FollowingError.code(), "{:?}", Reason::from_code(report.reason));
+    until_torque_off(&mut l, 1000);
+    let t = l.plant.ground_truth();
+    assert!(t.slide_velocity_m_per_s.abs() < 1e-3, "still moving at {} m/s", t.slide_velocity_m_per_s);
+    assert!(t.peak_slide_speed_m_per_s < belief.motion.approach_velocity_m_per_s, "{}", t.peak_slide_speed_m_per_s);
+    assert_eq!(t.contacts, 0);
 }

@@ -2,8 +2,8 @@
 //! motor. It applies each period's commanded force, and it acts on its own when the commands
 //! stop or motion asks it to stop (IEC 61800-5-2 stop functions):
 //!
-//! - **A missed command** (motion late, or `DRIVE_HOLD`: motion has no valid sample to
-//!   answer): the drive holds the *velocity* motion last asked
+//! - **A missed command** (motion late; or `DRIVE_HOLD`: motion is alive but has no valid
+//!   sample to answer, which the watchdog does not count): the drive holds the *velocity* motion last asked
 //!   for with its own velocity loop, never the last force (a held acceleration or braking
 //!   force runs the slide away within milliseconds).
 //! - **`watchdog_periods` missed in a row** (motion stalled or dead): the fault reaction, a
@@ -125,7 +125,14 @@ impl SlideDrive {
     /// Takes this period's command (`None`: none arrived in time). `slide_m_per_s` is the
     /// slide's velocity now (where a quick stop starts its ramp).
     pub fn on_period(&mut self, command: Option<&PlantInputs>, slide_m_per_s: f64) {
-        let Some(c) = command.filter(|c| !c.hold) else { return self.on_missed_command(slide_m_per_s) };
+        let Some(c) = command else { return self.on_missed_command(slide_m_per_s) };
+        if c.hold {
+            // Motion is alive but blind for this period: hold, without counting it as missed.
+            if let Mode::Following { .. } = self.mode {
+                self.mode = Mode::Holding { velocity_m_per_s: self.hold_velocity, missed: 0 };
+            }
+            return;
+        }
         if self.fault || self.quick_stopping() {
             // A stop in progress finishes whatever motion says; the latch clears only on an
             // explicit torque-off at rest (motion has seen the fault).

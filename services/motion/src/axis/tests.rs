@@ -1,0 +1,137 @@
+//! The axis's monitoring against synthetic encoder samples: each trip latches error-stop with
+//! its own cause, and error-stop stops the slide, then takes torque off.
+
+use super::*;
+
+const PERIOD_NS: u64 = 1_000_000;
+
+/// Feeds samples to an axis one period apart, with the drive reporting torque on.
+struct Feed {
+    axis: Axis,
+    out: AxisOutput,
+    sequence: u64,
+    config: CellConfig,
+}
+
+impl Feed {
+    /// An axis standing still at home.
+    fn at_home() -> Self {
+        let config = CellConfig::default();
+        let mut feed = Feed { axis: Axis::new(&config), out: AxisOutput::default(), sequence: 0, config };
+        for _ in 0..10 {
+            feed.sample(feed.config.axes.slide_home_m, DRIVE_ENABLED);
+        }
+        assert_eq!(feed.axis.state(), AxisState::Standstill);
+        feed
+    }
+
+    fn sample(&mut self, slide_m: f64, drive_flags: u32) -> &AxisOutput {
+        self.sequence += 1;
+        let sample = SensorSample {
+            sequence: self.sequence,
+            time_ns: self.sequence * PERIOD_NS,
+            slide_encoder_counts: (slide_m / self.config.axes.slide_encoder_resolution_m).round() as i64,
+            drive_flags,
+            ..Default::default()
+        };
+        self.axis.on_sample(&sample, &mut self.out);
+        &self.out
+    }
+
+    fn latched(&self) -> Option<Reason> {
+        (self.axis.state() == AxisState::ErrorStop).then(|| Reason::from_code(self.axis.status(false).last_reason)).flatten()
+    }
+}
+
+#[test]
+fn overspeed_latches_error_stop() {
+    let mut f = Feed::at_home();
+    let limit = f.config.axes.slide_max_velocity_m_per_s * (1.0 + f.config.motion.overspeed_margin);
+    let home = f.config.axes.slide_home_m;
+    // Just under the trip: 1 % below the limit with its margin (a following-error trip would
+    // need 5 ms of this; one period is 83 µm).
+    f.sample(home + 0.99 * limit * 1e-3, DRIVE_ENABLED);
+    assert_eq!(f.latched(), None);
+    f.sample(home + 0.99 * limit * 1e-3 + 1.02 * limit * 1e-3, DRIVE_ENABLED);
+    assert_eq!(f.latched(), Some(Reason::Overspeed));
+}
+
+#[test]
+fn following_error_latches_error_stop_below_the_speed_limit() {
+    let mut f = Feed::at_home();
+    let bound = f.config.axes.slide_max_velocity_m_per_s * f.config.motion.following_error_time_s;
+    let home = f.config.axes.slide_home_m;
+    // Something drags the slide at 50 mm/s while it is told to stand still.
+    let step = 50e-6;
+    let mut x = home;
+    while f.latched().is_none() {
+        x += step;
+        f.sample(x, DRIVE_ENABLED);
+        assert!(x - home < bound + 2.0 * step, "no trip at {} m from the reference", x - home);
+    }
+    assert_eq!(f.latched(), Some(Reason::FollowingError));
+    assert!(x - home > bound, "tripped at {} m, inside the bound {bound} m", x - home);
+}
+
+#[test]
+fn a_drive_fault_latches_and_torque_goes_off_at_once() {
+    let mut f = Feed::at_home();
+    let home = f.config.axes.slide_home_m;
+    // The drive has stopped the slide itself: error-stop takes torque off in the same period
+    // (which also acknowledges the drive's fault), and keeps it off.
+    for _ in 0..3 {
+        let out = f.sample(home, DRIVE_FAULT);
+        assert_eq!((out.drive.flags, out.drive.slide_force_n), (0, 0.0));
+        assert_eq!(f.latched(), Some(Reason::DriveFault));
+    }
+}
+
+#[test]
+fn error_stop_stops_then_takes_torque_off_until_reset() {
+    let mut f = Feed::at_home();
+    let home = f.config.axes.slide_home_m;
+    // Knocked 0.2 mm in one period (200 mm/s): overspeed; then the slide is still.
+    let x = home + 0.2e-3;
+    f.sample(x, DRIVE_ENABLED);
+    assert_eq!(f.latched(), Some(Reason::Overspeed));
+    let mut periods = 0;
+    while f.sample(x, DRIVE_ENABLED).drive.flags != 0 {
+        periods += 1;
+        assert!(periods < 100, "torque still on {periods} periods after the stop");
+    }
+    assert!(periods >= BRAKE_HOLD_PERIODS as usize - 1, "torque off after {periods} periods");
+    // Stays off, then a reset re-enables it where the slide is.
+    assert_eq!(f.sample(x, 0).drive.flags, 0);
+    f.axis.handle_control(&ControlRequest { kind: ControlKind::Reset.code(), ..Default::default() });
+    assert_eq!(f.axis.state(), AxisState::Retract);
+    let out = f.sample(x, 0);
+    assert_eq!(out.drive.flags, DRIVE_ENABLED);
+    assert!(out.drive.slide_force_n.abs() < 100.0, "reset jolts the slide with {} N", out.drive.slide_force_n);
+}
+
+#[test]
+fn a_sensor_timeout_plans_the_stop_from_the_next_valid_sample() {
+    let mut f = Feed::at_home();
+    let home = f.config.axes.slide_home_m;
+    assert!(f.axis.on_sensor_timeout().is_none(), "no impulse in flight");
+    assert_eq!(f.latched(), Some(Reason::SensorTimeout));
+    // Samples resume 30 periods later with the slide 2 mm away (the drive held a set-point):
+    // motion stops it where it is, it does not pull it back to where it was.
+    f.sequence += 30;
+    let out = f.sample(home + 2e-3, DRIVE_ENABLED);
+    assert!(out.drive.slide_force_n.abs() < 50.0, "{} N toward a stale reference", out.drive.slide_force_n);
+}
+
+#[test]
+fn a_refused_sample_asks_the_drive_to_hold_and_blind_error_stop_to_quick_stop() {
+    let mut f = Feed::at_home();
+    let home = f.config.axes.slide_home_m;
+    // A repeated sample is refused: the drive holds its set-point (counted by its watchdog).
+    f.sequence -= 1;
+    let out = f.sample(home, DRIVE_ENABLED);
+    assert_ne!(out.drive.flags & DRIVE_HOLD, 0);
+    // An encoder jump latches error-stop; without valid feedback the drive stops the slide.
+    let out = f.sample(0.0, DRIVE_ENABLED);
+    assert_eq!(out.drive.flags, DRIVE_QUICK_STOP);
+    assert_eq!(f.latched(), Some(Reason::EncoderFault));
+}

@@ -1,0 +1,277 @@
+//! Real-time faults while the slide moves (issue 11), judged by the simulator's ground truth,
+//! not by what the cell reports.
+//!
+//! - SIGSTOP of plant-sim (0.05, 0.1, 1, 5 s) and of motion (0.1, 1 s) at the approach, in the
+//!   last millimetre before the strike's contact, and during the retract. After each: the
+//!   slide never went faster than 1.1× its limit, never reached a hard stop, made no contact
+//!   but the commanded strike's, the part moved no further than that strike could move it,
+//!   and motion latched error-stop naming the cause.
+//! - SIGKILL of motion during the approach, 1 ms and 3 ms after a contact, and during the
+//!   retract: the drive stops the slide on its own within its quick-stop distance (its
+//!   watchdog's hold, then the ramp), with no further contact.
+//!
+//! `CELL_RT_FAULT_ROUNDS` rounds of each (default 1; the issue's figures come from 3).
+
+use std::time::{Duration, Instant};
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::{AxisState, GroundTruth, PlannerPhase, Reason};
+use cell_tests::processes::{become_subreaper, reap, signal, wait_all_up};
+use cell_tests::{describe, Cell, Truth};
+use supervisor::client::CellClient;
+
+/// Where in the strike the fault hits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    /// Moving toward the run-up start, several millimetres short of the part.
+    Approach,
+    /// At the strike velocity, within the last millimetre before the contact.
+    Strike,
+    /// Moving home after the contact.
+    Retract,
+}
+
+const PHASES: [Phase; 3] = [Phase::Approach, Phase::Strike, Phase::Retract];
+
+fn rounds() -> usize {
+    std::env::var("CELL_RT_FAULT_ROUNDS").ok().map_or(1, |v| v.parse().expect("CELL_RT_FAULT_ROUNDS: a number"))
+}
+
+/// A real-time cell, brought up detached, with a test-side view of its truth and status.
+struct RtCell {
+    cell: Cell,
+    config: CellConfig,
+    truth: Truth,
+    client: CellClient,
+    pids: [i32; 3],
+}
+
+impl RtCell {
+    fn up() -> Self {
+        become_subreaper();
+        let cell = Cell::new("");
+        let out = cell.supervisor(&["up", "--detach", "--json"]);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        let pids = wait_all_up(&cell);
+        let config = cell.config();
+        let truth = cell.ground_truth();
+        let client = CellClient::open(&config).unwrap();
+        RtCell { cell, config, truth, client, pids }
+    }
+
+    fn supervisor_ok(&self, args: &[&str]) {
+        let out = self.cell.supervisor(args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", describe(&out));
+    }
+
+    /// A new part 20 mm off-centre on the slide's side, and a cycle started.
+    fn start_cycle(&mut self) {
+        self.supervisor_ok(&["place", "--offset-mm", "20", "--angle-deg", "180"]);
+        self.supervisor_ok(&["start", "--detach", "--json"]);
+    }
+
+    /// Waits (by ground truth) until the slide is in `phase`; returns the truth there.
+    fn wait_phase(&mut self, phase: Phase) -> GroundTruth {
+        let approach_v = self.config.motion.approach_velocity_m_per_s;
+        let radius = self.config.part.radius_m;
+        let contacts_at_start = self.truth.latest(Duration::from_secs(5)).expect("ground truth").contacts;
+        let found = self.truth.wait_for(Duration::from_secs(60), |t| {
+            let edge_m = t.part_x_m - radius;
+            let v = t.slide_velocity_m_per_s;
+            match phase {
+                Phase::Approach => v > 0.4 * approach_v && t.slide_position_m < edge_m - 8e-3,
+                Phase::Strike => {
+                    t.contacts == contacts_at_start && v > 1e-3 && t.slide_position_m > edge_m - 1e-3
+                }
+                Phase::Retract => t.contacts > contacts_at_start && v < -0.4 * approach_v,
+            }
+        });
+        found.unwrap_or_else(|| panic!("the slide never reached the {phase:?} phase"))
+    }
+
+    /// Waits until the slide has been at rest (by ground truth) for 50 ms.
+    fn wait_slide_at_rest(&mut self, timeout: Duration) -> GroundTruth {
+        let deadline = Instant::now() + timeout;
+        let mut still_since = None;
+        loop {
+            let t = self.truth.poll().expect("ground truth");
+            if t.slide_velocity_m_per_s == 0.0 {
+                let since = *still_since.get_or_insert(Instant::now());
+                if since.elapsed() > Duration::from_millis(50) {
+                    return t;
+                }
+            } else {
+                still_since = None;
+            }
+            assert!(Instant::now() < deadline, "the slide is still moving at {} m/s", t.slide_velocity_m_per_s);
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+
+    /// Motion's state and latch cause once it reports error-stop (None: it never did).
+    fn wait_error_stop(&mut self, timeout: Duration) -> Option<Reason> {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            if let Some(m) = self.client.poll_status().unwrap().motion {
+                if AxisState::from_code(m.state) == Some(AxisState::ErrorStop) {
+                    return Reason::from_code(m.last_reason);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        None
+    }
+
+    /// Resets motion and waits until it stands still and the planner has ended the cycle.
+    fn recover(&mut self) {
+        self.supervisor_ok(&["reset", "--json"]);
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let s = self.client.poll_status().unwrap();
+            let standstill = s.motion.and_then(|m| AxisState::from_code(m.state)) == Some(AxisState::Standstill);
+            let idle = s.planner.and_then(|p| PlannerPhase::from_code(p.phase)) == Some(PlannerPhase::Idle);
+            if standstill && idle {
+                return;
+            }
+            assert!(Instant::now() < deadline, "no standstill and idle planner after reset: {s:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+/// What the ground truth says about one fault.
+struct Verdict {
+    peak_speed_m_per_s: f64,
+    contacts_after_fault: u64,
+    part_moved_m: f64,
+    offset_before_m: f64,
+    slide_travel_m: f64,
+}
+
+fn verdict(before: &GroundTruth, after: &GroundTruth) -> Verdict {
+    Verdict {
+        peak_speed_m_per_s: after.peak_slide_speed_m_per_s,
+        contacts_after_fault: after.contacts - before.contacts,
+        part_moved_m: (after.part_x_m - before.part_x_m).hypot(after.part_y_m - before.part_y_m),
+        offset_before_m: before.offset_m(),
+        slide_travel_m: after.slide_position_m - before.slide_position_m,
+    }
+}
+
+/// The slide stayed safe: under 1.1× its limit, off the hard stops, no contact but the
+/// commanded strike's (only possible in the strike phase), and the part moved no further
+/// than that strike could move it (at most onto the axis).
+fn assert_safe(rt: &RtCell, phase: Phase, what: &str, before: &GroundTruth, after: &GroundTruth) -> Verdict {
+    let v = verdict(before, after);
+    let limit = rt.config.axes.slide_max_velocity_m_per_s;
+    assert!(v.peak_speed_m_per_s <= 1.1 * limit, "{what}: slide at {} m/s (limit {limit})", v.peak_speed_m_per_s);
+    assert_eq!(after.hard_stop_hits, 0, "{what}: the slide hit a hard stop");
+    let allowed_contacts = if phase == Phase::Strike { 1 } else { 0 };
+    assert!(v.contacts_after_fault <= allowed_contacts, "{what}: {} uncommanded contacts", v.contacts_after_fault);
+    let allowed_move = if v.contacts_after_fault > 0 { v.offset_before_m + 5e-6 } else { 1e-6 };
+    assert!(v.part_moved_m <= allowed_move, "{what}: the part moved {} m (allowed {allowed_move})", v.part_moved_m);
+    v
+}
+
+#[test]
+fn stalls_in_real_time_leave_the_slide_safe() {
+    let mut rt = RtCell::up();
+    let [plant, motion, _] = rt.pids;
+    let cases: Vec<(&str, i32, f64, Reason)> = [0.05, 0.1, 1.0, 5.0]
+        .iter()
+        .map(|&s| ("plant-sim", plant, s, Reason::SensorTimeout))
+        .chain([0.1, 1.0].iter().map(|&s| ("motion", motion, s, Reason::DriveFault)))
+        .collect();
+    let started = Instant::now();
+    for round in 0..rounds() {
+        for &(daemon, pid, stall_s, cause) in &cases {
+            for phase in PHASES {
+                let what = format!("round {round}: SIGSTOP {daemon} {stall_s} s at {phase:?}");
+                rt.start_cycle();
+                let before = rt.wait_phase(phase);
+                signal(pid, libc::SIGSTOP);
+                std::thread::sleep(Duration::from_secs_f64(stall_s));
+                signal(pid, libc::SIGCONT);
+                let latched = rt.wait_error_stop(Duration::from_secs(10));
+                let after = rt.wait_slide_at_rest(Duration::from_secs(10));
+                let v = assert_safe(&rt, phase, &what, &before, &after);
+                eprintln!(
+                    "{what}: peak {:.1} mm/s, travel after {:.3} mm, contacts {}, part moved {:.1} um, latched {:?}",
+                    v.peak_speed_m_per_s * 1e3,
+                    v.slide_travel_m * 1e3,
+                    v.contacts_after_fault,
+                    v.part_moved_m * 1e6,
+                    latched
+                );
+                assert_eq!(latched, Some(cause), "{what}: error-stop must latch with its cause");
+                rt.recover();
+            }
+        }
+    }
+    let stalls = rt.client.poll_status().unwrap().plant.map(|p| (p.stalls, p.stalled_periods));
+    eprintln!("{} faults in {:.0} s; plant-sim counted (stalls, periods) {stalls:?}", rounds() * cases.len() * 3, started.elapsed().as_secs_f64());
+    let (stalls, periods) = stalls.expect("plant status");
+    assert!(stalls >= rounds() as u64 * 12 && periods >= rounds() as u64 * 3 * 6000, "plant-sim did not count its stalls");
+}
+
+/// When motion dies.
+#[derive(Debug, Clone, Copy)]
+enum KillAt {
+    Approach,
+    AfterContact(Duration),
+    Retract,
+}
+
+#[test]
+fn a_killed_motion_leaves_the_drive_to_stop_the_slide() {
+    for round in 0..rounds() {
+        for at in [
+            KillAt::Approach,
+            KillAt::AfterContact(Duration::from_millis(1)),
+            KillAt::AfterContact(Duration::from_millis(3)),
+            KillAt::Retract,
+        ] {
+            let what = format!("round {round}: SIGKILL motion at {at:?}");
+            let mut rt = RtCell::up();
+            rt.start_cycle();
+            match at {
+                KillAt::Approach => drop(rt.wait_phase(Phase::Approach)),
+                KillAt::Retract => drop(rt.wait_phase(Phase::Retract)),
+                KillAt::AfterContact(delay) => {
+                    let contacts = rt.truth.latest(Duration::from_secs(5)).unwrap().contacts;
+                    rt.truth.wait_for(Duration::from_secs(60), |t| t.contacts > contacts).expect("no contact");
+                    std::thread::sleep(delay);
+                }
+            }
+            let motion = rt.pids[1];
+            signal(motion, libc::SIGKILL);
+            let killed = rt.truth.poll().unwrap();
+            reap(&[motion], Duration::from_secs(5));
+            let after = rt.wait_slide_at_rest(Duration::from_secs(5));
+            let p = &rt.config.plant;
+            // The drive holds the last set-point through its watchdog (plus the period in
+            // flight and one of ground-truth lag), then ramps to rest. Right after a contact
+            // that set-point may still be the strike's velocity.
+            let mut v = killed.slide_velocity_m_per_s.abs();
+            if let KillAt::AfterContact(_) = at {
+                v = v.max(killed.last_contact_slide_velocity_before_m_per_s.abs());
+            }
+            let hold_s = (p.watchdog_periods + 2) as f64 * rt.config.servo_period_s();
+            let quick_stop_m = v * hold_s + v * v / (2.0 * p.drive_quick_stop_deceleration_m_per_s2) + 20e-6;
+            let travel = (after.slide_position_m - killed.slide_position_m).abs();
+            eprintln!(
+                "{what}: {:.1} mm/s at the kill, stopped after {:.3} mm (quick-stop distance {:.3} mm), contacts after {}",
+                v * 1e3,
+                travel * 1e3,
+                quick_stop_m * 1e3,
+                after.contacts - killed.contacts
+            );
+            assert!(travel <= quick_stop_m, "{what}: the slide ran {travel} m (quick-stop distance {quick_stop_m} m)");
+            assert_eq!(after.contacts, killed.contacts, "{what}: a contact after motion died");
+            assert_eq!(after.hard_stop_hits, 0, "{what}");
+            assert!(after.peak_slide_speed_m_per_s <= 1.1 * rt.config.axes.slide_max_velocity_m_per_s, "{what}");
+            let down = rt.cell.supervisor(&["down", "--json"]);
+            assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+        }
+    }
+}
