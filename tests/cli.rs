@@ -169,3 +169,43 @@ fn abort_during_a_followed_start() {
     let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
     assert_eq!(status["planner"]["phase"], "idle", "{status}");
 }
+
+/// Every float option refuses NaN, infinities and out-of-range values with exit 2, naming
+/// the option, the value and what is allowed; negative numbers are read as values (then
+/// refused by the range, not as unknown flags); `experiment paper` writes no run folder
+/// for a refused offset.
+#[test]
+fn float_options_are_checked_and_negative_values_parsed() {
+    let cell = Cell::new("");
+    let out_dir = cell.dir().join("experiments");
+    let out_arg = out_dir.to_str().unwrap();
+    for (args, flag, value, allowed) in [
+        (&["watch", "--for-seconds", "inf"][..], "--for-seconds", "inf", "finite number in [0, 31536000]"),
+        (&["watch", "--for-seconds", "1e300"], "--for-seconds", "1e300", "finite number in [0, 31536000]"),
+        (&["watch", "--for-seconds", "nan"], "--for-seconds", "nan", "finite number"),
+        (&["watch", "--for-seconds", "-1"], "--for-seconds", "-1", "finite number in [0, 31536000]"),
+        (&["experiment", "paper", "--offset-mm", "nan", "--out", out_arg], "--offset-mm", "nan", "finite number"),
+        (&["experiment", "paper", "--offset-mm", "-2", "--out", out_arg], "--offset-mm -2", "", "in [0, 0.065]"),
+        (&["experiment", "montecarlo", "--friction-bias", "-2", "--out", out_arg], "--friction-bias", "-2", "[-0.9, 5]"),
+        (&["run", "--tolerance-um", "-1"], "--tolerance-um -1", "", "planner.tolerance_um"),
+        (&["run", "--tolerance-um", "inf"], "--tolerance-um", "inf", "finite number"),
+        (&["run", "--velocity-mm-per-min", "-600"], "--velocity-mm-per-min -600", "", "[0.002, 0.08333"),
+        (&["run", "--max-strikes", "0"], "--max-strikes 0", "", "an integer in [1, 1000]"),
+        (&["place", "--offset-mm", "-3"], "--offset-mm -3", "", "in [0, 70]"),
+        (&["place", "--offset-mm", "1", "--angle-deg", "inf"], "--angle-deg", "inf", "[-360, 360]"),
+    ] {
+        let out = cell.supervisor(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", describe(&out));
+        for part in [flag, value, allowed] {
+            assert!(err.contains(part), "{args:?}: the message must contain {part:?}: {err}");
+        }
+        assert!(!err.contains("unexpected argument") && !err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!out_dir.exists(), "a refused experiment wrote a run folder");
+    // Accepted values reach the next check: here, that no cell is up (exit 3).
+    for args in [&["place", "--offset-mm", "1", "--angle-deg", "-30"][..], &["watch", "--for-seconds", "0.2"]] {
+        let out = cell.supervisor(args);
+        assert_eq!(out.status.code(), Some(3), "{args:?}: {}", describe(&out));
+    }
+}

@@ -66,19 +66,20 @@ pub enum Command {
     Reset,
     /// Simulator only: put a new part down, off-centre (the cell must be idle).
     Place {
-        /// Distance of the part's centre from the table axis.
-        #[arg(long)]
+        /// Distance of the part's centre from the table axis, in mm (0 up to the slide's reach).
+        #[arg(long, allow_negative_numbers = true, value_parser = finite)]
         offset_mm: f64,
-        /// Direction of the offset in the table's frame.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        /// Direction of the offset in the table's frame, in degrees.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = float_in(-360.0, 360.0))]
         angle_deg: f64,
     },
-    /// Show every daemon: alive, state, fault, timing, current cycle.
+    /// Show every daemon: alive, state, fault, timing, current cycle. Exits 3 when a daemon
+    /// is not running, 5 when one is alive but silent (stopped, stalled), 0 when all report.
     Status,
     /// Live view of the running cell: state changes, measurements, strikes, loop timing.
     Watch {
-        /// Stop after this many seconds (default: until Ctrl-C).
-        #[arg(long)]
+        /// Stop after this many seconds, at most a year (default: until Ctrl-C).
+        #[arg(long, allow_negative_numbers = true, value_parser = float_in(0.0, MAX_WATCH_SECONDS))]
         for_seconds: Option<f64>,
     },
     /// Stop the daemons (motion first brings the slide to rest).
@@ -107,16 +108,16 @@ pub enum Command {
 pub enum ExperimentKind {
     /// Constant velocity at 500/1000/2000 mm/min beside energy balance (paper Figs. 2–9).
     Paper {
-        /// Initial offset for every run, in mm.
-        #[arg(long, default_value_t = 2.0)]
+        /// Initial offset for every run, in mm (plant.initial_offset_m's range).
+        #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = finite)]
         offset_mm: f64,
     },
     /// Strikes to tolerance per strategy over seeded scatter, beside the lower bound.
     Montecarlo {
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
         runs: u32,
         /// Relative error of the planner's initial friction guess (0.3: 30 % too high).
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = float_in(-0.9, 5.0))]
         friction_bias: f64,
     },
 }
@@ -142,15 +143,39 @@ pub struct CycleArgs {
     /// Strike strategy (default: planner.strategy).
     #[arg(long, value_enum)]
     pub strategy: Option<StrategyArg>,
-    /// Tolerance on the final offset in micrometres (default: planner.tolerance_m).
-    #[arg(long)]
+    /// Tolerance on the final offset in micrometres (default: planner.tolerance_m; range:
+    /// planner.tolerance_um's).
+    #[arg(long, allow_negative_numbers = true, value_parser = finite)]
     pub tolerance_um: Option<f64>,
     /// Strike limit (default: planner.max_strikes).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub max_strikes: Option<u32>,
-    /// Strike velocity of the constant strategy in mm/min (default: planner.constant_velocity_m_per_s).
-    #[arg(long)]
+    /// Strike velocity of the constant strategy in mm/min (default: planner.constant_velocity_m_per_s;
+    /// range: that key's).
+    #[arg(long, allow_negative_numbers = true, value_parser = finite)]
     pub velocity_mm_per_min: Option<f64>,
+}
+
+/// Longest `watch --for-seconds`: one year (leave the option out to watch until Ctrl-C).
+pub const MAX_WATCH_SECONDS: f64 = 365.0 * 86_400.0;
+
+/// Value parser of every float option: a finite number (NaN and infinities are refused).
+/// Ranges that depend on the configuration are checked once it is loaded, under the
+/// option's name (see `commands::load_config`).
+pub fn finite(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err("must be a finite number".into()),
+        Err(_) => Err("not a number: must be a finite number".into()),
+    }
+}
+
+/// Value parser of a float option with a fixed range: a finite number in `[min, max]`.
+pub fn float_in(min: f64, max: f64) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |text| match finite(text) {
+        Ok(v) if (min..=max).contains(&v) => Ok(v),
+        _ => Err(format!("must be a finite number in [{min}, {max}]")),
+    }
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]

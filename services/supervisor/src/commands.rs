@@ -7,7 +7,7 @@ use cell_shared::messages::*;
 use cell_shared::{exit, process};
 use serde_json::json;
 
-use crate::cli::{CellArgs, CycleArgs, StrategyArg};
+use crate::cli::{CellArgs, CycleArgs, ExperimentKind, StrategyArg};
 use crate::client::{new_request_id, CellClient};
 use crate::daemons::{self, Daemons};
 use crate::output::{self, CycleSummary, Printer};
@@ -23,14 +23,50 @@ fn usage(e: ConfigError) -> CliError {
     CliError::new(exit::USAGE, e.to_string())
 }
 
-/// The configuration from `--config`, `--set` and any subcommand options (as overrides).
-pub fn load_config(cell: &CellArgs, extra: &[String]) -> CliResult<CellConfig> {
-    let mut overrides = cell.overrides.clone();
-    overrides.extend_from_slice(extra);
-    CellConfig::load(cell.config.as_deref(), &overrides).map_err(usage)
+/// A command-line option passed on as a configuration override. A value the configuration
+/// refuses is reported under the option's name, with the key's allowed range.
+pub struct OptionOverride {
+    flag: &'static str,
+    shown: String,
+    key: &'static str,
+    set: String,
 }
 
-fn cycle_overrides(c: &CycleArgs) -> Vec<String> {
+impl OptionOverride {
+    /// `flag shown` on the command line becomes `key=value`.
+    pub fn new(flag: &'static str, shown: impl ToString, key: &'static str, value: impl ToString) -> Self {
+        Self { flag, shown: shown.to_string(), key, set: format!("{key}={}", value.to_string()) }
+    }
+}
+
+/// The configuration from `--config`, `--set` and any subcommand options (as overrides).
+pub fn load_config(cell: &CellArgs, options: &[OptionOverride]) -> CliResult<CellConfig> {
+    let mut overrides = cell.overrides.clone();
+    overrides.extend(options.iter().map(|o| o.set.clone()));
+    CellConfig::load(cell.config.as_deref(), &overrides).map_err(|e| option_error(e, options))
+}
+
+fn option_error(e: ConfigError, options: &[OptionOverride]) -> CliError {
+    if let ConfigError::OutOfRange { key, value, allowed } = &e {
+        if let Some(o) = options.iter().find(|o| o.key == *key) {
+            return CliError::new(
+                exit::USAGE,
+                format!("{} {} is not allowed: as {key} = {value} it must be {allowed}", o.flag, o.shown),
+            );
+        }
+    }
+    usage(e)
+}
+
+fn lockstep_if(fast: bool) -> Vec<OptionOverride> {
+    if fast {
+        vec![OptionOverride::new("--fast", "", "cell.clock", "lockstep")]
+    } else {
+        vec![]
+    }
+}
+
+fn cycle_overrides(c: &CycleArgs) -> Vec<OptionOverride> {
     let mut v = Vec::new();
     if let Some(s) = c.strategy {
         let name = match s {
@@ -39,18 +75,35 @@ fn cycle_overrides(c: &CycleArgs) -> Vec<String> {
             StrategyArg::EnergyEq15 => "energy-eq15",
             StrategyArg::Adaptive => "adaptive",
         };
-        v.push(format!("planner.strategy={name}"));
+        v.push(OptionOverride::new("--strategy", name, "planner.strategy", name));
     }
     if let Some(t) = c.tolerance_um {
-        v.push(format!("planner.tolerance_um={t:e}"));
+        v.push(OptionOverride::new("--tolerance-um", t, "planner.tolerance_um", format!("{t:e}")));
     }
     if let Some(n) = c.max_strikes {
-        v.push(format!("planner.max_strikes={n}"));
+        v.push(OptionOverride::new("--max-strikes", n, "planner.max_strikes", n));
     }
     if let Some(mm) = c.velocity_mm_per_min {
-        v.push(format!("planner.constant_velocity_m_per_s={:e}", mm / 60_000.0));
+        let m_per_s = format!("{:e}", mm / 60_000.0);
+        v.push(OptionOverride::new("--velocity-mm-per-min", mm, "planner.constant_velocity_m_per_s", m_per_s));
     }
     v
+}
+
+/// `experiment paper` / `experiment montecarlo` on the in-process cell.
+pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: &std::path::Path) -> CliResult {
+    let printer = Printer::new(cell.json);
+    match which {
+        ExperimentKind::Paper { offset_mm } => {
+            let offset = OptionOverride::new("--offset-mm", offset_mm, "plant.initial_offset_m", offset_mm * 1e-3);
+            let config = load_config(cell, &[offset])?;
+            crate::experiment::paper(&config, *offset_mm, out, &printer)
+        }
+        ExperimentKind::Montecarlo { runs, friction_bias } => {
+            let config = load_config(cell, &[])?;
+            crate::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
+        }
+    }
 }
 
 fn start_request(config: &CellConfig) -> ControlRequest {
@@ -76,11 +129,9 @@ fn summary_code(s: &CycleSummary) -> i32 {
 
 /// `run`: a whole cell, one cycle, and down again.
 pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
-    let mut extra = cycle_overrides(cycle);
-    if fast {
-        extra.push("cell.clock=lockstep".into());
-    }
-    let config = load_config(cell, &extra)?;
+    let mut options = cycle_overrides(cycle);
+    options.extend(lockstep_if(fast));
+    let config = load_config(cell, &options)?;
     let printer = Printer::new(cell.json);
     daemons::ensure_not_up(&config.cell.prefix)?;
     let mut daemons = Daemons::spawn(&config, false)?;
@@ -273,8 +324,7 @@ fn strategy_of(e: &CycleEvent) -> Strategy {
 
 /// `up`: daemons in the foreground (until Ctrl-C) or detached.
 pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
-    let extra: Vec<String> = if fast { vec!["cell.clock=lockstep".into()] } else { vec![] };
-    let config = load_config(cell, &extra)?;
+    let config = load_config(cell, &lockstep_if(fast))?;
     let printer = Printer::new(cell.json);
     let prefix = config.cell.prefix.clone();
     daemons::ensure_not_up(&prefix)?;
@@ -625,7 +675,10 @@ pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
     let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
-    let until = for_seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    // None: until Ctrl-C (also for a span beyond what the clock can hold).
+    let until = for_seconds
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .and_then(|span| Instant::now().checked_add(span));
     let mut last = (None, None);
     let mut next_timing = Instant::now();
     while !process::termination_requested() && until.is_none_or(|t| Instant::now() < t) {

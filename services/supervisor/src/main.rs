@@ -3,7 +3,7 @@
 use cell_shared::messages::ControlKind;
 use cell_shared::{exit, process};
 use clap::Parser;
-use supervisor::cli::{Cli, Command, ConfigAction, ExperimentKind, RunsAction};
+use supervisor::cli::{Cli, Command, ConfigAction, RunsAction};
 use supervisor::commands;
 
 fn main() {
@@ -29,17 +29,7 @@ fn main() {
         Command::Status => commands::status(cell),
         Command::Watch { for_seconds } => commands::watch(cell, *for_seconds),
         Command::Down => commands::down(cell),
-        Command::Experiment { which, out } => commands::load_config(cell, &[]).and_then(|config| {
-            let printer = supervisor::output::Printer::new(cell.json);
-            match which {
-                ExperimentKind::Paper { offset_mm } => {
-                    supervisor::experiment::paper(&config, *offset_mm, out, &printer)
-                }
-                ExperimentKind::Montecarlo { runs, friction_bias } => {
-                    supervisor::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
-                }
-            }
-        }),
+        Command::Experiment { which, out } => commands::experiment(cell, which, out),
         Command::Runs { action: RunsAction::List } => commands::runs_list(cell),
         Command::Runs { action: RunsAction::Show { id } } => commands::runs_show(cell, id),
         Command::Config { action: ConfigAction::Default } => commands::config_default(),

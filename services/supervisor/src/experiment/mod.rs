@@ -228,12 +228,6 @@ pub fn montecarlo(
             format!("--runs {runs} is not allowed: must be in 1..=100000"),
         ));
     }
-    if !(friction_bias.is_finite() && friction_bias > -0.9 && friction_bias < 5.0) {
-        return Err(CliError::new(
-            exit::USAGE,
-            format!("--friction-bias {friction_bias} is not allowed: must be in (-0.9, 5)"),
-        ));
-    }
     let strategies = [StrategyName::Adaptive, StrategyName::EnergyEq13, StrategyName::EnergyEq15];
     let configs: Vec<CellConfig> = (1..=runs as u64)
         .map(|seed| {
