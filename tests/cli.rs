@@ -209,3 +209,88 @@ fn float_options_are_checked_and_negative_values_parsed() {
         assert_eq!(out.status.code(), Some(3), "{args:?}: {}", describe(&out));
     }
 }
+
+/// Plays motion for plant-sim (a node named "motion"): holds the slide at `target_m` with a
+/// PD law on the ground truth, answering every sample, until `stop` is set.
+fn hold_slide(prefix: &str, target_m: f64, mass_kg: f64, stop: &std::sync::atomic::AtomicBool) {
+    use cell_shared::messages::{DriveCommand, DRIVE_ENABLED};
+    use cell_shared::services;
+    let node = services::create_node(prefix, "motion").unwrap();
+    let truth = services::GROUND_TRUTH.open(&node, prefix).unwrap().subscriber_builder().create().unwrap();
+    let drive = services::DRIVE.open(&node, prefix).unwrap().publisher_builder().create().unwrap();
+    let omega = 2.0 * std::f64::consts::PI * 8.0;
+    let mut answered = u64::MAX;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        let mut newest = None;
+        while let Some(t) = truth.receive().unwrap() {
+            newest = Some(*t);
+        }
+        if let Some(t) = newest.filter(|t| t.sequence != answered) {
+            answered = t.sequence;
+            let force = mass_kg
+                * (omega * omega * (target_m - t.slide_position_m) - 2.0 * omega * t.slide_velocity_m_per_s);
+            drive
+                .send_copy(DriveCommand {
+                    answers_sequence: t.sequence,
+                    slide_force_n: force.clamp(-500.0, 500.0),
+                    flags: DRIVE_ENABLED,
+                    ..Default::default()
+                })
+                .unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_micros(100));
+    }
+}
+
+/// `place` with the slide standing forward (as an error-stop leaves it; here held there by
+/// the test playing motion for the real plant-sim and planner): a part overlapping the tip,
+/// or one the turning table would carry into it, is refused at once with exit 2 and the
+/// reason; one clear of it is placed. A part beyond the plant's reach (the CLI's own
+/// configuration wider than the plant's) is refused by the plant the same way.
+#[test]
+fn place_is_checked_against_the_tip_and_the_reach() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::{Duration, Instant};
+    let mut cell = Cell::new("");
+    let config = cell.config();
+    let tip_m = -0.05;
+    cell.spawn_daemon("plant-sim");
+    cell.spawn_daemon("planner");
+    let stop = AtomicBool::new(false);
+    let prefix = cell.prefix.clone();
+    std::thread::scope(|scope| {
+        let holder = scope.spawn(|| hold_slide(&prefix, tip_m, config.axes.slide_mass_kg, &stop));
+        let mut truth = cell.ground_truth();
+        let held = truth.wait_for(Duration::from_secs(20), |t| {
+            (t.slide_position_m - tip_m).abs() < 2e-4 && t.slide_velocity_m_per_s.abs() < 1e-3
+        });
+        assert!(held.is_some(), "the slide never settled at {tip_m} m: {:?}", truth.poll());
+        let table_deg = truth.poll().unwrap().table_angle_rad.to_degrees();
+        // Table-frame angles whose world direction points at the tip (-x) or away from it.
+        let toward = format!("{}", (180.0 - table_deg).rem_euclid(360.0));
+        let away = format!("{}", (-table_deg).rem_euclid(360.0));
+        let radius_mm = config.part.radius_m * 1e3;
+        for (offset_mm, angle, reason) in [
+            (format!("{}", -tip_m * 1e3), toward.as_str(), "overlap the slide's tip"),
+            (format!("{}", -tip_m * 1e3 - radius_mm + 5.0), away.as_str(), "carry the part into the slide's tip"),
+        ] {
+            let asked = Instant::now();
+            let out = cell.supervisor(&["place", "--offset-mm", &offset_mm, "--angle-deg", angle]);
+            assert_eq!(out.status.code(), Some(2), "{offset_mm} mm at {angle}°: {}", describe(&out));
+            assert!(asked.elapsed() < Duration::from_secs(3), "the refusal must come at once, not at the timeout");
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains("refused") && err.contains(reason) && err.contains("supervisor reset"), "{err}");
+        }
+        let wide = ["--set", "axes.slide_home_m=-0.12"]; // the CLI believes in a longer reach
+        let out = cell.supervisor(&[&wide[..], &["place", "--offset-mm", "80"]].concat());
+        assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("beyond the slide's reach"), "{}", describe(&out));
+        let clear_mm = -tip_m * 1e3 - radius_mm - 2.0;
+        let out = cell.supervisor(&["place", "--offset-mm", &clear_mm.to_string(), "--angle-deg", &toward]);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        let placed = truth.wait_for(Duration::from_secs(2), |t| (t.offset_m() * 1e3 - clear_mm).abs() < 1e-3);
+        assert!(placed.is_some(), "truth does not show the part {clear_mm} mm off-centre: {:?}", truth.poll());
+        stop.store(true, Ordering::Relaxed);
+        holder.join().unwrap();
+    });
+}

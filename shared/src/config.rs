@@ -404,6 +404,12 @@ impl CellConfig {
         self.planner.tolerance_um.map_or(self.planner.tolerance_m, |um| um * 1e-6)
     }
 
+    /// Largest offset of a part's centre from the table axis that the slide can still reach:
+    /// the part's near edge, turned toward the slide, stays ahead of the tip at home.
+    pub fn max_part_offset_m(&self) -> f64 {
+        -self.axes.slide_home_m - self.part.radius_m
+    }
+
     pub fn servo_period_s(&self) -> f64 {
         1.0 / self.cell.servo_rate_hz
     }

@@ -163,6 +163,17 @@ coded_enum!(
     }
 );
 
+coded_enum!(
+    /// What plant-sim did with a place-part request (`PlantStatus::last_place_result`).
+    PlaceResult {
+        Placed = 0 => "placed",
+        NotFinite = 1 => "the offset or angle is NaN or infinite",
+        OutOfReach = 2 => "the offset is negative or beyond the slide's reach from home",
+        TipOverlap = 3 => "the part would overlap the slide's tip where the tip is now (retract the slide first: `supervisor reset` after an error-stop)",
+        TipInPath = 4 => "the turning table would carry the part into the slide's tip where the tip is now (retract the slide first: `supervisor reset` after an error-stop)",
+    }
+);
+
 /// `DriveCommand::flags` bit: slide drive enabled (torque on).
 pub const DRIVE_ENABLED: u32 = 1;
 
@@ -344,7 +355,7 @@ pub struct PlannerStatus {
 
 /// Plant simulator's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.PlantStatus.v2")]
+#[type_name("cell.PlantStatus.v3")]
 #[repr(C)]
 pub struct PlantStatus {
     pub process_id: u32,
@@ -358,6 +369,12 @@ pub struct PlantStatus {
     /// Periods that ended without a drive command for the sample before.
     pub late_commands: u64,
     pub strikes: u64,
+    /// `request_id` of the last place-part request handled (0: none yet); published at
+    /// once after handling it, so the asking CLI learns the answer without waiting.
+    pub last_place_request_id: u64,
+    /// [`PlaceResult`] code of that request.
+    pub last_place_result: u32,
+    pub _reserved_place: u32,
 }
 
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used

@@ -110,7 +110,7 @@ impl Planner {
                 config.axes.slide_encoder_resolution_m / config.servo_period_s(),
             ),
             max_fit_residual_m: p.max_fit_residual_m,
-            max_offset_m: -config.axes.slide_home_m - config.part.radius_m,
+            max_offset_m: config.max_part_offset_m(),
             encoders: Encoders::new(&config.axes),
             probe_angle_rad: config.axes.probe_angle_rad,
             part_radius_m: config.part.radius_m,

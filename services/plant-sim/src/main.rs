@@ -8,7 +8,7 @@ use std::time::Duration;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{
-    ControlKind, DriveCommand, PlantStatus, SensorSample, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
+    ControlKind, ControlRequest, DriveCommand, PlaceResult, PlantStatus, SensorSample, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
     TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_shared::{process, services};
@@ -32,8 +32,6 @@ fn run(config: &CellConfig) -> DaemonResult {
     let status = services::PLANT_STATUS.open(&node, prefix)?.publisher_builder().create()?;
     let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
     let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
-    // A new part may be put down anywhere the slide can still reach.
-    let max_part_offset_m = -config.axes.slide_home_m - config.part.radius_m;
     let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
     let drive_arrived = services::DRIVE_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
 
@@ -48,6 +46,9 @@ fn run(config: &CellConfig) -> DaemonResult {
     let mut faults = StreamFaultInjector::new(config);
     let mut published = [SensorSample::default(); 2];
     let mut late_commands = 0u64;
+    // The last place-part request handled and its result, reported in status.
+    let mut place = (0u64, PlaceResult::Placed);
+    let mut publish_status = false;
     let mut flags = plant.ground_truth().flags;
     let mut next_tick_ns = process::monotonic_ns();
     let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -58,12 +59,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     while !process::termination_requested() {
         while let Some(request) = control.receive()? {
             if ControlKind::from_code(request.kind) == Some(ControlKind::PlacePart) {
-                let (offset_m, angle_rad) = (request.part_offset_m, request.part_angle_rad);
-                if plant.place_part(offset_m, angle_rad, max_part_offset_m) {
-                    tracing::info!(offset_mm = offset_m * 1e3, angle_rad, "a new part was placed");
-                } else {
-                    tracing::warn!(offset_m, angle_rad, max_part_offset_m, "place-part refused: offset not in [0, max] or the tip touches the part");
-                }
+                place = (request.request_id, place_part(&mut plant, &request, config));
+                publish_status = true; // the asking CLI waits for this answer
             }
         }
         let mut sample = plant.sample();
@@ -107,7 +104,8 @@ fn run(config: &CellConfig) -> DaemonResult {
             flags = now;
         }
 
-        if sample.sequence.is_multiple_of(services::STATUS_EVERY_PERIODS) {
+        if publish_status || sample.sequence.is_multiple_of(services::STATUS_EVERY_PERIODS) {
+            publish_status = false;
             status.send_copy(PlantStatus {
                 process_id: std::process::id(),
                 lockstep: lockstep as u32,
@@ -117,11 +115,26 @@ fn run(config: &CellConfig) -> DaemonResult {
                 periods: sample.sequence,
                 late_commands,
                 strikes: plant.contacts(),
+                last_place_request_id: place.0,
+                last_place_result: place.1.code(),
+                _reserved_place: 0,
             })?;
         }
     }
     tracing::info!(late_commands, "plant-sim stopped");
     Ok(())
+}
+
+/// Puts a new part down if the plant allows it (see [`Plant::place_part`]); logs the outcome.
+fn place_part(plant: &mut Plant, request: &ControlRequest, config: &CellConfig) -> PlaceResult {
+    let (offset_m, angle_rad) = (request.part_offset_m, request.part_angle_rad);
+    let result = plant.place_part(offset_m, angle_rad, config.max_part_offset_m());
+    if result == PlaceResult::Placed {
+        tracing::info!(offset_mm = offset_m * 1e3, angle_rad, "a new part was placed");
+    } else {
+        tracing::warn!(offset_m, angle_rad, "place-part refused: {result}");
+    }
+    result
 }
 
 /// Logs what changed in the simulated world's condition (never in a hot path: only on change).

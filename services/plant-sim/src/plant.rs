@@ -14,7 +14,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
-    DriveCommand, GroundTruth, SensorSample, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST,
+    DriveCommand, GroundTruth, PlaceResult, SensorSample, DRIVE_ENABLED, TRUTH_HARD_STOP, TRUTH_PART_LOST,
     TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
 use nalgebra::Vector2;
@@ -453,19 +453,35 @@ impl Plant {
     }
 
     /// The operator takes the part off and puts a new one down, `offset_m` from the axis
-    /// along `angle_rad` in the table frame, at rest. Refused (false) unless the slide is
-    /// clear of it and the distance is on the table (a finite offset under `max_offset_m`).
-    pub fn place_part(&mut self, offset_m: f64, angle_rad: f64, max_offset_m: f64) -> bool {
-        let valid = offset_m.is_finite() && angle_rad.is_finite() && (0.0..=max_offset_m).contains(&offset_m);
-        if !valid || self.in_contact {
-            return false;
+    /// along `angle_rad` in the table frame, at rest. Refused, with the reason, unless the
+    /// values are finite, the offset is within the slide's reach (`[0, max_offset_m]`) and
+    /// the tip, where it is now, is clear of the part — also once the table turns it.
+    pub fn place_part(&mut self, offset_m: f64, angle_rad: f64, max_offset_m: f64) -> PlaceResult {
+        if !(offset_m.is_finite() && angle_rad.is_finite()) {
+            return PlaceResult::NotFinite;
+        }
+        if !(0.0..=max_offset_m).contains(&offset_m) {
+            return PlaceResult::OutOfReach;
         }
         let world = angle_rad + self.table_angle_rad;
-        self.part_position_m = Vector2::new(world.cos(), world.sin()) * offset_m;
+        let centre = Vector2::new(world.cos(), world.sin()) * offset_m;
+        // The tip is a point on the x axis; contact begins where it is inside the disc.
+        let tip = Vector2::new(self.slide_x_m, 0.0);
+        if self.in_contact || (centre - tip).norm() < self.p.part_radius_m {
+            return PlaceResult::TipOverlap;
+        }
+        // Turning, the part covers every point up to offset + radius from the axis: the tip
+        // must be outside that disc, as it is at home for any offset within reach (the
+        // clearance only absorbs rounding at exactly that reach).
+        const PLACE_CLEARANCE_M: f64 = 1e-9;
+        if self.slide_x_m.abs() < offset_m + self.p.part_radius_m - PLACE_CLEARANCE_M {
+            return PlaceResult::TipInPath;
+        }
+        self.part_position_m = centre;
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
-        true
+        PlaceResult::Placed
     }
 
     pub fn ground_truth(&self) -> GroundTruth {

@@ -475,26 +475,24 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
     Err(CliError::new(exit::TIMEOUT, format!("motion did not acknowledge the {kind} request within 5 s")))
 }
 
-/// `place`: the simulated operator puts a new part down (checked against the plant's truth).
+/// `place`: the simulated operator puts a new part down. Plant-sim checks it against the
+/// slide's reach and the tip where it is now, and answers in its status at once.
 pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
-    let max_mm = (-config.axes.slide_home_m - config.part.radius_m) * 1e3;
-    if !(offset_mm.is_finite() && (0.0..=max_mm).contains(&offset_mm)) {
+    let max_mm = config.max_part_offset_m() * 1e3;
+    if !(0.0..=max_mm).contains(&offset_mm) {
         return Err(CliError::new(
             exit::USAGE,
             format!("--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm}] (the slide's reach)"),
         ));
     }
-    if !angle_deg.is_finite() {
-        return Err(CliError::new(exit::USAGE, format!("--angle-deg {angle_deg} is not allowed: must be finite")));
-    }
     require_up(&config.cell.prefix)?;
-    let mut client = CellClient::open_with_truth(&config)?;
+    let mut client = CellClient::open(&config)?;
     let deadline = Instant::now() + ANSWER_TIMEOUT;
     let status = loop {
         let s = client.poll_status()?;
-        if s.planner.is_some() && s.truth.is_some() || Instant::now() > deadline {
+        if s.planner.is_some() && s.plant.is_some() || Instant::now() > deadline {
             break s;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -502,26 +500,34 @@ pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
     if status.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) != Some(PlannerPhase::Idle)) {
         return Err(CliError::new(exit::BUSY, "a cycle is running: abort it before placing a part"));
     }
-    let offset_m = offset_mm * 1e-3;
+    let id = new_request_id();
     client.send(ControlRequest {
-        request_id: new_request_id(),
+        request_id: id,
         kind: ControlKind::PlacePart.code(),
-        part_offset_m: offset_m,
+        part_offset_m: offset_mm * 1e-3,
         part_angle_rad: angle_deg.to_radians(),
         ..Default::default()
     })?;
     while Instant::now() < deadline {
-        if let Some(t) = client.poll_status()?.truth {
-            if (t.offset_m() - offset_m).abs() < 1e-6 {
+        let answer = client.poll_status()?.plant.filter(|p| p.last_place_request_id == id);
+        match answer.map(|p| PlaceResult::from_code(p.last_place_result)) {
+            Some(Some(PlaceResult::Placed)) => {
                 printer.emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
                     format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
                 });
                 return Ok(exit::OK);
             }
+            Some(refusal) => {
+                let why = refusal.map_or("an unknown result code", PlaceResult::describe);
+                return Err(CliError::new(
+                    exit::USAGE,
+                    format!("plant-sim refused the part ({offset_mm} mm at {angle_deg}°): {why}"),
+                ));
+            }
+            None => std::thread::sleep(Duration::from_millis(10)),
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
-    Err(CliError::new(exit::TIMEOUT, "the plant did not place the part within 5 s (only plant-sim can; is the tip touching it?)"))
+    Err(CliError::new(exit::TIMEOUT, "plant-sim did not answer the place request within 5 s"))
 }
 
 /// `status`: every daemon, from the node registry and the status services.
