@@ -294,3 +294,47 @@ fn place_is_checked_against_the_tip_and_the_reach() {
         holder.join().unwrap();
     });
 }
+
+fn signal(pid: i64, sig: libc::c_int) {
+    // SAFETY: signalling a process this test started.
+    unsafe { libc::kill(pid as i32, sig) };
+}
+
+/// `start` while motion is latched in error-stop (here after a plant stall of 1.5 s, past
+/// the lockstep sensor timeout) is refused with exit 7 naming `supervisor reset`, followed
+/// or detached; after `reset` the next start is taken.
+#[test]
+fn start_is_refused_in_error_stop_until_reset() {
+    use std::time::{Duration, Instant};
+    let cell = Cell::new("");
+    let up = cell.supervisor(&["up", "--detach", "--fast"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
+    let plant = status["plant_sim"]["pid"].as_i64().expect("plant-sim pid");
+    signal(plant, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(plant, libc::SIGCONT);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while json_lines(&cell.supervisor(&["status", "--json"]))[0]["motion"]["state"] != "error-stop" {
+        assert!(Instant::now() < deadline, "motion never latched error-stop");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    for args in [&["start"][..], &["start", "--detach"]] {
+        let out = cell.supervisor(args);
+        assert_eq!(out.status.code(), Some(7), "{args:?}: {}", describe(&out));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("error-stop") && err.contains("`supervisor reset`"), "{err}");
+        assert!(err.contains("sensor samples stopped"), "names motion's fault: {err}");
+    }
+    assert!(cell.supervisor(&["runs", "list"]).stdout.is_empty(), "a refused start leaves no run record");
+    let reset = cell.supervisor(&["reset"]);
+    assert_eq!(reset.status.code(), Some(0), "{}", describe(&reset));
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while json_lines(&cell.supervisor(&["status", "--json"]))[0]["motion"]["state"] != "standstill" {
+        assert!(Instant::now() < deadline, "no standstill after reset");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let started = cell.supervisor(&["start", "--detach"]);
+    assert_eq!(started.status.code(), Some(0), "{}", describe(&started));
+    assert_eq!(cell.supervisor(&["abort"]).status.code(), Some(0));
+}

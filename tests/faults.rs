@@ -369,7 +369,7 @@ fn motion_sigkill_without_a_watcher() {
         let deadline = Instant::now() + Duration::from_secs(40);
         let v = loop {
             let (code, v) = status(cell);
-            assert_eq!(code, Some(0), "{v}");
+            assert_eq!(code, Some(3), "status exits 3 while motion is dead: {v}");
             if !v["plant_sim"].is_null() || Instant::now() > deadline {
                 break v;
             }

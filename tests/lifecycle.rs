@@ -148,3 +148,80 @@ fn check_recording(path: &std::path::Path, strikes: usize, summary: &Value) {
     assert!(sequences.windows(2).all(|w| w[1] == w[0] + 1), "a gap in the recorded sensor stream");
     assert_eq!(summary["recording"]["messages"].as_u64().unwrap() as usize, messages.len());
 }
+
+fn signal(pid: i64, sig: libc::c_int) {
+    // SAFETY: signalling a process this test started.
+    unsafe { libc::kill(pid as i32, sig) };
+}
+
+/// Polls `status --json` until `done` holds for it (or fails after `timeout`).
+fn wait_status(cell: &Cell, timeout: std::time::Duration, done: impl Fn(Option<i32>, &Value) -> bool) -> Value {
+    let deadline = std::time::Instant::now() + timeout;
+    loop {
+        let (code, v) = status_json(cell);
+        if done(code, &v) {
+            return v;
+        }
+        assert!(std::time::Instant::now() < deadline, "status never got there: exit {code:?}, {v}");
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+}
+
+/// `status` names a live but silent daemon (SIGSTOP) as "silent since …" with exit 5, and a
+/// dead one as "not running (last heard …)" with exit 3; after motion dies mid-cycle the
+/// planner leaves "striking"/"measuring" on its own, naming why in its log.
+#[test]
+fn status_names_silent_and_dead_daemons_and_the_planner_notices_motion_gone() {
+    use std::time::Duration;
+    let cell = Cell::new("");
+    ok(&cell, &["up", "--detach", "--fast", "--json"]);
+    let (code, v) = status_json(&cell);
+    assert_eq!(code, Some(0), "{v}");
+    let pid = |role: &str| v[role]["pid"].as_i64().unwrap_or_else(|| panic!("{role}: {v}"));
+    let (planner, motion) = (pid("planner"), pid("motion"));
+
+    signal(planner, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(1200));
+    let out = cell.supervisor(&["status"]);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let (code, v) = status_json(&cell);
+    signal(planner, libc::SIGCONT);
+    assert_eq!(out.status.code(), Some(5), "{}", describe(&out));
+    let line = text.lines().find(|l| l.trim_start().starts_with("planner")).unwrap_or_default();
+    assert!(line.contains(&format!("pid {planner}")) && line.contains("silent since") && line.contains("UTC"), "{text}");
+    assert_eq!(code, Some(5), "{v}");
+    assert_eq!(v["daemons"]["planner"]["condition"], "silent", "{v}");
+    let ago = v["daemons"]["planner"]["since"]["ago_s"].as_f64().expect("since when");
+    assert!((0.9..5.0).contains(&ago), "silent for about the 1.2 s it was stopped: {ago} ({v})");
+    assert_eq!(v["daemons"]["motion"]["condition"], "reporting", "{v}");
+    wait_status(&cell, Duration::from_secs(5), |code, _| code == Some(0));
+
+    let started = ok(&cell, &["start", "--detach", "--json"]);
+    assert_eq!(started[0]["event"], "cycle_started");
+    signal(motion, libc::SIGKILL);
+    let v = wait_status(&cell, Duration::from_secs(10), |_, v| v["planner"]["phase"] == "idle");
+    assert_eq!(v["daemons"]["motion"]["condition"], "not running", "{v}");
+    assert!(v["daemons"]["motion"]["last_heard"]["ago_s"].as_f64().is_some(), "{v}");
+    let out = cell.supervisor(&["status"]);
+    assert_eq!(out.status.code(), Some(3), "a dead motion: {}", describe(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("motion     not running (last heard"), "{}", describe(&out));
+    let log = std::fs::read_to_string(std::env::temp_dir().join(format!("cell-{}/planner.log", cell.prefix))).unwrap();
+    assert!(log.contains("motion stopped reporting its status"), "{log}");
+}
+
+/// The foreground `up` exits 0 when another shell runs `supervisor down` (daemons exiting
+/// 0 on request are an orderly stop, not a failure).
+#[test]
+fn foreground_up_exits_0_on_down_from_another_shell() {
+    use std::time::Duration;
+    let mut cell = Cell::new("");
+    let up = cell.spawn_supervisor(&["up", "--fast", "--json"]);
+    wait_status(&cell, Duration::from_secs(20), |code, v| code == Some(0) && v["motion"]["state"] == "standstill");
+    ok(&cell, &["down", "--json"]);
+    let out = cell.wait_supervisor(up, Duration::from_secs(20));
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let last = json_lines(&out).pop().unwrap();
+    assert_eq!(last["event"], "down", "{last}");
+    assert!(last["stopped_on_request"].is_string(), "{last}");
+    assert_eq!(cell.supervisor(&["status"]).status.code(), Some(3));
+}

@@ -1,7 +1,7 @@
 //! The start-up every daemon shares: command line, configuration, logging, signals and
 //! exit codes. A bad configuration exits 2 before any shared memory is touched.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use clap::{CommandFactory, FromArgMatches, Parser};
@@ -18,6 +18,18 @@ struct DaemonArgs {
     /// Override one key, e.g. --set cell.servo_rate_hz=2000 (repeatable).
     #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     overrides: Vec<String>,
+}
+
+/// Per-cell state folder: the effective configuration, the daemons' logs and heartbeats.
+pub fn state_dir(prefix: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("cell-{prefix}"))
+}
+
+/// A daemon's heartbeat file in `state_dir`: its modification time is the last moment the
+/// daemon's loop made progress (see [`process::spawn_watchdog_feeder`]). It outlives a
+/// stopped or dead daemon, so `supervisor status` can say since when it is silent.
+pub fn heartbeat_path(state_dir: &Path, role: &str) -> PathBuf {
+    state_dir.join(format!("{role}.heartbeat"))
 }
 
 pub type DaemonResult = Result<(), Box<dyn std::error::Error>>;
@@ -41,6 +53,11 @@ pub fn run_daemon(
         }
     };
     process::install_termination_handler();
+    let dir = state_dir(&config.cell.prefix);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        tracing::warn!("no heartbeat file: cannot create {}: {e}", dir.display());
+    }
+    process::set_heartbeat_file(heartbeat_path(&dir, name));
     match body(&config) {
         Ok(()) => std::process::exit(exit::OK),
         Err(e) => {

@@ -14,3 +14,5 @@ pub const BUSY: i32 = 4;
 pub const TIMEOUT: i32 = 5;
 /// Internal or IPC failure.
 pub const INTERNAL: i32 = 6;
+/// Motion is latched in error-stop: `supervisor reset` first (a refused `start`).
+pub const ERROR_STOP: i32 = 7;

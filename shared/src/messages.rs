@@ -160,6 +160,8 @@ coded_enum!(
         PartStuck = 9 => "the part does not move when struck",
         PartLost = 10 => "the part left the measurable range",
         ProbeFrozen = 11 => "the probe reading froze (sensor fault): no offset can be measured",
+        MotionErrorStop = 12 => "motion is latched in error-stop: run `supervisor reset` first",
+        MotionSilent = 13 => "motion stopped reporting its status (dead or stalled)",
     }
 );
 

@@ -113,19 +113,54 @@ pub fn systemd_watchdog_interval() -> Option<std::time::Duration> {
     Some(std::time::Duration::from_micros(usec))
 }
 
-/// Feeds the systemd watchdog from a thread of its own, but only while `progress` keeps
-/// changing: a hung loop stops the feeding and systemd restarts or flags the unit.
+static HEARTBEAT: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+
+/// How often the feeder looks at `progress` (and touches the heartbeat when it moved).
+const HEARTBEAT_INTERVAL: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// Sets this process's heartbeat file (created now) for [`spawn_watchdog_feeder`].
+pub fn set_heartbeat_file(path: std::path::PathBuf) {
+    touch(&path);
+    let _ = HEARTBEAT.set(path);
+}
+
+/// Sets a file's modification time to now, creating it if needed. A failure (no state
+/// folder in some sandbox) only costs `status` knowing since when the daemon is silent.
+fn touch(path: &std::path::Path) {
+    let touched = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .and_then(|f| f.set_modified(std::time::SystemTime::now()));
+    if let Err(e) = touched {
+        tracing::debug!("heartbeat {}: {e}", path.display());
+    }
+}
+
+/// From a thread of its own, while `progress` keeps changing: feeds the systemd watchdog
+/// (a hung loop stops the feeding and systemd restarts or flags the unit) and touches the
+/// heartbeat file (a stopped or stalled loop leaves its time of last progress there).
 pub fn spawn_watchdog_feeder(progress: std::sync::Arc<std::sync::atomic::AtomicU64>) {
-    let Some(interval) = systemd_watchdog_interval() else { return };
+    let watchdog = systemd_watchdog_interval();
+    let heartbeat = HEARTBEAT.get().cloned();
+    if watchdog.is_none() && heartbeat.is_none() {
+        return;
+    }
+    let tick = watchdog.map_or(HEARTBEAT_INTERVAL, |i| (i / 3).min(HEARTBEAT_INTERVAL));
     std::thread::Builder::new()
         .name("sd-watchdog".into())
         .spawn(move || {
             let mut last = progress.load(Ordering::Relaxed);
             while !termination_requested() {
-                std::thread::sleep(interval / 3);
+                std::thread::sleep(tick);
                 let now = progress.load(Ordering::Relaxed);
                 if now != last {
-                    notify_systemd("WATCHDOG=1");
+                    if watchdog.is_some() {
+                        notify_systemd("WATCHDOG=1");
+                    }
+                    if let Some(path) = &heartbeat {
+                        touch(path);
+                    }
                     last = now;
                 }
             }

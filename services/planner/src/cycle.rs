@@ -9,8 +9,8 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
 use cell_shared::stream::SuccessorCheck;
 use cell_shared::messages::{
-    ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
-    ImpulseMode, ImpulseReport, PlannerPhase, PlannerStatus, SensorSample, Strategy,
+    AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
+    ImpulseMode, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus, SensorSample, Strategy,
 };
 
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
@@ -97,6 +97,10 @@ pub struct Planner {
     successor: SuccessorCheck,
     last_valid: Option<SensorSample>,
     rejected_samples: u64,
+    /// Motion's state from its latest status (None until the first arrives).
+    motion_state: Option<AxisState>,
+    /// Motion's status stopped arriving (judged by the caller, who owns the clock).
+    motion_silent: bool,
 }
 
 impl Planner {
@@ -133,6 +137,8 @@ impl Planner {
             successor: SuccessorCheck::new(config),
             last_valid: None,
             rejected_samples: 0,
+            motion_state: None,
+            motion_silent: false,
         }
     }
 
@@ -162,6 +168,20 @@ impl Planner {
         s
     }
 
+    /// Motion's periodic status: a start is refused while motion is latched in error-stop.
+    pub fn on_motion_status(&mut self, status: &MotionStatus) {
+        self.motion_state = AxisState::from_code(status.state);
+    }
+
+    /// Whether motion's status has stopped arriving. A cycle in progress ends at once (its
+    /// strike report may never come), and no cycle starts until motion reports again.
+    pub fn set_motion_silent(&mut self, silent: bool, out: &mut Vec<Output>) {
+        self.motion_silent = silent;
+        if silent {
+            self.finish(CycleEnd::MotionSilent, 0, out);
+        }
+    }
+
     /// Start and abort requests. Zero values in a start request mean "configured default".
     pub fn on_control(&mut self, req: &ControlRequest, out: &mut Vec<Output>) {
         match ControlKind::from_code(req.kind) {
@@ -186,6 +206,12 @@ impl Planner {
         };
         if self.active.is_some() {
             return reject(CycleEnd::Busy, out);
+        }
+        if self.motion_silent {
+            return reject(CycleEnd::MotionSilent, out);
+        }
+        if self.motion_state == Some(AxisState::ErrorStop) {
+            return reject(CycleEnd::MotionErrorStop, out);
         }
         let d = self.defaults;
         let or = |v: f64, default: f64| if v == 0.0 { default } else { v };
@@ -475,6 +501,50 @@ mod tests {
                 out,
             );
         }
+    }
+
+    fn only_event(out: &[Output]) -> CycleEvent {
+        match out {
+            [Output::Event(e)] => *e,
+            other => panic!("expected one event, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn start_is_refused_while_motion_is_in_error_stop_and_taken_after_reset() {
+        let mut p = Planner::new(&CellConfig::default());
+        let state = |s: AxisState| MotionStatus { state: s.code(), ..Default::default() };
+        p.on_motion_status(&state(AxisState::ErrorStop));
+        let refused = only_event(&start(&mut p, 7, Strategy::Adaptive));
+        assert_eq!(refused.event_kind(), Some(CycleEventKind::Rejected));
+        assert_eq!(CycleEnd::from_code(refused.end), Some(CycleEnd::MotionErrorStop));
+        assert!(CycleEnd::MotionErrorStop.describe().contains("supervisor reset"));
+        assert_eq!(p.phase(), PlannerPhase::Idle);
+        p.on_motion_status(&state(AxisState::Retract)); // reset: motion goes home
+        let accepted = only_event(&start(&mut p, 8, Strategy::Adaptive));
+        assert_eq!(accepted.event_kind(), Some(CycleEventKind::Accepted));
+    }
+
+    #[test]
+    fn silent_motion_ends_the_cycle_and_refuses_the_next_until_it_reports() {
+        let mut p = Planner::new(&CellConfig::default());
+        start(&mut p, 9, Strategy::Adaptive);
+        let mut out = Vec::new();
+        let mut t = 0;
+        revolution(&mut p, 0.020, 1.0, &mut t, &mut out);
+        assert_eq!(p.phase(), PlannerPhase::Striking);
+        out.clear();
+        p.set_motion_silent(true, &mut out);
+        let done = only_event(&out);
+        assert_eq!((done.cycle_id, done.event_kind()), (9, Some(CycleEventKind::Done)));
+        assert_eq!(CycleEnd::from_code(done.end), Some(CycleEnd::MotionSilent));
+        assert_eq!(p.phase(), PlannerPhase::Idle, "the planner leaves striking");
+        let refused = only_event(&start(&mut p, 10, Strategy::Adaptive));
+        assert_eq!(CycleEnd::from_code(refused.end), Some(CycleEnd::MotionSilent));
+        out.clear();
+        p.set_motion_silent(false, &mut out);
+        assert!(out.is_empty());
+        assert_eq!(only_event(&start(&mut p, 11, Strategy::Adaptive)).event_kind(), Some(CycleEventKind::Accepted));
     }
 
     #[test]

@@ -10,6 +10,11 @@ use cell_shared::{process, services};
 use planner::cycle::{Output, Planner};
 
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
+/// Motion reports every `STATUS_EVERY_PERIODS` servo periods (and each sensor timeout when
+/// the plant is gone); this many of its intervals without a status, and at least
+/// `MIN_MOTION_SILENCE`, mean motion is dead or stalled.
+const MOTION_SILENT_INTERVALS: u32 = 10;
+const MIN_MOTION_SILENCE: Duration = Duration::from_secs(2);
 
 fn main() {
     cell_shared::daemon::run_daemon("planner", "Strike planner of the positioning cell", run)
@@ -24,6 +29,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     let impulses = services::IMPULSE.open(&node, prefix)?.publisher_builder().create()?;
     let events = services::CYCLE_EVENTS.open(&node, prefix)?.publisher_builder().create()?;
     let status = services::PLANNER_STATUS.open(&node, prefix)?.publisher_builder().create()?;
+    let motion_status = services::MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?;
+    let mut motion = MotionWatch::new(config);
 
     let mut planner = Planner::new(config);
     let mut out = Vec::with_capacity(16);
@@ -34,6 +41,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     tracing::info!(prefix = %prefix, strategy = ?config.planner.strategy, "planner running");
 
     while !process::termination_requested() {
+        // Motion first: a start request is judged on motion's latest state.
+        motion.poll(&motion_status, &mut planner, &mut out)?;
         while let Some(request) = control.receive()? {
             if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
                 process::request_termination();
@@ -81,4 +90,40 @@ fn run(config: &CellConfig) -> DaemonResult {
     }
     tracing::info!("planner stopped");
     Ok(())
+}
+
+type MotionStatusSubscriber =
+    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, cell_shared::messages::MotionStatus, ()>;
+
+/// Motion's status as the planner follows it: its state, and whether it stopped arriving.
+struct MotionWatch {
+    heard: Instant,
+    silent: bool,
+    limit: Duration,
+}
+
+impl MotionWatch {
+    fn new(config: &CellConfig) -> Self {
+        let interval = Duration::from_secs_f64(services::STATUS_EVERY_PERIODS as f64 * config.servo_period_s());
+        Self { heard: Instant::now(), silent: false, limit: (interval * MOTION_SILENT_INTERVALS).max(MIN_MOTION_SILENCE) }
+    }
+
+    fn poll(&mut self, sub: &MotionStatusSubscriber, planner: &mut Planner, out: &mut Vec<Output>) -> DaemonResult {
+        while let Some(m) = sub.receive()? {
+            planner.on_motion_status(&m);
+            self.heard = Instant::now();
+        }
+        let silent = self.heard.elapsed() > self.limit;
+        if silent != self.silent {
+            self.silent = silent;
+            if silent {
+                let silent_s = self.heard.elapsed().as_secs_f64();
+                tracing::warn!(silent_s, "motion stopped reporting its status: cycle ended, none starts until it reports");
+            } else {
+                tracing::info!("motion reports again");
+            }
+            planner.set_motion_silent(silent, out);
+        }
+        Ok(())
+    }
 }

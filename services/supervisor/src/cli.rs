@@ -1,5 +1,6 @@
 //! Command line of `supervisor`. Exit codes: 0 success (part centred), 1 cycle failed,
-//! 2 bad usage or value, 3 cell not running, 4 busy, 5 timeout, 6 internal error.
+//! 2 bad usage or value, 3 cell not running, 4 busy, 5 timeout, 6 internal error,
+//! 7 motion in error-stop (run `supervisor reset`).
 
 use std::path::PathBuf;
 
@@ -10,7 +11,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
     version,
     about = "Operate the impulsive-actuation positioning cell",
     after_help = "Exit codes: 0 ok (part centred) · 1 cycle failed · 2 bad usage or value · \
-                  3 cell not running · 4 busy (cycle running / cell already up) · 5 timeout · 6 internal error"
+                  3 cell not running · 4 busy (cycle running / cell already up) · 5 timeout (a daemon silent) · \
+                  6 internal error · 7 motion in error-stop (run `supervisor reset`)"
 )]
 pub struct Cli {
     #[command(flatten)]
@@ -52,7 +54,8 @@ pub enum Command {
         #[arg(long)]
         fast: bool,
     },
-    /// Start a positioning cycle on a running cell.
+    /// Start a positioning cycle on a running cell (refused with exit 7 while motion is in
+    /// error-stop: `supervisor reset` first).
     Start {
         /// Return once the cycle was accepted instead of following it.
         #[arg(long)]

@@ -4,13 +4,14 @@ use std::time::{Duration, Instant};
 
 use cell_shared::config::{CellConfig, ConfigError};
 use cell_shared::messages::*;
-use cell_shared::{exit, process};
+use cell_shared::{exit, process, services};
 use serde_json::json;
 
 use crate::cli::{CellArgs, CycleArgs, ExperimentKind, StrategyArg};
 use crate::client::{new_request_id, CellClient};
 use crate::daemons::{self, Daemons};
 use crate::output::{self, CycleSummary, Printer};
+use crate::presence::Presence;
 use crate::record::{self, CycleRecorder};
 use crate::{CliError, CliResult};
 
@@ -201,11 +202,7 @@ fn follow_cycle(
                                    strategy_of(&event), event.tolerance_m * 1e6, event.max_strikes),
                     );
                 }
-                Some(CycleEventKind::Rejected) => {
-                    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
-                    let code = if end == CycleEnd::Busy { exit::BUSY } else { exit::USAGE };
-                    return Err(CliError::new(code, format!("planner refused the cycle: {end}")));
-                }
+                Some(CycleEventKind::Rejected) => return Err(refusal(&event)),
                 Some(CycleEventKind::Strike) => {
                     progress.strikes = event.strike_number;
                     progress.offset_m = event.offset_after_m;
@@ -318,6 +315,41 @@ fn follow_cycle(
     }
 }
 
+/// The planner's refusal of a start request, as the CLI reports it.
+fn refusal(event: &CycleEvent) -> CliError {
+    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
+    let code = match end {
+        CycleEnd::Busy => exit::BUSY,
+        CycleEnd::MotionErrorStop => exit::ERROR_STOP,
+        CycleEnd::MotionSilent => exit::TIMEOUT,
+        _ => exit::USAGE,
+    };
+    CliError::new(code, format!("planner refused the cycle: {end}"))
+}
+
+/// Refuses a start while motion is latched in error-stop (the planner refuses it too; this
+/// names motion's fault).
+fn refuse_in_error_stop(client: &mut CellClient) -> CliResult<()> {
+    let deadline = Instant::now() + Duration::from_secs(1);
+    let motion = loop {
+        let m = client.poll_status()?.motion;
+        if m.is_some() || Instant::now() > deadline {
+            break m;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    match motion.filter(|m| AxisState::from_code(m.state) == Some(AxisState::ErrorStop)) {
+        Some(m) => Err(CliError::new(
+            exit::ERROR_STOP,
+            format!(
+                "motion is latched in error-stop ({}): run `supervisor reset` first, then start again",
+                Reason::from_code(m.last_reason).map_or("unknown cause", Reason::describe)
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn strategy_of(e: &CycleEvent) -> Strategy {
     Strategy::from_code(e.strategy).unwrap_or(Strategy::Adaptive)
 }
@@ -343,23 +375,29 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         daemons.release();
         return Ok(exit::OK);
     }
-    // Watch the daemons. A dead planner is restarted within `supervisor.planner_restarts`
-    // (the servo never waits on it); a dead motion or plant brings the cell down — motion is
-    // never restarted silently after a fault.
+    // Watch the daemons. A daemon that exits 0 was asked to stop (`supervisor down` from
+    // another shell, say): the cell comes down in order and `up` exits 0. A dead planner is
+    // restarted within `supervisor.planner_restarts` (the servo never waits on it); a dead
+    // motion or plant brings the cell down — motion is never restarted silently after a fault.
     let mut failure = None;
+    let mut stopped_by = None;
     let mut restarts_left = config.supervisor.planner_restarts;
     while !process::termination_requested() {
-        if let Some((role, why)) = daemons.exited_role() {
-            if role == "planner" && restarts_left > 0 {
+        if let Some(gone) = daemons.exited_role() {
+            if gone.orderly {
+                stopped_by = Some(gone.role);
+                break;
+            }
+            if gone.role == "planner" && restarts_left > 0 {
                 restarts_left -= 1;
                 printer.emit(
-                    json!({"event": "restart", "daemon": role, "why": why, "restarts_left": restarts_left}),
-                    || format!("{why}: restarting it ({restarts_left} restarts left)"),
+                    json!({"event": "restart", "daemon": gone.role, "why": gone.why, "restarts_left": restarts_left}),
+                    || format!("{}: restarting it ({restarts_left} restarts left)", gone.why),
                 );
-                daemons.restart(role)?;
+                daemons.restart(gone.role)?;
                 continue;
             }
-            failure = Some(why);
+            failure = Some(gone.why);
             break;
         }
         std::thread::sleep(Duration::from_millis(50));
@@ -373,7 +411,9 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
     match failure {
         Some(why) => Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
         None => {
-            printer.info("down", &format!("cell '{prefix}' down"));
+            let how = stopped_by.map_or(String::new(), |role| format!(" ({role} was asked to stop)"));
+            let text = format!("cell '{prefix}' down{how}");
+            printer.emit(json!({"event": "down", "message": text, "stopped_on_request": stopped_by}), || text.clone());
             Ok(exit::OK)
         }
     }
@@ -404,6 +444,7 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     let prefix = config.cell.prefix.clone();
     require_up(&prefix)?;
     let mut client = CellClient::open_with_truth(&config)?;
+    refuse_in_error_stop(&mut client)?;
     if detach {
         return start_detached(&client, &config, &printer);
     }
@@ -437,11 +478,7 @@ fn start_detached(client: &CellClient, config: &CellConfig, printer: &Printer) -
                     });
                     return Ok(exit::OK);
                 }
-                Some(CycleEventKind::Rejected) => {
-                    let end = CycleEnd::from_code(e.end).unwrap_or(CycleEnd::InvalidRequest);
-                    let code = if end == CycleEnd::Busy { exit::BUSY } else { exit::USAGE };
-                    return Err(CliError::new(code, format!("planner refused the cycle: {end}")));
-                }
+                Some(CycleEventKind::Rejected) => return Err(refusal(&e)),
                 _ => {}
             }
         }
@@ -537,19 +574,36 @@ pub fn status(cell: &CellArgs) -> CliResult {
     let nodes = daemons::alive_nodes(&prefix);
     let alive = |role: &str| nodes.iter().find(|n| n.role == role).map(|n| n.process_id);
     let mut client = CellClient::open(&config)?;
-    // Status services keep their last sample; give live publishers one status interval.
-    let deadline = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < deadline {
-        client.poll_status()?;
+    // Status services keep their last sample; give live publishers three status intervals.
+    let started = Instant::now();
+    let interval = Duration::from_secs_f64(services::STATUS_EVERY_PERIODS as f64 * config.servo_period_s());
+    let wait = (interval * 3).max(Duration::from_millis(300));
+    loop {
+        let s = client.poll_status()?;
+        let heard = [("motion", s.motion.is_some()), ("planner", s.planner.is_some()), ("plant-sim", s.plant.is_some())];
+        if heard.iter().all(|(role, h)| *h || alive(role).is_none()) || started.elapsed() > wait {
+            break;
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
+    let waited = started.elapsed();
     let s = client.status;
     let motion = s.motion.filter(|_| alive("motion").is_some());
     let planner = s.planner.filter(|_| alive("planner").is_some());
     let plant = s.plant.filter(|_| alive("plant-sim").is_some());
+    let presence = [
+        ("motion", Presence::of(&prefix, "motion", alive("motion"), motion.is_some())),
+        ("planner", Presence::of(&prefix, "planner", alive("planner"), planner.is_some())),
+        ("plant-sim", Presence::of(&prefix, "plant-sim", alive("plant-sim"), plant.is_some())),
+    ];
+    let absent = |role: &str| {
+        let p = presence.iter().find(|(r, _)| *r == role).map(|(_, p)| p).expect("a daemon role");
+        format!("  {role:<10} {}", p.text(waited).unwrap_or_default())
+    };
     let value = json!({
         "event": "status",
         "prefix": prefix,
+        "daemons": presence.iter().map(|(role, p)| (role.to_string(), p.json())).collect::<serde_json::Map<_, _>>(),
         "motion": motion.map(|m| json!({
             "pid": alive("motion"),
             "state": AxisState::from_code(m.state).map(AxisState::describe),
@@ -609,7 +663,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
                 m.latency_p999_ns as f64 / 1e3,
                 m.latency_max_ns as f64 / 1e3,
             ),
-            None => "  motion     not running".into(),
+            None => absent("motion"),
         });
         lines.push(match planner {
             Some(p) if p.cycle_id == 0 => format!(
@@ -625,7 +679,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
                 p.strikes,
                 p.last_offset_m * 1e6
             ),
-            None => "  planner    not running".into(),
+            None => absent("planner"),
         });
         lines.push(match plant {
             Some(p) => format!(
@@ -636,14 +690,22 @@ pub fn status(cell: &CellArgs) -> CliResult {
                 p.late_commands,
                 plant_conditions(p.flags)
             ),
-            None => "  plant-sim  not running".into(),
+            None => absent("plant-sim"),
         });
         lines.join("\n")
     });
-    if motion.is_none() && planner.is_none() && plant.is_none() {
-        return Ok(exit::NOT_RUNNING);
+    Ok(status_code(presence.map(|(_, p)| p)))
+}
+
+/// `status`'s exit code: 3 when a daemon is not running, 5 when one is alive but silent.
+fn status_code(presence: [Presence; 3]) -> i32 {
+    if presence.iter().any(|p| matches!(p, Presence::NotRunning { .. })) {
+        exit::NOT_RUNNING
+    } else if presence.iter().any(|p| matches!(p, Presence::Silent { .. })) {
+        exit::TIMEOUT
+    } else {
+        exit::OK
     }
-    Ok(exit::OK)
 }
 
 fn realtime_missing(bits: u32) -> Vec<&'static str> {

@@ -35,10 +35,7 @@ pub fn binary_path(name: &str) -> CliResult<PathBuf> {
     }
 }
 
-/// Per-cell state folder: the effective configuration and the daemons' logs.
-pub fn state_dir(prefix: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("cell-{prefix}"))
-}
+pub use cell_shared::daemon::state_dir;
 
 /// Writes a file atomically: a crash leaves the old file or the new one, never half.
 pub fn write_atomically(path: &Path, contents: &str) -> std::io::Result<()> {
@@ -91,6 +88,15 @@ pub fn signal(pid: i32, sig: libc::c_int) {
     unsafe {
         libc::kill(pid, sig);
     }
+}
+
+/// A daemon that has exited.
+pub struct Exited {
+    pub role: &'static str,
+    pub why: String,
+    /// Exit status 0: a daemon exits 0 only when asked to stop (a shutdown request, as
+    /// `supervisor down` sends, or SIGTERM/SIGINT); a fault or a signal gives another status.
+    pub orderly: bool,
 }
 
 /// Daemons this supervisor started.
@@ -158,15 +164,16 @@ impl Daemons {
 
     /// The first daemon that has exited, with its status.
     pub fn exited(&mut self) -> Option<String> {
-        self.exited_role().map(|(_, why)| why)
+        self.exited_role().map(|e| e.why)
     }
 
-    /// The first daemon that has exited: its role and a description.
-    pub fn exited_role(&mut self) -> Option<(&'static str, String)> {
+    /// The first daemon that has exited: its role, a description, and whether it exited 0.
+    pub fn exited_role(&mut self) -> Option<Exited> {
         for (role, child) in &mut self.children {
             if let Ok(Some(status)) = child.try_wait() {
                 let log = self.log_dir.join(format!("{role}.log"));
-                return Some((role, format!("{role} exited ({status}); see {}", log.display())));
+                let why = format!("{role} exited ({status}); see {}", log.display());
+                return Some(Exited { role, why, orderly: status.success() });
             }
         }
         None

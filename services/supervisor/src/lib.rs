@@ -4,6 +4,7 @@
 //! - [`daemons`]: finding, spawning, watching and stopping plant-sim, motion and planner;
 //! - [`client`]: the iceoryx2 ports a CLI uses to talk to a running cell;
 //! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
+//! - [`presence`]: whether a daemon reports, is silent (since when) or is not running;
 //! - [`record`]: the run record each cycle leaves;
 //! - [`commands`]: one function per subcommand;
 //! - [`experiment`]: the paper's comparisons and Monte Carlo runs on the in-process cell.
@@ -14,6 +15,7 @@ pub mod commands;
 pub mod daemons;
 pub mod experiment;
 pub mod output;
+pub mod presence;
 pub mod record;
 pub mod recorder;
 
