@@ -169,3 +169,172 @@ fn abort_during_a_followed_start() {
     let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
     assert_eq!(status["planner"]["phase"], "idle", "{status}");
 }
+
+/// Every float option refuses NaN, infinities and out-of-range values with exit 2, naming
+/// the option, the value and what is allowed; negative numbers are read as values (then
+/// refused by the range, not as unknown flags); `experiment paper` writes no run folder
+/// for a refused offset.
+#[test]
+fn float_options_are_checked_and_negative_values_parsed() {
+    let cell = Cell::new("");
+    let out_dir = cell.dir().join("experiments");
+    let out_arg = out_dir.to_str().unwrap();
+    for (args, flag, value, allowed) in [
+        (&["watch", "--for-seconds", "inf"][..], "--for-seconds", "inf", "finite number in [0, 31536000]"),
+        (&["watch", "--for-seconds", "1e300"], "--for-seconds", "1e300", "finite number in [0, 31536000]"),
+        (&["watch", "--for-seconds", "nan"], "--for-seconds", "nan", "finite number"),
+        (&["watch", "--for-seconds", "-1"], "--for-seconds", "-1", "finite number in [0, 31536000]"),
+        (&["experiment", "paper", "--offset-mm", "nan", "--out", out_arg], "--offset-mm", "nan", "finite number"),
+        (&["experiment", "paper", "--offset-mm", "-2", "--out", out_arg], "--offset-mm -2", "", "in [0, 0.065]"),
+        (&["experiment", "montecarlo", "--friction-bias", "-2", "--out", out_arg], "--friction-bias", "-2", "[-0.9, 5]"),
+        (&["run", "--tolerance-um", "-1"], "--tolerance-um -1", "", "planner.tolerance_um"),
+        (&["run", "--tolerance-um", "inf"], "--tolerance-um", "inf", "finite number"),
+        (&["run", "--velocity-mm-per-min", "-600"], "--velocity-mm-per-min -600", "", "[0.002, 0.08333"),
+        (&["run", "--max-strikes", "0"], "--max-strikes 0", "", "an integer in [1, 1000]"),
+        (&["place", "--offset-mm", "-3"], "--offset-mm -3", "", "in [0, 70]"),
+        (&["place", "--offset-mm", "1", "--angle-deg", "inf"], "--angle-deg", "inf", "[-360, 360]"),
+    ] {
+        let out = cell.supervisor(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", describe(&out));
+        for part in [flag, value, allowed] {
+            assert!(err.contains(part), "{args:?}: the message must contain {part:?}: {err}");
+        }
+        assert!(!err.contains("unexpected argument") && !err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!out_dir.exists(), "a refused experiment wrote a run folder");
+    // Accepted values reach the next check: here, that no cell is up (exit 3).
+    for args in [&["place", "--offset-mm", "1", "--angle-deg", "-30"][..], &["watch", "--for-seconds", "0.2"]] {
+        let out = cell.supervisor(args);
+        assert_eq!(out.status.code(), Some(3), "{args:?}: {}", describe(&out));
+    }
+}
+
+/// Plays motion for plant-sim (a node named "motion"): holds the slide at `target_m` with a
+/// PD law on the ground truth, answering every sample, until `stop` is set.
+fn hold_slide(prefix: &str, target_m: f64, mass_kg: f64, stop: &std::sync::atomic::AtomicBool) {
+    use cell_shared::messages::{DriveCommand, DRIVE_ENABLED};
+    use cell_shared::services;
+    let node = services::create_node(prefix, "motion").unwrap();
+    let truth = services::GROUND_TRUTH.open(&node, prefix).unwrap().subscriber_builder().create().unwrap();
+    let drive = services::DRIVE.open(&node, prefix).unwrap().publisher_builder().create().unwrap();
+    let omega = 2.0 * std::f64::consts::PI * 8.0;
+    let mut answered = u64::MAX;
+    while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+        let mut newest = None;
+        while let Some(t) = truth.receive().unwrap() {
+            newest = Some(*t);
+        }
+        if let Some(t) = newest.filter(|t| t.sequence != answered) {
+            answered = t.sequence;
+            let force = mass_kg
+                * (omega * omega * (target_m - t.slide_position_m) - 2.0 * omega * t.slide_velocity_m_per_s);
+            drive
+                .send_copy(DriveCommand {
+                    answers_sequence: t.sequence,
+                    slide_force_n: force.clamp(-500.0, 500.0),
+                    flags: DRIVE_ENABLED,
+                    ..Default::default()
+                })
+                .unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_micros(100));
+    }
+}
+
+/// `place` with the slide standing forward (as an error-stop leaves it; here held there by
+/// the test playing motion for the real plant-sim and planner): a part overlapping the tip,
+/// or one the turning table would carry into it, is refused at once with exit 2 and the
+/// reason; one clear of it is placed. A part beyond the plant's reach (the CLI's own
+/// configuration wider than the plant's) is refused by the plant the same way.
+#[test]
+fn place_is_checked_against_the_tip_and_the_reach() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::{Duration, Instant};
+    let mut cell = Cell::new("");
+    let config = cell.config();
+    let tip_m = -0.05;
+    cell.spawn_daemon("plant-sim");
+    cell.spawn_daemon("planner");
+    let stop = AtomicBool::new(false);
+    let prefix = cell.prefix.clone();
+    std::thread::scope(|scope| {
+        let holder = scope.spawn(|| hold_slide(&prefix, tip_m, config.axes.slide_mass_kg, &stop));
+        let mut truth = cell.ground_truth();
+        let held = truth.wait_for(Duration::from_secs(20), |t| {
+            (t.slide_position_m - tip_m).abs() < 2e-4 && t.slide_velocity_m_per_s.abs() < 1e-3
+        });
+        assert!(held.is_some(), "the slide never settled at {tip_m} m: {:?}", truth.poll());
+        let table_deg = truth.poll().unwrap().table_angle_rad.to_degrees();
+        // Table-frame angles whose world direction points at the tip (-x) or away from it.
+        let toward = format!("{}", (180.0 - table_deg).rem_euclid(360.0));
+        let away = format!("{}", (-table_deg).rem_euclid(360.0));
+        let radius_mm = config.part.radius_m * 1e3;
+        for (offset_mm, angle, reason) in [
+            (format!("{}", -tip_m * 1e3), toward.as_str(), "overlap the slide's tip"),
+            (format!("{}", -tip_m * 1e3 - radius_mm + 5.0), away.as_str(), "carry the part into the slide's tip"),
+        ] {
+            let asked = Instant::now();
+            let out = cell.supervisor(&["place", "--offset-mm", &offset_mm, "--angle-deg", angle]);
+            assert_eq!(out.status.code(), Some(2), "{offset_mm} mm at {angle}°: {}", describe(&out));
+            assert!(asked.elapsed() < Duration::from_secs(3), "the refusal must come at once, not at the timeout");
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains("refused") && err.contains(reason) && err.contains("supervisor reset"), "{err}");
+        }
+        let wide = ["--set", "axes.slide_home_m=-0.12"]; // the CLI believes in a longer reach
+        let out = cell.supervisor(&[&wide[..], &["place", "--offset-mm", "80"]].concat());
+        assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("beyond the slide's reach"), "{}", describe(&out));
+        let clear_mm = -tip_m * 1e3 - radius_mm - 2.0;
+        let out = cell.supervisor(&["place", "--offset-mm", &clear_mm.to_string(), "--angle-deg", &toward]);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        let placed = truth.wait_for(Duration::from_secs(2), |t| (t.offset_m() * 1e3 - clear_mm).abs() < 1e-3);
+        assert!(placed.is_some(), "truth does not show the part {clear_mm} mm off-centre: {:?}", truth.poll());
+        stop.store(true, Ordering::Relaxed);
+        holder.join().unwrap();
+    });
+}
+
+fn signal(pid: i64, sig: libc::c_int) {
+    // SAFETY: signalling a process this test started.
+    unsafe { libc::kill(pid as i32, sig) };
+}
+
+/// `start` while motion is latched in error-stop (here after a plant stall of 1.5 s, past
+/// the lockstep sensor timeout) is refused with exit 7 naming `supervisor reset`, followed
+/// or detached; after `reset` the next start is taken.
+#[test]
+fn start_is_refused_in_error_stop_until_reset() {
+    use std::time::{Duration, Instant};
+    let cell = Cell::new("");
+    let up = cell.supervisor(&["up", "--detach", "--fast"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
+    let plant = status["plant_sim"]["pid"].as_i64().expect("plant-sim pid");
+    signal(plant, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(plant, libc::SIGCONT);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while json_lines(&cell.supervisor(&["status", "--json"]))[0]["motion"]["state"] != "error-stop" {
+        assert!(Instant::now() < deadline, "motion never latched error-stop");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    for args in [&["start"][..], &["start", "--detach"]] {
+        let out = cell.supervisor(args);
+        assert_eq!(out.status.code(), Some(7), "{args:?}: {}", describe(&out));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("error-stop") && err.contains("`supervisor reset`"), "{err}");
+        assert!(err.contains("sensor samples stopped"), "names motion's fault: {err}");
+    }
+    assert!(cell.supervisor(&["runs", "list"]).stdout.is_empty(), "a refused start leaves no run record");
+    let reset = cell.supervisor(&["reset"]);
+    assert_eq!(reset.status.code(), Some(0), "{}", describe(&reset));
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while json_lines(&cell.supervisor(&["status", "--json"]))[0]["motion"]["state"] != "standstill" {
+        assert!(Instant::now() < deadline, "no standstill after reset");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let started = cell.supervisor(&["start", "--detach"]);
+    assert_eq!(started.status.code(), Some(0), "{}", describe(&started));
+    assert_eq!(cell.supervisor(&["abort"]).status.code(), Some(0));
+}

@@ -86,7 +86,10 @@ impl RtCell {
                 Phase::Retract => t.contacts > contacts_at_start && v < -0.4 * approach_v,
             }
         });
-        found.unwrap_or_else(|| panic!("the slide never reached the {phase:?} phase"))
+        found.unwrap_or_else(|| {
+            let status = self.cell.supervisor(&["status", "--json"]);
+            panic!("the slide never reached the {phase:?} phase: {}", describe(&status))
+        })
     }
 
     /// Waits until the slide has been at rest (by ground truth) for 50 ms.

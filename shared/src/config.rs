@@ -143,7 +143,7 @@ pub struct PlantSection {
     pub substeps: u32,
     /// Drive watchdog: after this many periods in a row without a drive command the drive
     /// quick-stops the slide and takes torque off (before that it holds the last velocity
-    /// set-point, never the last force).
+    /// set-point up to motion's hold limit, never the last force).
     pub watchdog_periods: u32,
     /// The drive's own quick-stop ramp (watchdog, or motion without feedback).
     pub drive_quick_stop_deceleration_m_per_s2: f64,
@@ -300,9 +300,9 @@ impl Default for PlantSection {
             probe_spindle_phase_rad: 0.0,
             slide_hard_stop_margin_m: 2.0e-3,
             substeps: 200,
-            // 10 ms at 1 kHz: longer than this VM's usual scheduling stalls, short enough that
-            // a held set-point drifts under a millimetre.
-            watchdog_periods: 10,
+            // 50 ms at 1 kHz: longer than this VM's scheduling stalls under SCHED_FIFO (up to
+            // 46 ms seen); the hold never carries the slide past motion's hold limit.
+            watchdog_periods: 50,
             drive_quick_stop_deceleration_m_per_s2: 100.0,
             lockstep_timeout_ms: 100,
             realtime_priority: 70,
@@ -422,6 +422,12 @@ impl CellConfig {
         self.planner.tolerance_um.map_or(self.planner.tolerance_m, |um| um * 1e-6)
     }
 
+    /// Largest offset of a part's centre from the table axis that the slide can still reach:
+    /// the part's near edge, turned toward the slide, stays ahead of the tip at home.
+    pub fn max_part_offset_m(&self) -> f64 {
+        -self.axes.slide_home_m - self.part.radius_m
+    }
+
     pub fn servo_period_s(&self) -> f64 {
         1.0 / self.cell.servo_rate_hz
     }
@@ -487,8 +493,8 @@ impl CellConfig {
         v.range("plant.slide_viscous_n_s_per_m", p.slide_viscous_n_s_per_m, 0.0, 1e4);
         v.range("plant.probe_noise_m", p.probe_noise_m, 0.0, 1e-3);
         v.range_u("plant.substeps", p.substeps as u64, 10, 10_000);
-        // Longer and a held set-point drifts too far before the drive stops it.
-        v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 1, 20);
+        // Longer and a dead motion is noticed too late.
+        v.range_u("plant.watchdog_periods", p.watchdog_periods as u64, 1, 100);
         v.range(
             "plant.drive_quick_stop_deceleration_m_per_s2",
             p.drive_quick_stop_deceleration_m_per_s2,

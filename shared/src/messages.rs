@@ -163,6 +163,19 @@ coded_enum!(
         PartStuck = 9 => "the part does not move when struck",
         PartLost = 10 => "the part left the measurable range",
         ProbeFrozen = 11 => "the probe reading froze (sensor fault): no offset can be measured",
+        MotionErrorStop = 12 => "motion is latched in error-stop: run `supervisor reset` first",
+        MotionSilent = 13 => "motion stopped reporting its status (dead or stalled)",
+    }
+);
+
+coded_enum!(
+    /// What plant-sim did with a place-part request (`PlantStatus::last_place_result`).
+    PlaceResult {
+        Placed = 0 => "placed",
+        NotFinite = 1 => "the offset or angle is NaN or infinite",
+        OutOfReach = 2 => "the offset is negative or beyond the slide's reach from home",
+        TipOverlap = 3 => "the part would overlap the slide's tip where the tip is now (retract the slide first: `supervisor reset` after an error-stop)",
+        TipInPath = 4 => "the turning table would carry the part into the slide's tip where the tip is now (retract the slide first: `supervisor reset` after an error-stop)",
     }
 );
 
@@ -212,6 +225,10 @@ pub struct DriveCommand {
     /// The velocity motion's reference has this period: the drive holds it (with its own
     /// velocity loop) through a missing command instead of holding the force.
     pub slide_velocity_setpoint_m_per_s: f64,
+    /// How far that hold may carry the slide: the drive brakes to stop at this position at
+    /// the latest (a safely limited position: the approach's end, the strike's search limit,
+    /// the stop's end), so a stalled motion never carries the slide into the part.
+    pub slide_hold_limit_m: f64,
     pub table_velocity_rad_per_s: f64,
     /// `DRIVE_ENABLED` (torque on), `DRIVE_QUICK_STOP` (stop on your own), `DRIVE_HOLD` (hold
     /// the last set-point), or 0 (torque off).
@@ -361,7 +378,7 @@ pub struct PlannerStatus {
 
 /// Plant simulator's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.PlantStatus.v3")]
+#[type_name("cell.PlantStatus.v4")]
 #[repr(C)]
 pub struct PlantStatus {
     pub process_id: u32,
@@ -379,6 +396,12 @@ pub struct PlantStatus {
     /// stalls covered: simulated on the drive's own fault reaction, never replayed.
     pub stalls: u64,
     pub stalled_periods: u64,
+    /// `request_id` of the last place-part request handled (0: none yet); published at
+    /// once after handling it, so the asking CLI learns the answer without waiting.
+    pub last_place_request_id: u64,
+    /// [`PlaceResult`] code of that request.
+    pub last_place_result: u32,
+    pub _reserved_place: u32,
 }
 
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used

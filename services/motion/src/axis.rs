@@ -369,6 +369,7 @@ impl Axis {
             answers_sequence: sample.sequence,
             slide_force_n: force,
             slide_velocity_setpoint_m_per_s: if torque_on { self.reference.velocity_m_per_s } else { 0.0 },
+            slide_hold_limit_m: self.hold_limit_m(),
             table_velocity_rad_per_s: table_velocity
                 .clamp(-self.table_max_rad_per_s, self.table_max_rad_per_s),
             flags: if torque_on { DRIVE_ENABLED } else { 0 },
@@ -376,6 +377,33 @@ impl Axis {
         };
         self.enabled_periods =
             if out.drive.flags & DRIVE_ENABLED != 0 { self.enabled_periods.saturating_add(1) } else { 0 };
+    }
+
+    /// Where the approach ends: the run-up's start before the expected contact.
+    fn approach_end_m(&self, job: &Job) -> f64 {
+        let run_up = if job.cmd.impulse_mode() == Some(ImpulseMode::Push) {
+            self.limits.push_run_up_m()
+        } else {
+            self.limits.strike_run_up_m(job.cmd.strike_velocity_m_per_s)
+        };
+        job.cmd.expected_contact_m - run_up
+    }
+
+    /// How far the drive may carry the slide on its own through missed commands (see
+    /// `DriveCommand::slide_hold_limit_m`): where the state's own goal is (the approach's
+    /// end, the strike's search limit, the push's end, home), else where the reference can
+    /// stop at the error-stop deceleration.
+    fn hold_limit_m(&self) -> f64 {
+        let r = &self.reference;
+        let stop_m = r.position_m
+            + r.velocity_m_per_s * r.velocity_m_per_s.abs() / (2.0 * self.error_stop_deceleration_m_per_s2);
+        match (self.state, &self.job) {
+            (AxisState::Approach, Some(job)) => self.approach_end_m(job),
+            (AxisState::Strike, Some(job)) => job.cmd.expected_contact_m + self.limits.contact_search_m,
+            (AxisState::Push, Some(job)) => job.cmd.expected_contact_m + job.cmd.push_distance_m,
+            (AxisState::Retract, _) => self.home_m,
+            _ => stop_m,
+        }
     }
 
     /// The checks of every period (a drive's safety monitoring): travel, the drive's own
@@ -507,12 +535,9 @@ impl Axis {
             }
             AxisState::Approach => {
                 let job = self.job.expect("approach has a job");
-                let v = job.cmd.strike_velocity_m_per_s;
                 let push = job.cmd.impulse_mode() == Some(ImpulseMode::Push);
-                let run_up = if push { self.limits.push_run_up_m() } else { self.limits.strike_run_up_m(v) };
-                let start = job.cmd.expected_contact_m - run_up;
                 let goal = Goal::Position {
-                    target_m: start,
+                    target_m: self.approach_end_m(&job),
                     max_velocity_m_per_s: self.approach_velocity_m_per_s,
                     acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
                 };

@@ -29,6 +29,8 @@ pub struct PlantInputs {
     /// The velocity motion's reference had for this period: what the drive holds when the
     /// next command is missing.
     pub slide_velocity_setpoint_m_per_s: f64,
+    /// The hold stops the slide at this position at the latest.
+    pub slide_hold_limit_m: f64,
     pub table_velocity_rad_per_s: f64,
     /// Torque on. False: the slide coasts against its own friction, the table brakes to 0.
     pub enabled: bool,
@@ -44,6 +46,7 @@ impl PlantInputs {
         Self {
             slide_force_n,
             slide_velocity_setpoint_m_per_s: 0.0,
+            slide_hold_limit_m: f64::NAN,
             table_velocity_rad_per_s,
             enabled: true,
             quick_stop: false,
@@ -56,6 +59,7 @@ impl PlantInputs {
         Self {
             slide_force_n: cmd.slide_force_n,
             slide_velocity_setpoint_m_per_s: cmd.slide_velocity_setpoint_m_per_s,
+            slide_hold_limit_m: cmd.slide_hold_limit_m,
             table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
             enabled: cmd.flags & DRIVE_ENABLED != 0,
             quick_stop: cmd.flags & DRIVE_QUICK_STOP != 0,
@@ -76,7 +80,7 @@ enum Mode {
     Off,
     /// Applying motion's force.
     Following { force_n: f64 },
-    /// A command is missing: hold the last velocity set-point.
+    /// A command is missing: hold the last velocity set-point, but stop at the hold limit.
     Holding { velocity_m_per_s: f64, missed: u32 },
     /// Ramping the velocity set-point to zero, then torque off.
     QuickStop { velocity_m_per_s: f64 },
@@ -98,8 +102,10 @@ pub struct SlideDrive {
     quick_stop_m_per_s2: f64,
     watchdog_periods: u32,
     mode: Mode,
-    /// The velocity set-point of the last command (held while the next is missing).
+    /// The velocity set-point of the last command (held while the next is missing) and the
+    /// position the hold stops at, at the latest (NaN: no limit given, stop at once).
     hold_velocity: f64,
+    hold_limit_m: f64,
     table_rad_per_s: f64,
     /// The command watchdog fired; cleared by a torque-off command once at rest.
     fault: bool,
@@ -117,6 +123,7 @@ impl SlideDrive {
             watchdog_periods: config.plant.watchdog_periods,
             mode: Mode::Off,
             hold_velocity: 0.0,
+            hold_limit_m: f64::NAN,
             table_rad_per_s: 0.0,
             fault: false,
         }
@@ -152,6 +159,7 @@ impl SlideDrive {
             self.hold_velocity = c
                 .slide_velocity_setpoint_m_per_s
                 .clamp(-self.max_velocity_m_per_s, self.max_velocity_m_per_s);
+            self.hold_limit_m = c.slide_hold_limit_m;
             self.table_rad_per_s = c.table_velocity_rad_per_s.clamp(-self.max_table_rad_per_s, self.max_table_rad_per_s);
         }
     }
@@ -171,12 +179,12 @@ impl SlideDrive {
         }
     }
 
-    /// The drive's output for a sub-step of `h` seconds at slide velocity `v`.
-    pub fn substep(&mut self, h: f64, v: f64) -> DriveOutput {
+    /// The drive's output for a sub-step of `h` seconds at slide position `x` and velocity `v`.
+    pub fn substep(&mut self, h: f64, x: f64, v: f64) -> DriveOutput {
         let force = match self.mode {
             Mode::Off => 0.0,
             Mode::Following { force_n } => force_n,
-            Mode::Holding { velocity_m_per_s, .. } => self.track(velocity_m_per_s, 0.0, v),
+            Mode::Holding { velocity_m_per_s, .. } => self.track(self.limited(velocity_m_per_s, x), 0.0, v),
             Mode::QuickStop { velocity_m_per_s } => {
                 let step = self.quick_stop_m_per_s2 * h;
                 let next = if velocity_m_per_s.abs() <= step { 0.0 } else { velocity_m_per_s - step * velocity_m_per_s.signum() };
@@ -190,6 +198,20 @@ impl SlideDrive {
             }
         };
         DriveOutput { slide_force_n: force, table_velocity_rad_per_s: self.table_rad_per_s }
+    }
+
+    /// The held velocity, no faster than lets the slide stop at the hold limit.
+    fn limited(&self, velocity_m_per_s: f64, x: f64) -> f64 {
+        let room_m = ((self.hold_limit_m - x) * velocity_m_per_s.signum()).max(0.0);
+        let reachable = (2.0 * self.quick_stop_m_per_s2 * room_m).sqrt();
+        // NaN (no limit given) compares false: hold nothing.
+        if reachable >= velocity_m_per_s.abs() {
+            velocity_m_per_s
+        } else if reachable.is_finite() {
+            reachable * velocity_m_per_s.signum()
+        } else {
+            0.0
+        }
     }
 
     /// The drive's velocity loop: feed-forward of the set-point's acceleration plus a

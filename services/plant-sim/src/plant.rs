@@ -14,7 +14,7 @@
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
-    GroundTruth, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, TRUTH_HARD_STOP, TRUTH_PART_LOST,
+    GroundTruth, PlaceResult, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, TRUTH_HARD_STOP, TRUTH_PART_LOST,
     TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
 use nalgebra::Vector2;
@@ -191,7 +191,7 @@ impl Plant {
         self.set_flag(TRUTH_WATCHDOG_TRIPPED, self.drive.faulted());
         let h = self.p.period_s / self.p.substeps as f64;
         for _ in 0..self.p.substeps {
-            let out = self.drive.substep(h, self.slide_v_m_per_s);
+            let out = self.drive.substep(h, self.slide_x_m, self.slide_v_m_per_s);
             self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s);
         }
         self.time_ns += self.p.period_ns;
@@ -412,19 +412,35 @@ impl Plant {
     }
 
     /// The operator takes the part off and puts a new one down, `offset_m` from the axis
-    /// along `angle_rad` in the table frame, at rest. Refused (false) unless the slide is
-    /// clear of it and the distance is on the table (a finite offset under `max_offset_m`).
-    pub fn place_part(&mut self, offset_m: f64, angle_rad: f64, max_offset_m: f64) -> bool {
-        let valid = offset_m.is_finite() && angle_rad.is_finite() && (0.0..=max_offset_m).contains(&offset_m);
-        if !valid || self.in_contact {
-            return false;
+    /// along `angle_rad` in the table frame, at rest. Refused, with the reason, unless the
+    /// values are finite, the offset is within the slide's reach (`[0, max_offset_m]`) and
+    /// the tip, where it is now, is clear of the part — also once the table turns it.
+    pub fn place_part(&mut self, offset_m: f64, angle_rad: f64, max_offset_m: f64) -> PlaceResult {
+        if !(offset_m.is_finite() && angle_rad.is_finite()) {
+            return PlaceResult::NotFinite;
+        }
+        if !(0.0..=max_offset_m).contains(&offset_m) {
+            return PlaceResult::OutOfReach;
         }
         let world = angle_rad + self.table_angle_rad;
-        self.part_position_m = Vector2::new(world.cos(), world.sin()) * offset_m;
+        let centre = Vector2::new(world.cos(), world.sin()) * offset_m;
+        // The tip is a point on the x axis; contact begins where it is inside the disc.
+        let tip = Vector2::new(self.slide_x_m, 0.0);
+        if self.in_contact || (centre - tip).norm() < self.p.part_radius_m {
+            return PlaceResult::TipOverlap;
+        }
+        // Turning, the part covers every point up to offset + radius from the axis: the tip
+        // must be outside that disc, as it is at home for any offset within reach (the
+        // clearance only absorbs rounding at exactly that reach).
+        const PLACE_CLEARANCE_M: f64 = 1e-9;
+        if self.slide_x_m.abs() < offset_m + self.p.part_radius_m - PLACE_CLEARANCE_M {
+            return PlaceResult::TipInPath;
+        }
+        self.part_position_m = centre;
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
-        true
+        PlaceResult::Placed
     }
 
     pub fn ground_truth(&self) -> GroundTruth {
@@ -740,7 +756,11 @@ mod tests {
         let mut plant = Plant::new(c);
         run(&mut plant, 2);
         plant.set_slide(-0.090, v);
-        let accelerate = PlantInputs { slide_velocity_setpoint_m_per_s: v, ..PlantInputs::torque_on(1000.0, 0.0) };
+        let accelerate = PlantInputs {
+            slide_velocity_setpoint_m_per_s: v,
+            slide_hold_limit_m: 0.0,
+            ..PlantInputs::torque_on(1000.0, 0.0)
+        };
         plant.step_period(Some(&accelerate));
         plant.set_slide(-0.090, v);
         plant
@@ -759,6 +779,27 @@ mod tests {
             assert_ne!(plant.sample().drive_flags & DRIVE_ENABLED, 0);
             assert!(!plant.watchdog_tripped());
         }
+    }
+
+    #[test]
+    fn a_held_velocity_stops_at_the_hold_limit() {
+        let c = config(&["plant.drive_quick_stop_deceleration_m_per_s2=100"]);
+        let mut plant = cruising(&c, 0.05);
+        let limit = -0.089;
+        let hold = PlantInputs { slide_velocity_setpoint_m_per_s: 0.05, slide_hold_limit_m: limit, ..COAST };
+        let mut plant_limited = plant.clone();
+        plant_limited.step_period(Some(&hold));
+        for _ in 0..40 {
+            plant_limited.step_period(None);
+            plant.step_period(None);
+        }
+        let t = plant_limited.ground_truth();
+        // Within the drive velocity loop's lag (0.5 ms at the speed it brakes from).
+        assert!((t.slide_position_m - limit).abs() < 30e-6, "at {} m", t.slide_position_m);
+        assert!(t.slide_velocity_m_per_s.abs() < 1e-3, "still at {} m/s", t.slide_velocity_m_per_s);
+        // With a limit far ahead the same hold cruises on: 40 ms at 50 mm/s.
+        let cruised = plant.ground_truth().slide_position_m - (-0.090);
+        assert!((cruised - 2.0e-3).abs() < 0.1e-3, "cruised {cruised} m");
     }
 
     #[test]

@@ -4,13 +4,14 @@ use std::time::{Duration, Instant};
 
 use cell_shared::config::{CellConfig, ConfigError};
 use cell_shared::messages::*;
-use cell_shared::{exit, process};
+use cell_shared::{exit, process, services};
 use serde_json::json;
 
-use crate::cli::{CellArgs, CycleArgs, StrategyArg};
+use crate::cli::{CellArgs, CycleArgs, ExperimentKind, StrategyArg};
 use crate::client::{new_request_id, CellClient};
 use crate::daemons::{self, Daemons};
 use crate::output::{self, CycleSummary, Printer};
+use crate::presence::Presence;
 use crate::record::{self, CycleRecorder};
 use crate::{CliError, CliResult};
 
@@ -23,14 +24,50 @@ fn usage(e: ConfigError) -> CliError {
     CliError::new(exit::USAGE, e.to_string())
 }
 
-/// The configuration from `--config`, `--set` and any subcommand options (as overrides).
-pub fn load_config(cell: &CellArgs, extra: &[String]) -> CliResult<CellConfig> {
-    let mut overrides = cell.overrides.clone();
-    overrides.extend_from_slice(extra);
-    CellConfig::load(cell.config.as_deref(), &overrides).map_err(usage)
+/// A command-line option passed on as a configuration override. A value the configuration
+/// refuses is reported under the option's name, with the key's allowed range.
+pub struct OptionOverride {
+    flag: &'static str,
+    shown: String,
+    key: &'static str,
+    set: String,
 }
 
-fn cycle_overrides(c: &CycleArgs) -> Vec<String> {
+impl OptionOverride {
+    /// `flag shown` on the command line becomes `key=value`.
+    pub fn new(flag: &'static str, shown: impl ToString, key: &'static str, value: impl ToString) -> Self {
+        Self { flag, shown: shown.to_string(), key, set: format!("{key}={}", value.to_string()) }
+    }
+}
+
+/// The configuration from `--config`, `--set` and any subcommand options (as overrides).
+pub fn load_config(cell: &CellArgs, options: &[OptionOverride]) -> CliResult<CellConfig> {
+    let mut overrides = cell.overrides.clone();
+    overrides.extend(options.iter().map(|o| o.set.clone()));
+    CellConfig::load(cell.config.as_deref(), &overrides).map_err(|e| option_error(e, options))
+}
+
+fn option_error(e: ConfigError, options: &[OptionOverride]) -> CliError {
+    if let ConfigError::OutOfRange { key, value, allowed } = &e {
+        if let Some(o) = options.iter().find(|o| o.key == *key) {
+            return CliError::new(
+                exit::USAGE,
+                format!("{} {} is not allowed: as {key} = {value} it must be {allowed}", o.flag, o.shown),
+            );
+        }
+    }
+    usage(e)
+}
+
+fn lockstep_if(fast: bool) -> Vec<OptionOverride> {
+    if fast {
+        vec![OptionOverride::new("--fast", "", "cell.clock", "lockstep")]
+    } else {
+        vec![]
+    }
+}
+
+fn cycle_overrides(c: &CycleArgs) -> Vec<OptionOverride> {
     let mut v = Vec::new();
     if let Some(s) = c.strategy {
         let name = match s {
@@ -39,18 +76,35 @@ fn cycle_overrides(c: &CycleArgs) -> Vec<String> {
             StrategyArg::EnergyEq15 => "energy-eq15",
             StrategyArg::Adaptive => "adaptive",
         };
-        v.push(format!("planner.strategy={name}"));
+        v.push(OptionOverride::new("--strategy", name, "planner.strategy", name));
     }
     if let Some(t) = c.tolerance_um {
-        v.push(format!("planner.tolerance_um={t:e}"));
+        v.push(OptionOverride::new("--tolerance-um", t, "planner.tolerance_um", format!("{t:e}")));
     }
     if let Some(n) = c.max_strikes {
-        v.push(format!("planner.max_strikes={n}"));
+        v.push(OptionOverride::new("--max-strikes", n, "planner.max_strikes", n));
     }
     if let Some(mm) = c.velocity_mm_per_min {
-        v.push(format!("planner.constant_velocity_m_per_s={:e}", mm / 60_000.0));
+        let m_per_s = format!("{:e}", mm / 60_000.0);
+        v.push(OptionOverride::new("--velocity-mm-per-min", mm, "planner.constant_velocity_m_per_s", m_per_s));
     }
     v
+}
+
+/// `experiment paper` / `experiment montecarlo` on the in-process cell.
+pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: &std::path::Path) -> CliResult {
+    let printer = Printer::new(cell.json);
+    match which {
+        ExperimentKind::Paper { offset_mm } => {
+            let offset = OptionOverride::new("--offset-mm", offset_mm, "plant.initial_offset_m", offset_mm * 1e-3);
+            let config = load_config(cell, &[offset])?;
+            crate::experiment::paper(&config, *offset_mm, out, &printer)
+        }
+        ExperimentKind::Montecarlo { runs, friction_bias } => {
+            let config = load_config(cell, &[])?;
+            crate::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
+        }
+    }
 }
 
 fn start_request(config: &CellConfig) -> ControlRequest {
@@ -76,11 +130,9 @@ fn summary_code(s: &CycleSummary) -> i32 {
 
 /// `run`: a whole cell, one cycle, and down again.
 pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
-    let mut extra = cycle_overrides(cycle);
-    if fast {
-        extra.push("cell.clock=lockstep".into());
-    }
-    let config = load_config(cell, &extra)?;
+    let mut options = cycle_overrides(cycle);
+    options.extend(lockstep_if(fast));
+    let config = load_config(cell, &options)?;
     let printer = Printer::new(cell.json);
     daemons::ensure_not_up(&config.cell.prefix)?;
     let mut daemons = Daemons::spawn(&config, false)?;
@@ -150,11 +202,7 @@ fn follow_cycle(
                                    strategy_of(&event), event.tolerance_m * 1e6, event.max_strikes),
                     );
                 }
-                Some(CycleEventKind::Rejected) => {
-                    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
-                    let code = if end == CycleEnd::Busy { exit::BUSY } else { exit::USAGE };
-                    return Err(CliError::new(code, format!("planner refused the cycle: {end}")));
-                }
+                Some(CycleEventKind::Rejected) => return Err(refusal(&event)),
                 Some(CycleEventKind::Strike) => {
                     progress.strikes = event.strike_number;
                     progress.offset_m = event.offset_after_m;
@@ -267,14 +315,48 @@ fn follow_cycle(
     }
 }
 
+/// The planner's refusal of a start request, as the CLI reports it.
+fn refusal(event: &CycleEvent) -> CliError {
+    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
+    let code = match end {
+        CycleEnd::Busy => exit::BUSY,
+        CycleEnd::MotionErrorStop => exit::ERROR_STOP,
+        CycleEnd::MotionSilent => exit::TIMEOUT,
+        _ => exit::USAGE,
+    };
+    CliError::new(code, format!("planner refused the cycle: {end}"))
+}
+
+/// Refuses a start while motion is latched in error-stop (the planner refuses it too; this
+/// names motion's fault).
+fn refuse_in_error_stop(client: &mut CellClient) -> CliResult<()> {
+    let deadline = Instant::now() + Duration::from_secs(1);
+    let motion = loop {
+        let m = client.poll_status()?.motion;
+        if m.is_some() || Instant::now() > deadline {
+            break m;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    match motion.filter(|m| AxisState::from_code(m.state) == Some(AxisState::ErrorStop)) {
+        Some(m) => Err(CliError::new(
+            exit::ERROR_STOP,
+            format!(
+                "motion is latched in error-stop ({}): run `supervisor reset` first, then start again",
+                Reason::from_code(m.last_reason).map_or("unknown cause", Reason::describe)
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn strategy_of(e: &CycleEvent) -> Strategy {
     Strategy::from_code(e.strategy).unwrap_or(Strategy::Adaptive)
 }
 
 /// `up`: daemons in the foreground (until Ctrl-C) or detached.
 pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
-    let extra: Vec<String> = if fast { vec!["cell.clock=lockstep".into()] } else { vec![] };
-    let config = load_config(cell, &extra)?;
+    let config = load_config(cell, &lockstep_if(fast))?;
     let printer = Printer::new(cell.json);
     let prefix = config.cell.prefix.clone();
     daemons::ensure_not_up(&prefix)?;
@@ -293,23 +375,29 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         daemons.release();
         return Ok(exit::OK);
     }
-    // Watch the daemons. A dead planner is restarted within `supervisor.planner_restarts`
-    // (the servo never waits on it); a dead motion or plant brings the cell down — motion is
-    // never restarted silently after a fault.
+    // Watch the daemons. A daemon that exits 0 was asked to stop (`supervisor down` from
+    // another shell, say): the cell comes down in order and `up` exits 0. A dead planner is
+    // restarted within `supervisor.planner_restarts` (the servo never waits on it); a dead
+    // motion or plant brings the cell down — motion is never restarted silently after a fault.
     let mut failure = None;
+    let mut stopped_by = None;
     let mut restarts_left = config.supervisor.planner_restarts;
     while !process::termination_requested() {
-        if let Some((role, why)) = daemons.exited_role() {
-            if role == "planner" && restarts_left > 0 {
+        if let Some(gone) = daemons.exited_role() {
+            if gone.orderly {
+                stopped_by = Some(gone.role);
+                break;
+            }
+            if gone.role == "planner" && restarts_left > 0 {
                 restarts_left -= 1;
                 printer.emit(
-                    json!({"event": "restart", "daemon": role, "why": why, "restarts_left": restarts_left}),
-                    || format!("{why}: restarting it ({restarts_left} restarts left)"),
+                    json!({"event": "restart", "daemon": gone.role, "why": gone.why, "restarts_left": restarts_left}),
+                    || format!("{}: restarting it ({restarts_left} restarts left)", gone.why),
                 );
-                daemons.restart(role)?;
+                daemons.restart(gone.role)?;
                 continue;
             }
-            failure = Some(why);
+            failure = Some(gone.why);
             break;
         }
         std::thread::sleep(Duration::from_millis(50));
@@ -323,7 +411,9 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
     match failure {
         Some(why) => Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
         None => {
-            printer.info("down", &format!("cell '{prefix}' down"));
+            let how = stopped_by.map_or(String::new(), |role| format!(" ({role} was asked to stop)"));
+            let text = format!("cell '{prefix}' down{how}");
+            printer.emit(json!({"event": "down", "message": text, "stopped_on_request": stopped_by}), || text.clone());
             Ok(exit::OK)
         }
     }
@@ -354,6 +444,7 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     let prefix = config.cell.prefix.clone();
     require_up(&prefix)?;
     let mut client = CellClient::open_with_truth(&config)?;
+    refuse_in_error_stop(&mut client)?;
     if detach {
         return start_detached(&client, &config, &printer);
     }
@@ -387,11 +478,7 @@ fn start_detached(client: &CellClient, config: &CellConfig, printer: &Printer) -
                     });
                     return Ok(exit::OK);
                 }
-                Some(CycleEventKind::Rejected) => {
-                    let end = CycleEnd::from_code(e.end).unwrap_or(CycleEnd::InvalidRequest);
-                    let code = if end == CycleEnd::Busy { exit::BUSY } else { exit::USAGE };
-                    return Err(CliError::new(code, format!("planner refused the cycle: {end}")));
-                }
+                Some(CycleEventKind::Rejected) => return Err(refusal(&e)),
                 _ => {}
             }
         }
@@ -425,26 +512,24 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
     Err(CliError::new(exit::TIMEOUT, format!("motion did not acknowledge the {kind} request within 5 s")))
 }
 
-/// `place`: the simulated operator puts a new part down (checked against the plant's truth).
+/// `place`: the simulated operator puts a new part down. Plant-sim checks it against the
+/// slide's reach and the tip where it is now, and answers in its status at once.
 pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
-    let max_mm = (-config.axes.slide_home_m - config.part.radius_m) * 1e3;
-    if !(offset_mm.is_finite() && (0.0..=max_mm).contains(&offset_mm)) {
+    let max_mm = config.max_part_offset_m() * 1e3;
+    if !(0.0..=max_mm).contains(&offset_mm) {
         return Err(CliError::new(
             exit::USAGE,
             format!("--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm}] (the slide's reach)"),
         ));
     }
-    if !angle_deg.is_finite() {
-        return Err(CliError::new(exit::USAGE, format!("--angle-deg {angle_deg} is not allowed: must be finite")));
-    }
     require_up(&config.cell.prefix)?;
-    let mut client = CellClient::open_with_truth(&config)?;
+    let mut client = CellClient::open(&config)?;
     let deadline = Instant::now() + ANSWER_TIMEOUT;
     let status = loop {
         let s = client.poll_status()?;
-        if s.planner.is_some() && s.truth.is_some() || Instant::now() > deadline {
+        if s.planner.is_some() && s.plant.is_some() || Instant::now() > deadline {
             break s;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -452,26 +537,34 @@ pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
     if status.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) != Some(PlannerPhase::Idle)) {
         return Err(CliError::new(exit::BUSY, "a cycle is running: abort it before placing a part"));
     }
-    let offset_m = offset_mm * 1e-3;
+    let id = new_request_id();
     client.send(ControlRequest {
-        request_id: new_request_id(),
+        request_id: id,
         kind: ControlKind::PlacePart.code(),
-        part_offset_m: offset_m,
+        part_offset_m: offset_mm * 1e-3,
         part_angle_rad: angle_deg.to_radians(),
         ..Default::default()
     })?;
     while Instant::now() < deadline {
-        if let Some(t) = client.poll_status()?.truth {
-            if (t.offset_m() - offset_m).abs() < 1e-6 {
+        let answer = client.poll_status()?.plant.filter(|p| p.last_place_request_id == id);
+        match answer.map(|p| PlaceResult::from_code(p.last_place_result)) {
+            Some(Some(PlaceResult::Placed)) => {
                 printer.emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
                     format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
                 });
                 return Ok(exit::OK);
             }
+            Some(refusal) => {
+                let why = refusal.map_or("an unknown result code", PlaceResult::describe);
+                return Err(CliError::new(
+                    exit::USAGE,
+                    format!("plant-sim refused the part ({offset_mm} mm at {angle_deg}°): {why}"),
+                ));
+            }
+            None => std::thread::sleep(Duration::from_millis(10)),
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
-    Err(CliError::new(exit::TIMEOUT, "the plant did not place the part within 5 s (only plant-sim can; is the tip touching it?)"))
+    Err(CliError::new(exit::TIMEOUT, "plant-sim did not answer the place request within 5 s"))
 }
 
 /// `status`: every daemon, from the node registry and the status services.
@@ -481,19 +574,36 @@ pub fn status(cell: &CellArgs) -> CliResult {
     let nodes = daemons::alive_nodes(&prefix);
     let alive = |role: &str| nodes.iter().find(|n| n.role == role).map(|n| n.process_id);
     let mut client = CellClient::open(&config)?;
-    // Status services keep their last sample; give live publishers one status interval.
-    let deadline = Instant::now() + Duration::from_millis(300);
-    while Instant::now() < deadline {
-        client.poll_status()?;
+    // Status services keep their last sample; give live publishers three status intervals.
+    let started = Instant::now();
+    let interval = Duration::from_secs_f64(services::STATUS_EVERY_PERIODS as f64 * config.servo_period_s());
+    let wait = (interval * 3).max(Duration::from_millis(300));
+    loop {
+        let s = client.poll_status()?;
+        let heard = [("motion", s.motion.is_some()), ("planner", s.planner.is_some()), ("plant-sim", s.plant.is_some())];
+        if heard.iter().all(|(role, h)| *h || alive(role).is_none()) || started.elapsed() > wait {
+            break;
+        }
         std::thread::sleep(Duration::from_millis(20));
     }
+    let waited = started.elapsed();
     let s = client.status;
     let motion = s.motion.filter(|_| alive("motion").is_some());
     let planner = s.planner.filter(|_| alive("planner").is_some());
     let plant = s.plant.filter(|_| alive("plant-sim").is_some());
+    let presence = [
+        ("motion", Presence::of(&prefix, "motion", alive("motion"), motion.is_some())),
+        ("planner", Presence::of(&prefix, "planner", alive("planner"), planner.is_some())),
+        ("plant-sim", Presence::of(&prefix, "plant-sim", alive("plant-sim"), plant.is_some())),
+    ];
+    let absent = |role: &str| {
+        let p = presence.iter().find(|(r, _)| *r == role).map(|(_, p)| p).expect("a daemon role");
+        format!("  {role:<10} {}", p.text(waited).unwrap_or_default())
+    };
     let value = json!({
         "event": "status",
         "prefix": prefix,
+        "daemons": presence.iter().map(|(role, p)| (role.to_string(), p.json())).collect::<serde_json::Map<_, _>>(),
         "motion": motion.map(|m| json!({
             "pid": alive("motion"),
             "state": AxisState::from_code(m.state).map(AxisState::describe),
@@ -553,7 +663,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
                 m.latency_p999_ns as f64 / 1e3,
                 m.latency_max_ns as f64 / 1e3,
             ),
-            None => "  motion     not running".into(),
+            None => absent("motion"),
         });
         lines.push(match planner {
             Some(p) if p.cycle_id == 0 => format!(
@@ -569,7 +679,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
                 p.strikes,
                 p.last_offset_m * 1e6
             ),
-            None => "  planner    not running".into(),
+            None => absent("planner"),
         });
         lines.push(match plant {
             Some(p) => format!(
@@ -580,14 +690,22 @@ pub fn status(cell: &CellArgs) -> CliResult {
                 p.late_commands,
                 plant_conditions(p.flags)
             ),
-            None => "  plant-sim  not running".into(),
+            None => absent("plant-sim"),
         });
         lines.join("\n")
     });
-    if motion.is_none() && planner.is_none() && plant.is_none() {
-        return Ok(exit::NOT_RUNNING);
+    Ok(status_code(presence.map(|(_, p)| p)))
+}
+
+/// `status`'s exit code: 3 when a daemon is not running, 5 when one is alive but silent.
+fn status_code(presence: [Presence; 3]) -> i32 {
+    if presence.iter().any(|p| matches!(p, Presence::NotRunning { .. })) {
+        exit::NOT_RUNNING
+    } else if presence.iter().any(|p| matches!(p, Presence::Silent { .. })) {
+        exit::TIMEOUT
+    } else {
+        exit::OK
     }
-    Ok(exit::OK)
 }
 
 fn realtime_missing(bits: u32) -> Vec<&'static str> {
@@ -625,7 +743,10 @@ pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
     let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
-    let until = for_seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    // None: until Ctrl-C (also for a span beyond what the clock can hold).
+    let until = for_seconds
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .and_then(|span| Instant::now().checked_add(span));
     let mut last = (None, None);
     let mut next_timing = Instant::now();
     while !process::termination_requested() && until.is_none_or(|t| Instant::now() < t) {
