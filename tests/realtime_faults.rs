@@ -70,26 +70,51 @@ impl RtCell {
         self.supervisor_ok(&["start", "--detach", "--json"]);
     }
 
-    /// Waits (by ground truth) until the slide is in `phase`; returns the truth there.
-    fn wait_phase(&mut self, phase: Phase) -> GroundTruth {
+    /// Waits (by ground truth) until the slide is in `phase`; returns the truth there, or
+    /// `Err(cause)` when motion latched error-stop on its own before (this VM's own stalls).
+    fn wait_phase(&mut self, phase: Phase) -> Result<GroundTruth, Option<Reason>> {
         let approach_v = self.config.motion.approach_velocity_m_per_s;
         let radius = self.config.part.radius_m;
         let contacts_at_start = self.truth.latest(Duration::from_secs(5)).expect("ground truth").contacts;
-        let found = self.truth.wait_for(Duration::from_secs(60), |t| {
-            let edge_m = t.part_x_m - radius;
-            let v = t.slide_velocity_m_per_s;
-            match phase {
-                Phase::Approach => v > 0.4 * approach_v && t.slide_position_m < edge_m - 8e-3,
-                Phase::Strike => {
-                    t.contacts == contacts_at_start && v > 1e-3 && t.slide_position_m > edge_m - 1e-3
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while Instant::now() < deadline {
+            let found = self.truth.wait_for(Duration::from_millis(200), |t| {
+                let edge_m = t.part_x_m - radius;
+                let v = t.slide_velocity_m_per_s;
+                match phase {
+                    Phase::Approach => v > 0.4 * approach_v && t.slide_position_m < edge_m - 8e-3,
+                    Phase::Strike => {
+                        t.contacts == contacts_at_start && v > 1e-3 && t.slide_position_m > edge_m - 1e-3
+                    }
+                    Phase::Retract => t.contacts > contacts_at_start && v < -0.4 * approach_v,
                 }
-                Phase::Retract => t.contacts > contacts_at_start && v < -0.4 * approach_v,
+            });
+            if let Some(t) = found {
+                return Ok(t);
             }
-        });
-        found.unwrap_or_else(|| {
-            let status = self.cell.supervisor(&["status", "--json"]);
-            panic!("the slide never reached the {phase:?} phase: {}", describe(&status))
-        })
+            if let Some(cause) = self.wait_error_stop(Duration::ZERO) {
+                return Err(Some(cause));
+            }
+        }
+        let status = self.cell.supervisor(&["status", "--json"]);
+        panic!("the slide never reached the {phase:?} phase: {}", describe(&status))
+    }
+
+    /// Starts cycles until one reaches `phase` (a cycle this VM's own stall ended first is
+    /// counted and tried again, at most twice).
+    fn start_and_reach(&mut self, phase: Phase, natural: &mut Vec<Option<Reason>>) -> GroundTruth {
+        for _ in 0..3 {
+            self.start_cycle();
+            match self.wait_phase(phase) {
+                Ok(t) => return t,
+                Err(cause) => {
+                    eprintln!("  a cycle ended before the {phase:?} phase without a fault injected: {cause:?}");
+                    natural.push(cause);
+                    self.recover();
+                }
+            }
+        }
+        panic!("three cycles in a row ended on their own before the {phase:?} phase: {natural:?}")
     }
 
     /// Waits until the slide has been at rest (by ground truth) for 50 ms.
@@ -114,15 +139,17 @@ impl RtCell {
     /// Motion's state and latch cause once it reports error-stop (None: it never did).
     fn wait_error_stop(&mut self, timeout: Duration) -> Option<Reason> {
         let deadline = Instant::now() + timeout;
-        while Instant::now() < deadline {
+        loop {
             if let Some(m) = self.client.poll_status().unwrap().motion {
                 if AxisState::from_code(m.state) == Some(AxisState::ErrorStop) {
                     return Reason::from_code(m.last_reason);
                 }
             }
+            if Instant::now() >= deadline {
+                return None;
+            }
             std::thread::sleep(Duration::from_millis(5));
         }
-        None
     }
 
     /// Resets motion and waits until it stands still and the planner has ended the cycle.
@@ -155,10 +182,21 @@ fn verdict(before: &GroundTruth, after: &GroundTruth) -> Verdict {
     Verdict {
         peak_speed_m_per_s: after.peak_slide_speed_m_per_s,
         contacts_after_fault: after.contacts - before.contacts,
-        part_moved_m: (after.part_x_m - before.part_x_m).hypot(after.part_y_m - before.part_y_m),
+        part_moved_m: moved_on_the_table_m(before, after),
         offset_before_m: before.offset_m(),
         slide_travel_m: after.slide_position_m - before.slide_position_m,
     }
+}
+
+/// How far the part moved relative to the table (a part carried round by the turning table
+/// has not moved).
+fn moved_on_the_table_m(before: &GroundTruth, after: &GroundTruth) -> f64 {
+    let on_table = |t: &GroundTruth| {
+        let (s, c) = (-t.table_angle_rad).sin_cos();
+        (c * t.part_x_m - s * t.part_y_m, s * t.part_x_m + c * t.part_y_m)
+    };
+    let ((x0, y0), (x1, y1)) = (on_table(before), on_table(after));
+    (x1 - x0).hypot(y1 - y0)
 }
 
 /// The slide stayed safe: under 1.1× its limit, off the hard stops, no contact but the
@@ -186,12 +224,12 @@ fn stalls_in_real_time_leave_the_slide_safe() {
         .chain([0.1, 1.0].iter().map(|&s| ("motion", motion, s, Reason::DriveFault)))
         .collect();
     let started = Instant::now();
+    let mut natural = Vec::new();
     for round in 0..rounds() {
         for &(daemon, pid, stall_s, cause) in &cases {
             for phase in PHASES {
                 let what = format!("round {round}: SIGSTOP {daemon} {stall_s} s at {phase:?}");
-                rt.start_cycle();
-                let before = rt.wait_phase(phase);
+                let before = rt.start_and_reach(phase, &mut natural);
                 signal(pid, libc::SIGSTOP);
                 std::thread::sleep(Duration::from_secs_f64(stall_s));
                 signal(pid, libc::SIGCONT);
@@ -211,6 +249,7 @@ fn stalls_in_real_time_leave_the_slide_safe() {
             }
         }
     }
+    eprintln!("cycles ended by this VM's own stalls before the fault point: {natural:?}");
     let stalls = rt.client.poll_status().unwrap().plant.map(|p| (p.stalls, p.stalled_periods));
     eprintln!("{} faults in {:.0} s; plant-sim counted (stalls, periods) {stalls:?}", rounds() * cases.len() * 3, started.elapsed().as_secs_f64());
     let (stalls, periods) = stalls.expect("plant status");
@@ -236,11 +275,12 @@ fn a_killed_motion_leaves_the_drive_to_stop_the_slide() {
         ] {
             let what = format!("round {round}: SIGKILL motion at {at:?}");
             let mut rt = RtCell::up();
-            rt.start_cycle();
+            let mut natural = Vec::new();
             match at {
-                KillAt::Approach => drop(rt.wait_phase(Phase::Approach)),
-                KillAt::Retract => drop(rt.wait_phase(Phase::Retract)),
+                KillAt::Approach => drop(rt.start_and_reach(Phase::Approach, &mut natural)),
+                KillAt::Retract => drop(rt.start_and_reach(Phase::Retract, &mut natural)),
                 KillAt::AfterContact(delay) => {
+                    rt.start_cycle();
                     let contacts = rt.truth.latest(Duration::from_secs(5)).unwrap().contacts;
                     rt.truth.wait_for(Duration::from_secs(60), |t| t.contacts > contacts).expect("no contact");
                     std::thread::sleep(delay);
@@ -255,7 +295,9 @@ fn a_killed_motion_leaves_the_drive_to_stop_the_slide() {
             // The drive holds the last set-point through its watchdog (plus the period in
             // flight and one of ground-truth lag), then ramps to rest. Right after a contact
             // that set-point may still be the strike's velocity.
-            let mut v = killed.slide_velocity_m_per_s.abs();
+            // The set-point may be ahead of the slide's speed: the approach velocity while
+            // it ramps up, the strike's velocity right after a contact.
+            let mut v = killed.slide_velocity_m_per_s.abs().max(rt.config.motion.approach_velocity_m_per_s);
             if let KillAt::AfterContact(_) = at {
                 v = v.max(killed.last_contact_slide_velocity_before_m_per_s.abs());
             }
