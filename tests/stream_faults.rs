@@ -22,7 +22,10 @@ fn cycle_with(fault: &str, after_s: f64, duration_s: f64) -> Outcome {
     let up = cell.supervisor(&["up", "--detach", "--fast"]);
     assert_eq!(up.status.code(), Some(0), "{fault}: {}", describe(&up));
     let start = cell.supervisor(&["start", "--json"]);
-    let done = cycle_done(&json_lines(&start)).clone();
+    // A lockstep plant may reach the fault before the start arrives: motion has latched
+    // already and the start is refused (exit 7, naming reset); there is no cycle then.
+    let lines = json_lines(&start);
+    let done = if start.status.code() == Some(7) { Value::Null } else { cycle_done(&lines).clone() };
     let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
     Outcome { start_exit: start.status.code(), done, motion: status["motion"].clone() }
 }
@@ -59,24 +62,28 @@ fn a_short_burst_of_bad_time_stamps_is_refused_and_tolerated() {
 fn persistent_bad_time_stamps_latch_error_stop() {
     for fault in ["future", "past"] {
         let o = cycle_with(fault, 0.5, 1.0);
-        assert_eq!(o.start_exit, Some(1), "{fault}: {}", o.done);
-        assert_eq!(o.done["converged"], false);
+        assert!(matches!(o.start_exit, Some(1) | Some(7)), "{fault}: {}", o.done);
+        assert_ne!(o.done["converged"], true);
         assert_eq!(o.motion["state"], "error-stop", "{fault}: {}", o.motion);
         let why = o.motion["last_fault"].as_str().unwrap();
         assert!(why.contains("time stamps inconsistent"), "{fault}: {why}");
         assert!(rejected(&o) >= 25);
-        assert!(o.done["motion_reason"].as_str().unwrap_or("").contains("time stamps"), "{fault}: {}", o.done);
+        if o.start_exit == Some(1) {
+            assert!(o.done["motion_reason"].as_str().unwrap_or("").contains("time stamps"), "{fault}: {}", o.done);
+        }
     }
 }
 
 #[test]
 fn an_encoder_dropout_latches_error_stop_at_once() {
     let o = cycle_with("encoder-dropout", 1.0, 0.05);
-    assert_eq!(o.start_exit, Some(1), "{}", o.done);
+    assert!(matches!(o.start_exit, Some(1) | Some(7)), "{}", o.done);
     assert_eq!(o.motion["state"], "error-stop", "{}", o.motion);
     assert!(o.motion["last_fault"].as_str().unwrap().contains("encoder"), "{}", o.motion);
     // The cycle's result names motion's fault, though no strike was running to report it.
-    assert!(o.done["motion_reason"].as_str().unwrap_or("").contains("encoder"), "{}", o.done);
+    if o.start_exit == Some(1) {
+        assert!(o.done["motion_reason"].as_str().unwrap_or("").contains("encoder"), "{}", o.done);
+    }
 }
 
 #[test]
