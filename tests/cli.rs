@@ -184,9 +184,24 @@ fn float_options_are_checked_and_negative_values_parsed() {
         (&["watch", "--for-seconds", "1e300"], "--for-seconds", "1e300", "finite number in [0, 31536000]"),
         (&["watch", "--for-seconds", "nan"], "--for-seconds", "nan", "finite number"),
         (&["watch", "--for-seconds", "-1"], "--for-seconds", "-1", "finite number in [0, 31536000]"),
-        (&["experiment", "paper", "--offset-mm", "nan", "--out", out_arg], "--offset-mm", "nan", "finite number"),
-        (&["experiment", "paper", "--offset-mm", "-2", "--out", out_arg], "--offset-mm -2", "", "in [0, 0.065]"),
-        (&["experiment", "montecarlo", "--friction-bias", "-2", "--out", out_arg], "--friction-bias", "-2", "[-0.9, 5]"),
+        (
+            &["experiment", "paper", "--offset-mm", "nan", "--out", out_arg],
+            "--offset-mm",
+            "nan",
+            "finite number",
+        ),
+        (
+            &["experiment", "paper", "--offset-mm", "-2", "--out", out_arg],
+            "--offset-mm -2",
+            "",
+            "in [0, 0.065]",
+        ),
+        (
+            &["experiment", "montecarlo", "--friction-bias", "-2", "--out", out_arg],
+            "--friction-bias",
+            "-2",
+            "[-0.9, 5]",
+        ),
         (&["run", "--tolerance-um", "-1"], "--tolerance-um -1", "", "planner.tolerance_um"),
         (&["run", "--tolerance-um", "inf"], "--tolerance-um", "inf", "finite number"),
         (&["run", "--velocity-mm-per-min", "-600"], "--velocity-mm-per-min -600", "", "[0.002, 0.08333"),
@@ -204,7 +219,8 @@ fn float_options_are_checked_and_negative_values_parsed() {
     }
     assert!(!out_dir.exists(), "a refused experiment wrote a run folder");
     // Accepted values reach the next check: here, that no cell is up (exit 3).
-    for args in [&["place", "--offset-mm", "1", "--angle-deg", "-30"][..], &["watch", "--for-seconds", "0.2"]] {
+    for args in [&["place", "--offset-mm", "1", "--angle-deg", "-30"][..], &["watch", "--for-seconds", "0.2"]]
+    {
         let out = cell.supervisor(args);
         assert_eq!(out.status.code(), Some(3), "{args:?}: {}", describe(&out));
     }
@@ -272,24 +288,42 @@ fn place_is_checked_against_the_tip_and_the_reach() {
         let radius_mm = config.part.radius_m * 1e3;
         for (offset_mm, angle, reason) in [
             (format!("{}", -tip_m * 1e3), toward.as_str(), "overlap the slide's tip"),
-            (format!("{}", -tip_m * 1e3 - radius_mm + 5.0), away.as_str(), "carry the part into the slide's tip"),
+            (
+                format!("{}", -tip_m * 1e3 - radius_mm + 5.0),
+                away.as_str(),
+                "carry the part into the slide's tip",
+            ),
         ] {
             let asked = Instant::now();
             let out = cell.supervisor(&["place", "--offset-mm", &offset_mm, "--angle-deg", angle]);
             assert_eq!(out.status.code(), Some(2), "{offset_mm} mm at {angle}°: {}", describe(&out));
-            assert!(asked.elapsed() < Duration::from_secs(3), "the refusal must come at once, not at the timeout");
+            assert!(
+                asked.elapsed() < Duration::from_secs(3),
+                "the refusal must come at once, not at the timeout"
+            );
             let err = String::from_utf8_lossy(&out.stderr);
-            assert!(err.contains("refused") && err.contains(reason) && err.contains("supervisor reset"), "{err}");
+            assert!(
+                err.contains("refused") && err.contains(reason) && err.contains("supervisor reset"),
+                "{err}"
+            );
         }
         let wide = ["--set", "axes.slide_home_m=-0.12"]; // the CLI believes in a longer reach
         let out = cell.supervisor(&[&wide[..], &["place", "--offset-mm", "80"]].concat());
         assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
-        assert!(String::from_utf8_lossy(&out.stderr).contains("beyond the slide's reach"), "{}", describe(&out));
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("beyond the slide's reach"),
+            "{}",
+            describe(&out)
+        );
         let clear_mm = -tip_m * 1e3 - radius_mm - 2.0;
         let out = cell.supervisor(&["place", "--offset-mm", &clear_mm.to_string(), "--angle-deg", &toward]);
         assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
         let placed = truth.wait_for(Duration::from_secs(2), |t| (t.offset_m() * 1e3 - clear_mm).abs() < 1e-3);
-        assert!(placed.is_some(), "truth does not show the part {clear_mm} mm off-centre: {:?}", truth.poll());
+        assert!(
+            placed.is_some(),
+            "truth does not show the part {clear_mm} mm off-centre: {:?}",
+            truth.poll()
+        );
         stop.store(true, Ordering::Relaxed);
         holder.join().unwrap();
     });

@@ -46,13 +46,16 @@ pub fn impulse_bytes(data: &[u8]) {
         strike_velocity_m_per_s: f(&mut at),
         push_distance_m: f(&mut at),
     };
-    let request = ControlRequest { request_id: 1, kind: u(&mut at), strategy: u(&mut at), ..Default::default() };
+    let request =
+        ControlRequest { request_id: 1, kind: u(&mut at), strategy: u(&mut at), ..Default::default() };
     let config = CellConfig::default();
     let limits = ImpulseLimits::new(&config);
     if check_impulse(&cmd, &limits).is_ok() {
         let v = cmd.strike_velocity_m_per_s;
         assert!(v > 0.0 && v <= limits.max_velocity_m_per_s * (1.0 + 1e-9), "{cmd:?}");
-        assert!(cmd.expected_contact_m >= limits.travel_min_m && cmd.expected_contact_m <= limits.travel_max_m);
+        assert!(
+            cmd.expected_contact_m >= limits.travel_min_m && cmd.expected_contact_m <= limits.travel_max_m
+        );
         if cmd.impulse_mode() == Some(ImpulseMode::Push) {
             assert!(cmd.push_distance_m > 0.0 && cmd.push_distance_m <= limits.max_push_distance_m);
         }
@@ -60,7 +63,11 @@ pub fn impulse_bytes(data: &[u8]) {
     let mut axis = Axis::new(&config);
     let mut out = AxisOutput::default();
     axis.on_sample(&Default::default(), &mut out);
-    axis.handle_cycle_event(&CycleEvent { cycle_id: 7, kind: CycleEventKind::Accepted.code(), ..Default::default() });
+    axis.handle_cycle_event(&CycleEvent {
+        cycle_id: 7,
+        kind: CycleEventKind::Accepted.code(),
+        ..Default::default()
+    });
     let _ = axis.handle_impulse(&cmd);
     let _ = axis.handle_control(&request);
     axis.on_sample(&Default::default(), &mut out);

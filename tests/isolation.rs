@@ -28,9 +28,11 @@ fn modes(root: &Path) -> BTreeMap<PathBuf, (u32, bool)> {
 
 fn iceoryx2_resources() -> BTreeMap<PathBuf, (u32, bool)> {
     let mut all = modes(Path::new("/tmp/iceoryx2"));
-    all.extend(modes(Path::new("/dev/shm")).into_iter().filter(|(p, _)| {
-        p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("iox2_"))
-    }));
+    all.extend(
+        modes(Path::new("/dev/shm"))
+            .into_iter()
+            .filter(|(p, _)| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("iox2_"))),
+    );
     all
 }
 

@@ -155,7 +155,11 @@ fn signal(pid: i64, sig: libc::c_int) {
 }
 
 /// Polls `status --json` until `done` holds for it (or fails after `timeout`).
-fn wait_status(cell: &Cell, timeout: std::time::Duration, done: impl Fn(Option<i32>, &Value) -> bool) -> Value {
+fn wait_status(
+    cell: &Cell,
+    timeout: std::time::Duration,
+    done: impl Fn(Option<i32>, &Value) -> bool,
+) -> Value {
     let deadline = std::time::Instant::now() + timeout;
     loop {
         let (code, v) = status_json(cell);
@@ -188,7 +192,10 @@ fn status_names_silent_and_dead_daemons_and_the_planner_notices_motion_gone() {
     signal(planner, libc::SIGCONT);
     assert_eq!(out.status.code(), Some(5), "{}", describe(&out));
     let line = text.lines().find(|l| l.trim_start().starts_with("planner")).unwrap_or_default();
-    assert!(line.contains(&format!("pid {planner}")) && line.contains("silent since") && line.contains("UTC"), "{text}");
+    assert!(
+        line.contains(&format!("pid {planner}")) && line.contains("silent since") && line.contains("UTC"),
+        "{text}"
+    );
     assert_eq!(code, Some(5), "{v}");
     assert_eq!(v["daemons"]["planner"]["condition"], "silent", "{v}");
     let ago = v["daemons"]["planner"]["since"]["ago_s"].as_f64().expect("since when");
@@ -204,8 +211,13 @@ fn status_names_silent_and_dead_daemons_and_the_planner_notices_motion_gone() {
     assert!(v["daemons"]["motion"]["last_heard"]["ago_s"].as_f64().is_some(), "{v}");
     let out = cell.supervisor(&["status"]);
     assert_eq!(out.status.code(), Some(3), "a dead motion: {}", describe(&out));
-    assert!(String::from_utf8_lossy(&out.stdout).contains("motion     not running (last heard"), "{}", describe(&out));
-    let log = std::fs::read_to_string(std::env::temp_dir().join(format!("cell-{}/planner.log", cell.prefix))).unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("motion     not running (last heard"),
+        "{}",
+        describe(&out)
+    );
+    let log = std::fs::read_to_string(std::env::temp_dir().join(format!("cell-{}/planner.log", cell.prefix)))
+        .unwrap();
     assert!(log.contains("motion stopped reporting its status"), "{log}");
 }
 
@@ -216,7 +228,9 @@ fn foreground_up_exits_0_on_down_from_another_shell() {
     use std::time::Duration;
     let mut cell = Cell::new("");
     let up = cell.spawn_supervisor(&["up", "--fast", "--json"]);
-    wait_status(&cell, Duration::from_secs(20), |code, v| code == Some(0) && v["motion"]["state"] == "standstill");
+    wait_status(&cell, Duration::from_secs(20), |code, v| {
+        code == Some(0) && v["motion"]["state"] == "standstill"
+    });
     ok(&cell, &["down", "--json"]);
     let out = cell.wait_supervisor(up, Duration::from_secs(20));
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));

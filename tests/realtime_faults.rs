@@ -34,7 +34,9 @@ enum Phase {
 const PHASES: [Phase; 3] = [Phase::Approach, Phase::Strike, Phase::Retract];
 
 fn rounds() -> usize {
-    std::env::var("CELL_RT_FAULT_ROUNDS").ok().map_or(1, |v| v.parse().expect("CELL_RT_FAULT_ROUNDS: a number"))
+    std::env::var("CELL_RT_FAULT_ROUNDS")
+        .ok()
+        .map_or(1, |v| v.parse().expect("CELL_RT_FAULT_ROUNDS: a number"))
 }
 
 /// A real-time cell, brought up detached, with a test-side view of its truth and status.
@@ -108,7 +110,9 @@ impl RtCell {
             match self.wait_phase(phase) {
                 Ok(t) => return t,
                 Err(cause) => {
-                    eprintln!("  a cycle ended before the {phase:?} phase without a fault injected: {cause:?}");
+                    eprintln!(
+                        "  a cycle ended before the {phase:?} phase without a fault injected: {cause:?}"
+                    );
                     natural.push(cause);
                     self.recover();
                 }
@@ -131,7 +135,11 @@ impl RtCell {
             } else {
                 still_since = None;
             }
-            assert!(Instant::now() < deadline, "the slide is still moving at {} m/s", t.slide_velocity_m_per_s);
+            assert!(
+                Instant::now() < deadline,
+                "the slide is still moving at {} m/s",
+                t.slide_velocity_m_per_s
+            );
             std::thread::sleep(Duration::from_micros(500));
         }
     }
@@ -158,7 +166,8 @@ impl RtCell {
         let deadline = Instant::now() + Duration::from_secs(30);
         loop {
             let s = self.client.poll_status().unwrap();
-            let standstill = s.motion.and_then(|m| AxisState::from_code(m.state)) == Some(AxisState::Standstill);
+            let standstill =
+                s.motion.and_then(|m| AxisState::from_code(m.state)) == Some(AxisState::Standstill);
             let idle = s.planner.and_then(|p| PlannerPhase::from_code(p.phase)) == Some(PlannerPhase::Idle);
             if standstill && idle {
                 return;
@@ -205,12 +214,24 @@ fn moved_on_the_table_m(before: &GroundTruth, after: &GroundTruth) -> f64 {
 fn assert_safe(rt: &RtCell, phase: Phase, what: &str, before: &GroundTruth, after: &GroundTruth) -> Verdict {
     let v = verdict(before, after);
     let limit = rt.config.axes.slide_max_velocity_m_per_s;
-    assert!(v.peak_speed_m_per_s <= 1.1 * limit, "{what}: slide at {} m/s (limit {limit})", v.peak_speed_m_per_s);
+    assert!(
+        v.peak_speed_m_per_s <= 1.1 * limit,
+        "{what}: slide at {} m/s (limit {limit})",
+        v.peak_speed_m_per_s
+    );
     assert_eq!(after.hard_stop_hits, 0, "{what}: the slide hit a hard stop");
     let allowed_contacts = if phase == Phase::Strike { 1 } else { 0 };
-    assert!(v.contacts_after_fault <= allowed_contacts, "{what}: {} uncommanded contacts", v.contacts_after_fault);
+    assert!(
+        v.contacts_after_fault <= allowed_contacts,
+        "{what}: {} uncommanded contacts",
+        v.contacts_after_fault
+    );
     let allowed_move = if v.contacts_after_fault > 0 { v.offset_before_m + 5e-6 } else { 1e-6 };
-    assert!(v.part_moved_m <= allowed_move, "{what}: the part moved {} m (allowed {allowed_move})", v.part_moved_m);
+    assert!(
+        v.part_moved_m <= allowed_move,
+        "{what}: the part moved {} m (allowed {allowed_move})",
+        v.part_moved_m
+    );
     v
 }
 
@@ -255,9 +276,16 @@ fn stalls_in_real_time_leave_the_slide_safe() {
     }
     eprintln!("cycles ended by this VM's own stalls before the fault point: {natural:?}");
     let stalls = rt.client.poll_status().unwrap().plant.map(|p| (p.stalls, p.stalled_periods));
-    eprintln!("{} faults in {:.0} s; plant-sim counted (stalls, periods) {stalls:?}", rounds() * cases.len() * 3, started.elapsed().as_secs_f64());
+    eprintln!(
+        "{} faults in {:.0} s; plant-sim counted (stalls, periods) {stalls:?}",
+        rounds() * cases.len() * 3,
+        started.elapsed().as_secs_f64()
+    );
     let (stalls, periods) = stalls.expect("plant status");
-    assert!(stalls >= rounds() as u64 * 12 && periods >= rounds() as u64 * 3 * 6000, "plant-sim did not count its stalls");
+    assert!(
+        stalls >= rounds() as u64 * 12 && periods >= rounds() as u64 * 3 * 6000,
+        "plant-sim did not count its stalls"
+    );
 }
 
 /// When motion dies.
@@ -286,7 +314,9 @@ fn a_killed_motion_leaves_the_drive_to_stop_the_slide() {
                 KillAt::AfterContact(delay) => {
                     rt.start_cycle();
                     let contacts = rt.truth.latest(Duration::from_secs(5)).unwrap().contacts;
-                    rt.truth.wait_for(Duration::from_secs(60), |t| t.contacts > contacts).expect("no contact");
+                    rt.truth
+                        .wait_for(Duration::from_secs(60), |t| t.contacts > contacts)
+                        .expect("no contact");
                     std::thread::sleep(delay);
                 }
             }
@@ -315,10 +345,16 @@ fn a_killed_motion_leaves_the_drive_to_stop_the_slide() {
                 quick_stop_m * 1e3,
                 after.contacts - killed.contacts
             );
-            assert!(travel <= quick_stop_m, "{what}: the slide ran {travel} m (quick-stop distance {quick_stop_m} m)");
+            assert!(
+                travel <= quick_stop_m,
+                "{what}: the slide ran {travel} m (quick-stop distance {quick_stop_m} m)"
+            );
             assert_eq!(after.contacts, killed.contacts, "{what}: a contact after motion died");
             assert_eq!(after.hard_stop_hits, 0, "{what}");
-            assert!(after.peak_slide_speed_m_per_s <= 1.1 * rt.config.axes.slide_max_velocity_m_per_s, "{what}");
+            assert!(
+                after.peak_slide_speed_m_per_s <= 1.1 * rt.config.axes.slide_max_velocity_m_per_s,
+                "{what}"
+            );
             let down = rt.cell.supervisor(&["down", "--json"]);
             assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
         }

@@ -26,7 +26,10 @@ fn assert_complete(folder: &Path) {
         None => {
             let bytes = std::fs::read(folder.join("recording.mcap")).unwrap();
             let index = mcap::Summary::read(&bytes).unwrap().expect("recording has its summary");
-            assert_eq!(index.stats.unwrap().message_count, summary["recording"]["messages"].as_u64().unwrap());
+            assert_eq!(
+                index.stats.unwrap().message_count,
+                summary["recording"]["messages"].as_u64().unwrap()
+            );
         }
     }
     for entry in std::fs::read_dir(folder).unwrap() {
@@ -131,7 +134,9 @@ fn a_full_disk_is_reported_and_the_cycle_stands() {
             Ok(d) => d,
             Err(why) => {
                 // Mounting needs root (CAP_SYS_ADMIN); CI and this machine have it.
-                eprintln!("SKIPPED a_full_disk_is_reported_and_the_cycle_stands: cannot mount a tmpfs: {why}");
+                eprintln!(
+                    "SKIPPED a_full_disk_is_reported_and_the_cycle_stands: cannot mount a tmpfs: {why}"
+                );
                 return;
             }
         };
@@ -148,7 +153,8 @@ fn a_full_disk_is_reported_and_the_cycle_stands() {
                 let folder = cell.dir().join(v["folder"].as_str().unwrap());
                 assert_complete(&folder);
                 let summary: Value =
-                    serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+                    serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap())
+                        .unwrap();
                 let why = summary["recording"]["error"].as_str().expect("the recording failure is stated");
                 assert!(why.contains("space"), "{size}: {why}");
             }

@@ -21,13 +21,21 @@ fn daemon_pids(cell: &Cell) -> Vec<(String, u64)> {
     let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
     ["plant_sim", "motion", "planner"]
         .iter()
-        .map(|k| (k.to_string(), status[k]["pid"].as_u64().unwrap_or_else(|| panic!("{k} not running: {status}"))))
+        .map(|k| {
+            (k.to_string(), status[k]["pid"].as_u64().unwrap_or_else(|| panic!("{k} not running: {status}")))
+        })
         .collect()
 }
 
 /// Places a part and runs a followed cycle from it.
 fn cycle_from(cell: &Cell, offset_mm: f64, angle_deg: f64) -> Value {
-    let place = cell.supervisor(&["place", "--offset-mm", &offset_mm.to_string(), "--angle-deg", &angle_deg.to_string()]);
+    let place = cell.supervisor(&[
+        "place",
+        "--offset-mm",
+        &offset_mm.to_string(),
+        "--angle-deg",
+        &angle_deg.to_string(),
+    ]);
     assert_eq!(place.status.code(), Some(0), "{}", describe(&place));
     let out = cell.supervisor(&["start", "--json"]);
     assert_eq!(out.status.code(), Some(0), "from {offset_mm} mm at {angle_deg}°: {}", describe(&out));

@@ -69,7 +69,11 @@ fn persistent_bad_time_stamps_latch_error_stop() {
         assert!(why.contains("time stamps inconsistent"), "{fault}: {why}");
         assert!(rejected(&o) >= 25);
         if o.start_exit == Some(1) {
-            assert!(o.done["motion_reason"].as_str().unwrap_or("").contains("time stamps"), "{fault}: {}", o.done);
+            assert!(
+                o.done["motion_reason"].as_str().unwrap_or("").contains("time stamps"),
+                "{fault}: {}",
+                o.done
+            );
         }
     }
 }

@@ -257,9 +257,9 @@ impl Default for AxesSection {
             slide_encoder_resolution_m: 50e-9,
             table_encoder_counts_per_rev: 1 << 20,
             slide_mass_kg: 5.07,
-            slide_max_velocity_m_per_s: 5.0 / 60.0, // 5000 mm/min
+            slide_max_velocity_m_per_s: 5.0 / 60.0,    // 5000 mm/min
             slide_min_strike_velocity_m_per_s: 2.0e-3, // 120 mm/min
-            slide_max_acceleration_m_per_s2: 200.0, // 2e5 mm/s²
+            slide_max_acceleration_m_per_s2: 200.0,    // 2e5 mm/s²
             slide_max_force_n: 1500.0,
             slide_travel_min_m: -0.120,
             slide_travel_max_m: -0.0285,

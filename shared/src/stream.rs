@@ -35,7 +35,8 @@ impl SuccessorCheck {
             slide_min_counts: counts(a.slide_travel_min_m - SLIDE_READING_MARGIN_M),
             slide_max_counts: counts(a.slide_travel_max_m + SLIDE_READING_MARGIN_M),
             slide_max_step_counts: SLIDE_MAX_STEP_M / a.slide_encoder_resolution_m,
-            table_max_step_counts: table_step_rad / core::f64::consts::TAU * a.table_encoder_counts_per_rev as f64
+            table_max_step_counts: table_step_rad / core::f64::consts::TAU
+                * a.table_encoder_counts_per_rev as f64
                 + 100.0,
         }
     }
@@ -58,7 +59,9 @@ impl SuccessorCheck {
         }
         let slide_step = next.slide_encoder_counts.abs_diff(prev.slide_encoder_counts) as f64;
         let table_step = next.table_encoder_counts.abs_diff(prev.table_encoder_counts) as f64;
-        if slide_step > self.slide_max_step_counts * gap as f64 || table_step > self.table_max_step_counts * gap as f64 {
+        if slide_step > self.slide_max_step_counts * gap as f64
+            || table_step > self.table_max_step_counts * gap as f64
+        {
             return Err(Reason::EncoderFault);
         }
         Ok(gap)
@@ -94,7 +97,11 @@ mod tests {
         assert_eq!(c.check(&prev, &at(11, 0)), Err(Reason::EncoderFault), "encoder dropout to zero");
         // A slide running away at 2.5 m/s (a stalled servo's held force) is motion, not a fault.
         assert_eq!(c.check(&prev, &at(11, -2_000_000 + 50_000)), Ok(1));
-        assert_eq!(c.check(&prev, &at(11, -2_000_000 + 250_000)), Err(Reason::EncoderFault), "12.5 mm in 1 ms");
+        assert_eq!(
+            c.check(&prev, &at(11, -2_000_000 + 250_000)),
+            Err(Reason::EncoderFault),
+            "12.5 mm in 1 ms"
+        );
         let mut table_glitch = at(11, -2_000_000);
         table_glitch.table_encoder_counts = 0;
         let prev_turned = SensorSample { table_encoder_counts: 5_000_000, ..prev };

@@ -7,8 +7,8 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::{wrap_pi, Encoders};
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand,
-    ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, DRIVE_FAULT,
-    DRIVE_HOLD, DRIVE_QUICK_STOP,
+    ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED,
+    DRIVE_FAULT, DRIVE_HOLD, DRIVE_QUICK_STOP,
 };
 
 use cell_shared::stream::SuccessorCheck;
@@ -221,7 +221,6 @@ impl Axis {
         self.state
     }
 
-
     /// True when nothing moves the slide (safe to shut down).
     pub fn at_rest(&self) -> bool {
         matches!(self.state, AxisState::Disabled | AxisState::Standstill | AxisState::ErrorStop)
@@ -420,7 +419,8 @@ impl Axis {
         }
         // Torque taken off while motion holds it on — moving, or standing still after
         // commanding it for a while: the axis was not under control.
-        let holding = self.state != AxisState::Disabled && self.enabled_periods >= DRIVE_ENABLE_SETTLE_PERIODS;
+        let holding =
+            self.state != AxisState::Disabled && self.enabled_periods >= DRIVE_ENABLE_SETTLE_PERIODS;
         if holding && sample.drive_flags & DRIVE_ENABLED == 0 {
             return Some(Reason::DriveDisabled);
         }
@@ -474,7 +474,8 @@ impl Axis {
         out.drive.answers_sequence = sample.sequence;
         let persistent = self.consecutive_rejected >= self.stream_fault_limit;
         if self.state != AxisState::ErrorStop && (rejection == Reason::EncoderFault || persistent) {
-            let reason = if rejection == Reason::EncoderFault { rejection } else { Reason::SensorStreamFault };
+            let reason =
+                if rejection == Reason::EncoderFault { rejection } else { Reason::SensorStreamFault };
             out.report = self.fault(reason);
         }
         if self.state == AxisState::ErrorStop {
@@ -691,7 +692,8 @@ impl Axis {
             self.stop_rebase_pending = false;
             self.plan_stop_from(m);
         }
-        let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: self.stop_deceleration_m_per_s2 };
+        let goal =
+            Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: self.stop_deceleration_m_per_s2 };
         let stopped = self.reference.advance(goal, self.dt_s);
         if self.count_settled(stopped, m, SS1_AT_REST_M_PER_S) {
             self.torque_off = true;

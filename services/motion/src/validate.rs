@@ -169,7 +169,10 @@ mod tests {
         // 120 mm/min is the slowest strike; 119 mm/min is refused, and so is an unknown mode.
         assert_eq!(check_impulse(&cmd(120.0 / 60_000.0, -0.05), &l), Ok(()));
         assert_eq!(check_impulse(&cmd(119.0 / 60_000.0, -0.05), &l), Err(Reason::VelocityBelowMinimum));
-        assert_eq!(check_impulse(&ImpulseCommand { mode: 7, ..cmd(0.05, -0.05) }, &l), Err(Reason::UnknownCode));
+        assert_eq!(
+            check_impulse(&ImpulseCommand { mode: 7, ..cmd(0.05, -0.05) }, &l),
+            Err(Reason::UnknownCode)
+        );
     }
 
     #[test]
@@ -182,7 +185,10 @@ mod tests {
         assert_eq!(check_impulse(&push(0.5e-3, -0.05, 0.0), &l), Err(Reason::PushOutOfRange));
         assert_eq!(check_impulse(&push(0.5e-3, -0.05, f64::NAN), &l), Err(Reason::NotFinite));
         // A push that would carry the tip past the soft limit.
-        assert_eq!(check_impulse(&push(0.5e-3, l.travel_max_m - 1e-6, 2e-6), &l), Err(Reason::ContactOutOfTravel));
+        assert_eq!(
+            check_impulse(&push(0.5e-3, l.travel_max_m - 1e-6, 2e-6), &l),
+            Err(Reason::ContactOutOfTravel)
+        );
     }
 
     #[test]

@@ -4,8 +4,8 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
-    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand, ImpulseMode,
-    ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_QUICK_STOP,
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand,
+    ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_QUICK_STOP,
 };
 use motion::{Axis, AxisOutput};
 use plant_sim::{Plant, PlantInputs};
@@ -198,7 +198,10 @@ fn abort_mid_strike_stops_the_slide() {
         periods += 1;
         assert!(periods <= 500, "still stopping after {periods} periods");
     }
-    assert!(l.plant.ground_truth().slide_velocity_m_per_s.abs() < 2e-3, "retract began before the slide settled");
+    assert!(
+        l.plant.ground_truth().slide_velocity_m_per_s.abs() < 2e-3,
+        "retract began before the slide settled"
+    );
     assert!(furthest - at_abort < 0.3e-3, "ran {} m past the abort", furthest - at_abort);
     let truth = l.plant.ground_truth();
     assert_eq!(truth.contacts, 0, "the aborted strike must not hit the part");
@@ -207,7 +210,12 @@ fn abort_mid_strike_stops_the_slide() {
     let mut fastest = 0.0f64;
     l.run(5_000, |p, _| fastest = fastest.max(p.ground_truth().slide_velocity_m_per_s.abs()));
     assert!(fastest < 1.1 * c.motion.approach_velocity_m_per_s, "retract at {fastest} m/s");
-    assert_eq!(l.axis.state(), AxisState::Standstill, "{:?}", Reason::from_code(l.axis.status(false).last_reason));
+    assert_eq!(
+        l.axis.state(),
+        AxisState::Standstill,
+        "{:?}",
+        Reason::from_code(l.axis.status(false).last_reason)
+    );
     let again = ImpulseCommand { strike_number: 2, ..cmd };
     let refused = l.axis.handle_impulse(&again).expect("refused");
     assert_eq!(refused.reason, cell_shared::messages::Reason::NoActiveCycle.code());
@@ -278,9 +286,7 @@ fn a_slow_push_carries_the_part_onto_the_axis() {
         };
         assert!(l.axis.handle_impulse(&cmd).is_none());
         let mut pushing = 0;
-        let report = l
-            .run(20_000, |_, _| pushing += 1)
-            .expect("report");
+        let report = l.run(20_000, |_, _| pushing += 1).expect("report");
         assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "reason {}", report.reason);
         let truth = l.plant.ground_truth();
         assert!(truth.contacts >= 1, "the tip never touched the part");
@@ -318,7 +324,11 @@ fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
     let truth = l.plant.ground_truth();
     // Blind, motion has the drive stop the slide on its own encoder (quick stop, then torque
     // off): at rest, not coasting, short of the part.
-    assert!(truth.slide_velocity_m_per_s.abs() < 1e-4, "still moving at {} m/s", truth.slide_velocity_m_per_s);
+    assert!(
+        truth.slide_velocity_m_per_s.abs() < 1e-4,
+        "still moving at {} m/s",
+        truth.slide_velocity_m_per_s
+    );
     assert_eq!(l.out.drive.flags, DRIVE_QUICK_STOP, "motion asks the drive to stop without feedback");
     assert_eq!(l.plant.sample().drive_flags & DRIVE_ENABLED, 0, "torque off at rest");
     assert!(truth.slide_position_m - at_dropout < 0.5e-3, "ran {} m on", truth.slide_position_m - at_dropout);
@@ -379,6 +389,10 @@ fn a_motor_weaker_than_believed_trips_following_error() {
     until_torque_off(&mut l, 1000);
     let t = l.plant.ground_truth();
     assert!(t.slide_velocity_m_per_s.abs() < 1e-3, "still moving at {} m/s", t.slide_velocity_m_per_s);
-    assert!(t.peak_slide_speed_m_per_s < belief.motion.approach_velocity_m_per_s, "{}", t.peak_slide_speed_m_per_s);
+    assert!(
+        t.peak_slide_speed_m_per_s < belief.motion.approach_velocity_m_per_s,
+        "{}",
+        t.peak_slide_speed_m_per_s
+    );
     assert_eq!(t.contacts, 0);
 }

@@ -7,11 +7,12 @@ use core::f64::consts::PI;
 
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
-use cell_shared::stream::SuccessorCheck;
 use cell_shared::messages::{
-    AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseOutcome,
-    ImpulseMode, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus, SensorSample, Strategy,
+    AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand,
+    ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus, SensorSample,
+    Strategy,
 };
+use cell_shared::stream::SuccessorCheck;
 
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
@@ -544,7 +545,10 @@ mod tests {
         out.clear();
         p.set_motion_silent(false, &mut out);
         assert!(out.is_empty());
-        assert_eq!(only_event(&start(&mut p, 11, Strategy::Adaptive)).event_kind(), Some(CycleEventKind::Accepted));
+        assert_eq!(
+            only_event(&start(&mut p, 11, Strategy::Adaptive)).event_kind(),
+            Some(CycleEventKind::Accepted)
+        );
     }
 
     #[test]

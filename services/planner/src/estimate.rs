@@ -29,11 +29,16 @@ pub struct OffsetEstimate {
 /// Why no estimate could be made.
 #[derive(Debug, Clone, PartialEq)]
 pub enum EstimateError {
-    TooFewSamples { samples: usize, needed: usize },
+    TooFewSamples {
+        samples: usize,
+        needed: usize,
+    },
     Singular,
     /// A quarter of a revolution or more of bit-identical readings: no working probe on a
     /// turning part reads that (its noise alone changes every reading).
-    ProbeFrozen { identical_readings: usize },
+    ProbeFrozen {
+        identical_readings: usize,
+    },
 }
 
 impl core::fmt::Display for EstimateError {

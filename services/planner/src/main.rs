@@ -92,8 +92,11 @@ fn run(config: &CellConfig) -> DaemonResult {
     Ok(())
 }
 
-type MotionStatusSubscriber =
-    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, cell_shared::messages::MotionStatus, ()>;
+type MotionStatusSubscriber = iceoryx2::port::subscriber::Subscriber<
+    iceoryx2::service::ipc::Service,
+    cell_shared::messages::MotionStatus,
+    (),
+>;
 
 /// Motion's status as the planner follows it: its state, and whether it stopped arriving.
 struct MotionWatch {
@@ -104,11 +107,21 @@ struct MotionWatch {
 
 impl MotionWatch {
     fn new(config: &CellConfig) -> Self {
-        let interval = Duration::from_secs_f64(services::STATUS_EVERY_PERIODS as f64 * config.servo_period_s());
-        Self { heard: Instant::now(), silent: false, limit: (interval * MOTION_SILENT_INTERVALS).max(MIN_MOTION_SILENCE) }
+        let interval =
+            Duration::from_secs_f64(services::STATUS_EVERY_PERIODS as f64 * config.servo_period_s());
+        Self {
+            heard: Instant::now(),
+            silent: false,
+            limit: (interval * MOTION_SILENT_INTERVALS).max(MIN_MOTION_SILENCE),
+        }
     }
 
-    fn poll(&mut self, sub: &MotionStatusSubscriber, planner: &mut Planner, out: &mut Vec<Output>) -> DaemonResult {
+    fn poll(
+        &mut self,
+        sub: &MotionStatusSubscriber,
+        planner: &mut Planner,
+        out: &mut Vec<Output>,
+    ) -> DaemonResult {
         while let Some(m) = sub.receive()? {
             planner.on_motion_status(&m);
             self.heard = Instant::now();
@@ -118,7 +131,10 @@ impl MotionWatch {
             self.silent = silent;
             if silent {
                 let silent_s = self.heard.elapsed().as_secs_f64();
-                tracing::warn!(silent_s, "motion stopped reporting its status: cycle ended, none starts until it reports");
+                tracing::warn!(
+                    silent_s,
+                    "motion stopped reporting its status: cycle ended, none starts until it reports"
+                );
             } else {
                 tracing::info!("motion reports again");
             }

@@ -169,15 +169,24 @@ fn required_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, c
 /// The next impulse.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Impulse {
-    Strike { velocity_m_per_s: f64 },
+    Strike {
+        velocity_m_per_s: f64,
+    },
     /// Push the part `distance_m` in sustained contact.
-    Push { distance_m: f64 },
+    Push {
+        distance_m: f64,
+    },
 }
 
 /// What to do about a part `distance_m` from the centre. `adaptive` falls back to a slow
 /// push when even the slowest strike would send the part further than the residual (the
 /// paper's methods keep striking at the slowest velocity and overshoot).
-pub fn plan_impulse(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> Impulse {
+pub fn plan_impulse(
+    strategy: Strategy,
+    model: &StrikeModel,
+    distance_m: f64,
+    constant_m_per_s: f64,
+) -> Impulse {
     let required = required_velocity(strategy, model, distance_m, constant_m_per_s);
     if strategy == Strategy::Adaptive && required < model.min_velocity_m_per_s {
         return Impulse::Push { distance_m };

@@ -155,19 +155,23 @@ impl SlideDrive {
             self.mode = Mode::Off;
             self.table_rad_per_s = 0.0;
         } else {
-            self.mode = Mode::Following { force_n: c.slide_force_n.clamp(-self.max_force_n, self.max_force_n) };
+            self.mode =
+                Mode::Following { force_n: c.slide_force_n.clamp(-self.max_force_n, self.max_force_n) };
             self.hold_velocity = c
                 .slide_velocity_setpoint_m_per_s
                 .clamp(-self.max_velocity_m_per_s, self.max_velocity_m_per_s);
             self.hold_limit_m = c.slide_hold_limit_m;
-            self.table_rad_per_s = c.table_velocity_rad_per_s.clamp(-self.max_table_rad_per_s, self.max_table_rad_per_s);
+            self.table_rad_per_s =
+                c.table_velocity_rad_per_s.clamp(-self.max_table_rad_per_s, self.max_table_rad_per_s);
         }
     }
 
     fn on_missed_command(&mut self, slide_m_per_s: f64) {
         self.mode = match self.mode {
             Mode::Following { .. } => Mode::Holding { velocity_m_per_s: self.hold_velocity, missed: 1 },
-            Mode::Holding { velocity_m_per_s, missed } => Mode::Holding { velocity_m_per_s, missed: missed + 1 },
+            Mode::Holding { velocity_m_per_s, missed } => {
+                Mode::Holding { velocity_m_per_s, missed: missed + 1 }
+            }
             other => other,
         };
         if let Mode::Holding { missed, .. } = self.mode {
@@ -187,7 +191,11 @@ impl SlideDrive {
             Mode::Holding { velocity_m_per_s, .. } => self.track(self.limited(velocity_m_per_s, x), 0.0, v),
             Mode::QuickStop { velocity_m_per_s } => {
                 let step = self.quick_stop_m_per_s2 * h;
-                let next = if velocity_m_per_s.abs() <= step { 0.0 } else { velocity_m_per_s - step * velocity_m_per_s.signum() };
+                let next = if velocity_m_per_s.abs() <= step {
+                    0.0
+                } else {
+                    velocity_m_per_s - step * velocity_m_per_s.signum()
+                };
                 if next == 0.0 && v.abs() < AT_REST_M_PER_S {
                     self.mode = Mode::Off;
                     0.0
@@ -217,7 +225,8 @@ impl SlideDrive {
     /// The drive's velocity loop: feed-forward of the set-point's acceleration plus a
     /// proportional correction, within the motor's force.
     fn track(&self, setpoint_m_per_s: f64, setpoint_accel_m_per_s2: f64, v: f64) -> f64 {
-        let force = self.mass_kg * (setpoint_accel_m_per_s2 + (setpoint_m_per_s - v) / VELOCITY_LOOP_TIME_CONSTANT_S);
+        let force =
+            self.mass_kg * (setpoint_accel_m_per_s2 + (setpoint_m_per_s - v) / VELOCITY_LOOP_TIME_CONSTANT_S);
         force.clamp(-self.max_force_n, self.max_force_n)
     }
 

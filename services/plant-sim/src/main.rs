@@ -8,8 +8,8 @@ use std::time::Duration;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{
-    ControlKind, ControlRequest, DriveCommand, PlaceResult, PlantStatus, SensorSample, TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED,
-    TRUTH_WATCHDOG_TRIPPED,
+    ControlKind, ControlRequest, DriveCommand, PlaceResult, PlantStatus, SensorSample, TRUTH_HARD_STOP,
+    TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_shared::{process, services};
 use iceoryx2::port::listener::ListenerWaitError;
@@ -138,7 +138,12 @@ fn run(config: &CellConfig) -> DaemonResult {
             })?;
         }
     }
-    tracing::info!(late_commands, stalls = stalls.episodes, stalled_periods = stalls.periods, "plant-sim stopped");
+    tracing::info!(
+        late_commands,
+        stalls = stalls.episodes,
+        stalled_periods = stalls.periods,
+        "plant-sim stopped"
+    );
     Ok(())
 }
 
@@ -154,7 +159,10 @@ impl Stalls {
         self.episodes += 1;
         self.periods += periods;
         if periods >= 10 {
-            tracing::warn!(periods, "plant-sim stalled: the drive ran its own fault reaction through the gap");
+            tracing::warn!(
+                periods,
+                "plant-sim stalled: the drive ran its own fault reaction through the gap"
+            );
         }
     }
 }
@@ -176,7 +184,10 @@ fn report_flag_changes(before: u32, now: u32, watchdog_periods: u32) {
     let rose = |bit: u32| now & bit != 0 && before & bit == 0;
     let fell = |bit: u32| now & bit == 0 && before & bit != 0;
     if rose(TRUTH_WATCHDOG_TRIPPED) {
-        tracing::warn!(periods = watchdog_periods, "drive watchdog: no drive command, quick stop then torque off");
+        tracing::warn!(
+            periods = watchdog_periods,
+            "drive watchdog: no drive command, quick stop then torque off"
+        );
     }
     if fell(TRUTH_WATCHDOG_TRIPPED) {
         tracing::info!("drive watchdog: fault acknowledged by motion (torque off at rest)");

@@ -775,7 +775,11 @@ mod tests {
             plant.step_period(None);
             let t = plant.ground_truth();
             // 1000 N held for a period would add 0.2 m/s to the 5.07 kg slide.
-            assert!((t.slide_velocity_m_per_s - v).abs() < 1e-3, "missed {missed}: {} m/s", t.slide_velocity_m_per_s);
+            assert!(
+                (t.slide_velocity_m_per_s - v).abs() < 1e-3,
+                "missed {missed}: {} m/s",
+                t.slide_velocity_m_per_s
+            );
             assert_ne!(plant.sample().drive_flags & DRIVE_ENABLED, 0);
             assert!(!plant.watchdog_tripped());
         }
@@ -848,7 +852,11 @@ mod tests {
         let t = plant.ground_truth();
         let ramp = v * v / (2.0 * 100.0);
         assert_eq!(t.slide_velocity_m_per_s, 0.0);
-        assert!((t.slide_position_m - start - ramp).abs() < 3e-6, "{} m, ramp {ramp} m", t.slide_position_m - start);
+        assert!(
+            (t.slide_position_m - start - ramp).abs() < 3e-6,
+            "{} m, ramp {ramp} m",
+            t.slide_position_m - start
+        );
         assert_eq!(plant.sample().drive_flags & (DRIVE_ENABLED | DRIVE_FAULT), 0, "torque off, no fault");
     }
 

@@ -100,18 +100,20 @@ mod tests {
     fn stream(kind: StreamFault) -> Vec<SensorSample> {
         let mut i = injector(kind);
         let mut out = [SensorSample::default(); 2];
-        (0..6).flat_map(|n| {
-            let k = i.apply(sample(n), &mut out);
-            out[..k].to_vec()
-        })
-        .collect()
+        (0..6)
+            .flat_map(|n| {
+                let k = i.apply(sample(n), &mut out);
+                out[..k].to_vec()
+            })
+            .collect()
     }
 
     #[test]
     fn faults_act_only_inside_their_window() {
         // Window [2 ms, 4 ms): samples 2 and 3.
         let s = stream(StreamFault::EncoderDropout);
-        let dropped: Vec<u64> = s.iter().filter(|x| x.slide_encoder_counts == 0).map(|x| x.sequence).collect();
+        let dropped: Vec<u64> =
+            s.iter().filter(|x| x.slide_encoder_counts == 0).map(|x| x.sequence).collect();
         assert_eq!(dropped, vec![2, 3]);
         let clean = stream(StreamFault::None);
         assert_eq!(clean.iter().map(|x| x.sequence).collect::<Vec<_>>(), vec![0, 1, 2, 3, 4, 5]);
@@ -120,7 +122,8 @@ mod tests {
 
     #[test]
     fn each_fault_has_its_shape() {
-        let probe: Vec<f64> = stream(StreamFault::FrozenProbe).iter().map(|x| x.probe_runout_m * 1e6).collect();
+        let probe: Vec<f64> =
+            stream(StreamFault::FrozenProbe).iter().map(|x| x.probe_runout_m * 1e6).collect();
         assert_eq!(probe.iter().map(|p| p.round() as i32).collect::<Vec<_>>(), vec![0, 1, 2, 2, 4, 5]);
         assert_eq!(probe[3], probe[2], "frozen: the very same reading");
         let seq = |k| stream(k).iter().map(|x| x.sequence).collect::<Vec<_>>();

@@ -86,7 +86,12 @@ fn cycle_overrides(c: &CycleArgs) -> Vec<OptionOverride> {
     }
     if let Some(mm) = c.velocity_mm_per_min {
         let m_per_s = format!("{:e}", mm / 60_000.0);
-        v.push(OptionOverride::new("--velocity-mm-per-min", mm, "planner.constant_velocity_m_per_s", m_per_s));
+        v.push(OptionOverride::new(
+            "--velocity-mm-per-min",
+            mm,
+            "planner.constant_velocity_m_per_s",
+            m_per_s,
+        ));
     }
     v
 }
@@ -96,7 +101,8 @@ pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: &std::path::Path
     let printer = Printer::new(cell.json);
     match which {
         ExperimentKind::Paper { offset_mm } => {
-            let offset = OptionOverride::new("--offset-mm", offset_mm, "plant.initial_offset_m", offset_mm * 1e-3);
+            let offset =
+                OptionOverride::new("--offset-mm", offset_mm, "plant.initial_offset_m", offset_mm * 1e-3);
             let config = load_config(cell, &[offset])?;
             crate::experiment::paper(&config, *offset_mm, out, &printer)
         }
@@ -216,7 +222,10 @@ fn follow_cycle(
                     // say) names motion's fault even when no strike report carried it.
                     let motion_fault = status
                         .motion
-                        .filter(|m| end != CycleEnd::Converged && AxisState::from_code(m.state) == Some(AxisState::ErrorStop))
+                        .filter(|m| {
+                            end != CycleEnd::Converged
+                                && AxisState::from_code(m.state) == Some(AxisState::ErrorStop)
+                        })
                         .and_then(|m| Reason::from_code(m.last_reason));
                     let summary = CycleSummary {
                         cycle_id: id,
@@ -283,7 +292,10 @@ fn follow_cycle(
             }
             activity = format!(
                 "planner {}, motion {}",
-                status.planner.and_then(|p| PlannerPhase::from_code(p.phase)).map_or("?", PlannerPhase::describe),
+                status
+                    .planner
+                    .and_then(|p| PlannerPhase::from_code(p.phase))
+                    .map_or("?", PlannerPhase::describe),
                 status.motion.and_then(|m| AxisState::from_code(m.state)).map_or("?", AxisState::describe),
             );
         }
@@ -413,7 +425,9 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         None => {
             let how = stopped_by.map_or(String::new(), |role| format!(" ({role} was asked to stop)"));
             let text = format!("cell '{prefix}' down{how}");
-            printer.emit(json!({"event": "down", "message": text, "stopped_on_request": stopped_by}), || text.clone());
+            printer.emit(json!({"event": "down", "message": text, "stopped_on_request": stopped_by}), || {
+                text.clone()
+            });
             Ok(exit::OK)
         }
     }
@@ -549,9 +563,10 @@ pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
         let answer = client.poll_status()?.plant.filter(|p| p.last_place_request_id == id);
         match answer.map(|p| PlaceResult::from_code(p.last_place_result)) {
             Some(Some(PlaceResult::Placed)) => {
-                printer.emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
-                    format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
-                });
+                printer
+                    .emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
+                        format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
+                    });
                 return Ok(exit::OK);
             }
             Some(refusal) => {
@@ -580,7 +595,11 @@ pub fn status(cell: &CellArgs) -> CliResult {
     let wait = (interval * 3).max(Duration::from_millis(300));
     loop {
         let s = client.poll_status()?;
-        let heard = [("motion", s.motion.is_some()), ("planner", s.planner.is_some()), ("plant-sim", s.plant.is_some())];
+        let heard = [
+            ("motion", s.motion.is_some()),
+            ("planner", s.planner.is_some()),
+            ("plant-sim", s.plant.is_some()),
+        ];
         if heard.iter().all(|(role, h)| *h || alive(role).is_none()) || started.elapsed() > wait {
             break;
         }

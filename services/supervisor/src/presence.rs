@@ -28,7 +28,8 @@ pub enum Presence {
 impl Presence {
     /// Judges `role` from its pid on the registry, whether a status arrived, and its heartbeat.
     pub fn of(prefix: &str, role: &str, pid: Option<i32>, reported: bool) -> Self {
-        let heartbeat = std::fs::metadata(heartbeat_path(&state_dir(prefix), role)).and_then(|m| m.modified()).ok();
+        let heartbeat =
+            std::fs::metadata(heartbeat_path(&state_dir(prefix), role)).and_then(|m| m.modified()).ok();
         let fresh = heartbeat.is_some_and(|t| age(t) <= FRESH_HEARTBEAT);
         match pid {
             None => Presence::NotRunning { last_heard: heartbeat },
@@ -60,14 +61,15 @@ impl Presence {
     }
 
     pub fn json(&self) -> Value {
-        let at = |t: Option<SystemTime>| {
-            t.map(|t| json!({"unix_s": unix_s(t), "ago_s": age(t).as_secs_f64()}))
-        };
+        let at =
+            |t: Option<SystemTime>| t.map(|t| json!({"unix_s": unix_s(t), "ago_s": age(t).as_secs_f64()}));
         match *self {
             Presence::Reporting => json!({"condition": "reporting"}),
             Presence::Running { pid } => json!({"condition": "running", "pid": pid}),
             Presence::Silent { pid, since } => json!({"condition": "silent", "pid": pid, "since": at(since)}),
-            Presence::NotRunning { last_heard } => json!({"condition": "not running", "last_heard": at(last_heard)}),
+            Presence::NotRunning { last_heard } => {
+                json!({"condition": "not running", "last_heard": at(last_heard)})
+            }
         }
     }
 }
@@ -93,7 +95,8 @@ mod tests {
 
     #[test]
     fn utc_clock_reads_the_time_of_day() {
-        let t = SystemTime::UNIX_EPOCH + Duration::from_millis(86_400_000 * 3 + 3_600_000 * 14 + 60_000 * 3 + 12_400);
+        let t = SystemTime::UNIX_EPOCH
+            + Duration::from_millis(86_400_000 * 3 + 3_600_000 * 14 + 60_000 * 3 + 12_400);
         assert_eq!(utc_clock(t), "14:03:12.4 UTC");
     }
 
@@ -109,9 +112,15 @@ mod tests {
             Presence::Silent { pid: 42, since: Some(t) } => assert!((age(t).as_secs_f64() - 7.0).abs() < 1.0),
             other => panic!("{other:?}"),
         }
-        assert!(Presence::of(&prefix, "planner", Some(42), false).text(Duration::from_millis(300)).unwrap().contains("silent since"));
+        assert!(Presence::of(&prefix, "planner", Some(42), false)
+            .text(Duration::from_millis(300))
+            .unwrap()
+            .contains("silent since"));
         assert_eq!(Presence::of(&prefix, "planner", Some(42), true), Presence::Reporting);
-        assert!(matches!(Presence::of(&prefix, "planner", None, false), Presence::NotRunning { last_heard: Some(_) }));
+        assert!(matches!(
+            Presence::of(&prefix, "planner", None, false),
+            Presence::NotRunning { last_heard: Some(_) }
+        ));
         std::fs::File::create(&beat).unwrap().set_modified(SystemTime::now()).unwrap();
         assert_eq!(Presence::of(&prefix, "planner", Some(42), false), Presence::Running { pid: 42 });
         assert_eq!(Presence::of(&prefix, "motion", None, false), Presence::NotRunning { last_heard: None });

@@ -106,7 +106,12 @@ impl TrafficRecorder {
                 .add_schema(type_name, "jsonschema", br#"{"type":"object"}"#)
                 .map_err(|e| e.to_string())?;
             let channel = writer
-                .add_channel(schema, &services::service_name(prefix, topic.suffix), "json", &Default::default())
+                .add_channel(
+                    schema,
+                    &services::service_name(prefix, topic.suffix),
+                    "json",
+                    &Default::default(),
+                )
                 .map_err(|e| e.to_string())?;
             taps.push(Box::new(TopicTap { channel, sequence: 0, sub }));
             Ok(())
@@ -121,7 +126,14 @@ impl TrafficRecorder {
         tap(&node, prefix, &services::PLANNER_STATUS, &mut writer, &mut taps)?;
         tap(&node, prefix, &services::PLANT_STATUS, &mut writer, &mut taps)?;
         tap(&node, prefix, &services::GROUND_TRUTH, &mut writer, &mut taps)?;
-        Ok(Self { _node: node, path: path.to_path_buf(), taps, writer: Some(writer), messages: 0, error: None })
+        Ok(Self {
+            _node: node,
+            path: path.to_path_buf(),
+            taps,
+            writer: Some(writer),
+            messages: 0,
+            error: None,
+        })
     }
 
     /// Drains every service into the file (call often: subscriber buffers are finite).

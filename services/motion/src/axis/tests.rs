@@ -39,7 +39,9 @@ impl Feed {
     }
 
     fn latched(&self) -> Option<Reason> {
-        (self.axis.state() == AxisState::ErrorStop).then(|| Reason::from_code(self.axis.status(false).last_reason)).flatten()
+        (self.axis.state() == AxisState::ErrorStop)
+            .then(|| Reason::from_code(self.axis.status(false).last_reason))
+            .flatten()
     }
 }
 
@@ -106,7 +108,11 @@ fn error_stop_stops_then_takes_torque_off_until_reset() {
     assert_eq!(f.axis.state(), AxisState::Retract);
     let out = f.sample(x, 0);
     assert_eq!(out.drive.flags, DRIVE_ENABLED);
-    assert!(out.drive.slide_force_n.abs() < 100.0, "reset jolts the slide with {} N", out.drive.slide_force_n);
+    assert!(
+        out.drive.slide_force_n.abs() < 100.0,
+        "reset jolts the slide with {} N",
+        out.drive.slide_force_n
+    );
 }
 
 #[test]
