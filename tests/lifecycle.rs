@@ -216,8 +216,8 @@ fn status_names_silent_and_dead_daemons_and_the_planner_notices_motion_gone() {
         "{}",
         describe(&out)
     );
-    let log = std::fs::read_to_string(std::env::temp_dir().join(format!("cell-{}/planner.log", cell.prefix)))
-        .unwrap();
+    let log =
+        std::fs::read_to_string(cell_shared::daemon::state_dir(&cell.prefix).join("planner.log")).unwrap();
     assert!(log.contains("motion stopped reporting its status"), "{log}");
 }
 

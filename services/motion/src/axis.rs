@@ -106,9 +106,6 @@ pub struct Axis {
     error_stop_deceleration_m_per_s2: f64,
     /// Time since the previous valid sample (the reference advances by it).
     dt_s: f64,
-    /// Error-stop began without a fresh measurement (samples stopped or were refused): the
-    /// stop is planned from the next valid sample, never from a stale one.
-    stop_rebase_pending: bool,
     /// Error-stop's stop is over (or the drive stopped the slide itself): torque off until
     /// a reset.
     torque_off: bool,
@@ -187,7 +184,6 @@ impl Axis {
             following_error_limit_m: a.slide_max_velocity_m_per_s * m.following_error_time_s,
             error_stop_deceleration_m_per_s2: m.error_stop_deceleration_m_per_s2,
             dt_s: period_s,
-            stop_rebase_pending: false,
             torque_off: false,
             settled_periods: 0,
             enabled_periods: 0,
@@ -337,9 +333,7 @@ impl Axis {
         if self.state == AxisState::Disabled || self.state == AxisState::ErrorStop {
             return None;
         }
-        let report = self.fault(Reason::SensorTimeout);
-        self.stop_rebase_pending = true;
-        report
+        self.fault(Reason::SensorTimeout)
     }
 
     /// One servo period: measure, step the state machine, compute the drive command.
@@ -464,7 +458,7 @@ impl Axis {
     }
 
     /// A refused sample is never acted on: it is answered with `DRIVE_HOLD` (the drive holds
-    /// the last velocity set-point, and its watchdog counts the period as missed). An encoder
+    /// the last velocity set-point; motion is alive, so its watchdog does not count it). An encoder
     /// jump is a fault at once; any other refusal becomes one when it persists as long as a
     /// sensor timeout. In error-stop without valid feedback the drive is told to stop the
     /// slide itself from its own encoder (quick stop, then torque off), never left to coast.
@@ -479,7 +473,6 @@ impl Axis {
             out.report = self.fault(reason);
         }
         if self.state == AxisState::ErrorStop {
-            self.stop_rebase_pending = true;
             out.drive.slide_force_n = 0.0;
             out.drive.slide_velocity_setpoint_m_per_s = 0.0;
             out.drive.table_velocity_rad_per_s = 0.0;
@@ -659,11 +652,7 @@ impl Axis {
                 // Brake at once: a slow part stops within a few milliseconds and the slide
                 // must not catch it again. The first period halves the speed (the slide keeps
                 // moving forward, so its velocity can be read back from that period).
-                self.reference = Reference {
-                    position_m: m.slide_m,
-                    velocity_m_per_s: m.slide_velocity_m_per_s,
-                    acceleration_m_per_s2: 0.0,
-                };
+                self.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
                 let half_speed = Goal::Velocity {
                     target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
                     acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
@@ -688,8 +677,9 @@ impl Axis {
             self.reference = Reference::at_rest(m.slide_m);
             return;
         }
-        if self.stop_rebase_pending || m.periods_since_last > 1 {
-            self.stop_rebase_pending = false;
+        // After a gap (samples stopped or were refused) the stop planned at the latch is
+        // stale: plan it again from this sample.
+        if m.periods_since_last > 1 {
             self.plan_stop_from(m);
         }
         let goal =
@@ -713,11 +703,7 @@ impl Axis {
     /// `STOP_PERIODS` periods (a one-period stop makes the position loop overshoot into
     /// reverse), never harder than the configured error-stop deceleration.
     fn plan_stop_from(&mut self, m: &Measured) {
-        self.reference = Reference {
-            position_m: m.slide_m,
-            velocity_m_per_s: m.slide_velocity_m_per_s,
-            acceleration_m_per_s2: 0.0,
-        };
+        self.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         self.stop_deceleration_m_per_s2 = (m.slide_velocity_m_per_s.abs() / (STOP_PERIODS * self.period_s))
             .clamp(1e-3, self.error_stop_deceleration_m_per_s2);
     }
@@ -835,11 +821,7 @@ impl Axis {
 
     fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
         self.last_reason = reason;
-        self.reference = Reference {
-            position_m: m.slide_m,
-            velocity_m_per_s: m.slide_velocity_m_per_s,
-            acceleration_m_per_s2: 0.0,
-        };
+        self.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         self.enter(AxisState::Brake);
         self.finish_job(ImpulseOutcome::Failed, reason)
     }

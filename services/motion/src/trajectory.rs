@@ -19,7 +19,12 @@ pub enum Goal {
 
 impl Reference {
     pub fn at_rest(position_m: f64) -> Self {
-        Self { position_m, velocity_m_per_s: 0.0, acceleration_m_per_s2: 0.0 }
+        Self::moving(position_m, 0.0)
+    }
+
+    /// At a position and velocity, not accelerating (a reference taken from a measurement).
+    pub fn moving(position_m: f64, velocity_m_per_s: f64) -> Self {
+        Self { position_m, velocity_m_per_s, acceleration_m_per_s2: 0.0 }
     }
 
     /// Advances one period toward the goal. Returns true once the goal is reached

@@ -208,18 +208,12 @@ impl SlideDrive {
         DriveOutput { slide_force_n: force, table_velocity_rad_per_s: self.table_rad_per_s }
     }
 
-    /// The held velocity, no faster than lets the slide stop at the hold limit.
+    /// The held velocity, no faster than lets the slide stop at the hold limit (a NaN limit
+    /// leaves no room: `max` drops the NaN, so nothing is held).
     fn limited(&self, velocity_m_per_s: f64, x: f64) -> f64 {
         let room_m = ((self.hold_limit_m - x) * velocity_m_per_s.signum()).max(0.0);
         let reachable = (2.0 * self.quick_stop_m_per_s2 * room_m).sqrt();
-        // NaN (no limit given) compares false: hold nothing.
-        if reachable >= velocity_m_per_s.abs() {
-            velocity_m_per_s
-        } else if reachable.is_finite() {
-            reachable * velocity_m_per_s.signum()
-        } else {
-            0.0
-        }
+        velocity_m_per_s.signum() * velocity_m_per_s.abs().min(reachable)
     }
 
     /// The drive's velocity loop: feed-forward of the set-point's acceleration plus a
