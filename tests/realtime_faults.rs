@@ -88,7 +88,10 @@ impl RtCell {
                     Phase::Strike => {
                         t.contacts == contacts_at_start && v > 1e-3 && t.slide_position_m > edge_m - 1e-3
                     }
-                    Phase::Retract => t.contacts > contacts_at_start && v < -0.4 * approach_v,
+                    // After the part has come to rest (the strike's own slide is not the fault's).
+                    Phase::Retract => {
+                        t.contacts > contacts_at_start && v < -0.4 * approach_v && t.part_speed_m_per_s < 1e-6
+                    }
                 }
             });
             if let Some(t) = found {

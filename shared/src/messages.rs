@@ -216,7 +216,7 @@ pub struct SensorSample {
 
 /// Motion's answer to one sensor sample: slide force and table velocity set-points.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.DriveCommand.v2")]
+#[type_name("cell.DriveCommand.v3")]
 #[repr(C)]
 pub struct DriveCommand {
     /// The `SensorSample::sequence` this command answers.
@@ -229,6 +229,9 @@ pub struct DriveCommand {
     /// the latest (a safely limited position: the approach's end, the strike's search limit,
     /// the stop's end), so a stalled motion never carries the slide into the part.
     pub slide_hold_limit_m: f64,
+    /// ...braking at this deceleration (motion models the hold the same way, so after a gap
+    /// its reference is where the drive took the slide).
+    pub slide_hold_deceleration_m_per_s2: f64,
     pub table_velocity_rad_per_s: f64,
     /// `DRIVE_ENABLED` (torque on), `DRIVE_QUICK_STOP` (stop on your own), `DRIVE_HOLD` (hold
     /// the last set-point), or 0 (torque off).

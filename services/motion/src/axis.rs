@@ -41,9 +41,6 @@ const DRIVE_ENABLE_SETTLE_PERIODS: u32 = 3;
 const SS1_AT_REST_M_PER_S: f64 = 1e-4;
 /// ...or, whatever the slide does, this long after the stop began (then torque off anyway).
 const SS1_MAX_S: f64 = 0.5;
-/// The reference advances by the time since the last valid sample (missed periods happen),
-/// at most this many periods (beyond it the drive's own watchdog has stopped the slide).
-const MAX_REFERENCE_STEP_PERIODS: u64 = 20;
 /// Slide is "home" within this distance.
 const HOME_TOLERANCE_M: f64 = 10e-6;
 
@@ -104,8 +101,8 @@ pub struct Axis {
     overspeed_limit_m_per_s: f64,
     following_error_limit_m: f64,
     error_stop_deceleration_m_per_s2: f64,
-    /// Time since the previous valid sample (the reference advances by it).
-    dt_s: f64,
+    /// The hold limit of the last command sent (where the drive stops a held velocity).
+    sent_hold_limit_m: f64,
     /// Error-stop's stop is over (or the drive stopped the slide itself): torque off until
     /// a reset.
     torque_off: bool,
@@ -183,7 +180,7 @@ impl Axis {
             overspeed_limit_m_per_s: a.slide_max_velocity_m_per_s * (1.0 + m.overspeed_margin),
             following_error_limit_m: a.slide_max_velocity_m_per_s * m.following_error_time_s,
             error_stop_deceleration_m_per_s2: m.error_stop_deceleration_m_per_s2,
-            dt_s: period_s,
+            sent_hold_limit_m: a.slide_home_m,
             torque_off: false,
             settled_periods: 0,
             enabled_periods: 0,
@@ -355,6 +352,7 @@ impl Axis {
             out.report = self.fault(Reason::FollowingError);
         }
         let force = self.slide_force(&m);
+        self.sent_hold_limit_m = self.hold_limit_m();
         self.last_force_n = force;
         self.last_force_excess_n = force - self.friction_feed_forward(self.reference.velocity_m_per_s);
         let torque_on = self.state != AxisState::Disabled && !self.torque_off;
@@ -362,7 +360,8 @@ impl Axis {
             answers_sequence: sample.sequence,
             slide_force_n: force,
             slide_velocity_setpoint_m_per_s: if torque_on { self.reference.velocity_m_per_s } else { 0.0 },
-            slide_hold_limit_m: self.hold_limit_m(),
+            slide_hold_limit_m: self.sent_hold_limit_m,
+            slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
             table_velocity_rad_per_s: table_velocity
                 .clamp(-self.table_max_rad_per_s, self.table_max_rad_per_s),
             flags: if torque_on { DRIVE_ENABLED } else { 0 },
@@ -489,10 +488,19 @@ impl Axis {
 
     /// Advances the state machine; returns the table velocity set-point.
     fn step_state(&mut self, m: &Measured, out: &mut AxisOutput) -> f64 {
-        // The reference moves on by the time that really passed: after a missed period the
-        // slide has too (the drive held its velocity), so the loop must not pull it back.
-        let t = m.periods_since_last.min(MAX_REFERENCE_STEP_PERIODS) as f64 * self.period_s;
-        self.dt_s = t;
+        // Periods with no command (motion late, samples lost or refused) happened all the
+        // same: the drive held the last velocity set-point up to its hold limit. The
+        // reference goes where the drive took the slide, so the loop neither pulls it back
+        // nor calls the hold a following error; then it takes this period's step.
+        let missed = m.periods_since_last.saturating_sub(1);
+        if missed > 0 && self.servoing() && self.enabled_periods > 0 {
+            self.reference.hold(
+                missed as f64 * self.period_s,
+                self.sent_hold_limit_m,
+                self.error_stop_deceleration_m_per_s2,
+            );
+        }
+        let t = self.period_s;
         let slide_hold = |r: &mut Reference| {
             r.advance(Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: 0.0 }, t);
         };
@@ -606,7 +614,7 @@ impl Axis {
     }
 
     fn step_strike(&mut self, m: &Measured, out: &mut AxisOutput) {
-        let (t, period) = (self.dt_s, self.period_s);
+        let period = self.period_s;
         let job = self.job.expect("strike has a job");
         let v_strike = job.cmd.strike_velocity_m_per_s;
         let at_speed = self.reference.advance(
@@ -614,7 +622,7 @@ impl Axis {
                 target_m_per_s: v_strike,
                 acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
             },
-            t,
+            period,
         );
         if m.slide_m > job.cmd.expected_contact_m + self.limits.contact_search_m {
             out.report = self.fail_and_brake(Reason::NoContact, m);
@@ -657,7 +665,7 @@ impl Axis {
                     target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
                     acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
                 };
-                self.reference.advance(half_speed, t);
+                self.reference.advance(half_speed, period);
                 self.enter(AxisState::Brake);
                 return;
             }
@@ -684,7 +692,7 @@ impl Axis {
         }
         let goal =
             Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: self.stop_deceleration_m_per_s2 };
-        let stopped = self.reference.advance(goal, self.dt_s);
+        let stopped = self.reference.advance(goal, self.period_s);
         if self.count_settled(stopped, m, SS1_AT_REST_M_PER_S) {
             self.torque_off = true;
         }
@@ -734,7 +742,7 @@ impl Axis {
             },
             acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
         };
-        self.reference.advance(creep, self.dt_s);
+        self.reference.advance(creep, self.period_s);
     }
 
     /// First braking period after a contact: under a constant force F the slide moves
@@ -772,7 +780,7 @@ impl Axis {
     /// overshoots its speed by half.)
     fn reference_now(&self) -> (f64, f64) {
         let r = &self.reference;
-        let t = self.dt_s;
+        let t = self.period_s;
         let velocity_before = r.velocity_m_per_s - r.acceleration_m_per_s2 * t;
         (r.position_m - (velocity_before + 0.5 * r.acceleration_m_per_s2 * t) * t, velocity_before)
     }

@@ -59,6 +59,32 @@ impl Reference {
         self.acceleration_m_per_s2 = dv / period_s;
         matches!(goal, Goal::Velocity { target_m_per_s, .. } if new_v == target_m_per_s)
     }
+
+    /// What the drive does with this reference's velocity through `duration_s` of missed
+    /// commands (`DriveCommand::slide_velocity_setpoint_m_per_s`): it holds the velocity, and
+    /// brakes at `deceleration_m_per_s2` to stop at `limit_m` at the latest (at once when the
+    /// limit is not ahead). Ends not accelerating.
+    pub fn hold(&mut self, duration_s: f64, limit_m: f64, deceleration_m_per_s2: f64) {
+        let v = self.velocity_m_per_s;
+        self.acceleration_m_per_s2 = 0.0;
+        if v == 0.0 || duration_s <= 0.0 {
+            return;
+        }
+        let direction = v.signum();
+        let room_m = ((limit_m - self.position_m) * direction).max(0.0);
+        // The drive's limit on the held speed: no faster than can still stop at the limit.
+        let speed = v.abs().min((2.0 * deceleration_m_per_s2 * room_m).sqrt());
+        let cruise_s = (room_m - stopping_distance_m(speed, deceleration_m_per_s2)).max(0.0) / speed.max(1e-12);
+        let (travel_m, end_speed) = if duration_s <= cruise_s {
+            (speed * duration_s, speed)
+        } else {
+            let braking_s = (duration_s - cruise_s).min(speed / deceleration_m_per_s2);
+            let end = speed - deceleration_m_per_s2 * braking_s;
+            (speed * cruise_s + 0.5 * (speed + end) * braking_s, end)
+        };
+        self.position_m += direction * travel_m;
+        self.velocity_m_per_s = direction * end_speed;
+    }
 }
 
 /// Distance needed to stop from a velocity at a deceleration.
@@ -86,6 +112,30 @@ mod tests {
         assert!(max_pos <= -0.06 + 1e-9, "overshoot to {max_pos}");
         // 40 mm at 50 mm/s is 0.8 s plus ramps of 1 ms.
         assert!((800..=830).contains(&periods), "{periods} periods");
+    }
+
+    #[test]
+    fn a_hold_cruises_then_stops_at_its_limit() {
+        // 50 mm/s, limit 1 mm ahead, 10 m/s²: brakes 125 µm before it, 17.5 ms of cruise.
+        let start = Reference::moving(0.0, 0.05);
+        let mut r = start;
+        r.hold(0.010, 1e-3, 10.0);
+        assert!((r.position_m - 0.5e-3).abs() < 1e-12 && r.velocity_m_per_s == 0.05);
+        let mut r = start;
+        r.hold(0.0175 + 0.0025, 1e-3, 10.0);
+        // Half-way through the 5 ms brake: 25 mm/s, 31.25 µm short of the limit.
+        assert!((r.velocity_m_per_s - 0.025).abs() < 1e-9, "{r:?}");
+        assert!((r.position_m - (1e-3 - 31.25e-6)).abs() < 1e-9, "{r:?}");
+        let mut r = start;
+        r.hold(1.0, 1e-3, 10.0);
+        assert!((r.position_m - 1e-3).abs() < 1e-12 && r.velocity_m_per_s == 0.0, "{r:?}");
+        // A limit behind: the drive stops at once. Backwards: the same, mirrored.
+        let mut r = start;
+        r.hold(0.01, -1e-3, 10.0);
+        assert_eq!((r.position_m, r.velocity_m_per_s), (0.0, 0.0));
+        let mut r = Reference::moving(0.0, -0.05);
+        r.hold(1.0, -1e-3, 10.0);
+        assert!((r.position_m + 1e-3).abs() < 1e-12 && r.velocity_m_per_s == 0.0, "{r:?}");
     }
 
     #[test]

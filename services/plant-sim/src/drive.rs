@@ -29,8 +29,10 @@ pub struct PlantInputs {
     /// The velocity motion's reference had for this period: what the drive holds when the
     /// next command is missing.
     pub slide_velocity_setpoint_m_per_s: f64,
-    /// The hold stops the slide at this position at the latest.
+    /// The hold stops the slide at this position at the latest...
     pub slide_hold_limit_m: f64,
+    /// ...braking at this deceleration (not positive or not finite: the quick-stop ramp's).
+    pub slide_hold_deceleration_m_per_s2: f64,
     pub table_velocity_rad_per_s: f64,
     /// Torque on. False: the slide coasts against its own friction, the table brakes to 0.
     pub enabled: bool,
@@ -47,6 +49,7 @@ impl PlantInputs {
             slide_force_n,
             slide_velocity_setpoint_m_per_s: 0.0,
             slide_hold_limit_m: f64::NAN,
+            slide_hold_deceleration_m_per_s2: f64::NAN,
             table_velocity_rad_per_s,
             enabled: true,
             quick_stop: false,
@@ -60,6 +63,7 @@ impl PlantInputs {
             slide_force_n: cmd.slide_force_n,
             slide_velocity_setpoint_m_per_s: cmd.slide_velocity_setpoint_m_per_s,
             slide_hold_limit_m: cmd.slide_hold_limit_m,
+            slide_hold_deceleration_m_per_s2: cmd.slide_hold_deceleration_m_per_s2,
             table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
             enabled: cmd.flags & DRIVE_ENABLED != 0,
             quick_stop: cmd.flags & DRIVE_QUICK_STOP != 0,
@@ -98,6 +102,7 @@ pub struct SlideDrive {
     mass_kg: f64,
     max_force_n: f64,
     max_velocity_m_per_s: f64,
+    max_acceleration_m_per_s2: f64,
     max_table_rad_per_s: f64,
     quick_stop_m_per_s2: f64,
     watchdog_periods: u32,
@@ -106,6 +111,7 @@ pub struct SlideDrive {
     /// position the hold stops at, at the latest (NaN: no limit given, stop at once).
     hold_velocity: f64,
     hold_limit_m: f64,
+    hold_deceleration_m_per_s2: f64,
     table_rad_per_s: f64,
     /// The command watchdog fired; cleared by a torque-off command once at rest.
     fault: bool,
@@ -118,12 +124,14 @@ impl SlideDrive {
             mass_kg: a.slide_mass_kg,
             max_force_n: a.slide_max_force_n,
             max_velocity_m_per_s: a.slide_max_velocity_m_per_s,
+            max_acceleration_m_per_s2: a.slide_max_acceleration_m_per_s2,
             max_table_rad_per_s: a.table_max_velocity_rad_per_s,
             quick_stop_m_per_s2: config.plant.drive_quick_stop_deceleration_m_per_s2,
             watchdog_periods: config.plant.watchdog_periods,
             mode: Mode::Off,
             hold_velocity: 0.0,
             hold_limit_m: f64::NAN,
+            hold_deceleration_m_per_s2: config.plant.drive_quick_stop_deceleration_m_per_s2,
             table_rad_per_s: 0.0,
             fault: false,
         }
@@ -161,6 +169,12 @@ impl SlideDrive {
                 .slide_velocity_setpoint_m_per_s
                 .clamp(-self.max_velocity_m_per_s, self.max_velocity_m_per_s);
             self.hold_limit_m = c.slide_hold_limit_m;
+            let decel = c.slide_hold_deceleration_m_per_s2;
+            self.hold_deceleration_m_per_s2 = if decel > 0.0 && decel.is_finite() {
+                decel.min(self.max_acceleration_m_per_s2)
+            } else {
+                self.quick_stop_m_per_s2
+            };
             self.table_rad_per_s =
                 c.table_velocity_rad_per_s.clamp(-self.max_table_rad_per_s, self.max_table_rad_per_s);
         }
@@ -208,11 +222,11 @@ impl SlideDrive {
         DriveOutput { slide_force_n: force, table_velocity_rad_per_s: self.table_rad_per_s }
     }
 
-    /// The held velocity, no faster than lets the slide stop at the hold limit (a NaN limit
-    /// leaves no room: `max` drops the NaN, so nothing is held).
+    /// The held velocity, no faster than lets the slide stop at the hold limit at the hold's
+    /// deceleration (a NaN limit leaves no room: `max` drops the NaN, so nothing is held).
     fn limited(&self, velocity_m_per_s: f64, x: f64) -> f64 {
         let room_m = ((self.hold_limit_m - x) * velocity_m_per_s.signum()).max(0.0);
-        let reachable = (2.0 * self.quick_stop_m_per_s2 * room_m).sqrt();
+        let reachable = (2.0 * self.hold_deceleration_m_per_s2 * room_m).sqrt();
         velocity_m_per_s.signum() * velocity_m_per_s.abs().min(reachable)
     }
 

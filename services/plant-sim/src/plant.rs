@@ -807,6 +807,39 @@ mod tests {
     }
 
     #[test]
+    fn the_hold_brakes_at_the_commanded_deceleration() {
+        let c = config(&["plant.drive_quick_stop_deceleration_m_per_s2=100"]);
+        let (v, limit, decel) = (0.05, -0.089, 10.0);
+        let mut plant = cruising(&c, v);
+        let hold = PlantInputs {
+            slide_velocity_setpoint_m_per_s: v,
+            slide_hold_limit_m: limit,
+            slide_hold_deceleration_m_per_s2: decel,
+            ..COAST
+        };
+        plant.step_period(Some(&hold));
+        let mut previous = plant.ground_truth().slide_velocity_m_per_s;
+        let mut hardest = 0.0f64;
+        for _ in 0..40 {
+            plant.step_period(None);
+            let t = plant.ground_truth();
+            // Cruising until v²/2a = 125 µm before the limit, then braking at 10 m/s².
+            if t.slide_position_m < limit - 130e-6 {
+                assert!((t.slide_velocity_m_per_s - v).abs() < 1e-3, "braked early at {}", t.slide_position_m);
+            }
+            hardest = hardest.max((previous - t.slide_velocity_m_per_s) / c.servo_period_s());
+            previous = t.slide_velocity_m_per_s;
+        }
+        let t = plant.ground_truth();
+        // Within the velocity loop's lag of where motion's model of the hold stops.
+        assert!((t.slide_position_m - limit).abs() < 10e-6, "at {} m", t.slide_position_m);
+        assert!(t.slide_velocity_m_per_s.abs() < 1e-3, "still at {} m/s", t.slide_velocity_m_per_s);
+        // Not the drive's own quick-stop ramp (100 m/s²); the velocity loop's lag on the
+        // braking curve adds a little at the end.
+        assert!(hardest < 1.5 * decel, "braked at {hardest} m/s² (commanded {decel})");
+    }
+
+    #[test]
     fn the_watchdog_quick_stops_then_takes_torque_off_and_latches() {
         let c = config(&["plant.watchdog_periods=3", "plant.drive_quick_stop_deceleration_m_per_s2=50"]);
         let v = 0.08;

@@ -122,10 +122,43 @@ fn a_sensor_timeout_plans_the_stop_from_the_next_valid_sample() {
     assert!(f.axis.on_sensor_timeout().is_none(), "no impulse in flight");
     assert_eq!(f.latched(), Some(Reason::SensorTimeout));
     // Samples resume 30 periods later with the slide 2 mm away (the drive held a set-point):
-    // motion stops it where it is, it does not pull it back to where it was.
+    // motion stops it where it is (braking 67 mm/s over four periods: ~85 N), it does not
+    // pull it back to where it was (the position gain alone would ask ~640 N for 2 mm).
     f.sequence += 30;
     let out = f.sample(home + 2e-3, DRIVE_ENABLED);
-    assert!(out.drive.slide_force_n.abs() < 50.0, "{} N toward a stale reference", out.drive.slide_force_n);
+    let force = out.drive.slide_force_n;
+    assert!(force < 0.0 && force > -150.0, "{force} N: not a stop from where the slide is");
+}
+
+/// An axis enabled 10 mm from home, retracting with its slide on the reference, after 20
+/// periods of the ramp up to the approach velocity; and the slide's position.
+fn retracting() -> (Feed, f64) {
+    let config = CellConfig::default();
+    let mut x = config.axes.slide_home_m + 10e-3;
+    let mut f = Feed { axis: Axis::new(&config), out: AxisOutput::default(), sequence: 0, config };
+    for _ in 0..20 {
+        f.sample(x, DRIVE_ENABLED);
+        x = f.axis.reference.position_m;
+    }
+    assert_eq!(f.axis.state(), AxisState::Retract, "enabled away from home: retract");
+    (f, x)
+}
+
+#[test]
+fn a_stall_is_no_following_error_when_the_drive_held_the_set_point() {
+    let (mut f, x) = retracting();
+    let v = f.axis.reference.velocity_m_per_s;
+    assert!(v < -0.04, "retracting at {v} m/s");
+    // Motion stalls 30 periods; the drive holds v (it is 4 mm from home: no limit reached).
+    f.sequence += 29;
+    let force = f.sample(x + v * 30.0 * f.config.servo_period_s(), DRIVE_ENABLED).drive.slide_force_n;
+    assert_eq!(f.latched(), None, "a hold the drive was told to make is not a fault");
+    assert!(force.abs() < 20.0, "{force} N after the gap");
+    // A slide that did not move through the same gap has fallen 1.5 mm behind: a fault.
+    let (mut g, y) = retracting();
+    g.sequence += 29;
+    g.sample(y, DRIVE_ENABLED);
+    assert_eq!(g.latched(), Some(Reason::FollowingError));
 }
 
 #[test]
