@@ -170,7 +170,7 @@ impl Cell {
         let node = services::create_node(&self.prefix, "test-observer").unwrap();
         let sub =
             services::GROUND_TRUTH.open(&node, &self.prefix).unwrap().subscriber_builder().create().unwrap();
-        Truth { _node: node, sub, latest: None }
+        Truth { _node: node, sub, latest: None, peak_speed_m_per_s: 0.0 }
     }
 }
 
@@ -193,14 +193,34 @@ pub struct Truth {
     _node: Node<ipc::Service>,
     sub: Subscriber<ipc::Service, GroundTruth, ()>,
     latest: Option<GroundTruth>,
+    /// Fastest slide speed since `restart_peak`, from each sample's recent peak.
+    peak_speed_m_per_s: f64,
 }
 
 impl Truth {
     pub fn poll(&mut self) -> Option<GroundTruth> {
         while let Some(s) = self.sub.receive().unwrap() {
-            self.latest = Some(*s);
+            self.take(&s);
         }
         self.latest
+    }
+
+    fn take(&mut self, s: &GroundTruth) {
+        self.peak_speed_m_per_s = self.peak_speed_m_per_s.max(s.recent_peak_slide_speed_m_per_s);
+        self.latest = Some(*s);
+    }
+
+    /// Starts a new window for [`Truth::peak_speed_m_per_s`] (reading what is queued first).
+    pub fn restart_peak(&mut self) {
+        self.poll();
+        self.peak_speed_m_per_s = 0.0;
+    }
+
+    /// The fastest slide speed since `restart_peak` (every sub-step, a stall's gap included;
+    /// samples the queue dropped are lost to it: read at least every two seconds).
+    pub fn peak_speed_m_per_s(&mut self) -> f64 {
+        self.poll();
+        self.peak_speed_m_per_s
     }
 
     /// The newest sample, waiting up to `timeout` for the first one.
@@ -227,7 +247,7 @@ impl Truth {
         let deadline = Instant::now() + timeout;
         while Instant::now() < deadline {
             while let Some(s) = self.sub.receive().unwrap() {
-                self.latest = Some(*s);
+                self.take(&s);
                 if pred(&s) {
                     return Some(*s);
                 }

@@ -151,6 +151,7 @@ impl RtCell {
     fn wait_error_stop(&mut self, timeout: Duration) -> Option<Reason> {
         let deadline = Instant::now() + timeout;
         loop {
+            self.truth.poll(); // keep the truth's queue (and its peak speed) up to date
             if let Some(m) = self.client.poll_status().unwrap().motion {
                 if AxisState::from_code(m.state) == Some(AxisState::ErrorStop) {
                     return Reason::from_code(m.last_reason);
@@ -183,6 +184,7 @@ impl RtCell {
 
 /// What the ground truth says about one fault.
 struct Verdict {
+    /// Fastest slide speed from the fault until the slide came to rest.
     peak_speed_m_per_s: f64,
     contacts_after_fault: u64,
     part_moved_m: f64,
@@ -190,9 +192,9 @@ struct Verdict {
     slide_travel_m: f64,
 }
 
-fn verdict(before: &GroundTruth, after: &GroundTruth) -> Verdict {
+fn verdict(peak_speed_m_per_s: f64, before: &GroundTruth, after: &GroundTruth) -> Verdict {
     Verdict {
-        peak_speed_m_per_s: after.peak_slide_speed_m_per_s,
+        peak_speed_m_per_s,
         contacts_after_fault: after.contacts - before.contacts,
         part_moved_m: moved_on_the_table_m(before, after),
         offset_before_m: before.offset_m(),
@@ -211,17 +213,22 @@ fn moved_on_the_table_m(before: &GroundTruth, after: &GroundTruth) -> f64 {
     (x1 - x0).hypot(y1 - y0)
 }
 
-/// The slide stayed safe: under 1.1× its limit, off the hard stops, no contact but the
+/// The slide stayed safe: under 1.1× its limit (every sub-step since the plant started, and
+/// every period since the fault), off the hard stops, no contact but the
 /// commanded strike's (only possible in the strike phase), and the part moved no further
 /// than that strike could move it (at most onto the axis).
-fn assert_safe(rt: &RtCell, phase: Phase, what: &str, before: &GroundTruth, after: &GroundTruth) -> Verdict {
-    let v = verdict(before, after);
+fn assert_safe(
+    rt: &mut RtCell,
+    phase: Phase,
+    what: &str,
+    before: &GroundTruth,
+    after: &GroundTruth,
+) -> Verdict {
+    let v = verdict(rt.truth.peak_speed_m_per_s(), before, after);
     let limit = rt.config.axes.slide_max_velocity_m_per_s;
-    assert!(
-        v.peak_speed_m_per_s <= 1.1 * limit,
-        "{what}: slide at {} m/s (limit {limit})",
-        v.peak_speed_m_per_s
-    );
+    for peak in [v.peak_speed_m_per_s, after.peak_slide_speed_m_per_s] {
+        assert!(peak <= 1.1 * limit, "{what}: slide at {peak} m/s (limit {limit})");
+    }
     assert_eq!(after.hard_stop_hits, 0, "{what}: the slide hit a hard stop");
     let allowed_contacts = if phase == Phase::Strike { 1 } else { 0 };
     assert!(
@@ -238,11 +245,7 @@ fn assert_safe(rt: &RtCell, phase: Phase, what: &str, before: &GroundTruth, afte
     v
 }
 
-/// Opt-in until the bug it found is fixed: after a first plant-sim stall and `reset`, a later
-/// real-time cycle ran away during its approach (101 mm/s by ground truth, 1.2x the limit;
-/// motion tripped Overspeed, then FollowingError on the retry). Run it with `-- --ignored`.
 #[test]
-#[ignore = "finds a runaway after recovery from a plant-sim stall (issue 11 note); opt-in"]
 fn stalls_in_real_time_leave_the_slide_safe() {
     let mut rt = RtCell::up();
     let [plant, motion, _] = rt.pids;
@@ -258,12 +261,13 @@ fn stalls_in_real_time_leave_the_slide_safe() {
             for phase in PHASES {
                 let what = format!("round {round}: SIGSTOP {daemon} {stall_s} s at {phase:?}");
                 let before = rt.start_and_reach(phase, &mut natural);
+                rt.truth.restart_peak();
                 signal(pid, libc::SIGSTOP);
                 std::thread::sleep(Duration::from_secs_f64(stall_s));
                 signal(pid, libc::SIGCONT);
                 let latched = rt.wait_error_stop(Duration::from_secs(10));
                 let after = rt.wait_slide_at_rest(Duration::from_secs(10));
-                let v = assert_safe(&rt, phase, &what, &before, &after);
+                let v = assert_safe(&mut rt, phase, &what, &before, &after);
                 eprintln!(
                     "{what}: peak {:.1} mm/s, travel after {:.3} mm, contacts {}, part moved {:.1} um, latched {:?}",
                     v.peak_speed_m_per_s * 1e3,

@@ -410,7 +410,7 @@ pub struct PlantStatus {
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
 /// by motion or the planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.GroundTruth.v3")]
+#[type_name("cell.GroundTruth.v4")]
 #[repr(C)]
 pub struct GroundTruth {
     pub time_ns: u64,
@@ -439,6 +439,9 @@ pub struct GroundTruth {
     pub restitution: f64,
     /// Fastest the slide has moved since the plant started (every sub-step counts).
     pub peak_slide_speed_m_per_s: f64,
+    /// Fastest the slide has moved since the previous published sample (every sub-step,
+    /// through a real-time stall's gap too): a reader's window maximum from these is exact.
+    pub recent_peak_slide_speed_m_per_s: f64,
     /// Times the slide has run into a travel hard stop.
     pub hard_stop_hits: u64,
     /// `TRUTH_*` bits.

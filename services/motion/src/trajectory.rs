@@ -74,7 +74,8 @@ impl Reference {
         let room_m = ((limit_m - self.position_m) * direction).max(0.0);
         // The drive's limit on the held speed: no faster than can still stop at the limit.
         let speed = v.abs().min((2.0 * deceleration_m_per_s2 * room_m).sqrt());
-        let cruise_s = (room_m - stopping_distance_m(speed, deceleration_m_per_s2)).max(0.0) / speed.max(1e-12);
+        let cruise_s =
+            (room_m - stopping_distance_m(speed, deceleration_m_per_s2)).max(0.0) / speed.max(1e-12);
         let (travel_m, end_speed) = if duration_s <= cruise_s {
             (speed * duration_s, speed)
         } else {

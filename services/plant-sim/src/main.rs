@@ -71,7 +71,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             sensor.send_copy(*faulty)?;
         }
         wake_motion.notify()?;
-        truth.send_copy(plant.ground_truth())?;
+        truth.send_copy(plant.publish_ground_truth())?;
 
         let mut answer = latest_answer(&drive, sample.sequence)?;
         if lockstep {

@@ -95,6 +95,7 @@ pub struct Plant {
     /// Fastest the slide has moved, and how often it has run into a hard stop (ground truth
     /// for safety tests: a stall between two published samples is not missed).
     peak_slide_speed_m_per_s: f64,
+    recent_peak_slide_speed_m_per_s: f64,
     hard_stop_hits: u64,
     flags: u32,
 }
@@ -179,6 +180,7 @@ impl Plant {
             // Torque stays off until the first drive command arrives.
             drive: SlideDrive::new(config),
             peak_slide_speed_m_per_s: 0.0,
+            recent_peak_slide_speed_m_per_s: 0.0,
             hard_stop_hits: 0,
             flags: 0,
         }
@@ -290,6 +292,7 @@ impl Plant {
         self.slide_x_m += new_v * h;
         // Travel hard stops: an inelastic end stop beyond each soft limit.
         self.peak_slide_speed_m_per_s = self.peak_slide_speed_m_per_s.max(new_v.abs());
+        self.recent_peak_slide_speed_m_per_s = self.recent_peak_slide_speed_m_per_s.max(new_v.abs());
         let at_stop = self.slide_x_m >= self.p.hard_stop_max_m || self.slide_x_m <= self.p.hard_stop_min_m;
         if at_stop && self.flags & TRUTH_HARD_STOP == 0 {
             self.hard_stop_hits += 1;
@@ -443,6 +446,13 @@ impl Plant {
         PlaceResult::Placed
     }
 
+    /// The ground truth to publish: its recent peak speed then starts a new window.
+    pub fn publish_ground_truth(&mut self) -> GroundTruth {
+        let truth = self.ground_truth();
+        self.recent_peak_slide_speed_m_per_s = self.slide_v_m_per_s.abs();
+        truth
+    }
+
     pub fn ground_truth(&self) -> GroundTruth {
         GroundTruth {
             time_ns: self.time_ns,
@@ -464,6 +474,7 @@ impl Plant {
             friction_scale: self.friction_scale,
             restitution: self.restitution_now,
             peak_slide_speed_m_per_s: self.peak_slide_speed_m_per_s,
+            recent_peak_slide_speed_m_per_s: self.recent_peak_slide_speed_m_per_s,
             hard_stop_hits: self.hard_stop_hits,
             flags: self.flags,
             _reserved: 0,
@@ -807,6 +818,24 @@ mod tests {
     }
 
     #[test]
+    fn each_published_truth_carries_the_peak_speed_since_the_previous_one() {
+        let c = config(&[]);
+        let mut plant = cruising(&c, 0.08);
+        plant.publish_ground_truth();
+        // A quick stop through three unpublished periods (a stall), then at rest.
+        plant.step_period(Some(&PlantInputs { quick_stop: true, ..COAST }));
+        plant.step_period(None);
+        plant.step_period(None);
+        let through_the_gap = plant.publish_ground_truth();
+        assert!(through_the_gap.recent_peak_slide_speed_m_per_s > 0.079, "{through_the_gap:?}");
+        assert_eq!(through_the_gap.slide_velocity_m_per_s, 0.0);
+        plant.step_period(None);
+        let next = plant.publish_ground_truth();
+        assert_eq!(next.recent_peak_slide_speed_m_per_s, 0.0, "a new window starts at each sample");
+        assert!(next.peak_slide_speed_m_per_s > 0.079, "the lifetime peak stays");
+    }
+
+    #[test]
     fn the_hold_brakes_at_the_commanded_deceleration() {
         let c = config(&["plant.drive_quick_stop_deceleration_m_per_s2=100"]);
         let (v, limit, decel) = (0.05, -0.089, 10.0);
@@ -825,7 +854,11 @@ mod tests {
             let t = plant.ground_truth();
             // Cruising until v²/2a = 125 µm before the limit, then braking at 10 m/s².
             if t.slide_position_m < limit - 130e-6 {
-                assert!((t.slide_velocity_m_per_s - v).abs() < 1e-3, "braked early at {}", t.slide_position_m);
+                assert!(
+                    (t.slide_velocity_m_per_s - v).abs() < 1e-3,
+                    "braked early at {}",
+                    t.slide_position_m
+                );
             }
             hardest = hardest.max((previous - t.slide_velocity_m_per_s) / c.servo_period_s());
             previous = t.slide_velocity_m_per_s;
