@@ -1,7 +1,9 @@
 //! The axis's monitoring against synthetic encoder samples: each trip latches error-stop with
 //! its own cause, and error-stop stops the slide, then takes torque off.
 
+use super::sequence::BRAKE_HOLD_PERIODS;
 use super::*;
+use cell_shared::messages::DRIVE_FAULT;
 
 const PERIOD_NS: u64 = 1_000_000;
 
@@ -138,7 +140,7 @@ fn retracting() -> (Feed, f64) {
     let mut f = Feed { axis: Axis::new(&config), out: AxisOutput::default(), sequence: 0, config };
     for _ in 0..20 {
         f.sample(x, DRIVE_ENABLED);
-        x = f.axis.reference.position_m;
+        x = f.axis.controller.reference.position_m;
     }
     assert_eq!(f.axis.state(), AxisState::Retract, "enabled away from home: retract");
     (f, x)
@@ -147,7 +149,7 @@ fn retracting() -> (Feed, f64) {
 #[test]
 fn a_stall_is_no_following_error_when_the_drive_held_the_set_point() {
     let (mut f, x) = retracting();
-    let v = f.axis.reference.velocity_m_per_s;
+    let v = f.axis.controller.reference.velocity_m_per_s;
     assert!(v < -0.04, "retracting at {v} m/s");
     // Motion stalls 30 periods; the drive holds v (it is 4 mm from home: no limit reached).
     f.sequence += 29;

@@ -1,0 +1,351 @@
+//! The slide/table axis: a PLCopen-like state machine that executes impulse commands
+//! (align → approach → strike or push → brake → retract). One call per sensor sample; the
+//! output is written into a caller-owned buffer so the loop never allocates.
+//!
+//! Its parts, each testable on its own: the [`stream_guard`] decodes and refuses samples,
+//! the [`monitor`] trips error-stop, the [`controller`] makes the slide follow its reference,
+//! the [`contact`] detector sees the part, [`table`] drives the rotary table; [`phase`] is
+//! the state with its data, and `sequence` steps it.
+
+mod contact;
+mod controller;
+mod monitor;
+mod phase;
+mod sequence;
+mod stream_guard;
+mod table;
+
+use cell_shared::config::CellConfig;
+use cell_shared::geometry::wrap_pi;
+use cell_shared::messages::{
+    AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand,
+    ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, DRIVE_HOLD,
+    DRIVE_QUICK_STOP,
+};
+
+use crate::trajectory::Reference;
+use crate::validate::{check_impulse, ImpulseLimits};
+use contact::DetectorSettings;
+use controller::PositionController;
+use monitor::{Commanded, Monitor};
+use phase::{Job, Phase};
+use stream_guard::{Measured, StreamGuard};
+use table::TableAxis;
+
+/// What one period produces: the drive command (always) and, sometimes, a report.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AxisOutput {
+    pub drive: DriveCommand,
+    pub report: Option<ImpulseReport>,
+}
+
+pub struct Axis {
+    limits: ImpulseLimits,
+    period_s: f64,
+    home_m: f64,
+    approach_velocity_m_per_s: f64,
+    approach_acceleration_m_per_s2: f64,
+    align_timeout_periods: u64,
+    max_command_age_ns: u64,
+    error_stop_deceleration_m_per_s2: f64,
+    /// The planner may read samples motion has not processed yet (commands are drained before
+    /// the newest sample; a lockstep plant steps on without a slow motion): up to 1 s of plant
+    /// time "ahead" is not the future.
+    future_allowance_ns: u64,
+    guard: StreamGuard,
+    monitor: Monitor,
+    controller: PositionController,
+    table: TableAxis,
+    detector: DetectorSettings,
+
+    phase: Phase,
+    periods_in_state: u64,
+    periods: u64,
+    last_reason: Reason,
+    active_cycle_id: u64,
+    last_strike_number: u32,
+    last_request_id: u64,
+    /// Plant time the last impulse ended: measurements before it are out of date.
+    last_impulse_end_ns: u64,
+    /// Of the command for the period just applied: its force, the force beyond friction
+    /// compensation, and its hold limit (where the drive stops a held velocity).
+    last_force_n: f64,
+    last_force_excess_n: f64,
+    sent_hold_limit_m: f64,
+    /// Consecutive periods motion has commanded the drive enabled.
+    enabled_periods: u32,
+}
+
+impl Axis {
+    pub fn new(config: &CellConfig) -> Self {
+        let a = &config.axes;
+        let m = &config.motion;
+        let period_s = config.servo_period_s();
+        let guard = StreamGuard::new(config);
+        Self {
+            limits: ImpulseLimits::new(config),
+            period_s,
+            home_m: a.slide_home_m,
+            approach_velocity_m_per_s: m.approach_velocity_m_per_s,
+            // A ramp of several periods: a 40 Hz position loop follows it without overshoot.
+            approach_acceleration_m_per_s2: 0.05 * a.slide_max_acceleration_m_per_s2,
+            align_timeout_periods: (m.align_timeout_s / period_s) as u64,
+            max_command_age_ns: (m.max_command_age_s * 1e9) as u64,
+            error_stop_deceleration_m_per_s2: m.error_stop_deceleration_m_per_s2,
+            future_allowance_ns: 1_000_000_000,
+            detector: DetectorSettings::new(m.strike_settle_s, guard.slide_resolution_m(), period_s),
+            guard,
+            monitor: Monitor::new(config),
+            controller: PositionController::new(config),
+            table: TableAxis::new(config),
+            phase: Phase::Disabled,
+            periods_in_state: 0,
+            periods: 0,
+            last_reason: Reason::None,
+            active_cycle_id: 0,
+            last_strike_number: 0,
+            last_request_id: 0,
+            last_impulse_end_ns: 0,
+            last_force_n: 0.0,
+            last_force_excess_n: 0.0,
+            sent_hold_limit_m: a.slide_home_m,
+            enabled_periods: 0,
+        }
+    }
+
+    pub fn state(&self) -> AxisState {
+        self.phase.state()
+    }
+
+    /// True when nothing moves the slide (safe to shut down).
+    pub fn at_rest(&self) -> bool {
+        matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::ErrorStop { .. })
+            && self.controller.reference.velocity_m_per_s == 0.0
+    }
+
+    /// Applies a supervisor request. Returns a report when it ends an impulse (abort).
+    pub fn handle_control(&mut self, req: &ControlRequest) -> Option<ImpulseReport> {
+        self.last_request_id = req.request_id;
+        match ControlKind::from_code(req.kind) {
+            // The planner decides whether a start is accepted; motion follows its
+            // announcement (see `handle_cycle_event`), so a refused second start cannot
+            // displace the running cycle.
+            Some(ControlKind::StartCycle) | Some(ControlKind::PlacePart) => None,
+            Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
+                self.active_cycle_id = 0;
+                if matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::ErrorStop { .. }) {
+                    return None;
+                }
+                let deceleration_m_per_s2 = self.plan_stop_from(self.guard.latest().as_ref());
+                self.end_job(
+                    Phase::Stopping { deceleration_m_per_s2, settled: 0 },
+                    ImpulseOutcome::Failed,
+                    Reason::Aborted,
+                )
+            }
+            Some(ControlKind::Reset) => {
+                if let Phase::ErrorStop { .. } = self.phase {
+                    self.last_reason = Reason::None;
+                    // Re-enable where the slide is now (it may have moved since the stop).
+                    let slide_m = self.guard.latest().map_or(self.home_m, |m| m.slide_m);
+                    self.controller.reference = Reference::at_rest(slide_m);
+                    self.enter(Phase::Retract { job: None });
+                }
+                None
+            }
+            None => {
+                self.last_reason = Reason::UnknownCode;
+                None
+            }
+        }
+    }
+
+    /// Follows the planner's cycle announcements: impulses are accepted only for the cycle
+    /// the planner accepted and has not yet ended.
+    pub fn handle_cycle_event(&mut self, event: &CycleEvent) {
+        match event.event_kind() {
+            Some(CycleEventKind::Accepted) => {
+                self.active_cycle_id = event.cycle_id;
+                self.last_strike_number = 0;
+            }
+            Some(CycleEventKind::Done) if event.cycle_id == self.active_cycle_id => self.active_cycle_id = 0,
+            _ => {}
+        }
+    }
+
+    /// Accepts or refuses an impulse command. A refusal comes back as a report at once.
+    pub fn handle_impulse(&mut self, cmd: &ImpulseCommand) -> Option<ImpulseReport> {
+        // A refusal answers the sender in its report; `last_reason` keeps the last fault (so
+        // status still says why motion latched error-stop after refusing what came next).
+        let refusal = check_impulse(cmd, &self.limits).err().or_else(|| self.refusal(cmd));
+        if let Some(reason) = refusal {
+            return Some(ImpulseReport {
+                cycle_id: cmd.cycle_id,
+                strike_number: cmd.strike_number,
+                outcome: ImpulseOutcome::Refused.code(),
+                reason: reason.code(),
+                commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
+                ..Default::default()
+            });
+        }
+        let table_now = self.guard.latest().map_or(0.0, |m| m.table_rad);
+        self.last_strike_number = cmd.strike_number;
+        let job = Job {
+            cmd: *cmd,
+            // Shortest way round to the commanded orientation.
+            table_target_rad: table_now + wrap_pi(cmd.table_angle_rad - table_now),
+            report: ImpulseReport {
+                cycle_id: cmd.cycle_id,
+                strike_number: cmd.strike_number,
+                commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
+                ..Default::default()
+            },
+        };
+        self.enter(Phase::Aligning { job, aligned_periods: 0 });
+        None
+    }
+
+    /// Why a valid impulse cannot be taken now, if it cannot.
+    fn refusal(&self, cmd: &ImpulseCommand) -> Option<Reason> {
+        let now_ns = self.guard.latest().map_or(0, |m| m.time_ns);
+        if let Phase::ErrorStop { .. } = self.phase {
+            Some(Reason::InErrorStop)
+        } else if self.active_cycle_id == 0 {
+            Some(Reason::NoActiveCycle)
+        } else if cmd.cycle_id != self.active_cycle_id {
+            Some(Reason::WrongCycle)
+        } else if cmd.strike_number <= self.last_strike_number {
+            Some(Reason::Duplicate)
+        } else if cmd.measured_at_ns > now_ns + self.future_allowance_ns
+            || cmd.measured_at_ns < self.last_impulse_end_ns
+            || now_ns.saturating_sub(cmd.measured_at_ns) > self.max_command_age_ns
+        {
+            // From the future, from before the last strike moved the part, or simply old.
+            // (A measurement a little ahead of `now_ns` is allowed and has age zero: an unsigned
+            // difference would wrap and call it ancient.)
+            Some(Reason::Stale)
+        } else if !matches!(self.phase, Phase::Standstill) {
+            Some(Reason::Busy)
+        } else {
+            None
+        }
+    }
+
+    /// Samples stopped arriving: latch error-stop. (No drive command can be sent without a
+    /// sample to answer; the drive's own watchdog stops the slide and takes torque off.)
+    pub fn on_sensor_timeout(&mut self) -> Option<ImpulseReport> {
+        if matches!(self.phase, Phase::Disabled | Phase::ErrorStop { .. }) {
+            return None;
+        }
+        self.fault(Reason::SensorTimeout, self.guard.latest().as_ref())
+    }
+
+    /// One servo period: measure, monitor, step the state machine, command the drive.
+    pub fn on_sample(&mut self, sample: &SensorSample, out: &mut AxisOutput) {
+        out.report = None;
+        let m = match self.guard.accept(sample) {
+            Ok(m) => m,
+            Err(fault) => return self.answer_refused(sample, fault, out),
+        };
+        self.periods += 1;
+        self.periods_in_state += 1;
+        if !matches!(self.phase, Phase::ErrorStop { .. }) {
+            let commanded = Commanded {
+                axis_enabled: !matches!(self.phase, Phase::Disabled),
+                enabled_periods: self.enabled_periods,
+            };
+            if let Some(reason) = self.monitor.check(&m, commanded) {
+                out.report = self.fault(reason, Some(&m));
+            }
+        }
+        let table_velocity = self.step(&m, out);
+        // Checked once the reference has advanced (and followed the drive through a gap).
+        if self.phase.servoing() && self.monitor.following_error(self.controller.reference_now().0, m.slide_m)
+        {
+            out.report = self.fault(Reason::FollowingError, Some(&m));
+        }
+        self.command_drive(sample.sequence, &m, table_velocity, out);
+    }
+
+    fn command_drive(&mut self, sequence: u64, m: &Measured, table_velocity: f64, out: &mut AxisOutput) {
+        let torque_on = !self.phase.torque_off();
+        let force = if torque_on { self.controller.force(m.slide_m, m.slide_velocity_m_per_s) } else { 0.0 };
+        let reference = self.controller.reference;
+        self.last_force_n = force;
+        self.last_force_excess_n = force - self.controller.friction_feed_forward(reference.velocity_m_per_s);
+        self.sent_hold_limit_m = self.hold_limit_m();
+        out.drive = DriveCommand {
+            answers_sequence: sequence,
+            slide_force_n: force,
+            slide_velocity_setpoint_m_per_s: if torque_on { reference.velocity_m_per_s } else { 0.0 },
+            slide_hold_limit_m: self.sent_hold_limit_m,
+            slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
+            table_velocity_rad_per_s: self.table.limited(table_velocity),
+            flags: if torque_on { DRIVE_ENABLED } else { 0 },
+            _reserved: 0,
+        };
+        self.enabled_periods = if torque_on { self.enabled_periods.saturating_add(1) } else { 0 };
+    }
+
+    /// How far the drive may carry the slide on its own through missed commands (see
+    /// `DriveCommand::slide_hold_limit_m`): where the state's own goal is (the approach's
+    /// end, the strike's search limit, the push's end, home), else where the reference can
+    /// stop at the error-stop deceleration.
+    fn hold_limit_m(&self) -> f64 {
+        match &self.phase {
+            Phase::Approach { job } => self.approach_end_m(job),
+            Phase::Strike { job, .. } => job.cmd.expected_contact_m + self.limits.contact_search_m,
+            Phase::Push { job } => job.cmd.expected_contact_m + job.cmd.push_distance_m,
+            Phase::Retract { .. } => self.home_m,
+            _ => self.controller.stop_point_m(self.error_stop_deceleration_m_per_s2),
+        }
+    }
+
+    /// A refused sample is never acted on: it is answered with `DRIVE_HOLD` (the drive holds
+    /// the last velocity set-point; motion is alive, so its watchdog does not count it). A
+    /// refusal the guard calls a fault latches error-stop; in error-stop without valid
+    /// feedback the drive is told to stop the slide itself from its own encoder (quick stop,
+    /// then torque off), never left to coast.
+    fn answer_refused(&mut self, sample: &SensorSample, fault: Option<Reason>, out: &mut AxisOutput) {
+        out.drive.answers_sequence = sample.sequence;
+        if let (Some(reason), false) = (fault, matches!(self.phase, Phase::ErrorStop { .. })) {
+            out.report = self.fault(reason, self.guard.latest().as_ref());
+        }
+        if let Phase::ErrorStop { torque_off, .. } = self.phase {
+            out.drive.slide_force_n = 0.0;
+            out.drive.slide_velocity_setpoint_m_per_s = 0.0;
+            out.drive.table_velocity_rad_per_s = 0.0;
+            out.drive.flags = if torque_off { 0 } else { DRIVE_QUICK_STOP };
+        } else {
+            out.drive.flags |= DRIVE_HOLD;
+        }
+    }
+
+    /// A sample that never reached the axis (an older one behind a newer in the same wake).
+    pub fn note_superseded_sample(&mut self) {
+        self.guard.note_superseded();
+    }
+
+    /// Status snapshot for the supervisor.
+    pub fn status(&self, realtime: bool) -> MotionStatus {
+        let m = self.guard.latest().unwrap_or_default();
+        MotionStatus {
+            process_id: std::process::id(),
+            state: self.phase.state().code(),
+            last_reason: self.last_reason.code(),
+            realtime: realtime as u32,
+            active_cycle_id: self.active_cycle_id,
+            last_handled_request_id: self.last_request_id,
+            periods: self.periods,
+            slide_position_m: m.slide_m,
+            slide_velocity_m_per_s: m.slide_velocity_m_per_s,
+            table_angle_rad: m.table_rad,
+            last_sample_time_ns: m.time_ns,
+            rejected_samples: self.guard.refused(),
+            ..Default::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,98 @@
+//! The axis's state, each carrying what it works on: the impulse being executed travels
+//! with the states that execute it, so no state has to unwrap an `Option`.
+
+use cell_shared::messages::{AxisState, ImpulseCommand, ImpulseReport};
+
+use super::contact::{AfterContact, ContactDetector};
+
+/// The impulse being executed and what was measured of it.
+#[derive(Debug, Clone, Copy)]
+pub struct Job {
+    pub cmd: ImpulseCommand,
+    pub table_target_rad: f64,
+    pub report: ImpulseReport,
+}
+
+/// Periods in a row the slide has been settled after a stop.
+pub type SettledPeriods = u32;
+
+#[derive(Debug, Clone, Copy)]
+pub enum Phase {
+    Disabled,
+    Standstill,
+    Aligning {
+        job: Job,
+        aligned_periods: u32,
+    },
+    Approach {
+        job: Job,
+    },
+    Strike {
+        job: Job,
+        detector: ContactDetector,
+    },
+    Push {
+        job: Job,
+    },
+    /// After a contact (the job goes on to the retract; the first braking period still has to
+    /// yield the after-contact velocity) or after a failed strike (already reported).
+    Brake {
+        job: Option<Job>,
+        after_contact: Option<AfterContact>,
+        settled: SettledPeriods,
+    },
+    /// An abort's controlled stop.
+    Stopping {
+        deceleration_m_per_s2: f64,
+        settled: SettledPeriods,
+    },
+    Retract {
+        job: Option<Job>,
+    },
+    /// SS1: a controlled stop, then torque off until a reset.
+    ErrorStop {
+        deceleration_m_per_s2: f64,
+        settled: SettledPeriods,
+        torque_off: bool,
+    },
+}
+
+impl Phase {
+    /// The state as it travels on the wire.
+    pub fn state(&self) -> AxisState {
+        match self {
+            Phase::Disabled => AxisState::Disabled,
+            Phase::Standstill => AxisState::Standstill,
+            Phase::Aligning { .. } => AxisState::Aligning,
+            Phase::Approach { .. } => AxisState::Approach,
+            Phase::Strike { .. } => AxisState::Strike,
+            Phase::Push { .. } => AxisState::Push,
+            Phase::Brake { .. } => AxisState::Brake,
+            Phase::Stopping { .. } => AxisState::Stopping,
+            Phase::Retract { .. } => AxisState::Retract,
+            Phase::ErrorStop { .. } => AxisState::ErrorStop,
+        }
+    }
+
+    /// The impulse in progress, if any (a state change then reports or carries it on).
+    pub fn job(&self) -> Option<Job> {
+        match self {
+            Phase::Aligning { job, .. }
+            | Phase::Approach { job }
+            | Phase::Strike { job, .. }
+            | Phase::Push { job } => Some(*job),
+            Phase::Brake { job, .. } | Phase::Retract { job } => *job,
+            _ => None,
+        }
+    }
+
+    /// Torque is off: disabled, or error-stop's stop is over.
+    pub fn torque_off(&self) -> bool {
+        matches!(self, Phase::Disabled | Phase::ErrorStop { torque_off: true, .. })
+    }
+
+    /// The slide follows a reference (the following error means something).
+    pub fn servoing(&self) -> bool {
+        !matches!(self, Phase::Disabled | Phase::ErrorStop { .. })
+    }
+}

@@ -1,0 +1,374 @@
+//! The sequencer: one step of the axis's state per accepted sample, and the transitions
+//! (faults, failures, stops) that end or carry on an impulse.
+
+use cell_shared::messages::{ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_FAULT};
+
+use super::contact::{AfterContact, ContactDetector, StrikePeriod};
+use super::phase::{Job, Phase, SettledPeriods};
+use super::stream_guard::Measured;
+use super::{Axis, AxisOutput};
+use crate::trajectory::{Goal, Reference};
+use crate::validate::PUSH_SLOW_ZONE_M;
+
+/// Periods the table must stay inside the alignment tolerance.
+const ALIGN_SETTLE_PERIODS: u32 = 10;
+/// Periods the slide must stay settled after a stop (brake, abort, error-stop) before the
+/// next step (retract, torque off).
+pub(super) const BRAKE_HOLD_PERIODS: u32 = 10;
+/// Settled enough to retract after a brake or an abort.
+const SETTLED_M_PER_S: f64 = 1e-3;
+/// A controlled stop (abort, fault) takes at least this many periods.
+const STOP_PERIODS: f64 = 4.0;
+/// Error-stop's controlled stop is complete (torque goes off) once the slide has stayed below
+/// this speed for `BRAKE_HOLD_PERIODS`...
+const SS1_AT_REST_M_PER_S: f64 = 1e-4;
+/// ...or, whatever the slide does, this long after the stop began (then torque off anyway).
+const SS1_MAX_S: f64 = 0.5;
+/// Slide is "home" within this distance.
+const HOME_TOLERANCE_M: f64 = 10e-6;
+
+impl Axis {
+    /// Advances the state one period; returns the table velocity set-point.
+    pub(super) fn step(&mut self, m: &Measured, out: &mut AxisOutput) -> f64 {
+        self.follow_the_drive_through_a_gap(m);
+        match self.phase {
+            Phase::Disabled => self.step_disabled(m),
+            Phase::Standstill => {
+                self.hold_slide();
+                self.table.hold_rad = m.table_rad;
+                self.table.measure_rad_per_s
+            }
+            Phase::Aligning { job, aligned_periods } => self.step_aligning(job, aligned_periods, m, out),
+            Phase::Approach { job } => {
+                self.step_approach(job, m);
+                self.table.velocity_to(self.table.hold_rad, m)
+            }
+            Phase::Strike { job, detector } => {
+                self.step_strike(job, detector, m, out);
+                self.table.velocity_to(self.table.hold_rad, m)
+            }
+            Phase::Push { job } => {
+                self.step_push(job, m);
+                self.table.velocity_to(self.table.hold_rad, m)
+            }
+            Phase::Brake { job, after_contact, settled } => self.step_brake(job, after_contact, settled, m),
+            Phase::Stopping { deceleration_m_per_s2, settled } => {
+                let mut settled = settled;
+                if self.stop_settled(deceleration_m_per_s2, &mut settled, m) {
+                    self.enter(Phase::Retract { job: None });
+                } else {
+                    self.phase = Phase::Stopping { deceleration_m_per_s2, settled };
+                }
+                0.0
+            }
+            Phase::Retract { .. } => {
+                let goal = Goal::Position {
+                    target_m: self.home_m,
+                    max_velocity_m_per_s: self.approach_velocity_m_per_s,
+                    acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
+                };
+                if self.controller.reference.advance(goal, self.period_s) {
+                    out.report = self.end_job(Phase::Standstill, ImpulseOutcome::Completed, Reason::None);
+                }
+                0.0
+            }
+            Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off } => {
+                self.step_error_stop(deceleration_m_per_s2, settled, torque_off, m);
+                0.0
+            }
+        }
+    }
+
+    /// Periods with no command (motion late, samples lost or refused) happened all the same:
+    /// the drive held the last velocity set-point up to its hold limit. The reference goes
+    /// where the drive took the slide, so the loop neither pulls it back nor calls the hold a
+    /// following error; then it takes this period's step.
+    fn follow_the_drive_through_a_gap(&mut self, m: &Measured) {
+        let missed = m.periods_since_last.saturating_sub(1);
+        if missed > 0 && self.phase.servoing() && self.enabled_periods > 0 {
+            self.controller.reference.hold(
+                missed as f64 * self.period_s,
+                self.sent_hold_limit_m,
+                self.error_stop_deceleration_m_per_s2,
+            );
+        }
+    }
+
+    /// The slide keeps its reference's (zero) velocity.
+    fn hold_slide(&mut self) {
+        let hold = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: 0.0 };
+        self.controller.reference.advance(hold, self.period_s);
+    }
+
+    fn step_disabled(&mut self, m: &Measured) -> f64 {
+        self.controller.reference = Reference::at_rest(m.slide_m);
+        self.table.hold_rad = m.table_rad;
+        if (m.slide_m - self.home_m).abs() > HOME_TOLERANCE_M {
+            self.enter(Phase::Retract { job: None });
+        } else {
+            self.enter(Phase::Standstill);
+        }
+        0.0
+    }
+
+    fn step_aligning(&mut self, job: Job, aligned_periods: u32, m: &Measured, out: &mut AxisOutput) -> f64 {
+        self.hold_slide();
+        let target = job.table_target_rad;
+        self.table.hold_rad = target;
+        let aligned_periods = if self.table.aligned(target, m) { aligned_periods + 1 } else { 0 };
+        if aligned_periods >= ALIGN_SETTLE_PERIODS {
+            self.enter(Phase::Approach { job });
+        } else if self.periods_in_state >= self.align_timeout_periods {
+            out.report = self.fail_and_retract(Reason::AlignTimeout);
+        } else {
+            self.phase = Phase::Aligning { job, aligned_periods };
+        }
+        self.table.velocity_to(target, m)
+    }
+
+    /// Where the approach ends: the run-up's start before the expected contact.
+    pub(super) fn approach_end_m(&self, job: &Job) -> f64 {
+        let run_up = if job.cmd.impulse_mode() == Some(ImpulseMode::Push) {
+            self.limits.push_run_up_m()
+        } else {
+            self.limits.strike_run_up_m(job.cmd.strike_velocity_m_per_s)
+        };
+        job.cmd.expected_contact_m - run_up
+    }
+
+    fn step_approach(&mut self, job: Job, m: &Measured) {
+        let goal = Goal::Position {
+            target_m: self.approach_end_m(&job),
+            max_velocity_m_per_s: self.approach_velocity_m_per_s,
+            acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
+        };
+        if !self.controller.reference.advance(goal, self.period_s) {
+            return;
+        }
+        if job.cmd.impulse_mode() == Some(ImpulseMode::Push) {
+            let mut job = job;
+            job.report.max_position_m = m.slide_m;
+            self.enter(Phase::Push { job });
+        } else {
+            self.enter(Phase::Strike { job, detector: ContactDetector::default() });
+        }
+    }
+
+    fn step_strike(&mut self, job: Job, mut detector: ContactDetector, m: &Measured, out: &mut AxisOutput) {
+        let v_strike = job.cmd.strike_velocity_m_per_s;
+        let at_speed = self.controller.reference.advance(
+            Goal::Velocity {
+                target_m_per_s: v_strike,
+                acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
+            },
+            self.period_s,
+        );
+        if m.slide_m > job.cmd.expected_contact_m + self.limits.contact_search_m {
+            out.report = self.fail_and_brake(Reason::NoContact, m);
+            return;
+        }
+        let period = StrikePeriod {
+            at_speed,
+            near_part: m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m,
+            slide_velocity_m_per_s: m.slide_velocity_m_per_s,
+            strike_velocity_m_per_s: v_strike,
+        };
+        match detector.observe(period, &self.detector) {
+            Some(velocity_before) => self.brake_on_contact(job, velocity_before, m),
+            None => self.phase = Phase::Strike { job, detector },
+        }
+    }
+
+    /// Brake at once: a slow part stops within a few milliseconds and the slide must not
+    /// catch it again. The first period halves the speed (the slide keeps moving forward, so
+    /// its velocity can be read back from that period).
+    fn brake_on_contact(&mut self, mut job: Job, velocity_before_m_per_s: f64, m: &Measured) {
+        job.report.velocity_before_contact_m_per_s = velocity_before_m_per_s;
+        job.report.contact_position_m = m.slide_m;
+        job.report.contact_time_ns = m.time_ns;
+        job.report.max_position_m = m.slide_m;
+        // The period before detection may have seen the contact begin and the servo push
+        // against the slow-down: that impulse is not the contact's doing.
+        let after_contact = AfterContact { servo_impulse_n_s: self.last_force_excess_n * self.period_s };
+        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+        let half_speed = Goal::Velocity {
+            target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
+            acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
+        };
+        self.controller.reference.advance(half_speed, self.period_s);
+        self.enter(Phase::Brake { job: Some(job), after_contact: Some(after_contact), settled: 0 });
+    }
+
+    /// Slow push: creep at the push velocity until the encoder shows the tip at the target,
+    /// then stop the reference where the slide is. While pushing, the reference leads the
+    /// slide by the part's friction over the position gain (≈3 µm at 40 Hz), so the target
+    /// is judged by the encoder, not the reference; stopped there, the damping, the slide's
+    /// and the part's friction bring both to rest within nanometres at creep speed (the
+    /// creep's resolution is one period's travel: 0.1 µm at 6 mm/min).
+    fn step_push(&mut self, mut job: Job, m: &Measured) {
+        let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
+        job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
+        if m.slide_m >= target_m {
+            job.report.contact_position_m = target_m;
+            job.report.contact_time_ns = m.time_ns;
+            self.controller.reference = Reference::at_rest(m.slide_m);
+            self.enter(Phase::Brake { job: Some(job), after_contact: None, settled: 0 });
+            return;
+        }
+        let far = m.slide_m < job.cmd.expected_contact_m - PUSH_SLOW_ZONE_M;
+        let creep = Goal::Velocity {
+            target_m_per_s: if far {
+                self.limits.min_strike_velocity_m_per_s
+            } else {
+                job.cmd.strike_velocity_m_per_s
+            },
+            acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
+        };
+        self.controller.reference.advance(creep, self.period_s);
+        self.phase = Phase::Push { job };
+    }
+
+    /// After a contact (the full brake: the part must not be hit twice) or a failed strike.
+    /// Retract only once the slide itself has settled, not just its reference: a retract
+    /// that starts while the stop still rings back adds the two speeds.
+    fn step_brake(
+        &mut self,
+        mut job: Option<Job>,
+        after_contact: Option<AfterContact>,
+        mut settled: SettledPeriods,
+        m: &Measured,
+    ) -> f64 {
+        if let (Some(after), Some(job)) = (after_contact, job.as_mut()) {
+            let net_force_n =
+                self.last_force_n - self.controller.friction_feed_forward(m.slide_velocity_m_per_s);
+            job.report.velocity_after_contact_m_per_s = after.velocity_m_per_s(
+                m.slide_velocity_m_per_s,
+                net_force_n,
+                self.controller.mass_kg(),
+                self.period_s,
+            );
+        }
+        let brake = self.limits.brake_deceleration_m_per_s2;
+        let settled_now = self.stop_settled(brake, &mut settled, m);
+        if let Some(job) = job.as_mut() {
+            job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
+        }
+        if settled_now {
+            self.enter(Phase::Retract { job });
+            0.0
+        } else {
+            self.phase = Phase::Brake { job, after_contact: None, settled };
+            self.table.velocity_to(self.table.hold_rad, m)
+        }
+    }
+
+    /// One period of a stop to rest; true once the slide has settled (see `count_settled`).
+    fn stop_settled(
+        &mut self,
+        deceleration_m_per_s2: f64,
+        settled: &mut SettledPeriods,
+        m: &Measured,
+    ) -> bool {
+        let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration_m_per_s2 };
+        let stopped = self.controller.reference.advance(goal, self.period_s);
+        self.count_settled(stopped, settled, m, SETTLED_M_PER_S)
+    }
+
+    /// Error-stop (SS1): a controlled stop from where the slide really is, at the configured
+    /// deceleration, then torque off until a reset. Torque goes off at once when the drive
+    /// has stopped the slide itself (its watchdog fired) or took torque off; and after
+    /// `SS1_MAX_S` whatever happens.
+    fn step_error_stop(
+        &mut self,
+        mut deceleration_m_per_s2: f64,
+        mut settled: SettledPeriods,
+        torque_off: bool,
+        m: &Measured,
+    ) {
+        let drive_stopped = m.drive_flags & DRIVE_FAULT != 0 || m.drive_flags & DRIVE_ENABLED == 0;
+        if torque_off || drive_stopped {
+            self.controller.reference = Reference::at_rest(m.slide_m);
+            self.phase = Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off: true };
+            return;
+        }
+        // After a gap (samples stopped or were refused) the stop planned at the latch is
+        // stale: plan it again from this sample.
+        if m.periods_since_last > 1 {
+            deceleration_m_per_s2 = self.plan_stop_from(Some(m));
+        }
+        let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration_m_per_s2 };
+        let stopped = self.controller.reference.advance(goal, self.period_s);
+        let torque_off = self.count_settled(stopped, &mut settled, m, SS1_AT_REST_M_PER_S);
+        self.phase = Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off };
+    }
+
+    /// Counts periods with the reference stopped and the slide slower than `speed`; true
+    /// after `BRAKE_HOLD_PERIODS` of them in a row (or, whatever the slide does, after
+    /// `SS1_MAX_S` in the state).
+    fn count_settled(
+        &self,
+        reference_stopped: bool,
+        settled: &mut SettledPeriods,
+        m: &Measured,
+        speed_m_per_s: f64,
+    ) -> bool {
+        let now = reference_stopped && m.slide_velocity_m_per_s.abs() < speed_m_per_s;
+        *settled = if now { *settled + 1 } else { 0 };
+        *settled >= BRAKE_HOLD_PERIODS || self.periods_in_state as f64 * self.period_s > SS1_MAX_S
+    }
+
+    /// A controlled stop (abort or fault) from the measured state: spread over at least
+    /// `STOP_PERIODS` periods (a one-period stop makes the position loop overshoot into
+    /// reverse), never harder than the configured error-stop deceleration. Returns the
+    /// deceleration.
+    pub(super) fn plan_stop_from(&mut self, m: Option<&Measured>) -> f64 {
+        let Some(m) = m else { return self.error_stop_deceleration_m_per_s2 };
+        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+        (m.slide_velocity_m_per_s.abs() / (STOP_PERIODS * self.period_s))
+            .clamp(1e-3, self.error_stop_deceleration_m_per_s2)
+    }
+
+    pub(super) fn enter(&mut self, phase: Phase) {
+        self.phase = phase;
+        self.periods_in_state = 0;
+    }
+
+    pub(super) fn fault(&mut self, reason: Reason, m: Option<&Measured>) -> Option<ImpulseReport> {
+        self.last_reason = reason;
+        let deceleration_m_per_s2 = self.plan_stop_from(m);
+        let stop = Phase::ErrorStop { deceleration_m_per_s2, settled: 0, torque_off: false };
+        self.end_job(stop, ImpulseOutcome::Failed, reason)
+    }
+
+    fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
+        self.last_reason = reason;
+        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+        self.end_job(
+            Phase::Brake { job: None, after_contact: None, settled: 0 },
+            ImpulseOutcome::Failed,
+            reason,
+        )
+    }
+
+    fn fail_and_retract(&mut self, reason: Reason) -> Option<ImpulseReport> {
+        self.last_reason = reason;
+        self.end_job(Phase::Retract { job: None }, ImpulseOutcome::Failed, reason)
+    }
+
+    /// Enters `next` and reports the impulse the current state was executing, if any.
+    pub(super) fn end_job(
+        &mut self,
+        next: Phase,
+        outcome: ImpulseOutcome,
+        reason: Reason,
+    ) -> Option<ImpulseReport> {
+        let job = self.phase.job();
+        self.enter(next);
+        let mut job = job?;
+        self.last_impulse_end_ns = self.guard.latest().map_or(0, |m| m.time_ns);
+        job.report.completed_at_ns = self.last_impulse_end_ns;
+        job.report.outcome = outcome.code();
+        job.report.reason = reason.code();
+        Some(job.report)
+    }
+}
