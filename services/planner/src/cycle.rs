@@ -71,8 +71,17 @@ struct Active {
     /// Consecutive strikes that moved the part less than a tenth of what was planned.
     strikes_without_effect: u32,
     estimate: Option<OffsetEstimate>,
-    /// The strike in flight and its report, published once the next measurement is in.
-    strike: Option<(ImpulseCommand, OffsetEstimate, Option<ImpulseReport>)>,
+    /// The strike in flight, published once the next measurement is in.
+    strike: Option<StrikeInFlight>,
+}
+
+/// A strike sent to motion: what was asked, from which estimate, and motion's report once
+/// it arrives.
+#[derive(Debug, Clone, Copy)]
+struct StrikeInFlight {
+    cmd: ImpulseCommand,
+    offset_before: OffsetEstimate,
+    report: Option<ImpulseReport>,
 }
 
 pub struct Planner {
@@ -304,88 +313,128 @@ impl Planner {
         }
     }
 
+    /// A revolution's estimate: learn from the strike it follows, publish both, then end the
+    /// cycle or plan the next impulse.
     fn measured(&mut self, estimate: OffsetEstimate, table_rad: f64, time_ns: u64, out: &mut Vec<Output>) {
         if estimate.residual_rms_m > self.max_fit_residual_m {
             // Noise, a probe fault, or the part moving while the table turned.
             return self.finish(CycleEnd::BadMeasurement, 0, out);
         }
-        let prior = self.model;
-        let active = self.active.as_mut().expect("measuring needs a cycle");
-        let s = active.settings;
+        let Some(mut active) = self.active.take() else { return };
         active.estimate = Some(estimate);
-        if let Some((cmd, before, Some(report))) = active.strike {
-            let travel = travel_along_strike(&before, &estimate);
-            let planned = if cmd.impulse_mode() == Some(ImpulseMode::Push) {
-                // A push tells nothing about free-slide friction or restitution.
-                cmd.push_distance_m
-            } else {
-                self.identifier.observe(
-                    &prior,
-                    &StrikeObservation {
-                        velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
-                        velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
-                        travel_m: travel,
-                        travel_std_m: (before.magnitude_std_error_m.powi(2)
-                            + estimate.magnitude_std_error_m.powi(2))
-                        .sqrt()
-                        .max(1e-8),
-                    },
-                );
-                // What the configured model expects this strike velocity to do.
-                prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s))
-            };
+        let strike = active.strike.take();
+        if let Some(StrikeInFlight { cmd, offset_before, report: Some(report) }) = strike {
+            let without_effect = self.learn_from_strike(&cmd, &offset_before, &report, &estimate);
             active.strikes_without_effect =
-                if travel < 0.1 * planned { active.strikes_without_effect + 1 } else { 0 };
+                if without_effect { active.strikes_without_effect + 1 } else { 0 };
         }
-        out.push(Output::Event(CycleEvent {
+        out.push(Output::Event(measured_event(&active, &estimate, time_ns)));
+        if let Some(strike) = strike {
+            out.push(Output::Event(self.strike_event(&active.settings, &strike, &estimate, time_ns)));
+        }
+        let end = self.end_after(&active, &estimate);
+        self.active = Some(active);
+        match end {
+            Some(end) => self.finish(end, 0, out),
+            None => self.send_next_impulse(estimate, table_rad, time_ns, out),
+        }
+    }
+
+    /// Feeds a strike's outcome to the identifier; true when it moved the part less than a
+    /// tenth of what the configured model expected (a push teaches nothing about free-slide
+    /// friction or restitution and is judged against its own distance).
+    fn learn_from_strike(
+        &mut self,
+        cmd: &ImpulseCommand,
+        before: &OffsetEstimate,
+        report: &ImpulseReport,
+        after: &OffsetEstimate,
+    ) -> bool {
+        let travel = travel_along_strike(before, after);
+        let prior = self.model;
+        let planned = if cmd.impulse_mode() == Some(ImpulseMode::Push) {
+            cmd.push_distance_m
+        } else {
+            self.identifier.observe(
+                &prior,
+                &StrikeObservation {
+                    velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
+                    velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
+                    travel_m: travel,
+                    travel_std_m: (before.magnitude_std_error_m.powi(2)
+                        + after.magnitude_std_error_m.powi(2))
+                    .sqrt()
+                    .max(1e-8),
+                },
+            );
+            // What the configured model expects this strike velocity to do.
+            prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s))
+        };
+        travel < 0.1 * planned
+    }
+
+    /// The strike event: what was asked, what motion measured, what the offset became, and
+    /// what the identifier now believes.
+    fn strike_event(
+        &self,
+        s: &Settings,
+        strike: &StrikeInFlight,
+        after: &OffsetEstimate,
+        time_ns: u64,
+    ) -> CycleEvent {
+        let (cmd, before) = (&strike.cmd, &strike.offset_before);
+        let report = strike.report.unwrap_or_default();
+        CycleEvent {
             cycle_id: s.cycle_id,
-            kind: CycleEventKind::Measured.code(),
-            strike_number: active.strikes,
+            kind: CycleEventKind::Strike.code(),
+            strike_number: cmd.strike_number,
             strategy: s.strategy.code(),
-            offset_before_m: estimate.magnitude_m,
-            offset_phase_rad: estimate.table_frame_angle_rad,
+            max_strikes: s.max_strikes,
+            mode: cmd.mode,
+            offset_before_m: before.magnitude_m,
+            offset_phase_rad: before.table_frame_angle_rad,
+            offset_after_m: after.magnitude_m,
+            commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
+            velocity_before_contact_m_per_s: report.velocity_before_contact_m_per_s,
+            velocity_after_contact_m_per_s: report.velocity_after_contact_m_per_s,
             tolerance_m: s.tolerance_m,
             plant_time_ns: time_ns,
+            friction_estimate: self.identifier.model(&self.model).friction_kinetic,
+            restitution_estimate: self.identifier.restitution.value,
             ..Default::default()
-        }));
-        if let Some((cmd, before, report)) = active.strike.take() {
-            let report = report.unwrap_or_default();
-            out.push(Output::Event(CycleEvent {
-                cycle_id: s.cycle_id,
-                kind: CycleEventKind::Strike.code(),
-                strike_number: cmd.strike_number,
-                strategy: s.strategy.code(),
-                max_strikes: s.max_strikes,
-                mode: cmd.mode,
-                offset_before_m: before.magnitude_m,
-                offset_phase_rad: before.table_frame_angle_rad,
-                offset_after_m: estimate.magnitude_m,
-                commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
-                velocity_before_contact_m_per_s: report.velocity_before_contact_m_per_s,
-                velocity_after_contact_m_per_s: report.velocity_after_contact_m_per_s,
-                tolerance_m: s.tolerance_m,
-                plant_time_ns: time_ns,
-                friction_estimate: self.identifier.model(&prior).friction_kinetic,
-                restitution_estimate: self.identifier.restitution.value,
-                ..Default::default()
-            }));
         }
+    }
+
+    /// How the cycle ends after this measurement, if it does.
+    fn end_after(&self, active: &Active, estimate: &OffsetEstimate) -> Option<CycleEnd> {
+        let s = &active.settings;
         if estimate.magnitude_m + CONFIDENCE_SIGMAS * estimate.magnitude_std_error_m < s.tolerance_m {
-            return self.finish(CycleEnd::Converged, 0, out);
+            Some(CycleEnd::Converged)
+        } else if active.strikes >= s.max_strikes {
+            Some(CycleEnd::StrikeLimit)
+        } else if active.strikes_without_effect >= 2 {
+            Some(CycleEnd::PartStuck)
+        } else if estimate.magnitude_m > self.max_offset_m {
+            Some(CycleEnd::PartLost)
+        } else {
+            None
         }
-        if active.strikes >= s.max_strikes {
-            return self.finish(CycleEnd::StrikeLimit, 0, out);
-        }
-        if active.strikes_without_effect >= 2 {
-            return self.finish(CycleEnd::PartStuck, 0, out);
-        }
-        if estimate.magnitude_m > self.max_offset_m {
-            return self.finish(CycleEnd::PartLost, 0, out);
-        }
-        let model = match s.strategy {
-            Strategy::Adaptive => self.identifier.model(&prior),
-            _ => prior,
+    }
+
+    /// Plans the next impulse from the estimate with the strategy's model and sends it.
+    fn send_next_impulse(
+        &mut self,
+        estimate: OffsetEstimate,
+        table_rad: f64,
+        time_ns: u64,
+        out: &mut Vec<Output>,
+    ) {
+        let model = match self.active.as_ref().map(|a| a.settings.strategy) {
+            Some(Strategy::Adaptive) => self.identifier.model(&self.model),
+            _ => self.model,
         };
+        let Some(active) = self.active.as_mut() else { return };
+        let s = active.settings;
         let (mode, velocity, push_distance_m) =
             match plan_impulse(s.strategy, &model, estimate.magnitude_m, s.constant_velocity_m_per_s) {
                 Impulse::Strike { velocity_m_per_s } => (ImpulseMode::Strike, velocity_m_per_s, 0.0),
@@ -404,7 +453,7 @@ impl Planner {
             strike_velocity_m_per_s: velocity,
             push_distance_m,
         };
-        active.strike = Some((cmd, estimate, None));
+        active.strike = Some(StrikeInFlight { cmd, offset_before: estimate, report: None });
         active.phase = Phase::Striking { sent_ns: time_ns };
         out.push(Output::Impulse(cmd));
     }
@@ -413,12 +462,12 @@ impl Planner {
         let settle_ns = self.settle_ns;
         let now = self.latest_time_ns;
         let Some(active) = self.active.as_mut() else { return };
-        let Some((cmd, _, stored)) = active.strike.as_mut() else { return };
-        if report.cycle_id != cmd.cycle_id || report.strike_number != cmd.strike_number {
+        let Some(strike) = active.strike.as_mut() else { return };
+        if report.cycle_id != strike.cmd.cycle_id || report.strike_number != strike.cmd.strike_number {
             return; // an old cycle's report
         }
         if ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Completed) {
-            *stored = Some(*report);
+            strike.report = Some(*report);
             // From when the strike ended, not from how far this planner has read: a planner
             // running behind would otherwise measure samples taken while the part moved.
             active.phase = Phase::Settling { until_ns: now.max(report.completed_at_ns) + settle_ns };
@@ -451,6 +500,22 @@ impl Planner {
             ..Default::default()
         };
         out.push(Output::Event(event));
+    }
+}
+
+/// The measurement event: the offset the cycle now works from.
+fn measured_event(active: &Active, estimate: &OffsetEstimate, time_ns: u64) -> CycleEvent {
+    let s = &active.settings;
+    CycleEvent {
+        cycle_id: s.cycle_id,
+        kind: CycleEventKind::Measured.code(),
+        strike_number: active.strikes,
+        strategy: s.strategy.code(),
+        offset_before_m: estimate.magnitude_m,
+        offset_phase_rad: estimate.table_frame_angle_rad,
+        tolerance_m: s.tolerance_m,
+        plant_time_ns: time_ns,
+        ..Default::default()
     }
 }
 
