@@ -65,9 +65,16 @@ impl CellClient {
         })
     }
 
-    pub fn send(&self, request: ControlRequest) -> CliResult<()> {
+    /// Sends a request built with [`request`] (or one of its kin); returns its id.
+    pub fn send(&self, request: ControlRequest) -> CliResult<u64> {
         self.control.send_copy(request)?;
-        Ok(())
+        Ok(request.request_id)
+    }
+
+    /// Sends a request of a kind that carries nothing but itself (abort, reset, shutdown);
+    /// returns its id.
+    pub fn send_control(&self, kind: ControlKind) -> CliResult<u64> {
+        self.send(request(kind))
     }
 
     /// Drains the status services, keeping the newest of each.
@@ -136,6 +143,30 @@ impl CellClient {
     }
 }
 
+/// A control request of `kind` under a new id, every other field zero: what the kinds
+/// that carry nothing else send, and the base the others build on.
+pub fn request(kind: ControlKind) -> ControlRequest {
+    ControlRequest { request_id: new_request_id(), kind: kind.code(), ..Default::default() }
+}
+
+/// The start of a cycle as the configuration describes it; its id is the cycle's id.
+pub fn start_request(config: &CellConfig) -> ControlRequest {
+    let p = &config.planner;
+    ControlRequest {
+        strategy: p.strategy.strategy().code(),
+        tolerance_m: config.tolerance_m(),
+        constant_velocity_m_per_s: p.constant_velocity_m_per_s,
+        max_strikes: p.max_strikes,
+        ..request(ControlKind::StartCycle)
+    }
+}
+
+/// The simulated operator's new part: `offset_m` from the table axis, at `angle_rad` in the
+/// table's frame.
+pub fn place_request(offset_m: f64, angle_rad: f64) -> ControlRequest {
+    ControlRequest { part_offset_m: offset_m, part_angle_rad: angle_rad, ..request(ControlKind::PlacePart) }
+}
+
 /// A request id that no earlier request on this machine used: nanoseconds since the epoch.
 pub fn new_request_id() -> u64 {
     std::time::SystemTime::now()
@@ -143,4 +174,26 @@ pub fn new_request_id() -> u64 {
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(1)
         .max(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requests_carry_their_kind_a_fresh_id_and_only_their_own_fields() {
+        let abort = request(ControlKind::Abort);
+        assert_eq!(abort.kind, ControlKind::Abort.code());
+        assert!(abort.request_id > 0);
+        assert_eq!((abort.strategy, abort.max_strikes, abort.part_offset_m), (0, 0, 0.0));
+        let place = place_request(2e-3, 0.5);
+        assert_eq!(place.kind, ControlKind::PlacePart.code());
+        assert_eq!((place.part_offset_m, place.part_angle_rad), (2e-3, 0.5));
+        let config = CellConfig::default();
+        let start = start_request(&config);
+        assert_eq!(start.kind, ControlKind::StartCycle.code());
+        assert_eq!(start.max_strikes, config.planner.max_strikes);
+        assert_eq!(start.tolerance_m, config.tolerance_m());
+        assert_eq!(start.strategy, config.planner.strategy.strategy().code());
+    }
 }

@@ -8,8 +8,9 @@ use cell_shared::{exit, process, services};
 use serde_json::json;
 
 use crate::cli::{CellArgs, CycleArgs, ExperimentKind, StrategyArg};
-use crate::client::{new_request_id, CellClient};
+use crate::client::{place_request, start_request, CellClient};
 use crate::daemons::{self, Daemons};
+use crate::output::status::{Daemon, StatusReport};
 use crate::output::{self, CycleSummary, Printer};
 use crate::presence::Presence;
 use crate::record::{self, CycleRecorder};
@@ -113,19 +114,6 @@ pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: &std::path::Path
     }
 }
 
-fn start_request(config: &CellConfig) -> ControlRequest {
-    let p = &config.planner;
-    ControlRequest {
-        request_id: new_request_id(),
-        kind: ControlKind::StartCycle.code(),
-        strategy: p.strategy.strategy().code(),
-        tolerance_m: config.tolerance_m(),
-        constant_velocity_m_per_s: p.constant_velocity_m_per_s,
-        max_strikes: p.max_strikes,
-        ..Default::default()
-    }
-}
-
 fn summary_code(s: &CycleSummary) -> i32 {
     if s.converged {
         exit::OK
@@ -146,11 +134,7 @@ pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
         let mut client = CellClient::open_with_truth(&config)?;
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
         let summary = follow_cycle(&mut client, &config, &printer, || daemons.exited())?;
-        client.send(ControlRequest {
-            kind: ControlKind::Shutdown.code(),
-            request_id: new_request_id(),
-            ..Default::default()
-        })?;
+        client.send_control(ControlKind::Shutdown)?;
         Ok(summary)
     })();
     daemons.stop();
@@ -275,11 +259,7 @@ fn follow_cycle(
                 }
                 let restarted = cycle_planner_pid.is_some_and(|pid| pid != p.process_id);
                 if restarted || foreign_since.is_some_and(|t| t.elapsed() > Duration::from_secs(1)) {
-                    client.send(ControlRequest {
-                        request_id: new_request_id(),
-                        kind: ControlKind::Abort.code(),
-                        ..Default::default()
-                    })?;
+                    client.send_control(ControlKind::Abort)?;
                     return Err(CliError::new(
                         exit::CYCLE_FAILED,
                         format!(
@@ -311,11 +291,7 @@ fn follow_cycle(
         }
         if process::termination_requested() && !abort_sent {
             abort_sent = true;
-            client.send(ControlRequest {
-                request_id: new_request_id(),
-                kind: ControlKind::Abort.code(),
-                ..Default::default()
-            })?;
+            client.send_control(ControlKind::Abort)?;
         }
         if let Some(why) = daemon_gone() {
             return Err(CliError::new(exit::CYCLE_FAILED, format!("cycle lost: {why}")));
@@ -414,11 +390,7 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    client.send(ControlRequest {
-        kind: ControlKind::Shutdown.code(),
-        request_id: new_request_id(),
-        ..Default::default()
-    })?;
+    client.send_control(ControlKind::Shutdown)?;
     daemons.stop();
     match failure {
         Some(why) => Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
@@ -507,8 +479,7 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
     let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
-    let id = new_request_id();
-    client.send(ControlRequest { request_id: id, kind: kind.code(), ..Default::default() })?;
+    let id = client.send_control(kind)?;
     let deadline = Instant::now() + ANSWER_TIMEOUT;
     while Instant::now() < deadline {
         if let Some(m) = client.poll_status()?.motion {
@@ -551,14 +522,7 @@ pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
     if status.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) != Some(PlannerPhase::Idle)) {
         return Err(CliError::new(exit::BUSY, "a cycle is running: abort it before placing a part"));
     }
-    let id = new_request_id();
-    client.send(ControlRequest {
-        request_id: id,
-        kind: ControlKind::PlacePart.code(),
-        part_offset_m: offset_mm * 1e-3,
-        part_angle_rad: angle_deg.to_radians(),
-        ..Default::default()
-    })?;
+    let id = client.send(place_request(offset_mm * 1e-3, angle_deg.to_radians()))?;
     while Instant::now() < deadline {
         let answer = client.poll_status()?.plant.filter(|p| p.last_place_request_id == id);
         match answer.map(|p| PlaceResult::from_code(p.last_place_result)) {
@@ -605,154 +569,21 @@ pub fn status(cell: &CellArgs) -> CliResult {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    let waited = started.elapsed();
-    let s = client.status;
-    let motion = s.motion.filter(|_| alive("motion").is_some());
-    let planner = s.planner.filter(|_| alive("planner").is_some());
-    let plant = s.plant.filter(|_| alive("plant-sim").is_some());
-    let presence = [
-        ("motion", Presence::of(&prefix, "motion", alive("motion"), motion.is_some())),
-        ("planner", Presence::of(&prefix, "planner", alive("planner"), planner.is_some())),
-        ("plant-sim", Presence::of(&prefix, "plant-sim", alive("plant-sim"), plant.is_some())),
-    ];
-    let absent = |role: &str| {
-        let p = presence.iter().find(|(r, _)| *r == role).map(|(_, p)| p).expect("a daemon role");
-        format!("  {role:<10} {}", p.text(waited).unwrap_or_default())
+    let report = StatusReport {
+        waited: started.elapsed(),
+        motion: daemon(&prefix, "motion", alive("motion"), client.status.motion),
+        planner: daemon(&prefix, "planner", alive("planner"), client.status.planner),
+        plant: daemon(&prefix, "plant-sim", alive("plant-sim"), client.status.plant),
+        prefix,
     };
-    let value = json!({
-        "event": "status",
-        "prefix": prefix,
-        "daemons": presence.iter().map(|(role, p)| (role.to_string(), p.json())).collect::<serde_json::Map<_, _>>(),
-        "motion": motion.map(|m| json!({
-            "pid": alive("motion"),
-            "state": AxisState::from_code(m.state).map(AxisState::describe),
-            "last_fault": Reason::from_code(m.last_reason).map(Reason::describe),
-            "realtime": m.realtime != 0,
-            "realtime_missing": realtime_missing(m.realtime_missing),
-            "periods": m.periods,
-            "missed_periods": m.missed_periods,
-            "overruns": m.overruns,
-            "rejected_samples": m.rejected_samples,
-            "wake_lateness_us": percentiles_us(m.wake_p50_ns, m.wake_p99_ns, m.wake_p999_ns, m.wake_max_ns),
-            "latency_us": percentiles_us(m.latency_p50_ns, m.latency_p99_ns, m.latency_p999_ns, m.latency_max_ns),
-            "last_request_result": Reason::from_code(m.last_request_result).map(Reason::describe),
-            "active_cycle_id": m.active_cycle_id,
-            "slide_position_mm": m.slide_position_m * 1e3,
-        })),
-        "planner": planner.map(|p| json!({
-            "pid": alive("planner"),
-            "phase": PlannerPhase::from_code(p.phase).map(PlannerPhase::describe),
-            "cycle_id": p.cycle_id,
-            "strikes": p.strikes,
-            "last_offset_um": if p.last_offset_m.is_finite() { json!(p.last_offset_m * 1e6) } else { json!(null) },
-        })),
-        "plant_sim": plant.map(|p| json!({
-            "pid": alive("plant-sim"),
-            "lockstep": p.lockstep != 0,
-            "time_s": p.time_ns as f64 * 1e-9,
-            "late_commands": p.late_commands,
-            "contacts": p.strikes,
-            "drive_watchdog_tripped": p.flags & TRUTH_WATCHDOG_TRIPPED != 0,
-            "slide_at_hard_stop": p.flags & TRUTH_HARD_STOP != 0,
-            "part_slipping_unpushed": p.flags & TRUTH_PART_SLIPPING_UNPUSHED != 0,
-        })),
-    });
-    let printer = Printer::new(cell.json);
-    printer.emit(value.clone(), || {
-        let mut lines = vec![format!("cell '{prefix}'")];
-        lines.push(match motion {
-            Some(m) => format!(
-                "  motion     pid {:<7} {:<12} fault: {}\n             realtime: {}{}  periods {} missed {} overruns {} rejected samples {}\n             \
-                 wake-up lateness p50/p99/p99.9/max {:.0}/{:.0}/{:.0}/{:.0} µs  latency {:.0}/{:.0}/{:.0}/{:.0} µs",
-                alive("motion").unwrap_or(0),
-                AxisState::from_code(m.state).map_or("?", AxisState::describe),
-                Reason::from_code(m.last_reason).map_or("?", Reason::describe),
-                m.realtime != 0,
-                if m.realtime_missing != 0 { format!(" (missing: {})", realtime_missing(m.realtime_missing).join(", ")) } else { String::new() },
-                m.periods,
-                m.missed_periods,
-                m.overruns,
-                m.rejected_samples,
-                m.wake_p50_ns as f64 / 1e3,
-                m.wake_p99_ns as f64 / 1e3,
-                m.wake_p999_ns as f64 / 1e3,
-                m.wake_max_ns as f64 / 1e3,
-                m.latency_p50_ns as f64 / 1e3,
-                m.latency_p99_ns as f64 / 1e3,
-                m.latency_p999_ns as f64 / 1e3,
-                m.latency_max_ns as f64 / 1e3,
-            ),
-            None => absent("motion"),
-        });
-        lines.push(match planner {
-            Some(p) if p.cycle_id == 0 => format!(
-                "  planner    pid {:<7} {:<12} no cycle yet",
-                alive("planner").unwrap_or(0),
-                PlannerPhase::from_code(p.phase).map_or("?", PlannerPhase::describe)
-            ),
-            Some(p) => format!(
-                "  planner    pid {:<7} {:<12} cycle {} strikes {} offset {:.3} µm",
-                alive("planner").unwrap_or(0),
-                PlannerPhase::from_code(p.phase).map_or("?", PlannerPhase::describe),
-                p.cycle_id,
-                p.strikes,
-                p.last_offset_m * 1e6
-            ),
-            None => absent("planner"),
-        });
-        lines.push(match plant {
-            Some(p) => format!(
-                "  plant-sim  pid {:<7} {} t = {:.1} s, late commands {}{}",
-                alive("plant-sim").unwrap_or(0),
-                if p.lockstep != 0 { "lockstep" } else { "realtime" },
-                p.time_ns as f64 * 1e-9,
-                p.late_commands,
-                plant_conditions(p.flags)
-            ),
-            None => absent("plant-sim"),
-        });
-        lines.join("\n")
-    });
-    Ok(status_code(presence.map(|(_, p)| p)))
+    Printer::new(cell.json).emit(report.json(), || report.text());
+    Ok(report.exit_code())
 }
 
-/// `status`'s exit code: 3 when a daemon is not running, 5 when one is alive but silent.
-fn status_code(presence: [Presence; 3]) -> i32 {
-    if presence.iter().any(|p| matches!(p, Presence::NotRunning { .. })) {
-        exit::NOT_RUNNING
-    } else if presence.iter().any(|p| matches!(p, Presence::Silent { .. })) {
-        exit::TIMEOUT
-    } else {
-        exit::OK
-    }
-}
-
-fn realtime_missing(bits: u32) -> Vec<&'static str> {
-    [(RT_NO_FIFO, "SCHED_FIFO"), (RT_NO_MEMLOCK, "memory lock"), (RT_NO_PIN, "CPU pinning")]
-        .into_iter()
-        .filter(|(bit, _)| bits & bit != 0)
-        .map(|(_, what)| what)
-        .collect()
-}
-
-fn percentiles_us(p50: u64, p99: u64, p999: u64, max: u64) -> serde_json::Value {
-    json!({"p50": p50 as f64 / 1e3, "p99": p99 as f64 / 1e3, "p99_9": p999 as f64 / 1e3, "max": max as f64 / 1e3})
-}
-
-fn plant_conditions(flags: u32) -> String {
-    let mut text = String::new();
-    for (bit, what) in [
-        (TRUTH_WATCHDOG_TRIPPED, "drive watchdog tripped (torque off)"),
-        (TRUTH_HARD_STOP, "slide at a hard stop"),
-        (TRUTH_PART_SLIPPING_UNPUSHED, "part slipping on the table"),
-        (TRUTH_PART_LOST, "part beyond the probe"),
-    ] {
-        if flags & bit != 0 {
-            text.push_str(", ");
-            text.push_str(what);
-        }
-    }
-    text
+/// A daemon's last status counts only while the daemon is alive.
+fn daemon<T>(prefix: &str, role: &str, pid: Option<i32>, status: Option<T>) -> Daemon<T> {
+    let status = status.filter(|_| pid.is_some());
+    Daemon { pid, presence: Presence::of(prefix, role, pid, status.is_some()), status }
 }
 
 /// `watch`: one line per change (motion state, planner phase, measurement, strike, cycle
@@ -820,11 +651,7 @@ pub fn down(cell: &CellArgs) -> CliResult {
     }
     {
         let client = CellClient::open(&config)?;
-        client.send(ControlRequest {
-            request_id: new_request_id(),
-            kind: ControlKind::Shutdown.code(),
-            ..Default::default()
-        })?;
+        client.send_control(ControlKind::Shutdown)?;
     }
     let killed = daemons::stop_foreign(&prefix, Duration::from_secs(5));
     if killed.is_empty() {

@@ -7,6 +7,8 @@ use std::cell::Cell;
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
+pub mod status;
+
 /// How a cycle ended, as `run` and `start` report it.
 #[derive(Debug, Clone)]
 pub struct CycleSummary {
