@@ -11,6 +11,9 @@ use iceoryx2::prelude::*;
 
 use crate::{CliError, CliResult};
 
+/// How long a daemon has to answer a request (the messages say "within 5 s").
+pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
+
 type Sub<T> = Subscriber<ipc::Service, T, ()>;
 
 /// Latest status of each daemon.

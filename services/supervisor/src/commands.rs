@@ -8,8 +8,9 @@ use cell_shared::{exit, process, services};
 use serde_json::json;
 
 use crate::cli::{CellArgs, CycleArgs, ExperimentKind, StrategyArg};
-use crate::client::{place_request, start_request, CellClient};
+use crate::client::{place_request, start_request, CellClient, ANSWER_TIMEOUT};
 use crate::daemons::{self, Daemons};
+use crate::follow::{refusal, CycleFollower, Next};
 use crate::output::status::{Daemon, StatusReport};
 use crate::output::{self, CycleSummary, Printer};
 use crate::presence::Presence;
@@ -17,9 +18,9 @@ use crate::record::{self, CycleRecorder};
 use crate::{CliError, CliResult};
 
 const READY_TIMEOUT: Duration = Duration::from_secs(20);
-const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
-/// Generous wall-time bound per strike (a real-time strike takes a few seconds).
-const STRIKE_WALL_TIMEOUT: Duration = Duration::from_secs(60);
+/// How often a followed cycle looks at the cell's status (for the planner and the
+/// progress line's activity).
+const STATUS_POLL: Duration = Duration::from_millis(200);
 
 fn usage(e: ConfigError) -> CliError {
     CliError::new(exit::USAGE, e.to_string())
@@ -151,168 +152,75 @@ fn follow_cycle(
     mut daemon_gone: impl FnMut() -> Option<String>,
 ) -> CliResult<CycleSummary> {
     let request = start_request(config);
-    let id = request.request_id;
     client.discard_events()?;
     // Recording starts before the request, so it holds the whole exchange.
-    let mut recorder = CycleRecorder::start(config, id);
+    let mut recorder = CycleRecorder::start(config, request.request_id);
     recorder.poll();
-    client.send(request)?;
-    let started = Instant::now();
-    let deadline = started + STRIKE_WALL_TIMEOUT * (config.planner.max_strikes + 1);
-    let mut accepted = false;
-    let mut started_plant_ns = 0;
-    let mut abort_sent = false;
-    let mut progress = output::CycleProgress { offset_m: f64::NAN, ..Default::default() };
-    let mut activity = String::from("starting");
-    let mut activity_polled = Instant::now();
-    let mut cycle_planner_pid = None;
-    let mut foreign_since: Option<Instant> = None;
+    let id = client.send(request)?;
+    let mut follower = CycleFollower::new(id, config.planner.max_strikes, Instant::now());
+    let mut status_polled = Instant::now();
     loop {
         while let Some(event) = client.next_event()? {
-            if event.cycle_id != id {
+            if !follower.ours(&event) {
                 continue;
             }
             recorder.on_event(&event);
-            match event.event_kind() {
-                Some(CycleEventKind::Measured) => {
-                    if progress.start_offset_m == 0.0 {
-                        progress.start_offset_m = event.offset_before_m;
-                    }
-                    progress.offset_m = event.offset_before_m;
-                }
-                Some(CycleEventKind::Accepted) => {
-                    accepted = true;
-                    started_plant_ns = event.plant_time_ns;
-                    progress.max_strikes = event.max_strikes;
-                    progress.tolerance_m = event.tolerance_m;
-                    printer.emit(
-                        json!({"event": "cycle_started", "cycle_id": id, "strategy": strategy_of(&event).describe(),
-                               "max_strikes": event.max_strikes, "tolerance_um": event.tolerance_m * 1e6}),
-                        || format!("cycle {id} started: {}, tolerance {:.3} µm, at most {} strikes",
-                                   strategy_of(&event), event.tolerance_m * 1e6, event.max_strikes),
-                    );
-                }
-                Some(CycleEventKind::Rejected) => return Err(refusal(&event)),
-                Some(CycleEventKind::Strike) => {
-                    progress.strikes = event.strike_number;
-                    progress.offset_m = event.offset_after_m;
-                    printer.emit(output::strike_json(&event), || output::strike_text(&event));
-                }
-                Some(CycleEventKind::Done) => {
-                    let status = client.poll_status()?;
-                    let truth = status.truth.map(|t| t.offset_m());
-                    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::None);
-                    // A cycle that failed while motion latched error-stop (between strikes,
-                    // say) names motion's fault even when no strike report carried it.
-                    let motion_fault = status
-                        .motion
-                        .filter(|m| {
-                            end != CycleEnd::Converged
-                                && AxisState::from_code(m.state) == Some(AxisState::ErrorStop)
-                        })
-                        .and_then(|m| Reason::from_code(m.last_reason));
-                    let summary = CycleSummary {
-                        cycle_id: id,
-                        converged: end == CycleEnd::Converged,
-                        strikes: event.strike_number,
-                        final_offset_m: event.offset_after_m,
-                        true_offset_m: truth,
-                        strategy: strategy_of(&event),
-                        end,
-                        motion_reason: Reason::from_code(event.motion_reason)
-                            .filter(|r| *r != Reason::None)
-                            .or(motion_fault)
-                            .filter(|r| *r != Reason::None),
-                        tolerance_m: event.tolerance_m,
-                        plant_time_s: event.plant_time_ns.saturating_sub(started_plant_ns) as f64 * 1e-9,
-                        wall_time_s: started.elapsed().as_secs_f64(),
-                    };
-                    // A record that cannot be written (full disk, say) is reported; the
-                    // cycle's result stands.
-                    match recorder.write(config, &summary) {
-                        Ok(dir) => printer.emit(json!({"event": "run_record", "folder": dir}), || {
-                            format!("run record: {}", dir.display())
-                        }),
-                        Err(why) => printer
-                            .emit(json!({"event": "run_record_failed", "message": why}), || {
-                                format!("warning: {why}")
-                            }),
-                    }
-                    return Ok(summary);
-                }
-                None => {}
+            if let Some(done) = carry_out(follower.on_event(&event), client, printer)? {
+                let summary = follower.summary(&done, &client.poll_status()?, Instant::now());
+                write_record(recorder, config, &summary, printer);
+                return Ok(summary);
             }
         }
         recorder.poll();
-        if activity_polled.elapsed() > Duration::from_millis(200) {
-            activity_polled = Instant::now();
+        if status_polled.elapsed() > STATUS_POLL {
+            status_polled = Instant::now();
             let status = client.poll_status()?;
-            // A planner that restarted (a watcher brought it back) knows nothing of this
-            // cycle: its end will never come. Seen as another pid than the one that ran the
-            // cycle, or as an idle planner on another cycle for a whole second (the first
-            // samples after the start may still be older than the acceptance).
-            if let Some(p) = status.planner.filter(|_| accepted) {
-                let theirs = p.cycle_id != id && PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle);
-                foreign_since = if theirs { foreign_since.or(Some(Instant::now())) } else { None };
-                if p.cycle_id == id && cycle_planner_pid.is_none() {
-                    cycle_planner_pid = Some(p.process_id);
-                }
-                let restarted = cycle_planner_pid.is_some_and(|pid| pid != p.process_id);
-                if restarted || foreign_since.is_some_and(|t| t.elapsed() > Duration::from_secs(1)) {
-                    client.send_control(ControlKind::Abort)?;
-                    return Err(CliError::new(
-                        exit::CYCLE_FAILED,
-                        format!(
-                            "cycle lost: the planner (now pid {}) does not know it, it must have restarted; \
-                             motion was told to stop; start a new cycle",
-                            p.process_id
-                        ),
-                    ));
-                }
-            }
-            activity = format!(
-                "planner {}, motion {}",
-                status
-                    .planner
-                    .and_then(|p| PlannerPhase::from_code(p.phase))
-                    .map_or("?", PlannerPhase::describe),
-                status.motion.and_then(|m| AxisState::from_code(m.state)).map_or("?", AxisState::describe),
-            );
+            carry_out(follower.on_status(&status, Instant::now()), client, printer)?;
         }
-        if accepted {
-            progress.elapsed_s = started.elapsed().as_secs_f64();
-            printer.progress(|| progress.line(&activity));
+        if follower.accepted() {
+            printer.progress(|| follower.progress_line(Instant::now()));
         }
-        if !accepted && started.elapsed() > ANSWER_TIMEOUT {
-            return Err(CliError::new(
-                exit::TIMEOUT,
-                "the planner did not answer the start request within 5 s",
-            ));
-        }
-        if process::termination_requested() && !abort_sent {
-            abort_sent = true;
-            client.send_control(ControlKind::Abort)?;
+        carry_out(follower.on_tick(Instant::now()), client, printer)?;
+        if process::termination_requested() {
+            carry_out(follower.on_interrupt(), client, printer)?;
         }
         if let Some(why) = daemon_gone() {
-            return Err(CliError::new(exit::CYCLE_FAILED, format!("cycle lost: {why}")));
-        }
-        if Instant::now() > deadline {
-            return Err(CliError::new(exit::TIMEOUT, "cycle did not finish in time"));
+            carry_out(follower.on_daemon_gone(&why), client, printer)?;
         }
         std::thread::sleep(Duration::from_millis(5));
     }
 }
 
-/// The planner's refusal of a start request, as the CLI reports it.
-fn refusal(event: &CycleEvent) -> CliError {
-    let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
-    let code = match end {
-        CycleEnd::Busy => exit::BUSY,
-        CycleEnd::MotionErrorStop => exit::ERROR_STOP,
-        CycleEnd::MotionSilent => exit::TIMEOUT,
-        _ => exit::USAGE,
-    };
-    CliError::new(code, format!("planner refused the cycle: {end}"))
+/// Does what the follower decided; returns the cycle's `Done` event once it came.
+fn carry_out(next: Next, client: &CellClient, printer: &Printer) -> CliResult<Option<CycleEvent>> {
+    match next {
+        Next::Follow => {}
+        Next::ShowStart(e) => printer.emit(output::cycle_started_json(&e), || output::cycle_started_text(&e)),
+        Next::ShowStrike(e) => printer.emit(output::strike_json(&e), || output::strike_text(&e)),
+        Next::Abort => {
+            client.send_control(ControlKind::Abort)?;
+        }
+        Next::Finish(done) => return Ok(Some(done)),
+        Next::Fail { abort, error } => {
+            if abort {
+                client.send_control(ControlKind::Abort)?;
+            }
+            return Err(error);
+        }
+    }
+    Ok(None)
+}
+
+/// Writes the cycle's run record. One that cannot be written (full disk, say) is reported;
+/// the cycle's result stands.
+fn write_record(recorder: CycleRecorder, config: &CellConfig, summary: &CycleSummary, printer: &Printer) {
+    match recorder.write(config, summary) {
+        Ok(dir) => printer
+            .emit(json!({"event": "run_record", "folder": dir}), || format!("run record: {}", dir.display())),
+        Err(why) => {
+            printer.emit(json!({"event": "run_record_failed", "message": why}), || format!("warning: {why}"))
+        }
+    }
 }
 
 /// Refuses a start while motion is latched in error-stop (the planner refuses it too; this
@@ -336,10 +244,6 @@ fn refuse_in_error_stop(client: &mut CellClient) -> CliResult<()> {
         )),
         None => Ok(()),
     }
-}
-
-fn strategy_of(e: &CycleEvent) -> Strategy {
-    Strategy::from_code(e.strategy).unwrap_or(Strategy::Adaptive)
 }
 
 /// `up`: daemons in the foreground (until Ctrl-C) or detached.

@@ -6,6 +6,7 @@
 //! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
 //! - [`presence`]: whether a daemon reports, is silent (since when) or is not running;
 //! - [`record`]: the run record each cycle leaves;
+//! - [`follow`]: what the supervisor decides while it follows a cycle;
 //! - [`commands`]: one function per subcommand;
 //! - [`experiment`]: the paper's comparisons and Monte Carlo runs on the in-process cell.
 
@@ -14,6 +15,7 @@ pub mod client;
 pub mod commands;
 pub mod daemons;
 pub mod experiment;
+pub mod follow;
 pub mod output;
 pub mod presence;
 pub mod record;

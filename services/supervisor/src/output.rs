@@ -42,6 +42,32 @@ pub fn mode_name(code: u32) -> &'static str {
     ImpulseMode::from_code(code).map_or("unknown", ImpulseMode::describe)
 }
 
+/// The strategy a cycle event names (an unknown code reads as adaptive, the default).
+pub fn strategy_of(e: &CycleEvent) -> Strategy {
+    Strategy::from_code(e.strategy).unwrap_or(Strategy::Adaptive)
+}
+
+/// The planner accepted the cycle `accepted` names.
+pub fn cycle_started_json(accepted: &CycleEvent) -> Value {
+    json!({
+        "event": "cycle_started",
+        "cycle_id": accepted.cycle_id,
+        "strategy": strategy_of(accepted).describe(),
+        "max_strikes": accepted.max_strikes,
+        "tolerance_um": accepted.tolerance_m * 1e6,
+    })
+}
+
+pub fn cycle_started_text(accepted: &CycleEvent) -> String {
+    format!(
+        "cycle {} started: {}, tolerance {:.3} µm, at most {} strikes",
+        accepted.cycle_id,
+        strategy_of(accepted),
+        accepted.tolerance_m * 1e6,
+        accepted.max_strikes
+    )
+}
+
 pub fn strike_json(e: &CycleEvent) -> Value {
     json!({
         "event": "strike",

@@ -94,73 +94,77 @@ impl StatusReport {
     }
 
     pub fn text(&self) -> String {
-        let prefix = &self.prefix;
-        let presence = self.presence();
         let waited = self.waited;
-        let (motion, planner, plant) = (self.motion.status, self.planner.status, self.plant.status);
-        let alive = |role: &str| match role {
-            "motion" => self.motion.pid,
-            "planner" => self.planner.pid,
-            _ => self.plant.pid,
-        };
-        let absent = |role: &str| {
-            let p = presence.iter().find(|(r, _)| *r == role).map(|(_, p)| p).expect("a daemon role");
-            format!("  {role:<10} {}", p.text(waited).unwrap_or_default())
-        };
-        let mut lines = vec![format!("cell '{prefix}'")];
-        lines.push(match motion {
-            Some(m) => format!(
-                "  motion     pid {:<7} {:<12} fault: {}\n             realtime: {}{}  periods {} missed {} overruns {} rejected samples {}\n             \
-                 wake-up lateness p50/p99/p99.9/max {:.0}/{:.0}/{:.0}/{:.0} µs  latency {:.0}/{:.0}/{:.0}/{:.0} µs",
-                alive("motion").unwrap_or(0),
-                AxisState::from_code(m.state).map_or("?", AxisState::describe),
-                Reason::from_code(m.last_reason).map_or("?", Reason::describe),
-                m.realtime != 0,
-                if m.realtime_missing != 0 { format!(" (missing: {})", realtime_missing(m.realtime_missing).join(", ")) } else { String::new() },
-                m.periods,
-                m.missed_periods,
-                m.overruns,
-                m.rejected_samples,
-                m.wake_p50_ns as f64 / 1e3,
-                m.wake_p99_ns as f64 / 1e3,
-                m.wake_p999_ns as f64 / 1e3,
-                m.wake_max_ns as f64 / 1e3,
-                m.latency_p50_ns as f64 / 1e3,
-                m.latency_p99_ns as f64 / 1e3,
-                m.latency_p999_ns as f64 / 1e3,
-                m.latency_max_ns as f64 / 1e3,
-            ),
-            None => absent("motion"),
-        });
-        lines.push(match planner {
-            Some(p) if p.cycle_id == 0 => format!(
-                "  planner    pid {:<7} {:<12} no cycle yet",
-                alive("planner").unwrap_or(0),
-                PlannerPhase::from_code(p.phase).map_or("?", PlannerPhase::describe)
-            ),
-            Some(p) => format!(
-                "  planner    pid {:<7} {:<12} cycle {} strikes {} offset {:.3} µm",
-                alive("planner").unwrap_or(0),
-                PlannerPhase::from_code(p.phase).map_or("?", PlannerPhase::describe),
-                p.cycle_id,
-                p.strikes,
-                p.last_offset_m * 1e6
-            ),
-            None => absent("planner"),
-        });
-        lines.push(match plant {
-            Some(p) => format!(
-                "  plant-sim  pid {:<7} {} t = {:.1} s, late commands {}{}",
-                alive("plant-sim").unwrap_or(0),
-                if p.lockstep != 0 { "lockstep" } else { "realtime" },
-                p.time_ns as f64 * 1e-9,
-                p.late_commands,
-                plant_conditions(p.flags)
-            ),
-            None => absent("plant-sim"),
-        });
-        lines.join("\n")
+        [
+            format!("cell '{}'", self.prefix),
+            block("motion", &self.motion, waited, motion_lines),
+            block("planner", &self.planner, waited, planner_lines),
+            block("plant-sim", &self.plant, waited, plant_lines),
+        ]
+        .join("\n")
     }
+}
+
+/// Width of the role column the blocks' lines are aligned after.
+const ROLE_WIDTH: usize = 10;
+
+/// A daemon's block of text: its role in a column of its own, then its lines (from its
+/// status, after its pid; or what its presence says), each aligned under the first.
+fn block<T>(role: &str, daemon: &Daemon<T>, waited: Duration, lines: fn(&str, &T) -> Vec<String>) -> String {
+    let lines = match &daemon.status {
+        Some(status) => lines(&format!("pid {:<7}", daemon.pid.unwrap_or(0)), status),
+        None => vec![daemon.presence.text(waited).unwrap_or_default()],
+    };
+    let indent = format!("\n{:width$}", "", width = ROLE_WIDTH + 3);
+    format!("  {role:<ROLE_WIDTH$} {}", lines.join(&indent))
+}
+
+fn motion_lines(pid: &str, m: &MotionStatus) -> Vec<String> {
+    let state = AxisState::from_code(m.state).map_or("?", AxisState::describe);
+    let fault = Reason::from_code(m.last_reason).map_or("?", Reason::describe);
+    let missing = match m.realtime_missing {
+        0 => String::new(),
+        bits => format!(" (missing: {})", realtime_missing(bits).join(", ")),
+    };
+    let counts = [
+        ("periods", m.periods),
+        ("missed", m.missed_periods),
+        ("overruns", m.overruns),
+        ("rejected samples", m.rejected_samples),
+    ]
+    .map(|(what, n)| format!("{what} {n}"))
+    .join(" ");
+    let wake = percentiles_text([m.wake_p50_ns, m.wake_p99_ns, m.wake_p999_ns, m.wake_max_ns]);
+    let latency = percentiles_text([m.latency_p50_ns, m.latency_p99_ns, m.latency_p999_ns, m.latency_max_ns]);
+    vec![
+        format!("{pid} {state:<12} fault: {fault}"),
+        format!("realtime: {}{missing}  {counts}", m.realtime != 0),
+        format!("wake-up lateness p50/p99/p99.9/max {wake} µs  latency {latency} µs"),
+    ]
+}
+
+fn planner_lines(pid: &str, p: &PlannerStatus) -> Vec<String> {
+    let phase = PlannerPhase::from_code(p.phase).map_or("?", PlannerPhase::describe);
+    let cycle = match p.cycle_id {
+        0 => "no cycle yet".to_string(),
+        id => format!("cycle {id} strikes {} offset {:.3} µm", p.strikes, p.last_offset_m * 1e6),
+    };
+    vec![format!("{pid} {phase:<12} {cycle}")]
+}
+
+fn plant_lines(pid: &str, p: &PlantStatus) -> Vec<String> {
+    let clock = if p.lockstep != 0 { "lockstep" } else { "realtime" };
+    let time_s = p.time_ns as f64 * 1e-9;
+    vec![format!(
+        "{pid} {clock} t = {time_s:.1} s, late commands {}{}",
+        p.late_commands,
+        plant_conditions(p.flags)
+    )]
+}
+
+/// p50/p99/p99.9/max in whole µs.
+fn percentiles_text(ns: [u64; 4]) -> String {
+    ns.map(|n| format!("{:.0}", n as f64 / 1e3)).join("/")
 }
 
 fn realtime_missing(bits: u32) -> Vec<&'static str> {
@@ -273,6 +277,15 @@ mod tests {
         assert_eq!(r.exit_code(), exit::NOT_RUNNING);
         r.motion.presence = Presence::Silent { pid: 101, since: None };
         assert_eq!(r.exit_code(), exit::TIMEOUT);
+    }
+
+    #[test]
+    fn text_names_no_missing_real_time_step_when_none_failed() {
+        let mut r = report();
+        r.motion.status = Some(MotionStatus { realtime: 1, realtime_missing: 0, state: 99, ..motion() });
+        let text = r.text();
+        assert!(text.contains("pid 101     ?            fault: no fault\n"), "{text}");
+        assert!(text.contains("\n             realtime: true  periods 123456 missed 7"), "{text}");
     }
 
     #[test]
