@@ -267,46 +267,55 @@ pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
         daemons.release();
         return Ok(exit::OK);
     }
-    // Watch the daemons. A daemon that exits 0 was asked to stop (`supervisor down` from
-    // another shell, say): the cell comes down in order and `up` exits 0. A dead planner is
-    // restarted within `supervisor.planner_restarts` (the servo never waits on it); a dead
-    // motion or plant brings the cell down — motion is never restarted silently after a fault.
-    let mut failure = None;
-    let mut stopped_by = None;
-    let mut restarts_left = config.supervisor.planner_restarts;
-    while !process::termination_requested() {
-        if let Some(gone) = daemons.exited_role() {
-            if gone.orderly {
-                stopped_by = Some(gone.role);
-                break;
-            }
-            if gone.role == "planner" && restarts_left > 0 {
-                restarts_left -= 1;
-                printer.emit(
-                    json!({"event": "restart", "daemon": gone.role, "why": gone.why, "restarts_left": restarts_left}),
-                    || format!("{}: restarting it ({restarts_left} restarts left)", gone.why),
-                );
-                daemons.restart(gone.role)?;
-                continue;
-            }
-            failure = Some(gone.why);
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let ending = keep_up(&mut daemons, &config, &printer)?;
     client.send_control(ControlKind::Shutdown)?;
     daemons.stop();
-    match failure {
-        Some(why) => Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
-        None => {
-            let how = stopped_by.map_or(String::new(), |role| format!(" ({role} was asked to stop)"));
-            let text = format!("cell '{prefix}' down{how}");
-            printer.emit(json!({"event": "down", "message": text, "stopped_on_request": stopped_by}), || {
-                text.clone()
-            });
-            Ok(exit::OK)
+    let stopped_by = match ending {
+        UpEnding::Failed(why) => return Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
+        UpEnding::Interrupted => None,
+        UpEnding::StoppedBy(role) => Some(role),
+    };
+    let how = stopped_by.map_or(String::new(), |role| format!(" ({role} was asked to stop)"));
+    let text = format!("cell '{prefix}' down{how}");
+    printer
+        .emit(json!({"event": "down", "message": text, "stopped_on_request": stopped_by}), || text.clone());
+    Ok(exit::OK)
+}
+
+/// Why a foreground `up` brings its cell down.
+enum UpEnding {
+    /// Ctrl-C or a termination signal.
+    Interrupted,
+    /// This daemon exited 0: it was asked to stop (`supervisor down` from another shell, say).
+    StoppedBy(&'static str),
+    /// A daemon died: motion or the plant, or the planner beyond its restarts.
+    Failed(String),
+}
+
+/// Watches the daemons until the cell must come down. A dead planner is restarted within
+/// `supervisor.planner_restarts` (the servo never waits on it); motion is never restarted
+/// silently after a fault.
+fn keep_up(daemons: &mut Daemons, config: &CellConfig, printer: &Printer) -> CliResult<UpEnding> {
+    let mut restarts_left = config.supervisor.planner_restarts;
+    while !process::termination_requested() {
+        let Some(gone) = daemons.exited_role() else {
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        };
+        if gone.orderly {
+            return Ok(UpEnding::StoppedBy(gone.role));
         }
+        if gone.role != "planner" || restarts_left == 0 {
+            return Ok(UpEnding::Failed(gone.why));
+        }
+        restarts_left -= 1;
+        printer.emit(
+            json!({"event": "restart", "daemon": gone.role, "why": gone.why, "restarts_left": restarts_left}),
+            || format!("{}: restarting it ({restarts_left} restarts left)", gone.why),
+        );
+        daemons.restart(gone.role)?;
     }
+    Ok(UpEnding::Interrupted)
 }
 
 /// Fails with NOT_RUNNING unless all three daemons are alive on the prefix.
@@ -416,6 +425,28 @@ pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
     let deadline = Instant::now() + ANSWER_TIMEOUT;
+    refuse_while_cycling(&mut client, deadline)?;
+    let id = client.send(place_request(offset_mm * 1e-3, angle_deg.to_radians()))?;
+    match place_answer(&mut client, id, deadline)? {
+        Some(PlaceResult::Placed) => {
+            printer.emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
+                format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
+            });
+            Ok(exit::OK)
+        }
+        refusal => {
+            let why = refusal.map_or("an unknown result code", PlaceResult::describe);
+            Err(CliError::new(
+                exit::USAGE,
+                format!("plant-sim refused the part ({offset_mm} mm at {angle_deg}°): {why}"),
+            ))
+        }
+    }
+}
+
+/// A part is placed only on an idle cell. Waits up to `deadline` for the planner's and the
+/// plant's status first.
+fn refuse_while_cycling(client: &mut CellClient, deadline: Instant) -> CliResult<()> {
     let status = loop {
         let s = client.poll_status()?;
         if s.planner.is_some() && s.plant.is_some() || Instant::now() > deadline {
@@ -426,26 +457,16 @@ pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
     if status.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) != Some(PlannerPhase::Idle)) {
         return Err(CliError::new(exit::BUSY, "a cycle is running: abort it before placing a part"));
     }
-    let id = client.send(place_request(offset_mm * 1e-3, angle_deg.to_radians()))?;
+    Ok(())
+}
+
+/// Plant-sim's answer to place request `id` (None: a result code unknown here).
+fn place_answer(client: &mut CellClient, id: u64, deadline: Instant) -> CliResult<Option<PlaceResult>> {
     while Instant::now() < deadline {
-        let answer = client.poll_status()?.plant.filter(|p| p.last_place_request_id == id);
-        match answer.map(|p| PlaceResult::from_code(p.last_place_result)) {
-            Some(Some(PlaceResult::Placed)) => {
-                printer
-                    .emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
-                        format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
-                    });
-                return Ok(exit::OK);
-            }
-            Some(refusal) => {
-                let why = refusal.map_or("an unknown result code", PlaceResult::describe);
-                return Err(CliError::new(
-                    exit::USAGE,
-                    format!("plant-sim refused the part ({offset_mm} mm at {angle_deg}°): {why}"),
-                ));
-            }
-            None => std::thread::sleep(Duration::from_millis(10)),
+        if let Some(p) = client.poll_status()?.plant.filter(|p| p.last_place_request_id == id) {
+            return Ok(PlaceResult::from_code(p.last_place_result));
         }
+        std::thread::sleep(Duration::from_millis(10));
     }
     Err(CliError::new(exit::TIMEOUT, "plant-sim did not answer the place request within 5 s"))
 }
@@ -508,36 +529,14 @@ pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
         let states = (s.motion.map(|m| m.state), s.planner.map(|p| p.phase));
         if states != last {
             last = states;
-            let motion = states.0.and_then(AxisState::from_code).map_or("?", AxisState::describe);
-            let planner = states.1.and_then(PlannerPhase::from_code).map_or("?", PlannerPhase::describe);
-            printer.emit(json!({"event": "state", "motion": motion, "planner": planner}), || {
-                format!("state: motion {motion}, planner {planner}")
-            });
+            output::watch::states(&printer, states.0, states.1);
         }
         while let Some(e) = client.next_event()? {
-            match e.event_kind() {
-                Some(CycleEventKind::Measured) => printer.emit(
-                    json!({"event": "measured", "cycle_id": e.cycle_id, "after_strikes": e.strike_number, "offset_um": e.offset_before_m * 1e6}),
-                    || format!("measured {:.3} µm after {} strikes", e.offset_before_m * 1e6, e.strike_number),
-                ),
-                Some(CycleEventKind::Strike) => printer.emit(output::strike_json(&e), || output::strike_text(&e)),
-                Some(CycleEventKind::Done) => {
-                    let end = CycleEnd::from_code(e.end).unwrap_or(CycleEnd::None);
-                    printer.emit(json!({"event": "cycle_end", "cycle_id": e.cycle_id, "end": end.describe()}), || {
-                        format!("cycle {} ended: {end}", e.cycle_id)
-                    });
-                }
-                _ => {}
-            }
+            output::watch::event(&printer, &e);
         }
-        if Instant::now() >= next_timing {
-            if let Some(m) = s.motion {
-                next_timing = Instant::now() + Duration::from_secs(5);
-                printer.emit(
-                    json!({"event": "timing", "missed_periods": m.missed_periods, "wake_p99_us": m.wake_p99_ns as f64 / 1e3, "latency_p99_us": m.latency_p99_ns as f64 / 1e3}),
-                    || format!("timing: missed {} periods, wake-up p99 {:.0} µs, latency p99 {:.0} µs", m.missed_periods, m.wake_p99_ns as f64 / 1e3, m.latency_p99_ns as f64 / 1e3),
-                );
-            }
+        if let Some(m) = s.motion.filter(|_| Instant::now() >= next_timing) {
+            next_timing = Instant::now() + Duration::from_secs(5);
+            output::watch::timing(&printer, &m);
         }
         std::thread::sleep(Duration::from_millis(50));
     }

@@ -8,6 +8,7 @@ use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
 pub mod status;
+pub mod watch;
 
 /// How a cycle ended, as `run` and `start` report it.
 #[derive(Debug, Clone)]
