@@ -1,0 +1,185 @@
+//! `up`, `down`, `status` and `watch`: the cell as a whole.
+
+use std::time::{Duration, Instant};
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::*;
+use cell_shared::{exit, process, services};
+use serde_json::json;
+
+use super::options::{load_config, lockstep_if};
+use super::{require_up, READY_TIMEOUT};
+use crate::cli::CellArgs;
+use crate::client::CellClient;
+use crate::daemons::{self, Daemons};
+use crate::output::status::{Daemon, StatusReport};
+use crate::output::{self, Printer};
+use crate::presence::Presence;
+use crate::{CliError, CliResult};
+
+/// `up`: daemons in the foreground (until Ctrl-C) or detached.
+pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {
+    let config = load_config(cell, &lockstep_if(fast))?;
+    let printer = Printer::new(cell.json);
+    let prefix = config.cell.prefix.clone();
+    daemons::ensure_not_up(&prefix)?;
+    let mut daemons = Daemons::spawn(&config, detach)?;
+    let mut client = CellClient::open(&config)?;
+    client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
+    let pids: Vec<String> = daemons::alive_nodes(&prefix)
+        .iter()
+        .filter(|n| n.role != "supervisor")
+        .map(|n| format!("{} pid {}", n.role, n.process_id))
+        .collect();
+    printer.emit(json!({"event": "up", "prefix": prefix, "daemons": pids, "logs": daemons.log_dir}), || {
+        format!("cell '{prefix}' up ({}); logs in {}", pids.join(", "), daemons.log_dir.display())
+    });
+    if detach {
+        daemons.release();
+        return Ok(exit::OK);
+    }
+    let ending = keep_up(&mut daemons, &config, &printer)?;
+    client.send_control(ControlKind::Shutdown)?;
+    daemons.stop();
+    let stopped_by = match ending {
+        UpEnding::Failed(why) => return Err(CliError::new(exit::INTERNAL, format!("daemon failed: {why}"))),
+        UpEnding::Interrupted => None,
+        UpEnding::StoppedBy(role) => Some(role),
+    };
+    let how = stopped_by.map_or(String::new(), |role| format!(" ({role} was asked to stop)"));
+    let text = format!("cell '{prefix}' down{how}");
+    printer
+        .emit(json!({"event": "down", "message": text, "stopped_on_request": stopped_by}), || text.clone());
+    Ok(exit::OK)
+}
+
+/// Why a foreground `up` brings its cell down.
+enum UpEnding {
+    /// Ctrl-C or a termination signal.
+    Interrupted,
+    /// This daemon exited 0: it was asked to stop (`supervisor down` from another shell, say).
+    StoppedBy(&'static str),
+    /// A daemon died: motion or the plant, or the planner beyond its restarts.
+    Failed(String),
+}
+
+/// Watches the daemons until the cell must come down. A dead planner is restarted within
+/// `supervisor.planner_restarts` (the servo never waits on it); motion is never restarted
+/// silently after a fault.
+fn keep_up(daemons: &mut Daemons, config: &CellConfig, printer: &Printer) -> CliResult<UpEnding> {
+    let mut restarts_left = config.supervisor.planner_restarts;
+    while !process::termination_requested() {
+        let Some(gone) = daemons.exited_role() else {
+            std::thread::sleep(Duration::from_millis(50));
+            continue;
+        };
+        if gone.orderly {
+            return Ok(UpEnding::StoppedBy(gone.role));
+        }
+        if gone.role != "planner" || restarts_left == 0 {
+            return Ok(UpEnding::Failed(gone.why));
+        }
+        restarts_left -= 1;
+        printer.emit(
+            json!({"event": "restart", "daemon": gone.role, "why": gone.why, "restarts_left": restarts_left}),
+            || format!("{}: restarting it ({restarts_left} restarts left)", gone.why),
+        );
+        daemons.restart(gone.role)?;
+    }
+    Ok(UpEnding::Interrupted)
+}
+
+/// `down`: stops the daemons of a prefix, whoever started them.
+pub fn down(cell: &CellArgs) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let prefix = config.cell.prefix.clone();
+    let printer = Printer::new(cell.json);
+    let running = daemons::alive_nodes(&prefix).iter().any(|n| daemons::DAEMONS.contains(&n.role.as_str()));
+    if !running {
+        return Err(CliError::new(exit::NOT_RUNNING, format!("cell '{prefix}' is not running")));
+    }
+    {
+        let client = CellClient::open(&config)?;
+        client.send_control(ControlKind::Shutdown)?;
+    }
+    let killed = daemons::stop_foreign(&prefix, Duration::from_secs(5));
+    if killed.is_empty() {
+        printer.info("down", &format!("cell '{prefix}' down"));
+    } else {
+        printer
+            .info("down", &format!("cell '{prefix}' down; killed after no response: {}", killed.join(", ")));
+    }
+    Ok(exit::OK)
+}
+
+/// `status`: every daemon, from the node registry and the status services.
+pub fn status(cell: &CellArgs) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let prefix = config.cell.prefix.clone();
+    let nodes = daemons::alive_nodes(&prefix);
+    let alive = |role: &str| nodes.iter().find(|n| n.role == role).map(|n| n.process_id);
+    let mut client = CellClient::open(&config)?;
+    // Status services keep their last sample; give live publishers three status intervals.
+    let started = Instant::now();
+    let interval = Duration::from_secs_f64(services::STATUS_EVERY_PERIODS as f64 * config.servo_period_s());
+    let wait = (interval * 3).max(Duration::from_millis(300));
+    loop {
+        let s = client.poll_status()?;
+        let heard = [
+            ("motion", s.motion.is_some()),
+            ("planner", s.planner.is_some()),
+            ("plant-sim", s.plant.is_some()),
+        ];
+        if heard.iter().all(|(role, h)| *h || alive(role).is_none()) || started.elapsed() > wait {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let report = StatusReport {
+        waited: started.elapsed(),
+        motion: daemon(&prefix, "motion", alive("motion"), client.status.motion),
+        planner: daemon(&prefix, "planner", alive("planner"), client.status.planner),
+        plant: daemon(&prefix, "plant-sim", alive("plant-sim"), client.status.plant),
+        prefix,
+    };
+    Printer::new(cell.json).emit(report.json(), || report.text());
+    Ok(report.exit_code())
+}
+
+/// A daemon's last status counts only while the daemon is alive.
+fn daemon<T>(prefix: &str, role: &str, pid: Option<i32>, status: Option<T>) -> Daemon<T> {
+    let status = status.filter(|_| pid.is_some());
+    Daemon { pid, presence: Presence::of(prefix, role, pid, status.is_some()), status }
+}
+
+/// `watch`: one line per change (motion state, planner phase, measurement, strike, cycle
+/// end) and a timing line every few seconds, until Ctrl-C or `--for-seconds`.
+pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
+    let config = load_config(cell, &[])?;
+    let printer = Printer::new(cell.json);
+    require_up(&config.cell.prefix)?;
+    let mut client = CellClient::open(&config)?;
+    // None: until Ctrl-C (also for a span beyond what the clock can hold).
+    let until = for_seconds
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .and_then(|span| Instant::now().checked_add(span));
+    let mut last = (None, None);
+    let mut next_timing = Instant::now();
+    while !process::termination_requested() && until.is_none_or(|t| Instant::now() < t) {
+        let s = client.poll_status()?;
+        let states = (s.motion.map(|m| m.state), s.planner.map(|p| p.phase));
+        if states != last {
+            last = states;
+            output::watch::states(&printer, states.0, states.1);
+        }
+        while let Some(e) = client.next_event()? {
+            output::watch::event(&printer, &e);
+        }
+        if let Some(m) = s.motion.filter(|_| Instant::now() >= next_timing) {
+            next_timing = Instant::now() + Duration::from_secs(5);
+            output::watch::timing(&printer, &m);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Ok(exit::OK)
+}
