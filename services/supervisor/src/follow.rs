@@ -196,7 +196,7 @@ fn activity(status: &CellStatus) -> String {
 }
 
 /// The planner's refusal of a start request, as the CLI reports it.
-pub fn refusal(event: &CycleEvent) -> CliError {
+fn refusal(event: &CycleEvent) -> CliError {
     let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
     let code = match end {
         CycleEnd::Busy => exit::BUSY,

@@ -14,7 +14,6 @@ use crate::client::CellClient;
 use crate::daemons::{self, Daemons};
 use crate::output::status::{Daemon, StatusReport};
 use crate::output::{self, Printer};
-use crate::presence::Presence;
 use crate::{CliError, CliResult};
 
 /// `up`: daemons in the foreground (until Ctrl-C) or detached.
@@ -119,7 +118,25 @@ pub fn status(cell: &CellArgs) -> CliResult {
     let nodes = daemons::alive_nodes(&prefix);
     let alive = |role: &str| nodes.iter().find(|n| n.role == role).map(|n| n.process_id);
     let mut client = CellClient::open(&config)?;
-    // Status services keep their last sample; give live publishers three status intervals.
+    let waited = wait_for_reports(&mut client, &config, |role| alive(role).is_some())?;
+    let report = StatusReport {
+        waited,
+        motion: Daemon::found(&prefix, "motion", alive("motion"), client.status.motion),
+        planner: Daemon::found(&prefix, "planner", alive("planner"), client.status.planner),
+        plant: Daemon::found(&prefix, "plant-sim", alive("plant-sim"), client.status.plant),
+        prefix,
+    };
+    Printer::new(cell.json).emit(report.json(), || report.text());
+    Ok(report.exit_code())
+}
+
+/// Waits until every live daemon has reported; returns how long that took. Status services
+/// keep their last sample: live publishers get three status intervals.
+fn wait_for_reports(
+    client: &mut CellClient,
+    config: &CellConfig,
+    alive: impl Fn(&str) -> bool,
+) -> CliResult<Duration> {
     let started = Instant::now();
     let interval = Duration::from_secs_f64(services::STATUS_EVERY_PERIODS as f64 * config.servo_period_s());
     let wait = (interval * 3).max(Duration::from_millis(300));
@@ -130,26 +147,11 @@ pub fn status(cell: &CellArgs) -> CliResult {
             ("planner", s.planner.is_some()),
             ("plant-sim", s.plant.is_some()),
         ];
-        if heard.iter().all(|(role, h)| *h || alive(role).is_none()) || started.elapsed() > wait {
-            break;
+        if heard.iter().all(|(role, h)| *h || !alive(role)) || started.elapsed() > wait {
+            return Ok(started.elapsed());
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    let report = StatusReport {
-        waited: started.elapsed(),
-        motion: daemon(&prefix, "motion", alive("motion"), client.status.motion),
-        planner: daemon(&prefix, "planner", alive("planner"), client.status.planner),
-        plant: daemon(&prefix, "plant-sim", alive("plant-sim"), client.status.plant),
-        prefix,
-    };
-    Printer::new(cell.json).emit(report.json(), || report.text());
-    Ok(report.exit_code())
-}
-
-/// A daemon's last status counts only while the daemon is alive.
-fn daemon<T>(prefix: &str, role: &str, pid: Option<i32>, status: Option<T>) -> Daemon<T> {
-    let status = status.filter(|_| pid.is_some());
-    Daemon { pid, presence: Presence::of(prefix, role, pid, status.is_some()), status }
 }
 
 /// `watch`: one line per change (motion state, planner phase, measurement, strike, cycle

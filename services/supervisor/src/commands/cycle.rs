@@ -10,9 +10,9 @@ use serde_json::json;
 use super::options::{cycle_overrides, load_config, lockstep_if};
 use super::{require_up, READY_TIMEOUT};
 use crate::cli::{CellArgs, CycleArgs};
-use crate::client::{start_request, CellClient, ANSWER_TIMEOUT};
+use crate::client::{start_request, CellClient};
 use crate::daemons::{self, Daemons};
-use crate::follow::{refusal, CycleFollower, Next};
+use crate::follow::{CycleFollower, Next};
 use crate::output::{self, CycleSummary, Printer};
 use crate::record::CycleRecorder;
 use crate::{CliError, CliResult};
@@ -74,30 +74,33 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     Ok(summary_code(&summary))
 }
 
+/// Sends a start request and returns once the planner accepted it.
 fn start_detached(client: &CellClient, config: &CellConfig, printer: &Printer) -> CliResult {
     let request = start_request(config);
     client.discard_events()?;
-    client.send(request)?;
-    let deadline = Instant::now() + ANSWER_TIMEOUT;
-    while Instant::now() < deadline {
-        while let Some(e) = client.next_event()? {
-            if e.cycle_id != request.request_id {
+    let id = client.send(request)?;
+    let mut follower = CycleFollower::new(id, config.planner.max_strikes, Instant::now());
+    loop {
+        while let Some(event) = client.next_event()? {
+            if !follower.ours(&event) {
                 continue;
             }
-            match e.event_kind() {
-                Some(CycleEventKind::Accepted) => {
+            match follower.on_event(&event) {
+                Next::ShowStart(e) => {
                     printer.emit(json!({"event": "cycle_started", "cycle_id": e.cycle_id}), || {
                         format!("cycle {} started", e.cycle_id)
                     });
                     return Ok(exit::OK);
                 }
-                Some(CycleEventKind::Rejected) => return Err(refusal(&e)),
+                Next::Fail { error, .. } => return Err(error),
                 _ => {}
             }
         }
+        if let Next::Fail { error, .. } = follower.on_tick(Instant::now()) {
+            return Err(error);
+        }
         std::thread::sleep(Duration::from_millis(5));
     }
-    Err(CliError::new(exit::TIMEOUT, "the planner did not answer the start request within 5 s"))
 }
 
 /// Refuses a start while motion is latched in error-stop (the planner refuses it too; this

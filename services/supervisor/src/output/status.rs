@@ -18,6 +18,15 @@ pub struct Daemon<T> {
     pub presence: Presence,
 }
 
+impl<T> Daemon<T> {
+    /// `role` as found: its pid on the registry (None: not running) and the last status it
+    /// published, which counts only while it is alive.
+    pub fn found(prefix: &str, role: &str, pid: Option<i32>, status: Option<T>) -> Self {
+        let status = status.filter(|_| pid.is_some());
+        Daemon { pid, presence: Presence::of(prefix, role, pid, status.is_some()), status }
+    }
+}
+
 /// What `status` found on a prefix.
 #[derive(Debug, Clone)]
 pub struct StatusReport {
