@@ -172,8 +172,7 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
 /// one push (the slow-push fallback), which ends the cycle.
 fn lower_bound(config: &CellConfig, seed: u64) -> usize {
     let p = &config.plant;
-    let truth = planner::strategy::StrikeModel::plant_truth(config);
-    let smallest_strike_m = planner::strategy::smallest_strike_distance_m(&truth);
+    let smallest_strike_m = cell_lab::smallest_strike_distance_m(config);
     let ms = config.axes.slide_mass_kg;
     let mp = config.part.mass_kg;
     let v0 = config.axes.slide_max_velocity_m_per_s * ms * (1.0 + p.restitution) / (ms + mp);

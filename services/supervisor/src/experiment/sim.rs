@@ -1,13 +1,9 @@
-//! One positioning cycle with the plant, motion's axis and the planner stepped together in
-//! this process: the same libraries the daemons run, handed each period's messages directly.
-//! Deterministic (a seed gives a bit-identical run) and hundreds of times faster than the
-//! four-process cell, which is what Monte Carlo statistics need.
+//! One positioning cycle on the in-process lockstep cell ([`cell_lab::Lab`]), as the
+//! experiments record it: each strike beside the part's true position.
 
 use cell_shared::config::CellConfig;
-use cell_shared::messages::*;
-use motion::{Axis, AxisOutput};
-use planner::cycle::{Output, Planner};
-use plant_sim::{Plant, PlantInputs};
+use cell_lab::{start_request, Lab};
+use cell_shared::messages::{CycleEnd, CycleEventKind, GroundTruth, ImpulseMode, Strategy};
 
 /// One strike as the experiment records it.
 #[derive(Debug, Clone, Copy)]
@@ -55,83 +51,36 @@ fn table_frame(truth: &GroundTruth) -> (f64, f64) {
     (c * truth.part_x_m - s * truth.part_y_m, s * truth.part_x_m + c * truth.part_y_m)
 }
 
-/// Runs one cycle to its end (or `max_periods`).
+/// Runs one cycle on the lab to its end (or `max_periods`), recording each strike with the
+/// part's true position after it.
 pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
-    let mut plant = Plant::new(config);
-    let mut axis = Axis::new(config);
-    let mut planner = Planner::new(config);
-    let mut out = AxisOutput::default();
-    let mut outputs = Vec::with_capacity(8);
-    let strategy = config.planner.strategy.strategy();
-    let start = table_frame(&plant.ground_truth());
-    let mut result = CycleResult {
-        strategy,
-        end: CycleEnd::None,
-        strikes: Vec::new(),
-        start_m: start,
-        final_true_offset_m: f64::NAN,
+    let mut lab = Lab::new(config);
+    let mut strikes = Vec::new();
+    let start_m = table_frame(&lab.servo.plant.ground_truth());
+    let end = lab.run_cycle(&start_request(config), max_periods, |event, plant| {
+        if event.event_kind() == Some(CycleEventKind::Strike) {
+            let (x, y) = table_frame(&plant.ground_truth());
+            strikes.push(StrikeRecord {
+                number: event.strike_number,
+                pushed: ImpulseMode::from_code(event.mode) == Some(ImpulseMode::Push),
+                commanded_velocity_m_per_s: event.commanded_velocity_m_per_s,
+                measured_offset_before_m: event.offset_before_m,
+                measured_offset_after_m: event.offset_after_m,
+                true_x_m: x,
+                true_y_m: y,
+                friction_estimate: event.friction_estimate,
+                restitution_estimate: event.restitution_estimate,
+            });
+        }
+    });
+    CycleResult {
+        strategy: config.planner.strategy.strategy(),
+        end: end.unwrap_or(CycleEnd::None),
+        strikes,
+        start_m,
+        final_true_offset_m: lab.servo.plant.ground_truth().offset_m(),
         tolerance_m: config.tolerance_m(),
-    };
-    let start_request = ControlRequest {
-        request_id: 1,
-        kind: ControlKind::StartCycle.code(),
-        strategy: strategy.code(),
-        tolerance_m: config.tolerance_m(),
-        constant_velocity_m_per_s: config.planner.constant_velocity_m_per_s,
-        max_strikes: config.planner.max_strikes,
-        ..Default::default()
-    };
-    // Let the servo reach standstill before the cycle starts.
-    for period in 0..max_periods {
-        let sample = plant.sample();
-        axis.on_sample(&sample, &mut out);
-        plant.step_period(Some(&PlantInputs::from_command(&out.drive)));
-        if period == 20 {
-            planner.on_control(&start_request, &mut outputs);
-        }
-        if let Some(report) = out.report {
-            planner.on_report(&report, &mut outputs);
-        }
-        planner.on_sample(&sample, &mut outputs);
-        while !outputs.is_empty() {
-            for item in std::mem::take(&mut outputs) {
-                match item {
-                    Output::Impulse(cmd) => {
-                        if let Some(refusal) = axis.handle_impulse(&cmd) {
-                            planner.on_report(&refusal, &mut outputs);
-                        }
-                    }
-                    Output::Event(event) => {
-                        axis.handle_cycle_event(&event);
-                        match event.event_kind() {
-                            Some(CycleEventKind::Strike) => {
-                                let (x, y) = table_frame(&plant.ground_truth());
-                                result.strikes.push(StrikeRecord {
-                                    number: event.strike_number,
-                                    pushed: ImpulseMode::from_code(event.mode) == Some(ImpulseMode::Push),
-                                    commanded_velocity_m_per_s: event.commanded_velocity_m_per_s,
-                                    measured_offset_before_m: event.offset_before_m,
-                                    measured_offset_after_m: event.offset_after_m,
-                                    true_x_m: x,
-                                    true_y_m: y,
-                                    friction_estimate: event.friction_estimate,
-                                    restitution_estimate: event.restitution_estimate,
-                                });
-                            }
-                            Some(CycleEventKind::Done) | Some(CycleEventKind::Rejected) => {
-                                result.end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::None);
-                                result.final_true_offset_m = plant.ground_truth().offset_m();
-                                return result;
-                            }
-                            _ => {}
-                        }
-                    }
-                }
-            }
-        }
     }
-    result.final_true_offset_m = plant.ground_truth().offset_m();
-    result
 }
 
 #[cfg(test)]

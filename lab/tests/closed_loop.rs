@@ -7,13 +7,11 @@ use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand,
     ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_QUICK_STOP,
 };
-use motion::{Axis, AxisOutput};
-use plant_sim::{Plant, PlantInputs};
+use cell_lab::{ClosedLoop, Plant};
 
+/// The lab's closed loop, with the furthest the slide has gone.
 struct Loop {
-    axis: Axis,
-    plant: Plant,
-    out: AxisOutput,
+    servo: ClosedLoop,
     max_slide_m: f64,
 }
 
@@ -24,27 +22,16 @@ impl Loop {
 
     /// Motion configured with `belief`, the plant built from `truth`.
     fn believing(belief: &CellConfig, truth: &CellConfig) -> Self {
-        Self {
-            axis: Axis::new(belief),
-            plant: Plant::new(truth),
-            out: AxisOutput::default(),
-            max_slide_m: f64::MIN,
-        }
+        Self { servo: ClosedLoop::believing(belief, truth), max_slide_m: f64::MIN }
     }
 
     /// Runs until a report arrives or `periods` pass; records the truth at contact.
-    fn run(
-        &mut self,
-        periods: usize,
-        mut on_period: impl FnMut(&Plant, &AxisOutput),
-    ) -> Option<ImpulseReport> {
+    fn run(&mut self, periods: usize, mut on_period: impl FnMut(&Plant)) -> Option<ImpulseReport> {
         for _ in 0..periods {
-            let sample = self.plant.sample();
-            self.axis.on_sample(&sample, &mut self.out);
-            self.plant.step_period(Some(&PlantInputs::from_command(&self.out.drive)));
-            self.max_slide_m = self.max_slide_m.max(self.plant.ground_truth().slide_position_m);
-            on_period(&self.plant, &self.out);
-            if let Some(report) = self.out.report {
+            self.servo.step();
+            self.max_slide_m = self.max_slide_m.max(self.servo.plant.ground_truth().slide_position_m);
+            on_period(&self.servo.plant);
+            if let Some(report) = self.servo.out.report {
                 return Some(report);
             }
         }
@@ -52,7 +39,7 @@ impl Loop {
     }
 
     fn start_cycle(&mut self, id: u64) {
-        self.axis.handle_cycle_event(&CycleEvent {
+        self.servo.axis.handle_cycle_event(&CycleEvent {
             cycle_id: id,
             kind: CycleEventKind::Accepted.code(),
             ..Default::default()
@@ -79,8 +66,8 @@ fn frictionless_part_config() -> CellConfig {
 /// Strike the part (20 mm off-centre, already on the slide axis) at `v`.
 fn strike(v: f64, c: CellConfig) -> (ImpulseReport, GroundTruth, Loop) {
     let mut l = Loop::new(&c);
-    l.run(50, |_, _| {});
-    assert_eq!(l.axis.state(), AxisState::Standstill);
+    l.run(50, |_| {});
+    assert_eq!(l.servo.axis.state(), AxisState::Standstill);
     l.start_cycle(7);
     // The table spins while standing still; command it back to angle 0 (the part on -x).
     let cmd = ImpulseCommand {
@@ -91,11 +78,11 @@ fn strike(v: f64, c: CellConfig) -> (ImpulseReport, GroundTruth, Loop) {
         strike_velocity_m_per_s: v,
         ..Default::default()
     };
-    let refusal = l.axis.handle_impulse(&cmd);
+    let refusal = l.servo.axis.handle_impulse(&cmd);
     assert!(refusal.is_none(), "refused: {refusal:?}");
-    let report = l.run(20_000, |_, _| {}).expect("report");
-    assert_eq!(l.plant.contacts(), 1, "one strike, one contact");
-    (report, l.plant.ground_truth(), l)
+    let report = l.run(20_000, |_| {}).expect("report");
+    assert_eq!(l.servo.plant.contacts(), 1, "one strike, one contact");
+    (report, l.servo.plant.ground_truth(), l)
 }
 
 const MM_PER_MIN: f64 = 1.0 / 60_000.0;
@@ -103,7 +90,7 @@ const MM_PER_MIN: f64 = 1.0 / 60_000.0;
 /// A cell whose slide is in the strike at 90 % of `v` toward a part expected at `contact_m`.
 fn striking(c: &CellConfig, cycle_id: u64, v: f64, contact_m: f64) -> (Loop, ImpulseCommand) {
     let mut l = Loop::new(c);
-    l.run(50, |_, _| {});
+    l.run(50, |_| {});
     l.start_cycle(cycle_id);
     let cmd = ImpulseCommand {
         cycle_id,
@@ -113,10 +100,10 @@ fn striking(c: &CellConfig, cycle_id: u64, v: f64, contact_m: f64) -> (Loop, Imp
         strike_velocity_m_per_s: v,
         ..Default::default()
     };
-    assert!(l.axis.handle_impulse(&cmd).is_none());
+    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
     let mut periods = 0;
-    while !(l.axis.state() == AxisState::Strike && l.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
-        l.run(1, |_, _| {});
+    while !(l.servo.axis.state() == AxisState::Strike && l.servo.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
+        l.run(1, |_| {});
         periods += 1;
         assert!(periods < 20_000, "never reached the strike");
     }
@@ -150,7 +137,7 @@ fn strike_velocity_is_held_at_contact_by_ground_truth() {
         // Never past the soft limit, and the furthest point is the one reported.
         assert!(l.max_slide_m <= report.max_position_m + 1e-6);
         assert!(l.max_slide_m < config().axes.slide_travel_max_m);
-        assert_eq!(l.axis.state(), AxisState::Standstill);
+        assert_eq!(l.servo.axis.state(), AxisState::Standstill);
     }
 }
 
@@ -188,36 +175,36 @@ fn abort_mid_strike_stops_the_slide() {
         })
         .expect("abort ends the impulse");
     assert_eq!(report.outcome, ImpulseOutcome::Failed.code());
-    assert_eq!(l.axis.state(), AxisState::Stopping);
-    let at_abort = l.plant.ground_truth().slide_position_m;
+    assert_eq!(l.servo.axis.state(), AxisState::Stopping);
+    let at_abort = l.servo.plant.ground_truth().slide_position_m;
     // A controlled stop, then the slide settles before the retract begins.
     let mut periods = 0;
     let mut furthest = at_abort;
-    while l.axis.state() == AxisState::Stopping {
-        l.run(1, |p, _| furthest = furthest.max(p.ground_truth().slide_position_m));
+    while l.servo.axis.state() == AxisState::Stopping {
+        l.run(1, |p| furthest = furthest.max(p.ground_truth().slide_position_m));
         periods += 1;
         assert!(periods <= 500, "still stopping after {periods} periods");
     }
     assert!(
-        l.plant.ground_truth().slide_velocity_m_per_s.abs() < 2e-3,
+        l.servo.plant.ground_truth().slide_velocity_m_per_s.abs() < 2e-3,
         "retract began before the slide settled"
     );
     assert!(furthest - at_abort < 0.3e-3, "ran {} m past the abort", furthest - at_abort);
-    let truth = l.plant.ground_truth();
+    let truth = l.servo.plant.ground_truth();
     assert_eq!(truth.contacts, 0, "the aborted strike must not hit the part");
     // Then it retracts home, no faster than the approach velocity, and stands still; a new
     // impulse is refused without a cycle.
     let mut fastest = 0.0f64;
-    l.run(5_000, |p, _| fastest = fastest.max(p.ground_truth().slide_velocity_m_per_s.abs()));
+    l.run(5_000, |p| fastest = fastest.max(p.ground_truth().slide_velocity_m_per_s.abs()));
     assert!(fastest < 1.1 * c.motion.approach_velocity_m_per_s, "retract at {fastest} m/s");
     assert_eq!(
-        l.axis.state(),
+        l.servo.axis.state(),
         AxisState::Standstill,
         "{:?}",
-        Reason::from_code(l.axis.status(false).last_reason)
+        Reason::from_code(l.servo.axis.status(false).last_reason)
     );
     let again = ImpulseCommand { strike_number: 2, ..cmd };
-    let refused = l.axis.handle_impulse(&again).expect("refused");
+    let refused = l.servo.axis.handle_impulse(&again).expect("refused");
     assert_eq!(refused.reason, cell_shared::messages::Reason::NoActiveCycle.code());
 }
 
@@ -235,11 +222,11 @@ fn a_command_planned_before_the_last_strike_is_stale() {
         strike_velocity_m_per_s: 0.01,
         ..Default::default()
     };
-    let refusal = l.axis.handle_impulse(&old).expect("refused");
+    let refusal = l.servo.axis.handle_impulse(&old).expect("refused");
     assert_eq!(refusal.reason, cell_shared::messages::Reason::Stale.code());
     // From the future: refused as well.
     let future = ImpulseCommand { measured_at_ns: u64::MAX / 2, strike_number: 3, ..old };
-    assert_eq!(l.axis.handle_impulse(&future).unwrap().reason, cell_shared::messages::Reason::Stale.code());
+    assert_eq!(l.servo.axis.handle_impulse(&future).unwrap().reason, cell_shared::messages::Reason::Stale.code());
 }
 
 #[test]
@@ -248,9 +235,9 @@ fn a_command_measured_slightly_ahead_of_motion_is_accepted() {
     // wrapping and refusing such a command as ancient).
     let c = frictionless_part_config();
     let (_, _, mut l) = strike(0.03, c);
-    l.run(3_000, |_, _| {});
-    assert_eq!(l.axis.state(), AxisState::Standstill);
-    let now_ns = l.plant.ground_truth().time_ns;
+    l.run(3_000, |_| {});
+    assert_eq!(l.servo.axis.state(), AxisState::Standstill);
+    let now_ns = l.servo.plant.ground_truth().time_ns;
     let ahead = ImpulseCommand {
         cycle_id: 7,
         strike_number: 2,
@@ -260,7 +247,7 @@ fn a_command_measured_slightly_ahead_of_motion_is_accepted() {
         strike_velocity_m_per_s: 0.01,
         ..Default::default()
     };
-    assert!(l.axis.handle_impulse(&ahead).is_none(), "a command measured 2 ms ahead was refused");
+    assert!(l.servo.axis.handle_impulse(&ahead).is_none(), "a command measured 2 ms ahead was refused");
 }
 
 #[test]
@@ -272,7 +259,7 @@ fn a_slow_push_carries_the_part_onto_the_axis() {
         c.plant.initial_offset_m = offset_m;
         c.plant.friction_scatter = 0.0;
         let mut l = Loop::new(&c);
-        l.run(50, |_, _| {});
+        l.run(50, |_| {});
         l.start_cycle(7);
         let cmd = ImpulseCommand {
             cycle_id: 7,
@@ -284,11 +271,11 @@ fn a_slow_push_carries_the_part_onto_the_axis() {
             push_distance_m: offset_m,
             ..Default::default()
         };
-        assert!(l.axis.handle_impulse(&cmd).is_none());
+        assert!(l.servo.axis.handle_impulse(&cmd).is_none());
         let mut pushing = 0;
-        let report = l.run(20_000, |_, _| pushing += 1).expect("report");
+        let report = l.run(20_000, |_| pushing += 1).expect("report");
         assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "reason {}", report.reason);
-        let truth = l.plant.ground_truth();
+        let truth = l.servo.plant.ground_truth();
         assert!(truth.contacts >= 1, "the tip never touched the part");
         assert!(
             truth.offset_m() < 0.1e-6,
@@ -298,7 +285,7 @@ fn a_slow_push_carries_the_part_onto_the_axis() {
         );
         // The slide stopped where it was told (within a fraction of a micrometre) and is home.
         assert!(report.max_position_m < -c.part.radius_m + 0.5e-6, "{}", report.max_position_m);
-        assert_eq!(l.axis.state(), AxisState::Standstill);
+        assert_eq!(l.servo.axis.state(), AxisState::Standstill);
         assert!(pushing > 0);
     }
 }
@@ -308,20 +295,19 @@ fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
     // Full speed toward the part (20 mm off-centre); the encoders read zero for 50 periods.
     let c = config();
     let (mut l, _) = striking(&c, 7, 5.0 / 60.0, -0.020 - c.part.radius_m);
-    let at_dropout = l.plant.ground_truth().slide_position_m;
+    let at_dropout = l.servo.plant.ground_truth().slide_position_m;
     let mut report = None;
     for _ in 0..50 {
-        let mut sample = l.plant.sample();
+        let mut sample = l.servo.plant.sample();
         sample.slide_encoder_counts = 0;
         sample.table_encoder_counts = 0;
-        l.axis.on_sample(&sample, &mut l.out);
-        report = report.or(l.out.report);
-        l.plant.step_period(Some(&PlantInputs::from_command(&l.out.drive)));
+        l.servo.answer(&sample);
+        report = report.or(l.servo.out.report);
     }
     let report = report.expect("the dropout ends the strike");
     assert_eq!(report.reason, Reason::EncoderFault.code());
-    assert_eq!(l.axis.state(), AxisState::ErrorStop);
-    let truth = l.plant.ground_truth();
+    assert_eq!(l.servo.axis.state(), AxisState::ErrorStop);
+    let truth = l.servo.plant.ground_truth();
     // Blind, motion has the drive stop the slide on its own encoder (quick stop, then torque
     // off): at rest, not coasting, short of the part.
     assert!(
@@ -329,18 +315,18 @@ fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
         "still moving at {} m/s",
         truth.slide_velocity_m_per_s
     );
-    assert_eq!(l.out.drive.flags, DRIVE_QUICK_STOP, "motion asks the drive to stop without feedback");
-    assert_eq!(l.plant.sample().drive_flags & DRIVE_ENABLED, 0, "torque off at rest");
+    assert_eq!(l.servo.out.drive.flags, DRIVE_QUICK_STOP, "motion asks the drive to stop without feedback");
+    assert_eq!(l.servo.plant.sample().drive_flags & DRIVE_ENABLED, 0, "torque off at rest");
     assert!(truth.slide_position_m - at_dropout < 0.5e-3, "ran {} m on", truth.slide_position_m - at_dropout);
     assert_eq!(truth.contacts, 0, "the blind slide must not hit the part");
-    assert_eq!(l.axis.status(false).rejected_samples, 50);
+    assert_eq!(l.servo.axis.status(false).rejected_samples, 50);
 }
 
 /// Runs until motion takes torque off (error-stop's stop is over); returns the periods.
 fn until_torque_off(l: &mut Loop, limit: usize) -> usize {
     let mut periods = 0;
-    while l.out.drive.flags & DRIVE_ENABLED != 0 {
-        l.run(1, |_, _| {});
+    while l.servo.out.drive.flags & DRIVE_ENABLED != 0 {
+        l.run(1, |_| {});
         periods += 1;
         assert!(periods < limit, "torque still on after {periods} periods");
     }
@@ -352,13 +338,13 @@ fn a_kicked_slide_trips_overspeed_and_is_stopped() {
     let c = config();
     let (mut l, _) = striking(&c, 7, 0.05, -0.020 - c.part.radius_m);
     // Something knocks the slide to 1.5x its speed limit, a few millimetres short of the part.
-    let x = l.plant.ground_truth().slide_position_m;
-    l.plant.set_slide(x, 1.5 * c.axes.slide_max_velocity_m_per_s);
-    let report = l.run(5, |_, _| {}).expect("the trip ends the strike");
+    let x = l.servo.plant.ground_truth().slide_position_m;
+    l.servo.plant.set_slide(x, 1.5 * c.axes.slide_max_velocity_m_per_s);
+    let report = l.run(5, |_| {}).expect("the trip ends the strike");
     assert_eq!(report.reason, Reason::Overspeed.code());
-    assert_eq!(l.axis.state(), AxisState::ErrorStop);
+    assert_eq!(l.servo.axis.state(), AxisState::ErrorStop);
     until_torque_off(&mut l, 1000);
-    let t = l.plant.ground_truth();
+    let t = l.servo.plant.ground_truth();
     assert_eq!(t.slide_velocity_m_per_s, 0.0, "stopped");
     // 125 mm/s stopped at 100 m/s² is 78 µm, plus a period to see it.
     assert!(t.slide_position_m - x < 0.4e-3, "ran {} m on", t.slide_position_m - x);
@@ -373,7 +359,7 @@ fn a_motor_weaker_than_believed_trips_following_error() {
     let mut truth = config();
     truth.axes.slide_max_force_n = 10.0;
     let mut l = Loop::believing(&belief, &truth);
-    l.run(50, |_, _| {});
+    l.run(50, |_| {});
     l.start_cycle(7);
     let cmd = ImpulseCommand {
         cycle_id: 7,
@@ -383,11 +369,11 @@ fn a_motor_weaker_than_believed_trips_following_error() {
         strike_velocity_m_per_s: 0.03,
         ..Default::default()
     };
-    assert!(l.axis.handle_impulse(&cmd).is_none());
-    let report = l.run(20_000, |_, _| {}).expect("a report");
+    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+    let report = l.run(20_000, |_| {}).expect("a report");
     assert_eq!(report.reason, Reason::FollowingError.code(), "{:?}", Reason::from_code(report.reason));
     until_torque_off(&mut l, 1000);
-    let t = l.plant.ground_truth();
+    let t = l.servo.plant.ground_truth();
     assert!(t.slide_velocity_m_per_s.abs() < 1e-3, "still moving at {} m/s", t.slide_velocity_m_per_s);
     assert!(
         t.peak_slide_speed_m_per_s < belief.motion.approach_velocity_m_per_s,
