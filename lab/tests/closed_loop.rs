@@ -167,6 +167,7 @@ fn abort_mid_strike_stops_the_slide() {
     let c = config();
     let (mut l, cmd) = striking(&c, 9, 0.08, -0.050);
     let report = l
+        .servo
         .axis
         .handle_control(&ControlRequest {
             request_id: 10,

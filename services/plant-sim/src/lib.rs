@@ -1,11 +1,12 @@
-//! The simulated cell: slide, rotary table, part, contact, encoders and probe. Pure logic;
-//! `main.rs` wires it to iceoryx2.
+//! The simulated cell: slide, rotary table, part, contact, encoders and probe, and the
+//! daemon's period ([`runner`]). Pure logic; `main.rs` wires it to iceoryx2.
 
 pub mod contact;
 pub mod drive;
 pub mod friction;
 pub mod plant;
 pub mod rng;
+pub mod runner;
 pub mod stream_fault;
 
 pub use plant::{Plant, PlantInputs};
