@@ -2,12 +2,12 @@
 //! at the commanded velocity, contact is found from the encoder alone, and the measured
 //! velocities agree with the plant's truth.
 
+use cell_lab::{ClosedLoop, Plant};
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand,
     ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_QUICK_STOP,
 };
-use cell_lab::{ClosedLoop, Plant};
 
 /// The lab's closed loop, with the furthest the slide has gone.
 struct Loop {
@@ -102,7 +102,9 @@ fn striking(c: &CellConfig, cycle_id: u64, v: f64, contact_m: f64) -> (Loop, Imp
     };
     assert!(l.servo.axis.handle_impulse(&cmd).is_none());
     let mut periods = 0;
-    while !(l.servo.axis.state() == AxisState::Strike && l.servo.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v) {
+    while !(l.servo.axis.state() == AxisState::Strike
+        && l.servo.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v)
+    {
         l.run(1, |_| {});
         periods += 1;
         assert!(periods < 20_000, "never reached the strike");
@@ -227,7 +229,10 @@ fn a_command_planned_before_the_last_strike_is_stale() {
     assert_eq!(refusal.reason, cell_shared::messages::Reason::Stale.code());
     // From the future: refused as well.
     let future = ImpulseCommand { measured_at_ns: u64::MAX / 2, strike_number: 3, ..old };
-    assert_eq!(l.servo.axis.handle_impulse(&future).unwrap().reason, cell_shared::messages::Reason::Stale.code());
+    assert_eq!(
+        l.servo.axis.handle_impulse(&future).unwrap().reason,
+        cell_shared::messages::Reason::Stale.code()
+    );
 }
 
 #[test]

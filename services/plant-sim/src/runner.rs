@@ -182,7 +182,8 @@ impl Runner {
             report_flag_changes(self.flags, now, self.watchdog_periods);
             self.flags = now;
         }
-        let due = std::mem::take(&mut self.status_asked) || self.sequence.is_multiple_of(STATUS_EVERY_PERIODS);
+        let due =
+            std::mem::take(&mut self.status_asked) || self.sequence.is_multiple_of(STATUS_EVERY_PERIODS);
         due.then(|| self.status())
     }
 

@@ -8,13 +8,13 @@
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::time::{Duration, Instant};
 
+use cell_lab::Plant;
 use cell_shared::messages::{AxisState, DriveCommand, MotionStatus, Reason, SensorSample, DRIVE_ENABLED};
 use cell_shared::{process, realtime, services};
 use cell_tests::pingpong::{self, Endpoint, Error};
 use cell_tests::Cell;
 use iceoryx2::prelude::ZeroCopySend;
 use motion::timing::Percentiles;
-use plant_sim::Plant;
 
 use crate::report::{percentiles, quartet, ratios, Report};
 use crate::Options;

@@ -1,13 +1,15 @@
 //! Section 3, simulation speed: simulated seconds per wall second of a whole lockstep cycle through
 //! all four processes (`supervisor run --fast --json`: `plant_time_s` / `wall_time_s` of its
-//! `cycle_done`), and of the plant alone, stepped in this process with no IPC.
+//! `cycle_done`), of the same cycle on the in-process lab (`cell_lab::Lab`, no IPC), and of
+//! the plant alone, stepped in this process.
 
 use std::time::Instant;
 
+use cell_lab::{start_request, Lab, Plant, PlantInputs};
 use cell_shared::config::CellConfig;
+use cell_shared::messages::CycleEventKind;
 use cell_tests::{cycle_done, json_lines, Cell};
 use nalgebra::Vector2;
-use plant_sim::{Plant, PlantInputs};
 
 use crate::report::Report;
 use crate::Options;
@@ -23,6 +25,19 @@ fn plant_periods_per_s(mut plant: Plant, periods: u32) -> f64 {
     periods as f64 / t.elapsed().as_secs_f64()
 }
 
+/// One cycle on the lab from `config`'s start: strikes, how it ended, simulated and wall seconds.
+fn lab_cycle(config: &CellConfig) -> (u32, String, f64, f64) {
+    let mut lab = Lab::new(config);
+    let mut strikes = 0;
+    let t = Instant::now();
+    let end = lab.run_cycle(&start_request(config), 2_000_000, |event, _| {
+        strikes += (event.event_kind() == Some(CycleEventKind::Strike)) as u32;
+    });
+    let wall_s = t.elapsed().as_secs_f64();
+    let end = end.map_or("still running".to_string(), |e| e.describe().to_string());
+    (strikes, end, lab.servo.plant.time_ns() as f64 * 1e-9, wall_s)
+}
+
 pub fn run(opts: &Options, report: &mut Report) {
     let cycles = opts.pick(3, 1);
     report.section(
@@ -30,7 +45,9 @@ pub fn run(opts: &Options, report: &mut Report) {
         &format!(
             "Simulated seconds per wall second. Lockstep cycle: `supervisor run --fast --json` from the \
              default 20 mm start ({cycles} run(s), seeds 1..), plant-sim, motion, planner and supervisor \
-             as separate processes, the plant advancing one period per drive command. Plant alone: \
+             as separate processes, the plant advancing one period per drive command. Lab cycle: the same \
+             cycle on `cell_lab::Lab` (plant, axis and planner stepped together in this process, no IPC). \
+             Plant alone: \
              `plant_sim::Plant` stepped in this process (no IPC), the part resting on the table, and \
              sliding and spinning after a strike (low friction keeps it sliding)."
         ),
@@ -55,6 +72,17 @@ pub fn run(opts: &Options, report: &mut Report) {
         ]);
     }
     let config = CellConfig::default();
+    for seed in 1..=cycles {
+        let mut seeded = config.clone();
+        seeded.plant.seed = seed;
+        let (strikes, end, plant_s, wall_s) = lab_cycle(&seeded);
+        rows.push(vec![
+            format!("lab cycle, 1 process (seed {seed}: {strikes} strikes, {end})"),
+            format!("{plant_s:.1}"),
+            format!("{wall_s:.2}"),
+            format!("{:.1}", plant_s / wall_s),
+        ]);
+    }
     let period_s = config.servo_period_s();
     let periods = opts.pick(20_000, 3_000);
     let resting = plant_periods_per_s(Plant::new(&config), periods);

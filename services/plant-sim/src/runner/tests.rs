@@ -107,12 +107,19 @@ fn a_placement_is_answered_in_the_next_status() {
 
     r.on_control(&place(10, 1.0));
     let status = run(&mut r, 1, true).pop().expect("status published at once");
-    assert_eq!((status.last_place_request_id, status.last_place_result), (10, PlaceResult::OutOfReach.code()));
+    assert_eq!(
+        (status.last_place_request_id, status.last_place_result),
+        (10, PlaceResult::OutOfReach.code())
+    );
 }
 
 #[test]
 fn other_control_requests_are_not_the_simulators() {
     let mut r = runner();
-    r.on_control(&ControlRequest { request_id: 3, kind: ControlKind::StartCycle.code(), ..Default::default() });
+    r.on_control(&ControlRequest {
+        request_id: 3,
+        kind: ControlKind::StartCycle.code(),
+        ..Default::default()
+    });
     assert!(run(&mut r, 2, true).iter().all(|s| s.periods == 0), "no status outside the period");
 }

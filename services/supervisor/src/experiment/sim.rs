@@ -1,8 +1,8 @@
 //! One positioning cycle on the in-process lockstep cell ([`cell_lab::Lab`]), as the
 //! experiments record it: each strike beside the part's true position.
 
-use cell_shared::config::CellConfig;
 use cell_lab::{start_request, Lab};
+use cell_shared::config::CellConfig;
 use cell_shared::messages::{CycleEnd, CycleEventKind, GroundTruth, ImpulseMode, Strategy};
 
 /// One strike as the experiment records it.
