@@ -46,7 +46,8 @@ pub fn run(opts: &Options, report: &mut Report) {
             "Simulated seconds per wall second. Lockstep cycle: `supervisor run --fast --json` from the \
              default 20 mm start ({cycles} run(s), seeds 1..), plant-sim, motion, planner and supervisor \
              as separate processes, the plant advancing one period per drive command. Lab cycle: the same \
-             cycle on `cell_lab::Lab` (plant, axis and planner stepped together in this process, no IPC). \
+             start and seeds on `cell_lab::Lab` (plant, axis and planner stepped together in this process, \
+             no IPC; not the same run, as the daemons' messages are not timed alike). \
              Plant alone: \
              `plant_sim::Plant` stepped in this process (no IPC), the part resting on the table, and \
              sliding and spinning after a strike (low friction keeps it sliding)."
