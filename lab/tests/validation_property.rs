@@ -4,11 +4,10 @@
 //! limit check, and the slide (by the simulator's truth) never leaves its soft travel or
 //! exceeds its velocity limit.
 
+use cell_lab::ClosedLoop;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{ControlRequest, CycleEvent, CycleEventKind, ImpulseCommand};
 use motion::validate::{check_impulse, ImpulseLimits};
-use motion::{Axis, AxisOutput};
-use plant_sim::{Plant, PlantInputs};
 use proptest::prelude::*;
 
 fn wild_f64() -> impl Strategy<Value = f64> {
@@ -88,15 +87,11 @@ proptest! {
     fn nothing_outside_the_limits_is_executed(messages in prop::collection::vec(wild(), 1..6)) {
         let config = CellConfig::default();
         let limits = ImpulseLimits::new(&config);
-        let mut axis = Axis::new(&config);
-        let mut plant = Plant::new(&config);
-        let mut out = AxisOutput::default();
+        let mut cell = ClosedLoop::new(&config);
         let a = &config.axes;
-        let mut step = |axis: &mut Axis, plant: &mut Plant| -> Result<(), TestCaseError> {
-            let sample = plant.sample();
-            axis.on_sample(&sample, &mut out);
-            plant.step_period(Some(&PlantInputs::from_command(&out.drive)));
-            let t = plant.ground_truth();
+        let step = |cell: &mut ClosedLoop| -> Result<(), TestCaseError> {
+            cell.step();
+            let t = cell.plant.ground_truth();
             prop_assert!(t.slide_position_m <= a.slide_travel_max_m && t.slide_position_m >= a.slide_travel_min_m,
                 "slide at {} m", t.slide_position_m);
             prop_assert!(t.slide_velocity_m_per_s.abs() <= 1.1 * a.slide_max_velocity_m_per_s,
@@ -104,31 +99,31 @@ proptest! {
             Ok(())
         };
         for _ in 0..50 {
-            step(&mut axis, &mut plant)?;
+            step(&mut cell)?;
         }
-        axis.handle_cycle_event(&CycleEvent { cycle_id: 7, kind: CycleEventKind::Accepted.code(), ..Default::default() });
+        cell.axis.handle_cycle_event(&CycleEvent { cycle_id: 7, kind: CycleEventKind::Accepted.code(), ..Default::default() });
         for (k, m) in messages.into_iter().enumerate() {
             let mut cmd = m.cmd;
             if (1..6).contains(&cmd.strike_number) {
                 cmd.strike_number = k as u32 + 1; // plausible: the next strike
             }
             if m.fresh_measurement {
-                cmd.measured_at_ns = plant.ground_truth().time_ns;
+                cmd.measured_at_ns = cell.plant.ground_truth().time_ns;
             }
             if let Some(kind) = m.control_kind {
-                axis.handle_control(&ControlRequest { request_id: 99, kind, ..Default::default() });
+                cell.axis.handle_control(&ControlRequest { request_id: 99, kind, ..Default::default() });
             }
-            if axis.handle_impulse(&cmd).is_none() {
+            if cell.axis.handle_impulse(&cmd).is_none() {
                 ACCEPTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 prop_assert!(check_impulse(&cmd, &limits).is_ok(), "executed {cmd:?}");
                 prop_assert!(cmd.strike_velocity_m_per_s <= a.slide_max_velocity_m_per_s * (1.0 + 1e-9));
             }
             for _ in 0..m.periods_after {
-                step(&mut axis, &mut plant)?;
+                step(&mut cell)?;
             }
         }
         for _ in 0..3000 {
-            step(&mut axis, &mut plant)?;
+            step(&mut cell)?;
         }
     }
 }
