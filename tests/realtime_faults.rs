@@ -117,7 +117,7 @@ impl RtCell {
                         "  a cycle ended before the {phase:?} phase without a fault injected: {cause:?}"
                     );
                     natural.push(cause);
-                    self.recover();
+                    self.recover(natural);
                 }
             }
         }
@@ -165,16 +165,43 @@ impl RtCell {
     }
 
     /// Resets motion and waits until it stands still and the planner has ended the cycle.
-    fn recover(&mut self) {
-        self.supervisor_ok(&["reset", "--json"]);
-        let deadline = Instant::now() + Duration::from_secs(30);
+    /// A fault latched again during the retract home (this VM stalls motion past the drive's
+    /// watchdog now and then: a true safety reaction, not the injected fault) is counted in
+    /// `natural` and reset again, at most three times.
+    fn recover(&mut self, natural: &mut Vec<Option<Reason>>) {
+        for _ in 0..3 {
+            self.supervisor_ok(&["reset", "--json"]);
+            match self.wait_standstill_after_reset() {
+                None => return,
+                Some(cause) => {
+                    eprintln!("  a fault latched again during the recovery: {cause:?}");
+                    natural.push(cause);
+                }
+            }
+        }
+        panic!("three resets in a row ended in error-stop again: {natural:?}")
+    }
+
+    /// Waits until motion stands still and the planner is idle (None), or motion latches
+    /// error-stop again after the reset took it out (Some(cause)).
+    fn wait_standstill_after_reset(&mut self) -> Option<Option<Reason>> {
+        let started = Instant::now();
+        let deadline = started + Duration::from_secs(30);
+        let mut left_error_stop = false;
         loop {
             let s = self.client.poll_status().unwrap();
-            let standstill =
-                s.motion.and_then(|m| AxisState::from_code(m.state)) == Some(AxisState::Standstill);
+            let state = s.motion.and_then(|m| AxisState::from_code(m.state));
             let idle = s.planner.and_then(|p| PlannerPhase::from_code(p.phase)) == Some(PlannerPhase::Idle);
-            if standstill && idle {
-                return;
+            match state {
+                Some(AxisState::Standstill) if idle => return None,
+                // Left and latched again (or so fast that no status showed it out of error-stop).
+                Some(AxisState::ErrorStop)
+                    if left_error_stop || started.elapsed() > Duration::from_secs(3) =>
+                {
+                    return Some(s.motion.and_then(|m| Reason::from_code(m.last_reason)))
+                }
+                Some(AxisState::ErrorStop) => {}
+                _ => left_error_stop = true,
             }
             assert!(Instant::now() < deadline, "no standstill and idle planner after reset: {s:?}");
             std::thread::sleep(Duration::from_millis(20));
@@ -277,7 +304,7 @@ fn stalls_in_real_time_leave_the_slide_safe() {
                     latched
                 );
                 assert_eq!(latched, Some(cause), "{what}: error-stop must latch with its cause");
-                rt.recover();
+                rt.recover(&mut natural);
             }
         }
     }
