@@ -8,8 +8,9 @@ use std::cell::Cell as StdCell;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
+use cell_runtime::process;
 use cell_shared::messages::{AxisState, ControlKind, ControlRequest, Strategy};
-use cell_shared::{process, services};
+use cell_shared::services;
 use cell_tests::Cell;
 use motion::servo::{RealtimeState, Servo, ServoPorts};
 

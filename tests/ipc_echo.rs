@@ -10,8 +10,9 @@
 //! PRIORITY > 0 puts the answering thread under SCHED_FIFO (as motion's servo thread);
 //! `spin` busy-polls instead of waiting (the bench's side must do the same).
 
+use cell_runtime::realtime;
 use cell_shared::messages::{DriveCommand, DRIVE_ENABLED};
-use cell_shared::{realtime, services};
+use cell_shared::services;
 use cell_tests::pingpong::{self, Endpoint, Error};
 
 fn arg<T: std::str::FromStr>(args: &[String], i: usize, what: &str) -> T {

@@ -217,7 +217,7 @@ fn status_names_silent_and_dead_daemons_and_the_planner_notices_motion_gone() {
         describe(&out)
     );
     let log =
-        std::fs::read_to_string(cell_shared::daemon::state_dir(&cell.prefix).join("planner.log")).unwrap();
+        std::fs::read_to_string(cell_runtime::daemon::state_dir(&cell.prefix).join("planner.log")).unwrap();
     assert!(log.contains("motion stopped reporting its status"), "{log}");
 }
 

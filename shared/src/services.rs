@@ -164,7 +164,7 @@ impl Wakeup {
 }
 
 /// Creates the process's node, `<prefix>/<role>`. Signal handling stays ours
-/// (see [`crate::process`]), so iceoryx2 installs no handlers.
+/// (see `cell_runtime::process`), so iceoryx2 installs no handlers.
 pub fn create_node(prefix: &str, role: &str) -> Result<Node<ipc::Service>, OpenError> {
     let name = format!("{prefix}/{role}");
     let err = |detail: String| OpenError { service: name.clone(), detail };

@@ -3,13 +3,14 @@
 //! [`motion::servo::Servo::run`]; this file only creates the node and ports, applies the
 //! real-time set-up and reports it.
 
+use cell_runtime::daemon::DaemonResult;
+use cell_runtime::{process, realtime};
 use cell_shared::config::CellConfig;
-use cell_shared::daemon::DaemonResult;
-use cell_shared::{process, realtime, services};
+use cell_shared::services;
 use motion::servo::{RealtimeState, Servo, ServoPorts};
 
 fn main() {
-    cell_shared::daemon::run_daemon("motion", "Servo loop of the positioning cell (slide and table)", run)
+    cell_runtime::daemon::run_daemon("motion", "Servo loop of the positioning cell (slide and table)", run)
 }
 
 fn run(config: &CellConfig) -> DaemonResult {

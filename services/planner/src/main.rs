@@ -3,10 +3,11 @@
 
 use std::time::{Duration, Instant};
 
+use cell_runtime::daemon::DaemonResult;
+use cell_runtime::process;
 use cell_shared::config::CellConfig;
-use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::ControlKind;
-use cell_shared::{process, services};
+use cell_shared::services;
 use planner::cycle::{Output, Planner};
 
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
@@ -17,7 +18,7 @@ const MOTION_SILENT_INTERVALS: u32 = 10;
 const MIN_MOTION_SILENCE: Duration = Duration::from_secs(2);
 
 fn main() {
-    cell_shared::daemon::run_daemon("planner", "Strike planner of the positioning cell", run)
+    cell_runtime::daemon::run_daemon("planner", "Strike planner of the positioning cell", run)
 }
 
 fn run(config: &CellConfig) -> DaemonResult {

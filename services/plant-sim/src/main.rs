@@ -5,19 +5,20 @@
 
 use std::time::Duration;
 
+use cell_runtime::daemon::DaemonResult;
+use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
-use cell_shared::daemon::DaemonResult;
 use cell_shared::messages::{
     ControlKind, ControlRequest, DriveCommand, PlaceResult, PlantStatus, SensorSample, TRUTH_HARD_STOP,
     TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
-use cell_shared::{process, services};
+use cell_shared::services;
 use iceoryx2::port::listener::ListenerWaitError;
 use plant_sim::stream_fault::StreamFaultInjector;
 use plant_sim::{Plant, PlantInputs};
 
 fn main() {
-    cell_shared::daemon::run_daemon(
+    cell_runtime::daemon::run_daemon(
         "plant-sim",
         "Simulated positioning cell (slide, table, part, probe)",
         run,
@@ -35,7 +36,7 @@ fn run(config: &CellConfig) -> DaemonResult {
     let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
     let drive_arrived = services::DRIVE_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
 
-    let rt = cell_shared::realtime::apply_unless_lockstep(config, config.plant.realtime_priority, -1);
+    let rt = cell_runtime::realtime::apply_unless_lockstep(config, config.plant.realtime_priority, -1);
     for missing in &rt.missing {
         tracing::warn!("real-time set-up incomplete: {missing}");
     }

@@ -2,5 +2,5 @@
 
 #[test]
 fn bad_config_exits_2_naming_the_value() {
-    cell_shared::daemon::assert_refuses_bad_config(env!("CARGO_BIN_EXE_plant-sim"));
+    cell_runtime::daemon::assert_refuses_bad_config(env!("CARGO_BIN_EXE_plant-sim"));
 }

@@ -2,9 +2,10 @@
 
 use std::time::{Duration, Instant};
 
+use cell_runtime::process;
 use cell_shared::config::{CellConfig, ConfigError};
 use cell_shared::messages::*;
-use cell_shared::{exit, process, services};
+use cell_shared::{exit, services};
 use serde_json::json;
 
 use crate::cli::{CellArgs, CycleArgs, ExperimentKind, StrategyArg};

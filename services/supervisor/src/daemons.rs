@@ -35,7 +35,7 @@ pub fn binary_path(name: &str) -> CliResult<PathBuf> {
     }
 }
 
-pub use cell_shared::daemon::state_dir;
+pub use cell_runtime::daemon::state_dir;
 
 /// Writes a file atomically: a crash leaves the old file or the new one, never half.
 pub fn write_atomically(path: &Path, contents: &str) -> std::io::Result<()> {

@@ -1,7 +1,8 @@
 //! `supervisor`: the operator's command line. See `supervisor --help`.
 
+use cell_runtime::process;
+use cell_shared::exit;
 use cell_shared::messages::ControlKind;
-use cell_shared::{exit, process};
 use clap::Parser;
 use supervisor::cli::{Cli, Command, ConfigAction, RunsAction};
 use supervisor::commands;

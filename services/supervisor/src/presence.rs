@@ -3,7 +3,7 @@
 
 use std::time::{Duration, SystemTime};
 
-use cell_shared::daemon::heartbeat_path;
+use cell_runtime::daemon::heartbeat_path;
 use serde_json::{json, Value};
 
 use crate::daemons::state_dir;

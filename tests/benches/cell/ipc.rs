@@ -8,8 +8,9 @@
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::time::{Duration, Instant};
 
+use cell_runtime::{process, realtime};
 use cell_shared::messages::{AxisState, DriveCommand, MotionStatus, Reason, SensorSample, DRIVE_ENABLED};
-use cell_shared::{process, realtime, services};
+use cell_shared::services;
 use cell_tests::pingpong::{self, Endpoint, Error};
 use cell_tests::Cell;
 use iceoryx2::prelude::ZeroCopySend;

@@ -6,7 +6,7 @@
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
-use cell_shared::process;
+use cell_runtime::process;
 use cell_tests::{bin_dir, json_lines, Cell};
 use motion::timing::{Histogram, Percentiles};
 

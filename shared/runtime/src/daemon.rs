@@ -6,8 +6,9 @@ use std::process::Command;
 
 use clap::{CommandFactory, FromArgMatches, Parser};
 
-use crate::config::CellConfig;
-use crate::{exit, process};
+use crate::process;
+use cell_shared::config::CellConfig;
+use cell_shared::exit;
 
 #[derive(Parser)]
 #[command(version)]

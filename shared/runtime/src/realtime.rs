@@ -2,7 +2,7 @@
 //! Each step is tried; a missing privilege is reported (never fatal) so the cell still runs
 //! on a developer's machine.
 
-use crate::messages::{RT_NO_FIFO, RT_NO_MEMLOCK, RT_NO_PIN};
+use cell_shared::messages::{RT_NO_FIFO, RT_NO_MEMLOCK, RT_NO_PIN};
 
 /// What the set-up achieved.
 #[derive(Debug, Clone, Default)]
@@ -82,8 +82,12 @@ pub fn apply(priority: u32, cpu: i32) -> RealtimeSetup {
 /// period back and forth as fast as they can, which under SCHED_FIFO would be a busy loop
 /// that starves everything else (and trips the kernel's RT throttle). Simulated time needs
 /// no real-time scheduling.
-pub fn apply_unless_lockstep(config: &crate::config::CellConfig, priority: u32, cpu: i32) -> RealtimeSetup {
-    if config.cell.clock == crate::config::ClockMode::Lockstep {
+pub fn apply_unless_lockstep(
+    config: &cell_shared::config::CellConfig,
+    priority: u32,
+    cpu: i32,
+) -> RealtimeSetup {
+    if config.cell.clock == cell_shared::config::ClockMode::Lockstep {
         let mut setup = apply(0, cpu);
         setup.missing.retain(|m| !m.starts_with("SCHED_FIFO"));
         setup.missing.push("SCHED_FIFO: not used under the lockstep clock (simulated time)".into());
