@@ -201,7 +201,7 @@ pub struct MotionSection {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlannerSection {
-    pub strategy: StrategyName,
+    pub strategy: Strategy,
     pub constant_velocity_m_per_s: f64,
     pub tolerance_m: f64,
     /// Tolerance in micrometres; when given it replaces `tolerance_m`.
@@ -222,27 +222,6 @@ pub struct PlannerSection {
     /// Creep velocity of the slow-push fallback (`adaptive` pushes residuals that the slowest
     /// strike would overshoot). Slow, so the part stops with the tip instead of sliding on.
     pub push_velocity_m_per_s: f64,
-}
-
-/// Strategy names as written in TOML and on the command line.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "kebab-case")]
-pub enum StrategyName {
-    Constant,
-    EnergyEq13,
-    EnergyEq15,
-    Adaptive,
-}
-
-impl StrategyName {
-    pub fn strategy(self) -> Strategy {
-        match self {
-            StrategyName::Constant => Strategy::Constant,
-            StrategyName::EnergyEq13 => Strategy::EnergyEq13,
-            StrategyName::EnergyEq15 => Strategy::EnergyEq15,
-            StrategyName::Adaptive => Strategy::Adaptive,
-        }
-    }
 }
 
 impl Default for CellSection {
@@ -346,7 +325,7 @@ impl Default for MotionSection {
 impl Default for PlannerSection {
     fn default() -> Self {
         Self {
-            strategy: StrategyName::Adaptive,
+            strategy: Strategy::Adaptive,
             constant_velocity_m_per_s: 2.0 / 60.0, // 2000 mm/min
             tolerance_m: 2.5e-6,
             tolerance_um: None,
@@ -682,7 +661,7 @@ mod tests {
             ],
         )
         .unwrap();
-        assert_eq!(c.planner.strategy, StrategyName::Constant);
+        assert_eq!(c.planner.strategy, Strategy::Constant);
         assert_eq!(c.planner.max_strikes, 20);
         assert_eq!(c.cell.clock, ClockMode::Lockstep);
     }

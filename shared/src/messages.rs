@@ -128,6 +128,30 @@ coded_enum!(
     }
 );
 
+/// A strategy's name in TOML and on the command line is its description (`energy-eq13`).
+impl core::str::FromStr for Strategy {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Self, String> {
+        Strategy::ALL.iter().copied().find(|s| s.describe() == text).ok_or_else(|| {
+            let names: Vec<String> = Strategy::ALL.iter().map(|s| format!("`{s}`")).collect();
+            format!("unknown variant `{text}`, expected one of {}", names.join(", "))
+        })
+    }
+}
+
+impl Serialize for Strategy {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.describe())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Strategy {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 coded_enum!(
     /// Where the planner is in a cycle.
     PlannerPhase {
@@ -502,5 +526,19 @@ pub struct CycleEvent {
 impl CycleEvent {
     pub fn event_kind(&self) -> Option<CycleEventKind> {
         CycleEventKind::from_code(self.kind)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strategy_names_parse_back_and_unknown_names_are_refused() {
+        for &s in Strategy::ALL {
+            assert_eq!(s.to_string().parse::<Strategy>(), Ok(s));
+        }
+        let err = "energy".parse::<Strategy>().unwrap_err();
+        assert!(err.contains("`energy`") && err.contains("`energy-eq15`"), "{err}");
     }
 }

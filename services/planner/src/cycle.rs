@@ -127,7 +127,7 @@ impl Planner {
             tolerance_min_m: config.axes.slide_encoder_resolution_m,
             defaults: Settings {
                 cycle_id: 0,
-                strategy: p.strategy.strategy(),
+                strategy: p.strategy,
                 tolerance_m: config.tolerance_m(),
                 max_strikes: p.max_strikes,
                 constant_velocity_m_per_s: p.constant_velocity_m_per_s,

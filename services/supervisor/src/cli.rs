@@ -4,7 +4,9 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use cell_shared::messages::Strategy;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Args, Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(
@@ -144,8 +146,8 @@ pub enum ConfigAction {
 #[derive(Args, Clone, Default)]
 pub struct CycleArgs {
     /// Strike strategy (default: planner.strategy).
-    #[arg(long, value_enum)]
-    pub strategy: Option<StrategyArg>,
+    #[arg(long, value_parser = strategy_parser())]
+    pub strategy: Option<Strategy>,
     /// Tolerance on the final offset in micrometres (default: planner.tolerance_m; range:
     /// planner.tolerance_um's).
     #[arg(long, allow_negative_numbers = true, value_parser = finite)]
@@ -181,10 +183,8 @@ pub fn float_in(min: f64, max: f64) -> impl Fn(&str) -> Result<f64, String> + Cl
     }
 }
 
-#[derive(ValueEnum, Clone, Copy, Debug)]
-pub enum StrategyArg {
-    Constant,
-    EnergyEq13,
-    EnergyEq15,
-    Adaptive,
+/// Value parser of `--strategy`: the contract's strategy names, listed in `--help`.
+fn strategy_parser() -> impl TypedValueParser<Value = Strategy> {
+    PossibleValuesParser::new(Strategy::ALL.iter().map(|s| s.describe()))
+        .map(|name| name.parse::<Strategy>().expect("a possible value names a strategy"))
 }

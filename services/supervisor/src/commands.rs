@@ -8,7 +8,7 @@ use cell_shared::messages::*;
 use cell_shared::{exit, services};
 use serde_json::json;
 
-use crate::cli::{CellArgs, CycleArgs, ExperimentKind, StrategyArg};
+use crate::cli::{CellArgs, CycleArgs, ExperimentKind};
 use crate::client::{new_request_id, CellClient};
 use crate::daemons::{self, Daemons};
 use crate::output::{self, CycleSummary, Printer};
@@ -71,12 +71,7 @@ fn lockstep_if(fast: bool) -> Vec<OptionOverride> {
 fn cycle_overrides(c: &CycleArgs) -> Vec<OptionOverride> {
     let mut v = Vec::new();
     if let Some(s) = c.strategy {
-        let name = match s {
-            StrategyArg::Constant => "constant",
-            StrategyArg::EnergyEq13 => "energy-eq13",
-            StrategyArg::EnergyEq15 => "energy-eq15",
-            StrategyArg::Adaptive => "adaptive",
-        };
+        let name = s.describe();
         v.push(OptionOverride::new("--strategy", name, "planner.strategy", name));
     }
     if let Some(t) = c.tolerance_um {
@@ -119,7 +114,7 @@ fn start_request(config: &CellConfig) -> ControlRequest {
     ControlRequest {
         request_id: new_request_id(),
         kind: ControlKind::StartCycle.code(),
-        strategy: p.strategy.strategy().code(),
+        strategy: p.strategy.code(),
         tolerance_m: config.tolerance_m(),
         constant_velocity_m_per_s: p.constant_velocity_m_per_s,
         max_strikes: p.max_strikes,

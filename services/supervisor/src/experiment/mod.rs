@@ -7,8 +7,9 @@ pub mod svg;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use cell_shared::config::{CellConfig, StrategyName};
+use cell_shared::config::CellConfig;
 use cell_shared::exit;
+use cell_shared::messages::Strategy;
 use serde_json::json;
 
 use crate::output::Printer;
@@ -37,7 +38,7 @@ fn write(dir: &Path, file: &str, text: &str) -> CliResult<()> {
     })
 }
 
-fn with(config: &CellConfig, strategy: StrategyName, edit: impl FnOnce(&mut CellConfig)) -> CellConfig {
+fn with(config: &CellConfig, strategy: Strategy, edit: impl FnOnce(&mut CellConfig)) -> CellConfig {
     let mut c = config.clone();
     c.planner.strategy = strategy;
     edit(&mut c);
@@ -89,7 +90,7 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
     let start = |c: &mut CellConfig| c.plant.initial_offset_m = offset_mm * 1e-3;
     let mut runs: Vec<(String, CycleResult)> = Vec::new();
     for mm_per_min in [500.0, 1000.0, 2000.0] {
-        let c = with(config, StrategyName::Constant, |c| {
+        let c = with(config, Strategy::Constant, |c| {
             start(c);
             c.planner.constant_velocity_m_per_s = mm_per_min / 60_000.0;
             c.planner.max_strikes = 60;
@@ -97,9 +98,9 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
         });
         runs.push((format!("constant {mm_per_min} mm/min"), run_cycle(&c, MAX_PERIODS)));
     }
-    for strategy in [StrategyName::EnergyEq13, StrategyName::Adaptive] {
+    for strategy in [Strategy::EnergyEq13, Strategy::Adaptive] {
         let c = with(config, strategy, start);
-        let label = c.planner.strategy.strategy().describe().to_string();
+        let label = c.planner.strategy.describe().to_string();
         runs.push((label, run_cycle(&c, MAX_PERIODS)));
     }
     let dir = run_folder(out, "paper")?;
@@ -228,7 +229,7 @@ pub fn montecarlo(
             format!("--runs {runs} is not allowed: must be in 1..=100000"),
         ));
     }
-    let strategies = [StrategyName::Adaptive, StrategyName::EnergyEq13, StrategyName::EnergyEq15];
+    let strategies = [Strategy::Adaptive, Strategy::EnergyEq13, Strategy::EnergyEq15];
     let configs: Vec<CellConfig> = (1..=runs as u64)
         .map(|seed| {
             let mut c = config.clone();
@@ -252,7 +253,7 @@ pub fn montecarlo(
             let _ = writeln!(
                 csv,
                 "{},{},{},{},{:.4}",
-                strategy.strategy().describe(),
+                strategy.describe(),
                 c.plant.seed,
                 n.map_or("".into(), |n| n.to_string()),
                 r.end.describe(),
@@ -269,12 +270,14 @@ pub fn montecarlo(
             let _ = writeln!(
                 notes,
                 "{}: {pushes} slow pushes (residual below the slowest strike's reach) in {runs_pushing} of {runs} runs.",
-                strategy.strategy().describe()
+                strategy.describe()
             );
         }
-        let row = stats_row(strategy.strategy().describe(), runs as usize, &counts);
+        let row = stats_row(strategy.describe(), runs as usize, &counts);
         table.push_str(&row.0);
-        summary.push(json!({"strategy": strategy.strategy().describe(), "reached": counts.len(), "median": row.1, "p90": row.2}));
+        summary.push(
+            json!({"strategy": strategy.describe(), "reached": counts.len(), "median": row.1, "p90": row.2}),
+        );
     }
     let mut bounds: Vec<usize> = configs.iter().map(|c| lower_bound(c, c.plant.seed)).collect();
     bounds.sort_unstable();

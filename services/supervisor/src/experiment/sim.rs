@@ -62,7 +62,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
     let mut planner = Planner::new(config);
     let mut out = AxisOutput::default();
     let mut outputs = Vec::with_capacity(8);
-    let strategy = config.planner.strategy.strategy();
+    let strategy = config.planner.strategy;
     let start = table_frame(&plant.ground_truth());
     let mut result = CycleResult {
         strategy,
