@@ -15,6 +15,8 @@ macro_rules! coded_enum {
 
         impl $name {
             pub const ALL: &'static [$name] = &[$($name::$variant,)+];
+            /// [`Self::describe`] of each of [`Self::ALL`].
+            pub const DESCRIPTIONS: &'static [&'static str] = &[$($text,)+];
             pub fn code(self) -> u32 { self as u32 }
             pub fn from_code(code: u32) -> Option<Self> {
                 match code { $($code => Some($name::$variant),)+ _ => None }
@@ -128,7 +130,11 @@ coded_enum!(
     }
 );
 
-/// A strategy's name in TOML and on the command line is its description (`energy-eq13`).
+impl Strategy {
+    /// A strategy's name in TOML and on the command line is its description (`energy-eq13`).
+    pub const NAMES: &'static [&'static str] = Strategy::DESCRIPTIONS;
+}
+
 impl core::str::FromStr for Strategy {
     type Err = String;
     fn from_str(text: &str) -> Result<Self, String> {

@@ -5,7 +5,7 @@
 
 use core::f64::consts::PI;
 
-use cell_shared::config::CellConfig;
+use cell_shared::config::{key, CellConfig};
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand,
@@ -51,6 +51,20 @@ struct Settings {
     constant_velocity_m_per_s: f64,
 }
 
+/// What a start request may ask for: the ranges of the configuration keys it stands in
+/// for, in this planner's configuration (a foreign or stale supervisor may send anything).
+#[derive(Debug, Clone)]
+struct StartLimits(CellConfig);
+
+impl StartLimits {
+    fn admit(&self, s: &Settings) -> bool {
+        let admits = |name, value| key(name).admits(&self.0, value);
+        admits("planner.tolerance_m", s.tolerance_m)
+            && admits("planner.max_strikes", s.max_strikes as f64)
+            && admits("planner.constant_velocity_m_per_s", s.constant_velocity_m_per_s)
+    }
+}
+
 // The fit is kept inline (≈1 KiB): one Phase per planner, and moving it is not hot.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
@@ -90,7 +104,7 @@ pub struct Planner {
     push_velocity_m_per_s: f64,
     /// Plant time a revolution of runout may take before the measurement is given up.
     measure_timeout_ns: u64,
-    tolerance_min_m: f64,
+    start_limits: StartLimits,
     defaults: Settings,
     active: Option<Active>,
     last: PlannerStatus,
@@ -124,7 +138,7 @@ impl Planner {
             measure_timeout_ns: (MEASURE_TIMEOUT_REVOLUTIONS * core::f64::consts::TAU
                 / config.motion.measure_table_velocity_rad_per_s
                 * 1e9) as u64,
-            tolerance_min_m: config.axes.slide_encoder_resolution_m,
+            start_limits: StartLimits(config.clone()),
             defaults: Settings {
                 cycle_id: 0,
                 strategy: p.strategy,
@@ -226,15 +240,7 @@ impl Planner {
             max_strikes: if req.max_strikes == 0 { d.max_strikes } else { req.max_strikes },
             constant_velocity_m_per_s: or(req.constant_velocity_m_per_s, d.constant_velocity_m_per_s),
         };
-        let valid = req.request_id != 0
-            && settings.tolerance_m.is_finite()
-            && settings.tolerance_m >= self.tolerance_min_m
-            && settings.tolerance_m <= 1e-2
-            && settings.max_strikes <= 1000
-            && settings.constant_velocity_m_per_s.is_finite()
-            && settings.constant_velocity_m_per_s > 0.0
-            && settings.constant_velocity_m_per_s <= self.model.max_velocity_m_per_s;
-        if !valid {
+        if req.request_id == 0 || !self.start_limits.admit(&settings) {
             return reject(CycleEnd::InvalidRequest, out);
         }
         out.push(Output::Event(CycleEvent {
@@ -509,6 +515,34 @@ mod tests {
             [Output::Event(e)] => *e,
             other => panic!("expected one event, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn start_outside_the_keys_ranges_is_refused() {
+        let config = CellConfig::default();
+        let mut p = Planner::new(&config);
+        let request = |edit: fn(&mut ControlRequest)| {
+            let mut req = ControlRequest {
+                request_id: 3,
+                kind: ControlKind::StartCycle.code(),
+                strategy: Strategy::Constant.code(),
+                ..Default::default()
+            };
+            edit(&mut req);
+            req
+        };
+        let too_fast = |r: &mut ControlRequest| r.constant_velocity_m_per_s = 0.1;
+        let too_fine = |r: &mut ControlRequest| r.tolerance_m = 1e-9;
+        let too_many = |r: &mut ControlRequest| r.max_strikes = 1001;
+        let nan = |r: &mut ControlRequest| r.tolerance_m = f64::NAN;
+        for edit in [too_fast, too_fine, too_many, nan] {
+            let mut out = Vec::new();
+            p.on_control(&request(edit), &mut out);
+            assert_eq!(CycleEnd::from_code(only_event(&out).end), Some(CycleEnd::InvalidRequest));
+        }
+        let mut out = Vec::new();
+        p.on_control(&request(|r| r.max_strikes = 1000), &mut out);
+        assert_eq!(only_event(&out).event_kind(), Some(CycleEventKind::Accepted));
     }
 
     #[test]

@@ -185,6 +185,6 @@ pub fn float_in(min: f64, max: f64) -> impl Fn(&str) -> Result<f64, String> + Cl
 
 /// Value parser of `--strategy`: the contract's strategy names, listed in `--help`.
 fn strategy_parser() -> impl TypedValueParser<Value = Strategy> {
-    PossibleValuesParser::new(Strategy::ALL.iter().map(|s| s.describe()))
+    PossibleValuesParser::new(Strategy::NAMES)
         .map(|name| name.parse::<Strategy>().expect("a possible value names a strategy"))
 }

@@ -882,7 +882,7 @@ pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
 
 /// `config default` and `config check`.
 pub fn config_default() -> CliResult {
-    print!("{}", CellConfig::default().to_toml());
+    print!("{}", cell_shared::config::documented_toml(&CellConfig::default()));
     Ok(exit::OK)
 }
 
