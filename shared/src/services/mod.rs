@@ -13,6 +13,9 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 
 use crate::messages::*;
 
+mod open_error;
+pub use open_error::OpenError;
+
 /// Publish-subscribe QoS of one topic.
 #[derive(Debug, Clone, Copy)]
 pub struct Qos {
@@ -83,55 +86,19 @@ pub fn service_name(prefix: &str, suffix: &str) -> String {
     format!("{prefix}/{suffix}")
 }
 
-/// Failure to open one of the cell's services.
-#[derive(Debug)]
-pub struct OpenError {
-    pub service: String,
-    pub detail: String,
-}
-
-/// The owner of iceoryx2's resource folder, if it is not this process's user: the cell's
-/// resources are owner-only, so another user's cell cannot be opened at all.
-fn foreign_owner() -> Option<u32> {
-    use std::os::unix::fs::MetadataExt;
-    let owner = std::fs::metadata("/tmp/iceoryx2").ok()?.uid();
-    // SAFETY: geteuid has no preconditions.
-    let me = unsafe { libc::geteuid() };
-    (owner != me).then_some(owner)
-}
-
-impl core::fmt::Display for OpenError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        if let Some(owner) = foreign_owner() {
-            return write!(
-                f,
-                "cannot open service '{}': {}. The cell's shared memory belongs to user {owner} and is \
-                 owner-only: run the supervisor as that user.",
-                self.service, self.detail
-            );
-        }
-        write!(
-            f,
-            "cannot open service '{}': {}. Another cell build with a different message contract \
-             may be running on this prefix, or stale resources remain: stop it, or run \
-             `supervisor down` on that prefix.",
-            self.service, self.detail
-        )
-    }
-}
-
-impl std::error::Error for OpenError {}
-
 impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
     pub fn open(
         &self,
         node: &Node<ipc::Service>,
         prefix: &str,
     ) -> Result<PubSubFactory<ipc::Service, T, ()>, OpenError> {
-        let name = service_name(prefix, self.suffix);
-        let err = |detail: String| OpenError { service: name.clone(), detail };
-        let service_name: ServiceName = name.as_str().try_into().map_err(|e| err(format!("{e:?}")))?;
-        node.service_builder(&service_name)
+        let service = service_name(prefix, self.suffix);
+        let name: ServiceName = service.as_str().try_into().map_err(|source| OpenError::ServiceName {
+            prefix: prefix.into(),
+            service: service.clone(),
+            source,
+        })?;
+        node.service_builder(&name)
             .publish_subscribe::<T>()
             .enable_safe_overflow(true)
             .history_size(self.qos.history)
@@ -140,7 +107,7 @@ impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
             .max_subscribers(self.qos.max_subscribers)
             .max_nodes(16)
             .open_or_create()
-            .map_err(|e| err(format!("{e:?}")))
+            .map_err(|source| OpenError::Topic { prefix: prefix.into(), service, source })
     }
 }
 
@@ -150,30 +117,36 @@ impl Wakeup {
         node: &Node<ipc::Service>,
         prefix: &str,
     ) -> Result<EventFactory<ipc::Service>, OpenError> {
-        let name = service_name(prefix, self.suffix);
-        let err = |detail: String| OpenError { service: name.clone(), detail };
-        let service_name: ServiceName = name.as_str().try_into().map_err(|e| err(format!("{e:?}")))?;
-        node.service_builder(&service_name)
+        let service = service_name(prefix, self.suffix);
+        let name: ServiceName = service.as_str().try_into().map_err(|source| OpenError::ServiceName {
+            prefix: prefix.into(),
+            service: service.clone(),
+            source,
+        })?;
+        node.service_builder(&name)
             .event()
             .max_notifiers(2)
             .max_listeners(4)
             .max_nodes(16)
             .open_or_create()
-            .map_err(|e| err(format!("{e:?}")))
+            .map_err(|source| OpenError::Wakeup { prefix: prefix.into(), service, source })
     }
 }
 
 /// Creates the process's node, `<prefix>/<role>`. Signal handling stays ours
 /// (see `cell_runtime::process`), so iceoryx2 installs no handlers.
 pub fn create_node(prefix: &str, role: &str) -> Result<Node<ipc::Service>, OpenError> {
-    let name = format!("{prefix}/{role}");
-    let err = |detail: String| OpenError { service: name.clone(), detail };
-    let node_name: NodeName = name.as_str().try_into().map_err(|e| err(format!("{e:?}")))?;
+    let node = format!("{prefix}/{role}");
+    let name: NodeName = node.as_str().try_into().map_err(|source| OpenError::NodeName {
+        prefix: prefix.into(),
+        node: node.clone(),
+        source,
+    })?;
     NodeBuilder::new()
-        .name(&node_name)
+        .name(&name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| err(format!("{e:?}")))
+        .map_err(|source| OpenError::Node { prefix: prefix.into(), node, source })
 }
 
 /// A node of this cell as seen in iceoryx2's node registry.
