@@ -1,5 +1,6 @@
 //! The cell's one configuration file (TOML). Every key is declared once, with its default,
-//! unit, allowed range and doc ([`keys`]); `supervisor config default` prints them all.
+//! unit, allowed range and doc (`table.rs`, read through [`keys`]); `supervisor config
+//! default` prints them all.
 //! Unknown keys are refused, and every value is range-checked by [`CellConfig::validate`]
 //! before anything starts.
 
@@ -9,10 +10,7 @@ mod keys;
 use serde::{Deserialize, Serialize};
 
 pub use docs::{documented_toml, readme_key_table};
-pub use keys::{key, keys, Bound, Key, KeyValue, Range, Value};
-
-use crate::messages::Strategy;
-use keys::Bound::{Derived, Key as Of, Num};
+pub use keys::{key, keys, Bound, Key, Range, Value};
 
 /// Declares a section: its struct (every field a key), its `Default` and its [`Key`]
 /// table, so a key's field, default, unit, range and doc are written in one place.
@@ -60,34 +58,8 @@ macro_rules! choice {
     };
 }
 
-choice! {
-    /// A fault the simulated plant injects into its sensor stream (for fault-detection tests:
-    /// what a broken cable, a stuck gauge or a misbehaving bridge would send).
-    pub enum StreamFault {
-        None = "none",
-        /// Both encoders read zero counts (signal lost).
-        EncoderDropout = "encoder-dropout",
-        /// The probe repeats its last reading.
-        FrozenProbe = "frozen-probe",
-        /// Every sample is sent twice.
-        Duplicate = "duplicate",
-        /// After each sample, the previous one is sent again (an older sample arrives late).
-        OutOfOrder = "out-of-order",
-        /// Time stamps 1 s ahead of the sample's sequence.
-        Future = "future",
-        /// Time stamps 1 s behind the sample's sequence.
-        Past = "past",
-    }
-}
-
-choice! {
-    pub enum ClockMode {
-        /// One sample per servo period of wall-clock time.
-        Realtime = "realtime",
-        /// One period per drive command: deterministic, as fast as the processes allow.
-        Lockstep = "lockstep",
-    }
-}
+mod table;
+pub use table::*;
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -99,281 +71,6 @@ pub struct CellConfig {
     pub motion: MotionSection,
     pub planner: PlannerSection,
     pub supervisor: SupervisorSection,
-}
-
-const fn real(min: Bound, max: Bound) -> Range {
-    Range::Real(min, max)
-}
-
-const fn int(min: i128, max: i128) -> Range {
-    Range::Integer(min, max)
-}
-
-fn valid_prefix(text: &str) -> bool {
-    !text.is_empty()
-        && text.len() <= 32
-        && text.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '_')
-}
-
-section! {
-    pub struct CellSection in cell {
-        /// Prefix of every service and node name: two cells (or tests) on one machine with
-        /// different prefixes never see each other.
-        prefix: String = "cell".into(), "",
-            Range::Text { valid: valid_prefix, allowed: "1 to 32 characters of [A-Za-z0-9_-]" };
-        /// Servo rate: one sensor sample and one drive command per period.
-        servo_rate_hz: f64 = 1000.0, "Hz", real(Num(100.0), Num(10_000.0));
-        /// Wall-clock periods, or one period per drive command (deterministic, fast).
-        clock: ClockMode = ClockMode::Realtime, "", Range::Choice(ClockMode::NAMES);
-    }
-}
-
-section! {
-    /// The machine's axes: what motion may command and how the encoders count.
-    pub struct AxesSection in axes {
-        /// Slide encoder resolution.
-        slide_encoder_resolution_m: f64 = 50e-9, "m", real(Num(1e-9), Num(1e-5));
-        /// Table encoder counts per revolution.
-        table_encoder_counts_per_rev: u32 = 1 << 20, "counts", int(360, 1 << 30);
-        /// Effective free mass of the slide (motor, carriage, tip).
-        slide_mass_kg: f64 = 5.07, "kg", real(Num(0.1), Num(100.0));
-        /// Slide velocity limit (5000 mm/min).
-        slide_max_velocity_m_per_s: f64 = 5.0 / 60.0, "m/s", real(Num(1e-4), Num(1.0));
-        // Below it encoder quantisation (3 counts per period = 0.15 mm/s at 1 kHz) is a large
-        // share of the velocity, so contact detection and the before/after measurement lose
-        // their precision, and the part's free slide is dominated by near-static friction.
-        /// Slowest strike the slide delivers faithfully (120 mm/min); smaller moves are pushed.
-        slide_min_strike_velocity_m_per_s: f64 = 2.0e-3, "m/s",
-            real(Num(1e-5), Of("axes.slide_max_velocity_m_per_s"));
-        /// Slide acceleration limit (2e5 mm/s²).
-        slide_max_acceleration_m_per_s2: f64 = 200.0, "m/s²", real(Num(0.1), Num(1000.0));
-        /// Slide force limit (at least mass × acceleration limit).
-        slide_max_force_n: f64 = 1500.0, "N", real(Num(1.0), Num(1e5));
-        /// Soft travel limit of the tip position (world x; the table axis is at 0), low end.
-        slide_travel_min_m: f64 = -0.120, "m", real(Num(-1.0), Num(0.0));
-        /// Soft travel limit of the tip position, high end.
-        slide_travel_max_m: f64 = -0.0285, "m",
-            real(Derived("axes.slide_travel_min_m + 1 mm", |c| c.axes.slide_travel_min_m + 1e-3), Num(0.0));
-        /// Where the slide waits between strikes.
-        slide_home_m: f64 = -0.100, "m", real(Of("axes.slide_travel_min_m"), Of("axes.slide_travel_max_m"));
-        /// Table velocity limit.
-        table_max_velocity_rad_per_s: f64 = 2.0 * core::f64::consts::PI, "rad/s", real(Num(0.01), Num(100.0));
-        /// Table acceleration limit.
-        table_max_acceleration_rad_per_s2: f64 = 20.0, "rad/s²", real(Num(0.01), Num(1000.0));
-        /// Angle of the radial probe's line in the world frame (the slide pushes along +x).
-        probe_angle_rad: f64 = core::f64::consts::FRAC_PI_2, "rad", real(Num(-10.0), Num(10.0));
-    }
-}
-
-section! {
-    /// The nominal part, as the operator knows it.
-    pub struct PartSection in part {
-        /// Mass of the part.
-        mass_kg: f64 = 0.8, "kg", real(Num(1e-3), Num(50.0));
-        /// Radius of the part.
-        radius_m: f64 = 0.030, "m", real(Num(1e-3), Num(0.5));
-    }
-}
-
-section! {
-    /// The simulated world's truth.
-    pub struct PlantSection in plant {
-        /// Seed of the simulation's random draws (scatter, noise).
-        seed: u64 = 1, "", Range::Any;
-        /// Distance of the part's centre from the table axis at start.
-        initial_offset_m: f64 = 0.020, "m", real(
-            Num(0.0),
-            Derived("max(0, -axes.slide_home_m - part.radius_m - 5 mm)", |c| {
-                (-c.axes.slide_home_m - c.part.radius_m - 5e-3).max(0.0)
-            }),
-        );
-        /// Direction of the initial offset in the table frame.
-        initial_angle_rad: f64 = 1.0, "rad", real(Num(-1e3), Num(1e3));
-        /// Kinetic friction coefficient of the part on the table.
-        friction_kinetic: f64 = 0.14, "", real(Num(0.0), Num(2.0));
-        /// Static friction coefficient of the part on the table.
-        friction_static: f64 = 0.17, "", real(Of("plant.friction_kinetic"), Num(2.0));
-        /// Stribeck velocity: friction rises from kinetic toward static below about this speed.
-        stribeck_velocity_m_per_s: f64 = 1.0e-3, "m/s", real(Num(1e-6), Num(1.0));
-        /// Viscous friction of the part on the table.
-        friction_viscous_n_s_per_m: f64 = 0.4, "N·s/m", real(Num(0.0), Num(1e3));
-        /// Relative standard deviation of the friction coefficients, drawn anew per strike.
-        friction_scatter: f64 = 0.03, "", real(Num(0.0), Num(0.3));
-        /// Tip/part coefficient of restitution.
-        restitution: f64 = 0.85, "", real(Num(0.05), Num(0.99));
-        /// Relative standard deviation of the restitution, drawn anew per strike.
-        restitution_scatter: f64 = 0.02, "", real(Num(0.0), Num(0.3));
-        /// Contact patch sampling: rings of equal area.
-        patch_rings: u32 = 6, "", int(1, 64);
-        /// Contact patch sampling: sectors per ring.
-        patch_sectors: u32 = 12, "", int(4, 256);
-        /// Tip/part contact stiffness; the damping is derived from `restitution`.
-        contact_stiffness_n_per_m: f64 = 5.0e7, "N/m", real(Num(1e4), Num(1e10));
-        /// Coulomb friction of the slide's bearings.
-        slide_friction_n: f64 = 2.0, "N", real(Num(0.0), Of("axes.slide_max_force_n"));
-        /// Viscous friction of the slide's bearings.
-        slide_viscous_n_s_per_m: f64 = 10.0, "N·s/m", real(Num(0.0), Num(1e4));
-        /// Standard deviation of the probe's noise.
-        probe_noise_m: f64 = 0.25e-6, "m", real(Num(0.0), Num(1e-3));
-        /// Once-per-revolution spindle error seen by the probe: amplitude.
-        probe_spindle_error_m: f64 = 0.0, "m", real(Num(0.0), Num(1e-3));
-        /// Once-per-revolution spindle error seen by the probe: phase.
-        probe_spindle_phase_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
-        /// Hard stops sit this far beyond the soft travel limits.
-        slide_hard_stop_margin_m: f64 = 2.0e-3, "m", real(Num(1e-4), Num(0.05));
-        /// Integration sub-steps per servo period (a contact must span 20 of them).
-        substeps: u32 = 200, "", int(10, 10_000);
-        // 50 ms at 1 kHz: longer than this VM's scheduling stalls under SCHED_FIFO (up to
-        // 46 ms seen); the hold never carries the slide past motion's hold limit. Longer than
-        // 100 and a dead motion is noticed too late.
-        /// Drive watchdog: periods without a drive command before the drive quick-stops the
-        /// slide and takes torque off (until then it holds motion's last velocity set-point
-        /// up to motion's hold limit, never the last force).
-        watchdog_periods: u32 = 50, "periods", int(1, 100);
-        /// The drive's own quick-stop ramp (watchdog, or motion without feedback).
-        drive_quick_stop_deceleration_m_per_s2: f64 = 100.0, "m/s²",
-            real(Num(10.0), Of("axes.slide_max_acceleration_m_per_s2"));
-        /// Lockstep: how long to wait for a drive command before stepping without one.
-        lockstep_timeout_ms: u32 = 100, "ms", int(1, 10_000);
-        /// SCHED_FIFO priority of the simulated drives (0: normal scheduling). Below motion's:
-        /// the plant stands in for hardware that never waits.
-        realtime_priority: u32 = 70, "", int(0, 99);
-        /// Sensor-stream fault to inject, from `stream_fault_after_s` of plant time for
-        /// `stream_fault_duration_s`.
-        stream_fault: StreamFault = StreamFault::None, "", Range::Choice(StreamFault::NAMES);
-        /// Plant time at which the stream fault starts.
-        stream_fault_after_s: f64 = 0.0, "s", real(Num(0.0), Num(1e6));
-        /// How long the stream fault lasts.
-        stream_fault_duration_s: f64 = 0.0, "s", real(Num(0.0), Num(1e6));
-    }
-}
-
-section! {
-    pub struct MotionSection in motion {
-        /// Bandwidth of the slide's position loop.
-        position_bandwidth_hz: f64 = 40.0, "Hz",
-            real(Num(1.0), Derived("cell.servo_rate_hz / 10", |c| c.cell.servo_rate_hz / 10.0));
-        /// Velocity of the approach to the strike's start.
-        approach_velocity_m_per_s: f64 = 0.05, "m/s", real(Num(1e-4), Of("axes.slide_max_velocity_m_per_s"));
-        /// Acceleration up to the strike velocity.
-        strike_acceleration_m_per_s2: f64 = 2.0, "m/s²",
-            real(Num(0.01), Of("axes.slide_max_acceleration_m_per_s2"));
-        /// Time the strike velocity is held before the expected contact.
-        strike_settle_s: f64 = 0.040, "s", real(Num(0.0), Num(1.0));
-        /// Extra distance before the expected contact at which the strike starts.
-        strike_margin_m: f64 = 0.5e-3, "m", real(Num(0.0), Num(0.01));
-        /// Distance past the expected contact after which "no contact" is declared.
-        contact_search_m: f64 = 1.0e-3, "m", real(Num(1e-4), Num(0.02));
-        /// Table speed while standing still (30 rpm; the planner measures runout meanwhile).
-        measure_table_velocity_rad_per_s: f64 = core::f64::consts::PI, "rad/s",
-            real(Num(0.1), Of("axes.table_max_velocity_rad_per_s"));
-        /// How close the table must turn to the strike's angle.
-        align_tolerance_rad: f64 = 2.0e-4, "rad", real(Num(1e-6), Num(0.1));
-        /// Longest alignment of the table before the strike is refused.
-        align_timeout_s: f64 = 5.0, "s", real(Num(0.1), Num(60.0));
-        // Three periods is the target on a PREEMPT_RT kernel; these VMs still show
-        // multi-millisecond wake-up stalls under SCHED_FIFO, so the default allows 25.
-        /// Missing sensor periods before error-stop.
-        sensor_timeout_periods: u32 = 25, "periods", int(1, 1000);
-        // Plant time: under the lockstep clock the plant may run far ahead of a busy planner.
-        // Measurements older than the last strike are refused regardless.
-        /// Oldest measurement (plant time) an impulse command may have been planned from.
-        max_command_age_s: f64 = 60.0, "s", real(Num(0.01), Num(600.0));
-        /// Longest push motion accepts (a push is for residuals, not for travel).
-        max_push_distance_m: f64 = 50e-6, "m", real(Num(1e-7), Num(1e-3));
-        /// Overspeed trip: measured slide speed above the velocity limit by this fraction.
-        overspeed_margin: f64 = 0.05, "", real(Num(0.0), Num(0.1));
-        // A contact slows the slide for a period or two before motion brakes (so at least two
-        // periods); anything longer is a slide not under control.
-        /// Following-error trip: the slide further from its reference than it covers in this
-        /// time at its velocity limit.
-        following_error_time_s: f64 = 0.005, "s",
-            real(Derived("2 / cell.servo_rate_hz", |c| 2.0 * c.servo_period_s()), Num(0.02));
-        /// Deceleration of error-stop's controlled stop (SS1), after which torque goes off.
-        error_stop_deceleration_m_per_s2: f64 = 100.0, "m/s²",
-            real(Num(10.0), Of("axes.slide_max_acceleration_m_per_s2"));
-        /// Slide friction feed-forward (should match the slide's bearings).
-        slide_friction_n: f64 = 2.0, "N", real(Num(0.0), Of("axes.slide_max_force_n"));
-        /// Slide viscous feed-forward (should match the slide's bearings).
-        slide_viscous_n_s_per_m: f64 = 10.0, "N·s/m", real(Num(0.0), Num(1e4));
-        /// SCHED_FIFO priority of the servo thread (0: normal scheduling).
-        realtime_priority: u32 = 80, "", int(0, 99);
-        /// CPU to pin the servo thread to (-1: no pinning).
-        cpu: i32 = -1, "", int(-1, 1023);
-    }
-}
-
-section! {
-    pub struct PlannerSection in planner {
-        /// How each strike's velocity is chosen.
-        strategy: Strategy = Strategy::Adaptive, "", Range::Choice(Strategy::NAMES);
-        /// Strike velocity of the `constant` strategy (2000 mm/min).
-        constant_velocity_m_per_s: f64 = 2.0 / 60.0, "m/s",
-            real(Of("axes.slide_min_strike_velocity_m_per_s"), Of("axes.slide_max_velocity_m_per_s"));
-        /// Tolerance on the final offset.
-        tolerance_m: f64 = 2.5e-6, "m", real(Of("axes.slide_encoder_resolution_m"), Num(1e-2));
-        /// Tolerance in micrometres; when given it replaces `tolerance_m`.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        tolerance_um: Option<f64> = None, "µm", real(
-            Derived("axes.slide_encoder_resolution_m in µm", |c| c.axes.slide_encoder_resolution_m * 1e6),
-            Num(1e4),
-        );
-        /// Strike limit of a cycle.
-        max_strikes: u32 = 30, "", int(1, 1000);
-        /// The planner's model of the part/table kinetic friction (where `adaptive`'s
-        /// identification starts).
-        friction_kinetic: f64 = 0.14, "", real(Num(1e-3), Num(2.0));
-        /// The planner's model of the part/table static friction.
-        friction_static: f64 = 0.17, "", real(Of("planner.friction_kinetic"), Num(2.0));
-        /// The planner's model of the Stribeck velocity.
-        stribeck_velocity_m_per_s: f64 = 1.0e-3, "m/s", real(Num(1e-6), Num(1.0));
-        /// The planner's model of the part's viscous friction.
-        friction_viscous_n_s_per_m: f64 = 0.4, "N·s/m", real(Num(0.0), Num(1e3));
-        /// The planner's model of the tip/part restitution.
-        restitution: f64 = 0.85, "", real(Num(0.0), Num(1.0));
-        /// Largest RMS residual of the runout fit that still counts as a measurement.
-        max_fit_residual_m: f64 = 2.0e-6, "m", real(Num(1e-9), Num(1e-3));
-        /// Time to wait after a strike for the part to come to rest before measuring.
-        settle_s: f64 = 0.2, "s", real(Num(0.0), Num(10.0));
-        /// Creep velocity of the slow-push fallback (`adaptive` pushes residuals that the
-        /// slowest strike would overshoot); slow, so the part stops with the tip (6 mm/min).
-        push_velocity_m_per_s: f64 = 0.1e-3, "m/s", real(Num(1e-5), Of("axes.slide_min_strike_velocity_m_per_s"));
-    }
-}
-
-section! {
-    /// The supervisor: where run records go, how daemons are kept.
-    pub struct SupervisorSection in supervisor {
-        /// Folder of the run records (relative to the working directory).
-        runs_dir: String = "runs".into(), "", Range::Text { valid: |dir| !dir.is_empty(), allowed: "a folder path" };
-        /// How often `up` restarts a planner that died (motion is never restarted).
-        planner_restarts: u32 = 3, "", int(0, 100);
-    }
-}
-
-/// Relations between keys that a range cannot say; checked once every key is in range.
-fn check_relations(c: &CellConfig) -> Result<(), ConfigError> {
-    let a = &c.axes;
-    let refuse =
-        |key, value: f64, allowed| Err(ConfigError::OutOfRange { key, value: value.to_string(), allowed });
-    if a.slide_max_force_n < a.slide_mass_kg * a.slide_max_acceleration_m_per_s2 {
-        let needed = a.slide_mass_kg * a.slide_max_acceleration_m_per_s2;
-        let allowed = format!(">= slide_mass_kg * slide_max_acceleration_m_per_s2 = {needed}");
-        return refuse("axes.slide_max_force_n", a.slide_max_force_n, allowed);
-    }
-    // The contact must be resolved by the sub-steps: at least ~20 per contact.
-    let m_eff = a.slide_mass_kg * c.part.mass_kg / (a.slide_mass_kg + c.part.mass_kg);
-    let contact_s = core::f64::consts::PI * (m_eff / c.plant.contact_stiffness_n_per_m).sqrt();
-    let substep_s = c.servo_period_s() / c.plant.substeps as f64;
-    if contact_s < 20.0 * substep_s {
-        let allowed = format!(
-            "high enough that a contact ({:.1} us) spans 20 sub-steps: >= {}",
-            contact_s * 1e6,
-            (20.0 * c.servo_period_s() / contact_s).ceil()
-        );
-        return refuse("plant.substeps", c.plant.substeps as f64, allowed);
-    }
-    Ok(())
 }
 
 /// A configuration that cannot be used. Names the key, the value and what is allowed.
@@ -476,6 +173,7 @@ fn apply_override(table: &mut toml::Table, item: &str) -> Result<(), ConfigError
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::messages::Strategy;
 
     #[test]
     fn default_round_trips_through_toml() {
