@@ -104,7 +104,7 @@ pub fn start_request(config: &CellConfig) -> ControlRequest {
     ControlRequest {
         request_id: 1,
         kind: ControlKind::StartCycle.code(),
-        strategy: config.planner.strategy.strategy().code(),
+        strategy: config.planner.strategy.code(),
         tolerance_m: config.tolerance_m(),
         constant_velocity_m_per_s: config.planner.constant_velocity_m_per_s,
         max_strikes: config.planner.max_strikes,

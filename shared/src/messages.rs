@@ -15,6 +15,8 @@ macro_rules! coded_enum {
 
         impl $name {
             pub const ALL: &'static [$name] = &[$($name::$variant,)+];
+            /// [`Self::describe`] of each of [`Self::ALL`].
+            pub const DESCRIPTIONS: &'static [&'static str] = &[$($text,)+];
             pub fn code(self) -> u32 { self as u32 }
             pub fn from_code(code: u32) -> Option<Self> {
                 match code { $($code => Some($name::$variant),)+ _ => None }
@@ -127,6 +129,34 @@ coded_enum!(
         Adaptive = 3 => "adaptive",
     }
 );
+
+impl Strategy {
+    /// A strategy's name in TOML and on the command line is its description (`energy-eq13`).
+    pub const NAMES: &'static [&'static str] = Strategy::DESCRIPTIONS;
+}
+
+impl core::str::FromStr for Strategy {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Self, String> {
+        Strategy::ALL.iter().copied().find(|s| s.describe() == text).ok_or_else(|| {
+            let names: Vec<String> = Strategy::ALL.iter().map(|s| format!("`{s}`")).collect();
+            format!("unknown variant `{text}`, expected one of {}", names.join(", "))
+        })
+    }
+}
+
+impl Serialize for Strategy {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.describe())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Strategy {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
 
 coded_enum!(
     /// Where the planner is in a cycle.
@@ -502,5 +532,19 @@ pub struct CycleEvent {
 impl CycleEvent {
     pub fn event_kind(&self) -> Option<CycleEventKind> {
         CycleEventKind::from_code(self.kind)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strategy_names_parse_back_and_unknown_names_are_refused() {
+        for &s in Strategy::ALL {
+            assert_eq!(s.to_string().parse::<Strategy>(), Ok(s));
+        }
+        let err = "energy".parse::<Strategy>().unwrap_err();
+        assert!(err.contains("`energy`") && err.contains("`energy-eq15`"), "{err}");
     }
 }

@@ -156,7 +156,7 @@ pub fn request(kind: ControlKind) -> ControlRequest {
 pub fn start_request(config: &CellConfig) -> ControlRequest {
     let p = &config.planner;
     ControlRequest {
-        strategy: p.strategy.strategy().code(),
+        strategy: p.strategy.code(),
         tolerance_m: config.tolerance_m(),
         constant_velocity_m_per_s: p.constant_velocity_m_per_s,
         max_strikes: p.max_strikes,
@@ -197,6 +197,6 @@ mod tests {
         assert_eq!(start.kind, ControlKind::StartCycle.code());
         assert_eq!(start.max_strikes, config.planner.max_strikes);
         assert_eq!(start.tolerance_m, config.tolerance_m());
-        assert_eq!(start.strategy, config.planner.strategy.strategy().code());
+        assert_eq!(start.strategy, config.planner.strategy.code());
     }
 }

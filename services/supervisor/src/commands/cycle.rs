@@ -2,9 +2,10 @@
 
 use std::time::{Duration, Instant};
 
+use cell_runtime::process;
 use cell_shared::config::CellConfig;
+use cell_shared::exit;
 use cell_shared::messages::*;
-use cell_shared::{exit, process};
 use serde_json::json;
 
 use super::options::{cycle_overrides, load_config, lockstep_if};

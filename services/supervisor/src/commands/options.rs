@@ -4,7 +4,7 @@
 use cell_shared::config::{CellConfig, ConfigError};
 use cell_shared::exit;
 
-use crate::cli::{CellArgs, CycleArgs, StrategyArg};
+use crate::cli::{CellArgs, CycleArgs};
 use crate::{CliError, CliResult};
 
 pub(super) fn usage(e: ConfigError) -> CliError {
@@ -57,12 +57,7 @@ pub(super) fn lockstep_if(fast: bool) -> Vec<OptionOverride> {
 pub(super) fn cycle_overrides(c: &CycleArgs) -> Vec<OptionOverride> {
     let mut v = Vec::new();
     if let Some(s) = c.strategy {
-        let name = match s {
-            StrategyArg::Constant => "constant",
-            StrategyArg::EnergyEq13 => "energy-eq13",
-            StrategyArg::EnergyEq15 => "energy-eq15",
-            StrategyArg::Adaptive => "adaptive",
-        };
+        let name = s.describe();
         v.push(OptionOverride::new("--strategy", name, "planner.strategy", name));
     }
     if let Some(t) = c.tolerance_um {

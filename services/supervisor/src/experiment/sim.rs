@@ -74,7 +74,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
         }
     });
     CycleResult {
-        strategy: config.planner.strategy.strategy(),
+        strategy: config.planner.strategy,
         end: end.unwrap_or(CycleEnd::None),
         strikes,
         start_m,

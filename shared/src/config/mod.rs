@@ -1,0 +1,259 @@
+//! The cell's one configuration file (TOML). Every key is declared once, with its default,
+//! unit, allowed range and doc (`table.rs`, read through [`keys`]); `supervisor config
+//! default` prints them all.
+//! Unknown keys are refused, and every value is range-checked by [`CellConfig::validate`]
+//! before anything starts.
+
+mod docs;
+mod keys;
+
+use serde::{Deserialize, Serialize};
+
+pub use docs::{documented_toml, readme_key_table};
+pub use keys::{key, keys, Bound, Key, Range, Value};
+
+/// Declares a section: its struct (every field a key), its `Default` and its [`Key`]
+/// table, so a key's field, default, unit, range and doc are written in one place.
+macro_rules! section {
+    ($(#[$meta:meta])* pub struct $name:ident in $section:ident {
+        $($(#[doc = $doc:literal])+ $(#[serde $serde:tt])?
+          $field:ident: $ty:ty = $default:expr, $unit:literal, $range:expr;)+
+    }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct $name {
+            $($(#[doc = $doc])+ $(#[serde $serde])? pub $field: $ty,)+
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self { $($field: $default,)+ }
+            }
+        }
+
+        impl $name {
+            pub const KEYS: &'static [Key] = &[$(Key {
+                name: concat!(stringify!($section), ".", stringify!($field)),
+                unit: $unit,
+                doc: concat!($($doc),+),
+                range: $range,
+                value: |c| KeyValue::value(&c.$section.$field),
+                toml: |c| toml::Value::try_from(&c.$section.$field).ok(),
+            },)+];
+        }
+    };
+}
+
+/// Declares an enumeration written by name in the file, with the names listed for the docs.
+macro_rules! choice {
+    ($(#[$meta:meta])* pub enum $name:ident { $($(#[doc = $doc:literal])* $variant:ident = $text:literal,)+ }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+        pub enum $name { $($(#[doc = $doc])* #[serde(rename = $text)] $variant,)+ }
+
+        impl $name {
+            pub const NAMES: &'static [&'static str] = &[$($text,)+];
+        }
+    };
+}
+
+mod table;
+pub use table::*;
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CellConfig {
+    pub cell: CellSection,
+    pub axes: AxesSection,
+    pub part: PartSection,
+    pub plant: PlantSection,
+    pub motion: MotionSection,
+    pub planner: PlannerSection,
+    pub supervisor: SupervisorSection,
+}
+
+/// A configuration that cannot be used. Names the key, the value and what is allowed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConfigError {
+    Read { path: String, detail: String },
+    Parse { detail: String },
+    BadOverride { text: String, detail: String },
+    OutOfRange { key: &'static str, value: String, allowed: String },
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ConfigError::Read { path, detail } => write!(f, "cannot read config file '{path}': {detail}"),
+            ConfigError::Parse { detail } => write!(f, "invalid configuration: {detail}"),
+            ConfigError::BadOverride { text, detail } => {
+                write!(f, "invalid --set '{text}': {detail} (expected section.key=value)")
+            }
+            ConfigError::OutOfRange { key, value, allowed } => {
+                write!(f, "config key '{key}' = {value} is not allowed: must be {allowed}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl CellConfig {
+    /// Loads an optional file, applies `section.key=value` overrides, and validates.
+    pub fn load(path: Option<&std::path::Path>, overrides: &[String]) -> Result<Self, ConfigError> {
+        let text = match path {
+            Some(p) => std::fs::read_to_string(p)
+                .map_err(|e| ConfigError::Read { path: p.display().to_string(), detail: e.to_string() })?,
+            None => String::new(),
+        };
+        Self::from_toml_with_overrides(&text, overrides)
+    }
+
+    pub fn from_toml_with_overrides(text: &str, overrides: &[String]) -> Result<Self, ConfigError> {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| ConfigError::Parse { detail: e.to_string() })?;
+        for item in overrides {
+            apply_override(&mut table, item)?;
+        }
+        let config: CellConfig = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse { detail: e.to_string() })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("configuration always serialises")
+    }
+
+    /// The tolerance in force: `planner.tolerance_um` when given, else `planner.tolerance_m`.
+    pub fn tolerance_m(&self) -> f64 {
+        self.planner.tolerance_um.map_or(self.planner.tolerance_m, |um| um * 1e-6)
+    }
+
+    /// Largest offset of a part's centre from the table axis that the slide can still reach:
+    /// the part's near edge, turned toward the slide, stays ahead of the tip at home.
+    pub fn max_part_offset_m(&self) -> f64 {
+        -self.axes.slide_home_m - self.part.radius_m
+    }
+
+    pub fn servo_period_s(&self) -> f64 {
+        1.0 / self.cell.servo_rate_hz
+    }
+
+    /// Checks every key against its range, then the relations between keys; the first
+    /// violation is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        keys().try_for_each(|key| key.check(self))?;
+        check_relations(self)
+    }
+}
+
+/// Applies one `section.key=value` override to a TOML table. The value is parsed as a TOML
+/// value when it is one (numbers, booleans), else taken as a string.
+fn apply_override(table: &mut toml::Table, item: &str) -> Result<(), ConfigError> {
+    let bad = |detail: &str| ConfigError::BadOverride { text: item.to_string(), detail: detail.to_string() };
+    let (path, raw) = item.split_once('=').ok_or_else(|| bad("missing '='"))?;
+    let (section, key) = path.trim().split_once('.').ok_or_else(|| bad("key must be section.key"))?;
+    if section.is_empty() || key.is_empty() || key.contains('.') {
+        return Err(bad("key must be section.key"));
+    }
+    let raw = raw.trim();
+    let value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let entry = table.entry(section.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let section_table = entry.as_table_mut().ok_or_else(|| bad("section is not a table"))?;
+    section_table.insert(key.to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::Strategy;
+
+    #[test]
+    fn default_round_trips_through_toml() {
+        let text = CellConfig::default().to_toml();
+        let parsed = CellConfig::from_toml_with_overrides(&text, &[]).unwrap();
+        assert_eq!(parsed, CellConfig::default());
+    }
+
+    #[test]
+    fn override_sets_strings_and_numbers() {
+        let c = CellConfig::from_toml_with_overrides(
+            "",
+            &[
+                "planner.strategy=constant".into(),
+                "planner.max_strikes=20".into(),
+                "cell.clock=lockstep".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.planner.strategy, Strategy::Constant);
+        assert_eq!(c.planner.max_strikes, 20);
+        assert_eq!(c.cell.clock, ClockMode::Lockstep);
+    }
+
+    #[test]
+    fn unknown_key_is_refused_by_name() {
+        let err = CellConfig::from_toml_with_overrides("", &["planner.strikes=3".into()]).unwrap_err();
+        assert!(err.to_string().contains("strikes"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_names_key_and_range() {
+        for (set, key) in [
+            ("part.mass_kg=-1.0", "part.mass_kg"),
+            ("plant.friction_static=0.1", "plant.friction_static"),
+            ("planner.constant_velocity_m_per_s=1.0", "planner.constant_velocity_m_per_s"),
+            ("cell.prefix=a/b", "cell.prefix"),
+            ("planner.tolerance_m=1e-9", "planner.tolerance_m"),
+        ] {
+            let err = CellConfig::from_toml_with_overrides("", &[set.into()]).unwrap_err();
+            let text = err.to_string();
+            assert!(text.contains(key) && text.contains("must be"), "{set}: {text}");
+        }
+    }
+
+    #[test]
+    fn nan_is_refused() {
+        let err = CellConfig::from_toml_with_overrides("[part]\nmass_kg = nan\n", &[]).unwrap_err();
+        assert!(err.to_string().contains("part.mass_kg"), "{err}");
+    }
+
+    #[test]
+    fn relations_between_keys_are_checked() {
+        let err =
+            CellConfig::from_toml_with_overrides("", &["axes.slide_max_force_n=100".into()]).unwrap_err();
+        assert!(
+            err.to_string().contains("axes.slide_max_force_n")
+                && err.to_string().contains(">= slide_mass_kg")
+        );
+        let err = CellConfig::from_toml_with_overrides("", &["plant.substeps=10".into()]).unwrap_err();
+        assert!(
+            err.to_string().contains("plant.substeps") && err.to_string().contains("20 sub-steps"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn bounds_follow_the_keys_they_name() {
+        let c = CellConfig::from_toml_with_overrides("", &["axes.slide_max_velocity_m_per_s=0.05".into()])
+            .unwrap();
+        assert_eq!(key("planner.constant_velocity_m_per_s").bounds(&c), Some((2.0e-3, 0.05)));
+        assert!(!key("planner.constant_velocity_m_per_s").admits(&c, 0.06));
+        assert!(key("planner.max_strikes").admits(&c, 1000.0));
+    }
+
+    #[test]
+    fn malformed_override_is_refused() {
+        assert!(matches!(
+            CellConfig::from_toml_with_overrides("", &["planner".into()]),
+            Err(ConfigError::BadOverride { .. })
+        ));
+    }
+}
