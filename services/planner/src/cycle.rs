@@ -193,8 +193,15 @@ impl Planner {
     }
 
     /// Motion's periodic status: a start is refused while motion is latched in error-stop.
-    pub fn on_motion_status(&mut self, status: &MotionStatus) {
+    /// Motion's latest status. Motion latched in error-stop ends the cycle in progress at
+    /// once, naming motion's fault (no strike report carries a fault that came between
+    /// strikes, and a quick reset must not let the cycle carry on as if nothing happened);
+    /// no cycle starts until motion is reset.
+    pub fn on_motion_status(&mut self, status: &MotionStatus, out: &mut Vec<Output>) {
         self.motion_state = AxisState::from_code(status.state);
+        if self.motion_state == Some(AxisState::ErrorStop) {
+            self.finish(CycleEnd::MotionErrorStop, status.last_reason, out);
+        }
     }
 
     /// Whether motion's status has stopped arriving. A cycle in progress ends at once (its
@@ -528,6 +535,7 @@ fn measured_event(active: &Active, estimate: &OffsetEstimate, time_ns: u64) -> C
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cell_shared::messages::Reason;
 
     /// The slide at home (-100 mm at 50 nm per count): a reading the stream check accepts.
     const HOME_COUNTS: i64 = -2_000_000;
@@ -614,15 +622,45 @@ mod tests {
     fn start_is_refused_while_motion_is_in_error_stop_and_taken_after_reset() {
         let mut p = Planner::new(&CellConfig::default());
         let state = |s: AxisState| MotionStatus { state: s.code(), ..Default::default() };
-        p.on_motion_status(&state(AxisState::ErrorStop));
+        p.on_motion_status(&state(AxisState::ErrorStop), &mut Vec::new());
         let refused = only_event(&start(&mut p, 7, Strategy::Adaptive));
         assert_eq!(refused.event_kind(), Some(CycleEventKind::Rejected));
         assert_eq!(CycleEnd::from_code(refused.end), Some(CycleEnd::MotionErrorStop));
         assert!(CycleEnd::MotionErrorStop.describe().contains("supervisor reset"));
         assert_eq!(p.phase(), PlannerPhase::Idle);
-        p.on_motion_status(&state(AxisState::Retract)); // reset: motion goes home
+        p.on_motion_status(&state(AxisState::Retract), &mut Vec::new()); // reset: motion goes home
         let accepted = only_event(&start(&mut p, 8, Strategy::Adaptive));
         assert_eq!(accepted.event_kind(), Some(CycleEventKind::Accepted));
+    }
+
+    #[test]
+    fn an_error_stop_between_strikes_ends_the_cycle_naming_motions_fault() {
+        let mut p = Planner::new(&CellConfig::default());
+        start(&mut p, 12, Strategy::Adaptive);
+        let (mut out, mut t) = (Vec::new(), 0);
+        // Half a revolution into the measurement (no strike in flight), motion latches.
+        turn(&mut p, 0.020, 1.0, 1000, &mut t, &mut out);
+        assert_eq!(p.phase(), PlannerPhase::Measuring);
+        let latched = MotionStatus {
+            state: AxisState::ErrorStop.code(),
+            last_reason: Reason::SensorTimeout.code(),
+            ..Default::default()
+        };
+        out.clear();
+        p.on_motion_status(&latched, &mut out);
+        let done = only_event(&out);
+        assert_eq!((done.cycle_id, done.event_kind()), (12, Some(CycleEventKind::Done)));
+        assert_eq!(CycleEnd::from_code(done.end), Some(CycleEnd::MotionErrorStop));
+        assert_eq!(Reason::from_code(done.motion_reason), Some(Reason::SensorTimeout));
+        assert_eq!(p.phase(), PlannerPhase::Idle);
+        // A reset (motion goes home) does not bring the cycle back.
+        out.clear();
+        p.on_motion_status(
+            &MotionStatus { state: AxisState::Retract.code(), ..Default::default() },
+            &mut out,
+        );
+        turn(&mut p, 0.020, 1.0, 2000, &mut t, &mut out);
+        assert!(out.is_empty(), "{out:?}");
     }
 
     #[test]

@@ -124,7 +124,7 @@ impl MotionWatch {
         out: &mut Vec<Output>,
     ) -> DaemonResult {
         while let Some(m) = sub.receive()? {
-            planner.on_motion_status(&m);
+            planner.on_motion_status(&m, out);
             self.heard = Instant::now();
         }
         let silent = self.heard.elapsed() > self.limit;
