@@ -310,7 +310,7 @@ impl Planner {
                     fit.add(table_rad, sample.probe_runout_m);
                 }
                 if (table_rad - *start_rad).abs() >= core::f64::consts::TAU {
-                    let result = fit.estimate(self.probe_angle_rad);
+                    let result = fit.estimate(self.probe_angle_rad, self.part_radius_m);
                     match result {
                         Ok(estimate) => self.measured(estimate, table_rad, sample.time_ns, out),
                         Err(EstimateError::ProbeFrozen { .. }) => self.finish(CycleEnd::ProbeFrozen, 0, out),

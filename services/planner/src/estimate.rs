@@ -6,9 +6,16 @@
 //! harmonic of the runout over a revolution is exactly `d·cos β`. A least-squares fit of a
 //! constant, the first harmonic and the even harmonics 2 to 8 of the table angle gives d
 //! and its direction (the even terms soak up the geometry, so the residual is noise); the
-//! normal equations accumulate sample by sample, so nothing is buffered.
+//! normal equations accumulate sample by sample.
+//!
+//! The even harmonics of the square root fall off only as (d/R)^2k: beyond about 0.6 R the
+//! truncated series leaves a residual far above the probe's noise. From the harmonic fit's
+//! start, a Gauss–Newton fit of the disc's exact runout (offset, direction, the part's radius
+//! and the probe's zero) then measures the whole range up to nearly R; it needs the
+//! revolution's samples, which the fit keeps (a few thousand pairs in the planner, never in
+//! motion).
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
 
 /// Constant, first harmonic, and the even harmonics 2, 4, 6, 8 of the disc's geometry.
 const TERMS: usize = 11;
@@ -65,7 +72,16 @@ pub struct RunoutFit {
     last_runout_m: Option<f64>,
     identical_run: usize,
     longest_identical_run: usize,
+    /// (table angle, runout) of every sample, for the geometric fit.
+    readings: Vec<(f64, f64)>,
 }
+
+/// Gauss–Newton iterations of the geometric fit at most (from the harmonic fit's start it
+/// converges in a handful).
+const GEOMETRIC_ITERATIONS: usize = 30;
+/// The part's radius is fitted only from offsets above this fraction of it (below, the
+/// radius hardly shows in the runout and is left at what the cell believes).
+const FIT_RADIUS_ABOVE: f64 = 0.05;
 
 fn regressors(table_angle_rad: f64) -> SVector<f64, TERMS> {
     let (s1, c1) = table_angle_rad.sin_cos();
@@ -86,14 +102,21 @@ impl RunoutFit {
         self.identical_run = if self.last_runout_m == Some(runout_m) { self.identical_run + 1 } else { 1 };
         self.longest_identical_run = self.longest_identical_run.max(self.identical_run);
         self.last_runout_m = Some(runout_m);
+        self.readings.push((table_angle_rad, runout_m));
     }
 
     pub fn samples(&self) -> usize {
         self.samples
     }
 
-    /// Solves the fit. `probe_angle_rad` is the probe line's direction in the world frame.
-    pub fn estimate(&self, probe_angle_rad: f64) -> Result<OffsetEstimate, EstimateError> {
+    /// Solves the fit. `probe_angle_rad` is the probe line's direction in the world frame,
+    /// `radius_m` the part's radius as the cell believes it (the geometric fit's start).
+    pub fn estimate(&self, probe_angle_rad: f64, radius_m: f64) -> Result<OffsetEstimate, EstimateError> {
+        let harmonic = self.harmonic_estimate(probe_angle_rad)?;
+        Ok(self.geometric_estimate(&harmonic, probe_angle_rad, radius_m).unwrap_or(harmonic))
+    }
+
+    fn harmonic_estimate(&self, probe_angle_rad: f64) -> Result<OffsetEstimate, EstimateError> {
         let needed = 4 * TERMS;
         if self.samples < needed {
             return Err(EstimateError::TooFewSamples { samples: self.samples, needed });
@@ -127,6 +150,82 @@ impl RunoutFit {
     }
 }
 
+impl RunoutFit {
+    /// Gauss–Newton on y(θ) = d·cos β + √(R² − d²·sin² β) + k, β = ψ + θ − probe angle.
+    /// None when it does not converge to a disc that covers the axis (then the harmonic
+    /// estimate stands).
+    fn geometric_estimate(
+        &self,
+        start: &OffsetEstimate,
+        probe_angle_rad: f64,
+        radius_m: f64,
+    ) -> Option<OffsetEstimate> {
+        let fit_radius = start.magnitude_m > FIT_RADIUS_ABOVE * radius_m;
+        let mut p = Vector4::new(start.magnitude_m, start.table_frame_angle_rad, radius_m, 0.0);
+        let (_, _, mean_residual, _) = self.normal_equations(&p, probe_angle_rad, fit_radius)?;
+        p[3] = mean_residual;
+        for _ in 0..GEOMETRIC_ITERATIONS {
+            let (jtj, jtr, _, _) = self.normal_equations(&p, probe_angle_rad, fit_radius)?;
+            let step = jtj.try_inverse()? * jtr;
+            p += step;
+            if step[0].abs() < 1e-13 && step[1].abs() < 1e-12 {
+                break;
+            }
+        }
+        let (jtj, _, _, residual_ss) = self.normal_equations(&p, probe_angle_rad, fit_radius)?;
+        let covariance = jtj.try_inverse()?;
+        let n = self.readings.len();
+        let sigma2 = residual_ss / (n - 4) as f64;
+        let (d, psi) = if p[0] < 0.0 { (-p[0], p[1] + core::f64::consts::PI) } else { (p[0], p[1]) };
+        let std_error = (sigma2 * covariance[(0, 0)]).max(0.0).sqrt();
+        (d.is_finite() && std_error.is_finite()).then_some(OffsetEstimate {
+            magnitude_m: d,
+            table_frame_angle_rad: psi,
+            magnitude_std_error_m: std_error,
+            residual_rms_m: (residual_ss / n as f64).sqrt(),
+            samples: self.samples,
+        })
+    }
+
+    /// JᵀJ, Jᵀr, the mean residual and the residual sum of squares at parameters p = (d, ψ,
+    /// R, k); the radius column is zero (and its diagonal one) when the radius is not fitted.
+    /// None when the disc would not cover the axis at some angle (d > R).
+    fn normal_equations(
+        &self,
+        p: &Vector4<f64>,
+        probe_angle_rad: f64,
+        fit_radius: bool,
+    ) -> Option<(Matrix4<f64>, Vector4<f64>, f64, f64)> {
+        let (d, psi, r, k) = (p[0], p[1], p[2], p[3]);
+        let mut jtj = Matrix4::zeros();
+        let mut jtr = Vector4::zeros();
+        let (mut sum_r, mut sum_rr) = (0.0, 0.0);
+        for &(theta, y) in &self.readings {
+            let (sin_b, cos_b) = (psi + theta - probe_angle_rad).sin_cos();
+            let s2 = r * r - d * d * sin_b * sin_b;
+            if s2 <= 0.0 {
+                return None;
+            }
+            let s = s2.sqrt();
+            let residual = y - (d * cos_b + s + k);
+            let j = Vector4::new(
+                cos_b - d * sin_b * sin_b / s,
+                -d * sin_b - d * d * sin_b * cos_b / s,
+                if fit_radius { r / s } else { 0.0 },
+                1.0,
+            );
+            jtj += j * j.transpose();
+            jtr += j * residual;
+            sum_r += residual;
+            sum_rr += residual * residual;
+        }
+        if !fit_radius {
+            jtj[(2, 2)] = 1.0;
+        }
+        Some((jtj, jtr, sum_r / self.readings.len() as f64, sum_rr))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -140,13 +239,56 @@ mod tests {
     }
 
     fn fit(d: f64, psi: f64, noise: impl Fn(usize) -> f64) -> OffsetEstimate {
+        fit_disc(d, psi, 0.03, 0.03, noise)
+    }
+
+    /// A revolution of a disc of radius `r_true`, fitted by a cell that believes `r_believed`.
+    fn fit_disc(
+        d: f64,
+        psi: f64,
+        r_true: f64,
+        r_believed: f64,
+        noise: impl Fn(usize) -> f64,
+    ) -> OffsetEstimate {
         let mut f = RunoutFit::default();
         let n = 2000;
         for i in 0..n {
             let table = 0.3 + TAU * i as f64 / n as f64;
-            f.add(table, runout(d, psi, 0.03, table, FRAC_PI_2) + noise(i));
+            f.add(table, runout(d, psi, r_true, table, FRAC_PI_2) + noise(i));
         }
-        f.estimate(FRAC_PI_2).unwrap()
+        f.estimate(FRAC_PI_2, r_believed).unwrap()
+    }
+
+    /// Deterministic pseudo-noise of 0.25 µm rms.
+    fn probe_noise(i: usize) -> f64 {
+        0.25e-6 * 2f64.sqrt() * ((i as f64) * 12.9898).sin()
+    }
+
+    #[test]
+    fn measures_from_a_twentieth_to_nine_tenths_of_the_radius_at_any_phase() {
+        let r = 0.03;
+        for fraction in [0.05, 0.2, 0.5, 0.7, 0.8, 0.9] {
+            for phase_deg in [-170.0, -90.0, -20.0, 0.0, 45.0, 135.0] {
+                let (d, psi) = (fraction * r, f64::to_radians(phase_deg));
+                let e = fit_disc(d, psi, r, r, probe_noise);
+                let allowed = 1e-3 * d + 1e-6;
+                assert!((e.magnitude_m - d).abs() < allowed, "{fraction} R at {phase_deg}°: {e:?}");
+                let angle_error = cell_shared::geometry::wrap_pi(e.table_frame_angle_rad - psi);
+                assert!(angle_error.abs() * d < allowed, "{fraction} R at {phase_deg}°: {angle_error} rad");
+                // The probe's noise is all that is left (the harmonic series alone leaves
+                // tens of micrometres at 0.9 R).
+                assert!(e.residual_rms_m < 0.3e-6, "{fraction} R at {phase_deg}°: residual {e:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_part_radius_other_than_believed_does_not_bias_a_large_offset() {
+        for (r_true, d) in [(0.0302, 0.027), (0.0298, 0.025), (0.0302, 0.005)] {
+            let e = fit_disc(d, 0.7, r_true, 0.03, probe_noise);
+            assert!((e.magnitude_m - d).abs() < 1e-3 * d + 1e-6, "R {r_true}, d {d}: {e:?}");
+            assert!(e.residual_rms_m < 0.3e-6, "R {r_true}, d {d}: {e:?}");
+        }
     }
 
     #[test]
@@ -161,9 +303,7 @@ mod tests {
 
     #[test]
     fn micrometre_offset_under_probe_noise() {
-        // Deterministic pseudo-noise of 0.25 µm rms.
-        let noise = |i: usize| 0.25e-6 * 2f64.sqrt() * ((i as f64) * 12.9898).sin();
-        let e = fit(3.0e-6, -2.0, noise);
+        let e = fit(3.0e-6, -2.0, probe_noise);
         assert!((e.magnitude_m - 3.0e-6).abs() < 0.1e-6, "{e:?}");
         assert!(e.magnitude_std_error_m > 0.0 && e.magnitude_std_error_m < 0.05e-6, "{e:?}");
         assert!((e.residual_rms_m - 0.25e-6).abs() < 0.03e-6, "{e:?}");
@@ -173,7 +313,7 @@ mod tests {
     fn too_few_samples_is_an_error() {
         let mut f = RunoutFit::default();
         f.add(0.0, 0.0);
-        assert!(matches!(f.estimate(0.0), Err(EstimateError::TooFewSamples { samples: 1, .. })));
+        assert!(matches!(f.estimate(0.0, 0.03), Err(EstimateError::TooFewSamples { samples: 1, .. })));
     }
 
     #[test]
@@ -186,6 +326,9 @@ mod tests {
             let reading = if i < n / 2 { runout(20e-6, 0.5, 0.03, table, FRAC_PI_2) } else { 7e-6 };
             f.add(table, reading);
         }
-        assert_eq!(f.estimate(FRAC_PI_2), Err(EstimateError::ProbeFrozen { identical_readings: n / 2 }));
+        assert_eq!(
+            f.estimate(FRAC_PI_2, 0.03),
+            Err(EstimateError::ProbeFrozen { identical_readings: n / 2 })
+        );
     }
 }
