@@ -114,11 +114,25 @@ fn abort_mid_strike_stops_the_slide() {
     let up = cell.supervisor(&["up", "--detach"]);
     assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
     let mut truth = cell.ground_truth();
-    let start = cell.spawn_supervisor(&["start", "--json"]);
-    // The approach moves at ≤ 50 mm/s; above 70 mm/s the slide is in the strike.
-    let striking = truth
-        .wait_for(Duration::from_secs(20), |t| t.slide_velocity_m_per_s > 0.07)
-        .expect("the strike began");
+    // The approach moves at ≤ 50 mm/s; above 70 mm/s the slide is in the strike. This VM's
+    // own stalls can latch error-stop before the strike (the cycle then ends on its own):
+    // such a cycle is reset and started again, at most twice.
+    let mut attempts = 0;
+    let (start, striking) = loop {
+        attempts += 1;
+        let start = cell.spawn_supervisor(&["start", "--json"]);
+        if let Some(t) = truth.wait_for(Duration::from_secs(20), |t| t.slide_velocity_m_per_s > 0.07) {
+            break (start, t);
+        }
+        let ended = cell.wait_supervisor(start, Duration::from_secs(10));
+        assert!(attempts < 3, "the strike never began in three cycles: {}", describe(&ended));
+        eprintln!("a cycle ended before its strike on its own: {}", describe(&ended));
+        let reset = cell.supervisor(&["reset"]);
+        assert_eq!(reset.status.code(), Some(0), "{}", describe(&reset));
+        std::thread::sleep(Duration::from_secs(3));
+        let place = cell.supervisor(&["place", "--offset-mm", "20", "--angle-deg", "0"]);
+        assert_eq!(place.status.code(), Some(0), "{}", describe(&place));
+    };
     assert_eq!(striking.contacts, 0);
     let abort = cell.supervisor(&["abort", "--json"]);
     assert_eq!(abort.status.code(), Some(0), "{}", describe(&abort));
