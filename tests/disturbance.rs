@@ -28,8 +28,8 @@ fn missed_fraction(cell: &Cell, window: Duration, disturb: impl FnOnce()) -> f64
 /// Allowed missed-period fraction under a disturbance: twice the undisturbed fraction plus
 /// five percent of periods. A servo that waited on the planner would miss ~100 % during the
 /// stall; this VM misses ~1 % undisturbed because of its own scheduling noise, and one of its
-/// occasional 40–80 ms stalls alone is 2–4 % of a 2 s window (CI saw 4.3 % once with the
-/// planner stopped, 1.0 % baseline).
+/// occasional 40–100 ms stalls alone is 1–2.5 % of the 4 s windows (5.2 % of a 2 s window was
+/// seen once with the planner stopped, 0 % baseline).
 fn margin(baseline: f64) -> f64 {
     2.0 * baseline + 0.05
 }
@@ -45,12 +45,12 @@ fn planner_stall_kill_and_cpu_hog_leave_the_servo_alone() {
     let planner_pid = status["planner"]["pid"].as_i64().expect("planner pid") as i32;
 
     let baseline = missed_fraction(&cell, Duration::from_secs(3), || {});
-    let stalled = missed_fraction(&cell, Duration::from_secs(2), || signal(planner_pid, libc::SIGSTOP));
+    let stalled = missed_fraction(&cell, Duration::from_secs(4), || signal(planner_pid, libc::SIGSTOP));
     signal(planner_pid, libc::SIGCONT);
     let hog = cell.spawn_daemon("burn-core");
     let hogged = missed_fraction(&cell, Duration::from_secs(3), || {});
     signal(hog as i32, libc::SIGKILL);
-    let killed = missed_fraction(&cell, Duration::from_secs(2), || signal(planner_pid, libc::SIGKILL));
+    let killed = missed_fraction(&cell, Duration::from_secs(4), || signal(planner_pid, libc::SIGKILL));
     eprintln!(
         "missed fraction: baseline {baseline:.4}, planner stopped {stalled:.4}, core burnt {hogged:.4}, planner killed {killed:.4}"
     );

@@ -182,7 +182,7 @@ impl Drop for Cell {
             let _ = child.wait();
         }
         // Anything still registered on this prefix is dead now: listing removes it.
-        let _ = services::list_cell_nodes(&self.prefix);
+        let _ = services::remove_dead_nodes(&self.prefix);
         let _ = std::fs::remove_dir_all(&self.dir);
         let _ = std::fs::remove_dir_all(cell_runtime::daemon::state_dir(&self.prefix));
     }

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
-use cell_shared::services::{list_cell_nodes, NodeEntry};
+use cell_shared::services::{list_cell_nodes, remove_dead_nodes, NodeEntry};
 
 use crate::{CliError, CliResult};
 
@@ -119,6 +119,8 @@ impl Daemons {
             CliError::new(exit::INTERNAL, format!("cannot write {}: {e}", config_path.display()))
         })?;
         let mut daemons = Daemons { children: Vec::new(), log_dir: dir, config_path, detach };
+        // A crashed run's nodes are cleaned now, before anything servos.
+        let _ = remove_dead_nodes(&config.cell.prefix);
         for role in DAEMONS {
             let child = daemons.start(role)?;
             daemons.children.push((role, child));
@@ -257,6 +259,6 @@ pub fn stop_foreign(prefix: &str, timeout: Duration) -> Vec<String> {
     }
     // Let the registry forget the dead.
     std::thread::sleep(Duration::from_millis(50));
-    let _ = list_cell_nodes(prefix);
+    let _ = remove_dead_nodes(prefix);
     killed
 }

@@ -157,9 +157,21 @@ pub struct NodeEntry {
     pub alive: bool,
 }
 
-/// Lists the nodes of one cell prefix. Dead nodes' stale resources are removed on the way,
-/// so a crashed run never blocks the next one.
+/// Lists the nodes of one cell prefix, dead ones included. Nothing is removed: removing a
+/// dead node's stale resources while the cell runs stalls the servo of the live processes
+/// connected to it (seen: 60–140 ms of motion after a killed planner, past the drive's
+/// watchdog), so only [`remove_dead_nodes`] does that, where the cell is not servoing.
 pub fn list_cell_nodes(prefix: &str) -> Vec<NodeEntry> {
+    visit_cell_nodes(prefix, false)
+}
+
+/// Removes the stale resources of the prefix's dead nodes (a crashed run never blocks the
+/// next one); returns the nodes seen. Call it before the daemons start and after they stop.
+pub fn remove_dead_nodes(prefix: &str) -> Vec<NodeEntry> {
+    visit_cell_nodes(prefix, true)
+}
+
+fn visit_cell_nodes(prefix: &str, remove_dead: bool) -> Vec<NodeEntry> {
     let mut entries = Vec::new();
     let config = Config::global_config();
     let node_prefix = format!("{prefix}/");
@@ -176,7 +188,7 @@ pub fn list_cell_nodes(prefix: &str) -> Vec<NodeEntry> {
                     process_id: details.process_id().value(),
                     alive,
                 });
-                if let NodeState::Dead(view) = state {
+                if let (NodeState::Dead(view), true) = (state, remove_dead) {
                     let _ = view.try_remove_stale_resources();
                 }
             }
