@@ -324,6 +324,18 @@ fn place_is_checked_against_the_tip_and_the_reach() {
             "truth does not show the part {clear_mm} mm off-centre: {:?}",
             truth.poll()
         );
+        // Another part: refused by the CLI when its body is out of range, placed otherwise.
+        let out = cell.supervisor(&["place", "--offset-mm", "1", "--mass-kg", "-1"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+        assert!(err.contains("--mass-kg -1") && err.contains("plant.part_mass_kg"), "{err}");
+        let out = cell.supervisor(&["place", "--offset-mm", "2", "--mass-kg", "0.2", "--radius-mm", "25"]);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("mass 0.2 kg, radius 25 mm"),
+            "{}",
+            describe(&out)
+        );
         stop.store(true, Ordering::Relaxed);
         holder.join().unwrap();
     });

@@ -7,6 +7,11 @@ use crate::config::AxesSection;
 /// Gravity as the paper's numbers use it.
 pub const GRAVITY_M_PER_S2: f64 = 9.81;
 
+/// Reduced mass of two bodies in a collinear impact: m₁m₂/(m₁ + m₂).
+pub fn reduced_mass_kg(a_kg: f64, b_kg: f64) -> f64 {
+    a_kg * b_kg / (a_kg + b_kg)
+}
+
 /// Encoder scaling of the two axes.
 #[derive(Debug, Clone, Copy)]
 pub struct Encoders {

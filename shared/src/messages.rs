@@ -206,6 +206,7 @@ coded_enum!(
         OutOfReach = 2 => "the offset is negative or beyond the slide's reach from home",
         TipOverlap = 3 => "the part would overlap the slide's tip where the tip is now (retract the slide first: `supervisor reset` after an error-stop)",
         TipInPath = 4 => "the turning table would carry the part into the slide's tip where the tip is now (retract the slide first: `supervisor reset` after an error-stop)",
+        BadBody = 5 => "the part's mass or radius is outside what the simulator models (plant.part_mass_kg and plant.part_radius_m's ranges, and a contact its sub-steps resolve)",
     }
 );
 
@@ -329,7 +330,7 @@ pub struct ImpulseReport {
 
 /// A request from a supervisor CLI. Broadcast to motion and planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.ControlRequest.v2")]
+#[type_name("cell.ControlRequest.v3")]
 #[repr(C)]
 pub struct ControlRequest {
     /// Unique per request; also the cycle id of a start request.
@@ -345,6 +346,9 @@ pub struct ControlRequest {
     /// Place-part only: offset from the table axis and its direction in the table frame.
     pub part_offset_m: f64,
     pub part_angle_rad: f64,
+    /// Place-part only: the new part's mass and radius (0: the same as the part it replaces).
+    pub part_mass_kg: f64,
+    pub part_radius_m: f64,
 }
 
 /// Motion's periodic status.

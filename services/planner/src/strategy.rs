@@ -45,6 +45,7 @@ impl StrikeModel {
                 friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
                 restitution: p.restitution,
             },
+            (config.axes.slide_mass_kg, config.part.mass_kg),
         )
     }
 
@@ -60,18 +61,19 @@ impl StrikeModel {
                 friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
                 restitution: p.restitution,
             },
+            (config.true_slide_mass_kg(), config.true_part_mass_kg()),
         )
     }
 
-    fn for_surface(config: &CellConfig, s: Surface) -> Self {
+    fn for_surface(config: &CellConfig, s: Surface, (slide_mass_kg, part_mass_kg): (f64, f64)) -> Self {
         Self {
             friction_kinetic: s.friction_kinetic,
             friction_static: s.friction_static,
             stribeck_velocity_m_per_s: s.stribeck_velocity_m_per_s,
             friction_viscous_n_s_per_m: s.friction_viscous_n_s_per_m,
             restitution: s.restitution,
-            slide_mass_kg: config.axes.slide_mass_kg,
-            part_mass_kg: config.part.mass_kg,
+            slide_mass_kg,
+            part_mass_kg,
             max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
             min_velocity_m_per_s: config.axes.slide_min_strike_velocity_m_per_s,
         }

@@ -9,4 +9,4 @@ pub mod rng;
 pub mod runner;
 pub mod stream_fault;
 
-pub use plant::{Plant, PlantInputs};
+pub use plant::{Placement, Plant, PlantInputs};

@@ -11,8 +11,8 @@
 //! less than μs·W of force and (2/3)·μs·W·R of torque; locked, it moves exactly with the
 //! table, so integration error cannot make it creep.
 
-use cell_shared::config::CellConfig;
-use cell_shared::geometry::Encoders;
+use cell_shared::config::{key, CellConfig, MIN_CONTACT_SUBSTEPS};
+use cell_shared::geometry::{reduced_mass_kg, Encoders};
 use cell_shared::messages::{
     GroundTruth, PlaceResult, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, TRUTH_HARD_STOP, TRUTH_PART_LOST,
     TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
@@ -26,6 +26,21 @@ use crate::friction::{FrictionLaw, Patch};
 use crate::rng::Rng;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
+
+/// A part the operator puts down (see [`Plant::place_part`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Placement {
+    /// Offset of the centre from the table axis, and its direction in the table frame.
+    pub offset_m: f64,
+    pub angle_rad: f64,
+    /// Another part's mass and radius (`None`: the same as the part now on the table).
+    pub mass_kg: Option<f64>,
+    pub radius_m: Option<f64>,
+}
+
+fn admits((min, max): (f64, f64), value: f64) -> bool {
+    (min..=max).contains(&value)
+}
 
 /// Acceleration of the table surface at `r` (centripetal and tangential).
 fn surface_acceleration(r: Vector2<f64>, rate: f64, accel: f64) -> Vector2<f64> {
@@ -42,6 +57,12 @@ struct Params {
     slide_viscous_n_s_per_m: f64,
     hard_stop_min_m: f64,
     hard_stop_max_m: f64,
+    /// `plant.part_mass_kg` and `plant.part_radius_m`'s ranges: what a placed part may be.
+    part_ranges: ((f64, f64), (f64, f64)),
+    /// Where the slide waits: a part may be placed only where it turns clear of it.
+    slide_home_m: f64,
+    /// The tip's true position minus the encoder's (a calibration error).
+    tip_position_error_m: f64,
     table_max_acceleration_rad_per_s2: f64,
     part_mass_kg: f64,
     part_inertia_kg_m2: f64,
@@ -51,7 +72,8 @@ struct Params {
     restitution: f64,
     restitution_scatter: f64,
     contact_stiffness_n_per_m: f64,
-    reduced_mass_kg: f64,
+    patch_rings: usize,
+    patch_sectors: usize,
     probe_noise_m: f64,
     probe_direction: Vector2<f64>,
     spindle_error_m: f64,
@@ -104,9 +126,6 @@ impl Plant {
     pub fn new(config: &CellConfig) -> Self {
         let a = &config.axes;
         let pl = &config.plant;
-        let part_mass = config.part.mass_kg;
-        let radius = config.part.radius_m;
-        let reduced_mass = a.slide_mass_kg * part_mass / (a.slide_mass_kg + part_mass);
         let period_s = config.servo_period_s();
         let angle = pl.initial_angle_rad;
         let friction = FrictionLaw {
@@ -115,42 +134,46 @@ impl Plant {
             stribeck_velocity_m_per_s: pl.stribeck_velocity_m_per_s,
             viscous_n_s_per_m: pl.friction_viscous_n_s_per_m,
         };
-        Self {
+        let mut plant = Self {
             p: Params {
                 period_s,
                 period_ns: (period_s * 1e9).round() as u64,
                 substeps: pl.substeps,
-                slide_mass_kg: a.slide_mass_kg,
+                slide_mass_kg: config.true_slide_mass_kg(),
                 slide_friction_n: pl.slide_friction_n,
                 slide_viscous_n_s_per_m: pl.slide_viscous_n_s_per_m,
                 hard_stop_min_m: a.slide_travel_min_m - pl.slide_hard_stop_margin_m,
                 hard_stop_max_m: a.slide_travel_max_m + pl.slide_hard_stop_margin_m,
+                slide_home_m: a.slide_home_m,
+                part_ranges: (
+                    key("plant.part_mass_kg").bounds(config).expect("a numeric key"),
+                    key("plant.part_radius_m").bounds(config).expect("a numeric key"),
+                ),
+                tip_position_error_m: pl.tip_position_error_m,
                 table_max_acceleration_rad_per_s2: a.table_max_acceleration_rad_per_s2,
-                part_mass_kg: part_mass,
-                part_inertia_kg_m2: 0.5 * part_mass * radius * radius,
-                part_radius_m: radius,
+                // The part's body is set below, by `set_part_body`.
+                part_mass_kg: 0.0,
+                part_inertia_kg_m2: 0.0,
+                part_radius_m: 0.0,
                 friction,
                 friction_scatter: pl.friction_scatter,
                 restitution: pl.restitution,
                 restitution_scatter: pl.restitution_scatter,
                 contact_stiffness_n_per_m: pl.contact_stiffness_n_per_m,
-                reduced_mass_kg: reduced_mass,
+                patch_rings: pl.patch_rings as usize,
+                patch_sectors: pl.patch_sectors as usize,
                 probe_noise_m: pl.probe_noise_m,
                 probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
                 spindle_error_m: pl.probe_spindle_error_m,
                 spindle_phase_rad: pl.probe_spindle_phase_rad,
             },
-            patch: Patch::new(radius, pl.patch_rings as usize, pl.patch_sectors as usize),
+            patch: Patch::new(0.0, 1, 4),
             // Five standard deviations of the scatter either side of the nominal restitution.
             restitution_table: RestitutionTable::around(
                 pl.restitution,
                 (5.0 * pl.restitution_scatter * pl.restitution).max(0.01),
             ),
-            contact: ContactLaw::with_damping_ratio(
-                pl.contact_stiffness_n_per_m,
-                reduced_mass,
-                crate::contact::damping_ratio_for_restitution(pl.restitution),
-            ),
+            contact: ContactLaw::with_damping_ratio(pl.contact_stiffness_n_per_m, 1.0, 0.0),
             friction,
             friction_scale: 1.0,
             restitution_now: pl.restitution,
@@ -183,7 +206,24 @@ impl Plant {
             recent_peak_slide_speed_m_per_s: 0.0,
             hard_stop_hits: 0,
             flags: 0,
-        }
+        };
+        plant.set_part_body(config.true_part_mass_kg(), config.true_part_radius_m());
+        plant
+    }
+
+    /// Gives the part a body: its mass and radius, and what follows from them (inertia of a
+    /// uniform disc, the friction patch, the contact's reduced mass).
+    fn set_part_body(&mut self, mass_kg: f64, radius_m: f64) {
+        let p = &mut self.p;
+        p.part_mass_kg = mass_kg;
+        p.part_radius_m = radius_m;
+        p.part_inertia_kg_m2 = 0.5 * mass_kg * radius_m * radius_m;
+        self.patch = Patch::new(radius_m, p.patch_rings, p.patch_sectors);
+        self.contact = ContactLaw::with_damping_ratio(
+            p.contact_stiffness_n_per_m,
+            reduced_mass_kg(p.slide_mass_kg, mass_kg),
+            crate::contact::damping_ratio_for_restitution(p.restitution),
+        );
     }
 
     /// Advances one servo period. `command` is this period's drive command, or `None` when
@@ -230,7 +270,7 @@ impl Plant {
     /// Point tip on the x axis against the part's circular edge (the normal passes through
     /// the part's centre, so the contact exerts no torque on it).
     fn contact_force(&mut self) -> Vector2<f64> {
-        let tip = Vector2::new(self.slide_x_m, 0.0);
+        let tip = self.tip_m();
         let to_centre = self.part_position_m - tip;
         let distance = to_centre.norm();
         let normal = if distance > 0.0 { to_centre / distance } else { Vector2::x() };
@@ -266,7 +306,7 @@ impl Plant {
             (self.p.restitution * (1.0 + self.p.restitution_scatter * self.rng.normal())).clamp(0.05, 0.99);
         self.contact = ContactLaw::with_damping_ratio(
             self.p.contact_stiffness_n_per_m,
-            self.p.reduced_mass_kg,
+            reduced_mass_kg(self.p.slide_mass_kg, self.p.part_mass_kg),
             self.restitution_table.damping_ratio(self.restitution_now),
         );
     }
@@ -414,36 +454,60 @@ impl Plant {
         along + disc.sqrt() - radius
     }
 
-    /// The operator takes the part off and puts a new one down, `offset_m` from the axis
-    /// along `angle_rad` in the table frame, at rest. Refused, with the reason, unless the
-    /// values are finite, the offset is within the slide's reach (`[0, max_offset_m]`) and
-    /// the tip, where it is now, is clear of the part — also once the table turns it.
-    pub fn place_part(&mut self, offset_m: f64, angle_rad: f64, max_offset_m: f64) -> PlaceResult {
-        if !(offset_m.is_finite() && angle_rad.is_finite()) {
+    /// The operator takes the part off and puts a new one down, at rest, `offset_m` from the
+    /// axis along `angle_rad` in the table frame, with another mass or radius if given.
+    /// Refused, with the reason, unless the values are finite and in range, the offset is
+    /// within the slide's reach from home and the tip, where it is now, is clear of the part
+    /// — also once the table turns it.
+    pub fn place_part(&mut self, placement: &Placement) -> PlaceResult {
+        let Placement { offset_m, angle_rad, .. } = *placement;
+        let mass_kg = placement.mass_kg.unwrap_or(self.p.part_mass_kg);
+        let radius_m = placement.radius_m.unwrap_or(self.p.part_radius_m);
+        if ![offset_m, angle_rad, mass_kg, radius_m].iter().all(|v| v.is_finite()) {
             return PlaceResult::NotFinite;
         }
-        if !(0.0..=max_offset_m).contains(&offset_m) {
+        let substep_s = self.p.period_s / self.p.substeps as f64;
+        let (mass_range, radius_range) = self.p.part_ranges;
+        if !(admits(mass_range, mass_kg) && admits(radius_range, radius_m))
+            || self.contact_duration_s(mass_kg) < MIN_CONTACT_SUBSTEPS as f64 * substep_s
+        {
+            return PlaceResult::BadBody;
+        }
+        if !(0.0..=-self.p.slide_home_m - radius_m).contains(&offset_m) {
             return PlaceResult::OutOfReach;
         }
         let world = angle_rad + self.table_angle_rad;
         let centre = Vector2::new(world.cos(), world.sin()) * offset_m;
         // The tip is a point on the x axis; contact begins where it is inside the disc.
-        let tip = Vector2::new(self.slide_x_m, 0.0);
-        if self.in_contact || (centre - tip).norm() < self.p.part_radius_m {
+        let tip = self.tip_m();
+        if self.in_contact || (centre - tip).norm() < radius_m {
             return PlaceResult::TipOverlap;
         }
         // Turning, the part covers every point up to offset + radius from the axis: the tip
         // must be outside that disc, as it is at home for any offset within reach (the
         // clearance only absorbs rounding at exactly that reach).
         const PLACE_CLEARANCE_M: f64 = 1e-9;
-        if self.slide_x_m.abs() < offset_m + self.p.part_radius_m - PLACE_CLEARANCE_M {
+        if tip.x.abs() < offset_m + radius_m - PLACE_CLEARANCE_M {
             return PlaceResult::TipInPath;
         }
+        self.set_part_body(mass_kg, radius_m);
         self.part_position_m = centre;
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
         PlaceResult::Placed
+    }
+
+    /// Duration of a tip/part contact with a part of this mass (half a period of the
+    /// contact spring on the reduced mass).
+    fn contact_duration_s(&self, part_mass_kg: f64) -> f64 {
+        let m = reduced_mass_kg(self.p.slide_mass_kg, part_mass_kg);
+        core::f64::consts::PI * (m / self.p.contact_stiffness_n_per_m).sqrt()
+    }
+
+    /// Where the tip really is: the encoder's position plus the calibration error.
+    fn tip_m(&self) -> Vector2<f64> {
+        Vector2::new(self.slide_x_m + self.p.tip_position_error_m, 0.0)
     }
 
     /// The ground truth to publish: its recent peak speed then starts a new window.

@@ -11,7 +11,7 @@ use cell_shared::messages::{
 use cell_shared::services::STATUS_EVERY_PERIODS;
 
 use crate::stream_fault::StreamFaultInjector;
-use crate::{Plant, PlantInputs};
+use crate::{Placement, Plant, PlantInputs};
 
 /// The real-time clock's ticks: absolute deadlines one period apart.
 pub struct Pacer {
@@ -66,7 +66,6 @@ pub struct Runner {
     process_id: u32,
     lockstep: bool,
     watchdog_periods: u32,
-    max_part_offset_m: f64,
     /// Sequence of the sample this period answers to.
     sequence: u64,
     late_commands: u64,
@@ -89,7 +88,6 @@ impl Runner {
             process_id,
             lockstep: config.cell.clock == ClockMode::Lockstep,
             watchdog_periods: config.plant.watchdog_periods,
-            max_part_offset_m: config.max_part_offset_m(),
             sequence: 0,
             late_commands: 0,
             stalls: Stalls::default(),
@@ -121,12 +119,21 @@ impl Runner {
 
     /// Puts a new part down if the plant allows it (see [`Plant::place_part`]); logs the outcome.
     fn place_part(&mut self, request: &ControlRequest) -> PlaceResult {
-        let (offset_m, angle_rad) = (request.part_offset_m, request.part_angle_rad);
-        let result = self.plant.place_part(offset_m, angle_rad, self.max_part_offset_m);
+        // 0 keeps the mass or radius of the part on the table; any other value is checked.
+        let given = |v: f64| (v != 0.0).then_some(v);
+        let placement = Placement {
+            offset_m: request.part_offset_m,
+            angle_rad: request.part_angle_rad,
+            mass_kg: given(request.part_mass_kg),
+            radius_m: given(request.part_radius_m),
+        };
+        let result = self.plant.place_part(&placement);
+        let (offset_m, angle_rad) = (placement.offset_m, placement.angle_rad);
+        let (mass_kg, radius_m) = (request.part_mass_kg, request.part_radius_m);
         if result == PlaceResult::Placed {
-            tracing::info!(offset_mm = offset_m * 1e3, angle_rad, "a new part was placed");
+            tracing::info!(offset_mm = offset_m * 1e3, angle_rad, mass_kg, radius_m, "a new part was placed");
         } else {
-            tracing::warn!(offset_m, angle_rad, "place-part refused: {result}");
+            tracing::warn!(offset_m, angle_rad, mass_kg, radius_m, "place-part refused: {result}");
         }
         result
     }

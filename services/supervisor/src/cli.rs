@@ -77,6 +77,13 @@ pub enum Command {
         /// Direction of the offset in the table's frame, in degrees.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = float_in(-360.0, 360.0))]
         angle_deg: f64,
+        /// A part of another mass, in kg (the simulated truth; the cell still believes
+        /// `part.mass_kg`). Default: the mass of the part it replaces.
+        #[arg(long, allow_negative_numbers = true, value_parser = finite)]
+        mass_kg: Option<f64>,
+        /// A part of another radius, in mm (the truth, as `--mass-kg`).
+        #[arg(long, allow_negative_numbers = true, value_parser = finite)]
+        radius_mm: Option<f64>,
     },
     /// Show every daemon: alive, state, fault, timing, current cycle. Exits 3 when a daemon
     /// is not running, 5 when one is alive but silent (stopped, stalled), 0 when all report.

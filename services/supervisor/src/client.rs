@@ -165,9 +165,20 @@ pub fn start_request(config: &CellConfig) -> ControlRequest {
 }
 
 /// The simulated operator's new part: `offset_m` from the table axis, at `angle_rad` in the
-/// table's frame.
-pub fn place_request(offset_m: f64, angle_rad: f64) -> ControlRequest {
-    ControlRequest { part_offset_m: offset_m, part_angle_rad: angle_rad, ..request(ControlKind::PlacePart) }
+/// table's frame; with its own mass and radius if given (else those of the part it replaces).
+pub fn place_request(
+    offset_m: f64,
+    angle_rad: f64,
+    mass_kg: Option<f64>,
+    radius_m: Option<f64>,
+) -> ControlRequest {
+    ControlRequest {
+        part_offset_m: offset_m,
+        part_angle_rad: angle_rad,
+        part_mass_kg: mass_kg.unwrap_or(0.0),
+        part_radius_m: radius_m.unwrap_or(0.0),
+        ..request(ControlKind::PlacePart)
+    }
 }
 
 /// A request id that no earlier request on this machine used: nanoseconds since the epoch.
@@ -189,9 +200,10 @@ mod tests {
         assert_eq!(abort.kind, ControlKind::Abort.code());
         assert!(abort.request_id > 0);
         assert_eq!((abort.strategy, abort.max_strikes, abort.part_offset_m), (0, 0, 0.0));
-        let place = place_request(2e-3, 0.5);
+        let place = place_request(2e-3, 0.5, None, Some(0.02));
         assert_eq!(place.kind, ControlKind::PlacePart.code());
         assert_eq!((place.part_offset_m, place.part_angle_rad), (2e-3, 0.5));
+        assert_eq!((place.part_mass_kg, place.part_radius_m), (0.0, 0.02), "0: the same mass");
         let config = CellConfig::default();
         let start = start_request(&config);
         assert_eq!(start.kind, ControlKind::StartCycle.code());

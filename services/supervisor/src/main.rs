@@ -26,7 +26,9 @@ fn main() {
         Command::Start { detach, cycle } => commands::start(cell, *detach, cycle),
         Command::Abort => commands::control(cell, ControlKind::Abort),
         Command::Reset => commands::control(cell, ControlKind::Reset),
-        Command::Place { offset_mm, angle_deg } => commands::place(cell, *offset_mm, *angle_deg),
+        Command::Place { offset_mm, angle_deg, mass_kg, radius_mm } => {
+            commands::place(cell, *offset_mm, *angle_deg, *mass_kg, *radius_mm)
+        }
         Command::Status => commands::status(cell),
         Command::Watch { for_seconds } => commands::watch(cell, *for_seconds),
         Command::Down => commands::down(cell),

@@ -98,6 +98,8 @@ mod tests {
             .values()
             .map(|section| section.as_table().unwrap().len())
             .sum();
-        assert_eq!(toml_keys + 1, names.len(), "every serialised field has a key (tolerance_um is unset)");
+        let unset = keys().filter(|k| (k.toml)(&CellConfig::default()).is_none()).count();
+        assert_eq!(unset, 4, "tolerance_um and the truth's part and slide masses and radius are unset");
+        assert_eq!(toml_keys + unset, names.len(), "every serialised field has a key");
     }
 }

@@ -138,6 +138,21 @@ impl CellConfig {
         -self.axes.slide_home_m - self.part.radius_m
     }
 
+    /// The simulated part's true mass (`plant.part_mass_kg`, else the believed one).
+    pub fn true_part_mass_kg(&self) -> f64 {
+        self.plant.part_mass_kg.unwrap_or(self.part.mass_kg)
+    }
+
+    /// The simulated part's true radius (`plant.part_radius_m`, else the believed one).
+    pub fn true_part_radius_m(&self) -> f64 {
+        self.plant.part_radius_m.unwrap_or(self.part.radius_m)
+    }
+
+    /// The simulated slide's true free mass (`plant.slide_mass_kg`, else the believed one).
+    pub fn true_slide_mass_kg(&self) -> f64 {
+        self.plant.slide_mass_kg.unwrap_or(self.axes.slide_mass_kg)
+    }
+
     pub fn servo_period_s(&self) -> f64 {
         1.0 / self.cell.servo_rate_hz
     }

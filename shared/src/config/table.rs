@@ -111,15 +111,28 @@ section! {
 }
 
 section! {
-    /// The simulated world's truth.
+    /// The simulated world's truth. What the cell believes is in `[part]`, `[axes]`,
+    /// `[motion]` and `[planner]`; the truth may differ (experiments draw it apart).
     pub struct PlantSection in plant {
         /// Seed of the simulation's random draws (scatter, noise).
         seed: u64 = 1, "", Range::Any;
+        /// The part's true mass (unset: `part.mass_kg`, what the cell believes).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        part_mass_kg: Option<f64> = None, "kg", real(Num(1e-3), Num(50.0));
+        /// The part's true radius (unset: `part.radius_m`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        part_radius_m: Option<f64> = None, "m", real(Num(1e-3), Num(0.5));
+        /// The slide's true free mass (unset: `axes.slide_mass_kg`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        slide_mass_kg: Option<f64> = None, "kg", real(Num(0.1), Num(100.0));
+        /// Tip calibration error: the tip's true position minus the one the slide encoder
+        /// gives (positive: the tip sits further toward the axis than the cell believes).
+        tip_position_error_m: f64 = 0.0, "m", real(Num(-5e-3), Num(5e-3));
         /// Distance of the part's centre from the table axis at start.
         initial_offset_m: f64 = 0.020, "m", real(
             Num(0.0),
-            Derived("max(0, -axes.slide_home_m - part.radius_m - 5 mm)", |c| {
-                (-c.axes.slide_home_m - c.part.radius_m - 5e-3).max(0.0)
+            Derived("max(0, -axes.slide_home_m - plant.part_radius_m - 5 mm)", |c| {
+                (-c.axes.slide_home_m - c.true_part_radius_m() - 5e-3).max(0.0)
             }),
         );
         /// Direction of the initial offset in the table frame.
@@ -286,6 +299,9 @@ section! {
     }
 }
 
+/// Sub-steps of the plant's integration a tip/part contact must span at least.
+pub const MIN_CONTACT_SUBSTEPS: u32 = 20;
+
 /// Relations between keys that a range cannot say; checked once every key is in range.
 pub(super) fn check_relations(c: &CellConfig) -> Result<(), ConfigError> {
     let a = &c.axes;
@@ -296,15 +312,16 @@ pub(super) fn check_relations(c: &CellConfig) -> Result<(), ConfigError> {
         let allowed = format!(">= slide_mass_kg * slide_max_acceleration_m_per_s2 = {needed}");
         return refuse("axes.slide_max_force_n", a.slide_max_force_n, allowed);
     }
-    // The contact must be resolved by the sub-steps: at least ~20 per contact.
-    let m_eff = a.slide_mass_kg * c.part.mass_kg / (a.slide_mass_kg + c.part.mass_kg);
+    // The contact must be resolved by the sub-steps.
+    let m_eff = crate::geometry::reduced_mass_kg(c.true_slide_mass_kg(), c.true_part_mass_kg());
     let contact_s = core::f64::consts::PI * (m_eff / c.plant.contact_stiffness_n_per_m).sqrt();
     let substep_s = c.servo_period_s() / c.plant.substeps as f64;
-    if contact_s < 20.0 * substep_s {
+    let min = MIN_CONTACT_SUBSTEPS as f64;
+    if contact_s < min * substep_s {
         let allowed = format!(
-            "high enough that a contact ({:.1} us) spans 20 sub-steps: >= {}",
+            "high enough that a contact ({:.1} us) spans {MIN_CONTACT_SUBSTEPS} sub-steps: >= {}",
             contact_s * 1e6,
-            (20.0 * c.servo_period_s() / contact_s).ceil()
+            (min * c.servo_period_s() / contact_s).ceil()
         );
         return refuse("plant.substeps", c.plant.substeps as f64, allowed);
     }

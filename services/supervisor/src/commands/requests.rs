@@ -2,6 +2,7 @@
 
 use std::time::{Duration, Instant};
 
+use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::messages::*;
 use serde_json::json;
@@ -39,25 +40,50 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
 
 /// `place`: the simulated operator puts a new part down. Plant-sim checks it against the
 /// slide's reach and the tip where it is now, and answers in its status at once.
-pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
+pub fn place(
+    cell: &CellArgs,
+    offset_mm: f64,
+    angle_deg: f64,
+    mass_kg: Option<f64>,
+    radius_mm: Option<f64>,
+) -> CliResult {
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
-    let max_mm = config.max_part_offset_m() * 1e3;
+    check_body("--mass-kg", mass_kg, "plant.part_mass_kg", 1.0, &config)?;
+    check_body("--radius-mm", radius_mm, "plant.part_radius_m", 1e-3, &config)?;
+    let radius_m = radius_mm.map_or(config.true_part_radius_m(), |mm| mm * 1e-3);
+    let max_mm = (-config.axes.slide_home_m - radius_m) * 1e3;
     if !(0.0..=max_mm).contains(&offset_mm) {
         return Err(CliError::new(
             exit::USAGE,
-            format!("--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm}] (the slide's reach)"),
+            format!(
+                "--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm:.3}] (the slide's reach \
+                 for a part of radius {:.3} mm)",
+                radius_m * 1e3
+            ),
         ));
     }
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
     let deadline = Instant::now() + ANSWER_TIMEOUT;
     refuse_while_cycling(&mut client, deadline)?;
-    let id = client.send(place_request(offset_mm * 1e-3, angle_deg.to_radians()))?;
+    let request =
+        place_request(offset_mm * 1e-3, angle_deg.to_radians(), mass_kg, radius_mm.map(|mm| mm * 1e-3));
+    let id = client.send(request)?;
     match place_answer(&mut client, id, deadline)? {
         Some(PlaceResult::Placed) => {
-            printer.emit(json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg}), || {
-                format!("part placed {offset_mm} mm off-centre at {angle_deg}°")
+            let event = json!({"event": "placed", "offset_mm": offset_mm, "angle_deg": angle_deg,
+                "mass_kg": mass_kg, "radius_mm": radius_mm});
+            printer.emit(event, || {
+                let body = match (mass_kg, radius_mm) {
+                    (None, None) => String::new(),
+                    (m, r) => format!(
+                        " (mass {}, radius {})",
+                        m.map_or("as before".into(), |kg| format!("{kg} kg")),
+                        r.map_or("as before".into(), |mm| format!("{mm} mm"))
+                    ),
+                };
+                format!("part placed {offset_mm} mm off-centre at {angle_deg}°{body}")
             });
             Ok(exit::OK)
         }
@@ -68,6 +94,23 @@ pub fn place(cell: &CellArgs, offset_mm: f64, angle_deg: f64) -> CliResult {
                 format!("plant-sim refused the part ({offset_mm} mm at {angle_deg}°): {why}"),
             ))
         }
+    }
+}
+
+/// `--mass-kg` / `--radius-mm` (× `to_si` in SI) within the range of the truth's key.
+fn check_body(flag: &str, value: Option<f64>, key: &str, to_si: f64, config: &CellConfig) -> CliResult<()> {
+    let Some(value) = value else { return Ok(()) };
+    let (min, max) = cell_shared::config::key(key).bounds(config).expect("a numeric key");
+    match (min..=max).contains(&(value * to_si)) {
+        true => Ok(()),
+        false => Err(CliError::new(
+            exit::USAGE,
+            format!(
+                "{flag} {value} is not allowed: must be in [{}, {}] ({key}'s range)",
+                min / to_si,
+                max / to_si
+            ),
+        )),
     }
 }
 

@@ -174,8 +174,8 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
 fn lower_bound(config: &CellConfig, seed: u64) -> usize {
     let p = &config.plant;
     let smallest_strike_m = cell_lab::smallest_strike_distance_m(config);
-    let ms = config.axes.slide_mass_kg;
-    let mp = config.part.mass_kg;
+    let ms = config.true_slide_mass_kg();
+    let mp = config.true_part_mass_kg();
     let v0 = config.axes.slide_max_velocity_m_per_s * ms * (1.0 + p.restitution) / (ms + mp);
     let capped_distance = v0 * v0 / (2.0 * p.friction_kinetic * cell_shared::geometry::GRAVITY_M_PER_S2);
     let capped = (p.initial_offset_m / capped_distance).floor() as usize;
