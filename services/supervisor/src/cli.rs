@@ -132,6 +132,15 @@ pub enum ExperimentKind {
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = float_in(-0.9, 5.0))]
         friction_bias: f64,
     },
+    /// Parts the cell was not tuned for: each run's truth (part, friction, restitution,
+    /// start, calibration) drawn from an envelope, the cell's priors apart from it.
+    Envelope {
+        #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
+        runs: u32,
+        /// First run's seed (run k uses seed + k).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 #[derive(Subcommand)]

@@ -61,5 +61,9 @@ pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: &std::path::Path
             let config = load_config(cell, &[])?;
             crate::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
         }
+        ExperimentKind::Envelope { runs, seed } => {
+            let config = load_config(cell, &[])?;
+            crate::experiment::envelope(&config, *runs, *seed, out, &printer)
+        }
     }
 }

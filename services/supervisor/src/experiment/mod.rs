@@ -1,6 +1,8 @@
 //! `supervisor experiment`: the paper's comparisons and Monte Carlo statistics, run on the
 //! in-process lockstep cell ([`sim`]), written to a run folder with tables and plots.
 
+pub mod envelope;
+mod random;
 pub mod sim;
 pub mod svg;
 
@@ -14,6 +16,8 @@ use serde_json::json;
 
 use crate::output::Printer;
 use crate::{CliError, CliResult};
+use envelope::{Envelope, EnvelopeRun};
+use random::Lcg;
 use sim::{run_cycle, CycleResult};
 use svg::Series;
 
@@ -183,7 +187,7 @@ fn lower_bound(config: &CellConfig, seed: u64) -> usize {
     let sigma = (p.friction_scatter.powi(2)
         + (2.0 * p.restitution_scatter * p.restitution / (1.0 + p.restitution)).powi(2))
     .sqrt();
-    let mut rng = Lcg(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut rng = Lcg::new(seed);
     let mut strikes = capped + 1;
     loop {
         residual *= sigma * rng.normal().abs();
@@ -197,20 +201,7 @@ fn lower_bound(config: &CellConfig, seed: u64) -> usize {
     }
 }
 
-/// A small Gaussian source for the bound (independent of the plant's own stream).
-struct Lcg(u64);
-
-impl Lcg {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 + 1.0) / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        (-2.0 * self.uniform().ln()).sqrt() * (core::f64::consts::TAU * self.uniform()).cos()
-    }
-}
-
-fn percentile(sorted: &[usize], q: f64) -> usize {
+fn percentile<T: Copy>(sorted: &[T], q: f64) -> T {
     sorted[((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
 }
 
@@ -335,4 +326,42 @@ fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Ve
             .collect();
         handles.into_iter().flat_map(|h| h.join().expect("experiment worker")).collect()
     })
+}
+
+/// `experiment envelope`: `runs` draws of truth and belief from the envelope, each run one
+/// cycle on the in-process cell, judged by the truth.
+pub fn envelope(config: &CellConfig, runs: u32, seed: u64, out: &Path, printer: &Printer) -> CliResult {
+    if runs == 0 || runs > 100_000 {
+        return Err(CliError::new(
+            exit::USAGE,
+            format!("--runs {runs} is not allowed: must be in 1..=100000"),
+        ));
+    }
+    let e = Envelope::default();
+    let cell = e.cell(config);
+    cell.validate().map_err(|err| {
+        CliError::new(exit::USAGE, format!("the envelope's axes do not fit this configuration: {err}"))
+    })?;
+    let seeds: Vec<u64> = (0..runs as u64).map(|k| seed.wrapping_add(k)).collect();
+    let results = parallel_map(&seeds, |&s| {
+        let c = e.draw(&cell, s);
+        let result = run_cycle(&c, MAX_PERIODS);
+        EnvelopeRun { seed: s, lower_bound: lower_bound(&c, s), config: c, result }
+    });
+    let (table, summary) = envelope::report(&results);
+    let dir = run_folder(out, "envelope")?;
+    write(&dir, "runs.csv", &envelope::runs_csv(&results))?;
+    let text = format!(
+        "# Envelope: parts the cell was not tuned for\n\n{runs} runs from seed {seed}, tolerance {} µm, strategy {}.\n\n\
+         Envelope: {}\n\n{table}",
+        config.tolerance_m() * 1e6,
+        config.planner.strategy.describe(),
+        e.describe(&cell)
+    );
+    write(&dir, "summary.md", &text)?;
+    printer.emit(
+        json!({"event": "experiment_done", "experiment": "envelope", "folder": dir, "summary": summary}),
+        || format!("{text}\nwritten to {}", dir.display()),
+    );
+    Ok(exit::OK)
 }

@@ -3,7 +3,7 @@
 
 use cell_lab::{start_request, Lab};
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{CycleEnd, CycleEventKind, GroundTruth, ImpulseMode, Strategy};
+use cell_shared::messages::{CycleEnd, CycleEventKind, GroundTruth, ImpulseMode, Reason, Strategy};
 
 /// One strike as the experiment records it.
 #[derive(Debug, Clone, Copy)]
@@ -31,6 +31,8 @@ impl StrikeRecord {
 pub struct CycleResult {
     pub strategy: Strategy,
     pub end: CycleEnd,
+    /// Motion's reason when a strike failed (`CycleEnd::MotionFault`, `MotionErrorStop`).
+    pub motion_reason: Option<Reason>,
     pub strikes: Vec<StrikeRecord>,
     /// True start position in the table frame.
     pub start_m: (f64, f64),
@@ -57,7 +59,11 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
     let mut lab = Lab::new(config);
     let mut strikes = Vec::new();
     let start_m = table_frame(&lab.servo.plant.ground_truth());
+    let mut motion_reason = None;
     let end = lab.run_cycle(&start_request(config), max_periods, |event, plant| {
+        if event.event_kind() == Some(CycleEventKind::Done) && event.motion_reason != 0 {
+            motion_reason = Reason::from_code(event.motion_reason);
+        }
         if event.event_kind() == Some(CycleEventKind::Strike) {
             let (x, y) = table_frame(&plant.ground_truth());
             strikes.push(StrikeRecord {
@@ -76,6 +82,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
     CycleResult {
         strategy: config.planner.strategy,
         end: end.unwrap_or(CycleEnd::None),
+        motion_reason,
         strikes,
         start_m,
         final_true_offset_m: lab.servo.plant.ground_truth().offset_m(),

@@ -1,0 +1,307 @@
+//! `experiment envelope`: parts the cell was not tuned for. Each run draws the simulator's
+//! truth (part, friction law, restitution, scatter, start, slide, tip calibration) from an
+//! envelope, and the cell's belief apart from it (priors off by stated ranges), then runs
+//! one cycle and judges it by the truth.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use cell_shared::config::CellConfig;
+use cell_shared::messages::CycleEnd;
+
+use super::random::Lcg;
+use super::sim::CycleResult;
+
+/// Where the draws come from. The axes are set to suit the radius range (a centred part's
+/// edge within the tip's travel, the largest offset within the reach from home).
+#[derive(Debug, Clone, Copy)]
+pub struct Envelope {
+    pub part_mass_kg: (f64, f64),
+    pub part_radius_m: (f64, f64),
+    pub friction_kinetic: (f64, f64),
+    pub static_over_kinetic: (f64, f64),
+    pub stribeck_velocity_m_per_s: (f64, f64),
+    pub friction_viscous_n_s_per_m: (f64, f64),
+    pub restitution: (f64, f64),
+    pub friction_scatter: (f64, f64),
+    /// Largest start offset as a fraction of the radius (the measurable limit).
+    pub max_offset_of_radius: f64,
+    /// The planner's priors: relative errors up to ± these.
+    pub friction_prior_error: f64,
+    pub restitution_prior_error: f64,
+    pub part_mass_prior_error: f64,
+    pub slide_mass_error: f64,
+    /// Calibration errors up to ± these: the part's radius and the tip's position.
+    pub radius_error_m: f64,
+    pub tip_error_m: f64,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Self {
+            part_mass_kg: (0.1, 5.0),
+            part_radius_m: (0.020, 0.060),
+            friction_kinetic: (0.05, 0.35),
+            static_over_kinetic: (1.0, 1.4),
+            stribeck_velocity_m_per_s: (0.3e-3, 3e-3),
+            friction_viscous_n_s_per_m: (0.0, 0.8),
+            restitution: (0.5, 0.95),
+            friction_scatter: (0.03, 0.10),
+            max_offset_of_radius: 0.9,
+            friction_prior_error: 0.5,
+            restitution_prior_error: 0.5,
+            part_mass_prior_error: 0.3,
+            slide_mass_error: 0.05,
+            radius_error_m: 0.2e-3,
+            tip_error_m: 0.1e-3,
+        }
+    }
+}
+
+/// Clearance the tip's travel keeps beyond a centred part's edge, and the reach beyond the
+/// largest start (the approach, the strike's run-up and its search).
+const TRAVEL_BEYOND_EDGE_M: f64 = 5e-3;
+const REACH_MARGIN_M: f64 = 10e-3;
+
+impl Envelope {
+    /// The cell the envelope runs on: `base` with axes that reach every part it draws.
+    pub fn cell(&self, base: &CellConfig) -> CellConfig {
+        let mut c = base.clone();
+        let (r_min, r_max) = self.part_radius_m;
+        let a = &mut c.axes;
+        a.slide_travel_max_m = -(r_min - self.radius_error_m - self.tip_error_m) + TRAVEL_BEYOND_EDGE_M;
+        a.slide_home_m = -(r_max * (1.0 + self.max_offset_of_radius) + REACH_MARGIN_M);
+        a.slide_travel_min_m = a.slide_home_m - REACH_MARGIN_M;
+        c
+    }
+
+    /// Run `seed`'s truth and belief on `cell` (see [`Envelope::cell`]).
+    pub fn draw(&self, cell: &CellConfig, seed: u64) -> CellConfig {
+        let mut rng = Lcg::new(seed);
+        let mut c = cell.clone();
+        let uniform = |rng: &mut Lcg, (lo, hi): (f64, f64)| lo + (hi - lo) * rng.uniform();
+        let log_uniform =
+            |rng: &mut Lcg, (lo, hi): (f64, f64)| (lo.ln() + (hi / lo).ln() * rng.uniform()).exp();
+        let off_by = |rng: &mut Lcg, max: f64| 1.0 + max * (2.0 * rng.uniform() - 1.0);
+        // The truth.
+        let mass = log_uniform(&mut rng, self.part_mass_kg);
+        let radius = uniform(&mut rng, self.part_radius_m);
+        let mu_k = uniform(&mut rng, self.friction_kinetic);
+        let p = &mut c.plant;
+        p.seed = seed;
+        p.part_mass_kg = Some(mass);
+        p.part_radius_m = Some(radius);
+        p.slide_mass_kg = Some(cell.axes.slide_mass_kg * off_by(&mut rng, self.slide_mass_error));
+        p.friction_kinetic = mu_k;
+        p.friction_static = mu_k * uniform(&mut rng, self.static_over_kinetic);
+        p.stribeck_velocity_m_per_s = log_uniform(&mut rng, self.stribeck_velocity_m_per_s);
+        p.friction_viscous_n_s_per_m = uniform(&mut rng, self.friction_viscous_n_s_per_m);
+        p.restitution = uniform(&mut rng, self.restitution);
+        p.friction_scatter = uniform(&mut rng, self.friction_scatter);
+        p.tip_position_error_m = self.tip_error_m * (2.0 * rng.uniform() - 1.0);
+        let reach = -cell.axes.slide_home_m - radius - REACH_MARGIN_M;
+        let max_offset = (self.max_offset_of_radius * radius).min(reach);
+        p.initial_offset_m = uniform(&mut rng, (1e-3, max_offset));
+        p.initial_angle_rad = uniform(&mut rng, (0.0, core::f64::consts::TAU));
+        // The belief, apart from it.
+        c.part.mass_kg = mass * off_by(&mut rng, self.part_mass_prior_error);
+        c.part.radius_m = radius + self.radius_error_m * (2.0 * rng.uniform() - 1.0);
+        let friction = off_by(&mut rng, self.friction_prior_error);
+        c.planner.friction_kinetic = (mu_k * friction).max(1e-3);
+        c.planner.friction_static = c.planner.friction_kinetic * uniform(&mut rng, self.static_over_kinetic);
+        c.planner.restitution =
+            (c.plant.restitution * off_by(&mut rng, self.restitution_prior_error)).clamp(0.05, 0.99);
+        c
+    }
+
+    /// The envelope as the report states it.
+    pub fn describe(&self, cell: &CellConfig) -> String {
+        // Rounded to what the ranges are given in (no float noise from the unit change).
+        let round = |v: f64| (v * 1e6).round() / 1e6;
+        let pm = |(lo, hi): (f64, f64), k: f64| format!("{}–{}", round(lo * k), round(hi * k));
+        format!(
+            "part mass {} kg (log-uniform), radius {} mm, μk {}, μs/μk {}, Stribeck velocity {} mm/s, \
+             viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
+             angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
+             mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm. Axes to suit: travel [{}, {}] mm, \
+             home {} mm.",
+            pm(self.part_mass_kg, 1.0),
+            pm(self.part_radius_m, 1e3),
+            pm(self.friction_kinetic, 1.0),
+            pm(self.static_over_kinetic, 1.0),
+            pm(self.stribeck_velocity_m_per_s, 1e3),
+            pm(self.friction_viscous_n_s_per_m, 1.0),
+            pm(self.restitution, 1.0),
+            pm(self.friction_scatter, 100.0),
+            self.max_offset_of_radius,
+            self.friction_prior_error * 100.0,
+            self.restitution_prior_error * 100.0,
+            self.part_mass_prior_error * 100.0,
+            self.slide_mass_error * 100.0,
+            self.radius_error_m * 1e3,
+            self.tip_error_m * 1e3,
+            round(cell.axes.slide_travel_min_m * 1e3),
+            round(cell.axes.slide_travel_max_m * 1e3),
+            round(cell.axes.slide_home_m * 1e3),
+        )
+    }
+}
+
+/// How one run ended, judged by the truth.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Verdict {
+    Centred,
+    /// The cell says converged, the truth says not (a bias the measurement cannot see).
+    ConvergedOffCentre,
+    Failed(String),
+}
+
+impl Verdict {
+    pub fn of(r: &CycleResult) -> Self {
+        match (r.end, r.final_true_offset_m < r.tolerance_m) {
+            (CycleEnd::Converged, true) => Verdict::Centred,
+            (CycleEnd::Converged, false) => Verdict::ConvergedOffCentre,
+            (end, _) => Verdict::Failed(match r.motion_reason {
+                Some(reason) => format!("{}: {}", end.describe(), reason.describe()),
+                None => end.describe().to_string(),
+            }),
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            Verdict::Centred => "centred".into(),
+            Verdict::ConvergedOffCentre => "converged by the measurement, off-centre by the truth".into(),
+            Verdict::Failed(why) => why.clone(),
+        }
+    }
+}
+
+/// One run: its draw's seed, its result, its lower bound.
+pub struct EnvelopeRun {
+    pub seed: u64,
+    pub config: CellConfig,
+    pub result: CycleResult,
+    pub lower_bound: usize,
+}
+
+/// The report: success rate, strikes beside the bounds, failures by reason.
+pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
+    let total = runs.len();
+    let centred: Vec<&EnvelopeRun> =
+        runs.iter().filter(|r| Verdict::of(&r.result) == Verdict::Centred).collect();
+    let mut strikes: Vec<usize> = centred.iter().map(|r| r.result.strikes.len()).collect();
+    let mut bounds: Vec<usize> = centred.iter().map(|r| r.lower_bound).collect();
+    let mut excess: Vec<i64> =
+        centred.iter().map(|r| r.result.strikes.len() as i64 - r.lower_bound as i64).collect();
+    strikes.sort_unstable();
+    bounds.sort_unstable();
+    excess.sort_unstable();
+    let mut failures: BTreeMap<String, usize> = BTreeMap::new();
+    for r in runs {
+        let verdict = Verdict::of(&r.result);
+        if verdict != Verdict::Centred {
+            *failures.entry(verdict.describe()).or_default() += 1;
+        }
+    }
+    let rate = centred.len() as f64 / total.max(1) as f64;
+    let q = |v: &[usize], f: f64| if v.is_empty() { 0 } else { super::percentile(v, f) };
+    let qe = |f: f64| {
+        if excess.is_empty() {
+            0
+        } else {
+            excess[((f * excess.len() as f64).ceil() as usize).clamp(1, excess.len()) - 1]
+        }
+    };
+    let mut table = format!(
+        "Centred within the tolerance by ground truth: {} of {total} ({:.1} %).\n\n\
+         | of the centred runs | median | p90 | max |\n|---|---|---|---|\n\
+         | strikes | {} | {} | {} |\n| lower bound (estimate, perfect knowledge) | {} | {} | {} |\n\
+         | strikes − the run's own bound | {} | {} | {} |\n",
+        centred.len(),
+        rate * 100.0,
+        q(&strikes, 0.5),
+        q(&strikes, 0.9),
+        strikes.last().copied().unwrap_or(0),
+        q(&bounds, 0.5),
+        q(&bounds, 0.9),
+        bounds.last().copied().unwrap_or(0),
+        qe(0.5),
+        qe(0.9),
+        excess.last().copied().unwrap_or(0),
+    );
+    if failures.is_empty() {
+        table.push_str("\nNo failures.\n");
+    } else {
+        table.push_str("\n| failure | runs |\n|---|---|\n");
+        for (why, n) in &failures {
+            let _ = writeln!(table, "| {why} | {n} |");
+        }
+    }
+    let json = serde_json::json!({
+        "runs": total, "centred": centred.len(), "success_rate": rate,
+        "strikes": {"median": q(&strikes, 0.5), "p90": q(&strikes, 0.9)},
+        "excess_over_bound": {"median": qe(0.5), "p90": qe(0.9)},
+        "failures": failures,
+    });
+    (table, json)
+}
+
+/// One line per run, for a closer look at any of them.
+pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
+    let mut csv = String::from(
+        "seed,verdict,end,strikes,lower_bound,final_true_offset_um,part_mass_kg,believed_part_mass_kg,\
+         part_radius_mm,believed_part_radius_mm,friction_kinetic,believed_friction_kinetic,restitution,\
+         believed_restitution,friction_scatter,start_offset_mm,tip_error_um\n",
+    );
+    for r in runs {
+        let c = &r.config;
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1}",
+            r.seed,
+            Verdict::of(&r.result).describe(),
+            r.result.end.describe(),
+            r.result.strikes.len(),
+            r.lower_bound,
+            r.result.final_true_offset_m * 1e6,
+            c.true_part_mass_kg(),
+            c.part.mass_kg,
+            c.true_part_radius_m() * 1e3,
+            c.part.radius_m * 1e3,
+            c.plant.friction_kinetic,
+            c.planner.friction_kinetic,
+            c.plant.restitution,
+            c.planner.restitution,
+            c.plant.friction_scatter,
+            c.plant.initial_offset_m * 1e3,
+            c.plant.tip_position_error_m * 1e6,
+        );
+    }
+    csv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn draws_are_valid_configurations_within_the_envelope_and_apart_from_the_belief() {
+        let e = Envelope::default();
+        let cell = e.cell(&CellConfig::default());
+        cell.validate().expect("the envelope's cell is a valid configuration");
+        let mut apart = 0;
+        for seed in 1..=300 {
+            let c = e.draw(&cell, seed);
+            c.validate().unwrap_or_else(|err| panic!("seed {seed}: {err}"));
+            let (m, r) = (c.true_part_mass_kg(), c.true_part_radius_m());
+            assert!((0.1..=5.0).contains(&m) && (0.02..=0.06).contains(&r), "seed {seed}: {m} kg, {r} m");
+            assert!(c.plant.initial_offset_m <= 0.9 * r + 1e-12);
+            assert!((c.part.mass_kg / m - 1.0).abs() <= 0.3 + 1e-12);
+            assert!((c.part.radius_m - r).abs() <= 0.2e-3 + 1e-12);
+            apart += (c.part.mass_kg != m && c.planner.friction_kinetic != c.plant.friction_kinetic) as u32;
+        }
+        assert_eq!(apart, 300, "every draw's belief differs from its truth");
+        assert_eq!(e.draw(&cell, 7), e.draw(&cell, 7), "a seed is one draw");
+    }
+}
