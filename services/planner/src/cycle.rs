@@ -14,6 +14,7 @@ use cell_shared::messages::{
 };
 use cell_shared::stream::SuccessorCheck;
 
+use crate::contact_bias::ContactBias;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
 use crate::strategy::{plan_impulse, Impulse, StrikeModel};
@@ -24,6 +25,9 @@ const STRIKE_TIMEOUT_NS: u64 = 30_000_000_000;
 const MEASURE_TIMEOUT_REVOLUTIONS: f64 = 3.0;
 /// Standard errors added to the measured offset before comparing with the tolerance.
 const CONFIDENCE_SIGMAS: f64 = 2.0;
+/// What the tip's contact may differ from the believed radius and calibration before any
+/// impulse has shown it (a part's radius tolerance and the tip's calibration together).
+const CONTACT_BIAS_PRIOR_STD_M: f64 = 0.3e-3;
 
 /// Distance the part moved along the strike's direction (toward the axis), from the
 /// offset vectors before and after (both in the table frame, where the resting part stays).
@@ -87,6 +91,8 @@ struct Active {
     estimate: Option<OffsetEstimate>,
     /// The strike in flight, published once the next measurement is in.
     strike: Option<StrikeInFlight>,
+    /// Where the tip meets this part, against the believed radius and calibration.
+    contact_bias: ContactBias,
 }
 
 /// A strike sent to motion: what was asked, from which estimate, and motion's report once
@@ -94,6 +100,8 @@ struct Active {
 #[derive(Debug, Clone, Copy)]
 struct StrikeInFlight {
     cmd: ImpulseCommand,
+    /// The contact bias the command's expected contact includes.
+    bias_m: f64,
     offset_before: OffsetEstimate,
     report: Option<ImpulseReport>,
 }
@@ -110,6 +118,7 @@ pub struct Planner {
     probe_angle_rad: f64,
     part_radius_m: f64,
     settle_ns: u64,
+    period_s: f64,
     push_velocity_m_per_s: f64,
     /// Plant time a revolution of runout may take before the measurement is given up.
     measure_timeout_ns: u64,
@@ -143,6 +152,7 @@ impl Planner {
             probe_angle_rad: config.axes.probe_angle_rad,
             part_radius_m: config.part.radius_m,
             settle_ns: (p.settle_s * 1e9) as u64,
+            period_s: config.servo_period_s(),
             push_velocity_m_per_s: p.push_velocity_m_per_s,
             measure_timeout_ns: (MEASURE_TIMEOUT_REVOLUTIONS * core::f64::consts::TAU
                 / config.motion.measure_table_velocity_rad_per_s
@@ -275,6 +285,7 @@ impl Planner {
             strikes_without_effect: 0,
             estimate: None,
             strike: None,
+            contact_bias: ContactBias::new(CONTACT_BIAS_PRIOR_STD_M),
         });
     }
 
@@ -336,8 +347,9 @@ impl Planner {
         let Some(mut active) = self.active.take() else { return };
         active.estimate = Some(estimate);
         let strike = active.strike.take();
-        if let Some(StrikeInFlight { cmd, offset_before, report: Some(report) }) = strike {
-            let without_effect = self.learn_from_strike(&cmd, &offset_before, &report, &estimate);
+        if let Some(StrikeInFlight { cmd, bias_m, offset_before, report: Some(report) }) = strike {
+            let bias = (&mut active.contact_bias, bias_m);
+            let without_effect = self.learn_from_strike(&cmd, bias, &offset_before, &report, &estimate);
             active.strikes_without_effect =
                 if without_effect { active.strikes_without_effect + 1 } else { 0 };
         }
@@ -356,28 +368,37 @@ impl Planner {
     /// Feeds a strike's outcome to the identifier; true when it moved the part less than a
     /// tenth of what the configured model expected (a push teaches nothing about free-slide
     /// friction or restitution and is judged against its own distance).
+    /// Where the tip met the part (against `bias`: the contact bias and the value the
+    /// command used) is learnt from both.
     fn learn_from_strike(
         &mut self,
         cmd: &ImpulseCommand,
+        (bias, bias_used_m): (&mut ContactBias, f64),
         before: &OffsetEstimate,
         report: &ImpulseReport,
         after: &OffsetEstimate,
     ) -> bool {
         let travel = travel_along_strike(before, after);
+        let travel_std_m =
+            (before.magnitude_std_error_m.powi(2) + after.magnitude_std_error_m.powi(2)).sqrt().max(1e-8);
         let prior = self.model;
         let planned = if cmd.impulse_mode() == Some(ImpulseMode::Push) {
+            bias.observe_push(bias_used_m, cmd.push_distance_m, travel, travel_std_m);
             cmd.push_distance_m
         } else {
+            bias.observe_strike(
+                cmd.expected_contact_m - bias_used_m,
+                report.contact_position_m,
+                cmd.strike_velocity_m_per_s,
+                self.period_s,
+            );
             self.identifier.observe(
                 &prior,
                 &StrikeObservation {
                     velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
                     velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
                     travel_m: travel,
-                    travel_std_m: (before.magnitude_std_error_m.powi(2)
-                        + after.magnitude_std_error_m.powi(2))
-                    .sqrt()
-                    .max(1e-8),
+                    travel_std_m,
                 },
             );
             // What the configured model expects this strike velocity to do.
@@ -454,6 +475,7 @@ impl Planner {
                 Impulse::Push { distance_m } => (ImpulseMode::Push, self.push_velocity_m_per_s, distance_m),
             };
         active.strikes += 1;
+        let bias_m = active.contact_bias.bias_m;
         let cmd = ImpulseCommand {
             cycle_id: s.cycle_id,
             measured_at_ns: time_ns,
@@ -462,11 +484,11 @@ impl Planner {
             // Turn the table so the offset points from the slide toward the axis (world −x).
             table_angle_rad: table_rad
                 + cell_shared::geometry::wrap_pi(PI - estimate.table_frame_angle_rad - table_rad),
-            expected_contact_m: -(estimate.magnitude_m + self.part_radius_m),
+            expected_contact_m: -(estimate.magnitude_m + self.part_radius_m) + bias_m,
             strike_velocity_m_per_s: velocity,
             push_distance_m,
         };
-        active.strike = Some(StrikeInFlight { cmd, offset_before: estimate, report: None });
+        active.strike = Some(StrikeInFlight { cmd, bias_m, offset_before: estimate, report: None });
         active.phase = Phase::Striking { sent_ns: time_ns };
         out.push(Output::Impulse(cmd));
     }

@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use cell_shared::config::CellConfig;
+use cell_shared::geometry::GRAVITY_M_PER_S2;
 use cell_shared::messages::CycleEnd;
 
 use super::random::Lcg;
@@ -62,6 +63,8 @@ impl Default for Envelope {
 /// largest start (the approach, the strike's run-up and its search).
 const TRAVEL_BEYOND_EDGE_M: f64 = 5e-3;
 const REACH_MARGIN_M: f64 = 10e-3;
+/// How much more friction than the table's motion needs holds the part.
+const TABLE_HOLD_MARGIN: f64 = 3.0;
 
 impl Envelope {
     /// The cell the envelope runs on: `base` with axes that reach every part it draws.
@@ -72,6 +75,15 @@ impl Envelope {
         a.slide_travel_max_m = -(r_min - self.radius_error_m - self.tip_error_m) + TRAVEL_BEYOND_EDGE_M;
         a.slide_home_m = -(r_max * (1.0 + self.max_offset_of_radius) + REACH_MARGIN_M);
         a.slide_travel_min_m = a.slide_home_m - REACH_MARGIN_M;
+        // The table must not throw the part off its place: the slipperiest part (μs =
+        // μk's lower end) at the largest offset must hold through the table's speed and
+        // acceleration, ω²e and αe, with a margin of 3.
+        let holds = self.friction_kinetic.0 * GRAVITY_M_PER_S2 / TABLE_HOLD_MARGIN;
+        let e_max = r_max * self.max_offset_of_radius;
+        let (omega, alpha) = ((0.7 * holds / e_max).sqrt(), 0.7 * holds / e_max);
+        a.table_max_velocity_rad_per_s = a.table_max_velocity_rad_per_s.min(omega);
+        a.table_max_acceleration_rad_per_s2 = a.table_max_acceleration_rad_per_s2.min(alpha);
+        c.motion.measure_table_velocity_rad_per_s = c.motion.measure_table_velocity_rad_per_s.min(omega);
         c
     }
 
@@ -124,7 +136,8 @@ impl Envelope {
              viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
              mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm. Axes to suit: travel [{}, {}] mm, \
-             home {} mm.",
+             home {} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
+             at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
             pm(self.part_radius_m, 1e3),
             pm(self.friction_kinetic, 1.0),
@@ -143,6 +156,9 @@ impl Envelope {
             round(cell.axes.slide_travel_min_m * 1e3),
             round(cell.axes.slide_travel_max_m * 1e3),
             round(cell.axes.slide_home_m * 1e3),
+            round(cell.axes.table_max_velocity_rad_per_s),
+            round(cell.axes.table_max_acceleration_rad_per_s2),
+            round(cell.motion.measure_table_velocity_rad_per_s),
         )
     }
 }
