@@ -434,7 +434,7 @@ impl Planner {
             tolerance_m: s.tolerance_m,
             plant_time_ns: time_ns,
             friction_estimate: self.identifier.model(&self.model).friction_kinetic,
-            restitution_estimate: self.identifier.restitution.value,
+            restitution_estimate: self.identifier.impact.restitution(),
             ..Default::default()
         }
     }

@@ -2,18 +2,25 @@
 //! every strike, for the `adaptive` strategy.
 //!
 //! Each strike gives two observations:
-//! - restitution, from the slide's velocity drop: momentum gives the part's speed
-//!   v_p = (m_s/m_p)(v_before − v_after), and Newton's law ε = (v_p − v_after)/v_before;
-//! - friction, from the travel: the part left at v_p = v_before·m_s(1+ε̂)/(m_s+m_p) and
-//!   slid the measured distance s; the estimate is the factor on the prior friction curve
-//!   (Coulomb + Stribeck + viscous) that makes that curve slide exactly s (for pure Coulomb
-//!   friction, μ = v_p²/(2 g s)).
+//! - the impact, from the slide's velocity ratio: momentum and Newton's restitution give
+//!   v_after/v_before = (1 − ε·ρ)/(1 + ρ), ρ = m_p/m_s the effective mass ratio. One ratio
+//!   cannot tell ρ from ε (only that line through them), so the two are estimated together
+//!   (an extended Kalman filter over (ρ, ε) from their priors): a heavy part's strikes pin
+//!   the line steeply, a light part's (ρ → 0) hardly tell ε at all;
+//! - friction, from the travel: the part left at v_p = v_before·(1+ε̂)/(1+ρ̂) and slid the
+//!   measured distance s; the estimate is the factor on the prior friction curve (Coulomb +
+//!   Stribeck + viscous) that makes that curve slide exactly s (for pure Coulomb friction,
+//!   μ = v_p²/(2 g s)). Whatever the impact estimate leaves wrong in v_p, this factor takes
+//!   up (the travel depends on v_p²/μ), so the plan's velocity-to-travel map is right after
+//!   one strike even where ρ and ε are not separately known.
 //!
-//! Each parameter is a scalar Kalman filter with a random-walk process noise (the
-//! "forgetting": the table surface changes from strike to strike) and a measurement noise
-//! from the sensor resolution: encoder quantisation on the velocities, the fit's standard
-//! error on the travel. A short strike therefore teaches little about μ, a slow one little
-//! about ε, and neither can derail the estimate.
+//! Each estimate has a random-walk process noise (the "forgetting": the table surface
+//! changes from strike to strike) and a measurement noise from the sensor resolution:
+//! encoder quantisation on the velocities, the fit's standard error on the travel. A short
+//! strike therefore teaches little about μ, a slow one little about the impact, and neither
+//! can derail the estimate.
+
+use nalgebra::{Matrix2, Vector2};
 
 use crate::strategy::StrikeModel;
 
@@ -38,6 +45,11 @@ impl ScalarKalman {
     }
 }
 
+/// How far the impact's priors may be off (one standard deviation, relative): a part's
+/// mass to ±30 %, its restitution to ±50 %.
+const PART_MASS_PRIOR_STD: f64 = 0.3;
+const RESTITUTION_PRIOR_STD: f64 = 0.3;
+
 /// What a strike did, as measured.
 #[derive(Debug, Clone, Copy)]
 pub struct StrikeObservation {
@@ -49,11 +61,41 @@ pub struct StrikeObservation {
     pub travel_std_m: f64,
 }
 
+/// The impact's two parameters, estimated together: (ρ = m_p/m_s, ε).
+#[derive(Debug, Clone, Copy)]
+pub struct ImpactEstimate {
+    pub value: Vector2<f64>,
+    pub covariance: Matrix2<f64>,
+    process: Matrix2<f64>,
+}
+
+impl ImpactEstimate {
+    pub fn mass_ratio(&self) -> f64 {
+        self.value.x.clamp(1e-4, 10.0)
+    }
+
+    pub fn restitution(&self) -> f64 {
+        self.value.y.clamp(0.05, 0.99)
+    }
+
+    /// One velocity ratio v_after/v_before = (1 − ερ)/(1 + ρ), of standard deviation `std`.
+    fn update(&mut self, ratio: f64, std: f64) {
+        self.covariance += self.process;
+        let (rho, eps) = (self.mass_ratio(), self.restitution());
+        let predicted = (1.0 - eps * rho) / (1.0 + rho);
+        let h = Vector2::new(-(1.0 + eps) / (1.0 + rho).powi(2), -rho / (1.0 + rho));
+        let innovation_variance = (h.transpose() * self.covariance * h)[0] + std * std;
+        let gain = self.covariance * h / innovation_variance;
+        self.value += gain * (ratio - predicted);
+        self.covariance -= gain * h.transpose() * self.covariance;
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct Identifier {
     /// Multiplier on the prior friction curve.
     pub friction_scale: ScalarKalman,
-    pub restitution: ScalarKalman,
+    pub impact: ImpactEstimate,
     velocity_resolution_m_per_s: f64,
 }
 
@@ -61,14 +103,17 @@ impl Identifier {
     /// Starts from the configured model; `velocity_resolution_m_per_s` is one encoder count
     /// per servo period.
     pub fn new(prior: &StrikeModel, velocity_resolution_m_per_s: f64) -> Self {
+        let rho = prior.part_mass_kg / prior.slide_mass_kg;
+        let eps = prior.restitution;
+        let (rho_std, eps_std) = (PART_MASS_PRIOR_STD * rho, RESTITUTION_PRIOR_STD * eps);
         Self {
-            // Prior: ±30 % on friction, ±10 % on restitution; drift 1 % per strike.
+            // Prior: ±30 % on friction; drift 1 % per strike.
             friction_scale: ScalarKalman::new(1.0, 0.3, 0.01),
-            restitution: ScalarKalman::new(
-                prior.restitution,
-                0.1 * prior.restitution,
-                0.01 * prior.restitution,
-            ),
+            impact: ImpactEstimate {
+                value: Vector2::new(rho, eps),
+                covariance: Matrix2::new(rho_std * rho_std, 0.0, 0.0, eps_std * eps_std),
+                process: Matrix2::new((0.01 * rho).powi(2), 0.0, 0.0, (0.01 * eps).powi(2)),
+            },
             velocity_resolution_m_per_s,
         }
     }
@@ -79,7 +124,8 @@ impl Identifier {
         StrikeModel {
             friction_kinetic: prior.friction_kinetic * k,
             friction_static: prior.friction_static * k,
-            restitution: self.restitution.value.clamp(0.05, 0.99),
+            restitution: self.impact.restitution(),
+            part_mass_kg: self.impact.mass_ratio() * prior.slide_mass_kg,
             ..*prior
         }
     }
@@ -89,15 +135,18 @@ impl Identifier {
         if !(vb.is_finite() && va.is_finite() && vb > 0.0) {
             return;
         }
-        let (ms, mp) = (prior.slide_mass_kg, prior.part_mass_kg);
         // Velocity error: a count per period, or 1 % of the reading (the after-contact
         // velocity is recovered through the servo's own force), whichever is larger.
         let sigma_va = self.velocity_resolution_m_per_s.max(0.01 * va.abs());
-        let eps_obs = ((ms / mp) * (vb - va) - va) / vb;
-        let eps_std = (ms / mp + 1.0) * sigma_va / vb;
-        if eps_obs.is_finite() && (0.0..1.2).contains(&eps_obs) {
-            self.restitution.update(eps_obs, eps_std.max(0.005));
+        let ratio_std = (sigma_va / vb).max(0.002);
+        let ratio = va / vb;
+        if ratio.is_finite() && (-1.0..=1.0).contains(&ratio) {
+            self.impact.update(ratio, ratio_std);
         }
+        // This strike's part-speed error (v_p = (v_before − v_after)/ρ: the ratio's noise
+        // over 1 − ratio). Not the impact estimate's own uncertainty: whatever it has wrong
+        // the friction scale takes up consistently, strike after strike.
+        let k_relative_std = ratio_std / (1.0 - ratio).max(1e-3);
         if o.travel_m > 0.0 {
             let current = self.model(prior);
             let vp = current.part_velocity_from_slide(vb);
@@ -105,10 +154,9 @@ impl Identifier {
             // distance (distance ∝ 1/scale for Coulomb friction; near enough with the rest).
             let scale_obs =
                 self.friction_scale.value.clamp(0.2, 5.0) * current.slide_distance_stribeck(vp) / o.travel_m;
-            // Relative error: the travel's, and twice the part speed's (through ε̂).
-            let relative = ((o.travel_std_m / o.travel_m).powi(2)
-                + (2.0 * eps_std / (1.0 + current.restitution)).powi(2))
-            .sqrt();
+            // Relative error: the travel's, and twice the part speed's (the travel goes with
+            // its square).
+            let relative = ((o.travel_std_m / o.travel_m).powi(2) + (2.0 * k_relative_std).powi(2)).sqrt();
             if scale_obs.is_finite() {
                 self.friction_scale.update(scale_obs, (scale_obs * relative).max(0.005));
             }
@@ -145,7 +193,8 @@ mod tests {
                 },
             );
         }
-        assert!((id.restitution.value - 0.849).abs() < 0.005, "{}", id.restitution.value);
+        let eps = id.impact.restitution();
+        assert!((eps - 0.849).abs() < 0.005, "{eps}");
     }
 
     #[test]
@@ -171,5 +220,48 @@ mod tests {
             );
         }
         assert!((id.friction_scale.value - 1.3).abs() < 0.03, "{}", id.friction_scale.value);
+    }
+
+    /// What a strike of `truth` at `vb` shows: the slide's velocity after, and the travel.
+    fn observed(truth: &StrikeModel, vb: f64) -> StrikeObservation {
+        let rho = truth.part_mass_kg / truth.slide_mass_kg;
+        StrikeObservation {
+            velocity_before_m_per_s: vb,
+            velocity_after_m_per_s: vb * (1.0 - truth.restitution * rho) / (1.0 + rho),
+            travel_m: truth.slide_distance_stribeck(truth.part_velocity_from_slide(vb)),
+            travel_std_m: 1e-7,
+        }
+    }
+
+    #[test]
+    fn a_part_heavier_and_less_elastic_than_believed_is_planned_right_after_a_few_strikes() {
+        // Truth: the part 30 % heavier, ε 40 % lower, friction 50 % higher than the prior.
+        let prior = model();
+        let truth = StrikeModel {
+            part_mass_kg: prior.part_mass_kg * 1.3,
+            restitution: prior.restitution * 0.6,
+            friction_kinetic: prior.friction_kinetic * 1.5,
+            friction_static: prior.friction_static * 1.5,
+            ..prior
+        };
+        let mut id = Identifier::new(&prior, 5e-5);
+        for vb in [0.0833, 0.05, 0.02] {
+            id.observe(&prior, &observed(&truth, vb));
+        }
+        let learnt = id.model(&prior);
+        // The velocity ratio the estimate predicts is the one the strikes showed (here a
+        // heavier, less elastic part slows the slide almost as the prior would: the ratio
+        // alone cannot tell them apart)...
+        let (rho, eps) = (id.impact.mass_ratio(), id.impact.restitution());
+        let true_rho = truth.part_mass_kg / truth.slide_mass_kg;
+        let ratio = |r: f64, e: f64| (1.0 - e * r) / (1.0 + r);
+        assert!((ratio(rho, eps) - ratio(true_rho, truth.restitution)).abs() < 0.005, "ρ {rho}, ε {eps}");
+        // ...and what the plan needs, the travel a strike gives, is right within 5 % in the
+        // range the strikes covered, 8 % below it (where the Stribeck rise is extrapolated).
+        for (vb, within) in [(0.05, 0.05), (0.01, 0.05), (0.004, 0.08)] {
+            let planned = learnt.slide_distance_stribeck(learnt.part_velocity_from_slide(vb));
+            let real = truth.slide_distance_stribeck(truth.part_velocity_from_slide(vb));
+            assert!((planned / real - 1.0).abs() < within, "at {vb} m/s: planned {planned}, real {real}");
+        }
     }
 }
