@@ -388,3 +388,166 @@ fn a_motor_weaker_than_believed_trips_following_error() {
     );
     assert_eq!(t.contacts, 0);
 }
+
+/// What a strike on a part of `ratio` × the slide's mass showed, against the plant's truth.
+struct MassRatioStrike {
+    report: ImpulseReport,
+    truth: GroundTruth,
+    /// Plant time the contact began, and the periods from it to motion's brake.
+    contact_started_s: f64,
+    detection_lag_periods: f64,
+    contacts: u64,
+}
+
+/// A frictionless part of `ratio` × the slide's mass, 20 mm off-centre, struck at `v` (the
+/// slowest strike lowered to 1 mm/s so that 100 mm/min is accepted).
+fn strike_mass_ratio(ratio: f64, v: f64) -> MassRatioStrike {
+    let mut c = frictionless_part_config();
+    c.part.mass_kg = ratio * c.axes.slide_mass_kg;
+    c.axes.slide_min_strike_velocity_m_per_s = 1e-3;
+    let mut l = Loop::new(&c);
+    l.run(50, |_| {});
+    l.start_cycle(7);
+    let cmd = ImpulseCommand {
+        cycle_id: 7,
+        strike_number: 1,
+        table_angle_rad: 0.0,
+        expected_contact_m: -0.020 - c.part.radius_m,
+        strike_velocity_m_per_s: v,
+        ..Default::default()
+    };
+    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+    let mut braked_s = None;
+    let mut report = None;
+    for _ in 0..40_000 {
+        report = l.run(1, |_| {});
+        if braked_s.is_none() && l.servo.axis.state() == AxisState::Brake {
+            braked_s = Some(l.servo.plant.time_ns() as f64 * 1e-9);
+        }
+        if report.is_some() {
+            break;
+        }
+    }
+    let report = report.expect("a report");
+    let period_s = c.servo_period_s();
+    let contact_started_s = l.servo.plant.last_contact_started_s();
+    // The brake's command answers the sample one period before the plant's clock now.
+    let detection_lag_periods = braked_s.map_or(f64::NAN, |t| (t - period_s - contact_started_s) / period_s);
+    MassRatioStrike {
+        report,
+        truth: l.servo.plant.ground_truth(),
+        contact_started_s,
+        detection_lag_periods,
+        contacts: l.servo.plant.contacts(),
+    }
+}
+
+#[test]
+fn contact_is_placed_within_a_period_at_any_mass_ratio() {
+    // Part/slide mass ratios 0.02 to 1, at the slowest strike (100 mm/min, below the default
+    // slowest: lowered for this) and the fastest. The contact time is the detector's onset,
+    // placed back from the residual (the brake itself comes up to two periods later).
+    let period_s = config().servo_period_s();
+    let count_per_period = config().axes.slide_encoder_resolution_m / period_s;
+    for mm_per_min in [100.0, 5000.0] {
+        let v = mm_per_min * MM_PER_MIN;
+        for ratio in [0.02, 0.05, 0.1, 0.3, 1.0] {
+            let s = strike_mass_ratio(ratio, v);
+            let r = &s.report;
+            println!(
+                "{mm_per_min} mm/min ratio {ratio}: brake {:.2} periods after the contact began, onset {:+.3} ms off, before {:.5} (truth {:.5}) after {:.5} (analytic {:.5}) mm/s",
+                s.detection_lag_periods,
+                (r.contact_time_ns as f64 * 1e-9 - s.contact_started_s) * 1e3,
+                r.velocity_before_contact_m_per_s * 1e3,
+                s.truth.last_contact_slide_velocity_before_m_per_s * 1e3,
+                r.velocity_after_contact_m_per_s * 1e3,
+                v * (1.0 - 0.85 * ratio) / (1.0 + ratio) * 1e3
+            );
+            let case = format!("{mm_per_min} mm/min, ratio {ratio}");
+            assert_eq!(r.outcome, ImpulseOutcome::Completed.code(), "{case}: reason {}", r.reason);
+            assert_eq!(r.part_touched, 1, "{case}");
+            assert_eq!(s.contacts, 1, "{case}: one strike, one contact");
+            let time_error_s = r.contact_time_ns as f64 * 1e-9 - s.contact_started_s;
+            assert!(time_error_s.abs() <= period_s, "{case}: onset {} ms off", time_error_s * 1e3);
+            assert!(
+                s.detection_lag_periods <= 3.0,
+                "{case}: braked {} periods late",
+                s.detection_lag_periods
+            );
+            let before = s.truth.last_contact_slide_velocity_before_m_per_s;
+            assert!(
+                (r.velocity_before_contact_m_per_s - before).abs() <= 0.005 * before,
+                "{case}: before {} vs {before}",
+                r.velocity_before_contact_m_per_s
+            );
+            // Momentum + restitution: slide after = v (m_s − ε m_p)/(m_s + m_p). Within 3 % of
+            // v plus a count per period (two quantised samples place the slope at 100 mm/min).
+            // A part as heavy as the slide all but stops it: at 100 mm/min it comes to rest in
+            // the next period, which bounds the velocity after to a few counts per period; at
+            // 5000 mm/min the brake begins while the 0.7 ms contact lasts and takes some of
+            // the impulse (the plant's own after-contact velocity is then negative).
+            let tolerance = match (ratio == 1.0, mm_per_min < 1000.0) {
+                (true, true) => 3.0 * count_per_period,
+                (true, false) => 0.04 * v,
+                _ => 0.03 * v + count_per_period,
+            };
+            let analytic = v * (1.0 - 0.85 * ratio) / (1.0 + ratio);
+            let after = r.velocity_after_contact_m_per_s;
+            assert!((after - analytic).abs() <= tolerance, "{case}: after {after} vs {analytic}");
+            let impulse = c_slide_mass() * (r.velocity_before_contact_m_per_s - after);
+            assert!(
+                (r.contact_impulse_n_s - impulse).abs() < 1e-9,
+                "{case}: impulse {}",
+                r.contact_impulse_n_s
+            );
+        }
+    }
+}
+
+fn c_slide_mass() -> f64 {
+    config().axes.slide_mass_kg
+}
+
+#[test]
+fn a_strike_that_meets_nothing_stops_within_its_search_window_and_braking_distance() {
+    // The part sits 5 mm further than expected: the search window (1 mm past the expected
+    // contact) holds nothing.
+    for mm_per_min in [100.0, 500.0, 2000.0, 5000.0] {
+        let v = mm_per_min * MM_PER_MIN;
+        let mut c = config();
+        c.plant.initial_offset_m = 0.015;
+        c.axes.slide_min_strike_velocity_m_per_s = 1e-3;
+        let mut l = Loop::new(&c);
+        l.run(50, |_| {});
+        l.start_cycle(7);
+        let expected_contact_m = -0.020 - c.part.radius_m;
+        let cmd = ImpulseCommand {
+            cycle_id: 7,
+            strike_number: 1,
+            table_angle_rad: 0.0,
+            expected_contact_m,
+            strike_velocity_m_per_s: v,
+            ..Default::default()
+        };
+        assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+        let report = l.run(40_000, |_| {}).expect("a report");
+        assert_eq!(
+            report.reason,
+            Reason::NoContact.code(),
+            "{mm_per_min}: {:?}",
+            Reason::from_code(report.reason)
+        );
+        assert_eq!(report.part_touched, 0, "{mm_per_min}");
+        l.run(2_000, |_| {});
+        assert_eq!(l.servo.plant.contacts(), 0, "{mm_per_min}");
+        let brake = 0.9 * c.axes.slide_max_acceleration_m_per_s2;
+        let window_end_m = expected_contact_m + c.motion.contact_search_m;
+        let past_m = l.max_slide_m - window_end_m;
+        println!("{mm_per_min} mm/min: {:+.3} um past the window", past_m * 1e6);
+        // The braking distance, with the one-period stop ramp's half period of travel (and
+        // a count for the encoder the decision is taken on).
+        let braking_m =
+            v * v / (2.0 * brake) + 0.5 * v * c.servo_period_s() + c.axes.slide_encoder_resolution_m;
+        assert!(past_m <= braking_m, "{mm_per_min} mm/min: {} um past the window", past_m * 1e6);
+    }
+}

@@ -301,7 +301,7 @@ impl ImpulseCommand {
 
 /// What motion did with an [`ImpulseCommand`].
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.ImpulseReport.v2")]
+#[type_name("cell.ImpulseReport.v3")]
 #[repr(C)]
 pub struct ImpulseReport {
     pub cycle_id: u64,
@@ -310,21 +310,25 @@ pub struct ImpulseReport {
     pub outcome: u32,
     /// [`Reason`] code (0 when completed).
     pub reason: u32,
-    pub _reserved: u32,
+    /// 1 when the tip touched the part (a contact detected, or a failed strike whose encoder
+    /// still shows the impulse), else 0.
+    pub part_touched: u32,
     pub commanded_velocity_m_per_s: f64,
-    /// Mean slide velocity over the periods just before contact.
+    /// Slide velocity at the contact's onset (the free slide's, just before it).
     pub velocity_before_contact_m_per_s: f64,
-    /// Slide velocity over the first whole period after contact, before braking.
+    /// Slide velocity once the contact's impulse is over (before braking).
     pub velocity_after_contact_m_per_s: f64,
-    /// Slide position at which contact was detected.
+    /// Slide position at the contact's onset (placed back from its detection).
     pub contact_position_m: f64,
     /// Furthest slide position reached after contact (braking overshoot included).
     pub max_position_m: f64,
-    /// Plant time of the contact detection.
+    /// Plant time of the contact's onset (placed back from its detection).
     pub contact_time_ns: u64,
     /// Plant time the impulse ended (slide back home, or refused/failed): the part may have
     /// moved until then, so measurements must start after it.
     pub completed_at_ns: u64,
+    /// Impulse the contact gave the slide, as motion measured it (0 when not measured).
+    pub contact_impulse_n_s: f64,
 }
 
 /// A request from a supervisor CLI. Broadcast to motion and planner.

@@ -489,6 +489,11 @@ impl Plant {
         self.contacts
     }
 
+    /// Plant time the last contact began (the truth a detector's onset is judged by).
+    pub fn last_contact_started_s(&self) -> f64 {
+        self.contact_started_s
+    }
+
     pub fn part_stuck(&self) -> bool {
         self.part_stuck
     }

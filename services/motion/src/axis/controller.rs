@@ -79,10 +79,6 @@ impl PositionController {
         let r = &self.reference;
         r.position_m + r.velocity_m_per_s * r.velocity_m_per_s.abs() / (2.0 * deceleration_m_per_s2)
     }
-
-    pub fn mass_kg(&self) -> f64 {
-        self.mass_kg
-    }
 }
 
 #[cfg(test)]

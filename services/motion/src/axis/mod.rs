@@ -67,10 +67,9 @@ pub struct Axis {
     last_request_id: u64,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
-    /// Of the command for the period just applied: its force, the force beyond friction
-    /// compensation, and its hold limit (where the drive stops a held velocity).
+    /// Of the command for the period just applied: its force and its hold limit (where the
+    /// drive stops a held velocity).
     last_force_n: f64,
-    last_force_excess_n: f64,
     sent_hold_limit_m: f64,
     /// Consecutive periods motion has commanded the drive enabled.
     enabled_periods: u32,
@@ -93,7 +92,7 @@ impl Axis {
             max_command_age_ns: (m.max_command_age_s * 1e9) as u64,
             error_stop_deceleration_m_per_s2: m.error_stop_deceleration_m_per_s2,
             future_allowance_ns: 1_000_000_000,
-            detector: DetectorSettings::new(m.strike_settle_s, guard.slide_resolution_m(), period_s),
+            detector: DetectorSettings::new(config, guard.slide_resolution_m()),
             guard,
             monitor: Monitor::new(config),
             controller: PositionController::new(config),
@@ -107,7 +106,6 @@ impl Axis {
             last_request_id: 0,
             last_impulse_end_ns: 0,
             last_force_n: 0.0,
-            last_force_excess_n: 0.0,
             sent_hold_limit_m: a.slide_home_m,
             enabled_periods: 0,
         }
@@ -272,7 +270,6 @@ impl Axis {
         let force = if torque_on { self.controller.force(m.slide_m, m.slide_velocity_m_per_s) } else { 0.0 };
         let reference = self.controller.reference;
         self.last_force_n = force;
-        self.last_force_excess_n = force - self.controller.friction_feed_forward(reference.velocity_m_per_s);
         self.sent_hold_limit_m = self.hold_limit_m();
         out.drive = DriveCommand {
             answers_sequence: sequence,

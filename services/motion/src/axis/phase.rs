@@ -3,7 +3,7 @@
 
 use cell_shared::messages::{AxisState, ImpulseCommand, ImpulseReport};
 
-use super::contact::{AfterContact, ContactDetector};
+use super::contact::ContactDetector;
 
 /// The impulse being executed and what was measured of it.
 #[derive(Debug, Clone, Copy)]
@@ -34,11 +34,12 @@ pub enum Phase {
     Push {
         job: Job,
     },
-    /// After a contact (the job goes on to the retract; the first braking period still has to
-    /// yield the after-contact velocity) or after a failed strike (already reported).
+    /// After a contact (the job goes on to the retract; the first braking periods still place
+    /// the contact's onset: `onset` until they have) or after a failed strike (already
+    /// reported).
     Brake {
         job: Option<Job>,
-        after_contact: Option<AfterContact>,
+        onset: Option<ContactDetector>,
         settled: SettledPeriods,
     },
     /// An abort's controlled stop.

@@ -3,7 +3,7 @@
 
 use cell_shared::messages::{ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_FAULT};
 
-use super::contact::{AfterContact, ContactDetector, StrikePeriod};
+use super::contact::{ContactDetector, StrikePeriod};
 use super::phase::{Job, Phase, SettledPeriods};
 use super::stream_guard::Measured;
 use super::{Axis, AxisOutput};
@@ -51,7 +51,7 @@ impl Axis {
                 self.step_push(job, m);
                 self.table.velocity_to(self.table.hold_rad, m)
             }
-            Phase::Brake { job, after_contact, settled } => self.step_brake(job, after_contact, settled, m),
+            Phase::Brake { job, onset, settled } => self.step_brake(job, onset, settled, m),
             Phase::Stopping { deceleration_m_per_s2, settled } => {
                 let mut settled = settled;
                 if self.stop_settled(deceleration_m_per_s2, &mut settled, m) {
@@ -163,40 +163,66 @@ impl Axis {
             },
             self.period_s,
         );
-        if m.slide_m > job.cmd.expected_contact_m + self.limits.contact_search_m {
+        let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
+        let period = self.strike_period(at_speed, near_part, m);
+        if detector.alarm_just_raised() {
+            // Held on for the period after the alarm: the contact is over now.
+            detector.follow(period, &self.detector);
+            return self.brake_on_contact(job, detector, m);
+        }
+        if detector.observe(period, &self.detector) {
+            // Braking while the part is still being struck would take some of its impulse
+            // (the plan assumed momentum and restitution alone): when the contact may still
+            // be on, the strike goes on for one more period, and the slide, slowed by the
+            // contact, falls behind a part moving faster than it.
+            if !detector.contact_may_last(&self.detector) {
+                return self.brake_on_contact(job, detector, m);
+            }
+            self.phase = Phase::Strike { job, detector };
+            return;
+        }
+        // Nothing there: brake before the next period would carry the tip past the search
+        // window, so the slide stops within its braking distance of the window's end.
+        let search_end_m = job.cmd.expected_contact_m + self.limits.contact_search_m;
+        if m.slide_m + m.slide_velocity_m_per_s.max(0.0) * self.period_s > search_end_m {
             out.report = self.fail_and_brake(Reason::NoContact, m);
             return;
         }
-        let period = StrikePeriod {
+        self.phase = Phase::Strike { job, detector };
+    }
+
+    /// What the contact detector sees of the period that ended with `m`: the encoder and the
+    /// force motion commanded over it, less the friction it believes in.
+    fn strike_period(&self, at_speed: bool, near_part: bool, m: &Measured) -> StrikePeriod {
+        StrikePeriod {
             at_speed,
-            near_part: m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m,
+            near_part,
+            contiguous: m.periods_since_last == 1,
+            time_ns: m.time_ns,
+            slide_m: m.slide_m,
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
-            strike_velocity_m_per_s: v_strike,
-        };
-        match detector.observe(period, &self.detector) {
-            Some(velocity_before) => self.brake_on_contact(job, velocity_before, m),
-            None => self.phase = Phase::Strike { job, detector },
+            force_n: self.last_force_n,
+            net_force_n: self.last_force_n - self.controller.friction_feed_forward(m.slide_velocity_m_per_s),
         }
     }
 
     /// Brake at once: a slow part stops within a few milliseconds and the slide must not
     /// catch it again. The first period halves the speed (the slide keeps moving forward, so
-    /// its velocity can be read back from that period).
-    fn brake_on_contact(&mut self, mut job: Job, velocity_before_m_per_s: f64, m: &Measured) {
-        job.report.velocity_before_contact_m_per_s = velocity_before_m_per_s;
+    /// the detector can go on placing the onset through it). Until it has, the report holds
+    /// the detection's own sample.
+    fn brake_on_contact(&mut self, mut job: Job, detector: ContactDetector, m: &Measured) {
+        job.report.part_touched = 1;
+        job.report.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
         job.report.contact_position_m = m.slide_m;
         job.report.contact_time_ns = m.time_ns;
         job.report.max_position_m = m.slide_m;
-        // The period before detection may have seen the contact begin and the servo push
-        // against the slow-down: that impulse is not the contact's doing.
-        let after_contact = AfterContact { servo_impulse_n_s: self.last_force_excess_n * self.period_s };
         self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         let half_speed = Goal::Velocity {
             target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
             acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
         };
         self.controller.reference.advance(half_speed, self.period_s);
-        self.enter(Phase::Brake { job: Some(job), after_contact: Some(after_contact), settled: 0 });
+        self.enter(Phase::Brake { job: Some(job), onset: Some(detector), settled: 0 });
     }
 
     /// Slow push: creep at the push velocity until the encoder shows the tip at the target,
@@ -212,7 +238,7 @@ impl Axis {
             job.report.contact_position_m = target_m;
             job.report.contact_time_ns = m.time_ns;
             self.controller.reference = Reference::at_rest(m.slide_m);
-            self.enter(Phase::Brake { job: Some(job), after_contact: None, settled: 0 });
+            self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
             return;
         }
         let far = m.slide_m < job.cmd.expected_contact_m - PUSH_SLOW_ZONE_M;
@@ -234,19 +260,22 @@ impl Axis {
     fn step_brake(
         &mut self,
         mut job: Option<Job>,
-        after_contact: Option<AfterContact>,
+        mut onset: Option<ContactDetector>,
         mut settled: SettledPeriods,
         m: &Measured,
     ) -> f64 {
-        if let (Some(after), Some(job)) = (after_contact, job.as_mut()) {
-            let net_force_n =
-                self.last_force_n - self.controller.friction_feed_forward(m.slide_velocity_m_per_s);
-            job.report.velocity_after_contact_m_per_s = after.velocity_m_per_s(
-                m.slide_velocity_m_per_s,
-                net_force_n,
-                self.controller.mass_kg(),
-                self.period_s,
-            );
+        if let (Some(detector), Some(job)) = (onset.as_mut(), job.as_mut()) {
+            if detector.follow(self.strike_period(true, true, m), &self.detector) {
+                if let Some(contact) = detector.contact(&self.detector) {
+                    let r = &mut job.report;
+                    r.contact_time_ns = contact.time_ns;
+                    r.contact_position_m = contact.position_m;
+                    r.velocity_before_contact_m_per_s = contact.velocity_before_m_per_s;
+                    r.velocity_after_contact_m_per_s = contact.velocity_after_m_per_s;
+                    r.contact_impulse_n_s = contact.impulse_n_s;
+                }
+                onset = None;
+            }
         }
         let brake = self.limits.brake_deceleration_m_per_s2;
         let settled_now = self.stop_settled(brake, &mut settled, m);
@@ -257,7 +286,7 @@ impl Axis {
             self.enter(Phase::Retract { job });
             0.0
         } else {
-            self.phase = Phase::Brake { job, after_contact: None, settled };
+            self.phase = Phase::Brake { job, onset, settled };
             self.table.velocity_to(self.table.hold_rad, m)
         }
     }
@@ -340,14 +369,17 @@ impl Axis {
         self.end_job(stop, ImpulseOutcome::Failed, reason)
     }
 
+    /// Fails the strike and brakes from this very period (a reference merely reset to the
+    /// slide's motion would carry it on for one more).
     fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
         self.last_reason = reason;
         self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
-        self.end_job(
-            Phase::Brake { job: None, after_contact: None, settled: 0 },
-            ImpulseOutcome::Failed,
-            reason,
-        )
+        let stop = Goal::Velocity {
+            target_m_per_s: 0.0,
+            acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
+        };
+        self.controller.reference.advance(stop, self.period_s);
+        self.end_job(Phase::Brake { job: None, onset: None, settled: 0 }, ImpulseOutcome::Failed, reason)
     }
 
     fn fail_and_retract(&mut self, reason: Reason) -> Option<ImpulseReport> {
@@ -363,8 +395,11 @@ impl Axis {
         reason: Reason,
     ) -> Option<ImpulseReport> {
         let job = self.phase.job();
+        // Whatever ended the strike, the report says whether the residual shows the part.
+        let touched = matches!(&self.phase, Phase::Strike { detector, .. } if detector.touched());
         self.enter(next);
         let mut job = job?;
+        job.report.part_touched |= touched as u32;
         self.last_impulse_end_ns = self.guard.latest().map_or(0, |m| m.time_ns);
         job.report.completed_at_ns = self.last_impulse_end_ns;
         job.report.outcome = outcome.code();
