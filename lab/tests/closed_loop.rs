@@ -402,10 +402,17 @@ struct MassRatioStrike {
 /// A frictionless part of `ratio` × the slide's mass, 20 mm off-centre, struck at `v` (the
 /// slowest strike lowered to 1 mm/s so that 100 mm/min is accepted).
 fn strike_mass_ratio(ratio: f64, v: f64) -> MassRatioStrike {
+    strike_mass_ratio_on(ratio, v, |_| {})
+}
+
+/// The same on a plant that `truth` changes from what motion believes.
+fn strike_mass_ratio_on(ratio: f64, v: f64, truth: impl Fn(&mut CellConfig)) -> MassRatioStrike {
     let mut c = frictionless_part_config();
     c.part.mass_kg = ratio * c.axes.slide_mass_kg;
     c.axes.slide_min_strike_velocity_m_per_s = 1e-3;
-    let mut l = Loop::new(&c);
+    let mut plant = c.clone();
+    truth(&mut plant);
+    let mut l = Loop::believing(&c, &plant);
     l.run(50, |_| {});
     l.start_cycle(7);
     let cmd = ImpulseCommand {
@@ -480,17 +487,10 @@ fn contact_is_placed_within_a_period_at_any_mass_ratio() {
                 "{case}: before {} vs {before}",
                 r.velocity_before_contact_m_per_s
             );
-            // Momentum + restitution: slide after = v (m_s − ε m_p)/(m_s + m_p). Within 3 % of
-            // v plus a count per period (two quantised samples place the slope at 100 mm/min).
-            // A part as heavy as the slide all but stops it: at 100 mm/min it comes to rest in
-            // the next period, which bounds the velocity after to a few counts per period; at
-            // 5000 mm/min the brake begins while the 0.7 ms contact lasts and takes some of
-            // the impulse (the plant's own after-contact velocity is then negative).
-            let tolerance = match (ratio == 1.0, mm_per_min < 1000.0) {
-                (true, true) => 3.0 * count_per_period,
-                (true, false) => 0.04 * v,
-                _ => 0.03 * v + count_per_period,
-            };
+            // Momentum + restitution: slide after = v (m_s − ε m_p)/(m_s + m_p), within 1 % of v
+            // and a count per period (at 100 mm/min the slope after the corner comes from two
+            // or three quantised samples).
+            let tolerance = 0.01 * v + count_per_period;
             let analytic = v * (1.0 - 0.85 * ratio) / (1.0 + ratio);
             let after = r.velocity_after_contact_m_per_s;
             assert!((after - analytic).abs() <= tolerance, "{case}: after {after} vs {analytic}");
@@ -509,15 +509,46 @@ fn c_slide_mass() -> f64 {
 }
 
 #[test]
+fn bearings_rougher_than_believed_do_not_hide_a_contact() {
+    // Twice the Coulomb and three times the viscous friction motion believes in: the servo
+    // makes up the difference, which the free-slide model does not know of. (That they do not
+    // make a contact either: `a_strike_that_meets_nothing_...`.)
+    let rough = |c: &mut CellConfig| {
+        c.plant.slide_friction_n = 4.0;
+        c.plant.slide_viscous_n_s_per_m = 30.0;
+    };
+    for mm_per_min in [100.0, 500.0, 5000.0] {
+        let v = mm_per_min * MM_PER_MIN;
+        let s = strike_mass_ratio_on(0.05, v, rough);
+        let r = &s.report;
+        assert_eq!(r.outcome, ImpulseOutcome::Completed.code(), "{mm_per_min}: reason {}", r.reason);
+        let time_error_s = r.contact_time_ns as f64 * 1e-9 - s.contact_started_s;
+        assert!(time_error_s.abs() <= 1e-3, "{mm_per_min}: onset {} ms off", time_error_s * 1e3);
+        let analytic = v * (1.0 - 0.85 * 0.05) / 1.05;
+        let after = r.velocity_after_contact_m_per_s;
+        assert!((after - analytic).abs() <= 0.01 * v + 50e-6, "{mm_per_min}: after {after} vs {analytic}");
+    }
+}
+
+#[test]
 fn a_strike_that_meets_nothing_stops_within_its_search_window_and_braking_distance() {
     // The part sits 5 mm further than expected: the search window (1 mm past the expected
     // contact) holds nothing.
-    for mm_per_min in [100.0, 500.0, 2000.0, 5000.0] {
+    // Also on bearings rougher than motion believes (the servo's extra force must not look
+    // like a contact).
+    for (mm_per_min, rough) in
+        [100.0, 500.0, 2000.0, 5000.0].into_iter().flat_map(|v| [(v, false), (v, true)])
+    {
         let v = mm_per_min * MM_PER_MIN;
         let mut c = config();
         c.plant.initial_offset_m = 0.015;
         c.axes.slide_min_strike_velocity_m_per_s = 1e-3;
-        let mut l = Loop::new(&c);
+        let mut truth = c.clone();
+        if rough {
+            truth.plant.slide_friction_n = 4.0;
+            truth.plant.slide_viscous_n_s_per_m = 30.0;
+        }
+        let mut l = Loop::believing(&c, &truth);
         l.run(50, |_| {});
         l.start_cycle(7);
         let expected_contact_m = -0.020 - c.part.radius_m;
@@ -549,5 +580,30 @@ fn a_strike_that_meets_nothing_stops_within_its_search_window_and_braking_distan
         let braking_m =
             v * v / (2.0 * brake) + 0.5 * v * c.servo_period_s() + c.axes.slide_encoder_resolution_m;
         assert!(past_m <= braking_m, "{mm_per_min} mm/min: {} um past the window", past_m * 1e6);
+    }
+}
+
+#[test]
+fn a_part_with_its_friction_is_struck_once_at_any_mass_ratio() {
+    // The default part friction (μk 0.14): the part, slowed by the table, must not be caught
+    // again by the slide, from the slowest default strike (120 mm/min) up. A light part gives
+    // the slide only ~1 count per period of deficit, so it is braked for at once (no coasting
+    // through the contact); a heavy one is left the period its contact may still last.
+    for mm_per_min in [120.0, 500.0] {
+        for ratio in [0.02, 0.05, 0.1, 0.3, 1.0] {
+            let s = strike_mass_ratio_on(ratio, mm_per_min * MM_PER_MIN, |c| {
+                c.plant.friction_kinetic = 0.14;
+                c.plant.friction_static = 0.17;
+            });
+            let case = format!("{mm_per_min} mm/min, ratio {ratio}");
+            assert_eq!(
+                s.report.outcome,
+                ImpulseOutcome::Completed.code(),
+                "{case}: reason {}",
+                s.report.reason
+            );
+            assert_eq!(s.contacts, 1, "{case}: caught the part again");
+            assert_eq!(s.report.part_touched, 1, "{case}");
+        }
     }
 }

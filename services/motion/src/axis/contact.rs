@@ -43,6 +43,13 @@ const MIN_FOLLOW_COUNTS_PER_PERIOD: f64 = 1.0;
 /// alarm (a fast strike's brake reverses the slide under forces far above the friction).
 const FRICTION_ERROR_FRACTION: f64 = 0.05;
 
+/// The part's friction slows it at most this much (μk 0.35, the top of the part envelope,
+/// times g)...
+const PART_DECELERATION_MAX_M_PER_S2: f64 = 0.35 * 9.81;
+/// ...and it leaves the slide at least this fraction of the strike velocity faster (ε at the
+/// envelope's bottom).
+const RESTITUTION_MIN: f64 = 0.5;
+
 /// What the detector needs to know of the axis, derived once from the configuration.
 #[derive(Debug, Clone, Copy)]
 pub struct DetectorSettings {
@@ -154,9 +161,6 @@ pub struct ContactDetector {
     first_time_ns: u64,
     model_position_m: f64,
     model_velocity_m_per_s: f64,
-    /// The newest tested deficit and its threshold (a failed strike still says if it touched).
-    deficit_m: f64,
-    threshold_m: f64,
     alarm: Option<Alarm>,
 }
 
@@ -174,19 +178,17 @@ impl ContactDetector {
             return false;
         }
         let trend = Trend::fit(self.oldest(BASELINE_SAMPLES).map(|x| (x.k, x.compensated_m)));
-        self.threshold_m = s.threshold_m(&trend);
-        self.deficit_m = trend.at(sample.k) - sample.compensated_m;
+        let threshold_m = s.threshold_m(&trend);
         // Only a deficit near where the part is expected counts as contact (a stall or a
         // disturbance during the run-up must not be mistaken for one).
-        if !(p.near_part && self.deficit_m > self.threshold_m) {
+        if !(p.near_part && trend.at(sample.k) - sample.compensated_m > threshold_m) {
             return false;
         }
         let mut samples = [Sample::default(); ONSET_SAMPLES];
         for (slot, x) in samples.iter_mut().zip(self.newest(1 + TESTED)) {
             *slot = *x;
         }
-        self.alarm =
-            Some(Alarm { trend, threshold_m: self.threshold_m, samples, count: 1 + TESTED, stop: None });
+        self.alarm = Some(Alarm { trend, threshold_m, samples, count: 1 + TESTED, stop: None });
         true
     }
 
@@ -219,12 +221,25 @@ impl ContactDetector {
         self.alarm.is_some_and(|a| a.count == 1 + TESTED)
     }
 
-    /// The onset as placed so far lies within a period of the alarm: the compliant contact
-    /// may not be over yet (a heavy part's lasts most of a millisecond).
-    pub fn contact_may_last(&self, s: &DetectorSettings) -> bool {
-        let Some(alarm) = self.alarm.as_ref() else { return false };
+    /// Whether to coast on for one period past the alarm before braking: only when the
+    /// onset as placed so far lies within a period of the alarm (the compliant contact may
+    /// not be over: braking now would take some of the part's impulse), and the part, even
+    /// at the envelope's highest friction and lowest restitution, stays ahead of a slide that
+    /// coasts on for two periods at its velocity after the contact (a light part struck
+    /// slowly would be caught again: it must be braked for at once).
+    pub fn hold_for_the_contact(&self, s: &DetectorSettings) -> bool {
+        let (Some(alarm), Some(c)) = (self.alarm.as_ref(), self.contact(s)) else { return false };
         let alarm_s = alarm.samples[TESTED].k * s.period_s;
-        self.contact(s).is_some_and(|c| alarm_s - (c.time_ns - self.first_time_ns) as f64 * 1e-9 < s.period_s)
+        let may_last = alarm_s - (c.time_ns - self.first_time_ns) as f64 * 1e-9 < s.period_s;
+        let (t, a) = (2.0 * s.period_s, PART_DECELERATION_MAX_M_PER_S2);
+        let slide_m_per_s = c.velocity_after_m_per_s.max(0.0);
+        let part_m_per_s = slide_m_per_s + RESTITUTION_MIN * c.velocity_before_m_per_s;
+        let part_travel_m = if part_m_per_s > a * t {
+            part_m_per_s * t - 0.5 * a * t * t
+        } else {
+            part_m_per_s * part_m_per_s / (2.0 * a)
+        };
+        may_last && slide_m_per_s * t < part_travel_m
     }
 
     /// The contact placed back from the residuals after the alarm.
@@ -276,9 +291,10 @@ impl ContactDetector {
         })
     }
 
-    /// The strike so far shows an impulse: the alarm, or a deficit beyond the threshold now.
+    /// The strike has touched the part (whatever ends it now: the alarm is raised before
+    /// a strike is failed for finding nothing, and the strike may coast a period past it).
     pub fn touched(&self) -> bool {
-        self.alarm.is_some() || (self.threshold_m > 0.0 && self.deficit_m > self.threshold_m)
+        self.alarm.is_some()
     }
 
     /// Steps the free-slide model over the period that ended with `p`.
@@ -325,3 +341,175 @@ fn model_holds(p: &StrikePeriod, deficit_m: f64, s: &DetectorSettings) -> bool {
 
 /// The trend's samples: the window but the tested ones.
 const BASELINE_SAMPLES: usize = WINDOW - TESTED;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SETTINGS: DetectorSettings = DetectorSettings {
+        arm_after_periods: 20,
+        slide_resolution_m: 50e-9,
+        period_s: 1e-3,
+        slide_mass_kg: 5.07,
+        slide_friction_n: 2.0,
+    };
+
+    /// A slide cruising at `v` from an arbitrary start, read by the 50 nm encoder each
+    /// period, that loses `lost` m/s at `onset_k` periods (an instant impulse); the servo
+    /// commands exactly the friction (no net force), so the model stays put.
+    struct Cruise {
+        v: f64,
+        lost: f64,
+        onset_k: f64,
+        /// A constant force the model does not know of, as an acceleration.
+        unknown_m_per_s2: f64,
+        near_part: bool,
+    }
+
+    impl Cruise {
+        fn at(v: f64) -> Self {
+            Self { v, lost: 0.0, onset_k: f64::INFINITY, unknown_m_per_s2: 0.0, near_part: true }
+        }
+
+        fn position_m(&self, k: usize) -> f64 {
+            let t = k as f64 * SETTINGS.period_s;
+            let after_s = (t - self.onset_k * SETTINGS.period_s).max(0.0);
+            let x = -0.0213457 + self.v * t + 0.5 * self.unknown_m_per_s2 * t * t - self.lost * after_s;
+            (x / SETTINGS.slide_resolution_m).round() * SETTINGS.slide_resolution_m
+        }
+
+        fn period(&self, k: usize) -> StrikePeriod {
+            let velocity = if k == 0 { self.v } else { (self.position_m(k) - self.position_m(k - 1)) / 1e-3 };
+            StrikePeriod {
+                at_speed: true,
+                near_part: self.near_part,
+                contiguous: true,
+                time_ns: 5_000_000_000 + k as u64 * 1_000_000,
+                slide_m: self.position_m(k),
+                slide_velocity_m_per_s: velocity,
+                force_n: 2.0,
+                net_force_n: 0.0,
+            }
+        }
+
+        /// Observes up to `periods`; the period of the alarm, if any.
+        fn alarm(&self, d: &mut ContactDetector, periods: usize) -> Option<usize> {
+            (0..periods).find(|&k| d.observe(self.period(k), &SETTINGS))
+        }
+
+        /// The alarm's period and the contact placed after following the brake (here: the
+        /// same motion) until the detector is done.
+        fn contact(&self) -> (usize, Contact) {
+            let mut d = ContactDetector::default();
+            let alarm = self.alarm(&mut d, 2_000).expect("an alarm");
+            let mut k = alarm + 1;
+            while !d.follow(self.period(k), &SETTINGS) {
+                k += 1;
+            }
+            (alarm, d.contact(&SETTINGS).expect("a contact"))
+        }
+    }
+
+    fn onset_error_periods(c: &Contact, onset_k: f64) -> f64 {
+        (c.time_ns as f64 - 5e9) / 1e6 - onset_k
+    }
+
+    #[test]
+    fn quantisation_alone_raises_no_alarm() {
+        for v in [1.0 / 600.0, 0.01, 5.0 / 60.0] {
+            let mut d = ContactDetector::default();
+            assert_eq!(Cruise::at(v).alarm(&mut d, 3_000), None, "{v} m/s");
+            assert!(!d.touched());
+        }
+    }
+
+    #[test]
+    fn a_constant_force_the_model_does_not_know_raises_no_alarm() {
+        // 1 N of friction more than believed, uncorrected for 0.4 s: the trend's quadratic.
+        let cruise = Cruise { unknown_m_per_s2: -1.0 / 5.07, ..Cruise::at(0.05) };
+        assert_eq!(cruise.alarm(&mut ContactDetector::default(), 400), None);
+    }
+
+    #[test]
+    fn a_two_percent_part_at_100_mm_per_min_is_placed_back_within_half_a_period() {
+        // Δv = v m_p (1 + ε) / (m_s + m_p) = 60.5 µm/s: 60 nm per period against a threshold
+        // of 1.5 counts (75 nm), crossed 1.25 periods after the onset, plus quantisation.
+        let v = 1.0 / 600.0;
+        let lost = v * 0.02 * 1.85 / 1.02;
+        let cruise = Cruise { lost, onset_k: 60.3, ..Cruise::at(v) };
+        let (alarm, c) = cruise.contact();
+        assert!((61..=63).contains(&alarm), "alarm at {alarm}");
+        assert!(onset_error_periods(&c, 60.3).abs() < 0.5, "{c:?}");
+        assert!((c.velocity_before_m_per_s - v).abs() < 0.005 * v, "{c:?}");
+        assert!((c.velocity_after_m_per_s - (v - lost)).abs() < 20e-6, "{c:?}");
+        let impulse = SETTINGS.slide_mass_kg * (c.velocity_before_m_per_s - c.velocity_after_m_per_s);
+        assert!((c.impulse_n_s - impulse).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_part_as_heavy_as_the_slide_at_5000_mm_per_min_is_placed_back_exactly() {
+        // Δv = v (1 + ε) / 2: the first sample after the onset is far past the threshold.
+        let v = 5.0 / 60.0;
+        let lost = v * 1.85 / 2.0;
+        let cruise = Cruise { lost, onset_k: 60.3, ..Cruise::at(v) };
+        let (alarm, c) = cruise.contact();
+        assert_eq!(alarm, 61);
+        assert!(onset_error_periods(&c, 60.3).abs() < 0.01, "{c:?}");
+        assert!((c.velocity_before_m_per_s - v).abs() < 1e-4 * v, "{c:?}");
+        assert!((c.velocity_after_m_per_s - (v - lost)).abs() < 1e-4 * v, "{c:?}");
+    }
+
+    #[test]
+    fn no_alarm_before_arming_or_away_from_the_part() {
+        // The window fills after 32 samples (more than the 20 settle periods).
+        let v = 0.01;
+        let early = Cruise { lost: 0.5 * v, onset_k: 20.5, ..Cruise::at(v) };
+        let mut d = ContactDetector::default();
+        assert_eq!(early.alarm(&mut d, 32), None);
+        // Away from the part (a disturbance in the run-up): no alarm, and not the part.
+        let away = Cruise { lost: 0.5 * v, onset_k: 40.5, near_part: false, ..Cruise::at(v) };
+        let mut d = ContactDetector::default();
+        assert_eq!(away.alarm(&mut d, 100), None);
+        assert!(!d.touched());
+        // Near it, the same step is the contact.
+        let mut d = ContactDetector::default();
+        assert_eq!(Cruise { near_part: true, ..away }.alarm(&mut d, 100), Some(41));
+        assert!(d.touched());
+    }
+
+    #[test]
+    fn leaving_the_strike_velocity_starts_over() {
+        let v = 0.01;
+        let cruise = Cruise { lost: 0.5 * v, onset_k: 45.5, ..Cruise::at(v) };
+        let mut d = ContactDetector::default();
+        assert_eq!(cruise.alarm(&mut d, 40), None);
+        d.observe(StrikePeriod { at_speed: false, ..cruise.period(40) }, &SETTINGS);
+        // The step at 45.5 comes before the window has filled again.
+        assert!((41..60).all(|k| !d.observe(cruise.period(k), &SETTINGS)));
+    }
+
+    #[test]
+    fn a_heavy_slow_contact_brakes_at_once_and_a_fast_one_coasts_through_it() {
+        // Onset 0.3 periods before the alarm: the contact may still be on. At 5000 mm/min the
+        // part (ε ≥ 0.5, μk ≤ 0.35) keeps ahead of a slide coasting two more periods; a 2 %
+        // part at 120 mm/min does not (it stops within 1.5 µm, the slide covers 4).
+        let fast = Cruise { lost: 5.0 / 60.0 * 0.3 * 1.85 / 1.3, onset_k: 60.7, ..Cruise::at(5.0 / 60.0) };
+        let mut d = ContactDetector::default();
+        assert_eq!(fast.alarm(&mut d, 100), Some(61));
+        assert!(d.hold_for_the_contact(&SETTINGS));
+        let slow = Cruise { lost: 0.002 * 0.02 * 1.85 / 1.02, onset_k: 60.7, ..Cruise::at(0.002) };
+        let mut d = ContactDetector::default();
+        assert!(slow.alarm(&mut d, 100).is_some());
+        assert!(!d.hold_for_the_contact(&SETTINGS));
+    }
+
+    #[test]
+    fn a_stop_within_the_period_gives_back_the_velocity_it_began_with() {
+        // 0.125 mm/s stopped at 0.25 m/s² goes 31.25 nm; 10 mm/s at 1 m/s² runs the period.
+        let stop = Stop { moved_m: 31.25e-9, deceleration_m_per_s2: 0.25 };
+        assert!((stop.initial_velocity_m_per_s(1e-3) - 0.125e-3).abs() < 1e-12);
+        let run = Stop { moved_m: 10e-6 - 0.5e-6, deceleration_m_per_s2: 1.0 };
+        assert!((run.initial_velocity_m_per_s(1e-3) - 0.01).abs() < 1e-12);
+        assert_eq!(Stop { moved_m: -1e-9, ..stop }.initial_velocity_m_per_s(1e-3), 0.0);
+    }
+}

@@ -166,18 +166,22 @@ impl Axis {
         let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
         let period = self.strike_period(at_speed, near_part, m);
         if detector.alarm_just_raised() {
-            // Held on for the period after the alarm: the contact is over now.
+            // Coasted on for the period after the alarm: the contact is over now.
             detector.follow(period, &self.detector);
             return self.brake_on_contact(job, detector, m);
         }
         if detector.observe(period, &self.detector) {
             // Braking while the part is still being struck would take some of its impulse
-            // (the plan assumed momentum and restitution alone): when the contact may still
-            // be on, the strike goes on for one more period, and the slide, slowed by the
-            // contact, falls behind a part moving faster than it.
-            if !detector.contact_may_last(&self.detector) {
+            // (the plan assumed momentum and restitution alone).
+            if !detector.hold_for_the_contact(&self.detector) {
                 return self.brake_on_contact(job, detector, m);
             }
+            // The rest of the contact: the slide coasts on at the velocity it has (friction
+            // feed-forward alone; the strike reference would push it after the part).
+            let v = m.slide_velocity_m_per_s;
+            self.controller.reference = Reference::moving(m.slide_m, v);
+            let coast = Goal::Velocity { target_m_per_s: v, acceleration_m_per_s2: 0.0 };
+            self.controller.reference.advance(coast, self.period_s);
             self.phase = Phase::Strike { job, detector };
             return;
         }
