@@ -151,3 +151,27 @@ fn abort_mid_strike_stops_the_slide() {
     let state = status["motion"]["state"].as_str().unwrap();
     assert!(state == "retract" || state == "standstill", "motion is {state}");
 }
+
+/// `experiment envelope --daemons`: the same draws (truth apart from belief: other parts,
+/// friction laws, priors and calibration) through the four processes as on the in-process
+/// cell, and the same verdict run for run, by the simulator's ground truth.
+#[test]
+fn the_envelope_through_the_daemons_agrees_with_the_in_process_cell() {
+    let cell = Cell::new("");
+    let verdicts = |daemons: bool| -> Vec<String> {
+        let mut args = vec!["--json", "experiment", "envelope", "--runs", "2", "--seed", "5"];
+        if daemons {
+            args.push("--daemons");
+        }
+        let out = cell.supervisor(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        let lines = json_lines(&out);
+        let done = lines.iter().find(|l| l["event"] == "experiment_done").expect("experiment_done");
+        let folder = done["folder"].as_str().expect("folder");
+        let csv = std::fs::read_to_string(std::path::Path::new(folder).join("runs.csv")).unwrap();
+        csv.lines().skip(1).map(|l| l.split(',').take(2).collect::<Vec<_>>().join(",")).collect()
+    };
+    let in_process = verdicts(false);
+    assert_eq!(in_process, ["5,centred", "6,centred"]);
+    assert_eq!(verdicts(true), in_process);
+}

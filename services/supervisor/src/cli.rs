@@ -140,6 +140,9 @@ pub enum ExperimentKind {
         /// First run's seed (run k uses seed + k).
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Run the same draws through the four daemons (lockstep), one after another.
+        #[arg(long)]
+        daemons: bool,
     },
 }
 

@@ -22,7 +22,7 @@ mod records;
 mod requests;
 
 pub use cell::{down, status, up, watch};
-pub use cycle::{run, start};
+pub use cycle::{cycle_on_new_daemons, run, start};
 pub use options::{load_config, OptionOverride};
 pub use records::{config_check, config_default, runs_list, runs_show};
 pub use requests::{control, place};
@@ -61,9 +61,9 @@ pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: &std::path::Path
             let config = load_config(cell, &[])?;
             crate::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
         }
-        ExperimentKind::Envelope { runs, seed } => {
+        ExperimentKind::Envelope { runs, seed, daemons } => {
             let config = load_config(cell, &[])?;
-            crate::experiment::envelope(&config, *runs, *seed, out, &printer)
+            crate::experiment::envelope(&config, *runs, *seed, *daemons, out, &printer)
         }
     }
 }

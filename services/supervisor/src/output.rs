@@ -146,6 +146,8 @@ pub fn done_text(s: &CycleSummary) -> String {
 /// output stays line-oriented with no progress line at all.
 pub struct Printer {
     pub json: bool,
+    /// Nothing is printed (a cycle run as one of an experiment's many).
+    silent: bool,
     progress: bool,
     progress_shown: Cell<bool>,
     progress_drawn_at: Cell<Option<Instant>>,
@@ -159,7 +161,19 @@ impl Printer {
         let terminal = std::io::stdout().is_terminal() && std::io::stderr().is_terminal();
         Self {
             json,
+            silent: false,
             progress: terminal && !json,
+            progress_shown: Cell::new(false),
+            progress_drawn_at: Cell::new(None),
+        }
+    }
+
+    /// A printer that prints nothing.
+    pub fn silent() -> Self {
+        Self {
+            json: true,
+            silent: true,
+            progress: false,
             progress_shown: Cell::new(false),
             progress_drawn_at: Cell::new(None),
         }
@@ -167,7 +181,8 @@ impl Printer {
 
     pub fn emit(&self, value: Value, text: impl FnOnce() -> String) {
         self.clear_progress();
-        if self.json {
+        if self.silent {
+        } else if self.json {
             println!("{value}");
         } else {
             println!("{}", text());

@@ -36,19 +36,25 @@ pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
     options.extend(lockstep_if(fast));
     let config = load_config(cell, &options)?;
     let printer = Printer::new(cell.json);
+    let summary = cycle_on_new_daemons(&config, &printer)?;
+    printer.emit(output::done_json(&summary), || output::done_text(&summary));
+    Ok(summary_code(&summary))
+}
+
+/// The four daemons started for `config`, one cycle followed to its end, the daemons
+/// stopped again.
+pub fn cycle_on_new_daemons(config: &CellConfig, printer: &Printer) -> CliResult<CycleSummary> {
     daemons::ensure_not_up(&config.cell.prefix)?;
-    let mut daemons = Daemons::spawn(&config, false)?;
+    let mut daemons = Daemons::spawn(config, false)?;
     let result = (|| -> CliResult<CycleSummary> {
-        let mut client = CellClient::open_with_truth(&config)?;
+        let mut client = CellClient::open_with_truth(config)?;
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
-        let summary = follow_cycle(&mut client, &config, &printer, || daemons.exited())?;
+        let summary = follow_cycle(&mut client, config, printer, || daemons.exited())?;
         client.send_control(ControlKind::Shutdown)?;
         Ok(summary)
     })();
     daemons.stop();
-    let summary = result?;
-    printer.emit(output::done_json(&summary), || output::done_text(&summary));
-    Ok(summary_code(&summary))
+    result
 }
 
 /// `start`: a cycle on a running cell.

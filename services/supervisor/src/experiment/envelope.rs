@@ -8,10 +8,11 @@ use std::fmt::Write as _;
 
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::GRAVITY_M_PER_S2;
-use cell_shared::messages::CycleEnd;
+use cell_shared::messages::{CycleEnd, Reason};
 
 use super::random::Lcg;
 use super::sim::CycleResult;
+use crate::output::CycleSummary;
 
 /// Where the draws come from. The axes are set to suit the radius range (a centred part's
 /// edge within the tip's travel, the largest offset within the reach from home).
@@ -173,11 +174,11 @@ pub enum Verdict {
 }
 
 impl Verdict {
-    pub fn of(r: &CycleResult) -> Self {
-        match (r.end, r.final_true_offset_m < r.tolerance_m) {
+    fn of(end: CycleEnd, motion_reason: Option<Reason>, true_offset_m: f64, tolerance_m: f64) -> Self {
+        match (end, true_offset_m < tolerance_m) {
             (CycleEnd::Converged, true) => Verdict::Centred,
             (CycleEnd::Converged, false) => Verdict::ConvergedOffCentre,
-            (end, _) => Verdict::Failed(match r.motion_reason {
+            (end, _) => Verdict::Failed(match motion_reason {
                 Some(reason) => format!("{}: {}", end.describe(), reason.describe()),
                 None => end.describe().to_string(),
             }),
@@ -193,32 +194,60 @@ impl Verdict {
     }
 }
 
-/// One run: its draw's seed, its result, its lower bound.
+/// One run: its draw, how it ended by the truth, its strikes and lower bound.
 pub struct EnvelopeRun {
     pub seed: u64,
     pub config: CellConfig,
-    pub result: CycleResult,
+    pub verdict: Verdict,
+    pub end: CycleEnd,
+    pub strikes: usize,
+    pub final_true_offset_m: f64,
     pub lower_bound: usize,
+}
+
+impl EnvelopeRun {
+    /// A cycle on the in-process cell.
+    pub fn in_process(seed: u64, config: CellConfig, r: &CycleResult, lower_bound: usize) -> Self {
+        Self {
+            seed,
+            verdict: Verdict::of(r.end, r.motion_reason, r.final_true_offset_m, r.tolerance_m),
+            end: r.end,
+            strikes: r.strikes.len(),
+            final_true_offset_m: r.final_true_offset_m,
+            lower_bound,
+            config,
+        }
+    }
+
+    /// A cycle through the four daemons (the truth from plant-sim's ground truth).
+    pub fn on_daemons(seed: u64, config: CellConfig, s: &CycleSummary, lower_bound: usize) -> Self {
+        let true_offset_m = s.true_offset_m.unwrap_or(f64::NAN);
+        Self {
+            seed,
+            verdict: Verdict::of(s.end, s.motion_reason, true_offset_m, s.tolerance_m),
+            end: s.end,
+            strikes: s.strikes as usize,
+            final_true_offset_m: true_offset_m,
+            lower_bound,
+            config,
+        }
+    }
 }
 
 /// The report: success rate, strikes beside the bounds, failures by reason.
 pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
     let total = runs.len();
-    let centred: Vec<&EnvelopeRun> =
-        runs.iter().filter(|r| Verdict::of(&r.result) == Verdict::Centred).collect();
-    let mut strikes: Vec<usize> = centred.iter().map(|r| r.result.strikes.len()).collect();
+    let centred: Vec<&EnvelopeRun> = runs.iter().filter(|r| r.verdict == Verdict::Centred).collect();
+    let mut strikes: Vec<usize> = centred.iter().map(|r| r.strikes).collect();
     let mut bounds: Vec<usize> = centred.iter().map(|r| r.lower_bound).collect();
     let mut excess: Vec<i64> =
-        centred.iter().map(|r| r.result.strikes.len() as i64 - r.lower_bound as i64).collect();
+        centred.iter().map(|r| r.strikes as i64 - r.lower_bound as i64).collect();
     strikes.sort_unstable();
     bounds.sort_unstable();
     excess.sort_unstable();
     let mut failures: BTreeMap<String, usize> = BTreeMap::new();
-    for r in runs {
-        let verdict = Verdict::of(&r.result);
-        if verdict != Verdict::Centred {
-            *failures.entry(verdict.describe()).or_default() += 1;
-        }
+    for r in runs.iter().filter(|r| r.verdict != Verdict::Centred) {
+        *failures.entry(r.verdict.describe()).or_default() += 1;
     }
     let rate = centred.len() as f64 / total.max(1) as f64;
     let q = |v: &[usize], f: f64| if v.is_empty() { 0 } else { super::percentile(v, f) };
@@ -276,11 +305,11 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
             csv,
             "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1}",
             r.seed,
-            Verdict::of(&r.result).describe(),
-            r.result.end.describe(),
-            r.result.strikes.len(),
+            r.verdict.describe(),
+            r.end.describe(),
+            r.strikes,
             r.lower_bound,
-            r.result.final_true_offset_m * 1e6,
+            r.final_true_offset_m * 1e6,
             c.true_part_mass_kg(),
             c.part.mass_kg,
             c.true_part_radius_m() * 1e3,

@@ -330,7 +330,14 @@ fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Ve
 
 /// `experiment envelope`: `runs` draws of truth and belief from the envelope, each run one
 /// cycle on the in-process cell, judged by the truth.
-pub fn envelope(config: &CellConfig, runs: u32, seed: u64, out: &Path, printer: &Printer) -> CliResult {
+pub fn envelope(
+    config: &CellConfig,
+    runs: u32,
+    seed: u64,
+    daemons: bool,
+    out: &Path,
+    printer: &Printer,
+) -> CliResult {
     if runs == 0 || runs > 100_000 {
         return Err(CliError::new(
             exit::USAGE,
@@ -343,17 +350,22 @@ pub fn envelope(config: &CellConfig, runs: u32, seed: u64, out: &Path, printer: 
         CliError::new(exit::USAGE, format!("the envelope's axes do not fit this configuration: {err}"))
     })?;
     let seeds: Vec<u64> = (0..runs as u64).map(|k| seed.wrapping_add(k)).collect();
-    let results = parallel_map(&seeds, |&s| {
-        let c = e.draw(&cell, s);
-        let result = run_cycle(&c, MAX_PERIODS);
-        EnvelopeRun { seed: s, lower_bound: lower_bound(&c, s), config: c, result }
-    });
-    let (table, summary) = envelope::report(&results);
     let dir = run_folder(out, "envelope")?;
+    let results = if daemons {
+        envelope_on_daemons(&e, &cell, &seeds, &dir, printer)?
+    } else {
+        parallel_map(&seeds, |&s| {
+            let c = e.draw(&cell, s);
+            let result = run_cycle(&c, MAX_PERIODS);
+            EnvelopeRun::in_process(s, c.clone(), &result, lower_bound(&c, s))
+        })
+    };
+    let (table, summary) = envelope::report(&results);
     write(&dir, "runs.csv", &envelope::runs_csv(&results))?;
     let text = format!(
-        "# Envelope: parts the cell was not tuned for\n\n{runs} runs from seed {seed}, tolerance {} µm, strategy {}.\n\n\
-         Envelope: {}\n\n{table}",
+        "# Envelope: parts the cell was not tuned for\n\n{runs} runs from seed {seed} {}, tolerance {} µm, \
+         strategy {}.\n\nEnvelope: {}\n\n{table}",
+        if daemons { "through the four daemons (lockstep)" } else { "on the in-process cell" },
         config.tolerance_m() * 1e6,
         config.planner.strategy.describe(),
         e.describe(&cell)
@@ -364,4 +376,35 @@ pub fn envelope(config: &CellConfig, runs: u32, seed: u64, out: &Path, printer: 
         || format!("{text}\nwritten to {}", dir.display()),
     );
     Ok(exit::OK)
+}
+
+/// The envelope's draws run one after another through the four daemons, each on a cell of
+/// its own (its own prefix, the lockstep clock). The records of the runs that failed are
+/// kept in `dir/records/seed-<seed>` (tens of MB each: the centred ones are removed).
+fn envelope_on_daemons(
+    e: &Envelope,
+    cell: &CellConfig,
+    seeds: &[u64],
+    dir: &Path,
+    printer: &Printer,
+) -> CliResult<Vec<EnvelopeRun>> {
+    let quiet = Printer::silent();
+    let mut runs = Vec::with_capacity(seeds.len());
+    for (k, &seed) in seeds.iter().enumerate() {
+        let mut c = e.draw(cell, seed);
+        c.cell.prefix = format!("env{seed}-{}", cell.cell.prefix);
+        c.cell.prefix.truncate(32);
+        c.cell.clock = cell_shared::config::ClockMode::Lockstep;
+        let records = dir.join("records").join(format!("seed-{seed}"));
+        c.supervisor.runs_dir = records.display().to_string();
+        let summary = crate::commands::cycle_on_new_daemons(&c, &quiet)?;
+        let run = EnvelopeRun::on_daemons(seed, c.clone(), &summary, lower_bound(&c, seed));
+        if run.verdict == envelope::Verdict::Centred {
+            let _ = std::fs::remove_dir_all(&records);
+            let _ = std::fs::remove_dir_all(cell_runtime::daemon::state_dir(&c.cell.prefix));
+        }
+        printer.progress(|| format!("run {} of {}: seed {seed}: {}", k + 1, seeds.len(), run.verdict.describe()));
+        runs.push(run);
+    }
+    Ok(runs)
 }
