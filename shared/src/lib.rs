@@ -9,5 +9,6 @@ pub mod config;
 pub mod exit;
 pub mod geometry;
 pub mod messages;
+pub mod probe;
 pub mod services;
 pub mod stream;

@@ -6,6 +6,7 @@
 
 mod docs;
 mod keys;
+mod reach;
 
 use serde::{Deserialize, Serialize};
 

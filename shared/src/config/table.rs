@@ -97,6 +97,18 @@ section! {
         table_max_acceleration_rad_per_s2: f64 = 20.0, "rad/s²", real(Num(0.01), Num(1000.0));
         /// Angle of the radial probe's line in the world frame (the slide pushes along +x).
         probe_angle_rad: f64 = core::f64::consts::FRAC_PI_2, "rad", real(Num(-10.0), Num(10.0));
+        // A 60 mm gauge centred on its zero: reads the whole runout of the default 30 mm part
+        // up to 0.9 R (±27 mm); 50 nm (14 nm rms of rounding) is far below its noise.
+        /// The probe's lowest reading (its end stop), relative to its zero, the edge of a
+        /// centred part; a reading at either limit is saturated, never a measurement.
+        probe_range_min_m: f64 = -0.030, "m", real(Num(-0.1), Derived("-100 × axes.probe_resolution_m", |c| {
+            -100.0 * c.axes.probe_resolution_m
+        }));
+        /// The probe's highest reading (its end stop), relative to its zero.
+        probe_range_max_m: f64 = 0.030, "m",
+            real(Derived("100 × axes.probe_resolution_m", |c| 100.0 * c.axes.probe_resolution_m), Num(0.1));
+        /// The probe's resolution: each reading is rounded to a multiple of it.
+        probe_resolution_m: f64 = 50e-9, "m", real(Num(1e-9), Num(1e-5));
     }
 }
 
@@ -325,5 +337,5 @@ pub(super) fn check_relations(c: &CellConfig) -> Result<(), ConfigError> {
         );
         return refuse("plant.substeps", c.plant.substeps as f64, allowed);
     }
-    Ok(())
+    super::reach::check_geometry(c)
 }

@@ -1,0 +1,135 @@
+//! The radial probe as a gauge: a finite range with end stops and a resolution. The plant
+//! shows its readings through it, the planner tells a saturated reading from a measured one
+//! by it, and the configuration check asks it whether a start offset can be measured at
+//! all, so all three agree on one definition.
+//!
+//! A reading is the runout relative to the probe's zero, the edge of a centred part. The
+//! gauge rounds to its resolution and stops at its limits: a reading at or beyond a limit is
+//! the end stop, never a measurement (a true runout that rounds onto the limit exactly is
+//! indistinguishable from it and counts as saturated too).
+
+use core::f64::consts::TAU;
+
+use crate::config::AxesSection;
+
+/// Share of a revolution that must read inside the range for the offset to be measured: on
+/// less, the geometric fit's four unknowns rest on too short an arc (at this share a
+/// symmetric range still sees the two runout crossings of zero, 45° each).
+pub const MIN_IN_RANGE_FRACTION: f64 = 0.25;
+
+/// Angles at which [`Probe::in_range_fraction`] evaluates the runout (0.1° apart).
+const FRACTION_ANGLES: usize = 3600;
+
+/// Exact runout of a disc of radius `radius_m` whose centre sits `offset_m` from the table
+/// axis, at angle `beta_rad` between the offset and the probe line (0 for a centred part).
+pub fn disc_runout_m(offset_m: f64, beta_rad: f64, radius_m: f64) -> f64 {
+    let (sin_b, cos_b) = beta_rad.sin_cos();
+    offset_m * cos_b + (radius_m * radius_m - offset_m * offset_m * sin_b * sin_b).sqrt() - radius_m
+}
+
+/// The gauge's range and resolution (`axes.probe_range_min_m`, `axes.probe_range_max_m`,
+/// `axes.probe_resolution_m`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Probe {
+    pub range_min_m: f64,
+    pub range_max_m: f64,
+    pub resolution_m: f64,
+}
+
+impl Probe {
+    pub fn new(axes: &AxesSection) -> Self {
+        Self {
+            range_min_m: axes.probe_range_min_m,
+            range_max_m: axes.probe_range_max_m,
+            resolution_m: axes.probe_resolution_m,
+        }
+    }
+
+    /// What the gauge shows for a runout: rounded to the resolution, held at the end stops.
+    /// NaN (the probe's line misses the part) stays NaN.
+    pub fn reading_m(&self, runout_m: f64) -> f64 {
+        ((runout_m / self.resolution_m).round() * self.resolution_m).clamp(self.range_min_m, self.range_max_m)
+    }
+
+    /// Whether a reading is the gauge's end stop rather than a measurement.
+    pub fn saturated(&self, reading_m: f64) -> bool {
+        reading_m <= self.range_min_m || reading_m >= self.range_max_m
+    }
+
+    /// Share of a table revolution in which a part `offset_m` off-centre reads inside the
+    /// range.
+    pub fn in_range_fraction(&self, offset_m: f64, radius_m: f64) -> f64 {
+        let inside = (0..FRACTION_ANGLES)
+            .filter(|i| {
+                let runout = disc_runout_m(offset_m, TAU * *i as f64 / FRACTION_ANGLES as f64, radius_m);
+                !self.saturated(runout)
+            })
+            .count();
+        inside as f64 / FRACTION_ANGLES as f64
+    }
+
+    /// Whether a part `offset_m` off-centre leaves enough of a revolution in range.
+    pub fn measures(&self, offset_m: f64, radius_m: f64) -> bool {
+        self.in_range_fraction(offset_m, radius_m) >= MIN_IN_RANGE_FRACTION
+    }
+
+    /// Largest offset of a part of this radius that the probe still measures (to 1 µm; the
+    /// in-range share falls as the offset grows). At most the radius.
+    pub fn max_measurable_offset_m(&self, radius_m: f64) -> f64 {
+        let (mut lo, mut hi) = (0.0, radius_m);
+        if self.measures(hi, radius_m) {
+            return hi;
+        }
+        while hi - lo > 1e-6 {
+            let mid = 0.5 * (lo + hi);
+            if self.measures(mid, radius_m) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
+    /// The range in millimetres, as messages name it.
+    pub fn range_text(&self) -> String {
+        format!("[{:+.3}, {:+.3}] mm", self.range_min_m * 1e3, self.range_max_m * 1e3)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn narrow() -> Probe {
+        Probe { range_min_m: -2e-3, range_max_m: 2e-3, resolution_m: 1e-6 }
+    }
+
+    #[test]
+    fn readings_are_rounded_and_held_at_the_end_stops() {
+        let p = narrow();
+        assert_eq!(p.reading_m(1.2345e-3), 1.235e-3);
+        assert_eq!(p.reading_m(5e-3), 2e-3);
+        assert_eq!(p.reading_m(-7e-3), -2e-3);
+        assert!(p.saturated(p.reading_m(5e-3)) && p.saturated(p.reading_m(-7e-3)));
+        assert!(!p.saturated(p.reading_m(1.999e-3)));
+        assert!(p.reading_m(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn in_range_share_falls_with_the_offset() {
+        let p = narrow();
+        assert_eq!(p.in_range_fraction(1e-3, 0.03), 1.0);
+        // On a disc so large that its runout is d·cos β (the square root's share is 20 µm),
+        // |d cos β| < 2 mm on 4·asin(2/20) of the revolution (6.38 %)...
+        let far = p.in_range_fraction(20e-3, 10.0);
+        assert!((far - 0.0638).abs() < 0.002, "{far}");
+        // ...and on a quarter turn at d = 2 mm / sin(22.5°) = 5.23 mm.
+        let max = p.max_measurable_offset_m(10.0);
+        assert!((max - 5.23e-3).abs() < 0.03e-3, "{max}");
+        // The 30 mm part's runout dips by d²/2R across the probe line: less in range.
+        assert!(p.in_range_fraction(20e-3, 0.03) < far);
+        let max = p.max_measurable_offset_m(0.03);
+        assert!(p.measures(max, 0.03) && !p.measures(max + 2e-6, 0.03), "{max}");
+    }
+}
