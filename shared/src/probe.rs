@@ -62,7 +62,8 @@ impl Probe {
         let inside = (0..FRACTION_ANGLES)
             .filter(|i| {
                 let runout = disc_runout_m(offset_m, TAU * *i as f64 / FRACTION_ANGLES as f64, radius_m);
-                !self.saturated(runout)
+                // NaN: the probe's line misses a part off-centre by more than its radius.
+                runout.is_finite() && !self.saturated(runout)
             })
             .count();
         inside as f64 / FRACTION_ANGLES as f64

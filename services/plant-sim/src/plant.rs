@@ -17,6 +17,7 @@ use cell_shared::messages::{
     GroundTruth, PlaceResult, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, TRUTH_HARD_STOP, TRUTH_PART_LOST,
     TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
+use cell_shared::probe::Probe;
 use nalgebra::Vector2;
 
 use crate::contact::{ContactLaw, RestitutionTable};
@@ -76,6 +77,8 @@ struct Params {
     patch_sectors: usize,
     probe_noise_m: f64,
     probe_direction: Vector2<f64>,
+    /// The gauge's range and resolution: what it shows of the runout.
+    probe: Probe,
     spindle_error_m: f64,
     spindle_phase_rad: f64,
 }
@@ -164,6 +167,7 @@ impl Plant {
                 patch_sectors: pl.patch_sectors as usize,
                 probe_noise_m: pl.probe_noise_m,
                 probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
+                probe: Probe::new(a),
                 spindle_error_m: pl.probe_spindle_error_m,
                 spindle_phase_rad: pl.probe_spindle_phase_rad,
             },
@@ -424,7 +428,8 @@ impl Plant {
     }
 
     /// The sensor sample at the current instant (encoders quantised, probe with noise and
-    /// the spindle's once-per-revolution error).
+    /// the spindle's once-per-revolution error, as its gauge shows them: rounded to its
+    /// resolution and held at its end stops).
     pub fn sample(&mut self) -> SensorSample {
         let spindle = self.p.spindle_error_m * (self.table_angle_rad + self.p.spindle_phase_rad).cos();
         SensorSample {
@@ -432,7 +437,10 @@ impl Plant {
             time_ns: self.time_ns,
             slide_encoder_counts: self.encoders.slide_counts(self.slide_x_m),
             table_encoder_counts: self.encoders.table_counts(self.table_angle_rad),
-            probe_runout_m: self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal(),
+            probe_runout_m: self
+                .p
+                .probe
+                .reading_m(self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal()),
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
                 | if self.drive.faulted() { DRIVE_FAULT } else { 0 },
             _reserved: 0,
@@ -607,6 +615,9 @@ mod tests {
             "plant.slide_viscous_n_s_per_m=0.0",
             "plant.initial_angle_rad=3.141592653589793",
             "plant.initial_offset_m=0.040",
+            // 40 mm off a 30 mm part's centre is beyond the default probe; only the impact counts.
+            "axes.probe_range_min_m=-0.1",
+            "axes.probe_range_max_m=0.1",
         ]);
         let mut plant = Plant::new(&c);
         // Tip 0.05 mm before the part's edge at x = -0.070.
@@ -1017,7 +1028,12 @@ mod tests {
     #[test]
     fn part_too_far_out_for_the_table_speed_slides_outward() {
         // μs g / Ω² = 0.17 · 9.81 / 4π² ≈ 42 mm: at 2π rad/s a part 50 mm out cannot stay.
-        let c = config(&["plant.initial_offset_m=0.050"]);
+        // (A part this far out is beyond the default probe's range: a wider one, to allow it.)
+        let c = config(&[
+            "plant.initial_offset_m=0.050",
+            "axes.probe_range_min_m=-0.1",
+            "axes.probe_range_max_m=0.1",
+        ]);
         let mut plant = Plant::new(&c);
         let fast = PlantInputs { table_velocity_rad_per_s: core::f64::consts::TAU, ..COAST };
         let mut flagged = false;
@@ -1035,6 +1051,39 @@ mod tests {
         let plant = Plant::new(&c);
         // Part centred 20 mm along +y, probe on +y: runout = +20 mm exactly.
         assert!((plant.probe_runout_m() - 0.020).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_probe_reads_to_its_resolution_and_stops_at_its_range() {
+        let narrow =
+            ["axes.probe_range_min_m=-0.002", "axes.probe_range_max_m=0.002", "axes.probe_resolution_m=1e-6"];
+        // 4 mm off-centre along +y, the probe on +y: the table turns the runout through ±4 mm.
+        let c = config(
+            &[&narrow[..], &["plant.initial_offset_m=0.004", "plant.initial_angle_rad=1.5707963267948966"]]
+                .concat(),
+        );
+        let mut plant = Plant::new(&c);
+        let turn = PlantInputs { table_velocity_rad_per_s: core::f64::consts::PI, ..COAST };
+        let (mut at_max, mut at_min, mut inside) = (0, 0, 0);
+        for _ in 0..2000 {
+            let reading = plant.sample().probe_runout_m;
+            let runout = plant.probe_runout_m();
+            let counts = reading / 1e-6;
+            assert!((counts - counts.round()).abs() < 1e-6, "{reading} is not a multiple of 1 µm");
+            if runout >= 0.002 {
+                assert_eq!(reading, 0.002, "above the range the gauge reads its end stop");
+                at_max += 1;
+            } else if runout <= -0.002 {
+                assert_eq!(reading, -0.002);
+                at_min += 1;
+            } else {
+                // Rounding (0.5 µm) and the default noise (0.25 µm rms).
+                assert!((reading - runout).abs() < 2e-6, "{reading} vs {runout}");
+                inside += 1;
+            }
+            plant.step_period(Some(&turn));
+        }
+        assert!(at_max > 300 && at_min > 300 && inside > 600, "{at_max} {at_min} {inside}");
     }
 
     #[test]
