@@ -17,6 +17,10 @@ use crate::config::AxesSection;
 /// symmetric range still sees the two runout crossings of zero, 45° each).
 pub const MIN_IN_RANGE_FRACTION: f64 = 0.25;
 
+/// What the configuration check asks beyond [`MIN_IN_RANGE_FRACTION`]: a start it admits is
+/// never refused by the planner for a sample or two counted at the range's edge.
+pub const CHECK_MARGIN_FRACTION: f64 = 0.01;
+
 /// Angles at which [`Probe::in_range_fraction`] evaluates the runout (0.1° apart).
 const FRACTION_ANGLES: usize = 3600;
 
@@ -69,13 +73,14 @@ impl Probe {
         inside as f64 / FRACTION_ANGLES as f64
     }
 
-    /// Whether a part `offset_m` off-centre leaves enough of a revolution in range.
+    /// Whether a part `offset_m` off-centre leaves enough of a revolution in range, with the
+    /// configuration check's margin.
     pub fn measures(&self, offset_m: f64, radius_m: f64) -> bool {
-        self.in_range_fraction(offset_m, radius_m) >= MIN_IN_RANGE_FRACTION
+        self.in_range_fraction(offset_m, radius_m) >= MIN_IN_RANGE_FRACTION + CHECK_MARGIN_FRACTION
     }
 
-    /// Largest offset of a part of this radius that the probe still measures (to 1 µm; the
-    /// in-range share falls as the offset grows). At most the radius.
+    /// Largest offset of a part of this radius that the probe measures with the check's
+    /// margin (to 1 µm; the in-range share falls as the offset grows). At most the radius.
     pub fn max_measurable_offset_m(&self, radius_m: f64) -> f64 {
         let (mut lo, mut hi) = (0.0, radius_m);
         if self.measures(hi, radius_m) {
@@ -125,9 +130,9 @@ mod tests {
         // |d cos β| < 2 mm on 4·asin(2/20) of the revolution (6.38 %)...
         let far = p.in_range_fraction(20e-3, 10.0);
         assert!((far - 0.0638).abs() < 0.002, "{far}");
-        // ...and on a quarter turn at d = 2 mm / sin(22.5°) = 5.23 mm.
+        // ...and on 26 % of a turn at d = 2 mm / sin(23.4°) = 5.03 mm.
         let max = p.max_measurable_offset_m(10.0);
-        assert!((max - 5.23e-3).abs() < 0.03e-3, "{max}");
+        assert!((max - 5.03e-3).abs() < 0.03e-3, "{max}");
         // The 30 mm part's runout dips by d²/2R across the probe line: less in range.
         assert!(p.in_range_fraction(20e-3, 0.03) < far);
         let max = p.max_measurable_offset_m(0.03);

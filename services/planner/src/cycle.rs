@@ -12,6 +12,7 @@ use cell_shared::messages::{
     ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus, SensorSample,
     Strategy,
 };
+use cell_shared::probe::Probe;
 use cell_shared::stream::SuccessorCheck;
 
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
@@ -108,6 +109,7 @@ pub struct Planner {
     max_offset_m: f64,
     encoders: Encoders,
     probe_angle_rad: f64,
+    probe: Probe,
     part_radius_m: f64,
     settle_ns: u64,
     push_velocity_m_per_s: f64,
@@ -141,6 +143,7 @@ impl Planner {
             max_offset_m: config.max_part_offset_m(),
             encoders: Encoders::new(&config.axes),
             probe_angle_rad: config.axes.probe_angle_rad,
+            probe: Probe::new(&config.axes),
             part_radius_m: config.part.radius_m,
             settle_ns: (p.settle_s * 1e9) as u64,
             push_velocity_m_per_s: p.push_velocity_m_per_s,
@@ -295,7 +298,7 @@ impl Planner {
             Phase::Settling { until_ns } => {
                 if sample.time_ns >= *until_ns {
                     active.phase = Phase::Measuring {
-                        fit: RunoutFit::default(),
+                        fit: RunoutFit::new(self.probe),
                         start_rad: table_rad,
                         deadline_ns: sample.time_ns + self.measure_timeout_ns,
                     };
@@ -314,6 +317,9 @@ impl Planner {
                     match result {
                         Ok(estimate) => self.measured(estimate, table_rad, sample.time_ns, out),
                         Err(EstimateError::ProbeFrozen { .. }) => self.finish(CycleEnd::ProbeFrozen, 0, out),
+                        Err(EstimateError::OutOfProbeRange { .. }) => {
+                            self.finish(CycleEnd::ProbeOutOfRange, 0, out)
+                        }
                         Err(_) => self.finish(CycleEnd::BadMeasurement, 0, out),
                     }
                 }

@@ -14,8 +14,14 @@
 //! and the probe's zero) then measures the whole range up to nearly R; it needs the
 //! revolution's samples, which the fit keeps (a few thousand pairs in the planner, never in
 //! motion).
+//!
+//! The probe's range is finite: readings at its end stops are counted but not fitted. The
+//! geometric fit fits points, so it measures from the arc the probe did read; the harmonic
+//! series needs the whole revolution, so a partly saturated one starts from a circle fitted
+//! to the edge points read instead. Too little arc in range is refused, naming the probe.
 
-use nalgebra::{Matrix4, SMatrix, SVector, Vector4};
+use cell_shared::probe::{Probe, MIN_IN_RANGE_FRACTION};
+use nalgebra::{Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
 
 /// Constant, first harmonic, and the even harmonics 2, 4, 6, 8 of the disc's geometry.
 const TERMS: usize = 11;
@@ -46,6 +52,12 @@ pub enum EstimateError {
     ProbeFrozen {
         identical_readings: usize,
     },
+    /// Too little of the revolution read inside the probe's range (the rest at its end
+    /// stops): the offset is beyond what the probe can measure.
+    OutOfProbeRange {
+        in_range: usize,
+        readings: usize,
+    },
 }
 
 impl core::fmt::Display for EstimateError {
@@ -58,13 +70,21 @@ impl core::fmt::Display for EstimateError {
             EstimateError::ProbeFrozen { identical_readings } => {
                 write!(f, "the probe repeated one reading {identical_readings} times in a row: it is frozen")
             }
+            EstimateError::OutOfProbeRange { in_range, readings } => write!(
+                f,
+                "only {in_range} of {readings} probe readings inside the probe's range, at least {:.0} % needed",
+                100.0 * MIN_IN_RANGE_FRACTION
+            ),
         }
     }
 }
 
 /// Accumulates (table angle, runout) pairs.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct RunoutFit {
+    probe: Probe,
+    /// Readings at the probe's end stops (not fitted).
+    saturated: usize,
     ata: SMatrix<f64, TERMS, TERMS>,
     aty: SVector<f64, TERMS>,
     yty: f64,
@@ -93,7 +113,26 @@ fn regressors(table_angle_rad: f64) -> SVector<f64, TERMS> {
 }
 
 impl RunoutFit {
+    pub fn new(probe: Probe) -> Self {
+        Self {
+            probe,
+            saturated: 0,
+            ata: SMatrix::zeros(),
+            aty: SVector::zeros(),
+            yty: 0.0,
+            samples: 0,
+            last_runout_m: None,
+            identical_run: 0,
+            longest_identical_run: 0,
+            readings: Vec::new(),
+        }
+    }
+
     pub fn add(&mut self, table_angle_rad: f64, runout_m: f64) {
+        if self.probe.saturated(runout_m) {
+            self.saturated += 1;
+            return;
+        }
         let a = regressors(table_angle_rad);
         self.ata += a * a.transpose();
         self.aty += a * runout_m;
@@ -112,11 +151,10 @@ impl RunoutFit {
     /// Solves the fit. `probe_angle_rad` is the probe line's direction in the world frame,
     /// `radius_m` the part's radius as the cell believes it (the geometric fit's start).
     pub fn estimate(&self, probe_angle_rad: f64, radius_m: f64) -> Result<OffsetEstimate, EstimateError> {
-        let harmonic = self.harmonic_estimate(probe_angle_rad)?;
-        Ok(self.geometric_estimate(&harmonic, probe_angle_rad, radius_m).unwrap_or(harmonic))
-    }
-
-    fn harmonic_estimate(&self, probe_angle_rad: f64) -> Result<OffsetEstimate, EstimateError> {
+        let readings = self.samples + self.saturated;
+        if (self.samples as f64) < MIN_IN_RANGE_FRACTION * readings as f64 {
+            return Err(EstimateError::OutOfProbeRange { in_range: self.samples, readings });
+        }
         let needed = 4 * TERMS;
         if self.samples < needed {
             return Err(EstimateError::TooFewSamples { samples: self.samples, needed });
@@ -124,6 +162,35 @@ impl RunoutFit {
         if self.longest_identical_run * 4 >= self.samples {
             return Err(EstimateError::ProbeFrozen { identical_readings: self.longest_identical_run });
         }
+        if self.saturated > 0 {
+            let (d, psi) = self.circle_start(probe_angle_rad, radius_m).ok_or(EstimateError::Singular)?;
+            return self.geometric_estimate(d, psi, probe_angle_rad, radius_m).ok_or(EstimateError::Singular);
+        }
+        let harmonic = self.harmonic_estimate(probe_angle_rad)?;
+        let (d, psi) = (harmonic.magnitude_m, harmonic.table_frame_angle_rad);
+        Ok(self.geometric_estimate(d, psi, probe_angle_rad, radius_m).unwrap_or(harmonic))
+    }
+
+    /// The part's centre (distance, table-frame direction) from an algebraic circle fit
+    /// (x² + y² + D x + E y + F = 0, linear least squares) to the edge points the probe
+    /// read: the reading plus the believed radius along the probe line, turned into the
+    /// table frame. Good on any arc, and close enough for the geometric fit to finish.
+    fn circle_start(&self, probe_angle_rad: f64, radius_m: f64) -> Option<(f64, f64)> {
+        let (mut ata, mut atb) = (Matrix3::zeros(), Vector3::zeros());
+        for &(theta, y) in &self.readings {
+            let (sin_phi, cos_phi) = (probe_angle_rad - theta).sin_cos();
+            let rho = radius_m + y;
+            let a = Vector3::new(rho * cos_phi, rho * sin_phi, 1.0);
+            ata += a * a.transpose();
+            atb -= a * (rho * rho);
+        }
+        let p = ata.try_inverse()? * atb;
+        let (x, y) = (-0.5 * p[0], -0.5 * p[1]);
+        let d = x.hypot(y);
+        d.is_finite().then_some((d, y.atan2(x)))
+    }
+
+    fn harmonic_estimate(&self, probe_angle_rad: f64) -> Result<OffsetEstimate, EstimateError> {
         let inverse = self.ata.try_inverse().ok_or(EstimateError::Singular)?;
         let beta = inverse * self.aty;
         let residual_ss =
@@ -151,17 +218,18 @@ impl RunoutFit {
 }
 
 impl RunoutFit {
-    /// Gauss–Newton on y(θ) = d·cos β + √(R² − d²·sin² β) + k, β = ψ + θ − probe angle.
-    /// None when it does not converge to a disc that covers the axis (then the harmonic
-    /// estimate stands).
+    /// Gauss–Newton on y(θ) = d·cos β + √(R² − d²·sin² β) + k, β = ψ + θ − probe angle,
+    /// from (`start_m`, `start_rad`). None when it does not converge to a disc that covers
+    /// the axis.
     fn geometric_estimate(
         &self,
-        start: &OffsetEstimate,
+        start_m: f64,
+        start_rad: f64,
         probe_angle_rad: f64,
         radius_m: f64,
     ) -> Option<OffsetEstimate> {
-        let fit_radius = start.magnitude_m > FIT_RADIUS_ABOVE * radius_m;
-        let mut p = Vector4::new(start.magnitude_m, start.table_frame_angle_rad, radius_m, 0.0);
+        let fit_radius = start_m > FIT_RADIUS_ABOVE * radius_m;
+        let mut p = Vector4::new(start_m, start_rad, radius_m, 0.0);
         let (_, _, mean_residual, _) = self.normal_equations(&p, probe_angle_rad, fit_radius)?;
         p[3] = mean_residual;
         for _ in 0..GEOMETRIC_ITERATIONS {
@@ -242,6 +310,16 @@ mod tests {
         fit_disc(d, psi, 0.03, 0.03, noise)
     }
 
+    /// The default probe (±30 mm, 50 nm).
+    fn default_probe() -> Probe {
+        Probe::new(&cell_shared::config::AxesSection::default())
+    }
+
+    /// A probe of ±`half_range_m` with 50 nm resolution.
+    fn narrow_probe(half_range_m: f64) -> Probe {
+        Probe { range_min_m: -half_range_m, range_max_m: half_range_m, ..default_probe() }
+    }
+
     /// A revolution of a disc of radius `r_true`, fitted by a cell that believes `r_believed`.
     fn fit_disc(
         d: f64,
@@ -250,13 +328,18 @@ mod tests {
         r_believed: f64,
         noise: impl Fn(usize) -> f64,
     ) -> OffsetEstimate {
-        let mut f = RunoutFit::default();
+        read_disc(default_probe(), d, psi, r_true, noise).estimate(FRAC_PI_2, r_believed).unwrap()
+    }
+
+    /// A revolution of 2000 readings of a disc through `probe`.
+    fn read_disc(probe: Probe, d: f64, psi: f64, r_true: f64, noise: impl Fn(usize) -> f64) -> RunoutFit {
+        let mut f = RunoutFit::new(probe);
         let n = 2000;
         for i in 0..n {
             let table = 0.3 + TAU * i as f64 / n as f64;
-            f.add(table, runout(d, psi, r_true, table, FRAC_PI_2) + noise(i));
+            f.add(table, probe.reading_m(runout(d, psi, r_true, table, FRAC_PI_2) + noise(i)));
         }
-        f.estimate(FRAC_PI_2, r_believed).unwrap()
+        f
     }
 
     /// Deterministic pseudo-noise of 0.25 µm rms.
@@ -311,7 +394,7 @@ mod tests {
 
     #[test]
     fn too_few_samples_is_an_error() {
-        let mut f = RunoutFit::default();
+        let mut f = RunoutFit::new(default_probe());
         f.add(0.0, 0.0);
         assert!(matches!(f.estimate(0.0, 0.03), Err(EstimateError::TooFewSamples { samples: 1, .. })));
     }
@@ -319,7 +402,7 @@ mod tests {
     #[test]
     fn a_frozen_probe_is_refused_not_read_as_centred() {
         // Half a revolution of one repeated reading would fit a small, confident offset.
-        let mut f = RunoutFit::default();
+        let mut f = RunoutFit::new(default_probe());
         let n = 2000;
         for i in 0..n {
             let table = TAU * i as f64 / n as f64;
@@ -330,5 +413,66 @@ mod tests {
             f.estimate(FRAC_PI_2, 0.03),
             Err(EstimateError::ProbeFrozen { identical_readings: n / 2 })
         );
+    }
+
+    #[test]
+    fn measures_from_the_arc_a_narrow_probe_reads() {
+        // ±2 mm: from 2.5 mm up, part of every revolution reads an end stop (at 5 mm, 70 %).
+        let (probe, r) = (narrow_probe(2e-3), 0.03);
+        for d in [2.5e-3, 3.5e-3, 5.0e-3] {
+            for phase_deg in [-170.0, -90.0, -20.0, 0.0, 45.0, 135.0] {
+                let psi = f64::to_radians(phase_deg);
+                let f = read_disc(probe, d, psi, r, probe_noise);
+                assert!(f.saturated > 0, "{d}: the probe never saturated");
+                let e = f.estimate(FRAC_PI_2, r).unwrap();
+                let allowed = 1e-3 * d + 1e-6;
+                assert!((e.magnitude_m - d).abs() < allowed, "{d} at {phase_deg}°: {e:?}");
+                let angle_error = cell_shared::geometry::wrap_pi(e.table_frame_angle_rad - psi);
+                assert!(angle_error.abs() * d < allowed, "{d} at {phase_deg}°: {angle_error} rad");
+                assert!(e.residual_rms_m < 0.3e-6, "{d} at {phase_deg}°: {e:?}");
+                // Fewer points on a shorter arc: a larger standard error than the whole turn's.
+                let full = fit_disc(d, psi, r, r, probe_noise);
+                assert!(e.magnitude_std_error_m > full.magnitude_std_error_m, "{e:?} vs {full:?}");
+                assert!(e.samples < full.samples);
+            }
+        }
+    }
+
+    #[test]
+    fn a_partly_saturated_revolution_of_a_part_other_than_believed_is_not_biased() {
+        let probe = narrow_probe(2e-3);
+        for (r_true, d) in [(0.0302, 4e-3), (0.0298, 3e-3)] {
+            let e = read_disc(probe, d, 0.7, r_true, probe_noise).estimate(FRAC_PI_2, 0.03).unwrap();
+            assert!((e.magnitude_m - d).abs() < 1e-3 * d + 1e-6, "R {r_true}, d {d}: {e:?}");
+        }
+    }
+
+    #[test]
+    fn an_offset_beyond_the_probes_range_is_refused_not_guessed() {
+        let probe = narrow_probe(2e-3);
+        let far = read_disc(probe, 20e-3, 0.4, 0.03, probe_noise);
+        assert!(matches!(
+            far.estimate(FRAC_PI_2, 0.03),
+            Err(EstimateError::OutOfProbeRange { readings: 2000, .. })
+        ));
+        // A probe that never leaves its end stop is refused the same way, not as frozen.
+        let mut stuck = RunoutFit::new(probe);
+        for i in 0..2000 {
+            stuck.add(TAU * i as f64 / 2000.0, 2e-3);
+        }
+        assert_eq!(
+            stuck.estimate(FRAC_PI_2, 0.03),
+            Err(EstimateError::OutOfProbeRange { in_range: 0, readings: 2000 })
+        );
+        // What the configuration check admits the planner measures, at any phase; a little
+        // further out (0.5 mm: 3 % less of the turn in range) it refuses.
+        let max = probe.max_measurable_offset_m(0.03);
+        for phase_deg in [-170.0, -90.0, -20.0, 0.0, 45.0, 135.0] {
+            let psi = f64::to_radians(phase_deg);
+            let e = read_disc(probe, max, psi, 0.03, probe_noise).estimate(FRAC_PI_2, 0.03).unwrap();
+            assert!((e.magnitude_m - max).abs() < 1e-3 * max + 1e-6, "{max} at {phase_deg}°: {e:?}");
+        }
+        let beyond = read_disc(probe, max + 0.5e-3, 0.4, 0.03, probe_noise);
+        assert!(matches!(beyond.estimate(FRAC_PI_2, 0.03), Err(EstimateError::OutOfProbeRange { .. })));
     }
 }

@@ -6,7 +6,7 @@
 //! only after a revolution.
 
 use super::{CellConfig, ConfigError};
-use crate::probe::{Probe, MIN_IN_RANGE_FRACTION};
+use crate::probe::{Probe, CHECK_MARGIN_FRACTION, MIN_IN_RANGE_FRACTION};
 
 /// Periods between a contact and the start of braking, at worst (motion's detection delay
 /// plus the period of the contact itself, as motion's `ImpulseLimits::overtravel_m` counts).
@@ -112,7 +112,7 @@ fn check_start_measurable(c: &CellConfig) -> Result<(), ConfigError> {
             offset * 1e3,
             probe.range_text(),
             100.0 * probe.in_range_fraction(offset, radius),
-            100.0 * MIN_IN_RANGE_FRACTION,
+            100.0 * (MIN_IN_RANGE_FRACTION + CHECK_MARGIN_FRACTION),
             probe.max_measurable_offset_m(radius)
         ),
     )
@@ -160,7 +160,7 @@ mod tests {
         let narrow = ["axes.probe_range_min_m=-0.002", "axes.probe_range_max_m=0.002"];
         let text = refusal(&[narrow[0], narrow[1], "plant.initial_offset_m=0.02"]);
         for needed in
-            ["plant.initial_offset_m", "[-2.000, +2.000] mm", "25 %", "plant.initial_offset_m <= 0.00"]
+            ["plant.initial_offset_m", "[-2.000, +2.000] mm", "26 %", "plant.initial_offset_m <= 0.00"]
         {
             assert!(text.contains(needed), "{needed}: {text}");
         }
