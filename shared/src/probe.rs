@@ -97,6 +97,17 @@ impl Probe {
         lo
     }
 
+    /// What an operator is told when the probe could not measure a part of this radius: its
+    /// range and where the part must be put down instead.
+    pub fn beyond_range_advice(&self, radius_m: f64) -> String {
+        format!(
+            "the probe reads {} (axes.probe_range_min_m, axes.probe_range_max_m): place a {:.3} mm part within {:.3} mm of the axis",
+            self.range_text(),
+            radius_m * 1e3,
+            self.max_measurable_offset_m(radius_m) * 1e3
+        )
+    }
+
     /// The range in millimetres, as messages name it.
     pub fn range_text(&self) -> String {
         format!("[{:+.3}, {:+.3}] mm", self.range_min_m * 1e3, self.range_max_m * 1e3)

@@ -167,6 +167,7 @@ impl CycleFollower {
             end,
             motion_reason: motion_reason(done, end, status),
             tolerance_m: done.tolerance_m,
+            end_detail: None,
             plant_time_s: plant_ns as f64 * 1e-9,
             wall_time_s: now.duration_since(self.started).as_secs_f64(),
         }

@@ -22,6 +22,9 @@ pub struct CycleSummary {
     pub end: CycleEnd,
     pub motion_reason: Option<Reason>,
     pub tolerance_m: f64,
+    /// What the cell's configuration adds to the end's reason (for a part beyond the probe's
+    /// range: the range, and where the part would be measured).
+    pub end_detail: Option<String>,
     /// Simulated (plant) time and wall time the cycle took.
     pub plant_time_s: f64,
     pub wall_time_s: f64,
@@ -120,6 +123,7 @@ pub fn done_json(s: &CycleSummary) -> Value {
         "strategy": s.strategy.describe(),
         "end": s.end.describe(),
         "motion_reason": s.motion_reason.map(Reason::describe),
+        "end_detail": s.end_detail,
         "plant_time_s": s.plant_time_s,
         "wall_time_s": s.wall_time_s,
     })
@@ -127,7 +131,8 @@ pub fn done_json(s: &CycleSummary) -> Value {
 
 pub fn done_text(s: &CycleSummary) -> String {
     let truth = s.true_offset_m.map_or(String::new(), |t| format!(", true {:.3} µm", t * 1e6));
-    let reason = s.motion_reason.map_or(String::new(), |r| format!(" (motion: {r})"));
+    let reason = s.motion_reason.map_or(String::new(), |r| format!(" (motion: {r})"))
+        + &s.end_detail.as_ref().map_or(String::new(), |d| format!(" ({d})"));
     let verdict = if s.converged { "centred" } else { "NOT centred" };
     format!(
         "{verdict}: {}{reason} after {} strike{} — measured {:.3} µm{truth} (tolerance {:.3} µm, {})",
@@ -300,6 +305,7 @@ mod tests {
             end: CycleEnd::Converged,
             motion_reason: None,
             tolerance_m: 2.5e-6,
+            end_detail: None,
             plant_time_s: 20.0,
             wall_time_s: 1.0,
         };

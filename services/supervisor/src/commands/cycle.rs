@@ -149,7 +149,8 @@ fn follow_cycle(
             }
             recorder.on_event(&event);
             if let Some(done) = carry_out(follower.on_event(&event), client, printer)? {
-                let summary = follower.summary(&done, &client.poll_status()?, Instant::now());
+                let mut summary = follower.summary(&done, &client.poll_status()?, Instant::now());
+                summary.end_detail = end_detail(config, summary.end);
                 write_record(recorder, config, &summary, printer);
                 return Ok(summary);
             }
@@ -172,6 +173,13 @@ fn follow_cycle(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+/// What the configuration adds to a cycle's end: a part beyond the probe's range is told
+/// the range and where it would be measured.
+fn end_detail(config: &CellConfig, end: CycleEnd) -> Option<String> {
+    (end == CycleEnd::ProbeOutOfRange)
+        .then(|| cell_shared::probe::Probe::new(&config.axes).beyond_range_advice(config.part.radius_m))
 }
 
 /// Does what the follower decided; returns the cycle's `Done` event once it came.
