@@ -113,6 +113,49 @@ fn bad_config_files_exit_2_naming_the_key() {
     assert_eq!(status.status.code(), Some(3), "nothing was started");
 }
 
+/// Geometry the cell cannot work with is refused before anything moves, by every command
+/// that would start or use daemons, naming the values and what would fit: a part the tip
+/// cannot reach, a true part the tip would miss, a start the probe cannot measure.
+#[test]
+fn unworkable_geometry_exits_2_naming_what_would_fit() {
+    let cell = Cell::new("");
+    for (text, needed) in [
+        (
+            "[part]\nradius_m = 0.010\n",
+            &[
+                "'part.radius_m' = 0.01",
+                "x = -28.500 mm (axes.slide_travel_max_m)",
+                "part.radius_m >= 0.029506",
+            ][..],
+        ),
+        ("[plant]\npart_radius_m = 0.0285\n", &["'plant.part_radius_m' = 0.0285", "[0.029000, 0.030500] m"]),
+        (
+            "[axes]\nprobe_range_min_m = -0.002\nprobe_range_max_m = 0.002\n",
+            &["'plant.initial_offset_m' = 0.02", "[-2.000, +2.000] mm", "plant.initial_offset_m <= 0.0049"],
+        ),
+    ] {
+        let path = cell.dir().join("geometry.toml");
+        std::fs::write(&path, text).unwrap();
+        let check = cell.supervisor(&["config", "check", path.to_str().unwrap()]);
+        let runs: [&[&str]; 3] = [
+            &["up", "--detach", "--fast"],
+            // `start` checks before it looks for the cell (none is up here: that would be 3).
+            &["start", "--detach"],
+            &["run", "--fast"],
+        ];
+        let outs = runs.map(|args| (args, cell.supervisor_with_config(&path, args)));
+        for (args, out) in [(&["config", "check"][..], check)].into_iter().chain(outs) {
+            assert_eq!(out.status.code(), Some(2), "{text} {args:?}: {}", describe(&out));
+            let err = String::from_utf8_lossy(&out.stderr);
+            for n in needed {
+                assert!(err.contains(n), "{text} {args:?}: {n} missing in {err}");
+            }
+        }
+    }
+    let status = cell.supervisor(&["status"]);
+    assert_eq!(status.status.code(), Some(3), "nothing was started");
+}
+
 /// On a terminal a followed cycle redraws a progress line (strike k of at most N, current
 /// offset) in place; piped, the output is plain lines with no control characters. The
 /// terminal is a real pseudo-terminal from util-linux `script`.
