@@ -134,12 +134,18 @@ pub fn done_text(s: &CycleSummary) -> String {
     let reason = s.motion_reason.map_or(String::new(), |r| format!(" (motion: {r})"))
         + &s.end_detail.as_ref().map_or(String::new(), |d| format!(" ({d})"));
     let verdict = if s.converged { "centred" } else { "NOT centred" };
+    // A cycle that ended before its first measurement (a frozen probe, a part beyond its
+    // range) has no offset to print.
+    let measured = if s.final_offset_m.is_finite() {
+        format!("measured {:.3} µm", s.final_offset_m * 1e6)
+    } else {
+        "nothing measured".to_string()
+    };
     format!(
-        "{verdict}: {}{reason} after {} strike{} — measured {:.3} µm{truth} (tolerance {:.3} µm, {})",
+        "{verdict}: {}{reason} after {} strike{} — {measured}{truth} (tolerance {:.3} µm, {})",
         s.end,
         s.strikes,
         if s.strikes == 1 { "" } else { "s" },
-        s.final_offset_m * 1e6,
         s.tolerance_m * 1e6,
         s.strategy
     )
@@ -315,5 +321,31 @@ mod tests {
         }
         assert_eq!(v["strategy"], "energy-eq13");
         assert_eq!(v["true_offset_um"], 1.2);
+    }
+
+    #[test]
+    fn a_part_beyond_the_probes_range_is_told_the_range_and_where_it_would_be_measured() {
+        let probe = cell_shared::probe::Probe { range_min_m: -2e-3, range_max_m: 2e-3, resolution_m: 50e-9 };
+        let s = CycleSummary {
+            cycle_id: 1,
+            converged: false,
+            strikes: 0,
+            final_offset_m: f64::NAN,
+            true_offset_m: Some(0.02),
+            strategy: Strategy::Adaptive,
+            end: CycleEnd::ProbeOutOfRange,
+            motion_reason: None,
+            tolerance_m: 2.5e-6,
+            end_detail: Some(probe.beyond_range_advice(0.03)),
+            plant_time_s: 2.0,
+            wall_time_s: 0.1,
+        };
+        let text = done_text(&s);
+        for needed in
+            ["NOT centred", "beyond what the probe can measure", "[-2.000, +2.000] mm", "within 4.99"]
+        {
+            assert!(text.contains(needed), "{needed}: {text}");
+        }
+        assert_eq!(done_json(&s)["end_detail"], s.end_detail.unwrap());
     }
 }
