@@ -48,6 +48,38 @@ fn a_small_residual_is_pushed_not_struck() {
     assert!(truth_um < 1.0, "true offset {truth_um} µm");
 }
 
+/// A ±2 mm probe through the four processes: a part 4 mm out (two thirds of the turn at the
+/// end stops) is measured from the rest and centred; one put down 20 mm out ends the next
+/// cycle naming the probe's range and where the part would be measured, nothing struck.
+#[test]
+fn a_narrow_probe_measures_the_arc_it_reads_and_names_its_range_beyond() {
+    let cell = Cell::new(
+        "[axes]\nprobe_range_min_m = -0.002\nprobe_range_max_m = 0.002\n[plant]\ninitial_offset_m = 0.004\n",
+    );
+    let up = cell.supervisor(&["up", "--detach", "--fast"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let out = cell.supervisor(&["start", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let lines = json_lines(&out);
+    let first = lines.iter().find(|v| v["event"] == "strike").expect("a strike");
+    let before_um = first["offset_before_um"].as_f64().unwrap();
+    assert!((before_um - 4000.0).abs() < 5.0, "first measurement {before_um} µm of 4000 µm");
+    assert!(cycle_done(&lines)["true_offset_um"].as_f64().unwrap() < 2.5, "{}", describe(&out));
+    let place = cell.supervisor(&["place", "--offset-mm", "20"]);
+    assert_eq!(place.status.code(), Some(0), "{}", describe(&place));
+    let out = cell.supervisor(&["start"]);
+    assert_eq!(out.status.code(), Some(1), "{}", describe(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for needed in
+        ["beyond what the probe can measure", "[-2.000, +2.000] mm", "within 4.99", "nothing measured"]
+    {
+        assert!(text.contains(needed), "{needed}: {}", describe(&out));
+    }
+    assert!(!text.contains("strike ") && !text.contains("NaN"), "{}", describe(&out));
+    let down = cell.supervisor(&["down"]);
+    assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+}
+
 /// Daemons up, a cycle started by the CLI, and the result compared with ground truth read
 /// by the test itself.
 #[test]

@@ -30,10 +30,10 @@ fn cycle(lab: &mut Lab, config: &CellConfig) -> (Option<CycleEnd>, Vec<f64>) {
 
 #[test]
 fn a_part_half_beyond_the_probes_range_is_measured_from_the_rest_and_centred() {
-    // 4 mm off-centre: 46 % of the first revolution reads an end stop.
+    // 4 mm off-centre: two thirds of the first revolution read an end stop.
     let config = narrow_probe(0.004);
     let probe = Probe::new(&config.axes);
-    assert!(probe.in_range_fraction(0.004, config.part.radius_m) < 0.6);
+    assert!(probe.in_range_fraction(0.004, config.part.radius_m) < 0.34);
     let mut lab = Lab::new(&config);
     let (end, measured) = cycle(&mut lab, &config);
     assert_eq!(end, Some(CycleEnd::Converged), "measured {measured:?}");

@@ -101,7 +101,7 @@ impl Probe {
     /// range and where the part must be put down instead.
     pub fn beyond_range_advice(&self, radius_m: f64) -> String {
         format!(
-            "the probe reads {} (axes.probe_range_min_m, axes.probe_range_max_m): place a {:.3} mm part within {:.3} mm of the axis",
+            "the probe reads {}: place a part of radius {:.3} mm within {:.3} mm of the axis",
             self.range_text(),
             radius_m * 1e3,
             self.max_measurable_offset_m(radius_m) * 1e3

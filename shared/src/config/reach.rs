@@ -164,7 +164,7 @@ mod tests {
         {
             assert!(text.contains(needed), "{needed}: {text}");
         }
-        // A partly saturated start is fine: 4 mm reads in range on about half a revolution.
+        // A partly saturated start is fine: 4 mm reads in range on a third of a revolution.
         let set: Vec<String> =
             [narrow[0], narrow[1], "plant.initial_offset_m=0.004"].map(String::from).to_vec();
         assert!(CellConfig::from_toml_with_overrides("", &set).is_ok());
