@@ -239,7 +239,9 @@ pub struct SensorSample {
     pub slide_encoder_counts: i64,
     /// Accumulated table angle in encoder counts (see `axes.table_encoder_counts_per_rev`).
     pub table_encoder_counts: i64,
-    /// Radial probe runout reading of the part's edge.
+    /// Radial probe runout reading of the part's edge, as the gauge shows it: a multiple of
+    /// `axes.probe_resolution_m`, held at `axes.probe_range_min_m` / `_max_m` (a reading at a
+    /// limit is the end stop, not a measurement: `cell_shared::probe`).
     pub probe_runout_m: f64,
     /// `DRIVE_ENABLED` (torque on), `DRIVE_FAULT` (the drive stopped the slide on its own).
     pub drive_flags: u32,

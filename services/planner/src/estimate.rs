@@ -36,6 +36,7 @@ pub struct OffsetEstimate {
     pub magnitude_std_error_m: f64,
     /// RMS of the fit residual.
     pub residual_rms_m: f64,
+    /// Readings fitted: those inside the probe's range.
     pub samples: usize,
 }
 
@@ -301,9 +302,7 @@ mod tests {
 
     /// Exact runout of a disc (radius r, centre at d along ψ in the table frame).
     fn runout(d: f64, psi: f64, r: f64, table: f64, probe: f64) -> f64 {
-        let world = psi + table;
-        let along = d * (world - probe).cos();
-        along + (r * r - d * d + along * along).sqrt() - r
+        cell_shared::probe::disc_runout_m(d, psi + table - probe, r)
     }
 
     fn fit(d: f64, psi: f64, noise: impl Fn(usize) -> f64) -> OffsetEstimate {
@@ -430,7 +429,12 @@ mod tests {
                 let angle_error = cell_shared::geometry::wrap_pi(e.table_frame_angle_rad - psi);
                 assert!(angle_error.abs() * d < allowed, "{d} at {phase_deg}°: {angle_error} rad");
                 assert!(e.residual_rms_m < 0.3e-6, "{d} at {phase_deg}°: {e:?}");
-                // Fewer points on a shorter arc: a larger standard error than the whole turn's.
+                // The standard error it reports covers the error it makes...
+                assert!(
+                    (e.magnitude_m - d).abs() < 3.0 * e.magnitude_std_error_m,
+                    "{d} at {phase_deg}°: {e:?}"
+                );
+                // ...and is larger than the whole turn's: fewer points on a shorter arc.: a larger standard error than the whole turn's.
                 let full = fit_disc(d, psi, r, r, probe_noise);
                 assert!(e.magnitude_std_error_m > full.magnitude_std_error_m, "{e:?} vs {full:?}");
                 assert!(e.samples < full.samples);
