@@ -195,6 +195,7 @@ coded_enum!(
         ProbeFrozen = 11 => "the probe reading froze (sensor fault): no offset can be measured",
         MotionErrorStop = 12 => "motion is latched in error-stop: run `supervisor reset` first",
         MotionSilent = 13 => "motion stopped reporting its status (dead or stalled)",
+        ProbeOutOfRange = 14 => "the part's runout exceeds the probe's range (axes.probe_range_min_m to axes.probe_range_max_m) on too much of the revolution: the offset is beyond what the probe can measure",
     }
 );
 
@@ -238,7 +239,9 @@ pub struct SensorSample {
     pub slide_encoder_counts: i64,
     /// Accumulated table angle in encoder counts (see `axes.table_encoder_counts_per_rev`).
     pub table_encoder_counts: i64,
-    /// Radial probe runout reading of the part's edge.
+    /// Radial probe runout reading of the part's edge, as the gauge shows it: a multiple of
+    /// `axes.probe_resolution_m`, held at `axes.probe_range_min_m` / `_max_m` (a reading at a
+    /// limit is the end stop, not a measurement: `cell_shared::probe`).
     pub probe_runout_m: f64,
     /// `DRIVE_ENABLED` (torque on), `DRIVE_FAULT` (the drive stopped the slide on its own).
     pub drive_flags: u32,

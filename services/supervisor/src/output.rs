@@ -22,6 +22,9 @@ pub struct CycleSummary {
     pub end: CycleEnd,
     pub motion_reason: Option<Reason>,
     pub tolerance_m: f64,
+    /// What the cell's configuration adds to the end's reason (for a part beyond the probe's
+    /// range: the range, and where the part would be measured).
+    pub end_detail: Option<String>,
     /// Simulated (plant) time and wall time the cycle took.
     pub plant_time_s: f64,
     pub wall_time_s: f64,
@@ -120,6 +123,7 @@ pub fn done_json(s: &CycleSummary) -> Value {
         "strategy": s.strategy.describe(),
         "end": s.end.describe(),
         "motion_reason": s.motion_reason.map(Reason::describe),
+        "end_detail": s.end_detail,
         "plant_time_s": s.plant_time_s,
         "wall_time_s": s.wall_time_s,
     })
@@ -127,14 +131,21 @@ pub fn done_json(s: &CycleSummary) -> Value {
 
 pub fn done_text(s: &CycleSummary) -> String {
     let truth = s.true_offset_m.map_or(String::new(), |t| format!(", true {:.3} µm", t * 1e6));
-    let reason = s.motion_reason.map_or(String::new(), |r| format!(" (motion: {r})"));
+    let reason = s.motion_reason.map_or(String::new(), |r| format!(" (motion: {r})"))
+        + &s.end_detail.as_ref().map_or(String::new(), |d| format!(" ({d})"));
     let verdict = if s.converged { "centred" } else { "NOT centred" };
+    // A cycle that ended before its first measurement (a frozen probe, a part beyond its
+    // range) has no offset to print.
+    let measured = if s.final_offset_m.is_finite() {
+        format!("measured {:.3} µm", s.final_offset_m * 1e6)
+    } else {
+        "nothing measured".to_string()
+    };
     format!(
-        "{verdict}: {}{reason} after {} strike{} — measured {:.3} µm{truth} (tolerance {:.3} µm, {})",
+        "{verdict}: {}{reason} after {} strike{} — {measured}{truth} (tolerance {:.3} µm, {})",
         s.end,
         s.strikes,
         if s.strikes == 1 { "" } else { "s" },
-        s.final_offset_m * 1e6,
         s.tolerance_m * 1e6,
         s.strategy
     )
@@ -315,6 +326,7 @@ mod tests {
             end: CycleEnd::Converged,
             motion_reason: None,
             tolerance_m: 2.5e-6,
+            end_detail: None,
             plant_time_s: 20.0,
             wall_time_s: 1.0,
         };
@@ -324,5 +336,31 @@ mod tests {
         }
         assert_eq!(v["strategy"], "energy-eq13");
         assert_eq!(v["true_offset_um"], 1.2);
+    }
+
+    #[test]
+    fn a_part_beyond_the_probes_range_is_told_the_range_and_where_it_would_be_measured() {
+        let probe = cell_shared::probe::Probe { range_min_m: -2e-3, range_max_m: 2e-3, resolution_m: 50e-9 };
+        let s = CycleSummary {
+            cycle_id: 1,
+            converged: false,
+            strikes: 0,
+            final_offset_m: f64::NAN,
+            true_offset_m: Some(0.02),
+            strategy: Strategy::Adaptive,
+            end: CycleEnd::ProbeOutOfRange,
+            motion_reason: None,
+            tolerance_m: 2.5e-6,
+            end_detail: Some(probe.beyond_range_advice(0.03)),
+            plant_time_s: 2.0,
+            wall_time_s: 0.1,
+        };
+        let text = done_text(&s);
+        for needed in
+            ["NOT centred", "beyond what the probe can measure", "[-2.000, +2.000] mm", "within 4.99"]
+        {
+            assert!(text.contains(needed), "{needed}: {text}");
+        }
+        assert_eq!(done_json(&s)["end_detail"], s.end_detail.unwrap());
     }
 }
