@@ -76,6 +76,9 @@ impl Envelope {
         a.slide_travel_max_m = -(r_min - self.radius_error_m - self.tip_error_m) + TRAVEL_BEYOND_EDGE_M;
         a.slide_home_m = -(r_max * (1.0 + self.max_offset_of_radius) + REACH_MARGIN_M);
         a.slide_travel_min_m = a.slide_home_m - REACH_MARGIN_M;
+        // The probe reads the largest part's whole runout at the largest offset.
+        let runout_m = r_max * self.max_offset_of_radius + REACH_MARGIN_M;
+        (a.probe_range_min_m, a.probe_range_max_m) = (-runout_m, runout_m);
         // The table must not throw the part off its place: the slipperiest part (μs =
         // μk's lower end) at the largest offset must hold through the table's speed and
         // acceleration, ω²e and αe, with a margin of 3.
@@ -130,14 +133,14 @@ impl Envelope {
     /// The envelope as the report states it.
     pub fn describe(&self, cell: &CellConfig) -> String {
         // Rounded to what the ranges are given in (no float noise from the unit change).
-        let round = |v: f64| (v * 1e6).round() / 1e6;
+        let round = |v: f64| (v * 1e3).round() / 1e3;
         let pm = |(lo, hi): (f64, f64), k: f64| format!("{}–{}", round(lo * k), round(hi * k));
         format!(
             "part mass {} kg (log-uniform), radius {} mm, μk {}, μs/μk {}, Stribeck velocity {} mm/s, \
              viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
              mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm. Axes to suit: travel [{}, {}] mm, \
-             home {} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
+             home {} mm; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
             pm(self.part_radius_m, 1e3),
@@ -157,6 +160,7 @@ impl Envelope {
             round(cell.axes.slide_travel_min_m * 1e3),
             round(cell.axes.slide_travel_max_m * 1e3),
             round(cell.axes.slide_home_m * 1e3),
+            round(cell.axes.probe_range_max_m * 1e3),
             round(cell.axes.table_max_velocity_rad_per_s),
             round(cell.axes.table_max_acceleration_rad_per_s2),
             round(cell.motion.measure_table_velocity_rad_per_s),
@@ -240,8 +244,7 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
     let centred: Vec<&EnvelopeRun> = runs.iter().filter(|r| r.verdict == Verdict::Centred).collect();
     let mut strikes: Vec<usize> = centred.iter().map(|r| r.strikes).collect();
     let mut bounds: Vec<usize> = centred.iter().map(|r| r.lower_bound).collect();
-    let mut excess: Vec<i64> =
-        centred.iter().map(|r| r.strikes as i64 - r.lower_bound as i64).collect();
+    let mut excess: Vec<i64> = centred.iter().map(|r| r.strikes as i64 - r.lower_bound as i64).collect();
     strikes.sort_unstable();
     bounds.sort_unstable();
     excess.sort_unstable();

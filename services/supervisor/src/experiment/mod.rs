@@ -403,7 +403,9 @@ fn envelope_on_daemons(
             let _ = std::fs::remove_dir_all(&records);
             let _ = std::fs::remove_dir_all(cell_runtime::daemon::state_dir(&c.cell.prefix));
         }
-        printer.progress(|| format!("run {} of {}: seed {seed}: {}", k + 1, seeds.len(), run.verdict.describe()));
+        printer.progress(|| {
+            format!("run {} of {}: seed {seed}: {}", k + 1, seeds.len(), run.verdict.describe())
+        });
         runs.push(run);
     }
     Ok(runs)
