@@ -64,6 +64,8 @@ impl Default for Envelope {
 /// largest start (the approach, the strike's run-up and its search).
 const TRAVEL_BEYOND_EDGE_M: f64 = 5e-3;
 const REACH_MARGIN_M: f64 = 10e-3;
+/// Strike limit of the envelope's cycles.
+const STRIKE_LIMIT: u32 = 200;
 /// How much more friction than the table's motion needs holds the part.
 const TABLE_HOLD_MARGIN: f64 = 3.0;
 
@@ -76,6 +78,10 @@ impl Envelope {
         a.slide_travel_max_m = -(r_min - self.radius_error_m - self.tip_error_m) + TRAVEL_BEYOND_EDGE_M;
         a.slide_home_m = -(r_max * (1.0 + self.max_offset_of_radius) + REACH_MARGIN_M);
         a.slide_travel_min_m = a.slide_home_m - REACH_MARGIN_M;
+        // The heaviest, stickiest, least elastic part at the largest offset moves well under
+        // a millimetre per strike at the slide's velocity cap: it needs far more strikes
+        // than the default limit allows.
+        c.planner.max_strikes = c.planner.max_strikes.max(STRIKE_LIMIT);
         // The probe reads the largest part's whole runout at the largest offset.
         let runout_m = r_max * self.max_offset_of_radius + REACH_MARGIN_M;
         (a.probe_range_min_m, a.probe_range_max_m) = (-runout_m, runout_m);
@@ -140,7 +146,7 @@ impl Envelope {
              viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
              mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm. Axes to suit: travel [{}, {}] mm, \
-             home {} mm; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
+             home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
             pm(self.part_radius_m, 1e3),
@@ -160,6 +166,7 @@ impl Envelope {
             round(cell.axes.slide_travel_min_m * 1e3),
             round(cell.axes.slide_travel_max_m * 1e3),
             round(cell.axes.slide_home_m * 1e3),
+            cell.planner.max_strikes,
             round(cell.axes.probe_range_max_m * 1e3),
             round(cell.axes.table_max_velocity_rad_per_s),
             round(cell.axes.table_max_acceleration_rad_per_s2),
