@@ -190,8 +190,11 @@ fn abort_mid_strike_stops_the_slide() {
 #[test]
 fn the_envelope_through_the_daemons_agrees_with_the_in_process_cell() {
     let cell = Cell::new("");
+    let out_dir = std::env::temp_dir().join(format!("{}-envelope", cell.prefix));
+    let out_arg = out_dir.display().to_string();
     let verdicts = |daemons: bool| -> Vec<String> {
-        let mut args = vec!["--json", "experiment", "envelope", "--runs", "2", "--seed", "5"];
+        let mut args =
+            vec!["--json", "experiment", "envelope", "--runs", "2", "--seed", "5", "--out", &out_arg];
         if daemons {
             args.push("--daemons");
         }
@@ -204,6 +207,8 @@ fn the_envelope_through_the_daemons_agrees_with_the_in_process_cell() {
         csv.lines().skip(1).map(|l| l.split(',').take(2).collect::<Vec<_>>().join(",")).collect()
     };
     let in_process = verdicts(false);
+    let on_daemons = verdicts(true);
+    let _ = std::fs::remove_dir_all(&out_dir);
     assert_eq!(in_process, ["5,centred", "6,centred"]);
-    assert_eq!(verdicts(true), in_process);
+    assert_eq!(on_daemons, in_process);
 }

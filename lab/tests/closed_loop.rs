@@ -607,3 +607,71 @@ fn a_part_with_its_friction_is_struck_once_at_any_mass_ratio() {
         }
     }
 }
+
+/// Strikes at the velocity cap with motion missing `gap` samples from `gap_at` periods after
+/// the plant's first contact (negative: before it), the drive holding on its own meanwhile
+/// (as through a stall of this VM); the report, and the plant's contacts.
+fn strike_through_a_gap(c: &CellConfig, offset_m: f64, gap_at: i64, gap: i64) -> (ImpulseReport, u64) {
+    let mut l = Loop::new(c);
+    l.run(50, |_| {});
+    l.start_cycle(7);
+    let cmd = ImpulseCommand {
+        cycle_id: 7,
+        strike_number: 1,
+        table_angle_rad: 0.0,
+        expected_contact_m: -offset_m - c.part.radius_m,
+        strike_velocity_m_per_s: 5.0 * MM_PER_MIN * 1000.0,
+        ..Default::default()
+    };
+    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+    // Where the part is absent, the gap is placed by the expected contact instead.
+    let mut reference_period = None;
+    for period in 0..40_000i64 {
+        let t = l.servo.plant.ground_truth();
+        let at_part = t.contacts > 0 || t.slide_position_m >= cmd.expected_contact_m;
+        if reference_period.is_none() && at_part {
+            reference_period = Some(period);
+        }
+        let missed = reference_period.is_some_and(|p| (p + gap_at..p + gap_at + gap).contains(&period));
+        if missed {
+            l.servo.plant.sample();
+            l.servo.plant.step_period(None);
+            continue;
+        }
+        l.servo.step();
+        if let Some(report) = l.servo.out.report {
+            return (report, l.servo.plant.contacts());
+        }
+    }
+    panic!("no report");
+}
+
+#[test]
+fn a_contact_while_samples_are_missing_is_still_found_and_none_is_made_up() {
+    let c = config();
+    for gap_at in -3..=2 {
+        for gap in [1, 2, 3, 5, 10] {
+            let case = format!("{gap} periods missed from {gap_at}");
+            // The part where it is expected: touched, whichever samples were missing.
+            let mut c = c.clone();
+            c.plant.initial_offset_m = 0.0136;
+            let (report, contacts) = strike_through_a_gap(&c, 0.0136, gap_at, gap);
+            assert_eq!(
+                report.outcome,
+                ImpulseOutcome::Completed.code(),
+                "{case}: {:?}",
+                Reason::from_code(report.reason)
+            );
+            assert_eq!((report.part_touched, contacts), (1, 1), "{case}");
+            // Nothing there (the part 5 mm further): no contact is made up from the gap.
+            let mut far = c.clone();
+            far.plant.initial_offset_m = 0.015;
+            let (report, contacts) = strike_through_a_gap(&far, 0.020, gap_at, gap);
+            assert_eq!(
+                (report.reason, report.part_touched, contacts),
+                (Reason::NoContact.code(), 0, 0),
+                "{case}"
+            );
+        }
+    }
+}

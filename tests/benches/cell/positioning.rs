@@ -1,6 +1,7 @@
 //! Section 4, positioning: strikes to tolerance per strategy from `supervisor experiment
 //! montecarlo` (seeded scatter, the daemons' libraries stepped together in one process),
-//! beside the lower bound a perfectly informed planner needs for the same scatter.
+//! beside the lower bound a perfectly informed planner needs for the same scatter; and
+//! `supervisor experiment envelope`: parts the cell was not tuned for, judged by the truth.
 
 use std::time::Instant;
 
@@ -22,16 +23,31 @@ pub fn run(opts: &Options, report: &mut Report) {
     );
     let cell = Cell::new("");
     let t = Instant::now();
-    let out = cell.supervisor(&["experiment", "montecarlo", "--runs", &runs.to_string()]);
-    assert_eq!(out.status.code(), Some(0), "{}", cell_tests::describe(&out));
-    let table: Vec<&str> = std::str::from_utf8(&out.stdout)
-        .expect("UTF-8 output")
-        .lines()
-        .filter(|l| l.starts_with('|'))
-        .collect();
+    let table = tables(&cell, &["experiment", "montecarlo", "--runs", &runs.to_string()]);
+    report.say(&format!("{table}\n\n({runs} runs per strategy in {:.0} s)\n", t.elapsed().as_secs_f64()));
+
+    let runs = opts.pick(1000, 10);
     report.say(&format!(
-        "{}\n\n({runs} runs per strategy in {:.0} s)\n",
-        table.join("\n"),
-        t.elapsed().as_secs_f64()
+        "**Envelope** — `supervisor experiment envelope --runs {runs}` (seeds 1..{runs}): each run's truth \
+         drawn from the envelope the README states under \"Which parts the cell handles\" (part 0.1–5 kg, \
+         20–60 mm, μk 0.05–0.35, ε 0.5–0.95, start up to 0.9 R, priors off by ±50 % / ±50 % / ±30 %, \
+         radius ±0.2 mm and tip ±0.1 mm calibration errors), judged by the simulator's ground truth; \
+         strikes beside each run's own lower bound (an estimate: capped strikes, the final one and the \
+         corrections its scatter forces, with perfect knowledge).\n"
     ));
+    let t = Instant::now();
+    let table = tables(&cell, &["experiment", "envelope", "--runs", &runs.to_string()]);
+    report.say(&format!("{table}\n\n({runs} runs in {:.0} s)\n", t.elapsed().as_secs_f64()));
+}
+
+/// Runs the supervisor and keeps what its report shows in tables (and the line above each).
+fn tables(cell: &Cell, args: &[&str]) -> String {
+    let out = cell.supervisor(args);
+    assert_eq!(out.status.code(), Some(0), "{}", cell_tests::describe(&out));
+    let text = String::from_utf8(out.stdout).expect("UTF-8 output");
+    text.lines()
+        .filter(|l| l.starts_with('|') || l.starts_with("Centred"))
+        .map(|l| if l.starts_with("Centred") { format!("{l}\n") } else { l.to_string() })
+        .collect::<Vec<_>>()
+        .join("\n")
 }

@@ -164,6 +164,23 @@ pub struct ContactDetector {
     alarm: Option<Alarm>,
 }
 
+/// After a gap the slide must lag where the drive's hold would have taken it by this many
+/// counts, and this fraction of the distance held, to show a contact.
+const GAP_MIN_COUNTS: f64 = 3.0;
+const GAP_MIN_FRACTION: f64 = 0.005;
+
+/// Whether a contact happened during a gap in the samples (motion missed periods; the drive
+/// held the velocity on its own, as motion's reference models). The detector's model knows
+/// nothing of the force the drive applied then, but a contact leaves the slide behind where
+/// the hold would have taken it: the drive's velocity loop takes a time constant or so to
+/// make up the impulse (J/m_slide·τ of travel lost: ≈ 10 µm for the default part at the
+/// velocity cap, 1.5 µm for a 2 % part; too little to see at the slowest strikes on the
+/// lightest parts).
+pub fn contact_in_gap(lag_m: f64, held_m_per_s: f64, gap_periods: u64, s: &DetectorSettings) -> bool {
+    let held_m = held_m_per_s.abs() * gap_periods as f64 * s.period_s;
+    lag_m > GAP_MIN_COUNTS * s.slide_resolution_m + GAP_MIN_FRACTION * held_m
+}
+
 impl ContactDetector {
     /// Takes one strike period; true when it shows the contact (brake now, then `follow`).
     pub fn observe(&mut self, p: StrikePeriod, s: &DetectorSettings) -> bool {
@@ -353,6 +370,19 @@ mod tests {
         slide_mass_kg: 5.07,
         slide_friction_n: 2.0,
     };
+
+    #[test]
+    fn a_contact_in_a_gap_is_the_slide_lagging_the_drives_hold() {
+        // Two periods held at 83.3 mm/s: 166.7 µm; the floor is 3 counts + 0.5 % of that,
+        // 0.98 µm. The default part at the cap leaves ≈ 10 µm behind, a 2 % part ≈ 1.5 µm.
+        let v = 5.0 / 60.0;
+        assert!(contact_in_gap(10e-6, v, 2, &SETTINGS));
+        assert!(contact_in_gap(1.5e-6, v, 2, &SETTINGS));
+        assert!(!contact_in_gap(0.9e-6, v, 2, &SETTINGS));
+        // A long gap holds further, so it takes more lag: 10 periods, 4.3 µm.
+        assert!(!contact_in_gap(4.0e-6, v, 10, &SETTINGS));
+        assert!(!contact_in_gap(-20e-6, v, 2, &SETTINGS), "ahead of the hold is no contact");
+    }
 
     /// A slide cruising at `v` from an arbitrary start, read by the 50 nm encoder each
     /// period, that loses `lost` m/s at `onset_k` periods (an instant impulse); the servo

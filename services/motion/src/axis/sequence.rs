@@ -3,7 +3,7 @@
 
 use cell_shared::messages::{ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_FAULT};
 
-use super::contact::{ContactDetector, StrikePeriod};
+use super::contact::{contact_in_gap, ContactDetector, StrikePeriod};
 use super::phase::{Job, Phase, SettledPeriods};
 use super::stream_guard::Measured;
 use super::{Axis, AxisOutput};
@@ -156,6 +156,8 @@ impl Axis {
 
     fn step_strike(&mut self, job: Job, mut detector: ContactDetector, m: &Measured, out: &mut AxisOutput) {
         let v_strike = job.cmd.strike_velocity_m_per_s;
+        // Where the drive's hold took the slide through a gap (see the gap check below).
+        let held = self.controller.reference;
         let at_speed = self.controller.reference.advance(
             Goal::Velocity {
                 target_m_per_s: v_strike,
@@ -165,6 +167,16 @@ impl Axis {
         );
         let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
         let period = self.strike_period(at_speed, near_part, m);
+        // Samples missed near the part: the detector starts afresh, so a contact in the gap
+        // is judged by where the drive's hold would have taken the slide.
+        let lag_m = held.position_m - m.slide_m;
+        let gap = m.periods_since_last;
+        if !period.contiguous
+            && near_part
+            && contact_in_gap(lag_m, held.velocity_m_per_s, gap, &self.detector)
+        {
+            return self.brake_on_contact_in_a_gap(job, held.velocity_m_per_s, m);
+        }
         if detector.alarm_just_raised() {
             // Coasted on for the period after the alarm: the contact is over now.
             detector.follow(period, &self.detector);
@@ -227,6 +239,22 @@ impl Axis {
         };
         self.controller.reference.advance(half_speed, self.period_s);
         self.enter(Phase::Brake { job: Some(job), onset: Some(detector), settled: 0 });
+    }
+
+    /// The contact came while samples were missing: it was touched, at the held velocity,
+    /// but where and with what velocity after is not known (NaN: the planner learns nothing
+    /// from them).
+    fn brake_on_contact_in_a_gap(&mut self, mut job: Job, held_m_per_s: f64, m: &Measured) {
+        let r = &mut job.report;
+        r.part_touched = 1;
+        r.velocity_before_contact_m_per_s = held_m_per_s;
+        r.velocity_after_contact_m_per_s = f64::NAN;
+        r.contact_impulse_n_s = f64::NAN;
+        r.contact_position_m = f64::NAN;
+        r.contact_time_ns = m.time_ns;
+        r.max_position_m = m.slide_m;
+        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+        self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
     }
 
     /// Slow push: creep at the push velocity until the encoder shows the tip at the target,

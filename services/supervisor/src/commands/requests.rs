@@ -52,14 +52,15 @@ pub fn place(
     check_body("--mass-kg", mass_kg, "plant.part_mass_kg", 1.0, &config)?;
     check_body("--radius-mm", radius_mm, "plant.part_radius_m", 1e-3, &config)?;
     let radius_m = radius_mm.map_or(config.true_part_radius_m(), |mm| mm * 1e-3);
-    let max_mm = (-config.axes.slide_home_m - radius_m) * 1e3;
+    // Rounded to the micrometre: no float noise in the message.
+    let max_mm = ((-config.axes.slide_home_m - radius_m) * 1e6).round() / 1e3;
     if !(0.0..=max_mm).contains(&offset_mm) {
         return Err(CliError::new(
             exit::USAGE,
             format!(
-                "--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm:.3}] (the slide's reach \
-                 for a part of radius {:.3} mm)",
-                radius_m * 1e3
+                "--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm}] (the slide's reach \
+                 for a part of radius {} mm)",
+                (radius_m * 1e6).round() / 1e3
             ),
         ));
     }
