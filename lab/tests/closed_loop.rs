@@ -87,20 +87,33 @@ fn strike(v: f64, c: CellConfig) -> (ImpulseReport, GroundTruth, Loop) {
 
 const MM_PER_MIN: f64 = 1.0 / 60_000.0;
 
-/// A cell whose slide is in the strike at 90 % of `v` toward a part expected at `contact_m`.
-fn striking(c: &CellConfig, cycle_id: u64, v: f64, contact_m: f64) -> (Loop, ImpulseCommand) {
-    let mut l = Loop::new(c);
-    l.run(50, |_| {});
-    l.start_cycle(cycle_id);
-    let cmd = ImpulseCommand {
+/// A strike at `v` toward a part expected at `contact_m`, in cycle `cycle_id`.
+fn strike_command(cycle_id: u64, v: f64, contact_m: f64) -> ImpulseCommand {
+    ImpulseCommand {
         cycle_id,
         strike_number: 1,
         table_angle_rad: 0.0,
         expected_contact_m: contact_m,
         strike_velocity_m_per_s: v,
         ..Default::default()
-    };
-    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+    }
+}
+
+/// Motion believing `belief`, the plant built from `truth`, settled at standstill, and `cmd`
+/// accepted by motion in its cycle.
+fn commanded(belief: &CellConfig, truth: &CellConfig, cmd: &ImpulseCommand) -> Loop {
+    let mut l = Loop::believing(belief, truth);
+    l.run(50, |_| {});
+    l.start_cycle(cmd.cycle_id);
+    let refusal = l.servo.axis.handle_impulse(cmd);
+    assert!(refusal.is_none(), "refused: {refusal:?}");
+    l
+}
+
+/// A cell whose slide is in the strike at 90 % of `v` toward a part expected at `contact_m`.
+fn striking(c: &CellConfig, cycle_id: u64, v: f64, contact_m: f64) -> (Loop, ImpulseCommand) {
+    let cmd = strike_command(cycle_id, v, contact_m);
+    let mut l = commanded(c, c, &cmd);
     let mut periods = 0;
     while !(l.servo.axis.state() == AxisState::Strike
         && l.servo.plant.ground_truth().slide_velocity_m_per_s > 0.9 * v)
@@ -364,18 +377,7 @@ fn a_motor_weaker_than_believed_trips_following_error() {
     let belief = config();
     let mut truth = config();
     truth.axes.slide_max_force_n = 10.0;
-    let mut l = Loop::believing(&belief, &truth);
-    l.run(50, |_| {});
-    l.start_cycle(7);
-    let cmd = ImpulseCommand {
-        cycle_id: 7,
-        strike_number: 1,
-        table_angle_rad: 0.0,
-        expected_contact_m: -0.050,
-        strike_velocity_m_per_s: 0.03,
-        ..Default::default()
-    };
-    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+    let mut l = commanded(&belief, &truth, &strike_command(7, 0.03, -0.050));
     let report = l.run(20_000, |_| {}).expect("a report");
     assert_eq!(report.reason, Reason::FollowingError.code(), "{:?}", Reason::from_code(report.reason));
     until_torque_off(&mut l, 1000);
@@ -412,18 +414,7 @@ fn strike_mass_ratio_on(ratio: f64, v: f64, truth: impl Fn(&mut CellConfig)) -> 
     c.axes.slide_min_strike_velocity_m_per_s = 1e-3;
     let mut plant = c.clone();
     truth(&mut plant);
-    let mut l = Loop::believing(&c, &plant);
-    l.run(50, |_| {});
-    l.start_cycle(7);
-    let cmd = ImpulseCommand {
-        cycle_id: 7,
-        strike_number: 1,
-        table_angle_rad: 0.0,
-        expected_contact_m: -0.020 - c.part.radius_m,
-        strike_velocity_m_per_s: v,
-        ..Default::default()
-    };
-    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+    let mut l = commanded(&c, &plant, &strike_command(7, v, -0.020 - c.part.radius_m));
     let mut braked_s = None;
     let mut report = None;
     for _ in 0..40_000 {
@@ -548,19 +539,8 @@ fn a_strike_that_meets_nothing_stops_within_its_search_window_and_braking_distan
             truth.plant.slide_friction_n = 4.0;
             truth.plant.slide_viscous_n_s_per_m = 30.0;
         }
-        let mut l = Loop::believing(&c, &truth);
-        l.run(50, |_| {});
-        l.start_cycle(7);
         let expected_contact_m = -0.020 - c.part.radius_m;
-        let cmd = ImpulseCommand {
-            cycle_id: 7,
-            strike_number: 1,
-            table_angle_rad: 0.0,
-            expected_contact_m,
-            strike_velocity_m_per_s: v,
-            ..Default::default()
-        };
-        assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+        let mut l = commanded(&c, &truth, &strike_command(7, v, expected_contact_m));
         let report = l.run(40_000, |_| {}).expect("a report");
         assert_eq!(
             report.reason,
@@ -612,18 +592,8 @@ fn a_part_with_its_friction_is_struck_once_at_any_mass_ratio() {
 /// the plant's first contact (negative: before it), the drive holding on its own meanwhile
 /// (as through a stall of this VM); the report, and the plant's contacts.
 fn strike_through_a_gap(c: &CellConfig, offset_m: f64, gap_at: i64, gap: i64) -> (ImpulseReport, u64) {
-    let mut l = Loop::new(c);
-    l.run(50, |_| {});
-    l.start_cycle(7);
-    let cmd = ImpulseCommand {
-        cycle_id: 7,
-        strike_number: 1,
-        table_angle_rad: 0.0,
-        expected_contact_m: -offset_m - c.part.radius_m,
-        strike_velocity_m_per_s: 5.0 * MM_PER_MIN * 1000.0,
-        ..Default::default()
-    };
-    assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+    let cmd = strike_command(7, 5000.0 * MM_PER_MIN, -offset_m - c.part.radius_m);
+    let mut l = commanded(c, c, &cmd);
     // Where the part is absent, the gap is placed by the expected contact instead.
     let mut reference_period = None;
     for period in 0..40_000i64 {

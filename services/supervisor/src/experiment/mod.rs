@@ -205,6 +205,16 @@ fn percentile<T: Copy>(sorted: &[T], q: f64) -> T {
     sorted[((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
 }
 
+/// `--runs` of an experiment: 1 to 100 000.
+fn check_runs(runs: u32) -> CliResult<()> {
+    match (1..=100_000).contains(&runs) {
+        true => Ok(()),
+        false => {
+            Err(CliError::new(exit::USAGE, format!("--runs {runs} is not allowed: must be in 1..=100000")))
+        }
+    }
+}
+
 /// N lockstep cycles per strategy over seeded scatter (and start angles).
 pub fn montecarlo(
     config: &CellConfig,
@@ -213,12 +223,7 @@ pub fn montecarlo(
     out: &Path,
     printer: &Printer,
 ) -> CliResult {
-    if runs == 0 || runs > 100_000 {
-        return Err(CliError::new(
-            exit::USAGE,
-            format!("--runs {runs} is not allowed: must be in 1..=100000"),
-        ));
-    }
+    check_runs(runs)?;
     let strategies = [Strategy::Adaptive, Strategy::EnergyEq13, Strategy::EnergyEq15];
     let configs: Vec<CellConfig> = (1..=runs as u64)
         .map(|seed| {
@@ -338,12 +343,7 @@ pub fn envelope(
     out: &Path,
     printer: &Printer,
 ) -> CliResult {
-    if runs == 0 || runs > 100_000 {
-        return Err(CliError::new(
-            exit::USAGE,
-            format!("--runs {runs} is not allowed: must be in 1..=100000"),
-        ));
-    }
+    check_runs(runs)?;
     let e = Envelope::default();
     let cell = e.cell(config);
     cell.validate().map_err(|err| {
