@@ -10,18 +10,24 @@
 //! own scatter. A part of 2 % of the slide struck at 100 mm/min loses the slide 60 µm/s:
 //! 60 nm (1.2 counts) per period, crossed in one or two periods. Then the onset is placed
 //! back where the broken line through the residuals has its corner, and the slide's velocity
-//! before and after the contact, and the impulse, come from the same fit.
+//! before and after the contact, and the impulse, come from the same fit; the braking periods
+//! still count while the model holds through them (the brake's force is commanded, known).
+//! A heavy part's contact lasts most of a period, so an alarm right after the onset may
+//! come while it is on: the slide then coasts one period before braking, if the part cannot
+//! be caught meanwhile (`hold_for_the_contact`).
 
 mod fit;
 
 use cell_shared::config::CellConfig;
 use fit::{Hinge, Trend};
 
-/// Samples kept: the newest are tested against a trend through the rest.
+/// Samples kept (the cruise before a strike at 5000 mm/min lasts 46 periods); the newest are
+/// tested against a trend through the rest (the tested span is what a contact may take to
+/// show: a 2 % part at 100 mm/min needs two periods).
 const WINDOW: usize = 32;
 const TESTED: usize = 4;
-/// Samples after the alarm (the first braking periods) that still place the onset; the
-/// model holds through the brake as long as the slide moves forward.
+/// Samples after the alarm (a coasting period, the first braking ones) that still place the
+/// onset: the model holds through them while the slide moves (see `model_holds`).
 const AFTER_ALARM: usize = 3;
 /// Residuals kept for the onset: the last trend sample, the tested ones and those after.
 const ONSET_SAMPLES: usize = 1 + TESTED + AFTER_ALARM;
@@ -39,8 +45,8 @@ const REFIT_MIN_THRESHOLDS: f64 = 10.0;
 /// After the alarm a period places the onset if the slide moved one way through it, at least
 /// this many counts per period at either end (near rest the bearings may hold it)...
 const MIN_FOLLOW_COUNTS_PER_PERIOD: f64 = 1.0;
-/// ...or if the friction's worst error over it is below this fraction of the deficit at the
-/// alarm (a fast strike's brake reverses the slide under forces far above the friction).
+/// ...or if the friction's worst error over it is below this fraction of the deficit there (a
+/// fast strike's brake reverses the slide under forces far above the friction).
 const FRICTION_ERROR_FRACTION: f64 = 0.05;
 
 /// The part's friction slows it at most this much (μk 0.35, the top of the part envelope,
