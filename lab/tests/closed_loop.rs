@@ -462,9 +462,10 @@ fn contact_is_placed_within_a_period_at_any_mass_ratio() {
             let s = strike_mass_ratio(ratio, v);
             let r = &s.report;
             println!(
-                "{mm_per_min} mm/min ratio {ratio}: brake {:.2} periods after the contact began, onset {:+.3} ms off, before {:.5} (truth {:.5}) after {:.5} (analytic {:.5}) mm/s",
+                "{mm_per_min} mm/min ratio {ratio}: brake {:.2} periods after the contact began, onset {:+.3} ms / {:+.3} um off, before {:.5} (truth {:.5}) after {:.5} (analytic {:.5}) mm/s",
                 s.detection_lag_periods,
                 (r.contact_time_ns as f64 * 1e-9 - s.contact_started_s) * 1e3,
+                (r.contact_position_m + 0.020 + config().part.radius_m) * 1e6,
                 r.velocity_before_contact_m_per_s * 1e3,
                 s.truth.last_contact_slide_velocity_before_m_per_s * 1e3,
                 r.velocity_after_contact_m_per_s * 1e3,
@@ -476,6 +477,14 @@ fn contact_is_placed_within_a_period_at_any_mass_ratio() {
             assert_eq!(s.contacts, 1, "{case}: one strike, one contact");
             let time_error_s = r.contact_time_ns as f64 * 1e-9 - s.contact_started_s;
             assert!(time_error_s.abs() <= period_s, "{case}: onset {} ms off", time_error_s * 1e3);
+            // The part lies at rest 20 mm off-centre: the tip meets its edge there.
+            let edge_m = -0.020 - config().part.radius_m;
+            let position_error_m = r.contact_position_m - edge_m;
+            assert!(
+                position_error_m.abs() <= v * period_s,
+                "{case}: contact {} um off",
+                position_error_m * 1e6
+            );
             assert!(
                 s.detection_lag_periods <= 3.0,
                 "{case}: braked {} periods late",
