@@ -59,7 +59,8 @@ const RESTITUTION_MIN: f64 = 0.5;
 /// What the detector needs to know of the axis, derived once from the configuration.
 #[derive(Debug, Clone, Copy)]
 pub struct DetectorSettings {
-    /// Cruise periods before a deficit counts (the servo settles on the strike velocity).
+    /// Cruise periods before a deficit counts (the servo settles on the strike velocity, and
+    /// the window fills).
     pub arm_after_periods: u64,
     pub slide_resolution_m: f64,
     pub period_s: f64,

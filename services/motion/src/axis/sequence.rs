@@ -210,10 +210,10 @@ impl Axis {
         }
     }
 
-    /// Brake at once: a slow part stops within a few milliseconds and the slide must not
-    /// catch it again. The first period halves the speed (the slide keeps moving forward, so
-    /// the detector can go on placing the onset through it). Until it has, the report holds
-    /// the detection's own sample.
+    /// Brake (at the alarm, or after coasting through the contact): a slow part stops within
+    /// a few milliseconds and the slide must not catch it again. The first period halves the
+    /// speed (the slide keeps moving forward, so the detector can go on placing the onset
+    /// through it). Until it has, the report holds the detection's own sample.
     fn brake_on_contact(&mut self, mut job: Job, detector: ContactDetector, m: &Measured) {
         job.report.part_touched = 1;
         job.report.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
