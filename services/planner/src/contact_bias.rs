@@ -16,29 +16,30 @@ const UNTOUCHED_FRACTION: f64 = 0.1;
 /// standard deviations.
 const STEP_PAST_SIGMAS: f64 = 2.0;
 
+use crate::identify::ScalarKalman;
+
+/// The bias: a constant (no process noise), so one scalar Kalman filter.
 #[derive(Debug, Clone, Copy)]
-pub struct ContactBias {
-    pub bias_m: f64,
-    variance_m2: f64,
-}
+pub struct ContactBias(ScalarKalman);
 
 impl ContactBias {
     /// Before any impulse: no bias, with the calibration's prior uncertainty.
     pub fn new(prior_std_m: f64) -> Self {
-        Self { bias_m: 0.0, variance_m2: prior_std_m * prior_std_m }
+        Self(ScalarKalman::new(0.0, prior_std_m, 0.0))
+    }
+
+    pub fn bias_m(&self) -> f64 {
+        self.0.value
     }
 
     pub fn std_m(&self) -> f64 {
-        self.variance_m2.sqrt()
+        self.0.variance.sqrt()
     }
 
     fn update(&mut self, observed_m: f64, std_m: f64) {
-        if !(observed_m.is_finite() && std_m.is_finite()) {
-            return;
+        if observed_m.is_finite() && std_m.is_finite() {
+            self.0.update(observed_m, std_m);
         }
-        let gain = self.variance_m2 / (self.variance_m2 + std_m * std_m);
-        self.bias_m += gain * (observed_m - self.bias_m);
-        self.variance_m2 *= 1.0 - gain;
     }
 
     /// A strike met the part at `contact_m`, expected (without bias) at `expected_m`, at
@@ -55,8 +56,9 @@ impl ContactBias {
             self.update(bias_used_m + distance_m - travel_m, travel_std_m);
         } else {
             // The part is further on than the push went: step past it, less sure than before.
-            self.bias_m = self.bias_m.max(bias_used_m + distance_m) + STEP_PAST_SIGMAS * self.std_m();
-            self.variance_m2 *= 4.0;
+            let k = &mut self.0;
+            k.value = k.value.max(bias_used_m + distance_m) + STEP_PAST_SIGMAS * k.variance.sqrt();
+            k.variance *= 4.0;
         }
     }
 }
@@ -74,23 +76,23 @@ mod tests {
         b.observe_strike(-0.05, -0.05 + truth + 40e-6, 0.083, 1e-3);
         b.observe_strike(-0.04, -0.04 + truth + 1e-6, 0.003, 1e-3);
         b.observe_strike(-0.03, -0.03 + truth - 0.5e-6, 0.002, 1e-3);
-        assert!((b.bias_m - truth).abs() < 2e-6, "{}", b.bias_m);
+        assert!((b.bias_m() - truth).abs() < 2e-6, "{}", b.bias_m());
         assert!(b.std_m() < 2e-6);
     }
 
     #[test]
     fn a_push_closes_the_bias_on_the_probe() {
         // Believed bias 5 µm, true 8 µm: a 20 µm push meets the part 3 µm late, moves it 17.
-        let mut b = ContactBias { bias_m: 5e-6, variance_m2: (3e-6f64).powi(2) };
+        let mut b = ContactBias(ScalarKalman::new(5e-6, 3e-6, 0.0));
         b.observe_push(5e-6, 20e-6, 17e-6, 0.2e-6);
-        assert!((b.bias_m - 8e-6).abs() < 0.1e-6, "{}", b.bias_m);
+        assert!((b.bias_m() - 8e-6).abs() < 0.1e-6, "{}", b.bias_m());
     }
 
     #[test]
     fn a_push_that_reached_nothing_steps_past_its_end() {
-        let mut b = ContactBias { bias_m: 0.0, variance_m2: (2e-6f64).powi(2) };
+        let mut b = ContactBias::new(2e-6);
         b.observe_push(0.0, 5e-6, 0.1e-6, 0.2e-6);
-        assert!((b.bias_m - 9e-6).abs() < 1e-12, "5 µm and two sigmas past: {}", b.bias_m);
+        assert!((b.bias_m() - 9e-6).abs() < 1e-12, "5 µm and two sigmas past: {}", b.bias_m());
         assert!((b.std_m() - 4e-6).abs() < 1e-12);
     }
 }

@@ -481,7 +481,7 @@ impl Planner {
                 Impulse::Push { distance_m } => (ImpulseMode::Push, self.push_velocity_m_per_s, distance_m),
             };
         active.strikes += 1;
-        let bias_m = active.contact_bias.bias_m;
+        let bias_m = active.contact_bias.bias_m();
         let cmd = ImpulseCommand {
             cycle_id: s.cycle_id,
             measured_at_ns: time_ns,

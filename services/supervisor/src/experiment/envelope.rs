@@ -260,14 +260,7 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
         *failures.entry(r.verdict.describe()).or_default() += 1;
     }
     let rate = centred.len() as f64 / total.max(1) as f64;
-    let q = |v: &[usize], f: f64| if v.is_empty() { 0 } else { super::percentile(v, f) };
-    let qe = |f: f64| {
-        if excess.is_empty() {
-            0
-        } else {
-            excess[((f * excess.len() as f64).ceil() as usize).clamp(1, excess.len()) - 1]
-        }
-    };
+    let (strikes, bounds, excess) = (spread(&strikes), spread(&bounds), spread(&excess));
     let mut table = format!(
         "Centred within the tolerance by ground truth: {} of {total} ({:.1} %).\n\n\
          | of the centred runs | median | p90 | max |\n|---|---|---|---|\n\
@@ -275,15 +268,15 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
          | strikes − the run's own bound | {} | {} | {} |\n",
         centred.len(),
         rate * 100.0,
-        q(&strikes, 0.5),
-        q(&strikes, 0.9),
-        strikes.last().copied().unwrap_or(0),
-        q(&bounds, 0.5),
-        q(&bounds, 0.9),
-        bounds.last().copied().unwrap_or(0),
-        qe(0.5),
-        qe(0.9),
-        excess.last().copied().unwrap_or(0),
+        strikes.0,
+        strikes.1,
+        strikes.2,
+        bounds.0,
+        bounds.1,
+        bounds.2,
+        excess.0,
+        excess.1,
+        excess.2,
     );
     if failures.is_empty() {
         table.push_str("\nNo failures.\n");
@@ -295,11 +288,19 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
     }
     let json = serde_json::json!({
         "runs": total, "centred": centred.len(), "success_rate": rate,
-        "strikes": {"median": q(&strikes, 0.5), "p90": q(&strikes, 0.9)},
-        "excess_over_bound": {"median": qe(0.5), "p90": qe(0.9)},
+        "strikes": {"median": strikes.0, "p90": strikes.1},
+        "excess_over_bound": {"median": excess.0, "p90": excess.1},
         "failures": failures,
     });
     (table, json)
+}
+
+/// Median, p90 and max of sorted values (zeros when there are none).
+fn spread<T: Copy + Default>(sorted: &[T]) -> (T, T, T) {
+    match sorted.last() {
+        Some(&max) => (super::percentile(sorted, 0.5), super::percentile(sorted, 0.9), max),
+        None => Default::default(),
+    }
 }
 
 /// One line per run, for a closer look at any of them.

@@ -356,8 +356,8 @@ pub fn envelope(
     } else {
         parallel_map(&seeds, |&s| {
             let c = e.draw(&cell, s);
-            let result = run_cycle(&c, MAX_PERIODS);
-            EnvelopeRun::in_process(s, c.clone(), &result, lower_bound(&c, s))
+            let (result, bound) = (run_cycle(&c, MAX_PERIODS), lower_bound(&c, s));
+            EnvelopeRun::in_process(s, c, &result, bound)
         })
     };
     let (table, summary) = envelope::report(&results);
@@ -398,10 +398,11 @@ fn envelope_on_daemons(
         let records = dir.join("records").join(format!("seed-{seed}"));
         c.supervisor.runs_dir = records.display().to_string();
         let summary = crate::commands::cycle_on_new_daemons(&c, &quiet)?;
-        let run = EnvelopeRun::on_daemons(seed, c.clone(), &summary, lower_bound(&c, seed));
+        let bound = lower_bound(&c, seed);
+        let run = EnvelopeRun::on_daemons(seed, c, &summary, bound);
         if run.verdict == envelope::Verdict::Centred {
             let _ = std::fs::remove_dir_all(&records);
-            let _ = std::fs::remove_dir_all(cell_runtime::daemon::state_dir(&c.cell.prefix));
+            let _ = std::fs::remove_dir_all(cell_runtime::daemon::state_dir(&run.config.cell.prefix));
         }
         printer.progress(|| {
             format!("run {} of {}: seed {seed}: {}", k + 1, seeds.len(), run.verdict.describe())
