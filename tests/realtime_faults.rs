@@ -27,6 +27,8 @@ enum Phase {
     Approach,
     /// At the strike velocity, within the last millimetre before the contact.
     Strike,
+    /// The strike's contact has begun (by the simulator's contact count).
+    Contact,
     /// Moving home after the contact.
     Retract,
 }
@@ -88,6 +90,7 @@ impl RtCell {
                     Phase::Strike => {
                         t.contacts == contacts_at_start && v > 1e-3 && t.slide_position_m > edge_m - 1e-3
                     }
+                    Phase::Contact => t.contacts > contacts_at_start,
                     // After the part has come to rest (the strike's own slide is not the fault's).
                     Phase::Retract => {
                         t.contacts > contacts_at_start && v < -0.4 * approach_v && t.part_speed_m_per_s < 1e-6
@@ -346,11 +349,7 @@ fn a_killed_motion_leaves_the_drive_to_stop_the_slide() {
                 KillAt::Approach => drop(rt.start_and_reach(Phase::Approach, &mut natural)),
                 KillAt::Retract => drop(rt.start_and_reach(Phase::Retract, &mut natural)),
                 KillAt::AfterContact(delay) => {
-                    rt.start_cycle();
-                    let contacts = rt.truth.latest(Duration::from_secs(5)).unwrap().contacts;
-                    rt.truth
-                        .wait_for(Duration::from_secs(60), |t| t.contacts > contacts)
-                        .expect("no contact");
+                    rt.start_and_reach(Phase::Contact, &mut natural);
                     std::thread::sleep(delay);
                 }
             }
