@@ -1,25 +1,31 @@
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind};
+use cell_shared::messages::{ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseReport};
 use planner::cycle::{Output, Planner};
 use planner::strategy::StrikeModel;
 use plant_sim::Plant;
 
 use crate::ClosedLoop;
 
-/// Periods the servo gets to reach standstill before [`Lab::run_cycle`] starts the cycle.
-pub const SETTLE_PERIODS: u64 = 20;
+/// Periods the servo gets to reach standstill before [`Lab::run_cycle`] starts the cycle:
+/// where a lockstep plant holds its clock for the first request.
+pub use cell_shared::services::SETTLE_PERIODS;
 
 /// The whole cell in one process: the closed loop and the planner, each period's messages
-/// delivered in the order the daemons see them (sample, then motion's report, then the
-/// planner's impulses and events, and the refusals those draw, until nothing is left).
+/// delivered in the order the lockstep daemons see them (`plant_sim::barrier`): motion takes
+/// the control request the sample lets through, the planner's cycle events and impulses of
+/// the period before (refusing some), and the sample; then the planner takes motion's
+/// status (when one is due), the request, motion's reports and the sample, and decides.
 pub struct Lab {
     pub servo: ClosedLoop,
     pub planner: Planner,
-    /// A control request for the planner, delivered in the next period.
+    /// A control request, let through with the next period's sample.
     control: Option<ControlRequest>,
-    outputs: Vec<Output>,
-    /// The batch being delivered while `outputs` collects what it draws.
-    delivering: Vec<Output>,
+    /// What the planner decided last period, for motion to read this period.
+    decided: Vec<Output>,
+    /// What the planner decides this period.
+    deciding: Vec<Output>,
+    /// Motion's reports this period (refusals, then the sample's), for the planner.
+    reports: Vec<ImpulseReport>,
 }
 
 impl Lab {
@@ -28,44 +34,49 @@ impl Lab {
             servo: ClosedLoop::new(config),
             planner: Planner::new(config),
             control: None,
-            outputs: Vec::with_capacity(8),
-            delivering: Vec::with_capacity(8),
+            decided: Vec::with_capacity(8),
+            deciding: Vec::with_capacity(8),
+            reports: Vec::with_capacity(4),
         }
     }
 
-    /// Hands `request` to the planner in the next period, after the plant has stepped (as
-    /// a request arriving during that period would be read).
+    /// Lets `request` through with the next period's sample.
     pub fn control(&mut self, request: ControlRequest) {
         self.control = Some(request);
     }
 
-    /// One period; `on_event` sees each cycle event (after motion has) with the plant as it
-    /// is then.
+    /// One period; `on_event` sees each cycle event as motion reads it, with the plant as
+    /// it is then.
     pub fn step(&mut self, mut on_event: impl FnMut(&CycleEvent, &Plant)) {
-        let sample = self.servo.step();
-        if let Some(request) = self.control.take() {
-            self.planner.on_control(&request, &mut self.outputs);
+        let request = self.control.take();
+        let axis = &mut self.servo.axis;
+        if let Some(report) = request.as_ref().and_then(|r| axis.handle_control(r)) {
+            self.reports.push(report);
         }
-        if let Some(report) = self.servo.out.report {
-            self.planner.on_report(&report, &mut self.outputs);
-        }
-        self.planner.on_sample(&sample, &mut self.outputs);
-        while !self.outputs.is_empty() {
-            std::mem::swap(&mut self.outputs, &mut self.delivering);
-            for item in self.delivering.drain(..) {
-                match item {
-                    Output::Impulse(cmd) => {
-                        if let Some(refusal) = self.servo.axis.handle_impulse(&cmd) {
-                            self.planner.on_report(&refusal, &mut self.outputs);
-                        }
-                    }
-                    Output::Event(event) => {
-                        self.servo.axis.handle_cycle_event(&event);
-                        on_event(&event, &self.servo.plant);
-                    }
-                }
+        for item in &self.decided {
+            if let Output::Event(event) = item {
+                axis.handle_cycle_event(event);
+                on_event(event, &self.servo.plant);
             }
         }
+        for item in self.decided.drain(..) {
+            if let Output::Impulse(cmd) = item {
+                self.reports.extend(axis.handle_impulse(&cmd));
+            }
+        }
+        let sample = self.servo.step();
+        self.reports.extend(self.servo.out.report);
+        if self.servo.axis.status_due(sample.sequence) {
+            self.planner.on_motion_status(&self.servo.axis.status(false), &mut self.deciding);
+        }
+        if let Some(request) = request {
+            self.planner.on_control(&request, &mut self.deciding);
+        }
+        for report in self.reports.drain(..) {
+            self.planner.on_report(&report, &mut self.deciding);
+        }
+        self.planner.on_sample(&sample, &mut self.deciding);
+        std::mem::swap(&mut self.decided, &mut self.deciding);
     }
 
     /// Lets the servo settle, starts a cycle with `start` and steps until the cycle ends or

@@ -226,7 +226,7 @@ pub const DRIVE_FAULT: u32 = 4;
 
 /// One servo period's measurement, published by the plant (or a hardware bridge).
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.SensorSample.v2")]
+#[type_name("cell.SensorSample.v3")]
 #[repr(C)]
 pub struct SensorSample {
     /// Increments by one per servo period; never repeats within a plant's life.
@@ -245,12 +245,15 @@ pub struct SensorSample {
     pub probe_runout_m: f64,
     /// `DRIVE_ENABLED` (torque on), `DRIVE_FAULT` (the drive stopped the slide on its own).
     pub drive_flags: u32,
-    pub _reserved: u32,
+    /// Lockstep: how many control requests the plant has let through by this sample (a
+    /// wrapping count). Motion and the planner act on a request at the sample that lets it
+    /// through, so it takes effect at the same simulated instant every time.
+    pub released_requests: u32,
 }
 
 /// Motion's answer to one sensor sample: slide force and table velocity set-points.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.DriveCommand.v3")]
+#[type_name("cell.DriveCommand.v4")]
 #[repr(C)]
 pub struct DriveCommand {
     /// The `SensorSample::sequence` this command answers.
@@ -270,8 +273,42 @@ pub struct DriveCommand {
     /// `DRIVE_ENABLED` (torque on), `DRIVE_QUICK_STOP` (stop on your own), `DRIVE_HOLD` (hold
     /// the last set-point), or 0 (torque off).
     pub flags: u32,
-    pub _reserved: u32,
+    /// `MOTION_AT_REST`: nothing moves the axes (a lockstep plant may hold its clock).
+    pub motion_flags: u32,
 }
+
+/// `DriveCommand::motion_flags`: motion stands still with no impulse in progress.
+pub const MOTION_AT_REST: u32 = 1;
+
+coded_enum!(
+    /// Who sends a [`LockstepAck`].
+    LockstepRole {
+        Motion = 1 => "motion",
+        Planner = 2 => "planner",
+    }
+);
+
+/// `LockstepAck::answers_sequence` of the greeting a participant sends once its ports
+/// exist: the plant waits for it before its first sample (none is lost to a late subscriber).
+pub const LOCKSTEP_HELLO: u64 = u64::MAX;
+
+/// A lockstep participant to the plant: "done with this sample" (the planner, after it has
+/// published what the sample made it decide), or [`LOCKSTEP_HELLO`]. The plant steps on
+/// only when every participant present has answered (motion answers with its drive
+/// command).
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
+#[type_name("cell.LockstepAck.v1")]
+#[repr(C)]
+pub struct LockstepAck {
+    pub answers_sequence: u64,
+    /// [`LockstepRole`] code.
+    pub role: u32,
+    /// `PLANNER_IDLE`: no cycle in progress.
+    pub flags: u32,
+}
+
+/// `LockstepAck::flags`: the planner has no cycle in progress.
+pub const PLANNER_IDLE: u32 = 1;
 
 /// One tap, as the planner asks for it.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]

@@ -2,14 +2,20 @@
 //! created in [`ServoPorts::open`] and [`Servo::new`]; [`Servo::run`] then allocates nothing
 //! of its own (iceoryx2 allocates one small bookkeeping record per published sample), logs
 //! nothing and blocks only in the wait for the next sample.
+//!
+//! Under the lockstep clock the same loop is one participant of the plant's barrier
+//! (`plant_sim::barrier`): it greets the plant once, polls for samples instead of blocking
+//! (a hand-over costs microseconds, a wake-up ~70 µs), acts on a control request only at
+//! the sample that lets it through, and publishes its drive command last, so whoever sees
+//! the command also sees the report and status of the same period.
 
 use core::time::Duration;
 
+use cell_runtime::lockstep::{take_released_requests, Waiter};
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
 use cell_shared::services;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
-use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -21,6 +27,7 @@ type Pub<T> = Publisher<ipc::Service, T, ()>;
 type Sub<T> = Subscriber<ipc::Service, T, ()>;
 pub type ServoError = Box<dyn std::error::Error>;
 
+
 /// Motion's ports, opened through the shared service definitions.
 pub struct ServoPorts {
     sensor: Sub<SensorSample>,
@@ -30,8 +37,8 @@ pub struct ServoPorts {
     control: Sub<ControlRequest>,
     cycles: Sub<CycleEvent>,
     status: Pub<MotionStatus>,
+    lockstep_ack: Pub<LockstepAck>,
     sample_arrived: Listener<ipc::Service>,
-    wake_plant: Notifier<ipc::Service>,
 }
 
 impl ServoPorts {
@@ -45,8 +52,8 @@ impl ServoPorts {
             control: CONTROL.open(node, prefix)?.subscriber_builder().create()?,
             cycles: CYCLE_EVENTS.open(node, prefix)?.subscriber_builder().create()?,
             status: MOTION_STATUS.open(node, prefix)?.publisher_builder().create()?,
+            lockstep_ack: LOCKSTEP_ACK.open(node, prefix)?.publisher_builder().create()?,
             sample_arrived: SENSOR_WAKEUP.open(node, prefix)?.listener_builder().create()?,
-            wake_plant: DRIVE_WAKEUP.open(node, prefix)?.notifier_builder().create()?,
         })
     }
 }
@@ -65,6 +72,15 @@ pub struct Servo {
     rt: RealtimeState,
     period_ns: u64,
     realtime_clock: bool,
+    /// The cell's prefix: a lockstep wait asks the node registry whether the plant lives.
+    prefix: String,
+    /// Lockstep: the current wait for a sample.
+    waiter: Waiter,
+    /// Lockstep: control requests acted on, to match the plant's released count (`None`
+    /// until the first sample: what the plant let through before is not this process's).
+    applied_requests: Option<u32>,
+    /// Lockstep: the plant's process is gone (its requests can no longer be released).
+    plant_gone: bool,
     sensor_timeout_ns: u64,
     last_sample_ns: u64,
     last_sequence: Option<u64>,
@@ -86,11 +102,16 @@ impl Servo {
             rt,
             period_ns,
             realtime_clock,
-            // A lockstep plant's clock is not wall time: only a long silence means it is gone.
+            prefix: config.cell.prefix.clone(),
+            waiter: Waiter::new(),
+            applied_requests: None,
+            plant_gone: false,
+            // A lockstep plant's clock is not wall time: there only a plant the node
+            // registry no longer lists has stopped the samples.
             sensor_timeout_ns: if realtime_clock {
                 config.motion.sensor_timeout_periods as u64 * period_ns
             } else {
-                1_000_000_000
+                u64::MAX / 2
             },
             last_sample_ns: now_ns,
             last_sequence: None,
@@ -109,7 +130,8 @@ impl Servo {
         &self.timing
     }
 
-    /// A counter of answered samples, for a watchdog outside the loop.
+    /// A counter of the loop's progress (answered samples, and lockstep waits), for a
+    /// watchdog outside the loop.
     pub fn progress(&self) -> std::sync::Arc<std::sync::atomic::AtomicU64> {
         self.progress.clone()
     }
@@ -139,6 +161,10 @@ impl Servo {
         clock_ns: impl Fn() -> u64,
         mut keep_going: impl FnMut(&mut Self, &ServoPorts) -> bool,
     ) -> Result<(), ServoError> {
+        if !self.realtime_clock {
+            let hello = LockstepAck { answers_sequence: LOCKSTEP_HELLO, role: LockstepRole::Motion.code(), flags: 0 };
+            ports.lockstep_ack.send_copy(hello)?;
+        }
         loop {
             if !keep_going(self, ports) {
                 return Ok(());
@@ -146,16 +172,8 @@ impl Servo {
             if self.shutting_down && self.axis.at_rest() {
                 return self.publish_status(ports);
             }
-            let now = clock_ns();
-            let until_timeout = (self.last_sample_ns + self.sensor_timeout_ns).saturating_sub(now);
-            let wait = Duration::from_nanos(until_timeout.clamp(1_000, self.period_ns));
-            match ports.sample_arrived.timed_wait(|_| {}, wait) {
-                // A signal (SIGTERM, or any other) only cuts the wait short.
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(e.into()),
-            }
+            self.wait_for_sample(ports, &clock_ns)?;
             let woke_ns = clock_ns();
-            self.drain_commands(ports)?;
 
             // Answer only the newest sample (highest sequence): older ones are periods already
             // missed, and one arriving behind a newer one (repeated, out of order) is refused.
@@ -166,9 +184,12 @@ impl Servo {
                     _ => newest = Some(*sample),
                 }
             }
+            self.drain_commands(ports, newest.as_ref())?;
             match newest {
                 Some(sample) => self.answer(ports, &sample, woke_ns, &clock_ns)?,
-                None if woke_ns.saturating_sub(self.last_sample_ns) >= self.sensor_timeout_ns => {
+                None if self.plant_gone
+                    || woke_ns.saturating_sub(self.last_sample_ns) >= self.sensor_timeout_ns =>
+                {
                     if let Some(report) = self.axis.on_sensor_timeout() {
                         self.publish_report(ports, report)?;
                     }
@@ -183,19 +204,44 @@ impl Servo {
         }
     }
 
-    fn drain_commands(&mut self, ports: &ServoPorts) -> Result<(), ServoError> {
-        while let Some(request) = ports.control.receive()? {
-            if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
-                self.begin_shutdown(ports)?;
-            }
-            self.last_request_result = if ControlKind::from_code(request.kind).is_some() {
-                Reason::None
-            } else {
-                Reason::UnknownCode
+    /// Real time: blocks until a sample is announced, the sensor timeout is due, or a
+    /// period has passed. Lockstep: one pause of the current poll (yielding, later sleeping)
+    /// and, once a second of waiting, a look whether the plant still exists.
+    fn wait_for_sample(&mut self, ports: &ServoPorts, clock_ns: &impl Fn() -> u64) -> Result<(), ServoError> {
+        if self.realtime_clock {
+            let until_timeout = (self.last_sample_ns + self.sensor_timeout_ns).saturating_sub(clock_ns());
+            let wait = Duration::from_nanos(until_timeout.clamp(1_000, self.period_ns));
+            return match ports.sample_arrived.timed_wait(|_| {}, wait) {
+                // A signal (SIGTERM, or any other) only cuts the wait short.
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+                Err(e) => Err(e.into()),
             };
-            if let Some(report) = self.axis.handle_control(&request) {
-                self.publish_report(ports, report)?;
+        }
+        self.progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if !self.plant_gone && self.waiter.liveness_check_due() {
+            self.plant_gone = !services::node_alive(&self.prefix, "plant-sim");
+        }
+        self.waiter.pause();
+        Ok(())
+    }
+
+    /// Supervisor requests, cycle events and impulses. Under the lockstep clock only the
+    /// control requests `sample` lets through are read (and none without a sample, unless
+    /// the plant is gone): each takes effect at the same simulated instant every run.
+    fn drain_commands(&mut self, ports: &ServoPorts, sample: Option<&SensorSample>) -> Result<(), ServoError> {
+        if self.realtime_clock || self.plant_gone {
+            while let Some(request) = ports.control.receive()? {
+                self.on_control(ports, &request)?;
             }
+        } else if let Some(sample) = sample {
+            let mut applied = self.applied_requests;
+            take_released_requests(
+                &mut applied,
+                sample.released_requests,
+                || Ok::<_, ServoError>(ports.control.receive()?.map(|r| *r)),
+                |request| self.on_control(ports, request),
+            )?;
+            self.applied_requests = applied;
         }
         while let Some(event) = ports.cycles.receive()? {
             self.axis.handle_cycle_event(&event);
@@ -208,6 +254,18 @@ impl Servo {
         Ok(())
     }
 
+    fn on_control(&mut self, ports: &ServoPorts, request: &ControlRequest) -> Result<(), ServoError> {
+        if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
+            self.begin_shutdown(ports)?;
+        }
+        self.last_request_result =
+            if ControlKind::from_code(request.kind).is_some() { Reason::None } else { Reason::UnknownCode };
+        if let Some(report) = self.axis.handle_control(request) {
+            self.publish_report(ports, report)?;
+        }
+        Ok(())
+    }
+
     fn answer(
         &mut self,
         ports: &ServoPorts,
@@ -216,9 +274,17 @@ impl Servo {
         clock_ns: &impl Fn() -> u64,
     ) -> Result<(), ServoError> {
         self.last_sample_ns = woke_ns;
+        self.waiter = Waiter::new();
         self.axis.on_sample(sample, &mut self.out);
+        // Report and status before the drive command: a lockstep planner takes the command
+        // as motion's word that the period's other messages are out.
+        if let Some(report) = self.out.report {
+            self.publish_report(ports, report)?;
+        }
+        if self.axis.status_due(sample.sequence) {
+            self.publish_status(ports)?;
+        }
         ports.drive.send_copy(self.out.drive)?;
-        ports.wake_plant.notify()?;
         self.published += 1;
         let sent_ns = clock_ns();
         let skipped = match self.last_sequence {
@@ -234,13 +300,7 @@ impl Servo {
             skipped,
             self.realtime_clock,
         );
-        self.progress.store(self.timing.latency.count(), std::sync::atomic::Ordering::Relaxed);
-        if let Some(report) = self.out.report {
-            self.publish_report(ports, report)?;
-        }
-        if sample.sequence.is_multiple_of(services::STATUS_EVERY_PERIODS) {
-            self.publish_status(ports)?;
-        }
+        self.progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         Ok(())
     }
 

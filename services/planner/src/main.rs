@@ -1,13 +1,20 @@
 //! `planner`: measures the part's offset from probe runout and plans each strike. Event
-//! driven and allowed to be slow: motion never waits for it.
+//! driven and allowed to be slow in real time: motion never waits for it. Under the
+//! lockstep clock it is one participant of the plant's barrier (`plant_sim::barrier`): it
+//! reads each sample after motion's answer to it, in the order the in-process lab delivers
+//! them (`cell_lab::Lab`), and acknowledges the sample once its decisions are published.
 
 use std::time::{Duration, Instant};
 
 use cell_runtime::daemon::DaemonResult;
+use cell_runtime::lockstep::{take_released_requests, Waiter};
 use cell_runtime::process;
-use cell_shared::config::CellConfig;
-use cell_shared::messages::ControlKind;
+use cell_shared::config::{CellConfig, ClockMode};
+use cell_shared::messages::*;
 use cell_shared::services;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::service::ipc;
 use planner::cycle::{Output, Planner};
 
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
@@ -17,57 +24,91 @@ const STATUS_INTERVAL: Duration = Duration::from_millis(100);
 const MOTION_SILENT_INTERVALS: u32 = 10;
 const MIN_MOTION_SILENCE: Duration = Duration::from_secs(2);
 
+type Sub<T> = Subscriber<ipc::Service, T, ()>;
+type Pub<T> = Publisher<ipc::Service, T, ()>;
+
 fn main() {
     cell_runtime::daemon::run_daemon("planner", "Strike planner of the positioning cell", run)
+}
+
+struct Ports {
+    sensor: Sub<SensorSample>,
+    reports: Sub<ImpulseReport>,
+    control: Sub<ControlRequest>,
+    motion_status: Sub<MotionStatus>,
+    impulses: Pub<ImpulseCommand>,
+    events: Pub<CycleEvent>,
+    status: Pub<PlannerStatus>,
 }
 
 fn run(config: &CellConfig) -> DaemonResult {
     let prefix = &config.cell.prefix;
     let node = services::create_node(prefix, "planner")?;
-    let sensor = services::SENSOR.open(&node, prefix)?.subscriber_builder().create()?;
-    let reports = services::IMPULSE_REPORT.open(&node, prefix)?.subscriber_builder().create()?;
-    let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
-    let impulses = services::IMPULSE.open(&node, prefix)?.publisher_builder().create()?;
-    let events = services::CYCLE_EVENTS.open(&node, prefix)?.publisher_builder().create()?;
-    let status = services::PLANNER_STATUS.open(&node, prefix)?.publisher_builder().create()?;
-    let motion_status = services::MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?;
-    let mut motion = MotionWatch::new(config);
-
+    let ports = Ports {
+        sensor: services::SENSOR.open(&node, prefix)?.subscriber_builder().create()?,
+        reports: services::IMPULSE_REPORT.open(&node, prefix)?.subscriber_builder().create()?,
+        control: services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?,
+        motion_status: services::MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
+        impulses: services::IMPULSE.open(&node, prefix)?.publisher_builder().create()?,
+        events: services::CYCLE_EVENTS.open(&node, prefix)?.publisher_builder().create()?,
+        status: services::PLANNER_STATUS.open(&node, prefix)?.publisher_builder().create()?,
+    };
     let mut planner = Planner::new(config);
-    let mut out = Vec::with_capacity(16);
-    let mut next_status = Instant::now();
     let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     process::spawn_watchdog_feeder(progress.clone());
     process::notify_systemd("READY=1");
     tracing::info!(prefix = %prefix, strategy = ?config.planner.strategy, "planner running");
+    let mut cell = Cell { ports, planner: &mut planner, out: Vec::with_capacity(16), next_status: Instant::now() };
+    if config.cell.clock == ClockMode::Lockstep {
+        let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
+        let acks = services::LOCKSTEP_ACK.open(&node, prefix)?.publisher_builder().create()?;
+        run_lockstep(&mut cell, prefix, &drive, &acks, &progress)?;
+    } else {
+        run_realtime(&mut cell, config, &progress)?;
+    }
+    tracing::info!("planner stopped");
+    Ok(())
+}
 
-    while !process::termination_requested() {
-        // Motion first: a start request is judged on motion's latest state.
-        motion.poll(&motion_status, &mut planner, &mut out)?;
-        while let Some(request) = control.receive()? {
-            if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
-                process::request_termination();
-            }
-            planner.on_control(&request, &mut out);
+/// The planner with its ports and the outputs its inputs drew.
+struct Cell<'p> {
+    ports: Ports,
+    planner: &'p mut Planner,
+    out: Vec<Output>,
+    next_status: Instant,
+}
+
+/// A supervisor request; a shutdown also ends this process's loop.
+fn on_control(planner: &mut Planner, out: &mut Vec<Output>, request: &ControlRequest) {
+    if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
+        process::request_termination();
+    }
+    planner.on_control(request, out);
+}
+
+impl Cell<'_> {
+    fn on_sample(&mut self, sample: &SensorSample) {
+        let rejected = self.planner.rejected_samples();
+        self.planner.on_sample(sample, &mut self.out);
+        if self.planner.rejected_samples() > rejected && rejected.is_multiple_of(1000) {
+            tracing::warn!(
+                sequence = sample.sequence,
+                rejected = rejected + 1,
+                "sensor sample ignored: not a valid successor of the last (repeated, stale, mis-stamped or an encoder jump)"
+            );
         }
-        while let Some(report) = reports.receive()? {
-            planner.on_report(&report, &mut out);
+    }
+
+    fn drain_reports(&mut self) -> DaemonResult {
+        while let Some(report) = self.ports.reports.receive()? {
+            self.planner.on_report(&report, &mut self.out);
         }
-        while let Some(sample) = sensor.receive()? {
-            let rejected = planner.rejected_samples();
-            planner.on_sample(&sample, &mut out);
-            if planner.rejected_samples() > rejected && rejected.is_multiple_of(1000) {
-                tracing::warn!(
-                    sequence = sample.sequence,
-                    rejected = rejected + 1,
-                    "sensor sample ignored: not a valid successor of the last (repeated, stale, mis-stamped or an encoder jump)"
-                );
-            }
-            if !out.is_empty() {
-                break; // act on a decision before reading further samples
-            }
-        }
-        for item in out.drain(..) {
+        Ok(())
+    }
+
+    /// Publishes what the inputs drew: impulses to motion, events to everyone.
+    fn publish(&mut self) -> DaemonResult {
+        for item in self.out.drain(..) {
             match item {
                 Output::Impulse(cmd) => {
                     tracing::info!(
@@ -75,31 +116,159 @@ fn run(config: &CellConfig) -> DaemonResult {
                         velocity_mm_per_min = cmd.strike_velocity_m_per_s * 60_000.0,
                         "strike planned"
                     );
-                    impulses.send_copy(cmd)?;
+                    self.ports.impulses.send_copy(cmd)?;
                 }
                 Output::Event(event) => {
-                    events.send_copy(event)?;
+                    self.ports.events.send_copy(event)?;
                 }
             }
         }
-        if Instant::now() >= next_status {
-            status.send_copy(planner.status())?;
-            next_status = Instant::now() + STATUS_INTERVAL;
+        Ok(())
+    }
+
+    fn publish_status_when_due(&mut self) -> DaemonResult {
+        if Instant::now() >= self.next_status {
+            self.ports.status.send_copy(self.planner.status())?;
+            self.next_status = Instant::now() + STATUS_INTERVAL;
         }
+        Ok(())
+    }
+}
+
+/// Real time: polls every input, acts on a decision as soon as it is made.
+fn run_realtime(cell: &mut Cell, config: &CellConfig, progress: &std::sync::atomic::AtomicU64) -> DaemonResult {
+    let mut motion = MotionWatch::new(config);
+    while !process::termination_requested() {
+        // Motion first: a start request is judged on motion's latest state.
+        motion.poll(&cell.ports.motion_status, cell.planner, &mut cell.out)?;
+        while let Some(request) = cell.ports.control.receive()? {
+            on_control(cell.planner, &mut cell.out, &request);
+        }
+        cell.drain_reports()?;
+        while let Some(sample) = cell.ports.sensor.receive()? {
+            cell.on_sample(&sample);
+            if !cell.out.is_empty() {
+                break; // act on a decision before reading further samples
+            }
+        }
+        cell.publish()?;
+        cell.publish_status_when_due()?;
         progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         std::thread::sleep(services::POLL_INTERVAL);
     }
-    tracing::info!("planner stopped");
     Ok(())
 }
 
-type MotionStatusSubscriber = iceoryx2::port::subscriber::Subscriber<
-    iceoryx2::service::ipc::Service,
-    cell_shared::messages::MotionStatus,
-    (),
->;
+/// Lockstep: for each sample, motion's answer first, then motion's status, the control
+/// requests the sample lets through, motion's reports and the sample itself; the decisions
+/// are published and the sample acknowledged.
+fn run_lockstep(
+    cell: &mut Cell,
+    prefix: &str,
+    drive: &Sub<DriveCommand>,
+    acks: &Pub<LockstepAck>,
+    progress: &std::sync::atomic::AtomicU64,
+) -> DaemonResult {
+    let role = LockstepRole::Planner.code();
+    acks.send_copy(LockstepAck { answers_sequence: LOCKSTEP_HELLO, role, flags: 0 })?;
+    let mut samples: Vec<SensorSample> = Vec::with_capacity(8);
+    let mut applied_requests: Option<u32> = None;
+    let mut motion = LockstepMotion { answered: None, gone: false, periods_since_status: 0 };
+    let mut waiter = Waiter::new();
+    while !process::termination_requested() {
+        progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        cell.publish_status_when_due()?;
+        while let Some(sample) = cell.ports.sensor.receive()? {
+            samples.push(*sample);
+        }
+        let Some(newest) = samples.iter().map(|s| s.sequence).max() else {
+            waiter.pause();
+            continue;
+        };
+        waiter = Waiter::new();
+        motion.await_answer(prefix, drive, newest)?;
+        motion.poll_status(&cell.ports.motion_status, cell.planner, &mut cell.out, samples.len() as u64)?;
+        let released = samples.last().map_or(0, |s| s.released_requests);
+        let control = &cell.ports.control;
+        let mut take = |request: &ControlRequest| {
+            on_control(cell.planner, &mut cell.out, request);
+            Ok(())
+        };
+        take_released_requests(&mut applied_requests, released, || Ok(control.receive()?.map(|r| *r)), &mut take)
+            .map_err(|e: Box<dyn std::error::Error>| e)?;
+        cell.drain_reports()?;
+        for sample in samples.drain(..) {
+            cell.on_sample(&sample);
+        }
+        cell.publish()?;
+        let idle = cell.planner.phase() == PlannerPhase::Idle;
+        acks.send_copy(LockstepAck { answers_sequence: newest, role, flags: if idle { PLANNER_IDLE } else { 0 } })?;
+    }
+    Ok(())
+}
 
-/// Motion's status as the planner follows it: its state, and whether it stopped arriving.
+/// Motion as the lockstep planner follows it: its answer to each sample, and its status
+/// (silence counted in samples: the plant's clock, not the wall's).
+struct LockstepMotion {
+    answered: Option<u64>,
+    /// The node registry no longer lists motion: samples are taken without its answer.
+    gone: bool,
+    periods_since_status: u64,
+}
+
+impl LockstepMotion {
+    /// Waits for motion's drive command to `sequence` (it is published after motion's report
+    /// and status of that period). A stopped motion pauses the wait; a dead one ends it.
+    fn await_answer(&mut self, prefix: &str, drive: &Sub<DriveCommand>, sequence: u64) -> DaemonResult {
+        let mut waiter = Waiter::new();
+        loop {
+            while let Some(cmd) = drive.receive()? {
+                self.answered = Some(cmd.answers_sequence);
+                self.gone = false;
+            }
+            if self.gone || self.answered.is_some_and(|a| a >= sequence) || process::termination_requested() {
+                return Ok(());
+            }
+            if waiter.liveness_check_due() && !services::node_alive(prefix, "motion") {
+                tracing::warn!("lockstep: motion is gone; samples are taken without its answer");
+                self.gone = true;
+            }
+            waiter.pause();
+        }
+    }
+
+    fn poll_status(
+        &mut self,
+        sub: &Sub<MotionStatus>,
+        planner: &mut Planner,
+        out: &mut Vec<Output>,
+        periods: u64,
+    ) -> DaemonResult {
+        let was_silent = self.silent();
+        self.periods_since_status += periods;
+        while let Some(m) = sub.receive()? {
+            planner.on_motion_status(&m, out);
+            self.periods_since_status = 0;
+        }
+        let silent = self.silent();
+        if silent != was_silent {
+            if silent {
+                tracing::warn!("motion stopped reporting its status: cycle ended, none starts until it reports");
+            } else {
+                tracing::info!("motion reports again");
+            }
+            planner.set_motion_silent(silent, out);
+        }
+        Ok(())
+    }
+
+    fn silent(&self) -> bool {
+        self.periods_since_status > MOTION_SILENT_INTERVALS as u64 * services::STATUS_EVERY_PERIODS
+    }
+}
+
+/// Motion's status as the real-time planner follows it: its state, and whether it stopped
+/// arriving.
 struct MotionWatch {
     heard: Instant,
     silent: bool,
@@ -117,12 +286,7 @@ impl MotionWatch {
         }
     }
 
-    fn poll(
-        &mut self,
-        sub: &MotionStatusSubscriber,
-        planner: &mut Planner,
-        out: &mut Vec<Output>,
-    ) -> DaemonResult {
+    fn poll(&mut self, sub: &Sub<MotionStatus>, planner: &mut Planner, out: &mut Vec<Output>) -> DaemonResult {
         while let Some(m) = sub.receive()? {
             planner.on_motion_status(&m, out);
             self.heard = Instant::now();

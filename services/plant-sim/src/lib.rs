@@ -1,6 +1,7 @@
 //! The simulated cell: slide, rotary table, part, contact, encoders and probe, and the
 //! daemon's period ([`runner`]). Pure logic; `main.rs` wires it to iceoryx2.
 
+pub mod barrier;
 pub mod contact;
 pub mod drive;
 pub mod friction;

@@ -1,16 +1,18 @@
 //! `plant-sim`: the simulated cell behind the same services a hardware bridge would offer.
 //! Publishes one sensor sample per servo period and applies the drive command that answers
 //! it; in `realtime` the period is wall-clock time, in `lockstep` the plant advances as soon
-//! as the command arrives.
+//! as every participant has answered the sample ([`plant_sim::barrier`]).
 
+use std::sync::atomic::AtomicU64;
 use std::time::Duration;
 
 use cell_runtime::daemon::DaemonResult;
+use cell_runtime::lockstep::Waiter;
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
-use cell_shared::messages::DriveCommand;
+use cell_shared::messages::{DriveCommand, LockstepAck, LockstepRole};
 use cell_shared::services;
-use iceoryx2::port::listener::ListenerWaitError;
+use plant_sim::barrier::Barrier;
 use plant_sim::runner::{Pacer, Runner};
 use plant_sim::PlantInputs;
 
@@ -30,8 +32,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     let status = services::PLANT_STATUS.open(&node, prefix)?.publisher_builder().create()?;
     let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
     let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
+    let acks = services::LOCKSTEP_ACK.open(&node, prefix)?.subscriber_builder().create()?;
     let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
-    let drive_arrived = services::DRIVE_WAKEUP.open(&node, prefix)?.listener_builder().create()?;
 
     let rt = cell_runtime::realtime::apply_unless_lockstep(config, config.plant.realtime_priority, -1);
     for missing in &rt.missing {
@@ -39,50 +41,52 @@ fn run(config: &CellConfig) -> DaemonResult {
     }
     let lockstep = config.cell.clock == ClockMode::Lockstep;
     let period_ns = (config.servo_period_s() * 1e9).round() as u64;
-    let lockstep_timeout = Duration::from_millis(config.plant.lockstep_timeout_ms as u64);
     let mut runner = Runner::new(config, std::process::id());
     let mut pacer = Pacer::new(period_ns, process::monotonic_ns());
+    let mut barrier = Barrier::new();
     let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
     process::spawn_watchdog_feeder(progress.clone());
     process::notify_systemd("READY=1");
     tracing::info!(prefix = %prefix, lockstep, rate_hz = config.cell.servo_rate_hz, "plant-sim running");
+    if lockstep {
+        await_participants(&acks, &mut barrier, &progress)?;
+    }
 
+    let mut holding: Option<Waiter> = None;
     while !process::termination_requested() {
+        progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let mut requests = 0;
         while let Some(request) = control.receive()? {
             runner.on_control(&request);
+            requests += 1;
         }
-        for sample in runner.begin_period(process::monotonic_ns) {
+        if lockstep {
+            let next = runner.next_sequence();
+            barrier.release(requests, next);
+            if barrier.hold(next) {
+                holding.get_or_insert_with(Waiter::new).pause();
+                continue;
+            }
+            holding = None;
+        }
+        for sample in runner.begin_period(barrier.released_requests(), process::monotonic_ns) {
             sensor.send_copy(*sample)?;
         }
         wake_motion.notify()?;
         truth.send_copy(runner.publish_ground_truth())?;
 
         let sequence = runner.awaited_sequence();
-        let mut answer = latest_answer(&drive, sequence)?;
-        if lockstep {
-            // Advance as soon as the answer to this sample arrives (or after the timeout).
-            let deadline = std::time::Instant::now() + lockstep_timeout;
-            while answer.is_none() && !process::termination_requested() {
-                let left = deadline.saturating_duration_since(std::time::Instant::now());
-                if left.is_zero() {
-                    break;
-                }
-                match drive_arrived.timed_wait(|_| {}, left) {
-                    // A signal (SIGTERM, or any other) only cuts the wait short.
-                    Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                    Err(e) => return Err(e.into()),
-                }
-                answer = latest_answer(&drive, sequence)?;
-            }
+        let answer = if lockstep {
+            barrier.begin(sequence);
+            await_answers(prefix, &drive, &acks, &mut barrier)?
         } else {
             process::sleep_until_ns(pacer.next_tick_ns());
-            answer = latest_answer(&drive, sequence)?.or(answer);
-        }
-        runner.apply_answer(answer.as_ref());
+            latest_answer(&drive, sequence)?
+        };
+        runner.apply_answer(answer.map(|c| PlantInputs::from_command(&c)).as_ref());
         if !lockstep {
             runner.run_through_stall(pacer.overslept(process::monotonic_ns()));
         }
-        progress.store(sequence, std::sync::atomic::Ordering::Relaxed);
         if let Some(plant_status) = runner.end_period() {
             status.send_copy(plant_status)?;
         }
@@ -97,19 +101,83 @@ fn run(config: &CellConfig) -> DaemonResult {
     Ok(())
 }
 
+/// Lockstep start-up: waits until motion and the planner have greeted, so neither misses
+/// the first sample.
+fn await_participants(acks: &AckSubscriber, barrier: &mut Barrier, progress: &AtomicU64) -> DaemonResult {
+    let mut waiter = Waiter::new();
+    let mut next_note = Duration::from_secs(5);
+    while !barrier.all_present() && !process::termination_requested() {
+        while let Some(ack) = acks.receive()? {
+            barrier.on_ack(&ack);
+        }
+        if waiter.waited() > next_note {
+            next_note += Duration::from_secs(5);
+            tracing::info!(
+                motion = barrier.present(LockstepRole::Motion),
+                planner = barrier.present(LockstepRole::Planner),
+                "lockstep: simulated time starts once motion and the planner are up"
+            );
+        }
+        progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        waiter.pause();
+    }
+    Ok(())
+}
+
+/// Lockstep: waits until every participant present has answered this period's sample, and
+/// returns motion's drive command (`None` once motion is found gone). A stopped participant
+/// pauses simulated time; only one the node registry no longer lists is stepped past.
+fn await_answers(
+    prefix: &str,
+    drive: &DriveSubscriber,
+    acks: &AckSubscriber,
+    barrier: &mut Barrier,
+) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
+    let mut answer = None;
+    let mut waiter = Waiter::new();
+    loop {
+        while let Some(cmd) = drive.receive()? {
+            barrier.on_drive(&cmd);
+            if cmd.answers_sequence == barrier.sequence() {
+                answer = Some(*cmd);
+            }
+        }
+        while let Some(ack) = acks.receive()? {
+            barrier.on_ack(&ack);
+        }
+        if barrier.complete() || process::termination_requested() {
+            return Ok(answer);
+        }
+        if waiter.liveness_check_due() {
+            let gone: Vec<_> = barrier.awaited().filter(|r| !services::node_alive(prefix, &r.to_string())).collect();
+            for role in gone {
+                tracing::warn!(
+                    "lockstep: {role} is gone; simulated time steps on without it until it is back{}",
+                    if role == LockstepRole::Motion { " (the drive's watchdog stops the slide)" } else { "" }
+                );
+                barrier.gone(role);
+            }
+        }
+        waiter.pause();
+    }
+}
+
 type DriveSubscriber =
     iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, DriveCommand, ()>;
 
-/// Drains the drive service; returns the newest command that answers `sequence`, as drive
-/// inputs. Older answers are discarded (they arrived too late to matter).
+type AckSubscriber =
+    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, LockstepAck, ()>;
+
+/// Drains the drive service; returns the newest command that answers `sequence`. Older
+/// answers are discarded (they arrived too late to matter).
 fn latest_answer(
     drive: &DriveSubscriber,
     sequence: u64,
-) -> Result<Option<PlantInputs>, Box<dyn std::error::Error>> {
+) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
     let mut found = None;
     while let Some(cmd) = drive.receive()? {
         if cmd.answers_sequence == sequence {
-            found = Some(PlantInputs::from_command(&cmd));
+            found = Some(*cmd);
         }
     }
     Ok(found)

@@ -443,7 +443,7 @@ impl Plant {
                 .reading_m(self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal()),
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
                 | if self.drive.faulted() { DRIVE_FAULT } else { 0 },
-            _reserved: 0,
+            released_requests: 0, // the runner counts them
             published_ns: 0,
         }
     }

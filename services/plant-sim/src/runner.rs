@@ -138,10 +138,17 @@ impl Runner {
         result
     }
 
-    /// Starts a period: the plant's sample, stamped by `clock` once taken, as the sensor
-    /// chain delivers it (one or two samples); the first is the one whose answer is awaited.
-    pub fn begin_period(&mut self, clock: impl FnOnce() -> u64) -> &[SensorSample] {
+    /// The sequence of the sample the next period publishes.
+    pub fn next_sequence(&self) -> u64 {
+        self.plant.ground_truth().sequence
+    }
+
+    /// Starts a period: the plant's sample, carrying the count of control requests let
+    /// through so far (lockstep) and stamped by `clock` once taken, as the sensor chain
+    /// delivers it (one or two samples); the first is the one whose answer is awaited.
+    pub fn begin_period(&mut self, released_requests: u32, clock: impl FnOnce() -> u64) -> &[SensorSample] {
         let mut sample = self.plant.sample();
+        sample.released_requests = released_requests;
         sample.published_ns = clock();
         self.sequence = sample.sequence;
         let count = self.faults.apply(sample, &mut self.published);

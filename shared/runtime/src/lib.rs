@@ -5,5 +5,6 @@
 //! pull in clap or tracing-subscriber.
 
 pub mod daemon;
+pub mod lockstep;
 pub mod process;
 pub mod realtime;

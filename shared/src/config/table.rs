@@ -193,8 +193,6 @@ section! {
         /// The drive's own quick-stop ramp (watchdog, or motion without feedback).
         drive_quick_stop_deceleration_m_per_s2: f64 = 100.0, "m/s²",
             real(Num(10.0), Of("axes.slide_max_acceleration_m_per_s2"));
-        /// Lockstep: how long to wait for a drive command before stepping without one.
-        lockstep_timeout_ms: u32 = 100, "ms", int(1, 10_000);
         /// SCHED_FIFO priority of the simulated drives (0: normal scheduling). Below motion's:
         /// the plant stands in for hardware that never waits.
         realtime_priority: u32 = 70, "", int(0, 99);

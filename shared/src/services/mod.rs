@@ -66,6 +66,10 @@ pub const CONTROL: Topic<ControlRequest> =
 /// cycle the planner announced).
 pub const CYCLE_EVENTS: Topic<CycleEvent> =
     Topic::new("cycle-events", Qos { history: 4, buffer: 256, max_publishers: 1, max_subscribers: 8 });
+/// Motion, planner → plant, lockstep only: the barrier that keeps simulated time from
+/// running ahead of a participant.
+pub const LOCKSTEP_ACK: Topic<LockstepAck> =
+    Topic::new("lockstep-ack", Qos { history: 0, buffer: 64, max_publishers: 4, max_subscribers: 4 });
 pub const MOTION_STATUS: Topic<MotionStatus> = Topic::new("status/motion", STATUS);
 pub const PLANNER_STATUS: Topic<PlannerStatus> = Topic::new("status/planner", STATUS);
 pub const PLANT_STATUS: Topic<PlantStatus> = Topic::new("status/plant-sim", STATUS);
@@ -75,7 +79,8 @@ pub const GROUND_TRUTH: Topic<GroundTruth> =
 
 /// Plant notifies after each sensor sample (motion waits on it).
 pub const SENSOR_WAKEUP: Wakeup = Wakeup { suffix: "sensor-wakeup" };
-/// Motion notifies after each drive command (the lockstep plant waits on it).
+/// The return wake-up of the IPC benchmarks (`tests/pingpong.rs`): the lockstep plant polls
+/// for its answers instead (`plant_sim::barrier`).
 pub const DRIVE_WAKEUP: Wakeup = Wakeup { suffix: "drive-wakeup" };
 
 /// Plant and motion publish their status every this many servo periods.
@@ -196,6 +201,19 @@ fn visit_cell_nodes(prefix: &str, remove_dead: bool) -> Vec<NodeEntry> {
         CallbackProgression::Continue
     });
     entries
+}
+
+/// Lockstep: a wait for a participant longer than this asks the node registry whether it
+/// is still alive (a stopped process pauses simulated time; only a dead one is stepped past).
+pub const LIVENESS_CHECK_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Lockstep: periods the servo gets to settle after start-up or a request before the plant
+/// holds its clock for the next one (the in-process lab starts its cycles there too).
+pub const SETTLE_PERIODS: u64 = 20;
+
+/// Whether the node `<prefix>/<role>` is alive on the registry.
+pub fn node_alive(prefix: &str, role: &str) -> bool {
+    list_cell_nodes(prefix).iter().any(|n| n.role == role && n.alive)
 }
 
 /// How long daemons sleep between polls of slow (non-servo) inputs.

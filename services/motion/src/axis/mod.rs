@@ -19,7 +19,7 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::wrap_pi;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand,
-    ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, DRIVE_HOLD,
+    ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, MOTION_AT_REST, DRIVE_HOLD,
     DRIVE_QUICK_STOP,
 };
 
@@ -73,6 +73,8 @@ pub struct Axis {
     sent_hold_limit_m: f64,
     /// Consecutive periods motion has commanded the drive enabled.
     enabled_periods: u32,
+    /// The state the last status published said.
+    reported_state: Option<AxisState>,
 }
 
 impl Axis {
@@ -108,6 +110,7 @@ impl Axis {
             last_force_n: 0.0,
             sent_hold_limit_m: a.slide_home_m,
             enabled_periods: 0,
+            reported_state: None,
         }
     }
 
@@ -279,7 +282,7 @@ impl Axis {
             slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
             table_velocity_rad_per_s: self.table.limited(table_velocity),
             flags: if torque_on { DRIVE_ENABLED } else { 0 },
-            _reserved: 0,
+            motion_flags: if self.at_rest() { MOTION_AT_REST } else { 0 },
         };
         self.enabled_periods = if torque_on { self.enabled_periods.saturating_add(1) } else { 0 };
     }
@@ -321,6 +324,19 @@ impl Axis {
     /// A sample that never reached the axis (an older one behind a newer in the same wake).
     pub fn note_superseded_sample(&mut self) {
         self.guard.note_superseded();
+    }
+
+    /// Whether the period of `sequence` publishes a status: every
+    /// [`STATUS_EVERY_PERIODS`](cell_shared::services::STATUS_EVERY_PERIODS), and whenever the
+    /// state has changed since the last (the planner and `watch` see each transition).
+    pub fn status_due(&mut self, sequence: u64) -> bool {
+        let state = self.state();
+        let due = sequence.is_multiple_of(cell_shared::services::STATUS_EVERY_PERIODS)
+            || self.reported_state != Some(state);
+        if due {
+            self.reported_state = Some(state);
+        }
+        due
     }
 
     /// Status snapshot for the supervisor.

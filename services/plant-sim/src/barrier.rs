@@ -1,0 +1,210 @@
+//! The lockstep clock as a barrier: which participants the plant waits for before it
+//! steps, when it may hold its clock, and the count of control requests it has let through.
+//! Pure bookkeeping; `main.rs` does the waiting.
+//!
+//! A period: the plant publishes sample N; motion answers with its drive command; the
+//! planner, once it has seen that command and published what sample N made it decide,
+//! acknowledges N. Only then does simulated time move on, so every decision reaches the
+//! other processes at the same simulated instant, however the scheduler ran them.
+//!
+//! Control requests (start, abort, place...) come from outside, in wall time. The plant
+//! counts those it has seen into each sample ([`SensorSample::released_requests`]), and
+//! motion and the planner act on a request only at the sample that lets it through. While
+//! the cell is idle the plant holds its clock until a request comes, so a cycle starts at
+//! the same simulated instant after start-up however late its request was sent.
+//!
+//! [`SensorSample::released_requests`]: cell_shared::messages::SensorSample::released_requests
+
+use cell_shared::messages::{
+    DriveCommand, LockstepAck, LockstepRole, LOCKSTEP_HELLO, MOTION_AT_REST, PLANNER_IDLE,
+};
+use cell_shared::services::SETTLE_PERIODS;
+
+/// One participant as the barrier sees it.
+#[derive(Debug, Clone, Copy, Default)]
+struct Participant {
+    /// Greeted (or answered) and not found dead since: the plant waits for it.
+    present: bool,
+    /// Has answered the current sample.
+    answered: bool,
+    /// What its last answer said: motion at rest, the planner idle.
+    at_rest: bool,
+}
+
+#[derive(Debug, Default)]
+pub struct Barrier {
+    motion: Participant,
+    planner: Participant,
+    sequence: u64,
+    released_requests: u32,
+    /// The sequence of the sample that let the last request through.
+    last_release_sequence: u64,
+}
+
+impl Barrier {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn participant(&mut self, role: LockstepRole) -> &mut Participant {
+        match role {
+            LockstepRole::Motion => &mut self.motion,
+            LockstepRole::Planner => &mut self.planner,
+        }
+    }
+
+    /// Both participants have greeted: the first sample may go out.
+    pub fn all_present(&self) -> bool {
+        self.motion.present && self.planner.present
+    }
+
+    /// `count` control requests arrived before the sample `sequence` was published.
+    pub fn release(&mut self, count: u32, sequence: u64) {
+        if count > 0 {
+            self.released_requests = self.released_requests.wrapping_add(count);
+            self.last_release_sequence = sequence;
+        }
+    }
+
+    /// The count carried by the next sample.
+    pub fn released_requests(&self) -> u32 {
+        self.released_requests
+    }
+
+    /// Whether the plant holds its clock before publishing `sequence`: the cell idle
+    /// (motion at rest, no cycle in progress, both present) and settled since the last
+    /// request ([`SETTLE_PERIODS`]).
+    pub fn hold(&self, sequence: u64) -> bool {
+        self.all_present()
+            && self.motion.at_rest
+            && self.planner.at_rest
+            && sequence >= self.last_release_sequence + SETTLE_PERIODS
+    }
+
+    /// The sample `sequence` went out: answers are awaited anew.
+    pub fn begin(&mut self, sequence: u64) {
+        self.sequence = sequence;
+        self.motion.answered = false;
+        self.planner.answered = false;
+    }
+
+    /// A drive command arrived (motion is evidently there).
+    pub fn on_drive(&mut self, command: &DriveCommand) {
+        if command.answers_sequence == self.sequence {
+            self.motion = Participant {
+                present: true,
+                answered: true,
+                at_rest: command.motion_flags & MOTION_AT_REST != 0,
+            };
+        }
+    }
+
+    /// A participant's greeting or acknowledgement; unknown roles are ignored.
+    pub fn on_ack(&mut self, ack: &LockstepAck) {
+        let Some(role) = LockstepRole::from_code(ack.role) else { return };
+        let sequence = self.sequence;
+        let p = self.participant(role);
+        if ack.answers_sequence == LOCKSTEP_HELLO {
+            p.present = true;
+        } else if ack.answers_sequence == sequence {
+            *p = Participant { present: true, answered: true, at_rest: ack.flags & PLANNER_IDLE != 0 };
+        }
+    }
+
+    /// Every participant present has answered the current sample.
+    pub fn complete(&self) -> bool {
+        [self.motion, self.planner].iter().all(|p| !p.present || p.answered)
+    }
+
+    /// The roles still awaited for the current sample.
+    pub fn awaited(&self) -> impl Iterator<Item = LockstepRole> + '_ {
+        [(LockstepRole::Motion, self.motion), (LockstepRole::Planner, self.planner)]
+            .into_iter()
+            .filter(|(_, p)| p.present && !p.answered)
+            .map(|(role, _)| role)
+    }
+
+    /// `role`'s process is gone: time steps on without it until it greets again.
+    pub fn gone(&mut self, role: LockstepRole) {
+        *self.participant(role) = Participant::default();
+    }
+
+    /// The sample whose answers are awaited.
+    pub fn sequence(&self) -> u64 {
+        self.sequence
+    }
+
+    /// Whether `role` is counted in.
+    pub fn present(&self, role: LockstepRole) -> bool {
+        match role {
+            LockstepRole::Motion => self.motion.present,
+            LockstepRole::Planner => self.planner.present,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hello(role: LockstepRole) -> LockstepAck {
+        LockstepAck { answers_sequence: LOCKSTEP_HELLO, role: role.code(), flags: 0 }
+    }
+
+    fn answer_both(b: &mut Barrier, sequence: u64, idle: bool) {
+        let flags = if idle { MOTION_AT_REST } else { 0 };
+        b.on_drive(&DriveCommand { answers_sequence: sequence, motion_flags: flags, ..Default::default() });
+        let flags = if idle { PLANNER_IDLE } else { 0 };
+        b.on_ack(&LockstepAck { answers_sequence: sequence, role: LockstepRole::Planner.code(), flags });
+    }
+
+    #[test]
+    fn a_period_completes_only_when_both_have_answered_it() {
+        let mut b = Barrier::new();
+        b.on_ack(&hello(LockstepRole::Motion));
+        assert!(!b.all_present());
+        b.on_ack(&hello(LockstepRole::Planner));
+        b.begin(7);
+        assert!(!b.complete());
+        b.on_drive(&DriveCommand { answers_sequence: 6, ..Default::default() });
+        assert!(!b.complete(), "an answer to another sample does not count");
+        b.on_drive(&DriveCommand { answers_sequence: 7, ..Default::default() });
+        assert_eq!(b.awaited().collect::<Vec<_>>(), [LockstepRole::Planner]);
+        b.on_ack(&LockstepAck { answers_sequence: 7, role: LockstepRole::Planner.code(), flags: 0 });
+        assert!(b.complete());
+    }
+
+    #[test]
+    fn a_gone_participant_is_not_waited_for_until_it_greets_again() {
+        let mut b = Barrier::new();
+        b.on_ack(&hello(LockstepRole::Motion));
+        b.on_ack(&hello(LockstepRole::Planner));
+        b.begin(1);
+        b.gone(LockstepRole::Planner);
+        b.on_drive(&DriveCommand { answers_sequence: 1, ..Default::default() });
+        assert!(b.complete());
+        b.on_ack(&hello(LockstepRole::Planner));
+        b.begin(2);
+        b.on_drive(&DriveCommand { answers_sequence: 2, ..Default::default() });
+        assert!(!b.complete());
+    }
+
+    #[test]
+    fn the_clock_holds_only_when_idle_and_settled_since_the_last_request() {
+        let mut b = Barrier::new();
+        b.on_ack(&hello(LockstepRole::Motion));
+        b.on_ack(&hello(LockstepRole::Planner));
+        for s in 0..SETTLE_PERIODS {
+            assert!(!b.hold(s), "settling at {s}");
+            b.begin(s);
+            answer_both(&mut b, s, true);
+        }
+        assert!(b.hold(SETTLE_PERIODS));
+        b.release(1, SETTLE_PERIODS);
+        assert_eq!(b.released_requests(), 1);
+        assert!(!b.hold(SETTLE_PERIODS + 1));
+        b.begin(SETTLE_PERIODS + 1);
+        answer_both(&mut b, SETTLE_PERIODS + 1, false);
+        assert!(!b.hold(3 * SETTLE_PERIODS), "a cycle in progress");
+    }
+}
