@@ -75,8 +75,9 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
     servo
         .run(&ports, process::monotonic_ns, |servo, _| {
             let periods = servo.timing().latency.count();
-            if !started && periods == 200 {
-                // Act as the supervisor: start a cycle (outside the counted window).
+            if !started && periods == 1 {
+                // Act as the supervisor: start a cycle (outside the counted window; the
+                // lockstep plant lets it through at its next sample, or holds until it comes).
                 started = true;
                 let start = ControlRequest {
                     request_id: 42,

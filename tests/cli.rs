@@ -389,14 +389,14 @@ fn signal(pid: i64, sig: libc::c_int) {
     unsafe { libc::kill(pid as i32, sig) };
 }
 
-/// `start` while motion is latched in error-stop (here after a plant stall of 1.5 s, past
-/// the lockstep sensor timeout) is refused with exit 7 naming `supervisor reset`, followed
-/// or detached; after `reset` the next start is taken.
+/// `start` while motion is latched in error-stop (here after a plant stall of 1.5 s in real
+/// time, past motion's sensor timeout) is refused with exit 7 naming `supervisor reset`,
+/// followed or detached; after `reset` the next start is taken.
 #[test]
 fn start_is_refused_in_error_stop_until_reset() {
     use std::time::{Duration, Instant};
     let cell = Cell::new("");
-    let up = cell.supervisor(&["up", "--detach", "--fast"]);
+    let up = cell.supervisor(&["up", "--detach"]);
     assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
     let status = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
     let plant = status["plant_sim"]["pid"].as_i64().expect("plant-sim pid");

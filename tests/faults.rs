@@ -2,7 +2,9 @@
 //! plant-sim, motion, planner and the foreground supervisor (`up --fast`) — at a seeded random
 //! point of a lockstep cycle. After each fault the survivors must reach their defined safe
 //! state and the supervisor must say which process failed and why; after the recovery (a new
-//! `up` on the same prefix, or `reset`) a new cycle must converge.
+//! `up` on the same prefix, or `reset`) a new cycle must converge. A stopped plant, motion or
+//! planner pauses the lockstep clock (the barrier waits for it): nothing may latch, and the
+//! cycle must go on to converge after SIGCONT.
 //!
 //! `CELL_FAULT_ROUNDS` rounds per (process, fault), default 2; `CELL_FAULT_SEED` replaces each
 //! test's base seed. Every round prints its seed first (shown when a test fails); round 0 uses
@@ -272,7 +274,7 @@ fn plant_sim_sigkill() {
 }
 
 /// Under the foreground `up` the plant is stopped within ~0.1 s of motion's death, before the
-/// lockstep plant's drive watchdog could trip (10 silent periods of 100 ms):
+/// lockstep plant would step on without it (after a second):
 /// [`motion_sigkill_without_a_watcher`] checks the watchdog.
 #[test]
 fn motion_sigkill() {
@@ -287,9 +289,9 @@ fn recover_with_new_up(cell: &mut Cell) {
 }
 
 /// Without a watcher (`up --detach`) nobody brings the cell down when motion dies: the
-/// plant's drive watchdog takes torque off, and the survivors stay up until `down`. (Under a
-/// foreground `up` the plant is stopped within ~0.1 s of motion's death, long before the
-/// lockstep plant's 10 silent periods of 100 ms each.)
+/// lockstep plant steps on without it once the node registry no longer lists it, the drive's
+/// watchdog takes torque off, and the survivors stay up until `down`. (Under a foreground
+/// `up` the cell is brought down within ~0.1 s of motion's death.)
 #[test]
 fn motion_sigkill_without_a_watcher() {
     matrix("motion SIGKILL, detached cell", 0x5EED_0003, |cell, lcg, tally| {
@@ -302,8 +304,8 @@ fn motion_sigkill_without_a_watcher() {
         reap(&[motion], Duration::from_secs(5));
         let tripped = truth.wait_for(Duration::from_secs(30), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
         assert!(tripped.is_some(), "the drive watchdog never took torque off after motion died");
-        // Without motion a lockstep plant steps every 100 ms and reports status every 100
-        // periods: `status` may need a few tries to hear it.
+        // A lockstep plant steps on without motion once the node registry no longer lists it
+        // (checked each second of waiting); `status` may need a few tries to hear it.
         let deadline = Instant::now() + Duration::from_secs(40);
         let v = loop {
             let (code, v) = status(cell);
@@ -332,68 +334,52 @@ fn reset_to_standstill(cell: &Cell, watch: &mut Watch) {
     assert!(watch.wait_motion(AxisState::Standstill, Duration::from_secs(20)), "reset: no standstill");
 }
 
-#[test]
-fn plant_sim_sigstop() {
-    matrix("plant-sim SIGSTOP/SIGCONT", 0x5EED_0004, |cell, lcg, tally| {
-        let (up, [plant, motion, _]) = up_foreground(cell);
+/// Lockstep: a participant stopped (SIGSTOP) at a seeded point of the cycle pauses simulated
+/// time, whichever it is: the plant steps no further while it is stopped, motion latches
+/// nothing, and after SIGCONT the cycle goes on and converges as if nothing had happened.
+/// (What a stop does to a machine in real time is `realtime_faults.rs`'s and
+/// [`motion_sigstop_at_standstill`]'s.)
+fn stopped_participant_pauses_the_clock(name: &str, seed: u64, which: usize) {
+    matrix(name, seed, |cell, lcg, tally| {
+        let (up, pids) = up_foreground(cell);
+        let mut truth = cell.ground_truth();
         let (mut watch, phase) = Watch::start_and_run(cell, lcg);
-        // Lockstep: motion's sensor timeout is 1 s of wall time (the plant's clock is not).
-        let hold = lcg.between(Duration::from_millis(1500), Duration::from_millis(2500));
-        signal(plant, libc::SIGSTOP);
-        std::thread::sleep(hold);
-        let latched = watch.wait_motion(AxisState::ErrorStop, Duration::from_secs(10));
-        // The status motion publishes as it latches names the cause.
-        let cause = watch.client.status.motion.and_then(|m| Reason::from_code(m.last_reason));
-        signal(plant, libc::SIGCONT);
-        assert!(latched, "motion did not latch error-stop while the plant was stopped");
-        assert_eq!(cause, Some(Reason::SensorTimeout));
-        std::thread::sleep(Duration::from_millis(500));
-        let (code, v) = status(cell);
-        assert_eq!(code, Some(0), "{v}");
-        assert_eq!(v["motion"]["state"], "error-stop", "error-stop must latch after samples resume: {v}");
-        assert_eq!(
-            (v["plant_sim"]["pid"].as_i64(), v["motion"]["pid"].as_i64()),
-            (Some(plant.into()), Some(motion.into()))
-        );
-        // Status keeps the latch cause (a refused impulse after the latch once overwrote it).
-        let reported = v["motion"]["last_fault"].as_str().unwrap_or("").to_string();
-        assert_eq!(reported, Reason::SensorTimeout.describe(), "status must say why motion stopped: {v}");
+        let hold = lcg.between(Duration::from_millis(300), Duration::from_millis(2500));
+        let servo_ok = |s: Option<AxisState>| assert_ne!(s, Some(AxisState::ErrorStop), "motion faulted");
+        signal(pids[which], libc::SIGSTOP);
+        // The period in flight completes at most.
+        std::thread::sleep(Duration::from_millis(100));
+        let stopped_at = truth.poll().map(|t| t.sequence);
+        let until = Instant::now() + hold;
+        while Instant::now() < until {
+            servo_ok(watch.poll());
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let still_at = truth.poll().map(|t| t.sequence);
+        signal(pids[which], libc::SIGCONT);
+        assert_eq!(still_at, stopped_at, "simulated time went on for {hold:?} without a participant");
+        let end = watch.wait_end(Duration::from_secs(60), servo_ok);
+        assert_eq!(end, CycleEnd::Converged, "after the pause ({phase})");
         assert!(running(cell.child_pid(up)), "the foreground up keeps watching");
-        let end = watch.wait_end(Duration::from_secs(60), |_| {});
-        tally.add(&phase, format!("error-stop, status says: {reported}; cycle: {end}"));
-        reset_to_standstill(cell, &mut watch);
+        tally.add(&phase, format!("clock paused {:.1} s, nothing latched; cycle: {end}", hold.as_secs_f64()));
+        drop((watch, truth));
         converge_and_interrupt(cell, up);
     });
 }
 
-/// Motion stopped (SIGSTOP) at a seeded point of the cycle: the plant's drive watchdog takes
-/// torque off during the stall, and after SIGCONT motion latches error-stop instead of
-/// carrying on — whether it was moving the axes or holding them at standstill.
+#[test]
+fn plant_sim_sigstop() {
+    stopped_participant_pauses_the_clock("plant-sim SIGSTOP/SIGCONT", 0x5EED_0004, 0);
+}
+
 #[test]
 fn motion_sigstop() {
-    matrix("motion SIGSTOP/SIGCONT", 0x5EED_0005, |cell, lcg, tally| {
-        let (up, [_, motion, _]) = up_foreground(cell);
-        let mut truth = cell.ground_truth();
-        let (mut watch, phase) = Watch::start_and_run(cell, lcg);
-        let extra = lcg.between(Duration::ZERO, Duration::from_millis(1000));
-        signal(motion, libc::SIGSTOP);
-        // Lockstep: the plant steps on every 100 ms without an answer; 50 such periods trip it.
-        let tripped = truth.wait_for(Duration::from_secs(30), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
-        std::thread::sleep(extra);
-        signal(motion, libc::SIGCONT);
-        assert!(tripped.is_some(), "the drive watchdog never took torque off while motion was stopped");
-        let (latched, v) = motion_latches_after_stall(cell, &mut watch);
-        assert!(latched, "after its own stall ({phase}) motion carried on without error-stop: {v}");
-        assert!(running(cell.child_pid(up)), "the foreground up keeps watching");
-        let end = watch.wait_end(Duration::from_secs(60), |_| {});
-        tally.add(
-            &phase,
-            format!("watchdog tripped, error-stop ({}); cycle: {end}", v["motion"]["last_fault"]),
-        );
-        drop(truth);
-        reset_to_standstill(cell, &mut watch);
-        converge_and_interrupt(cell, up);
-    });
+    stopped_participant_pauses_the_clock("motion SIGSTOP/SIGCONT", 0x5EED_0005, 1);
+}
+
+#[test]
+fn planner_sigstop() {
+    stopped_participant_pauses_the_clock("planner SIGSTOP/SIGCONT", 0x5EED_0007, 2);
 }
 
 /// After SIGCONT: does motion latch error-stop, and for a reason that names the drive's
@@ -418,12 +404,13 @@ fn motion_latches_after_stall(cell: &Cell, watch: &mut Watch) -> (bool, Value) {
 /// Regression (found by the matrix): motion stopped for longer than the drive watchdog while
 /// it stands still, no cycle running, carried on after SIGCONT as if nothing had happened —
 /// "no fault" — although its drive had taken torque off (the axis checked the drive's enable
-/// flag only while moving). Deterministic: the stall always hits standstill.
+/// flag only while moving). Deterministic: the stall always hits standstill. In real time:
+/// under the lockstep clock a stopped motion pauses the plant instead.
 #[test]
 fn motion_sigstop_at_standstill() {
     become_subreaper();
     let mut cell = Cell::new("");
-    let up = cell.spawn_supervisor(UP);
+    let up = cell.spawn_supervisor(&["up", "--json"]);
     let [_, motion, _] = wait_all_up(&cell);
     let mut truth = cell.ground_truth();
     let mut watch = Watch::new(&cell);
@@ -465,7 +452,7 @@ fn planner_sigkill() {
         let before = truth.latest(Duration::from_secs(5)).expect("ground truth");
         std::thread::sleep(Duration::from_secs(1));
         let after = truth.poll().unwrap();
-        assert!(after.sequence > before.sequence + 1000, "the plant stopped stepping");
+        // (The lockstep plant may hold its clock: the cell is idle.)
         assert_eq!(after.contacts, before.contacts, "a strike without a planner");
         assert!(
             after.slide_velocity_m_per_s.abs() < 1e-6,
@@ -485,33 +472,6 @@ fn planner_sigkill() {
             restart["why"].as_str().unwrap().contains("planner exited (signal: 9 (SIGKILL))"),
             "{restart}"
         );
-    });
-}
-
-#[test]
-fn planner_sigstop() {
-    matrix("planner SIGSTOP/SIGCONT", 0x5EED_0007, |cell, lcg, tally| {
-        let (up, [_, _, planner]) = up_foreground(cell);
-        let (mut watch, phase) = Watch::start_and_run(cell, lcg);
-        let hold = lcg.between(Duration::from_millis(300), Duration::from_millis(2000));
-        let servo_ok = |s: Option<AxisState>| assert_ne!(s, Some(AxisState::ErrorStop), "motion faulted");
-        let periods = |w: &mut Watch| w.client.status.motion.map_or(0, |m| m.periods);
-        let periods_before = periods(&mut watch);
-        signal(planner, libc::SIGSTOP);
-        let until = Instant::now() + hold;
-        while Instant::now() < until {
-            servo_ok(watch.poll());
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        let periods_stopped = periods(&mut watch);
-        signal(planner, libc::SIGCONT);
-        assert!(periods_stopped > periods_before + 1000, "the servo stalled with its planner");
-        let end = watch.wait_end(Duration::from_secs(60), servo_ok);
-        assert_ne!(end, CycleEnd::None, "a cycle ends with a stated reason");
-        tally.add(&phase, format!("servo went on; cycle: {end}"));
-        assert!(watch.wait_motion(AxisState::Standstill, Duration::from_secs(20)));
-        drop(watch);
-        converge_and_interrupt(cell, up);
     });
 }
 

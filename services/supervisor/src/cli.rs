@@ -109,6 +109,14 @@ pub enum Command {
         #[command(subcommand)]
         action: RunsAction,
     },
+    /// Run a recorded lockstep cycle (`run --fast`) again from its record (configuration,
+    /// seed, placement) on new daemons, and compare the two recordings message by message:
+    /// exit 0 when identical, 1 naming the first difference. With --set, a changed
+    /// configuration on purpose.
+    Replay {
+        /// The run record's id (see `supervisor runs list`).
+        id: String,
+    },
     /// Print or check configuration.
     Config {
         #[command(subcommand)]

@@ -4,7 +4,8 @@
 //! - `cycle`: `run` and `start`, which follow a cycle to its end;
 //! - `cell`: `up`, `down`, `status` and `watch`;
 //! - `requests`: `abort`, `reset` and `place`, which a daemon answers;
-//! - `records`: `runs` and `config`.
+//! - `records`: `runs` and `config`;
+//! - `replay`: a recorded lockstep cycle run again and compared.
 
 use std::time::Duration;
 
@@ -19,12 +20,14 @@ mod cell;
 mod cycle;
 pub mod options;
 mod records;
+mod replay;
 mod requests;
 
 pub use cell::{down, status, up, watch};
 pub use cycle::{cycle_on_new_daemons, run, start};
 pub use options::{load_config, OptionOverride};
 pub use records::{config_check, config_default, runs_list, runs_show};
+pub use replay::replay;
 pub use requests::{control, place};
 
 const READY_TIMEOUT: Duration = Duration::from_secs(20);

@@ -6,6 +6,7 @@
 //! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
 //! - [`presence`]: whether a daemon reports, is silent (since when) or is not running;
 //! - [`record`]: the run record each cycle leaves;
+//! - [`replay`]: two recordings of a lockstep cycle compared message by message;
 //! - [`follow`]: what the supervisor decides while it follows a cycle;
 //! - [`commands`]: one function per subcommand;
 //! - [`experiment`]: the paper's comparisons and Monte Carlo runs on the in-process cell.
@@ -20,6 +21,7 @@ pub mod output;
 pub mod presence;
 pub mod record;
 pub mod recorder;
+pub mod replay;
 
 /// A failed command: what to tell the operator and which exit code to return.
 #[derive(Debug)]

@@ -35,6 +35,7 @@ fn main() {
         Command::Experiment { which, out } => commands::experiment(cell, which, out),
         Command::Runs { action: RunsAction::List } => commands::runs_list(cell),
         Command::Runs { action: RunsAction::Show { id } } => commands::runs_show(cell, id),
+        Command::Replay { id } => commands::replay(cell, id),
         Command::Config { action: ConfigAction::Default } => commands::config_default(),
         Command::Config { action: ConfigAction::Check { file } } => commands::config_check(cell, file),
     };

@@ -18,9 +18,29 @@ use crate::recorder::TrafficRecorder;
 
 const INCOMPLETE: &str = ".incomplete";
 
+/// Where the recorded cycle ran: only a cycle on daemons started for it (`run`) starts from
+/// a state its record describes (configuration, seed, placement), so only it can be replayed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Origin {
+    /// `run`: new daemons, one cycle.
+    NewCell,
+    /// `start`: a cell that was already up (its past is not in the record).
+    RunningCell,
+}
+
+impl Origin {
+    pub fn name(self) -> &'static str {
+        match self {
+            Origin::NewCell => "new cell",
+            Origin::RunningCell => "running cell",
+        }
+    }
+}
+
 /// Collects a cycle's events as they stream in, and records all traffic meanwhile.
 pub struct CycleRecorder {
     partial: PathBuf,
+    origin: Origin,
     traffic: Option<TrafficRecorder>,
     traffic_error: Option<String>,
     /// Every measurement: (magnitude, table-frame angle).
@@ -31,7 +51,7 @@ pub struct CycleRecorder {
 impl CycleRecorder {
     /// Opens `<runs_dir>/<cycle id>.incomplete/` and starts `recording.mcap` there. Failing
     /// to record (full disk, no permission) is reported, never fatal to the cycle.
-    pub fn start(config: &CellConfig, cycle_id: u64) -> Self {
+    pub fn start(config: &CellConfig, cycle_id: u64, origin: Origin) -> Self {
         let partial = Path::new(&config.supervisor.runs_dir).join(format!("{cycle_id}{INCOMPLETE}"));
         let traffic = std::fs::create_dir_all(&partial)
             .map_err(|e| format!("cannot create {}: {e}", partial.display()))
@@ -40,7 +60,7 @@ impl CycleRecorder {
             Ok(t) => (Some(t), None),
             Err(e) => (None, Some(e)),
         };
-        Self { partial, traffic, traffic_error, measurements: Vec::new(), strikes: Vec::new() }
+        Self { partial, origin, traffic, traffic_error, measurements: Vec::new(), strikes: Vec::new() }
     }
 
     /// Moves recorded traffic to the file; call often.
@@ -92,6 +112,7 @@ impl CycleRecorder {
         result.as_object_mut().expect("object").remove("event");
         json!({
             "cycle_id": summary.cycle_id,
+            "ran_on": self.origin.name(),
             "recorded_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
             "result": result,
             "strikes": self.strikes.iter().map(output::strike_json).collect::<Vec<_>>(),

@@ -15,7 +15,7 @@ use crate::client::{start_request, CellClient};
 use crate::daemons::{self, Daemons};
 use crate::follow::{CycleFollower, Next};
 use crate::output::{self, CycleSummary, Printer};
-use crate::record::CycleRecorder;
+use crate::record::{CycleRecorder, Origin};
 use crate::{CliError, CliResult};
 
 /// How often a followed cycle looks at the cell's status (for the planner and the
@@ -49,7 +49,7 @@ pub fn cycle_on_new_daemons(config: &CellConfig, printer: &Printer) -> CliResult
     let result = (|| -> CliResult<CycleSummary> {
         let mut client = CellClient::open_with_truth(config)?;
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
-        let summary = follow_cycle(&mut client, config, printer, || daemons.exited())?;
+        let summary = follow_cycle(&mut client, config, printer, Origin::NewCell, || daemons.exited())?;
         client.send_control(ControlKind::Shutdown)?;
         Ok(summary)
     })();
@@ -70,7 +70,7 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     }
     // The node registry is a folder scan: look at it twice a second, not every poll.
     let mut next_check = Instant::now();
-    let summary = follow_cycle(&mut client, &config, &printer, || {
+    let summary = follow_cycle(&mut client, &config, &printer, Origin::RunningCell, || {
         if Instant::now() < next_check {
             return None;
         }
@@ -138,12 +138,13 @@ fn follow_cycle(
     client: &mut CellClient,
     config: &CellConfig,
     printer: &Printer,
+    origin: Origin,
     mut daemon_gone: impl FnMut() -> Option<String>,
 ) -> CliResult<CycleSummary> {
     let request = start_request(config);
     client.discard_events()?;
     // Recording starts before the request, so it holds the whole exchange.
-    let mut recorder = CycleRecorder::start(config, request.request_id);
+    let mut recorder = CycleRecorder::start(config, request.request_id, origin);
     recorder.poll();
     let id = client.send(request)?;
     let mut follower = CycleFollower::new(id, config.planner.max_strikes, Instant::now());

@@ -1,0 +1,76 @@
+//! The lockstep barrier (issue 14): the same seed and configuration give the same cycle bit
+//! for bit through the four daemons, whatever the scheduler did; another seed gives another
+//! cycle; and the in-process lab tells the same story as the daemons. Judged from the run
+//! records' recordings (every field of every cycle event, impulse, report, sample, drive
+//! command and ground truth), read back with `supervisor::replay`.
+
+use std::path::PathBuf;
+
+use cell_lab::{start_request, Lab};
+use cell_shared::config::CellConfig;
+use cell_tests::{cycle_done, describe, json_lines, Cell};
+use supervisor::replay::{compare, read_recording, Recording};
+
+/// `run --fast` with `seed` on `cell`: the run record's folder and the cycle's end line.
+fn lockstep_run(cell: &Cell, seed: u64) -> (PathBuf, serde_json::Value) {
+    let out = cell.supervisor(&["--json", "--set", &format!("plant.seed={seed}"), "run", "--fast"]);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "seed {seed}: {}", describe(&out));
+    let lines = json_lines(&out);
+    let record = lines
+        .iter()
+        .find(|l| l["event"] == "run_record")
+        .and_then(|l| l["folder"].as_str())
+        .unwrap_or_else(|| panic!("seed {seed}: no run record: {}", describe(&out)));
+    (PathBuf::from(record), cycle_done(&lines).clone())
+}
+
+fn recording(folder: &std::path::Path) -> Recording {
+    read_recording(&folder.join("recording.mcap")).unwrap()
+}
+
+#[test]
+fn the_same_seed_twice_gives_the_same_cycle_bit_for_bit_and_another_seed_another() {
+    let cell = Cell::new("");
+    let (first, done_first) = lockstep_run(&cell, 11);
+    let (second, done_second) = lockstep_run(&cell, 11);
+    let (other, _) = lockstep_run(&cell, 12);
+    let same = compare(&recording(&first), &recording(&second));
+    eprintln!("seed 11 twice: {:?}", same.compared);
+    assert_eq!(same.first_difference, None, "the same seed twice");
+    let count = |topic: &str| same.compared.iter().find(|(t, _)| *t == topic).map_or(0, |(_, n)| *n);
+    assert!(count("cycle-events") >= 5 && count("impulse") >= 2, "a whole cycle compared: {:?}", same.compared);
+    assert!(count("sensor") > 10_000 && count("drive") > 10_000, "the periods compared: {:?}", same.compared);
+    for key in ["strikes", "final_offset_um", "true_offset_um", "plant_time_s", "end"] {
+        assert_eq!(done_first[key], done_second[key], "{key}");
+    }
+    let differs = compare(&recording(&first), &recording(&other));
+    let d = differs.first_difference.expect("another seed, another cycle");
+    eprintln!("seed 11 against 12: first difference {d:?}");
+}
+
+/// The events of one cycle on the in-process lab, as the daemons' recorder would write them.
+fn lab_events(config: &CellConfig) -> Recording {
+    let mut events = Recording::default();
+    let mut lab = Lab::new(config);
+    lab.run_cycle(&start_request(config), 2_000_000, |event, _| {
+        events.push("cycle-events", serde_json::to_value(event).unwrap());
+    });
+    events
+}
+
+#[test]
+fn the_lab_and_the_daemons_tell_the_same_cycle_for_20_seeds() {
+    let cell = Cell::new("");
+    let mut config = cell.config();
+    for seed in 1..=20 {
+        config.plant.seed = seed;
+        let (folder, done) = lockstep_run(&cell, seed);
+        let mut daemons = recording(&folder);
+        daemons.keep_only(&["cycle-events"]);
+        let lab = lab_events(&config);
+        let c = compare(&lab, &daemons);
+        assert!(c.total() >= 5, "seed {seed}: a whole cycle: {:?}", c.compared);
+        assert_eq!(c.first_difference, None, "seed {seed}: lab against daemons ({} strikes)", done["strikes"]);
+        let _ = std::fs::remove_dir_all(&folder);
+    }
+}
