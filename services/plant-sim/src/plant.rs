@@ -24,6 +24,7 @@ use crate::contact::{ContactLaw, RestitutionTable};
 pub use crate::drive::PlantInputs;
 use crate::drive::SlideDrive;
 use crate::friction::{FrictionLaw, Patch};
+use crate::friction_hold::{hold_substeps, HeldFriction};
 use crate::rng::Rng;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
@@ -88,6 +89,7 @@ struct Params {
 pub struct Plant {
     p: Params,
     patch: Patch,
+    held_friction: HeldFriction,
     restitution_table: RestitutionTable,
     contact: ContactLaw,
     friction: FrictionLaw,
@@ -172,6 +174,7 @@ impl Plant {
                 spindle_phase_rad: pl.probe_spindle_phase_rad,
             },
             patch: Patch::new(0.0, 1, 4),
+            held_friction: HeldFriction::default(),
             // Five standard deviations of the scatter either side of the nominal restitution.
             restitution_table: RestitutionTable::around(
                 pl.restitution,
@@ -306,6 +309,7 @@ impl Plant {
         self.contact_peak_n = 0.0;
         self.friction_scale = (1.0 + self.p.friction_scatter * self.rng.normal()).max(0.0);
         self.friction = self.p.friction.scaled(self.friction_scale);
+        self.held_friction.release();
         self.restitution_now =
             (self.p.restitution * (1.0 + self.p.restitution_scatter * self.rng.normal())).clamp(0.05, 0.99);
         self.contact = ContactLaw::with_damping_ratio(
@@ -375,7 +379,7 @@ impl Plant {
         let slip = self.part_velocity_m_per_s - perp * table_rate;
         let spin = self.part_spin_rad_per_s - table_rate;
         let (friction, torque) = if slip.norm() > 0.0 || spin != 0.0 {
-            self.patch.force_and_torque(&self.friction, weight, slip, spin)
+            self.patch_friction(h, weight, slip, spin, contact_on_part.norm() != 0.0)
         } else {
             // Breaking loose from rest: friction opposes the force that tears the part away.
             let tearing = contact_on_part - surface_accel * m;
@@ -400,11 +404,58 @@ impl Plant {
             && self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros())
         {
             self.part_stuck = true;
+            self.held_friction.release();
             self.part_velocity_m_per_s = surface_velocity;
             self.part_spin_rad_per_s = table_rate;
         }
         let lost = r.norm() > self.p.part_radius_m * 0.999; // centre past the edge of the probe's reach
         self.set_flag(TRUTH_PART_LOST, lost);
+    }
+
+    /// The patch's friction on the part slipping at `slip` with relative spin `spin`: the last
+    /// evaluation while it holds (see [`crate::friction_hold`]), else a fresh one. Pushed by
+    /// the tip, the slip changes within a few sub-steps: nothing is held.
+    fn patch_friction(
+        &mut self,
+        h: f64,
+        weight_n: f64,
+        slip: Vector2<f64>,
+        spin: f64,
+        pushed: bool,
+    ) -> (Vector2<f64>, f64) {
+        if !pushed {
+            if let Some(held) = self.held_friction.take() {
+                return held;
+            }
+        }
+        let (force, torque) = self.patch.force_and_torque(&self.friction, weight_n, slip, spin);
+        if !pushed {
+            let radius = self.p.part_radius_m;
+            let substeps = hold_substeps(
+                slip.norm(),
+                spin.abs() * radius,
+                self.friction.stribeck_velocity_m_per_s,
+                self.slip_change_bound_m_per_s2(force, torque),
+                h,
+                self.p.substeps,
+            );
+            // This sub-step is the first of them.
+            self.held_friction.hold(force, torque, substeps - 1);
+        }
+        (force, torque)
+    }
+
+    /// A bound on how fast the slip and the spin's rim speed change together under this
+    /// friction, whatever the table does: the slip is the part's velocity less the surface's
+    /// under it, which changes with the table's acceleration (at most its drive's) and, as
+    /// the part moves over the turning table, with its rate.
+    fn slip_change_bound_m_per_s2(&self, force_n: Vector2<f64>, torque_n_m: f64) -> f64 {
+        let max_table_accel = self.p.table_max_acceleration_rad_per_s2;
+        let slip = force_n.norm() / self.p.part_mass_kg
+            + max_table_accel * self.part_position_m.norm()
+            + self.table_rate_rad_per_s.abs() * self.part_velocity_m_per_s.norm();
+        let rim = (torque_n_m.abs() / self.p.part_inertia_kg_m2 + max_table_accel) * self.p.part_radius_m;
+        slip + rim
     }
 
     /// Whether static friction can hold the part on the table surface.
@@ -503,6 +554,7 @@ impl Plant {
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
+        self.held_friction.release();
         PlaceResult::Placed
     }
 
@@ -581,11 +633,13 @@ impl Plant {
         self.part_velocity_m_per_s = velocity_m_per_s;
         self.part_spin_rad_per_s = spin_rad_per_s;
         self.part_stuck = false;
+        self.held_friction.release();
     }
 
     /// Test and scenario hook: sets the table's speed (the part keeps its own motion).
     pub fn set_table_rate(&mut self, rate_rad_per_s: f64) {
         self.table_rate_rad_per_s = rate_rad_per_s;
+        self.held_friction.release();
     }
 }
 

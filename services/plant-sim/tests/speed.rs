@@ -39,7 +39,12 @@ fn simulated_seconds_per_wall_second() {
         ("sliding, friction 0.01 (benchmark)", struck, &slippery, 1_000),
         // Default friction, the part struck at 0.22 m/s (the paper's free impact) with a
         // little spin: it slides ~18 mm for ~0.16 s, then rests for the rest of the run.
-        ("struck at 0.22 m/s, default friction, 0.15 s", sliding(&config, Vector2::new(0.22, 0.0), 0.5), &config, 150),
+        (
+            "struck at 0.22 m/s, default friction, 0.15 s",
+            sliding(&config, Vector2::new(0.22, 0.0), 0.5),
+            &config,
+            150,
+        ),
     ];
     for (what, plant, c, periods) in cases {
         let rate = simulated_per_wall_s(plant, c, periods);
