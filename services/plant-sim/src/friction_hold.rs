@@ -14,27 +14,36 @@ use nalgebra::Vector2;
 /// the held force then lags the true one by half of that, at most.
 const SLIP_CHANGE_FRACTION: f64 = 0.01;
 
-/// A friction force and torque, and for how many more sub-steps they hold.
+/// A friction force and torque, for how many more sub-steps they hold, and the table's
+/// acceleration the hold was reckoned with (the slip changes with it).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct HeldFriction {
     force_n: Vector2<f64>,
     torque_n_m: f64,
+    table_accel_rad_per_s2: f64,
     substeps_left: u32,
 }
 
 impl HeldFriction {
-    /// The held friction for this sub-step, if it still holds.
-    pub fn take(&mut self) -> Option<(Vector2<f64>, f64)> {
-        if self.substeps_left == 0 {
+    /// The held friction for this sub-step, if it still holds: its sub-steps are not used up
+    /// and the table still accelerates as it did.
+    pub fn take(&mut self, table_accel_rad_per_s2: f64) -> Option<(Vector2<f64>, f64)> {
+        if self.substeps_left == 0 || table_accel_rad_per_s2 != self.table_accel_rad_per_s2 {
             return None;
         }
         self.substeps_left -= 1;
         Some((self.force_n, self.torque_n_m))
     }
 
-    /// Holds a fresh evaluation for `substeps` more sub-steps.
-    pub fn hold(&mut self, force_n: Vector2<f64>, torque_n_m: f64, substeps: u32) {
-        *self = Self { force_n, torque_n_m, substeps_left: substeps };
+    /// Holds a fresh evaluation for `substeps` more sub-steps at this table acceleration.
+    pub fn hold(
+        &mut self,
+        force_n: Vector2<f64>,
+        torque_n_m: f64,
+        table_accel_rad_per_s2: f64,
+        substeps: u32,
+    ) {
+        *self = Self { force_n, torque_n_m, table_accel_rad_per_s2, substeps_left: substeps };
     }
 
     /// Something the friction depends on changed outright (the part stuck, a strike drew a
@@ -68,13 +77,20 @@ mod tests {
     #[test]
     fn a_held_evaluation_runs_out_or_is_released() {
         let mut held = HeldFriction::default();
-        assert!(held.take().is_none());
-        held.hold(Vector2::new(-1.0, 0.0), 0.5, 2);
-        assert_eq!(held.take(), Some((Vector2::new(-1.0, 0.0), 0.5)));
-        assert!(held.take().is_some() && held.take().is_none());
-        held.hold(Vector2::zeros(), 0.0, 5);
+        assert!(held.take(0.0).is_none());
+        held.hold(Vector2::new(-1.0, 0.0), 0.5, 0.0, 2);
+        assert_eq!(held.take(0.0), Some((Vector2::new(-1.0, 0.0), 0.5)));
+        assert!(held.take(0.0).is_some() && held.take(0.0).is_none());
+        held.hold(Vector2::zeros(), 0.0, 0.0, 5);
         held.release();
-        assert!(held.take().is_none());
+        assert!(held.take(0.0).is_none());
+    }
+
+    #[test]
+    fn a_change_of_the_table_acceleration_ends_the_hold() {
+        let mut held = HeldFriction::default();
+        held.hold(Vector2::new(-1.0, 0.0), 0.5, 0.0, 5);
+        assert!(held.take(20.0).is_none());
     }
 
     #[test]

@@ -55,6 +55,7 @@ struct Params {
     period_ns: u64,
     substeps: u32,
     slide_mass_kg: f64,
+    slide_max_force_n: f64,
     slide_friction_n: f64,
     slide_viscous_n_s_per_m: f64,
     hard_stop_min_m: f64,
@@ -145,6 +146,7 @@ impl Plant {
                 period_ns: (period_s * 1e9).round() as u64,
                 substeps: pl.substeps,
                 slide_mass_kg: config.true_slide_mass_kg(),
+                slide_max_force_n: a.slide_max_force_n,
                 slide_friction_n: pl.slide_friction_n,
                 slide_viscous_n_s_per_m: pl.slide_viscous_n_s_per_m,
                 hard_stop_min_m: a.slide_travel_min_m - pl.slide_hard_stop_margin_m,
@@ -239,9 +241,12 @@ impl Plant {
         self.drive.on_period(command, self.slide_v_m_per_s);
         self.set_flag(TRUTH_WATCHDOG_TRIPPED, self.drive.faulted());
         let h = self.p.period_s / self.p.substeps as f64;
+        // Out of the tip's reach for the whole period, the contact's geometry (a square root
+        // and a division every sub-step) can only give no force.
+        let contact_possible = self.in_contact || self.tip_may_reach_part_within(self.p.period_s);
         for _ in 0..self.p.substeps {
             let out = self.drive.substep(h, self.slide_x_m, self.slide_v_m_per_s);
-            self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s);
+            self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s, contact_possible);
         }
         self.time_ns += self.p.period_ns;
         self.sequence += 1;
@@ -259,7 +264,27 @@ impl Plant {
         }
     }
 
-    fn substep(&mut self, h: f64, motor_force_n: f64, table_target_rad_per_s: f64) {
+    /// Whether the tip can touch the part within `duration_s`. The gap closes no faster
+    /// than their speeds now plus what the motor's largest force and the largest friction
+    /// (or the turning table, the part stuck to it) can add; friction on the slide only
+    /// slows it. Twice that, for the sub-steps' discretisation; a NaN anywhere says yes.
+    fn tip_may_reach_part_within(&self, duration_s: f64) -> bool {
+        let gap_m = (self.part_position_m - self.tip_m()).norm() - self.p.part_radius_m;
+        let r_m = self.part_position_m.norm();
+        let rate = self.table_rate_rad_per_s.abs();
+        let slip_bound = self.part_velocity_m_per_s.norm()
+            + rate * r_m
+            + (self.part_spin_rad_per_s.abs() + rate) * self.p.part_radius_m;
+        let part_accel = self.friction.mu_static * GRAVITY_M_PER_S2
+            + self.friction.viscous_n_s_per_m * slip_bound / self.p.part_mass_kg
+            + (rate * rate + self.p.table_max_acceleration_rad_per_s2) * r_m;
+        let speeds = self.slide_v_m_per_s.abs() + self.part_velocity_m_per_s.norm();
+        let accels = self.p.slide_max_force_n / self.p.slide_mass_kg + part_accel;
+        let closing_m = speeds * duration_s + 0.5 * accels * duration_s * duration_s;
+        !(gap_m > 2.0 * closing_m)
+    }
+
+    fn substep(&mut self, h: f64, motor_force_n: f64, table_target_rad_per_s: f64, contact_possible: bool) {
         // Table: a velocity-mode drive with an acceleration (torque) limit.
         let max_dw = self.p.table_max_acceleration_rad_per_s2 * h;
         let dw = (table_target_rad_per_s - self.table_rate_rad_per_s).clamp(-max_dw, max_dw);
@@ -267,7 +292,7 @@ impl Plant {
         self.table_rate_rad_per_s += dw;
         let table_rate = self.table_rate_rad_per_s;
 
-        let contact_on_part = self.contact_force();
+        let contact_on_part = if contact_possible { self.contact_force() } else { Vector2::zeros() };
         self.step_slide(h, motor_force_n - contact_on_part.x);
         self.step_part(h, contact_on_part, table_rate, table_accel);
         self.table_angle_rad += table_rate * h;
@@ -379,7 +404,7 @@ impl Plant {
         let slip = self.part_velocity_m_per_s - perp * table_rate;
         let spin = self.part_spin_rad_per_s - table_rate;
         let (friction, torque) = if slip.norm() > 0.0 || spin != 0.0 {
-            self.patch_friction(h, weight, slip, spin, contact_on_part.norm() != 0.0)
+            self.patch_friction(h, weight, (slip, spin), table_accel, contact_on_part.norm() != 0.0)
         } else {
             // Breaking loose from rest: friction opposes the force that tears the part away.
             let tearing = contact_on_part - surface_accel * m;
@@ -419,42 +444,41 @@ impl Plant {
         &mut self,
         h: f64,
         weight_n: f64,
-        slip: Vector2<f64>,
-        spin: f64,
+        (slip, spin): (Vector2<f64>, f64),
+        table_accel: f64,
         pushed: bool,
     ) -> (Vector2<f64>, f64) {
         if !pushed {
-            if let Some(held) = self.held_friction.take() {
+            if let Some(held) = self.held_friction.take(table_accel) {
                 return held;
             }
         }
         let (force, torque) = self.patch.force_and_torque(&self.friction, weight_n, slip, spin);
         if !pushed {
-            let radius = self.p.part_radius_m;
             let substeps = hold_substeps(
                 slip.norm(),
-                spin.abs() * radius,
+                spin.abs() * self.p.part_radius_m,
                 self.friction.stribeck_velocity_m_per_s,
-                self.slip_change_bound_m_per_s2(force, torque),
+                self.slip_change_bound_m_per_s2(force, torque, table_accel),
                 h,
                 self.p.substeps,
             );
             // This sub-step is the first of them.
-            self.held_friction.hold(force, torque, substeps - 1);
+            self.held_friction.hold(force, torque, table_accel, substeps - 1);
         }
         (force, torque)
     }
 
     /// A bound on how fast the slip and the spin's rim speed change together under this
-    /// friction, whatever the table does: the slip is the part's velocity less the surface's
-    /// under it, which changes with the table's acceleration (at most its drive's) and, as
-    /// the part moves over the turning table, with its rate.
-    fn slip_change_bound_m_per_s2(&self, force_n: Vector2<f64>, torque_n_m: f64) -> f64 {
-        let max_table_accel = self.p.table_max_acceleration_rad_per_s2;
+    /// friction while the table keeps its acceleration: the slip is the part's velocity less
+    /// the surface's under it, which changes with the table's acceleration and, as the part
+    /// moves over the turning table, with its rate.
+    fn slip_change_bound_m_per_s2(&self, force_n: Vector2<f64>, torque_n_m: f64, table_accel: f64) -> f64 {
+        let table_accel = table_accel.abs();
         let slip = force_n.norm() / self.p.part_mass_kg
-            + max_table_accel * self.part_position_m.norm()
+            + table_accel * self.part_position_m.norm()
             + self.table_rate_rad_per_s.abs() * self.part_velocity_m_per_s.norm();
-        let rim = (torque_n_m.abs() / self.p.part_inertia_kg_m2 + max_table_accel) * self.p.part_radius_m;
+        let rim = (torque_n_m.abs() / self.p.part_inertia_kg_m2 + table_accel) * self.p.part_radius_m;
         slip + rim
     }
 

@@ -47,7 +47,8 @@ fn simulated_seconds_per_wall_second() {
         ),
     ];
     for (what, plant, c, periods) in cases {
-        let rate = simulated_per_wall_s(plant, c, periods);
+        // The best of five: another process sharing the cores only ever slows a run down.
+        let rate = (0..5).map(|_| simulated_per_wall_s(plant.clone(), c, periods)).fold(0.0, f64::max);
         println!("{what}: {rate:.1} simulated s per wall s");
     }
 }
