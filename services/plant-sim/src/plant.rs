@@ -267,7 +267,7 @@ impl Plant {
     /// Whether the tip can touch the part within `duration_s`. The gap closes no faster
     /// than their speeds now plus what the motor's largest force and the largest friction
     /// (or the turning table, the part stuck to it) can add; friction on the slide only
-    /// slows it. Twice that, for the sub-steps' discretisation; a NaN anywhere says yes.
+    /// slows it. Twice that, for the sub-steps' discretisation.
     fn tip_may_reach_part_within(&self, duration_s: f64) -> bool {
         let gap_m = (self.part_position_m - self.tip_m()).norm() - self.p.part_radius_m;
         let r_m = self.part_position_m.norm();
@@ -281,7 +281,9 @@ impl Plant {
         let speeds = self.slide_v_m_per_s.abs() + self.part_velocity_m_per_s.norm();
         let accels = self.p.slide_max_force_n / self.p.slide_mass_kg + part_accel;
         let closing_m = speeds * duration_s + 0.5 * accels * duration_s * duration_s;
-        !(gap_m > 2.0 * closing_m)
+        // Written so that a NaN, which compares false, leaves the tip within reach.
+        let out_of_reach = gap_m > 2.0 * closing_m;
+        !out_of_reach
     }
 
     fn substep(&mut self, h: f64, motor_force_n: f64, table_target_rad_per_s: f64, contact_possible: bool) {
