@@ -11,8 +11,9 @@
 use nalgebra::Vector2;
 
 /// How far the slip may move, as a fraction of its size, before friction is evaluated again:
-/// the held force then lags the true one by half of that, at most.
-const SLIP_CHANGE_FRACTION: f64 = 0.01;
+/// the held force lags the true one by half of that at most, which moves where a part slides
+/// to rest by about 1e-4 of its slide (a larger fraction: fewer evaluations, a larger lag).
+const SLIP_CHANGE_FRACTION: f64 = 0.005;
 
 /// A friction force and torque, for how many more sub-steps they hold, and the table's
 /// acceleration the hold was reckoned with (the slip changes with it).
@@ -95,10 +96,10 @@ mod tests {
 
     #[test]
     fn the_hold_shortens_as_the_part_slows_down_to_the_stribeck_velocity() {
-        // 1.4 m/s² of friction at 5 µs sub-steps: 1 % of 0.1 m/s is 143 sub-steps.
-        assert_eq!(hold_substeps(0.1, 0.0, 1e-3, 1.4, 5e-6, 200), 142);
+        // 1.4 m/s² of friction at 5 µs sub-steps: 0.5 % of 0.1 m/s is 71.4 sub-steps.
+        assert_eq!(hold_substeps(0.1, 0.0, 1e-3, 1.4, 5e-6, 200), 71);
         assert_eq!(hold_substeps(1e-4, 0.0, 1e-3, 1.4, 5e-6, 200), 1);
         assert_eq!(hold_substeps(0.1, 0.0, 1e-3, 0.0, 5e-6, 200), 200, "no change: the cap");
-        assert_eq!(hold_substeps(0.0, 3.0, 1e-3, 1.4, 5e-6, 10_000), 4285, "the rim speed counts");
+        assert_eq!(hold_substeps(0.0, 3.0, 1e-3, 1.4, 5e-6, 10_000), 2142, "the rim speed counts");
     }
 }

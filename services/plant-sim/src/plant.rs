@@ -1,5 +1,8 @@
 //! Rigid-body world of the cell, integrated with semi-implicit Euler at `plant.substeps`
-//! sub-steps per servo period (fine enough to resolve the tip/part contact).
+//! sub-steps per servo period (fine enough to resolve the tip/part contact). Only what needs
+//! them pays for them: the contact's geometry is looked at only in periods the tip can reach
+//! the part in, and the patch friction is evaluated only as often as the slip changes (see
+//! [`crate::friction_hold`]).
 //!
 //! Frames: the world frame has its origin on the table axis, +x along the slide's push.
 //! The slide's tip is a point on the x axis at `slide_x_m`, approaching from negative x.
@@ -77,6 +80,8 @@ struct Params {
     contact_stiffness_n_per_m: f64,
     patch_rings: usize,
     patch_sectors: usize,
+    /// The most sub-steps one evaluation of the patch friction serves (a period's).
+    friction_hold_max_substeps: u32,
     probe_noise_m: f64,
     probe_direction: Vector2<f64>,
     /// The gauge's range and resolution: what it shows of the runout.
@@ -169,6 +174,7 @@ impl Plant {
                 contact_stiffness_n_per_m: pl.contact_stiffness_n_per_m,
                 patch_rings: pl.patch_rings as usize,
                 patch_sectors: pl.patch_sectors as usize,
+                friction_hold_max_substeps: pl.substeps,
                 probe_noise_m: pl.probe_noise_m,
                 probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
                 probe: Probe::new(a),
@@ -238,12 +244,18 @@ impl Plant {
     /// Advances one servo period. `command` is this period's drive command, or `None` when
     /// none arrived in time: the drive then acts on its own (see [`crate::drive`]).
     pub fn step_period(&mut self, command: Option<&PlantInputs>) {
-        self.drive.on_period(command, self.slide_v_m_per_s);
-        self.set_flag(TRUTH_WATCHDOG_TRIPPED, self.drive.faulted());
-        let h = self.p.period_s / self.p.substeps as f64;
         // Out of the tip's reach for the whole period, the contact's geometry (a square root
         // and a division every sub-step) can only give no force.
         let contact_possible = self.in_contact || self.tip_may_reach_part_within(self.p.period_s);
+        self.run_period(command, contact_possible);
+    }
+
+    /// One period, with the contact looked for at every sub-step or (the tip out of reach)
+    /// at none.
+    fn run_period(&mut self, command: Option<&PlantInputs>, contact_possible: bool) {
+        self.drive.on_period(command, self.slide_v_m_per_s);
+        self.set_flag(TRUTH_WATCHDOG_TRIPPED, self.drive.faulted());
+        let h = self.p.period_s / self.p.substeps as f64;
         for _ in 0..self.p.substeps {
             let out = self.drive.substep(h, self.slide_x_m, self.slide_v_m_per_s);
             self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s, contact_possible);
@@ -463,7 +475,7 @@ impl Plant {
                 self.friction.stribeck_velocity_m_per_s,
                 self.slip_change_bound_m_per_s2(force, torque, table_accel),
                 h,
-                self.p.substeps,
+                self.p.friction_hold_max_substeps,
             );
             // This sub-step is the first of them.
             self.held_friction.hold(force, torque, table_accel, substeps - 1);
@@ -1191,5 +1203,80 @@ mod tests {
         assert!(t.flags & TRUTH_HARD_STOP != 0);
         let stop = c.axes.slide_travel_min_m - c.plant.slide_hard_stop_margin_m;
         assert!((t.slide_position_m - stop).abs() < 1e-12, "{}", t.slide_position_m);
+    }
+
+    /// A struck part sliding and spinning to rest on a turning table, and (`torn_loose`) torn
+    /// loose again by a table spun up harder than static friction holds it, with the patch
+    /// friction held for at most `hold_max_substeps`: the truth once it sticks the last time,
+    /// and the periods it took.
+    fn slide_to_rest(hold_max_substeps: u32, torn_loose: bool) -> (GroundTruth, usize) {
+        // Torque (I·Ω̇ ≤ 2/3·μs·W·R) holds the part up to 74 rad/s² of table acceleration.
+        let c = config(&["axes.table_max_acceleration_rad_per_s2=200"]);
+        let mut plant = Plant::new(&c);
+        plant.p.friction_hold_max_substeps = hold_max_substeps;
+        let omega = 1.0;
+        let turn = PlantInputs { table_velocity_rad_per_s: omega, ..COAST };
+        plant.set_table_rate(omega);
+        let r = plant.ground_truth();
+        let surface = Vector2::new(-r.part_y_m, r.part_x_m) * omega;
+        plant.set_part_motion(surface + Vector2::new(0.15, 0.05), omega + 4.0);
+        let mut periods = 0;
+        while !plant.part_stuck() {
+            plant.step_period(Some(&turn));
+            periods += 1;
+            assert!(periods < 10_000, "never stuck");
+        }
+        if torn_loose {
+            // 200 rad/s² up to 4 rad/s (20 ms), then turning on at that rate.
+            let spin_up = PlantInputs { table_velocity_rad_per_s: 4.0, ..COAST };
+            plant.step_period(Some(&spin_up));
+            assert!(!plant.part_stuck(), "the spin-up must tear the part loose");
+            while !plant.part_stuck() {
+                plant.step_period(Some(&spin_up));
+                periods += 1;
+                assert!(periods < 10_000, "never stuck again");
+            }
+        }
+        (plant.ground_truth(), periods)
+    }
+
+    #[test]
+    fn held_friction_stops_the_part_where_friction_evaluated_every_substep_does() {
+        for torn_loose in [false, true] {
+            let (every, every_periods) = slide_to_rest(1, torn_loose);
+            let (held, held_periods) = slide_to_rest(200, torn_loose);
+            // The held force lags by half a hold at most: within 2 µm of a slide of about 9 mm
+            // over the table (1.3 µm at most as measured), 0.1 mrad of the part's turn (0.04),
+            // and the same period of the stop or the next.
+            let moved = (held.part_x_m - every.part_x_m).hypot(held.part_y_m - every.part_y_m);
+            assert!(moved < 2e-6, "torn loose {torn_loose}: {moved} m apart");
+            let turned = (held.part_angle_rad - every.part_angle_rad).abs();
+            assert!(turned < 1e-4, "torn loose {torn_loose}: {turned} rad apart");
+            assert!(held_periods.abs_diff(every_periods) <= 1, "{held_periods} vs {every_periods} periods");
+        }
+    }
+
+    #[test]
+    fn a_contact_begins_only_in_a_period_judged_within_reach() {
+        // The part on the slide's line, its edge at x = −0.050; the slide from further back
+        // at its largest force, the part sliding toward it or away.
+        let c =
+            config(&["plant.initial_angle_rad=3.141592653589793", "plant.friction_viscous_n_s_per_m=0.0"]);
+        let push = PlantInputs::torque_on(c.axes.slide_max_force_n, 0.0);
+        for (slide_x_m, slide_v, part_v) in [(-0.060, 0.0, 0.0), (-0.080, 0.3, -0.2), (-0.055, -0.1, 0.1)] {
+            let mut plant = Plant::new(&c);
+            plant.set_slide(slide_x_m, slide_v);
+            plant.set_part_motion(Vector2::new(part_v, 0.0), 0.0);
+            let mut out_of_reach = 0;
+            while plant.contacts() == 0 {
+                let judged = plant.tip_may_reach_part_within(c.servo_period_s());
+                out_of_reach += !judged as u32;
+                // Looked for at every sub-step, whatever the judgement.
+                plant.run_period(Some(&push), true);
+                assert!(plant.contacts() == 0 || judged, "a contact began out of reach");
+                assert!(plant.ground_truth().time_ns < 1_000_000_000, "no contact");
+            }
+            assert!(out_of_reach > 0, "from {slide_x_m} m the tip starts out of reach");
+        }
     }
 }
