@@ -1,5 +1,8 @@
 //! Rigid-body world of the cell, integrated with semi-implicit Euler at `plant.substeps`
-//! sub-steps per servo period (fine enough to resolve the tip/part contact).
+//! sub-steps per servo period (fine enough to resolve the tip/part contact). Only what needs
+//! them pays for them: the contact's geometry is looked at only in periods the tip can reach
+//! the part in, and the patch friction is evaluated only as often as the slip changes (see
+//! [`crate::friction_hold`]).
 //!
 //! Frames: the world frame has its origin on the table axis, +x along the slide's push.
 //! The slide's tip is a point on the x axis at `slide_x_m`, approaching from negative x.
@@ -24,6 +27,7 @@ use crate::contact::{ContactLaw, RestitutionTable};
 pub use crate::drive::PlantInputs;
 use crate::drive::SlideDrive;
 use crate::friction::{FrictionLaw, Patch};
+use crate::friction_hold::{hold_substeps, HeldFriction};
 use crate::rng::Rng;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
@@ -54,6 +58,7 @@ struct Params {
     period_ns: u64,
     substeps: u32,
     slide_mass_kg: f64,
+    slide_max_force_n: f64,
     slide_friction_n: f64,
     slide_viscous_n_s_per_m: f64,
     hard_stop_min_m: f64,
@@ -75,6 +80,8 @@ struct Params {
     contact_stiffness_n_per_m: f64,
     patch_rings: usize,
     patch_sectors: usize,
+    /// The most sub-steps one evaluation of the patch friction serves (a period's).
+    friction_hold_max_substeps: u32,
     probe_noise_m: f64,
     probe_direction: Vector2<f64>,
     /// The gauge's range and resolution: what it shows of the runout.
@@ -88,6 +95,7 @@ struct Params {
 pub struct Plant {
     p: Params,
     patch: Patch,
+    held_friction: HeldFriction,
     restitution_table: RestitutionTable,
     contact: ContactLaw,
     friction: FrictionLaw,
@@ -143,6 +151,7 @@ impl Plant {
                 period_ns: (period_s * 1e9).round() as u64,
                 substeps: pl.substeps,
                 slide_mass_kg: config.true_slide_mass_kg(),
+                slide_max_force_n: a.slide_max_force_n,
                 slide_friction_n: pl.slide_friction_n,
                 slide_viscous_n_s_per_m: pl.slide_viscous_n_s_per_m,
                 hard_stop_min_m: a.slide_travel_min_m - pl.slide_hard_stop_margin_m,
@@ -165,6 +174,7 @@ impl Plant {
                 contact_stiffness_n_per_m: pl.contact_stiffness_n_per_m,
                 patch_rings: pl.patch_rings as usize,
                 patch_sectors: pl.patch_sectors as usize,
+                friction_hold_max_substeps: pl.substeps,
                 probe_noise_m: pl.probe_noise_m,
                 probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
                 probe: Probe::new(a),
@@ -172,6 +182,7 @@ impl Plant {
                 spindle_phase_rad: pl.probe_spindle_phase_rad,
             },
             patch: Patch::new(0.0, 1, 4),
+            held_friction: HeldFriction::default(),
             // Five standard deviations of the scatter either side of the nominal restitution.
             restitution_table: RestitutionTable::around(
                 pl.restitution,
@@ -233,12 +244,21 @@ impl Plant {
     /// Advances one servo period. `command` is this period's drive command, or `None` when
     /// none arrived in time: the drive then acts on its own (see [`crate::drive`]).
     pub fn step_period(&mut self, command: Option<&PlantInputs>) {
+        // Out of the tip's reach for the whole period, the contact's geometry (a square root
+        // and a division every sub-step) can only give no force.
+        let contact_possible = self.in_contact || self.tip_may_reach_part_within(self.p.period_s);
+        self.run_period(command, contact_possible);
+    }
+
+    /// One period, with the contact looked for at every sub-step or (the tip out of reach)
+    /// at none.
+    fn run_period(&mut self, command: Option<&PlantInputs>, contact_possible: bool) {
         self.drive.on_period(command, self.slide_v_m_per_s);
         self.set_flag(TRUTH_WATCHDOG_TRIPPED, self.drive.faulted());
         let h = self.p.period_s / self.p.substeps as f64;
         for _ in 0..self.p.substeps {
             let out = self.drive.substep(h, self.slide_x_m, self.slide_v_m_per_s);
-            self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s);
+            self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s, contact_possible);
         }
         self.time_ns += self.p.period_ns;
         self.sequence += 1;
@@ -256,7 +276,29 @@ impl Plant {
         }
     }
 
-    fn substep(&mut self, h: f64, motor_force_n: f64, table_target_rad_per_s: f64) {
+    /// Whether the tip can touch the part within `duration_s`. The gap closes no faster
+    /// than their speeds now plus what the motor's largest force and the largest friction
+    /// (or the turning table, the part stuck to it) can add; friction on the slide only
+    /// slows it. Twice that, for the sub-steps' discretisation.
+    fn tip_may_reach_part_within(&self, duration_s: f64) -> bool {
+        let gap_m = (self.part_position_m - self.tip_m()).norm() - self.p.part_radius_m;
+        let r_m = self.part_position_m.norm();
+        let rate = self.table_rate_rad_per_s.abs();
+        let slip_bound = self.part_velocity_m_per_s.norm()
+            + rate * r_m
+            + (self.part_spin_rad_per_s.abs() + rate) * self.p.part_radius_m;
+        let part_accel = self.friction.mu_static * GRAVITY_M_PER_S2
+            + self.friction.viscous_n_s_per_m * slip_bound / self.p.part_mass_kg
+            + (rate * rate + self.p.table_max_acceleration_rad_per_s2) * r_m;
+        let speeds = self.slide_v_m_per_s.abs() + self.part_velocity_m_per_s.norm();
+        let accels = self.p.slide_max_force_n / self.p.slide_mass_kg + part_accel;
+        let closing_m = speeds * duration_s + 0.5 * accels * duration_s * duration_s;
+        // Written so that a NaN, which compares false, leaves the tip within reach.
+        let out_of_reach = gap_m > 2.0 * closing_m;
+        !out_of_reach
+    }
+
+    fn substep(&mut self, h: f64, motor_force_n: f64, table_target_rad_per_s: f64, contact_possible: bool) {
         // Table: a velocity-mode drive with an acceleration (torque) limit.
         let max_dw = self.p.table_max_acceleration_rad_per_s2 * h;
         let dw = (table_target_rad_per_s - self.table_rate_rad_per_s).clamp(-max_dw, max_dw);
@@ -264,7 +306,7 @@ impl Plant {
         self.table_rate_rad_per_s += dw;
         let table_rate = self.table_rate_rad_per_s;
 
-        let contact_on_part = self.contact_force();
+        let contact_on_part = if contact_possible { self.contact_force() } else { Vector2::zeros() };
         self.step_slide(h, motor_force_n - contact_on_part.x);
         self.step_part(h, contact_on_part, table_rate, table_accel);
         self.table_angle_rad += table_rate * h;
@@ -306,6 +348,7 @@ impl Plant {
         self.contact_peak_n = 0.0;
         self.friction_scale = (1.0 + self.p.friction_scatter * self.rng.normal()).max(0.0);
         self.friction = self.p.friction.scaled(self.friction_scale);
+        self.held_friction.release();
         self.restitution_now =
             (self.p.restitution * (1.0 + self.p.restitution_scatter * self.rng.normal())).clamp(0.05, 0.99);
         self.contact = ContactLaw::with_damping_ratio(
@@ -375,7 +418,7 @@ impl Plant {
         let slip = self.part_velocity_m_per_s - perp * table_rate;
         let spin = self.part_spin_rad_per_s - table_rate;
         let (friction, torque) = if slip.norm() > 0.0 || spin != 0.0 {
-            self.patch.force_and_torque(&self.friction, weight, slip, spin)
+            self.patch_friction(h, weight, (slip, spin), table_accel, contact_on_part.norm() != 0.0)
         } else {
             // Breaking loose from rest: friction opposes the force that tears the part away.
             let tearing = contact_on_part - surface_accel * m;
@@ -400,11 +443,57 @@ impl Plant {
             && self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros())
         {
             self.part_stuck = true;
+            self.held_friction.release();
             self.part_velocity_m_per_s = surface_velocity;
             self.part_spin_rad_per_s = table_rate;
         }
         let lost = r.norm() > self.p.part_radius_m * 0.999; // centre past the edge of the probe's reach
         self.set_flag(TRUTH_PART_LOST, lost);
+    }
+
+    /// The patch's friction on the part slipping at `slip` with relative spin `spin`: the last
+    /// evaluation while it holds (see [`crate::friction_hold`]), else a fresh one. Pushed by
+    /// the tip, the slip changes within a few sub-steps: nothing is held.
+    fn patch_friction(
+        &mut self,
+        h: f64,
+        weight_n: f64,
+        (slip, spin): (Vector2<f64>, f64),
+        table_accel: f64,
+        pushed: bool,
+    ) -> (Vector2<f64>, f64) {
+        if !pushed {
+            if let Some(held) = self.held_friction.take(table_accel) {
+                return held;
+            }
+        }
+        let (force, torque) = self.patch.force_and_torque(&self.friction, weight_n, slip, spin);
+        if !pushed {
+            let substeps = hold_substeps(
+                slip.norm(),
+                spin.abs() * self.p.part_radius_m,
+                self.friction.stribeck_velocity_m_per_s,
+                self.slip_change_bound_m_per_s2(force, torque, table_accel),
+                h,
+                self.p.friction_hold_max_substeps,
+            );
+            // This sub-step is the first of them.
+            self.held_friction.hold(force, torque, table_accel, substeps - 1);
+        }
+        (force, torque)
+    }
+
+    /// A bound on how fast the slip and the spin's rim speed change together under this
+    /// friction while the table keeps its acceleration: the slip is the part's velocity less
+    /// the surface's under it, which changes with the table's acceleration and, as the part
+    /// moves over the turning table, with its rate.
+    fn slip_change_bound_m_per_s2(&self, force_n: Vector2<f64>, torque_n_m: f64, table_accel: f64) -> f64 {
+        let table_accel = table_accel.abs();
+        let slip = force_n.norm() / self.p.part_mass_kg
+            + table_accel * self.part_position_m.norm()
+            + self.table_rate_rad_per_s.abs() * self.part_velocity_m_per_s.norm();
+        let rim = (torque_n_m.abs() / self.p.part_inertia_kg_m2 + table_accel) * self.p.part_radius_m;
+        slip + rim
     }
 
     /// Whether static friction can hold the part on the table surface.
@@ -503,6 +592,7 @@ impl Plant {
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
+        self.held_friction.release();
         PlaceResult::Placed
     }
 
@@ -581,11 +671,13 @@ impl Plant {
         self.part_velocity_m_per_s = velocity_m_per_s;
         self.part_spin_rad_per_s = spin_rad_per_s;
         self.part_stuck = false;
+        self.held_friction.release();
     }
 
     /// Test and scenario hook: sets the table's speed (the part keeps its own motion).
     pub fn set_table_rate(&mut self, rate_rad_per_s: f64) {
         self.table_rate_rad_per_s = rate_rad_per_s;
+        self.held_friction.release();
     }
 }
 
@@ -1111,5 +1203,80 @@ mod tests {
         assert!(t.flags & TRUTH_HARD_STOP != 0);
         let stop = c.axes.slide_travel_min_m - c.plant.slide_hard_stop_margin_m;
         assert!((t.slide_position_m - stop).abs() < 1e-12, "{}", t.slide_position_m);
+    }
+
+    /// A struck part sliding and spinning to rest on a turning table, and (`torn_loose`) torn
+    /// loose again by a table spun up harder than static friction holds it, with the patch
+    /// friction held for at most `hold_max_substeps`: the truth once it sticks the last time,
+    /// and the periods it took.
+    fn slide_to_rest(hold_max_substeps: u32, torn_loose: bool) -> (GroundTruth, usize) {
+        // Torque (I·Ω̇ ≤ 2/3·μs·W·R) holds the part up to 74 rad/s² of table acceleration.
+        let c = config(&["axes.table_max_acceleration_rad_per_s2=200"]);
+        let mut plant = Plant::new(&c);
+        plant.p.friction_hold_max_substeps = hold_max_substeps;
+        let omega = 1.0;
+        let turn = PlantInputs { table_velocity_rad_per_s: omega, ..COAST };
+        plant.set_table_rate(omega);
+        let r = plant.ground_truth();
+        let surface = Vector2::new(-r.part_y_m, r.part_x_m) * omega;
+        plant.set_part_motion(surface + Vector2::new(0.15, 0.05), omega + 4.0);
+        let mut periods = 0;
+        while !plant.part_stuck() {
+            plant.step_period(Some(&turn));
+            periods += 1;
+            assert!(periods < 10_000, "never stuck");
+        }
+        if torn_loose {
+            // 200 rad/s² up to 4 rad/s (20 ms), then turning on at that rate.
+            let spin_up = PlantInputs { table_velocity_rad_per_s: 4.0, ..COAST };
+            plant.step_period(Some(&spin_up));
+            assert!(!plant.part_stuck(), "the spin-up must tear the part loose");
+            while !plant.part_stuck() {
+                plant.step_period(Some(&spin_up));
+                periods += 1;
+                assert!(periods < 10_000, "never stuck again");
+            }
+        }
+        (plant.ground_truth(), periods)
+    }
+
+    #[test]
+    fn held_friction_stops_the_part_where_friction_evaluated_every_substep_does() {
+        for torn_loose in [false, true] {
+            let (every, every_periods) = slide_to_rest(1, torn_loose);
+            let (held, held_periods) = slide_to_rest(200, torn_loose);
+            // The held force lags by half a hold at most: within 2 µm of a slide of about 9 mm
+            // over the table (1.3 µm at most as measured), 0.1 mrad of the part's turn (0.04),
+            // and the same period of the stop or the next.
+            let moved = (held.part_x_m - every.part_x_m).hypot(held.part_y_m - every.part_y_m);
+            assert!(moved < 2e-6, "torn loose {torn_loose}: {moved} m apart");
+            let turned = (held.part_angle_rad - every.part_angle_rad).abs();
+            assert!(turned < 1e-4, "torn loose {torn_loose}: {turned} rad apart");
+            assert!(held_periods.abs_diff(every_periods) <= 1, "{held_periods} vs {every_periods} periods");
+        }
+    }
+
+    #[test]
+    fn a_contact_begins_only_in_a_period_judged_within_reach() {
+        // The part on the slide's line, its edge at x = −0.050; the slide from further back
+        // at its largest force, the part sliding toward it or away.
+        let c =
+            config(&["plant.initial_angle_rad=3.141592653589793", "plant.friction_viscous_n_s_per_m=0.0"]);
+        let push = PlantInputs::torque_on(c.axes.slide_max_force_n, 0.0);
+        for (slide_x_m, slide_v, part_v) in [(-0.060, 0.0, 0.0), (-0.080, 0.3, -0.2), (-0.055, -0.1, 0.1)] {
+            let mut plant = Plant::new(&c);
+            plant.set_slide(slide_x_m, slide_v);
+            plant.set_part_motion(Vector2::new(part_v, 0.0), 0.0);
+            let mut out_of_reach = 0;
+            while plant.contacts() == 0 {
+                let judged = plant.tip_may_reach_part_within(c.servo_period_s());
+                out_of_reach += !judged as u32;
+                // Looked for at every sub-step, whatever the judgement.
+                plant.run_period(Some(&push), true);
+                assert!(plant.contacts() == 0 || judged, "a contact began out of reach");
+                assert!(plant.ground_truth().time_ns < 1_000_000_000, "no contact");
+            }
+            assert!(out_of_reach > 0, "from {slide_x_m} m the tip starts out of reach");
+        }
     }
 }
