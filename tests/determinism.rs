@@ -4,15 +4,13 @@
 //! records' recordings (every field of every cycle event, impulse, report, sample, drive
 //! command and ground truth), read back with `supervisor::replay`.
 
-use std::path::PathBuf;
-
 use cell_lab::{start_request, Lab};
 use cell_shared::config::CellConfig;
 use cell_tests::{cycle_done, describe, json_lines, Cell};
 use supervisor::replay::{compare, read_recording, Recording};
 
 /// `run --fast` with `seed` on `cell`: the run record's folder and the cycle's end line.
-fn lockstep_run(cell: &Cell, seed: u64) -> (PathBuf, serde_json::Value) {
+fn lockstep_run(cell: &Cell, seed: u64) -> (std::path::PathBuf, serde_json::Value) {
     let out = cell.supervisor(&["--json", "--set", &format!("plant.seed={seed}"), "run", "--fast"]);
     assert!(matches!(out.status.code(), Some(0 | 1)), "seed {seed}: {}", describe(&out));
     let lines = json_lines(&out);
@@ -21,7 +19,7 @@ fn lockstep_run(cell: &Cell, seed: u64) -> (PathBuf, serde_json::Value) {
         .find(|l| l["event"] == "run_record")
         .and_then(|l| l["folder"].as_str())
         .unwrap_or_else(|| panic!("seed {seed}: no run record: {}", describe(&out)));
-    (PathBuf::from(record), cycle_done(&lines).clone())
+    (cell.dir().join(record), cycle_done(&lines).clone())
 }
 
 fn recording(folder: &std::path::Path) -> Recording {
@@ -38,7 +36,11 @@ fn the_same_seed_twice_gives_the_same_cycle_bit_for_bit_and_another_seed_another
     eprintln!("seed 11 twice: {:?}", same.compared);
     assert_eq!(same.first_difference, None, "the same seed twice");
     let count = |topic: &str| same.compared.iter().find(|(t, _)| *t == topic).map_or(0, |(_, n)| *n);
-    assert!(count("cycle-events") >= 5 && count("impulse") >= 2, "a whole cycle compared: {:?}", same.compared);
+    assert!(
+        count("cycle-events") >= 5 && count("impulse") >= 2,
+        "a whole cycle compared: {:?}",
+        same.compared
+    );
     assert!(count("sensor") > 10_000 && count("drive") > 10_000, "the periods compared: {:?}", same.compared);
     for key in ["strikes", "final_offset_um", "true_offset_um", "plant_time_s", "end"] {
         assert_eq!(done_first[key], done_second[key], "{key}");
@@ -70,7 +72,50 @@ fn the_lab_and_the_daemons_tell_the_same_cycle_for_20_seeds() {
         let lab = lab_events(&config);
         let c = compare(&lab, &daemons);
         assert!(c.total() >= 5, "seed {seed}: a whole cycle: {:?}", c.compared);
-        assert_eq!(c.first_difference, None, "seed {seed}: lab against daemons ({} strikes)", done["strikes"]);
+        assert_eq!(
+            c.first_difference, None,
+            "seed {seed}: lab against daemons ({} strikes)",
+            done["strikes"]
+        );
         let _ = std::fs::remove_dir_all(&folder);
     }
+}
+
+#[test]
+fn replay_reproduces_a_recorded_run_and_names_where_a_changed_one_parts() {
+    let cell = Cell::new("");
+    let (folder, _) = lockstep_run(&cell, 4);
+    let id = folder.file_name().unwrap().to_str().unwrap().to_string();
+
+    let same = cell.supervisor(&["--json", "replay", &id]);
+    assert_eq!(same.status.code(), Some(0), "{}", describe(&same));
+    let line = json_lines(&same).into_iter().find(|l| l["event"] == "replay").expect("a replay line");
+    assert_eq!(line["identical"], true, "{line}");
+    assert!(line["compared"]["sensor"].as_u64().unwrap() > 10_000, "{line}");
+    assert!(line["compared"]["cycle-events"].as_u64().unwrap() >= 5, "{line}");
+    let replayed = line["replayed"].as_str().unwrap();
+    assert_ne!(replayed, id, "the replay leaves a record of its own");
+
+    let changed = cell.supervisor(&["--set", "planner.friction_kinetic=0.1", "replay", &id]);
+    assert_eq!(changed.status.code(), Some(1), "{}", describe(&changed));
+    let text = String::from_utf8_lossy(&changed.stdout);
+    assert!(text.contains(&format!("replay of {id} differs: first at ")), "{text}");
+    let changed = cell.supervisor(&["--json", "--set", "planner.friction_kinetic=0.1", "replay", &id]);
+    let line = json_lines(&changed).into_iter().find(|l| l["event"] == "replay").expect("a replay line");
+    let d = &line["first_difference"];
+    eprintln!("friction prior changed: {d}");
+    assert_eq!(line["identical"], false);
+    assert!(
+        ["cycle-events", "impulse"].contains(&d["topic"].as_str().unwrap()),
+        "a decision parts first: {d}"
+    );
+    assert_ne!(d["recorded"], d["replayed"], "{d}");
+
+    let unknown = cell.supervisor(&["replay", "no-such-run"]);
+    assert_eq!(unknown.status.code(), Some(2), "{}", describe(&unknown));
+    assert!(
+        String::from_utf8_lossy(&unknown.stderr).contains("supervisor runs list"),
+        "{}",
+        describe(&unknown)
+    );
 }

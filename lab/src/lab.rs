@@ -1,5 +1,7 @@
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseReport};
+use cell_shared::messages::{
+    ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseReport,
+};
 use planner::cycle::{Output, Planner};
 use planner::strategy::StrikeModel;
 use plant_sim::Plant;

@@ -11,7 +11,7 @@
 
 use core::time::Duration;
 
-use cell_runtime::lockstep::{take_released_requests, Waiter};
+use cell_runtime::lockstep::{take_released_requests, Greeting, Waiter};
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
 use cell_shared::services;
@@ -26,7 +26,6 @@ use crate::{Axis, AxisOutput};
 type Pub<T> = Publisher<ipc::Service, T, ()>;
 type Sub<T> = Subscriber<ipc::Service, T, ()>;
 pub type ServoError = Box<dyn std::error::Error>;
-
 
 /// Motion's ports, opened through the shared service definitions.
 pub struct ServoPorts {
@@ -161,11 +160,13 @@ impl Servo {
         clock_ns: impl Fn() -> u64,
         mut keep_going: impl FnMut(&mut Self, &ServoPorts) -> bool,
     ) -> Result<(), ServoError> {
-        if !self.realtime_clock {
-            let hello = LockstepAck { answers_sequence: LOCKSTEP_HELLO, role: LockstepRole::Motion.code(), flags: 0 };
-            ports.lockstep_ack.send_copy(hello)?;
-        }
+        let mut greeting = Greeting::new(LockstepRole::Motion);
         loop {
+            if !self.realtime_clock && self.last_sequence.is_none() {
+                if let Some(hello) = greeting.due() {
+                    ports.lockstep_ack.send_copy(hello)?;
+                }
+            }
             if !keep_going(self, ports) {
                 return Ok(());
             }
@@ -228,7 +229,11 @@ impl Servo {
     /// Supervisor requests, cycle events and impulses. Under the lockstep clock only the
     /// control requests `sample` lets through are read (and none without a sample, unless
     /// the plant is gone): each takes effect at the same simulated instant every run.
-    fn drain_commands(&mut self, ports: &ServoPorts, sample: Option<&SensorSample>) -> Result<(), ServoError> {
+    fn drain_commands(
+        &mut self,
+        ports: &ServoPorts,
+        sample: Option<&SensorSample>,
+    ) -> Result<(), ServoError> {
         if self.realtime_clock || self.plant_gone {
             while let Some(request) = ports.control.receive()? {
                 self.on_control(ports, &request)?;

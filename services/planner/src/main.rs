@@ -7,7 +7,7 @@
 use std::time::{Duration, Instant};
 
 use cell_runtime::daemon::DaemonResult;
-use cell_runtime::lockstep::{take_released_requests, Waiter};
+use cell_runtime::lockstep::{take_released_requests, Greeting, Waiter};
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
@@ -58,7 +58,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     process::spawn_watchdog_feeder(progress.clone());
     process::notify_systemd("READY=1");
     tracing::info!(prefix = %prefix, strategy = ?config.planner.strategy, "planner running");
-    let mut cell = Cell { ports, planner: &mut planner, out: Vec::with_capacity(16), next_status: Instant::now() };
+    let mut cell =
+        Cell { ports, planner: &mut planner, out: Vec::with_capacity(16), next_status: Instant::now() };
     if config.cell.clock == ClockMode::Lockstep {
         let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
         let acks = services::LOCKSTEP_ACK.open(&node, prefix)?.publisher_builder().create()?;
@@ -136,7 +137,11 @@ impl Cell<'_> {
 }
 
 /// Real time: polls every input, acts on a decision as soon as it is made.
-fn run_realtime(cell: &mut Cell, config: &CellConfig, progress: &std::sync::atomic::AtomicU64) -> DaemonResult {
+fn run_realtime(
+    cell: &mut Cell,
+    config: &CellConfig,
+    progress: &std::sync::atomic::AtomicU64,
+) -> DaemonResult {
     let mut motion = MotionWatch::new(config);
     while !process::termination_requested() {
         // Motion first: a start request is judged on motion's latest state.
@@ -170,7 +175,7 @@ fn run_lockstep(
     progress: &std::sync::atomic::AtomicU64,
 ) -> DaemonResult {
     let role = LockstepRole::Planner.code();
-    acks.send_copy(LockstepAck { answers_sequence: LOCKSTEP_HELLO, role, flags: 0 })?;
+    let mut greeting = Some(Greeting::new(LockstepRole::Planner));
     let mut samples: Vec<SensorSample> = Vec::with_capacity(8);
     let mut applied_requests: Option<u32> = None;
     let mut motion = LockstepMotion { answered: None, gone: false, periods_since_status: 0 };
@@ -182,9 +187,13 @@ fn run_lockstep(
             samples.push(*sample);
         }
         let Some(newest) = samples.iter().map(|s| s.sequence).max() else {
+            if let Some(hello) = greeting.as_mut().and_then(Greeting::due) {
+                acks.send_copy(hello)?;
+            }
             waiter.pause();
             continue;
         };
+        greeting = None;
         waiter = Waiter::new();
         motion.await_answer(prefix, drive, newest)?;
         motion.poll_status(&cell.ports.motion_status, cell.planner, &mut cell.out, samples.len() as u64)?;
@@ -194,15 +203,24 @@ fn run_lockstep(
             on_control(cell.planner, &mut cell.out, request);
             Ok(())
         };
-        take_released_requests(&mut applied_requests, released, || Ok(control.receive()?.map(|r| *r)), &mut take)
-            .map_err(|e: Box<dyn std::error::Error>| e)?;
+        take_released_requests(
+            &mut applied_requests,
+            released,
+            || Ok(control.receive()?.map(|r| *r)),
+            &mut take,
+        )
+        .map_err(|e: Box<dyn std::error::Error>| e)?;
         cell.drain_reports()?;
         for sample in samples.drain(..) {
             cell.on_sample(&sample);
         }
         cell.publish()?;
         let idle = cell.planner.phase() == PlannerPhase::Idle;
-        acks.send_copy(LockstepAck { answers_sequence: newest, role, flags: if idle { PLANNER_IDLE } else { 0 } })?;
+        acks.send_copy(LockstepAck {
+            answers_sequence: newest,
+            role,
+            flags: if idle { PLANNER_IDLE } else { 0 },
+        })?;
     }
     Ok(())
 }
@@ -253,7 +271,9 @@ impl LockstepMotion {
         let silent = self.silent();
         if silent != was_silent {
             if silent {
-                tracing::warn!("motion stopped reporting its status: cycle ended, none starts until it reports");
+                tracing::warn!(
+                    "motion stopped reporting its status: cycle ended, none starts until it reports"
+                );
             } else {
                 tracing::info!("motion reports again");
             }
@@ -286,7 +306,12 @@ impl MotionWatch {
         }
     }
 
-    fn poll(&mut self, sub: &Sub<MotionStatus>, planner: &mut Planner, out: &mut Vec<Output>) -> DaemonResult {
+    fn poll(
+        &mut self,
+        sub: &Sub<MotionStatus>,
+        planner: &mut Planner,
+        out: &mut Vec<Output>,
+    ) -> DaemonResult {
         while let Some(m) = sub.receive()? {
             planner.on_motion_status(&m, out);
             self.heard = Instant::now();

@@ -149,7 +149,8 @@ fn await_answers(
             return Ok(answer);
         }
         if waiter.liveness_check_due() {
-            let gone: Vec<_> = barrier.awaited().filter(|r| !services::node_alive(prefix, &r.to_string())).collect();
+            let gone: Vec<_> =
+                barrier.awaited().filter(|r| !services::node_alive(prefix, &r.to_string())).collect();
             for role in gone {
                 tracing::warn!(
                     "lockstep: {role} is gone; simulated time steps on without it until it is back{}",
@@ -165,8 +166,7 @@ fn await_answers(
 type DriveSubscriber =
     iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, DriveCommand, ()>;
 
-type AckSubscriber =
-    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, LockstepAck, ()>;
+type AckSubscriber = iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, LockstepAck, ()>;
 
 /// Drains the drive service; returns the newest command that answers `sequence`. Older
 /// answers are discarded (they arrived too late to matter).

@@ -46,7 +46,8 @@ pub struct Recording {
 /// Reads `path` (an MCAP file the supervisor's recorder wrote).
 pub fn read_recording(path: &Path) -> Result<Recording, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", path.display()))?;
+    let stream =
+        mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", path.display()))?;
     let mut recording = Recording::default();
     for message in stream {
         let message = message.map_err(|e| format!("{}: damaged recording: {e}", path.display()))?;
@@ -153,7 +154,12 @@ fn compare_in_order(topic: &'static str, a: &[Value], b: &[Value]) -> (usize, Op
     (n, Some(difference))
 }
 
-fn compare_by_field(topic: &'static str, field: &str, a: &[Value], b: &[Value]) -> (usize, Option<Difference>) {
+fn compare_by_field(
+    topic: &'static str,
+    field: &str,
+    a: &[Value],
+    b: &[Value],
+) -> (usize, Option<Difference>) {
     let key = |v: &Value| v.get(field).and_then(Value::as_u64);
     let replayed: BTreeMap<u64, &Value> = b.iter().filter_map(|v| Some((key(v)?, v))).collect();
     let mut compared = 0;
@@ -176,7 +182,8 @@ fn first_field_difference(topic: &'static str, message: String, x: &Value, y: &V
     let empty = serde_json::Map::new();
     let (xs, ys) = (x.as_object().unwrap_or(&empty), y.as_object().unwrap_or(&empty));
     let field = xs.keys().chain(ys.keys()).find(|k| xs.get(*k) != ys.get(*k)).cloned().unwrap_or_default();
-    let shown = |o: &serde_json::Map<String, Value>| o.get(&field).map_or("(absent)".into(), Value::to_string);
+    let shown =
+        |o: &serde_json::Map<String, Value>| o.get(&field).map_or("(absent)".into(), Value::to_string);
     Some(Difference {
         topic,
         message,
@@ -214,8 +221,10 @@ mod tests {
 
     #[test]
     fn identical_recordings_compare_every_message_and_ignore_ids() {
-        let a = recording(&[json!({"cycle_id": 1, "kind": 2, "plant_time_ns": 5})], &[json!({"sequence": 1})]);
-        let b = recording(&[json!({"cycle_id": 9, "kind": 2, "plant_time_ns": 5})], &[json!({"sequence": 1})]);
+        let a =
+            recording(&[json!({"cycle_id": 1, "kind": 2, "plant_time_ns": 5})], &[json!({"sequence": 1})]);
+        let b =
+            recording(&[json!({"cycle_id": 9, "kind": 2, "plant_time_ns": 5})], &[json!({"sequence": 1})]);
         let c = compare(&a, &b);
         assert_eq!(c.first_difference, None);
         assert_eq!(c.total(), 2);
@@ -233,7 +242,10 @@ mod tests {
             &[json!({"sequence": 7, "time_ns": 7_000_000, "probe_runout_m": 0.5})],
         );
         let d = compare(&a, &b).first_difference.expect("a difference");
-        assert_eq!((d.topic, d.message.as_str(), d.field.as_str()), ("sensor", "sequence 7", "probe_runout_m"));
+        assert_eq!(
+            (d.topic, d.message.as_str(), d.field.as_str()),
+            ("sensor", "sequence 7", "probe_runout_m")
+        );
         assert_eq!((d.recorded.as_str(), d.replayed.as_str()), ("0.25", "0.5"));
     }
 

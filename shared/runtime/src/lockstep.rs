@@ -6,7 +6,7 @@
 
 use std::time::{Duration, Instant};
 
-use cell_shared::messages::ControlRequest;
+use cell_shared::messages::{ControlRequest, LockstepAck, LockstepRole, LOCKSTEP_HELLO};
 use cell_shared::services::LIVENESS_CHECK_INTERVAL;
 
 /// Yield (hand the core to whoever has work) for this long before sleeping.
@@ -33,7 +33,11 @@ impl Default for Waiter {
 impl Waiter {
     pub fn new() -> Self {
         let now = Instant::now();
-        Self { started: now, sleep: Duration::from_micros(20), next_liveness_check: now + LIVENESS_CHECK_INTERVAL }
+        Self {
+            started: now,
+            sleep: Duration::from_micros(20),
+            next_liveness_check: now + LIVENESS_CHECK_INTERVAL,
+        }
     }
 
     /// Yields the CPU during the first few hundred microseconds, then sleeps in growing
@@ -62,6 +66,33 @@ impl Waiter {
     /// How long this wait has lasted.
     pub fn waited(&self) -> Duration {
         self.started.elapsed()
+    }
+}
+
+/// How often a participant repeats its greeting until the first sample comes (the plant
+/// may not have subscribed when the first one went out).
+const GREETING_INTERVAL: Duration = Duration::from_millis(20);
+
+/// A participant's greeting to the plant ([`LOCKSTEP_HELLO`]), repeated until it is answered
+/// by a sample.
+pub struct Greeting {
+    role: LockstepRole,
+    next: Instant,
+}
+
+impl Greeting {
+    pub fn new(role: LockstepRole) -> Self {
+        Self { role, next: Instant::now() }
+    }
+
+    /// The greeting to send now, if one is due.
+    pub fn due(&mut self) -> Option<LockstepAck> {
+        let now = Instant::now();
+        if now < self.next {
+            return None;
+        }
+        self.next = now + GREETING_INTERVAL;
+        Some(LockstepAck { answers_sequence: LOCKSTEP_HELLO, role: self.role.code(), flags: 0 })
     }
 }
 
@@ -101,19 +132,22 @@ mod tests {
         queue.reverse();
         let mut applied = None;
         let mut seen = Vec::new();
-        let mut take = |applied: &mut Option<u32>, released: u32, queue: &mut Vec<ControlRequest>| {
-            take_released_requests::<()>(applied, released, || Ok(queue.pop()), |r| {
-                seen.push(r.request_id);
-                Ok(())
-            })
+        let mut take = |applied: &mut Option<u32>, released: u32, seen: &mut Vec<u64>| {
+            take_released_requests::<()>(
+                applied,
+                released,
+                || Ok(queue.pop()),
+                |r| {
+                    seen.push(r.request_id);
+                    Ok(())
+                },
+            )
         };
-        take(&mut applied, 5, &mut queue).unwrap();
+        take(&mut applied, 5, &mut seen).unwrap();
         assert_eq!(applied, Some(5), "requests before the first sample are not this process's");
-        take(&mut applied, 7, &mut queue).unwrap();
+        take(&mut applied, 7, &mut seen).unwrap();
         assert_eq!(applied, Some(7));
-        assert_eq!(queue.len(), 1, "the third request is not let through yet");
-        drop(take);
-        assert_eq!(seen, [1, 2]);
+        assert_eq!(seen, [1, 2], "the third request is not let through yet");
         let mut never = || Ok::<_, ()>(None);
         take_released_requests(&mut applied, 8, &mut never, |_| Ok(())).unwrap();
         assert_eq!(applied, Some(8), "a request that never comes is given up after a short wait");

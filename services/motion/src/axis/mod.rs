@@ -19,8 +19,8 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::wrap_pi;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, DriveCommand, ImpulseCommand,
-    ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, MOTION_AT_REST, DRIVE_HOLD,
-    DRIVE_QUICK_STOP,
+    ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, DRIVE_HOLD,
+    DRIVE_QUICK_STOP, MOTION_AT_REST,
 };
 
 use crate::trajectory::Reference;

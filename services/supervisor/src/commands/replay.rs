@@ -20,7 +20,8 @@ pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
     let runs_dir = load_config(cell, &[])?.supervisor.runs_dir;
     let folder = Path::new(&runs_dir).join(id);
     let config = recorded_config(&folder, id, &cell.overrides)?;
-    let recorded = read_recording(&folder.join("recording.mcap")).map_err(|e| CliError::new(exit::USAGE, e))?;
+    let recorded =
+        read_recording(&folder.join("recording.mcap")).map_err(|e| CliError::new(exit::USAGE, e))?;
 
     let summary = cycle_on_new_daemons(&config, &Printer::silent())?;
     let replay_id = summary.cycle_id.to_string();
@@ -36,7 +37,10 @@ pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
 fn recorded_config(folder: &Path, id: &str, overrides: &[String]) -> CliResult<CellConfig> {
     let path = folder.join("summary.json");
     let text = std::fs::read_to_string(&path).map_err(|e| {
-        CliError::new(exit::USAGE, format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()))
+        CliError::new(
+            exit::USAGE,
+            format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()),
+        )
     })?;
     let summary: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| CliError::new(exit::USAGE, format!("{}: not a run summary: {e}", path.display())))?;
@@ -46,7 +50,9 @@ fn recorded_config(folder: &Path, id: &str, overrides: &[String]) -> CliResult<C
     if recorded.cell.clock != ClockMode::Lockstep {
         return Err(CliError::new(
             exit::USAGE,
-            format!("run '{id}' ran on the real-time clock: only a lockstep cycle (`run --fast`) replays exactly"),
+            format!(
+                "run '{id}' ran on the real-time clock: only a lockstep cycle (`run --fast`) replays exactly"
+            ),
         ));
     }
     if summary["ran_on"] != Origin::NewCell.name() {
