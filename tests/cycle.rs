@@ -195,7 +195,8 @@ fn abort_mid_strike_stops_the_slide() {
 
 /// `experiment envelope --daemons`: the same draws (truth apart from belief: other parts,
 /// friction laws, priors and calibration) through the four processes as on the in-process
-/// cell, and the same verdict run for run, by the simulator's ground truth.
+/// cell, and the same result run for run (verdict, end, strikes, final true offset), by the
+/// simulator's ground truth.
 #[test]
 fn the_envelope_through_the_daemons_agrees_with_the_in_process_cell() {
     let cell = Cell::new("");
@@ -213,11 +214,14 @@ fn the_envelope_through_the_daemons_agrees_with_the_in_process_cell() {
         let done = lines.iter().find(|l| l["event"] == "experiment_done").expect("experiment_done");
         let folder = done["folder"].as_str().expect("folder");
         let csv = std::fs::read_to_string(std::path::Path::new(folder).join("runs.csv")).unwrap();
-        csv.lines().skip(1).map(|l| l.split(',').take(2).collect::<Vec<_>>().join(",")).collect()
+        csv.lines().skip(1).map(str::to_string).collect()
     };
     let in_process = verdicts(false);
     let on_daemons = verdicts(true);
     let _ = std::fs::remove_dir_all(&out_dir);
-    assert_eq!(in_process, ["5,centred", "6,centred"]);
+    let verdicts: Vec<String> =
+        in_process.iter().map(|row| row.split(',').take(2).collect::<Vec<_>>().join(",")).collect();
+    assert_eq!(verdicts, ["5,centred", "6,centred"]);
+    // The lockstep barrier: the same cycles, strikes and final offsets included.
     assert_eq!(on_daemons, in_process);
 }

@@ -27,6 +27,9 @@ type Pub<T> = Publisher<ipc::Service, T, ()>;
 type Sub<T> = Subscriber<ipc::Service, T, ()>;
 pub type ServoError = Box<dyn std::error::Error>;
 
+/// Lockstep: how often motion re-publishes its status while the plant holds its clock.
+const HELD_STATUS_INTERVAL: Duration = Duration::from_millis(100);
+
 /// Motion's ports, opened through the shared service definitions.
 pub struct ServoPorts {
     sensor: Sub<SensorSample>,
@@ -80,6 +83,8 @@ pub struct Servo {
     applied_requests: Option<u32>,
     /// Lockstep: the plant's process is gone (its requests can no longer be released).
     plant_gone: bool,
+    /// Lockstep: how long into a wait for a sample the status is next re-published.
+    next_held_status: Duration,
     sensor_timeout_ns: u64,
     last_sample_ns: u64,
     last_sequence: Option<u64>,
@@ -105,6 +110,7 @@ impl Servo {
             waiter: Waiter::new(),
             applied_requests: None,
             plant_gone: false,
+            next_held_status: HELD_STATUS_INTERVAL,
             // A lockstep plant's clock is not wall time: there only a plant the node
             // registry no longer lists has stopped the samples.
             sensor_timeout_ns: if realtime_clock {
@@ -219,6 +225,13 @@ impl Servo {
             };
         }
         self.progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        // A held plant sends nothing: the status stays fresh for `status` and for late
+        // subscribers (iceoryx2 hands them its history only when the publisher next sends).
+        // The planner reads the same state again, which changes nothing.
+        if self.waiter.waited() >= self.next_held_status {
+            self.next_held_status += HELD_STATUS_INTERVAL;
+            self.publish_status(ports)?;
+        }
         if !self.plant_gone && self.waiter.liveness_check_due() {
             self.plant_gone = !services::node_alive(&self.prefix, "plant-sim");
         }
@@ -280,6 +293,7 @@ impl Servo {
     ) -> Result<(), ServoError> {
         self.last_sample_ns = woke_ns;
         self.waiter = Waiter::new();
+        self.next_held_status = HELD_STATUS_INTERVAL;
         self.axis.on_sample(sample, &mut self.out);
         // Report and status before the drive command: a lockstep planner takes the command
         // as motion's word that the period's other messages are out.

@@ -186,7 +186,10 @@ fn run_lockstep(
         while let Some(sample) = cell.ports.sensor.receive()? {
             samples.push(*sample);
         }
-        let Some(newest) = samples.iter().map(|s| s.sequence).max() else {
+        // The newest sample is the period's (a faulty stream may repeat an older one behind it).
+        let Some(&SensorSample { sequence: newest, released_requests: released, .. }) =
+            samples.iter().max_by_key(|s| s.sequence)
+        else {
             if let Some(hello) = greeting.as_mut().and_then(Greeting::due) {
                 acks.send_copy(hello)?;
             }
@@ -197,7 +200,6 @@ fn run_lockstep(
         waiter = Waiter::new();
         motion.await_answer(prefix, drive, newest)?;
         motion.poll_status(&cell.ports.motion_status, cell.planner, &mut cell.out, samples.len() as u64)?;
-        let released = samples.last().map_or(0, |s| s.released_requests);
         let control = &cell.ports.control;
         let mut take = |request: &ControlRequest| {
             on_control(cell.planner, &mut cell.out, request);
@@ -239,13 +241,24 @@ impl LockstepMotion {
     /// and status of that period). A stopped motion pauses the wait; a dead one ends it.
     fn await_answer(&mut self, prefix: &str, drive: &Sub<DriveCommand>, sequence: u64) -> DaemonResult {
         let mut waiter = Waiter::new();
+        let mut noted = false;
         loop {
             while let Some(cmd) = drive.receive()? {
-                self.answered = Some(cmd.answers_sequence);
+                // The newest answered (motion also answers a stale sample a faulty stream
+                // repeats behind a newer one).
+                self.answered = self.answered.max(Some(cmd.answers_sequence));
                 self.gone = false;
             }
             if self.gone || self.answered.is_some_and(|a| a >= sequence) || process::termination_requested() {
                 return Ok(());
+            }
+            if waiter.waited() > Duration::from_secs(5) && !noted {
+                noted = true;
+                tracing::warn!(
+                    sequence,
+                    last_answered = ?self.answered,
+                    "lockstep: the planner waits for motion's answer to a sample (motion stopped or stalled?)"
+                );
             }
             if waiter.liveness_check_due() && !services::node_alive(prefix, "motion") {
                 tracing::warn!("lockstep: motion is gone; samples are taken without its answer");

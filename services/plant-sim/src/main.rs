@@ -16,6 +16,11 @@ use plant_sim::barrier::Barrier;
 use plant_sim::runner::{Pacer, Runner};
 use plant_sim::PlantInputs;
 
+/// A lockstep wait this long is logged once (a participant stopped, stalled or stuck).
+const LONG_WAIT: Duration = Duration::from_secs(5);
+/// How often a held lockstep plant re-publishes its status and ground truth.
+const HELD_REFRESH: Duration = Duration::from_millis(100);
+
 fn main() {
     cell_runtime::daemon::run_daemon(
         "plant-sim",
@@ -52,7 +57,8 @@ fn run(config: &CellConfig) -> DaemonResult {
         await_participants(&acks, &mut barrier, &progress)?;
     }
 
-    let mut holding: Option<Waiter> = None;
+    // While the clock is held: the wait, and when its status is next refreshed.
+    let mut holding: Option<(Waiter, Duration)> = None;
     while !process::termination_requested() {
         progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let mut requests = 0;
@@ -64,7 +70,15 @@ fn run(config: &CellConfig) -> DaemonResult {
             let next = runner.next_sequence();
             barrier.release(requests, next);
             if barrier.hold(next) {
-                holding.get_or_insert_with(Waiter::new).pause();
+                // Still there for `status` and late subscribers (iceoryx2 hands a new
+                // subscriber its history only when the publisher next sends).
+                let (waiter, next_refresh) = holding.get_or_insert_with(|| (Waiter::new(), Duration::ZERO));
+                if waiter.waited() >= *next_refresh {
+                    *next_refresh += HELD_REFRESH;
+                    status.send_copy(runner.status())?;
+                    truth.send_copy(runner.publish_ground_truth())?;
+                }
+                waiter.pause();
                 continue;
             }
             holding = None;
@@ -135,6 +149,7 @@ fn await_answers(
 ) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
     let mut answer = None;
     let mut waiter = Waiter::new();
+    let mut noted = false;
     loop {
         while let Some(cmd) = drive.receive()? {
             barrier.on_drive(&cmd);
@@ -149,6 +164,16 @@ fn await_answers(
             return Ok(answer);
         }
         if waiter.liveness_check_due() {
+            if waiter.waited() > LONG_WAIT && !noted {
+                noted = true;
+                let awaited: Vec<String> = barrier.awaited().map(|r| r.to_string()).collect();
+                tracing::warn!(
+                    sequence = barrier.sequence(),
+                    waited_s = waiter.waited().as_secs_f64(),
+                    "lockstep: simulated time waits for {} (stopped or stalled?)",
+                    awaited.join(" and ")
+                );
+            }
             let gone: Vec<_> =
                 barrier.awaited().filter(|r| !services::node_alive(prefix, &r.to_string())).collect();
             for role in gone {

@@ -201,7 +201,8 @@ impl Runner {
         due.then(|| self.status())
     }
 
-    fn status(&self) -> PlantStatus {
+    /// The status as of now.
+    pub fn status(&self) -> PlantStatus {
         PlantStatus {
             process_id: self.process_id,
             lockstep: self.lockstep as u32,

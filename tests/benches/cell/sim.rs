@@ -1,7 +1,7 @@
 //! Section 3, simulation speed: simulated seconds per wall second of a whole lockstep cycle through
 //! all four processes (`supervisor run --fast --json`: `plant_time_s` / `wall_time_s` of its
-//! `cycle_done`), of the same cycle on the in-process lab (`cell_lab::Lab`, no IPC), and of
-//! the plant alone, stepped in this process.
+//! `cycle_done`), of the same cycle on the in-process lab (`cell_lab::Lab`, no IPC; the same
+//! strikes and simulated time, checked), and of the plant alone, stepped in this process.
 
 use std::time::Instant;
 
@@ -38,6 +38,11 @@ fn lab_cycle(config: &CellConfig) -> (u32, String, f64, f64) {
     (strikes, end, lab.servo.plant.time_ns() as f64 * 1e-9, wall_s)
 }
 
+/// The figures this section showed before the lockstep barrier and the plant's reuse of
+/// its patch friction (issue 14; BENCHMARKS.md of commit 48c02a6), for comparison.
+const BEFORE: &str = "Before (commit 48c02a6): lockstep cycle through the 4 processes 8.9–9.4× \
+                      (each period paid two blocking wake-ups); plant alone 136× resting, 5.2× sliding.";
+
 pub fn run(opts: &Options, report: &mut Report) {
     let cycles = opts.pick(3, 1);
     report.section(
@@ -45,12 +50,12 @@ pub fn run(opts: &Options, report: &mut Report) {
         &format!(
             "Simulated seconds per wall second. Lockstep cycle: `supervisor run --fast --json` from the \
              default 20 mm start ({cycles} run(s), seeds 1..), plant-sim, motion, planner and supervisor \
-             as separate processes, the plant advancing one period per drive command. Lab cycle: the same \
-             start and seeds on `cell_lab::Lab` (plant, axis and planner stepped together in this process, \
-             no IPC; not the same run, as the daemons' messages are not timed alike). \
-             Plant alone: \
-             `plant_sim::Plant` stepped in this process (no IPC), the part resting on the table, and \
-             sliding and spinning after a strike (low friction keeps it sliding)."
+             as separate processes, the plant stepping once motion and the planner have answered each \
+             sample (the participants poll, yielding the CPU, instead of blocking). Lab cycle: the same \
+             seed on `cell_lab::Lab` (plant, axis and planner stepped together in this process, no \
+             IPC): the same cycle, so its strikes and simulated time must equal the daemons'. Plant \
+             alone: `plant_sim::Plant` stepped in this process (no IPC), the part resting on the \
+             table, and sliding and spinning after a strike (low friction keeps it sliding). {BEFORE}"
         ),
     );
     let mut rows = Vec::new();
@@ -61,29 +66,34 @@ pub fn run(opts: &Options, report: &mut Report) {
         let done = cycle_done(&lines);
         let plant_s = done["plant_time_s"].as_f64().unwrap_or(f64::NAN);
         let wall_s = done["wall_time_s"].as_f64().unwrap_or(f64::NAN);
+        let mut config = cell.config();
+        config.plant.seed = seed;
+        let (strikes, _, lab_plant_s, lab_wall_s) = lab_cycle(&config);
+        let same = done["strikes"] == strikes && (plant_s - lab_plant_s).abs() < 1e-9;
         rows.push(vec![
-            format!(
-                "lockstep cycle, 4 processes (seed {seed}: {} strikes, {})",
-                done["strikes"],
-                done["end"].as_str().unwrap_or("?")
-            ),
-            format!("{plant_s:.1}"),
+            format!("seed {seed}: {} strikes, {}", done["strikes"], done["end"].as_str().unwrap_or("?")),
+            format!("{plant_s:.3}"),
             format!("{wall_s:.2}"),
             format!("{:.1}", plant_s / wall_s),
+            format!("{lab_wall_s:.2}"),
+            format!("{:.1}", lab_plant_s / lab_wall_s),
+            if same { "yes".into() } else { format!("no: {strikes} strikes, {lab_plant_s:.3} s") },
         ]);
     }
+    report.table(
+        &[
+            "cycle",
+            "simulated s",
+            "4 processes: wall s",
+            "simulated s per wall s",
+            "lab: wall s",
+            "simulated s per wall s",
+            "lab's cycle the same",
+        ],
+        &rows,
+    );
+
     let config = CellConfig::default();
-    for seed in 1..=cycles {
-        let mut seeded = config.clone();
-        seeded.plant.seed = seed;
-        let (strikes, end, plant_s, wall_s) = lab_cycle(&seeded);
-        rows.push(vec![
-            format!("lab cycle, 1 process (seed {seed}: {strikes} strikes, {end})"),
-            format!("{plant_s:.1}"),
-            format!("{wall_s:.2}"),
-            format!("{:.1}", plant_s / wall_s),
-        ]);
-    }
     let period_s = config.servo_period_s();
     let periods = opts.pick(20_000, 3_000);
     let resting = plant_periods_per_s(Plant::new(&config), periods);
@@ -93,6 +103,7 @@ pub fn run(opts: &Options, report: &mut Report) {
     let mut sliding = Plant::new(&sliding_config);
     sliding.set_part_motion(Vector2::new(0.1, 0.0), 1.0);
     let sliding = plant_periods_per_s(sliding, periods / 20);
+    let mut rows = Vec::new();
     for (what, rate, n) in [
         ("plant alone, part resting", resting, periods),
         ("plant alone, part sliding", sliding, periods / 20),
