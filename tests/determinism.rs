@@ -32,7 +32,7 @@ fn the_same_seed_twice_gives_the_same_cycle_bit_for_bit_and_another_seed_another
     let (first, done_first) = lockstep_run(&cell, 11);
     let (second, done_second) = lockstep_run(&cell, 11);
     let (other, _) = lockstep_run(&cell, 12);
-    let same = compare(&recording(&first), &recording(&second));
+    let same = compare(&recording(&first), &recording(&second), 1e-3);
     eprintln!("seed 11 twice: {:?}", same.compared);
     assert_eq!(same.first_difference, None, "the same seed twice");
     let count = |topic: &str| same.compared.iter().find(|(t, _)| *t == topic).map_or(0, |(_, n)| *n);
@@ -45,7 +45,7 @@ fn the_same_seed_twice_gives_the_same_cycle_bit_for_bit_and_another_seed_another
     for key in ["strikes", "final_offset_um", "true_offset_um", "plant_time_s", "end"] {
         assert_eq!(done_first[key], done_second[key], "{key}");
     }
-    let differs = compare(&recording(&first), &recording(&other));
+    let differs = compare(&recording(&first), &recording(&other), 1e-3);
     let d = differs.first_difference.expect("another seed, another cycle");
     eprintln!("seed 11 against 12: first difference {d:?}");
 }
@@ -70,7 +70,7 @@ fn the_lab_and_the_daemons_tell_the_same_cycle_for_20_seeds() {
         let mut daemons = recording(&folder);
         daemons.keep_only(&["cycle-events"]);
         let lab = lab_events(&config);
-        let c = compare(&lab, &daemons);
+        let c = compare(&lab, &daemons, config.servo_period_s());
         assert!(c.total() >= 5, "seed {seed}: a whole cycle: {:?}", c.compared);
         assert_eq!(
             c.first_difference, None,
@@ -99,7 +99,8 @@ fn replay_reproduces_a_recorded_run_and_names_where_a_changed_one_parts() {
     let changed = cell.supervisor(&["--set", "planner.friction_kinetic=0.1", "replay", &id]);
     assert_eq!(changed.status.code(), Some(1), "{}", describe(&changed));
     let text = String::from_utf8_lossy(&changed.stdout);
-    assert!(text.contains(&format!("replay of {id} differs: first at ")), "{text}");
+    assert!(text.contains(&format!("replay of {id} differs\n  first at ")), "{text}");
+    assert!(text.lines().all(|l| l.chars().count() <= 80), "fits 80 columns: {text}");
     let changed = cell.supervisor(&["--json", "--set", "planner.friction_kinetic=0.1", "replay", &id]);
     let line = json_lines(&changed).into_iter().find(|l| l["event"] == "replay").expect("a replay line");
     let d = &line["first_difference"];

@@ -243,11 +243,13 @@ pub struct SensorSample {
     /// `axes.probe_resolution_m`, held at `axes.probe_range_min_m` / `_max_m` (a reading at a
     /// limit is the end stop, not a measurement: `cell_shared::probe`).
     pub probe_runout_m: f64,
+    /// Lockstep: the id of the last control request the plant has let through by this
+    /// sample (0: none yet). Motion and the planner act on a request at the sample that lets
+    /// it through, so it takes effect at the same simulated instant every time.
+    pub last_released_request_id: u64,
     /// `DRIVE_ENABLED` (torque on), `DRIVE_FAULT` (the drive stopped the slide on its own).
     pub drive_flags: u32,
-    /// Lockstep: how many control requests the plant has let through by this sample (a
-    /// wrapping count). Motion and the planner act on a request at the sample that lets it
-    /// through, so it takes effect at the same simulated instant every time.
+    /// Lockstep: how many control requests the plant has let through (a wrapping count).
     pub released_requests: u32,
 }
 
@@ -305,6 +307,9 @@ pub struct LockstepAck {
     pub role: u32,
     /// `PLANNER_IDLE`: no cycle in progress.
     pub flags: u32,
+    /// The sender's process id: a greeting from a new process (a restarted participant)
+    /// cannot answer the sample already out, which it never received.
+    pub process_id: u64,
 }
 
 /// `LockstepAck::flags`: the planner has no cycle in progress.

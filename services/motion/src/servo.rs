@@ -11,7 +11,7 @@
 
 use core::time::Duration;
 
-use cell_runtime::lockstep::{take_released_requests, Greeting, Waiter};
+use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
 use cell_shared::services;
@@ -78,9 +78,8 @@ pub struct Servo {
     prefix: String,
     /// Lockstep: the current wait for a sample.
     waiter: Waiter,
-    /// Lockstep: control requests acted on, to match the plant's released count (`None`
-    /// until the first sample: what the plant let through before is not this process's).
-    applied_requests: Option<u32>,
+    /// Lockstep: control requests received, not yet let through by the plant.
+    pending_requests: PendingRequests,
     /// Lockstep: the plant's process is gone (its requests can no longer be released).
     plant_gone: bool,
     /// Lockstep: how long into a wait for a sample the status is next re-published.
@@ -108,7 +107,7 @@ impl Servo {
             realtime_clock,
             prefix: config.cell.prefix.clone(),
             waiter: Waiter::new(),
-            applied_requests: None,
+            pending_requests: PendingRequests::default(),
             plant_gone: false,
             next_held_status: HELD_STATUS_INTERVAL,
             // A lockstep plant's clock is not wall time: there only a plant the node
@@ -252,14 +251,13 @@ impl Servo {
                 self.on_control(ports, &request)?;
             }
         } else if let Some(sample) = sample {
-            let mut applied = self.applied_requests;
-            take_released_requests(
-                &mut applied,
-                sample.released_requests,
+            let mut pending = self.pending_requests;
+            pending.take_released(
+                sample.last_released_request_id,
                 || Ok::<_, ServoError>(ports.control.receive()?.map(|r| *r)),
                 |request| self.on_control(ports, request),
             )?;
-            self.applied_requests = applied;
+            self.pending_requests = pending;
         }
         while let Some(event) = ports.cycles.receive()? {
             self.axis.handle_cycle_event(&event);

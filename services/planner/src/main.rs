@@ -7,7 +7,7 @@
 use std::time::{Duration, Instant};
 
 use cell_runtime::daemon::DaemonResult;
-use cell_runtime::lockstep::{take_released_requests, Greeting, Waiter};
+use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
@@ -175,9 +175,10 @@ fn run_lockstep(
     progress: &std::sync::atomic::AtomicU64,
 ) -> DaemonResult {
     let role = LockstepRole::Planner.code();
+    let process_id = std::process::id().into();
     let mut greeting = Some(Greeting::new(LockstepRole::Planner));
     let mut samples: Vec<SensorSample> = Vec::with_capacity(8);
-    let mut applied_requests: Option<u32> = None;
+    let mut pending = PendingRequests::default();
     let mut motion = LockstepMotion { answered: None, gone: false, periods_since_status: 0 };
     let mut waiter = Waiter::new();
     while !process::termination_requested() {
@@ -187,7 +188,7 @@ fn run_lockstep(
             samples.push(*sample);
         }
         // The newest sample is the period's (a faulty stream may repeat an older one behind it).
-        let Some(&SensorSample { sequence: newest, released_requests: released, .. }) =
+        let Some(&SensorSample { sequence: newest, last_released_request_id: released, .. }) =
             samples.iter().max_by_key(|s| s.sequence)
         else {
             if let Some(hello) = greeting.as_mut().and_then(Greeting::due) {
@@ -205,24 +206,17 @@ fn run_lockstep(
             on_control(cell.planner, &mut cell.out, request);
             Ok(())
         };
-        take_released_requests(
-            &mut applied_requests,
-            released,
-            || Ok(control.receive()?.map(|r| *r)),
-            &mut take,
-        )
-        .map_err(|e: Box<dyn std::error::Error>| e)?;
+        pending
+            .take_released(released, || Ok(control.receive()?.map(|r| *r)), &mut take)
+            .map_err(|e: Box<dyn std::error::Error>| e)?;
         cell.drain_reports()?;
         for sample in samples.drain(..) {
             cell.on_sample(&sample);
         }
         cell.publish()?;
         let idle = cell.planner.phase() == PlannerPhase::Idle;
-        acks.send_copy(LockstepAck {
-            answers_sequence: newest,
-            role,
-            flags: if idle { PLANNER_IDLE } else { 0 },
-        })?;
+        let flags = if idle { PLANNER_IDLE } else { 0 };
+        acks.send_copy(LockstepAck { answers_sequence: newest, role, flags, process_id })?;
     }
     Ok(())
 }

@@ -8,12 +8,12 @@
 //! other processes at the same simulated instant, however the scheduler ran them.
 //!
 //! Control requests (start, abort, place...) come from outside, in wall time. The plant
-//! counts those it has seen into each sample ([`SensorSample::released_requests`]), and
+//! marks each sample with the last it has seen ([`SensorSample::last_released_request_id`]), and
 //! motion and the planner act on a request only at the sample that lets it through. While
 //! the cell is idle the plant holds its clock until a request comes, so a cycle starts at
 //! the same simulated instant after start-up however late its request was sent.
 //!
-//! [`SensorSample::released_requests`]: cell_shared::messages::SensorSample::released_requests
+//! [`SensorSample::last_released_request_id`]: cell_shared::messages::SensorSample::last_released_request_id
 
 use cell_shared::messages::{
     DriveCommand, LockstepAck, LockstepRole, LOCKSTEP_HELLO, MOTION_AT_REST, PLANNER_IDLE,
@@ -29,6 +29,8 @@ struct Participant {
     answered: bool,
     /// What its last answer said: motion at rest, the planner idle.
     at_rest: bool,
+    /// The process that greeted last (0: none yet).
+    process_id: u64,
 }
 
 #[derive(Debug, Default)]
@@ -37,6 +39,7 @@ pub struct Barrier {
     planner: Participant,
     sequence: u64,
     released_requests: u32,
+    last_released_request_id: u64,
     /// The sequence of the sample that let the last request through.
     last_release_sequence: u64,
 }
@@ -58,24 +61,24 @@ impl Barrier {
         self.motion.present && self.planner.present
     }
 
-    /// `count` control requests arrived before the sample `sequence` was published.
-    pub fn release(&mut self, count: u32, sequence: u64) {
-        if count > 0 {
-            self.released_requests = self.released_requests.wrapping_add(count);
-            self.last_release_sequence = sequence;
-        }
+    /// A control request arrived before the sample `sequence` was published.
+    pub fn release(&mut self, request_id: u64, sequence: u64) {
+        self.released_requests = self.released_requests.wrapping_add(1);
+        self.last_released_request_id = request_id;
+        self.last_release_sequence = sequence;
     }
 
-    /// The count carried by the next sample.
-    pub fn released_requests(&self) -> u32 {
-        self.released_requests
+    /// What the next sample carries: the count let through and the last one's id.
+    pub fn released(&self) -> (u32, u64) {
+        (self.released_requests, self.last_released_request_id)
     }
 
     /// Whether the plant holds its clock before publishing `sequence`: the cell idle
-    /// (motion at rest, no cycle in progress, both present) and settled since the last
-    /// request ([`SETTLE_PERIODS`]).
-    pub fn hold(&self, sequence: u64) -> bool {
-        self.all_present()
+    /// (motion at rest, no cycle in progress, both present, the world `still`) and settled
+    /// since the last request ([`SETTLE_PERIODS`]).
+    pub fn hold(&self, sequence: u64, still: bool) -> bool {
+        still
+            && self.all_present()
             && self.motion.at_rest
             && self.planner.at_rest
             && sequence >= self.last_release_sequence + SETTLE_PERIODS
@@ -91,11 +94,9 @@ impl Barrier {
     /// A drive command arrived (motion is evidently there).
     pub fn on_drive(&mut self, command: &DriveCommand) {
         if command.answers_sequence == self.sequence {
-            self.motion = Participant {
-                present: true,
-                answered: true,
-                at_rest: command.motion_flags & MOTION_AT_REST != 0,
-            };
+            self.motion.present = true;
+            self.motion.answered = true;
+            self.motion.at_rest = command.motion_flags & MOTION_AT_REST != 0;
         }
     }
 
@@ -105,9 +106,17 @@ impl Barrier {
         let sequence = self.sequence;
         let p = self.participant(role);
         if ack.answers_sequence == LOCKSTEP_HELLO {
+            // A new process (restarted) never received the sample already out: it answers
+            // from the next. A repeated greeting of the same process changes nothing.
+            if p.process_id != ack.process_id {
+                p.answered = p.present;
+                p.process_id = ack.process_id;
+            }
             p.present = true;
         } else if ack.answers_sequence == sequence {
-            *p = Participant { present: true, answered: true, at_rest: ack.flags & PLANNER_IDLE != 0 };
+            p.present = true;
+            p.answered = true;
+            p.at_rest = ack.flags & PLANNER_IDLE != 0;
         }
     }
 
@@ -148,14 +157,22 @@ mod tests {
     use super::*;
 
     fn hello(role: LockstepRole) -> LockstepAck {
-        LockstepAck { answers_sequence: LOCKSTEP_HELLO, role: role.code(), flags: 0 }
+        hello_from(role, 100)
+    }
+
+    fn hello_from(role: LockstepRole, process_id: u64) -> LockstepAck {
+        LockstepAck { answers_sequence: LOCKSTEP_HELLO, role: role.code(), flags: 0, process_id }
+    }
+
+    fn planner_ack(sequence: u64, flags: u32) -> LockstepAck {
+        LockstepAck { answers_sequence: sequence, role: LockstepRole::Planner.code(), flags, process_id: 100 }
     }
 
     fn answer_both(b: &mut Barrier, sequence: u64, idle: bool) {
         let flags = if idle { MOTION_AT_REST } else { 0 };
         b.on_drive(&DriveCommand { answers_sequence: sequence, motion_flags: flags, ..Default::default() });
         let flags = if idle { PLANNER_IDLE } else { 0 };
-        b.on_ack(&LockstepAck { answers_sequence: sequence, role: LockstepRole::Planner.code(), flags });
+        b.on_ack(&planner_ack(sequence, flags));
     }
 
     #[test]
@@ -170,7 +187,7 @@ mod tests {
         assert!(!b.complete(), "an answer to another sample does not count");
         b.on_drive(&DriveCommand { answers_sequence: 7, ..Default::default() });
         assert_eq!(b.awaited().collect::<Vec<_>>(), [LockstepRole::Planner]);
-        b.on_ack(&LockstepAck { answers_sequence: 7, role: LockstepRole::Planner.code(), flags: 0 });
+        b.on_ack(&planner_ack(7, 0));
         assert!(b.complete());
     }
 
@@ -190,21 +207,38 @@ mod tests {
     }
 
     #[test]
+    fn a_restarted_participant_is_not_waited_for_on_the_sample_it_never_received() {
+        let mut b = Barrier::new();
+        b.on_ack(&hello(LockstepRole::Motion));
+        b.on_ack(&hello(LockstepRole::Planner));
+        b.begin(5);
+        b.on_drive(&DriveCommand { answers_sequence: 5, ..Default::default() });
+        b.on_ack(&hello(LockstepRole::Planner));
+        assert!(!b.complete(), "the same process greeting again still owes its answer");
+        b.on_ack(&hello_from(LockstepRole::Planner, 101));
+        assert!(b.complete(), "a new planner process cannot answer sample 5");
+        b.begin(6);
+        b.on_drive(&DriveCommand { answers_sequence: 6, ..Default::default() });
+        assert!(!b.complete(), "it answers from the next sample on");
+    }
+
+    #[test]
     fn the_clock_holds_only_when_idle_and_settled_since_the_last_request() {
         let mut b = Barrier::new();
         b.on_ack(&hello(LockstepRole::Motion));
         b.on_ack(&hello(LockstepRole::Planner));
         for s in 0..SETTLE_PERIODS {
-            assert!(!b.hold(s), "settling at {s}");
+            assert!(!b.hold(s, true), "settling at {s}");
             b.begin(s);
             answer_both(&mut b, s, true);
         }
-        assert!(b.hold(SETTLE_PERIODS));
-        b.release(1, SETTLE_PERIODS);
-        assert_eq!(b.released_requests(), 1);
-        assert!(!b.hold(SETTLE_PERIODS + 1));
+        assert!(b.hold(SETTLE_PERIODS, true));
+        assert!(!b.hold(SETTLE_PERIODS, false), "something still moves");
+        b.release(42, SETTLE_PERIODS);
+        assert_eq!(b.released(), (1, 42));
+        assert!(!b.hold(SETTLE_PERIODS + 1, true));
         b.begin(SETTLE_PERIODS + 1);
         answer_both(&mut b, SETTLE_PERIODS + 1, false);
-        assert!(!b.hold(3 * SETTLE_PERIODS), "a cycle in progress");
+        assert!(!b.hold(3 * SETTLE_PERIODS, true), "a cycle in progress");
     }
 }

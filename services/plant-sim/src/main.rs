@@ -61,15 +61,13 @@ fn run(config: &CellConfig) -> DaemonResult {
     let mut holding: Option<(Waiter, Duration)> = None;
     while !process::termination_requested() {
         progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let mut requests = 0;
+        let next = runner.next_sequence();
         while let Some(request) = control.receive()? {
             runner.on_control(&request);
-            requests += 1;
+            barrier.release(request.request_id, next);
         }
         if lockstep {
-            let next = runner.next_sequence();
-            barrier.release(requests, next);
-            if barrier.hold(next) {
+            if barrier.hold(next, runner.world_still()) {
                 // Still there for `status` and late subscribers (iceoryx2 hands a new
                 // subscriber its history only when the publisher next sends).
                 let (waiter, next_refresh) = holding.get_or_insert_with(|| (Waiter::new(), Duration::ZERO));
@@ -83,7 +81,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             }
             holding = None;
         }
-        for sample in runner.begin_period(barrier.released_requests(), process::monotonic_ns) {
+        for sample in runner.begin_period(barrier.released(), process::monotonic_ns) {
             sensor.send_copy(*sample)?;
         }
         wake_motion.notify()?;

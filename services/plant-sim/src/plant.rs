@@ -533,6 +533,7 @@ impl Plant {
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
                 | if self.drive.faulted() { DRIVE_FAULT } else { 0 },
             released_requests: 0, // the runner counts them
+            last_released_request_id: 0,
             published_ns: 0,
         }
     }

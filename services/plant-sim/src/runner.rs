@@ -13,6 +13,9 @@ use cell_shared::services::STATUS_EVERY_PERIODS;
 use crate::stream_fault::StreamFaultInjector;
 use crate::{Placement, Plant, PlantInputs};
 
+/// A slide slower than this counts as still.
+const STILL_M_PER_S: f64 = 1e-7;
+
 /// The real-time clock's ticks: absolute deadlines one period apart.
 pub struct Pacer {
     period_ns: u64,
@@ -138,17 +141,23 @@ impl Runner {
         result
     }
 
+    /// Whether nothing moves but the table: the slide still, the part resting on the table
+    /// (a lockstep plant holds its clock only then, so a held cell shows a world at rest).
+    pub fn world_still(&self) -> bool {
+        self.plant.part_stuck() && self.plant.ground_truth().slide_velocity_m_per_s.abs() < STILL_M_PER_S
+    }
+
     /// The sequence of the sample the next period publishes.
     pub fn next_sequence(&self) -> u64 {
         self.plant.ground_truth().sequence
     }
 
     /// Starts a period: the plant's sample, carrying the count of control requests let
-    /// through so far (lockstep) and stamped by `clock` once taken, as the sensor chain
+    /// through so far and the last one's id (lockstep), and stamped by `clock` once taken, as the sensor chain
     /// delivers it (one or two samples); the first is the one whose answer is awaited.
-    pub fn begin_period(&mut self, released_requests: u32, clock: impl FnOnce() -> u64) -> &[SensorSample] {
+    pub fn begin_period(&mut self, released: (u32, u64), clock: impl FnOnce() -> u64) -> &[SensorSample] {
         let mut sample = self.plant.sample();
-        sample.released_requests = released_requests;
+        (sample.released_requests, sample.last_released_request_id) = released;
         sample.published_ns = clock();
         self.sequence = sample.sequence;
         let count = self.faults.apply(sample, &mut self.published);

@@ -35,7 +35,8 @@ const COMPARED: [(&str, Pairing); 6] = [
 ];
 
 /// Fields that name a run or stamp the wall clock, not what happened in it.
-const IGNORED_FIELDS: [&str; 4] = ["cycle_id", "request_id", "process_id", "published_ns"];
+const IGNORED_FIELDS: [&str; 5] =
+    ["cycle_id", "request_id", "last_released_request_id", "process_id", "published_ns"];
 
 /// The compared topics' messages of one recording, as JSON objects without the ignored fields.
 #[derive(Debug, Default)]
@@ -111,16 +112,17 @@ impl Comparison {
     }
 }
 
-/// Compares `recorded` with `replayed`. Each topic's first difference is found; the one
-/// earliest in simulated time is reported (the cycle's story first at equal times).
-pub fn compare(recorded: &Recording, replayed: &Recording) -> Comparison {
+/// Compares `recorded` with `replayed` (servo period `period_s`: a drive command's time is
+/// its sample's). Each topic's first difference is found; the one earliest in simulated
+/// time is reported (the cycle's story first at equal times).
+pub fn compare(recorded: &Recording, replayed: &Recording, period_s: f64) -> Comparison {
     let mut comparison = Comparison::default();
     let mut differences = Vec::new();
     for (suffix, pairing) in COMPARED {
         let (a, b) = (recorded.messages(suffix), replayed.messages(suffix));
         let (compared, difference) = match pairing {
             Pairing::InOrder => compare_in_order(suffix, a, b),
-            Pairing::ByField(field) => compare_by_field(suffix, field, a, b),
+            Pairing::ByField(field) => compare_by_field(suffix, field, a, b, period_s),
         };
         comparison.compared.push((suffix, compared));
         differences.extend(difference);
@@ -159,6 +161,7 @@ fn compare_by_field(
     field: &str,
     a: &[Value],
     b: &[Value],
+    period_s: f64,
 ) -> (usize, Option<Difference>) {
     let key = |v: &Value| v.get(field).and_then(Value::as_u64);
     let replayed: BTreeMap<u64, &Value> = b.iter().filter_map(|v| Some((key(v)?, v))).collect();
@@ -167,7 +170,8 @@ fn compare_by_field(
         let Some(k) = key(x) else { continue };
         let Some(y) = replayed.get(&k) else { continue };
         compared += 1;
-        if let Some(d) = first_field_difference(topic, format!("sequence {k}"), x, y) {
+        if let Some(mut d) = first_field_difference(topic, format!("sequence {k}"), x, y) {
+            d.plant_time_s = d.plant_time_s.or(Some(k as f64 * period_s));
             return (compared, Some(d));
         }
     }
@@ -225,7 +229,7 @@ mod tests {
             recording(&[json!({"cycle_id": 1, "kind": 2, "plant_time_ns": 5})], &[json!({"sequence": 1})]);
         let b =
             recording(&[json!({"cycle_id": 9, "kind": 2, "plant_time_ns": 5})], &[json!({"sequence": 1})]);
-        let c = compare(&a, &b);
+        let c = compare(&a, &b, 1e-3);
         assert_eq!(c.first_difference, None);
         assert_eq!(c.total(), 2);
     }
@@ -241,7 +245,7 @@ mod tests {
             // Sample 8 is missing from the replay's recording: not a difference.
             &[json!({"sequence": 7, "time_ns": 7_000_000, "probe_runout_m": 0.5})],
         );
-        let d = compare(&a, &b).first_difference.expect("a difference");
+        let d = compare(&a, &b, 1e-3).first_difference.expect("a difference");
         assert_eq!(
             (d.topic, d.message.as_str(), d.field.as_str()),
             ("sensor", "sequence 7", "probe_runout_m")
@@ -253,7 +257,7 @@ mod tests {
     fn a_message_one_side_lacks_is_a_difference() {
         let a = recording(&[json!({"kind": 1}), json!({"kind": 3})], &[]);
         let b = recording(&[json!({"kind": 1})], &[]);
-        let d = compare(&a, &b).first_difference.expect("a difference");
+        let d = compare(&a, &b, 1e-3).first_difference.expect("a difference");
         assert_eq!((d.message.as_str(), d.field.as_str(), d.replayed.as_str()), ("#2", "message", "(none)"));
     }
 }

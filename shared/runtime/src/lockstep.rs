@@ -92,65 +92,127 @@ impl Greeting {
             return None;
         }
         self.next = now + GREETING_INTERVAL;
-        Some(LockstepAck { answers_sequence: LOCKSTEP_HELLO, role: self.role.code(), flags: 0 })
+        Some(LockstepAck {
+            answers_sequence: LOCKSTEP_HELLO,
+            role: self.role.code(),
+            flags: 0,
+            process_id: std::process::id().into(),
+        })
     }
 }
 
-/// Acts on the control requests a sample lets through: `receive` reads the next one from
-/// this process's subscriber, `apply` acts on it, until `applied` (this process's count,
-/// `None` before its first sample: what came before is not its business) reaches the
-/// sample's `released` count. A request still in flight is waited for briefly.
-pub fn take_released_requests<E>(
-    applied: &mut Option<u32>,
-    released: u32,
-    mut receive: impl FnMut() -> Result<Option<ControlRequest>, E>,
-    mut apply: impl FnMut(&ControlRequest) -> Result<(), E>,
-) -> Result<(), E> {
-    let count = applied.get_or_insert(released);
-    let mut waiter = Waiter::new();
-    while *count != released {
-        match receive()? {
-            Some(request) => {
-                *count = count.wrapping_add(1);
-                apply(&request)?;
-            }
-            None if waiter.waited() > RELEASED_REQUEST_WAIT => *count = released,
-            None => waiter.pause(),
-        }
+/// Requests one process holds at most while they wait to be let through (the control
+/// topic's subscriber buffer).
+const PENDING_CAPACITY: usize = 16;
+
+/// Control requests this process has received and the plant has not let through yet, in
+/// arrival order; no allocation (motion's loop keeps one).
+#[derive(Clone, Copy)]
+pub struct PendingRequests {
+    queue: [ControlRequest; PENDING_CAPACITY],
+    len: usize,
+    /// The id of the last request let through that this process has dealt with.
+    taken_through: u64,
+}
+
+impl Default for PendingRequests {
+    fn default() -> Self {
+        Self { queue: [ControlRequest::default(); PENDING_CAPACITY], len: 0, taken_through: 0 }
     }
-    Ok(())
+}
+
+impl PendingRequests {
+    /// Acts (`apply`) on the requests a sample lets through: every one received up to and
+    /// including the one with id `released_id`, the last the plant let through. `receive`
+    /// reads the next one from this process's subscriber. A request the plant has and this
+    /// process not yet is waited for briefly; one that never comes was sent before this
+    /// process subscribed (a restarted participant), and later ones stay pending.
+    pub fn take_released<E>(
+        &mut self,
+        released_id: u64,
+        mut receive: impl FnMut() -> Result<Option<ControlRequest>, E>,
+        mut apply: impl FnMut(&ControlRequest) -> Result<(), E>,
+    ) -> Result<(), E> {
+        self.fill(&mut receive)?;
+        if released_id == self.taken_through {
+            return Ok(());
+        }
+        let mut waiter = Waiter::new();
+        loop {
+            if let Some(k) = self.queue[..self.len].iter().position(|r| r.request_id == released_id) {
+                for request in &self.queue[..=k] {
+                    apply(request)?;
+                }
+                self.queue.copy_within(k + 1..self.len, 0);
+                self.len -= k + 1;
+                break;
+            }
+            if waiter.waited() > RELEASED_REQUEST_WAIT {
+                break;
+            }
+            waiter.pause();
+            self.fill(&mut receive)?;
+        }
+        self.taken_through = released_id;
+        Ok(())
+    }
+
+    fn fill<E>(&mut self, receive: &mut impl FnMut() -> Result<Option<ControlRequest>, E>) -> Result<(), E> {
+        while self.len < PENDING_CAPACITY {
+            match receive()? {
+                Some(request) => {
+                    self.queue[self.len] = request;
+                    self.len += 1;
+                }
+                None => break,
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn released_requests_are_taken_up_to_the_count_and_the_first_sample_sets_it() {
-        let mut queue: Vec<ControlRequest> =
-            (1..=3).map(|id| ControlRequest { request_id: id, ..Default::default() }).collect();
-        queue.reverse();
-        let mut applied = None;
-        let mut seen = Vec::new();
-        let mut take = |applied: &mut Option<u32>, released: u32, seen: &mut Vec<u64>| {
-            take_released_requests::<()>(
-                applied,
-                released,
+    fn request(id: u64) -> ControlRequest {
+        ControlRequest { request_id: id, ..Default::default() }
+    }
+
+    /// Runs `take_released` on `queue` (oldest last); returns the ids applied.
+    fn take(pending: &mut PendingRequests, released_id: u64, queue: &mut Vec<ControlRequest>) -> Vec<u64> {
+        let mut applied = Vec::new();
+        pending
+            .take_released::<()>(
+                released_id,
                 || Ok(queue.pop()),
                 |r| {
-                    seen.push(r.request_id);
+                    applied.push(r.request_id);
                     Ok(())
                 },
             )
-        };
-        take(&mut applied, 5, &mut seen).unwrap();
-        assert_eq!(applied, Some(5), "requests before the first sample are not this process's");
-        take(&mut applied, 7, &mut seen).unwrap();
-        assert_eq!(applied, Some(7));
-        assert_eq!(seen, [1, 2], "the third request is not let through yet");
-        let mut never = || Ok::<_, ()>(None);
-        take_released_requests(&mut applied, 8, &mut never, |_| Ok(())).unwrap();
-        assert_eq!(applied, Some(8), "a request that never comes is given up after a short wait");
+            .unwrap();
+        applied
+    }
+
+    #[test]
+    fn requests_are_taken_up_to_the_one_let_through_and_later_ones_wait() {
+        let mut pending = PendingRequests::default();
+        let mut queue = vec![request(3), request(2), request(1)];
+        assert_eq!(take(&mut pending, 0, &mut queue), Vec::<u64>::new(), "none let through yet");
+        assert_eq!(take(&mut pending, 2, &mut queue), [1, 2]);
+        assert_eq!(take(&mut pending, 2, &mut queue), Vec::<u64>::new(), "2 was taken already");
+        assert_eq!(take(&mut pending, 3, &mut queue), [3]);
+    }
+
+    #[test]
+    fn a_request_let_through_before_this_process_subscribed_leaves_later_ones_pending() {
+        let mut pending = PendingRequests::default();
+        // The plant let request 7 through before this (restarted) process was there; 8 came
+        // after and is not let through yet.
+        let mut queue = vec![request(8)];
+        assert_eq!(take(&mut pending, 7, &mut queue), Vec::<u64>::new());
+        assert_eq!(take(&mut pending, 8, &mut queue), [8]);
     }
 
     #[test]

@@ -12,7 +12,7 @@ fn hold() -> PlantInputs {
 fn run(r: &mut Runner, periods: u64, answered: bool) -> Vec<PlantStatus> {
     (0..periods)
         .filter_map(|_| {
-            r.begin_period(0, || 0);
+            r.begin_period((0, 0), || 0);
             r.apply_answer(answered.then(hold).as_ref());
             r.end_period()
         })
@@ -40,11 +40,11 @@ fn pacer_skips_the_periods_overslept_without_making_them_up() {
 #[test]
 fn the_awaited_answer_is_to_the_sample_published() {
     let mut r = runner();
-    let first = r.begin_period(0, || 7)[0];
+    let first = r.begin_period((0, 0), || 7)[0];
     assert_eq!(first.published_ns, 7);
     assert_eq!(r.awaited_sequence(), first.sequence);
     r.apply_answer(Some(&hold()));
-    let second = r.begin_period(0, || 8)[0];
+    let second = r.begin_period((0, 0), || 8)[0];
     assert_eq!(second.sequence, first.sequence + 1);
     assert_eq!(r.awaited_sequence(), second.sequence);
 }
@@ -61,14 +61,14 @@ fn only_periods_without_an_answer_count_as_late() {
 #[test]
 fn a_stall_runs_the_plant_through_the_skipped_periods_and_is_counted() {
     let mut r = runner();
-    r.begin_period(0, || 0);
+    r.begin_period((0, 0), || 0);
     r.apply_answer(Some(&hold()));
     r.run_through_stall(4);
     assert_eq!(r.plant().ground_truth().sequence, 5, "the answered period and the 4 overslept");
-    r.begin_period(0, || 0);
+    r.begin_period((0, 0), || 0);
     r.apply_answer(Some(&hold()));
     r.run_through_stall(0);
-    r.begin_period(0, || 0);
+    r.begin_period((0, 0), || 0);
     r.apply_answer(None);
     r.run_through_stall(12);
     assert_eq!(r.stalls(), Stalls { episodes: 2, periods: 16 });

@@ -27,7 +27,7 @@ pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
     let replay_id = summary.cycle_id.to_string();
     let replayed_file = Path::new(&config.supervisor.runs_dir).join(&replay_id).join("recording.mcap");
     let replayed = read_recording(&replayed_file).map_err(|e| CliError::new(exit::INTERNAL, e))?;
-    let comparison = compare(&recorded, &replayed);
+    let comparison = compare(&recorded, &replayed, config.servo_period_s());
     report(&printer, id, &replay_id, &comparison);
     Ok(if comparison.first_difference.is_none() { exit::OK } else { exit::CYCLE_FAILED })
 }
@@ -70,13 +70,21 @@ fn recorded_config(folder: &Path, id: &str, overrides: &[String]) -> CliResult<C
 fn report(printer: &Printer, id: &str, replay_id: &str, c: &Comparison) {
     let compared: serde_json::Map<String, serde_json::Value> =
         c.compared.iter().map(|(topic, n)| (topic.to_string(), json!(n))).collect();
-    let counts = c.compared.iter().map(|(t, n)| format!("{t} {n}")).collect::<Vec<_>>().join(", ");
+    // The story's topics on one line, the per-period streams on the next (80 columns).
+    let counts = c
+        .compared
+        .chunks(3)
+        .map(|topics| {
+            let line = topics.iter().map(|(t, n)| format!("{t} {n}")).collect::<Vec<_>>().join(" · ");
+            format!("\n  {line}")
+        })
+        .collect::<String>();
     match &c.first_difference {
         None => printer.emit(
             json!({"event": "replay", "recorded": id, "replayed": replay_id, "identical": true, "compared": compared}),
             || {
                 format!(
-                    "replay of {id}: identical ({} messages compared: {counts}); replayed as {replay_id}",
+                    "replay of {id}: identical\n  {} messages compared:{counts}\n  replayed as {replay_id}",
                     c.total()
                 )
             },
@@ -91,10 +99,18 @@ fn report(printer: &Printer, id: &str, replay_id: &str, c: &Comparison) {
                 },
             }),
             || {
-                let at = d.plant_time_s.map_or(String::new(), |t| format!(" at plant time {t:.3} s"));
+                let at = d.plant_time_s.map_or(String::new(), |t| format!(", plant time {t:.3} s"));
                 format!(
-                    "replay of {id} differs: first at {} {}{at}: {} was {}, replayed {}; replayed as {replay_id}",
-                    d.topic, d.message, d.field, d.recorded, d.replayed
+                    "replay of {id} differs\n  first at {} {}{at}\n  {}: recorded {}\n  {:width$}  replayed {}\n  \
+                     {} messages compared up to there:{counts}\n  replayed as {replay_id}",
+                    d.topic,
+                    d.message,
+                    d.field,
+                    d.recorded,
+                    "",
+                    d.replayed,
+                    c.total(),
+                    width = d.field.len(),
                 )
             },
         ),
