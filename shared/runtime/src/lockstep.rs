@@ -11,10 +11,14 @@ use cell_shared::services::LIVENESS_CHECK_INTERVAL;
 
 /// Yield (hand the core to whoever has work) for this long before sleeping.
 const YIELD_FOR: Duration = Duration::from_micros(300);
+/// Then sleep in short steps for this long (an answer that takes a planner's fit, a few
+/// milliseconds, is noticed within ~0.1 ms)...
+const SHORT_SLEEPS_FOR: Duration = Duration::from_millis(20);
+const SHORT_SLEEP: Duration = Duration::from_micros(50);
 /// How long a request the plant has let through may take to reach this process before it
 /// is taken as one sent before this process subscribed (and never coming).
 const RELEASED_REQUEST_WAIT: Duration = Duration::from_millis(20);
-/// The longest sleep between polls once the wait is long (a held or stopped cell).
+/// ...and at last up to this long between polls (a held or stopped cell).
 const LONGEST_SLEEP: Duration = Duration::from_millis(1);
 
 /// One wait for an answer: call [`Waiter::pause`] between polls.
@@ -40,11 +44,14 @@ impl Waiter {
         }
     }
 
-    /// Yields the CPU during the first few hundred microseconds, then sleeps in growing
-    /// steps up to a millisecond (a long wait costs no CPU).
+    /// Yields the CPU during the first few hundred microseconds, then sleeps in short steps,
+    /// and after 20 ms in growing steps up to a millisecond (a long wait costs no CPU).
     pub fn pause(&mut self) {
-        if self.started.elapsed() < YIELD_FOR {
+        let waited = self.started.elapsed();
+        if waited < YIELD_FOR {
             std::thread::yield_now();
+        } else if waited < SHORT_SLEEPS_FOR {
+            std::thread::sleep(SHORT_SLEEP);
         } else {
             std::thread::sleep(self.sleep);
             self.sleep = (self.sleep * 2).min(LONGEST_SLEEP);

@@ -1,4 +1,5 @@
-//! The cell's benchmark: `cargo bench -p cell-tests --bench cell [-- --quick] [-- --output PATH]`.
+//! The cell's benchmark: `cargo bench -p cell-tests --bench cell [-- --quick] [-- --only SECTION]
+//! [-- --output PATH]` (sections: ipc, servo, sim, positioning, scaling).
 //!
 //! 1. IPC round trip through motion's real code path, beside a bare iceoryx2 ping-pong and a
 //!    Unix-domain-socket ping-pong ([`ipc`]);
@@ -75,14 +76,18 @@ fn workspace_root() -> PathBuf {
 
 fn usage(problem: &str) -> ! {
     eprintln!(
-        "cell bench: {problem}\nusage: cargo bench -p cell-tests --bench cell [-- [--quick] [--output PATH]]"
+        "cell bench: {problem}\nusage: cargo bench -p cell-tests --bench cell [-- [--quick] [--only SECTION] [--output PATH]]"
     );
     std::process::exit(2)
 }
 
+/// The sections, in report order (`--only NAME` runs one).
+const SECTIONS: [&str; 5] = ["ipc", "servo", "sim", "positioning", "scaling"];
+
 fn main() {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     let mut quick = false;
+    let mut only: Option<String> = None;
     let mut output = workspace_root().join("BENCHMARKS.md");
     let mut shown = Vec::new();
     let mut args = std::env::args().skip(1);
@@ -90,6 +95,15 @@ fn main() {
         match a.as_str() {
             "--bench" => continue, // cargo adds it to every bench's command line
             "--quick" => quick = true,
+            "--only" => {
+                let name = args.next().unwrap_or_else(|| usage("--only needs a section name"));
+                if !SECTIONS.contains(&name.as_str()) {
+                    usage(&format!("--only {name}: must be one of {}", SECTIONS.join(", ")));
+                }
+                shown.extend([a, name.clone()]);
+                only = Some(name);
+                continue;
+            }
             "--output" => {
                 let path = args.next().unwrap_or_else(|| usage("--output needs a path"));
                 output = workspace_root().join(&path);
@@ -134,11 +148,18 @@ fn main() {
         f(&opts, &mut report);
         eprintln!("[{name}: {:.1} s]", t.elapsed().as_secs_f64());
     };
-    timed("ipc", &mut ipc::run);
-    timed("servo", &mut servo::run);
-    timed("sim", &mut sim::run);
-    timed("positioning", &mut positioning::run);
-    timed("scaling", &mut scaling::run);
+    let runs: [(&str, &mut dyn FnMut(&Options, &mut Report)); 5] = [
+        ("ipc", &mut ipc::run),
+        ("servo", &mut servo::run),
+        ("sim", &mut sim::run),
+        ("positioning", &mut positioning::run),
+        ("scaling", &mut scaling::run),
+    ];
+    for (name, run) in runs {
+        if only.as_deref().is_none_or(|o| o == name) {
+            timed(name, run);
+        }
+    }
     report.say(&format!(
         "Whole run: {:.0} s wall; load average at the end {}.",
         started.elapsed().as_secs_f64(),

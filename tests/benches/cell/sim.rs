@@ -25,17 +25,22 @@ fn plant_periods_per_s(mut plant: Plant, periods: u32) -> f64 {
     periods as f64 / t.elapsed().as_secs_f64()
 }
 
-/// One cycle on the lab from `config`'s start: strikes, how it ended, simulated and wall seconds.
+/// One cycle on the lab from `config`'s start: strikes, how it ended, simulated seconds (from
+/// the cycle's acceptance to its end, as `cycle_done` counts them) and wall seconds.
 fn lab_cycle(config: &CellConfig) -> (u32, String, f64, f64) {
     let mut lab = Lab::new(config);
     let mut strikes = 0;
+    let (mut accepted_ns, mut done_ns) = (0, 0);
     let t = Instant::now();
-    let end = lab.run_cycle(&start_request(config), 2_000_000, |event, _| {
-        strikes += (event.event_kind() == Some(CycleEventKind::Strike)) as u32;
+    let end = lab.run_cycle(&start_request(config), 2_000_000, |event, _| match event.event_kind() {
+        Some(CycleEventKind::Strike) => strikes += 1,
+        Some(CycleEventKind::Accepted) => accepted_ns = event.plant_time_ns,
+        Some(CycleEventKind::Done) => done_ns = event.plant_time_ns,
+        _ => {}
     });
     let wall_s = t.elapsed().as_secs_f64();
     let end = end.map_or("still running".to_string(), |e| e.describe().to_string());
-    (strikes, end, lab.servo.plant.time_ns() as f64 * 1e-9, wall_s)
+    (strikes, end, done_ns.saturating_sub(accepted_ns) as f64 * 1e-9, wall_s)
 }
 
 /// The figures this section showed before the lockstep barrier and the plant's reuse of
