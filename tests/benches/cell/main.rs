@@ -81,6 +81,9 @@ fn usage(problem: &str) -> ! {
     std::process::exit(2)
 }
 
+/// One section's measurement, writing its tables into the report.
+type Section = dyn FnMut(&Options, &mut Report);
+
 /// The sections, in report order (`--only NAME` runs one).
 const SECTIONS: [&str; 5] = ["ipc", "servo", "sim", "positioning", "scaling"];
 
@@ -148,7 +151,7 @@ fn main() {
         f(&opts, &mut report);
         eprintln!("[{name}: {:.1} s]", t.elapsed().as_secs_f64());
     };
-    let runs: [(&str, &mut dyn FnMut(&Options, &mut Report)); 5] = [
+    let runs: [(&str, &mut Section); 5] = [
         ("ipc", &mut ipc::run),
         ("servo", &mut servo::run),
         ("sim", &mut sim::run),
