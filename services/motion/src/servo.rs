@@ -16,6 +16,7 @@ use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
 use cell_shared::services;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -41,6 +42,9 @@ pub struct ServoPorts {
     status: Pub<MotionStatus>,
     lockstep_ack: Pub<LockstepAck>,
     sample_arrived: Listener<ipc::Service>,
+    /// Announces each drive command (for a peer that blocks on it: a hardware bridge, the
+    /// IPC bench; the lockstep plant polls).
+    wake_plant: Notifier<ipc::Service>,
 }
 
 impl ServoPorts {
@@ -56,6 +60,7 @@ impl ServoPorts {
             status: MOTION_STATUS.open(node, prefix)?.publisher_builder().create()?,
             lockstep_ack: LOCKSTEP_ACK.open(node, prefix)?.publisher_builder().create()?,
             sample_arrived: SENSOR_WAKEUP.open(node, prefix)?.listener_builder().create()?,
+            wake_plant: DRIVE_WAKEUP.open(node, prefix)?.notifier_builder().create()?,
         })
     }
 }
@@ -302,6 +307,7 @@ impl Servo {
             self.publish_status(ports)?;
         }
         ports.drive.send_copy(self.out.drive)?;
+        ports.wake_plant.notify()?;
         self.published += 1;
         let sent_ns = clock_ns();
         let skipped = match self.last_sequence {

@@ -79,8 +79,8 @@ pub const GROUND_TRUTH: Topic<GroundTruth> =
 
 /// Plant notifies after each sensor sample (motion waits on it).
 pub const SENSOR_WAKEUP: Wakeup = Wakeup { suffix: "sensor-wakeup" };
-/// The return wake-up of the IPC benchmarks (`tests/pingpong.rs`): the lockstep plant polls
-/// for its answers instead (`plant_sim::barrier`).
+/// Motion notifies after each drive command, for a peer that blocks on it (a hardware
+/// bridge, the IPC bench); the lockstep plant polls for its answers instead.
 pub const DRIVE_WAKEUP: Wakeup = Wakeup { suffix: "drive-wakeup" };
 
 /// Plant and motion publish their status every this many servo periods.
