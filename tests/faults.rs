@@ -350,6 +350,7 @@ fn stopped_participant_pauses_the_clock(name: &str, seed: u64, which: usize) {
         // The period in flight completes at most.
         std::thread::sleep(Duration::from_millis(100));
         let stopped_at = truth.poll().map(|t| t.sequence);
+        assert!(stopped_at.is_some(), "no ground truth from the cycle");
         let until = Instant::now() + hold;
         while Instant::now() < until {
             servo_ok(watch.poll());

@@ -295,8 +295,11 @@ impl Servo {
         clock_ns: &impl Fn() -> u64,
     ) -> Result<(), ServoError> {
         self.last_sample_ns = woke_ns;
-        self.waiter = Waiter::new();
-        self.next_held_status = HELD_STATUS_INTERVAL;
+        if !self.realtime_clock {
+            // A new lockstep wait begins (no clock read in the real-time loop).
+            self.waiter = Waiter::new();
+            self.next_held_status = HELD_STATUS_INTERVAL;
+        }
         self.axis.on_sample(sample, &mut self.out);
         // Report and status before the drive command: a lockstep planner takes the command
         // as motion's word that the period's other messages are out.

@@ -277,14 +277,7 @@ impl LockstepMotion {
         }
         let silent = self.silent();
         if silent != was_silent {
-            if silent {
-                tracing::warn!(
-                    "motion stopped reporting its status: cycle ended, none starts until it reports"
-                );
-            } else {
-                tracing::info!("motion reports again");
-            }
-            planner.set_motion_silent(silent, out);
+            motion_silence_changed(silent, planner, out);
         }
         Ok(())
     }
@@ -292,6 +285,16 @@ impl LockstepMotion {
     fn silent(&self) -> bool {
         self.periods_since_status > MOTION_SILENT_INTERVALS as u64 * services::STATUS_EVERY_PERIODS
     }
+}
+
+/// Motion's status stopped arriving (`silent`) or came back: logged, and told the planner.
+fn motion_silence_changed(silent: bool, planner: &mut Planner, out: &mut Vec<Output>) {
+    if silent {
+        tracing::warn!("motion stopped reporting its status: cycle ended, none starts until it reports");
+    } else {
+        tracing::info!("motion reports again");
+    }
+    planner.set_motion_silent(silent, out);
 }
 
 /// Motion's status as the real-time planner follows it: its state, and whether it stopped
@@ -326,16 +329,7 @@ impl MotionWatch {
         let silent = self.heard.elapsed() > self.limit;
         if silent != self.silent {
             self.silent = silent;
-            if silent {
-                let silent_s = self.heard.elapsed().as_secs_f64();
-                tracing::warn!(
-                    silent_s,
-                    "motion stopped reporting its status: cycle ended, none starts until it reports"
-                );
-            } else {
-                tracing::info!("motion reports again");
-            }
-            planner.set_motion_silent(silent, out);
+            motion_silence_changed(silent, planner, out);
         }
         Ok(())
     }

@@ -74,14 +74,14 @@ impl Barrier {
     }
 
     /// Whether the plant holds its clock before publishing `sequence`: the cell idle
-    /// (motion at rest, no cycle in progress, both present, the world `still`) and settled
+    /// (motion at rest, no cycle in progress, both present, the world `still`: asked last) and settled
     /// since the last request ([`SETTLE_PERIODS`]).
-    pub fn hold(&self, sequence: u64, still: bool) -> bool {
-        still
-            && self.all_present()
+    pub fn hold(&self, sequence: u64, still: impl FnOnce() -> bool) -> bool {
+        self.all_present()
             && self.motion.at_rest
             && self.planner.at_rest
             && sequence >= self.last_release_sequence + SETTLE_PERIODS
+            && still()
     }
 
     /// The sample `sequence` went out: answers are awaited anew.
@@ -228,17 +228,17 @@ mod tests {
         b.on_ack(&hello(LockstepRole::Motion));
         b.on_ack(&hello(LockstepRole::Planner));
         for s in 0..SETTLE_PERIODS {
-            assert!(!b.hold(s, true), "settling at {s}");
+            assert!(!b.hold(s, || true), "settling at {s}");
             b.begin(s);
             answer_both(&mut b, s, true);
         }
-        assert!(b.hold(SETTLE_PERIODS, true));
-        assert!(!b.hold(SETTLE_PERIODS, false), "something still moves");
+        assert!(b.hold(SETTLE_PERIODS, || true));
+        assert!(!b.hold(SETTLE_PERIODS, || false), "something still moves");
         b.release(42, SETTLE_PERIODS);
         assert_eq!(b.released(), (1, 42));
-        assert!(!b.hold(SETTLE_PERIODS + 1, true));
+        assert!(!b.hold(SETTLE_PERIODS + 1, || true));
         b.begin(SETTLE_PERIODS + 1);
         answer_both(&mut b, SETTLE_PERIODS + 1, false);
-        assert!(!b.hold(3 * SETTLE_PERIODS, true), "a cycle in progress");
+        assert!(!b.hold(3 * SETTLE_PERIODS, || true), "a cycle in progress");
     }
 }

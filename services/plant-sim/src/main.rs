@@ -67,7 +67,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             barrier.release(request.request_id, next);
         }
         if lockstep {
-            if barrier.hold(next, runner.world_still()) {
+            if barrier.hold(next, || runner.world_still()) {
                 // Still there for `status` and late subscribers (iceoryx2 hands a new
                 // subscriber its history only when the publisher next sends).
                 let (waiter, next_refresh) = holding.get_or_insert_with(|| (Waiter::new(), Duration::ZERO));
