@@ -45,6 +45,8 @@ pub fn impulse_bytes(data: &[u8]) {
         expected_contact_m: f(&mut at),
         strike_velocity_m_per_s: f(&mut at),
         push_distance_m: f(&mut at),
+        table_velocity_rad_per_s: f(&mut at),
+        park_position_m: f(&mut at),
     };
     let request =
         ControlRequest { request_id: 1, kind: u(&mut at), strategy: u(&mut at), ..Default::default() };

@@ -43,7 +43,12 @@ fn wild() -> impl Strategy<Value = Wild> {
         0u32..4000,
         // Strike, push, or an unknown mode; push distances mostly plausible.
         prop_oneof![3 => Just(0u32), 2 => Just(1u32), 1 => any::<u32>()],
-        prop_oneof![3 => 0.0..60e-6f64, 1 => wild_f64()],
+        (
+            prop_oneof![3 => 0.0..60e-6f64, 1 => wild_f64()],
+            // Stopped or on the fly (some beyond the table's limit), parked plausibly or not.
+            prop_oneof![2 => Just(0.0), 2 => -7.0..7.0f64, 1 => wild_f64()],
+            prop_oneof![3 => -0.08..-0.03f64, 1 => wild_f64()],
+        ),
     )
         .prop_map(
             |(
@@ -56,7 +61,7 @@ fn wild() -> impl Strategy<Value = Wild> {
                 control_kind,
                 periods_after,
                 mode,
-                push_distance_m,
+                (push_distance_m, table_velocity_rad_per_s, park_position_m),
             )| {
                 Wild {
                     cmd: ImpulseCommand {
@@ -68,6 +73,8 @@ fn wild() -> impl Strategy<Value = Wild> {
                         measured_at_ns: 0,
                         mode,
                         push_distance_m,
+                        table_velocity_rad_per_s,
+                        park_position_m,
                     },
                     fresh_measurement: fresh,
                     control_kind,

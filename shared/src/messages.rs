@@ -49,6 +49,9 @@ coded_enum!(
         ErrorStop = 8 => "error-stop",
         /// Creeping the part along in sustained contact (the slow-push fallback).
         Push = 9 => "push",
+        /// On the fly: the slide waits outside the part's swept circle, the table turning,
+        /// for the moment a run-up meets the part at the strike's angle.
+        AwaitingAngle = 10 => "awaiting angle",
     }
 );
 
@@ -80,6 +83,8 @@ coded_enum!(
         Overspeed = 22 => "the slide moved faster than its velocity limit allows (overspeed)",
         FollowingError = 23 => "the slide is further from its reference than the following-error bound",
         DriveFault = 24 => "the drive stopped the slide on its own: its command watchdog fired (motion stalled)",
+        TableVelocityAboveLimit = 25 => "the strike's table velocity is above the table's velocity limit",
+        ParkInsideSweep = 26 => "the park position is not outside the part's swept circle by the park clearance, or is outside the slide's travel",
     }
 );
 
@@ -317,7 +322,7 @@ pub const PLANNER_IDLE: u32 = 1;
 
 /// One tap, as the planner asks for it.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.ImpulseCommand.v3")]
+#[type_name("cell.ImpulseCommand.v4")]
 #[repr(C)]
 pub struct ImpulseCommand {
     pub cycle_id: u64,
@@ -337,6 +342,14 @@ pub struct ImpulseCommand {
     pub strike_velocity_m_per_s: f64,
     /// Push only: how far past `expected_contact_m` the tip carries the part.
     pub push_distance_m: f64,
+    /// The table's velocity at contact. 0: the stopped mode (the table turns to the angle
+    /// and stops there; the slide starts from home and goes back home). Otherwise the strike
+    /// is on the fly: the table turns at this velocity and motion times the run-up so that
+    /// the contact comes at `table_angle_rad` (modulo a revolution).
+    pub table_velocity_rad_per_s: f64,
+    /// On the fly: where the slide waits after the strike (outside the swept circle the part
+    /// may have after it, by `motion.park_clearance_m` at least). Ignored when stopped.
+    pub park_position_m: f64,
 }
 
 impl ImpulseCommand {
@@ -347,7 +360,7 @@ impl ImpulseCommand {
 
 /// What motion did with an [`ImpulseCommand`].
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.ImpulseReport.v3")]
+#[type_name("cell.ImpulseReport.v4")]
 #[repr(C)]
 pub struct ImpulseReport {
     pub cycle_id: u64,
@@ -375,6 +388,56 @@ pub struct ImpulseReport {
     pub completed_at_ns: u64,
     /// Impulse the contact gave the slide, as motion measured it (0 when not measured).
     pub contact_impulse_n_s: f64,
+    /// Table angle (accumulated) at the contact's onset: where the strike really pointed.
+    pub table_angle_at_contact_rad: f64,
+    /// Plant time the impulse spent in each of motion's states.
+    pub times: ImpulseTimes,
+}
+
+/// Where one impulse's time went, in motion's states.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
+#[repr(C)]
+pub struct ImpulseTimes {
+    /// Stopped: turning the table to the strike's angle. On the fly: waiting for the part's
+    /// angle with the slide outside its swept circle.
+    pub aligning_s: f64,
+    /// Moving the slide to the run-up's start.
+    pub approach_s: f64,
+    /// Run-up, contact (or push) and braking.
+    pub strike_s: f64,
+    /// Back to home or to the park position.
+    pub retract_s: f64,
+}
+
+/// Where a cycle's plant time went so far. The five add up to the cycle's time but for the
+/// messages' own delays (a few periods).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize)]
+#[repr(C)]
+pub struct CyclePhaseTimes {
+    /// Collecting probe runout for an offset estimate.
+    pub measuring_s: f64,
+    /// Waiting for a struck part to come to rest before measuring.
+    pub settling_s: f64,
+    /// Stopped: the table turning to the strike's angle; on the fly: waiting for the part to
+    /// come round to it.
+    pub awaiting_angle_s: f64,
+    /// The slide's move to the run-up's start.
+    pub approach_s: f64,
+    /// Run-up, contact, braking and the retract.
+    pub striking_s: f64,
+}
+
+impl CyclePhaseTimes {
+    pub fn total_s(&self) -> f64 {
+        self.measuring_s + self.settling_s + self.awaiting_angle_s + self.approach_s + self.striking_s
+    }
+
+    /// Adds what motion measured of one impulse.
+    pub fn add_impulse(&mut self, t: &ImpulseTimes) {
+        self.awaiting_angle_s += t.aligning_s;
+        self.approach_s += t.approach_s;
+        self.striking_s += t.strike_s + t.retract_s;
+    }
 }
 
 /// A request from a supervisor CLI. Broadcast to motion and planner.
@@ -449,7 +512,7 @@ pub const RT_NO_PIN: u32 = 4;
 
 /// Planner's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.PlannerStatus.v1")]
+#[type_name("cell.PlannerStatus.v2")]
 #[repr(C)]
 pub struct PlannerStatus {
     pub process_id: u32,
@@ -460,6 +523,13 @@ pub struct PlannerStatus {
     /// [`Strategy`] of the current or last cycle.
     pub strategy: u32,
     pub last_offset_m: f64,
+    /// `planner.mode` code (`PlannerMode::code`).
+    pub mode: u32,
+    pub _reserved: u32,
+    /// Plant time since the current (or last) cycle was accepted.
+    pub cycle_time_s: f64,
+    /// Where it went.
+    pub phase_times: CyclePhaseTimes,
 }
 
 /// Plant simulator's periodic status.
@@ -550,7 +620,7 @@ impl GroundTruth {
 
 /// The cycle's story, as the planner tells it: one event per step.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.CycleEvent.v3")]
+#[type_name("cell.CycleEvent.v4")]
 #[repr(C)]
 pub struct CycleEvent {
     pub cycle_id: u64,
@@ -566,7 +636,8 @@ pub struct CycleEvent {
     pub max_strikes: u32,
     /// [`ImpulseMode`] code of the strike (for `Strike`).
     pub mode: u32,
-    pub _reserved: u32,
+    /// `planner.mode` code (`PlannerMode::code`).
+    pub planner_mode: u32,
     /// Offset measured before this strike (or the measurement itself for `Measured`).
     pub offset_before_m: f64,
     pub offset_phase_rad: f64,
@@ -580,6 +651,12 @@ pub struct CycleEvent {
     /// The planner's friction coefficient (μk) and restitution after this strike.
     pub friction_estimate: f64,
     pub restitution_estimate: f64,
+    /// The table's velocity at the strike (for `Strike`; 0: stopped).
+    pub table_velocity_rad_per_s: f64,
+    /// Plant time since the cycle was accepted, and where it went (for `Done`, and so far
+    /// for the others).
+    pub cycle_time_s: f64,
+    pub phase_times: CyclePhaseTimes,
 }
 
 impl CycleEvent {

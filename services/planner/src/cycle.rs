@@ -493,6 +493,8 @@ impl Planner {
             expected_contact_m: -(estimate.magnitude_m + self.part_radius_m) + bias_m,
             strike_velocity_m_per_s: velocity,
             push_distance_m,
+            table_velocity_rad_per_s: 0.0,
+            park_position_m: 0.0,
         };
         active.strike = Some(StrikeInFlight { cmd, bias_m, offset_before: estimate, report: None });
         active.phase = Phase::Striking { sent_ns: time_ns };

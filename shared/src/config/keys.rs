@@ -194,4 +194,4 @@ macro_rules! choice_keys {
         })+
     };
 }
-choice_keys!(super::ClockMode, super::StreamFault, crate::messages::Strategy);
+choice_keys!(super::ClockMode, super::PlannerMode, super::StreamFault, crate::messages::Strategy);

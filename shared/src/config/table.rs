@@ -8,6 +8,36 @@ use super::{CellConfig, ConfigError};
 use crate::messages::Strategy;
 
 choice! {
+    /// How the cell strikes: with the table turning (the paper's continually rotating
+    /// workpiece), or with it stopped at the strike's angle.
+    pub enum PlannerMode {
+        /// The table keeps turning; motion times each strike to the part's angle and the
+        /// planner aims for the curved path the part takes on the turning table.
+        OnTheFly = "on-the-fly",
+        /// The table stops at the strike's angle; the slide starts from home each time.
+        Stopped = "stopped",
+    }
+}
+
+impl PlannerMode {
+    /// Its code in messages (`CycleEvent::planner_mode`, `PlannerStatus::mode`); 0 is none.
+    pub fn code(self) -> u32 {
+        match self {
+            PlannerMode::OnTheFly => 1,
+            PlannerMode::Stopped => 2,
+        }
+    }
+
+    pub fn from_code(code: u32) -> Option<Self> {
+        [PlannerMode::OnTheFly, PlannerMode::Stopped].into_iter().find(|m| m.code() == code)
+    }
+
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self.code() as usize - 1]
+    }
+}
+
+choice! {
     /// A fault the simulated plant injects into its sensor stream (for fault-detection tests:
     /// what a broken cable, a stuck gauge or a misbehaving bridge would send).
     pub enum StreamFault {
@@ -225,6 +255,9 @@ section! {
         /// Table speed while standing still (30 rpm; the planner measures runout meanwhile).
         measure_table_velocity_rad_per_s: f64 = core::f64::consts::PI, "rad/s",
             real(Num(0.1), Of("axes.table_max_velocity_rad_per_s"));
+        /// On the fly: how far outside the part's swept circle the slide waits (before a
+        /// strike, and parked after one), beyond the strike's own run-up.
+        park_clearance_m: f64 = 1.0e-3, "m", real(Num(1e-4), Num(0.02));
         /// How close the table must turn to the strike's angle.
         align_tolerance_rad: f64 = 2.0e-4, "rad", real(Num(1e-6), Num(0.1));
         /// Longest alignment of the table before the strike is refused.
@@ -265,6 +298,12 @@ section! {
     pub struct PlannerSection in planner {
         /// How each strike's velocity is chosen.
         strategy: Strategy = Strategy::Adaptive, "", Range::Choice(Strategy::NAMES);
+        /// Strike with the table turning (`on-the-fly`) or stopped at the strike's angle.
+        mode: PlannerMode = PlannerMode::OnTheFly, "", Range::Choice(PlannerMode::NAMES);
+        /// On the fly: the fastest the table turns for a strike (the planner may choose
+        /// slower, so that the part's friction holds it on the table).
+        strike_table_velocity_rad_per_s: f64 = 2.0 * core::f64::consts::PI, "rad/s",
+            real(Num(0.1), Of("axes.table_max_velocity_rad_per_s"));
         /// Strike velocity of the `constant` strategy (2000 mm/min).
         constant_velocity_m_per_s: f64 = 2.0 / 60.0, "m/s",
             real(Of("axes.slide_min_strike_velocity_m_per_s"), Of("axes.slide_max_velocity_m_per_s"));
