@@ -27,6 +27,9 @@ pub struct ImpulseLimits {
     /// Periods between the contact and the start of braking, at worst (detection delay).
     pub detection_delay_periods: u32,
     pub period_s: f64,
+    pub table_max_velocity_rad_per_s: f64,
+    /// On the fly, the slide waits and parks at least this far outside the swept circle.
+    pub park_clearance_m: f64,
 }
 
 impl ImpulseLimits {
@@ -46,6 +49,8 @@ impl ImpulseLimits {
             contact_search_m: m.contact_search_m,
             detection_delay_periods: 2,
             period_s: config.servo_period_s(),
+            table_max_velocity_rad_per_s: a.table_max_velocity_rad_per_s,
+            park_clearance_m: m.park_clearance_m,
         }
     }
 
@@ -55,6 +60,12 @@ impl ImpulseLimits {
         stopping_distance_m(velocity_m_per_s, self.strike_acceleration_m_per_s2)
             + velocity_m_per_s * self.strike_settle_s
             + self.strike_margin_m
+    }
+
+    /// Where an on-the-fly strike waits for the part's angle: its run-up's start, and never
+    /// closer to the part's swept circle than the park clearance.
+    pub fn awaiting_position_m(&self, expected_contact_m: f64, velocity_m_per_s: f64) -> f64 {
+        expected_contact_m - self.strike_run_up_m(velocity_m_per_s).max(self.park_clearance_m)
     }
 
     /// Distance before the expected contact at which a push starts creeping: the approach
@@ -81,8 +92,21 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
     let Some(mode) = cmd.impulse_mode() else {
         return Err(Reason::UnknownCode);
     };
-    if !(v.is_finite() && contact.is_finite() && cmd.table_angle_rad.is_finite()) {
+    let (omega, park) = (cmd.table_velocity_rad_per_s, cmd.park_position_m);
+    if !(v.is_finite()
+        && contact.is_finite()
+        && cmd.table_angle_rad.is_finite()
+        && omega.is_finite()
+        && park.is_finite())
+    {
         return Err(Reason::NotFinite);
+    }
+    if omega.abs() > limits.table_max_velocity_rad_per_s * (1.0 + 1e-9) {
+        return Err(Reason::TableVelocityAboveLimit);
+    }
+    // 0: back home. Else outside the swept circle by the clearance, inside the travel.
+    if park != 0.0 && !(park >= limits.travel_min_m && park <= contact - limits.park_clearance_m) {
+        return Err(Reason::ParkInsideSweep);
     }
     if v <= 0.0 {
         return Err(Reason::VelocityNotPositive);
@@ -98,14 +122,24 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
             if v < limits.min_strike_velocity_m_per_s * (1.0 - 1e-9) {
                 return Err(Reason::VelocityBelowMinimum);
             }
-            (contact - limits.strike_run_up_m(v), contact + limits.overtravel_m(v))
+            let start = if omega != 0.0 {
+                limits.awaiting_position_m(contact, v)
+            } else {
+                contact - limits.strike_run_up_m(v)
+            };
+            (start, contact + limits.overtravel_m(v))
         }
         ImpulseMode::Push => {
             let d = cmd.push_distance_m;
             if !d.is_finite() {
                 return Err(Reason::NotFinite);
             }
-            if !(within(limits.min_strike_velocity_m_per_s) && d > 0.0 && d <= limits.max_push_distance_m) {
+            // A push drags the tip across a turning part: the table stops for it.
+            if !(within(limits.min_strike_velocity_m_per_s)
+                && d > 0.0
+                && d <= limits.max_push_distance_m
+                && omega == 0.0)
+            {
                 return Err(Reason::PushOutOfRange);
             }
             // The push stops where it was told to: no contact search, no braking distance
@@ -189,6 +223,30 @@ mod tests {
             check_impulse(&push(0.5e-3, l.travel_max_m - 1e-6, 2e-6), &l),
             Err(Reason::ContactOutOfTravel)
         );
+    }
+
+    #[test]
+    fn a_strike_on_the_fly_is_inside_the_tables_limit_and_parks_outside_the_part() {
+        let l = limits();
+        let fly = |omega: f64, park: f64| ImpulseCommand {
+            table_velocity_rad_per_s: omega,
+            park_position_m: park,
+            ..cmd(0.05, -0.05)
+        };
+        assert_eq!(check_impulse(&fly(6.0, -0.052), &l), Ok(()));
+        assert_eq!(check_impulse(&fly(-6.0, 0.0), &l), Ok(()));
+        let over = l.table_max_velocity_rad_per_s * 1.01;
+        assert_eq!(check_impulse(&fly(over, -0.052), &l), Err(Reason::TableVelocityAboveLimit));
+        assert_eq!(check_impulse(&fly(f64::NAN, -0.052), &l), Err(Reason::NotFinite));
+        assert_eq!(check_impulse(&fly(6.0, f64::INFINITY), &l), Err(Reason::NotFinite));
+        // Closer to the part than the clearance (1 mm), or beyond the travel: refused.
+        assert_eq!(check_impulse(&fly(6.0, -0.0505), &l), Err(Reason::ParkInsideSweep));
+        assert_eq!(check_impulse(&fly(6.0, -0.2), &l), Err(Reason::ParkInsideSweep));
+        // A strike waits no closer than the clearance, however slow its run-up.
+        assert!(
+            (l.awaiting_position_m(-0.05, 2e-3) - (-0.05 - l.strike_run_up_m(2e-3).max(1e-3))).abs() < 1e-12
+        );
+        assert!(l.awaiting_position_m(-0.05, 2e-3) <= -0.051);
     }
 
     #[test]

@@ -134,7 +134,16 @@ impl Axis {
             Some(ControlKind::StartCycle) | Some(ControlKind::PlacePart) => None,
             Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
                 self.active_cycle_id = 0;
-                if matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::ErrorStop { .. }) {
+                // Both axes stop: the table ramps down at its acceleration limit and stays
+                // at rest until the next cycle; a slide parked near the part goes home.
+                self.table.standstill_rad_per_s = 0.0;
+                if matches!(self.phase, Phase::Standstill) {
+                    self.go_home_if_away();
+                }
+                if matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::Retract { job: None }) {
+                    return None;
+                }
+                if matches!(self.phase, Phase::ErrorStop { .. }) {
                     return None;
                 }
                 let deceleration_m_per_s2 = self.plan_stop_from(self.guard.latest().as_ref());
@@ -168,9 +177,25 @@ impl Axis {
             Some(CycleEventKind::Accepted) => {
                 self.active_cycle_id = event.cycle_id;
                 self.last_strike_number = 0;
+                self.table.standstill_rad_per_s = self.table.measure_rad_per_s;
             }
-            Some(CycleEventKind::Done) if event.cycle_id == self.active_cycle_id => self.active_cycle_id = 0,
+            Some(CycleEventKind::Done) if event.cycle_id == self.active_cycle_id => {
+                self.active_cycle_id = 0;
+                // The cycle is over: the slide leaves its park for home.
+                self.table.standstill_rad_per_s = self.table.measure_rad_per_s;
+                if matches!(self.phase, Phase::Standstill) {
+                    self.go_home_if_away();
+                }
+            }
             _ => {}
+        }
+    }
+
+    /// From standstill away from home (parked beside the part): retract home.
+    fn go_home_if_away(&mut self) {
+        let slide_m = self.controller.reference.position_m;
+        if (slide_m - self.home_m).abs() > sequence::HOME_TOLERANCE_M {
+            self.enter(Phase::Retract { job: None });
         }
     }
 
@@ -191,10 +216,16 @@ impl Axis {
         }
         let table_now = self.guard.latest().map_or(0.0, |m| m.table_rad);
         self.last_strike_number = cmd.strike_number;
+        let on_the_fly = cmd.table_velocity_rad_per_s != 0.0;
         let job = Job {
             cmd: *cmd,
-            // Shortest way round to the commanded orientation.
-            table_target_rad: table_now + wrap_pi(cmd.table_angle_rad - table_now),
+            // Stopped: the shortest way round to the commanded orientation. On the fly: the
+            // orientation, whichever revolution comes first.
+            table_target_rad: if on_the_fly {
+                cmd.table_angle_rad
+            } else {
+                table_now + wrap_pi(cmd.table_angle_rad - table_now)
+            },
             report: ImpulseReport {
                 cycle_id: cmd.cycle_id,
                 strike_number: cmd.strike_number,
@@ -202,7 +233,13 @@ impl Axis {
                 ..Default::default()
             },
         };
-        self.enter(Phase::Aligning { job, aligned_periods: 0 });
+        if on_the_fly {
+            // The table comes to the strike's speed while the slide approaches.
+            self.table.standstill_rad_per_s = cmd.table_velocity_rad_per_s;
+            self.enter(Phase::Approach { job });
+        } else {
+            self.enter(Phase::Aligning { job, aligned_periods: 0 });
+        }
         None
     }
 
@@ -293,10 +330,10 @@ impl Axis {
     /// stop at the error-stop deceleration.
     fn hold_limit_m(&self) -> f64 {
         match &self.phase {
-            Phase::Approach { job } => self.approach_end_m(job),
+            Phase::Approach { job } | Phase::AwaitingAngle { job, .. } => self.approach_end_m(job),
             Phase::Strike { job, .. } => job.cmd.expected_contact_m + self.limits.contact_search_m,
             Phase::Push { job } => job.cmd.expected_contact_m + job.cmd.push_distance_m,
-            Phase::Retract { .. } => self.home_m,
+            Phase::Retract { job } => self.retract_target_m(job.as_ref()),
             _ => self.controller.stop_point_m(self.error_stop_deceleration_m_per_s2),
         }
     }

@@ -13,6 +13,13 @@ pub struct Job {
     pub report: ImpulseReport,
 }
 
+impl Job {
+    /// Struck with the table turning (see `ImpulseCommand::table_velocity_rad_per_s`).
+    pub fn on_the_fly(&self) -> bool {
+        self.cmd.table_velocity_rad_per_s != 0.0
+    }
+}
+
 /// Periods in a row the slide has been settled after a stop.
 pub type SettledPeriods = u32;
 
@@ -26,6 +33,12 @@ pub enum Phase {
     },
     Approach {
         job: Job,
+    },
+    /// On the fly: holding at the run-up's start, the table turning, until a run-up of
+    /// `run_up_periods` would meet the part at the strike's angle.
+    AwaitingAngle {
+        job: Job,
+        run_up_periods: u32,
     },
     Strike {
         job: Job,
@@ -66,6 +79,7 @@ impl Phase {
             Phase::Standstill => AxisState::Standstill,
             Phase::Aligning { .. } => AxisState::Aligning,
             Phase::Approach { .. } => AxisState::Approach,
+            Phase::AwaitingAngle { .. } => AxisState::AwaitingAngle,
             Phase::Strike { .. } => AxisState::Strike,
             Phase::Push { .. } => AxisState::Push,
             Phase::Brake { .. } => AxisState::Brake,
@@ -80,11 +94,26 @@ impl Phase {
         match self {
             Phase::Aligning { job, .. }
             | Phase::Approach { job }
+            | Phase::AwaitingAngle { job, .. }
             | Phase::Strike { job, .. }
             | Phase::Push { job } => Some(*job),
             Phase::Brake { job, .. } | Phase::Retract { job } => *job,
             _ => None,
         }
+    }
+
+    /// Charges one period to the impulse in progress, under its state's heading.
+    pub fn charge_period(&mut self, period_s: f64) {
+        let (job, slot) = match self {
+            Phase::Aligning { job, .. } | Phase::AwaitingAngle { job, .. } => (job, 0),
+            Phase::Approach { job } => (job, 1),
+            Phase::Strike { job, .. } | Phase::Push { job } => (job, 2),
+            Phase::Brake { job: Some(job), .. } => (job, 2),
+            Phase::Retract { job: Some(job) } => (job, 3),
+            _ => return,
+        };
+        let t = &mut job.report.times;
+        *[&mut t.aligning_s, &mut t.approach_s, &mut t.strike_s, &mut t.retract_s][slot] += period_s;
     }
 
     /// Torque is off: disabled, or error-stop's stop is over.

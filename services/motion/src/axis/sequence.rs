@@ -6,9 +6,11 @@ use cell_shared::messages::{ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, 
 use super::contact::{contact_in_gap, ContactDetector, StrikePeriod};
 use super::phase::{Job, Phase, SettledPeriods};
 use super::stream_guard::Measured;
+use super::table::TableAxis;
 use super::{Axis, AxisOutput};
 use crate::trajectory::{Goal, Reference};
 use crate::validate::PUSH_SLOW_ZONE_M;
+use core::f64::consts::TAU;
 
 /// Periods the table must stay inside the alignment tolerance.
 const ALIGN_SETTLE_PERIODS: u32 = 10;
@@ -25,31 +27,41 @@ const SS1_AT_REST_M_PER_S: f64 = 1e-4;
 /// ...or, whatever the slide does, this long after the stop began (then torque off anyway).
 const SS1_MAX_S: f64 = 0.5;
 /// Slide is "home" within this distance.
-const HOME_TOLERANCE_M: f64 = 10e-6;
+pub(super) const HOME_TOLERANCE_M: f64 = 10e-6;
+/// A run-up longer than this is not timed further (the approach's end is never that far).
+const MAX_RUN_UP_PERIODS: u32 = 100_000;
+/// On the fly, the table may turn this many revolutions (plus a second to come to speed)
+/// before the strike is given up.
+const AWAIT_REVOLUTIONS: f64 = 2.5;
 
 impl Axis {
     /// Advances the state one period; returns the table velocity set-point.
     pub(super) fn step(&mut self, m: &Measured, out: &mut AxisOutput) -> f64 {
         self.follow_the_drive_through_a_gap(m);
+        self.phase.charge_period(self.period_s);
         match self.phase {
             Phase::Disabled => self.step_disabled(m),
             Phase::Standstill => {
                 self.hold_slide();
                 self.table.hold_rad = m.table_rad;
-                self.table.measure_rad_per_s
+                self.table.standstill_rad_per_s
             }
             Phase::Aligning { job, aligned_periods } => self.step_aligning(job, aligned_periods, m, out),
             Phase::Approach { job } => {
                 self.step_approach(job, m);
-                self.table.velocity_to(self.table.hold_rad, m)
+                self.job_table_velocity(&job, m)
+            }
+            Phase::AwaitingAngle { job, run_up_periods } => {
+                self.step_awaiting_angle(job, run_up_periods, m, out);
+                self.job_table_velocity(&job, m)
             }
             Phase::Strike { job, detector } => {
                 self.step_strike(job, detector, m, out);
-                self.table.velocity_to(self.table.hold_rad, m)
+                self.job_table_velocity(&job, m)
             }
             Phase::Push { job } => {
                 self.step_push(job, m);
-                self.table.velocity_to(self.table.hold_rad, m)
+                self.job_table_velocity(&job, m)
             }
             Phase::Brake { job, onset, settled } => self.step_brake(job, onset, settled, m),
             Phase::Stopping { deceleration_m_per_s2, settled } => {
@@ -61,21 +73,44 @@ impl Axis {
                 }
                 0.0
             }
-            Phase::Retract { .. } => {
+            Phase::Retract { job } => {
                 let goal = Goal::Position {
-                    target_m: self.home_m,
+                    target_m: self.retract_target_m(job.as_ref()),
                     max_velocity_m_per_s: self.approach_velocity_m_per_s,
                     acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
                 };
                 if self.controller.reference.advance(goal, self.period_s) {
                     out.report = self.end_job(Phase::Standstill, ImpulseOutcome::Completed, Reason::None);
                 }
-                0.0
+                // Parking on the fly, the table turns on; going home otherwise (after an
+                // abort, a failure or a reset the tip may be near the part), it stops.
+                match job {
+                    Some(job) if job.on_the_fly() => job.cmd.table_velocity_rad_per_s,
+                    _ => 0.0,
+                }
             }
             Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off } => {
                 self.step_error_stop(deceleration_m_per_s2, settled, torque_off, m);
                 0.0
             }
+        }
+    }
+
+    /// The table's set-point while an impulse runs: on the fly, its strike's speed; stopped,
+    /// holding the strike's angle.
+    fn job_table_velocity(&self, job: &Job, m: &Measured) -> f64 {
+        if job.on_the_fly() {
+            job.cmd.table_velocity_rad_per_s
+        } else {
+            self.table.velocity_to(self.table.hold_rad, m)
+        }
+    }
+
+    /// Where a retract ends: the impulse's park position on the fly, else home.
+    pub(super) fn retract_target_m(&self, job: Option<&Job>) -> f64 {
+        match job {
+            Some(job) if job.cmd.park_position_m != 0.0 => job.cmd.park_position_m,
+            _ => self.home_m,
         }
     }
 
@@ -126,8 +161,14 @@ impl Axis {
         self.table.velocity_to(target, m)
     }
 
-    /// Where the approach ends: the run-up's start before the expected contact.
+    /// Where the approach ends: the run-up's start before the expected contact (on the fly,
+    /// never closer to the part's swept circle than the park clearance).
     pub(super) fn approach_end_m(&self, job: &Job) -> f64 {
+        if job.on_the_fly() {
+            return self
+                .limits
+                .awaiting_position_m(job.cmd.expected_contact_m, job.cmd.strike_velocity_m_per_s);
+        }
         let run_up = if job.cmd.impulse_mode() == Some(ImpulseMode::Push) {
             self.limits.push_run_up_m()
         } else {
@@ -149,8 +190,49 @@ impl Axis {
             let mut job = job;
             job.report.max_position_m = m.slide_m;
             self.enter(Phase::Push { job });
+        } else if job.on_the_fly() {
+            let run_up_periods = self.run_up_periods(&job);
+            self.enter(Phase::AwaitingAngle { job, run_up_periods });
         } else {
             self.enter(Phase::Strike { job, detector: ContactDetector::default() });
+        }
+    }
+
+    /// Periods from the start of a run-up (at rest at the approach's end) until the
+    /// reference reaches the expected contact: the reference generator itself, run ahead.
+    fn run_up_periods(&self, job: &Job) -> u32 {
+        let goal = Goal::Velocity {
+            target_m_per_s: job.cmd.strike_velocity_m_per_s,
+            acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
+        };
+        let mut reference = Reference::at_rest(self.approach_end_m(job));
+        let mut periods = 0;
+        while reference.position_m < job.cmd.expected_contact_m && periods < MAX_RUN_UP_PERIODS {
+            reference.advance(goal, self.period_s);
+            periods += 1;
+        }
+        periods
+    }
+
+    /// On the fly: the slide holds outside the part's swept circle while the table turns at
+    /// the strike's speed; the run-up starts in the period from which it meets the part
+    /// when the table is at the strike's angle (modulo a revolution), to within half a
+    /// period. Periods count from the period after this one, when the run-up's reference
+    /// first moves, and the slide follows it a period later.
+    fn step_awaiting_angle(&mut self, job: Job, run_up_periods: u32, m: &Measured, out: &mut AxisOutput) {
+        self.hold_slide();
+        let omega = job.cmd.table_velocity_rad_per_s;
+        let revolution_s = TAU / omega.abs();
+        let ahead_rad = ((job.table_target_rad - m.table_rad) * omega.signum()).rem_euclid(TAU);
+        let lead_s = (run_up_periods + 1) as f64 * self.period_s;
+        let slack_s = (ahead_rad / omega.abs() - lead_s + 0.5 * self.period_s).rem_euclid(revolution_s);
+        if TableAxis::at_speed(omega, m) && slack_s < self.period_s {
+            self.enter(Phase::Strike { job, detector: ContactDetector::default() });
+        } else if self.periods_in_state as f64 * self.period_s > AWAIT_REVOLUTIONS * revolution_s + 1.0 {
+            // The table does not come to speed (or its encoder stopped): no timed strike.
+            out.report = self.fail_and_retract(Reason::AlignTimeout);
+        } else {
+            self.phase = Phase::AwaitingAngle { job, run_up_periods };
         }
     }
 
@@ -231,6 +313,7 @@ impl Axis {
         job.report.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
         job.report.contact_position_m = m.slide_m;
         job.report.contact_time_ns = m.time_ns;
+        job.report.table_angle_at_contact_rad = m.table_rad;
         job.report.max_position_m = m.slide_m;
         self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         let half_speed = Goal::Velocity {
@@ -252,6 +335,7 @@ impl Axis {
         r.contact_impulse_n_s = f64::NAN;
         r.contact_position_m = f64::NAN;
         r.contact_time_ns = m.time_ns;
+        r.table_angle_at_contact_rad = m.table_rad;
         r.max_position_m = m.slide_m;
         self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
@@ -269,6 +353,7 @@ impl Axis {
         if m.slide_m >= target_m {
             job.report.contact_position_m = target_m;
             job.report.contact_time_ns = m.time_ns;
+            job.report.table_angle_at_contact_rad = m.table_rad;
             self.controller.reference = Reference::at_rest(m.slide_m);
             self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
             return;
@@ -305,6 +390,8 @@ impl Axis {
                     r.velocity_before_contact_m_per_s = contact.velocity_before_m_per_s;
                     r.velocity_after_contact_m_per_s = contact.velocity_after_m_per_s;
                     r.contact_impulse_n_s = contact.impulse_n_s;
+                    let before_s = m.time_ns.saturating_sub(contact.time_ns) as f64 * 1e-9;
+                    r.table_angle_at_contact_rad = m.table_rad - m.table_rate_rad_per_s * before_s;
                 }
                 onset = None;
             }
@@ -314,13 +401,16 @@ impl Axis {
         if let Some(job) = job.as_mut() {
             job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
         }
+        let table = match job.as_ref() {
+            Some(job) => self.job_table_velocity(job, m),
+            None => 0.0,
+        };
         if settled_now {
             self.enter(Phase::Retract { job });
-            0.0
         } else {
             self.phase = Phase::Brake { job, onset, settled };
-            self.table.velocity_to(self.table.hold_rad, m)
         }
+        table
     }
 
     /// One period of a stop to rest; true once the slide has settled (see `count_settled`).

@@ -13,6 +13,10 @@ pub struct TableAxis {
     /// The angle held while the slide strikes or pushes.
     pub hold_rad: f64,
     pub measure_rad_per_s: f64,
+    /// What the table does while the slide stands still: the measuring speed; during an
+    /// on-the-fly cycle the strikes' speed (the planner measures at it); after an abort 0
+    /// (until the next cycle).
+    pub standstill_rad_per_s: f64,
     max_rad_per_s: f64,
     max_accel_rad_per_s2: f64,
     align_tolerance_rad: f64,
@@ -25,6 +29,7 @@ impl TableAxis {
         Self {
             hold_rad: 0.0,
             measure_rad_per_s: config.motion.measure_table_velocity_rad_per_s,
+            standstill_rad_per_s: config.motion.measure_table_velocity_rad_per_s,
             max_rad_per_s: a.table_max_velocity_rad_per_s,
             max_accel_rad_per_s2: a.table_max_acceleration_rad_per_s2,
             align_tolerance_rad: config.motion.align_tolerance_rad,
@@ -44,6 +49,11 @@ impl TableAxis {
     pub fn aligned(&self, target_rad: f64, m: &Measured) -> bool {
         (target_rad - m.table_rad).abs() < self.align_tolerance_rad
             && m.table_rate_rad_per_s.abs() < 10.0 * self.align_tolerance_rad / self.period_s
+    }
+
+    /// At `velocity_rad_per_s` (within 2 %): an on-the-fly strike may be timed.
+    pub fn at_speed(velocity_rad_per_s: f64, m: &Measured) -> bool {
+        (m.table_rate_rad_per_s - velocity_rad_per_s).abs() <= 0.02 * velocity_rad_per_s.abs()
     }
 
     /// A set-point within the table's velocity limit.
