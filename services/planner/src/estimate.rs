@@ -95,7 +95,13 @@ pub struct RunoutFit {
     longest_identical_run: usize,
     /// (table angle, runout) of every sample, for the geometric fit.
     readings: Vec<(f64, f64)>,
+    /// Lowest and highest table angle read (saturated readings too).
+    angles_rad: Option<(f64, f64)>,
 }
+
+/// A fit over at least this share of a revolution is a whole turn's (the harmonic series
+/// needs the whole turn; a shorter arc is fitted by the disc's geometry alone).
+const WHOLE_TURN: f64 = 0.99;
 
 /// Gauss–Newton iterations of the geometric fit at most (from the harmonic fit's start it
 /// converges in a handful).
@@ -126,10 +132,13 @@ impl RunoutFit {
             identical_run: 0,
             longest_identical_run: 0,
             readings: Vec::new(),
+            angles_rad: None,
         }
     }
 
     pub fn add(&mut self, table_angle_rad: f64, runout_m: f64) {
+        let (lo, hi) = self.angles_rad.unwrap_or((table_angle_rad, table_angle_rad));
+        self.angles_rad = Some((lo.min(table_angle_rad), hi.max(table_angle_rad)));
         if self.probe.saturated(runout_m) {
             self.saturated += 1;
             return;
@@ -149,6 +158,11 @@ impl RunoutFit {
         self.samples
     }
 
+    /// The table arc the readings span.
+    pub fn arc_rad(&self) -> f64 {
+        self.angles_rad.map_or(0.0, |(lo, hi)| hi - lo)
+    }
+
     /// Solves the fit. `probe_angle_rad` is the probe line's direction in the world frame,
     /// `radius_m` the part's radius as the cell believes it (the geometric fit's start).
     pub fn estimate(&self, probe_angle_rad: f64, radius_m: f64) -> Result<OffsetEstimate, EstimateError> {
@@ -163,7 +177,7 @@ impl RunoutFit {
         if self.longest_identical_run * 4 >= self.samples {
             return Err(EstimateError::ProbeFrozen { identical_readings: self.longest_identical_run });
         }
-        if self.saturated > 0 {
+        if self.saturated > 0 || self.arc_rad() < WHOLE_TURN * core::f64::consts::TAU {
             let (d, psi) = self.circle_start(probe_angle_rad, radius_m).ok_or(EstimateError::Singular)?;
             return self.geometric_estimate(d, psi, probe_angle_rad, radius_m).ok_or(EstimateError::Singular);
         }
@@ -440,6 +454,44 @@ mod tests {
                 assert!(e.samples < full.samples);
             }
         }
+    }
+
+    /// Readings over `arc_rad` of a turn (1 kHz at 2π rad/s: 1000 per revolution).
+    fn read_arc(d: f64, psi: f64, arc_rad: f64, noise: impl Fn(usize) -> f64) -> RunoutFit {
+        let probe = default_probe();
+        let mut f = RunoutFit::new(probe);
+        let n = (1000.0 * arc_rad / TAU) as usize;
+        for i in 0..n {
+            let table = 0.3 + TAU * i as f64 / 1000.0;
+            f.add(table, probe.reading_m(runout(d, psi, 0.03, table, FRAC_PI_2) + noise(i)));
+        }
+        f
+    }
+
+    #[test]
+    fn a_quarter_turn_measures_the_offset_with_an_honest_standard_error() {
+        for arc_rad in [FRAC_PI_2, 3.0, 5.0] {
+            for d in [2e-6, 50e-6, 1.2e-3, 7.5e-3, 20e-3] {
+                for phase_deg in [-170.0, -60.0, 10.0, 100.0] {
+                    let psi = f64::to_radians(phase_deg);
+                    let f = read_arc(d, psi, arc_rad, probe_noise);
+                    assert!((f.arc_rad() - arc_rad).abs() < 0.02, "{}", f.arc_rad());
+                    let e = f.estimate(FRAC_PI_2, 0.03).unwrap();
+                    let at = format!("{d} m at {phase_deg}° over {arc_rad} rad: {e:?}");
+                    // Within 3 of its standard errors, and that no worse than 0.2 µm (plus
+                    // 3·10⁻⁴ of the offset: from 1.5 mm the part's radius is fitted too).
+                    assert!((e.magnitude_m - d).abs() < 3.0 * e.magnitude_std_error_m + 1e-9, "{at}");
+                    assert!(e.magnitude_std_error_m < 0.2e-6 + 3e-4 * d, "{at}");
+                    let angle_error = cell_shared::geometry::wrap_pi(e.table_frame_angle_rad - psi);
+                    assert!(angle_error.abs() * d < 1e-3 * d + 0.5e-6, "{at}: {angle_error} rad");
+                    assert!(e.residual_rms_m < 0.3e-6, "{at}");
+                }
+            }
+        }
+        // A shorter arc is a less certain one than the whole turn.
+        let quarter = read_arc(50e-6, 1.0, FRAC_PI_2, probe_noise).estimate(FRAC_PI_2, 0.03).unwrap();
+        let whole = read_arc(50e-6, 1.0, TAU, probe_noise).estimate(FRAC_PI_2, 0.03).unwrap();
+        assert!(quarter.magnitude_std_error_m > 1.5 * whole.magnitude_std_error_m, "{quarter:?} {whole:?}");
     }
 
     #[test]
