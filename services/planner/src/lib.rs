@@ -1,6 +1,7 @@
 //! The planner's logic, free of IPC: offset estimation from probe runout, strike planning,
 //! and the cycle that strings measurements and strikes together.
 
+pub mod aim;
 pub mod contact_bias;
 pub mod cycle;
 pub mod estimate;
