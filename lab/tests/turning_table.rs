@@ -72,11 +72,13 @@ fn strike(omega: f64, offset_m: f64, capped: bool, compensated: bool) -> Outcome
     let world_m = Vector2::new(before.part_x_m, before.part_y_m);
     let part_m = rotate(world_m, -table_angle);
 
-    let velocity_for = |d: f64| {
+    let v_cap = model.part_velocity_from_slide(model.max_velocity_m_per_s);
+    let velocity_for = |d: f64, _| {
         if capped {
-            model.part_velocity_from_slide(strike_velocity(Strategy::Adaptive, &model, d, 0.0))
+            let v = model.part_velocity_from_slide(strike_velocity(Strategy::Adaptive, &model, d, 0.0));
+            (v, v >= v_cap)
         } else {
-            model.part_velocity_for_stribeck(d)
+            (model.part_velocity_for_stribeck(d), false)
         }
     };
     let plan = if compensated {

@@ -232,18 +232,22 @@ fn strike(
 /// The strike for a part at `part_m` (table frame) on a table turning at `omega_rad_per_s`,
 /// aimed so the part comes to rest on the axis.
 ///
-/// `part_velocity_for(distance_m)` is the strategy's part velocity for a straight free
-/// slide of `distance_m` (it may cap, or ignore the distance). A few fixed-point steps turn
-/// the aim by the angle between the predicted travel and the radial direction, and scale
-/// the requested distance by |P| / |travel| as long as the velocity follows the distance:
-/// the landing ends on the axis when the velocity can reach it, on the radial line through
-/// the part when the velocity is capped (or constant). On a still table: offset 0 and the
-/// straight plan.
+/// `part_velocity_for(distance_m, direction_offset_rad)` is the part velocity the strategy
+/// gives for a straight free slide of `distance_m` struck that way (the strike's geometry
+/// may change what a slide velocity gives), and whether the slide's cap (or a constant
+/// strike) held it short of what the distance asks. Only the turning table's
+/// effect is corrected: the target is where the strategy's own plan would land the part on
+/// a still table (by this model), on the radial line — the axis for `adaptive`, whose plan
+/// is this model's; a Coulomb-only strategy keeps its own shortfall. A few fixed-point steps
+/// turn the aim by the angle between the predicted travel and the radial direction, and
+/// scale the requested distance by |target| / |travel| as long as the velocity follows the
+/// distance; once it does not (capped, or constant) only the direction is corrected, onto
+/// the radial line. On a still table: offset 0 and the straight plan.
 pub fn aim(
     model: &StrikeModel,
     omega_rad_per_s: f64,
     part_m: Vector2<f64>,
-    part_velocity_for: impl Fn(f64) -> f64,
+    part_velocity_for: impl Fn(f64, f64) -> (f64, bool),
 ) -> Aim {
     let offset_m = part_m.norm();
     let mut plan = uncompensated(model, omega_rad_per_s, part_m, &part_velocity_for);
@@ -251,12 +255,14 @@ pub fn aim(
         return plan;
     }
     let radial = radial_angle_rad(part_m);
-    // The target: the axis, or the radial line once the velocity no longer follows the
+    let target_travel_m = model.slide_distance_stribeck(plan.part_velocity_m_per_s);
+    let target_m = part_m + unit(radial) * target_travel_m;
+    // The target point, or the radial line once the velocity no longer follows the
     // distance (capped, or a constant strike).
     let mut distance_follows = true;
     let miss_m = |plan: &Aim, distance_follows: bool| {
         if distance_follows {
-            plan.landing_m.norm()
+            (plan.landing_m - target_m).norm()
         } else {
             unit(radial).perp(&plan.landing_m).abs()
         }
@@ -270,16 +276,17 @@ pub fn aim(
         }
         let offset_rad = plan.direction_offset_rad + wrap_rad(radial - travel.y.atan2(travel.x));
         let mut distance_m = plan.requested_distance_m;
-        let mut v = plan.part_velocity_m_per_s;
+        let mut v = part_velocity_for(distance_m, offset_rad).0;
         if distance_follows {
-            let scaled_m = distance_m * offset_m / travel_m;
-            let scaled_v = part_velocity_for(scaled_m);
-            // A distance changed by more than rounding that leaves the velocity as it was:
-            // the strategy caps (or ignores the distance), so only the direction is left.
-            if scaled_v == v && (scaled_m / distance_m - 1.0).abs() > 1e-9 {
-                distance_follows = false;
-            } else {
-                (distance_m, v) = (scaled_m, scaled_v);
+            let scaled_m = distance_m * target_travel_m / travel_m;
+            match part_velocity_for(scaled_m, offset_rad) {
+                // Capped (or constant): the distance is what it is, only the direction is
+                // left to correct, onto the radial line.
+                (_, true) => {
+                    distance_follows = false;
+                    best = plan;
+                }
+                (scaled_v, false) => (distance_m, v) = (scaled_m, scaled_v),
             }
         }
         let slide = strike(model, omega_rad_per_s, part_m, offset_rad, v);
@@ -305,10 +312,10 @@ pub fn uncompensated(
     model: &StrikeModel,
     omega_rad_per_s: f64,
     part_m: Vector2<f64>,
-    part_velocity_for: impl Fn(f64) -> f64,
+    part_velocity_for: impl Fn(f64, f64) -> (f64, bool),
 ) -> Aim {
     let distance_m = part_m.norm();
-    let v = part_velocity_for(distance_m);
+    let (v, _) = part_velocity_for(distance_m, 0.0);
     let slide = strike(model, omega_rad_per_s, part_m, 0.0, v);
     Aim {
         direction_offset_rad: 0.0,
@@ -333,6 +340,11 @@ mod tests {
     /// Coulomb friction only: μk = μs = 0.14, no viscous term.
     fn coulomb_model() -> StrikeModel {
         StrikeModel { friction_static: 0.14, friction_viscous_n_s_per_m: 0.0, ..default_model() }
+    }
+
+    /// A strategy whose velocity always follows the distance, whatever the strike's way.
+    fn free(v: impl Fn(f64) -> f64) -> impl Fn(f64, f64) -> (f64, bool) {
+        move |d, _| (v(d), false)
     }
 
     /// Landing's distance to the right (negative) or left (positive) of the radial line
@@ -360,7 +372,7 @@ mod tests {
         }
         // And the aim on a still table is the straight plan.
         let part = Vector2::new(-0.003, 0.001);
-        let plan = aim(&m, 0.0, part, |d| m.part_velocity_for_stribeck(d));
+        let plan = aim(&m, 0.0, part, free(|d| m.part_velocity_for_stribeck(d)));
         assert_eq!(plan.direction_offset_rad, 0.0);
         assert_eq!(plan.requested_distance_m, part.norm());
         assert_eq!(plan.part_velocity_m_per_s, m.part_velocity_for_stribeck(part.norm()));
@@ -376,7 +388,7 @@ mod tests {
         let omega = 1.047;
         let a = m.friction_kinetic * GRAVITY_M_PER_S2;
         for part in [Vector2::new(-0.001, 0.0), Vector2::new(0.0006, 0.0008)] {
-            let straight = uncompensated(&m, omega, part, |d| m.part_velocity_for_stribeck(d));
+            let straight = uncompensated(&m, omega, part, free(|d| m.part_velocity_for_stribeck(d)));
             let v0 = straight.part_velocity_m_per_s;
             let expected = omega * v0.powi(3) / (3.0 * a * a);
             assert!((expected - 26.6e-6).abs() < 0.1e-6, "{expected}");
@@ -384,7 +396,7 @@ mod tests {
             assert!(sideways < 0.0, "lands to the right: {sideways}");
             assert!((-sideways - expected).abs() < 0.1 * expected, "{sideways} vs {expected}");
             // Turning the other way mirrors it.
-            let other = uncompensated(&m, -omega, part, |d| m.part_velocity_for_stribeck(d));
+            let other = uncompensated(&m, -omega, part, free(|d| m.part_velocity_for_stribeck(d)));
             assert!((sideways_m(part, other.landing_m) + sideways).abs() < 1e-9);
         }
     }
@@ -396,8 +408,8 @@ mod tests {
             for offset_m in [10e-6, 1e-3, 5e-3] {
                 for angle in [0.0, 2.0] {
                     let part = unit(angle) * offset_m;
-                    let plan = aim(&m, omega, part, |d| m.part_velocity_for_stribeck(d));
-                    let straight = uncompensated(&m, omega, part, |d| m.part_velocity_for_stribeck(d));
+                    let plan = aim(&m, omega, part, free(|d| m.part_velocity_for_stribeck(d)));
+                    let straight = uncompensated(&m, omega, part, free(|d| m.part_velocity_for_stribeck(d)));
                     assert!(
                         plan.landing_m.norm() < 0.01e-6,
                         "ω {omega}, {offset_m} m: lands {:?} (straight {:?})",
@@ -419,12 +431,15 @@ mod tests {
     #[test]
     fn a_capped_strike_lands_on_the_radial_line() {
         let m = default_model();
-        let capped = |d: f64| m.part_velocity_from_slide(strike_velocity(Strategy::Adaptive, &m, d, 0.0));
+        let v_cap = m.part_velocity_from_slide(m.max_velocity_m_per_s);
+        let capped = |d: f64, _| {
+            let v = m.part_velocity_from_slide(strike_velocity(Strategy::Adaptive, &m, d, 0.0));
+            (v, v >= v_cap)
+        };
         let part = Vector2::new(-0.020, 0.0);
         let omega = core::f64::consts::PI;
         let plan = aim(&m, omega, part, capped);
         let straight = uncompensated(&m, omega, part, capped);
-        let v_cap = m.part_velocity_from_slide(m.max_velocity_m_per_s);
         assert_eq!(plan.part_velocity_m_per_s, v_cap);
         assert_eq!(plan.requested_distance_m, 0.020);
         assert!(sideways_m(part, plan.landing_m).abs() <= 1e-6, "{:?}", plan.landing_m);
@@ -441,7 +456,7 @@ mod tests {
     fn a_constant_strike_is_only_turned() {
         let m = default_model();
         let part = Vector2::new(0.0, 0.003);
-        let plan = aim(&m, 2.0, part, |_| 0.05);
+        let plan = aim(&m, 2.0, part, |_, _| (0.05, true));
         assert_eq!(plan.requested_distance_m, 0.003);
         assert_eq!(plan.part_velocity_m_per_s, 0.05);
         assert!(sideways_m(part, plan.landing_m).abs() < 1e-9, "{:?}", plan.landing_m);

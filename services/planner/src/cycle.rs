@@ -3,32 +3,61 @@
 //! Pure logic: samples, reports and requests go in; impulse commands and cycle events
 //! come out.
 
-use core::f64::consts::PI;
+use core::f64::consts::{PI, TAU};
 
-use cell_shared::config::{key, CellConfig};
+use cell_shared::config::{key, CellConfig, PlannerMode};
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
-    AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseCommand,
-    ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus, SensorSample,
-    Strategy,
+    AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, CyclePhaseTimes,
+    ImpulseCommand, ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus,
+    SensorSample, Strategy,
 };
+use nalgebra::Vector2;
 use cell_shared::probe::Probe;
 use cell_shared::stream::SuccessorCheck;
 
+use crate::aim::aim;
 use crate::contact_bias::ContactBias;
+use crate::cycle_time::MIN_MEASUREMENT_ARC_RAD;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
-use crate::strategy::{plan_impulse, Impulse, StrikeModel};
+use crate::strategy::{
+    part_velocity_for_distance, plan_impulse, Impulse, StrikeModel, GRAVITY_M_PER_S2,
+};
+use crate::strike_geometry::StrikeGeometry;
 
 /// Plant time motion has to finish a strike before the cycle gives up.
 const STRIKE_TIMEOUT_NS: u64 = 30_000_000_000;
-/// A measurement revolution may take this many nominal revolution times.
+/// A measurement may take this many revolution times (of the table's speed at its start).
 const MEASURE_TIMEOUT_REVOLUTIONS: f64 = 3.0;
+/// On the fly, a measurement shorter than a turn is tried every this many samples.
+const ARC_CHECK_EVERY: usize = 25;
+/// On the fly, an estimate from less than a turn is taken when its standard error is below
+/// this share of the offset plus [`ARC_TOLERANCE_SHARE`] of the tolerance.
+const ARC_OFFSET_SHARE: f64 = 0.02;
+const ARC_TOLERANCE_SHARE: f64 = 0.1;
+/// On the fly, the table turns no faster than lets this share of the believed kinetic
+/// friction hold the part against its centripetal acceleration (priors may be 50 % high).
+const HOLD_FRICTION_SHARE: f64 = 0.5;
+/// The part rests by this many times its predicted slide after the contact (the friction
+/// may be lower than believed) before the window of a measurement opens.
+const SLIDE_TIME_MARGIN: f64 = 1.5;
+/// Parked after a strike, the slide keeps outside the circle the part may sweep if it
+/// travels up to this many times the predicted distance (past the axis), plus
+/// [`PARK_SIDEWAYS_SHARE`] of it sideways.
+const PARK_TRAVEL_RATIO: f64 = 2.5;
+const PARK_SIDEWAYS_SHARE: f64 = 0.3;
 /// Standard errors added to the measured offset before comparing with the tolerance.
 const CONFIDENCE_SIGMAS: f64 = 2.0;
 /// What the tip's contact may differ from the believed radius and calibration before any
 /// impulse has shown it (a part's radius tolerance and the tip's calibration together).
 const CONTACT_BIAS_PRIOR_STD_M: f64 = 0.3e-3;
+
+/// The offset as a vector in the table frame.
+fn offset_vector(e: &OffsetEstimate) -> Vector2<f64> {
+    let (s, c) = e.table_frame_angle_rad.sin_cos();
+    Vector2::new(c, s) * e.magnitude_m
+}
 
 /// Distance the part moved along the strike's direction (toward the axis), from the
 /// offset vectors before and after (both in the table frame, where the resting part stays).
@@ -37,6 +66,54 @@ pub fn travel_along_strike(before: &OffsetEstimate, after: &OffsetEstimate) -> f
     let (sa, ca) = after.table_frame_angle_rad.sin_cos();
     let along_after = after.magnitude_m * (ca * cb + sa * sb);
     before.magnitude_m - along_after
+}
+
+/// One impulse as planned, before it becomes a command.
+#[derive(Debug, Clone, Copy)]
+struct Shot {
+    mode: ImpulseMode,
+    velocity_m_per_s: f64,
+    push_distance_m: f64,
+    /// 0: stopped.
+    table_rad_per_s: f64,
+    /// On the fly: how the tip meets the part, turned for the aim (None: head-on, straight
+    /// at the axis).
+    geometry: Option<StrikeGeometry>,
+    slide_s: f64,
+    path_over_chord: f64,
+    /// How far the part is predicted to go.
+    travel_m: f64,
+}
+
+impl Shot {
+    const STRAIGHT: Shot = Shot {
+        mode: ImpulseMode::Strike,
+        velocity_m_per_s: 0.0,
+        push_distance_m: 0.0,
+        table_rad_per_s: 0.0,
+        geometry: None,
+        slide_s: 0.0,
+        path_over_chord: 1.0,
+        travel_m: 0.0,
+    };
+}
+
+/// The part's velocity a slide velocity gives, as the strategy believes it (eq. 15 for an
+/// infinitely heavy slide; the mass ratio otherwise).
+fn strategy_part_velocity(strategy: Strategy, model: &StrikeModel, slide_m_per_s: f64) -> f64 {
+    match strategy {
+        Strategy::EnergyEq15 => slide_m_per_s * (1.0 + model.restitution),
+        _ => model.part_velocity_from_slide(slide_m_per_s),
+    }
+}
+
+/// Where the slide parks after a strike from `expected_contact_m` (the part `offset_m` from
+/// the axis, predicted to travel `travel_m`): outside the circle the part sweeps wherever it
+/// ends, should it travel up to [`PARK_TRAVEL_RATIO`] times as far (past the axis) and a
+/// share of that sideways, by the clearance.
+fn park_position_m(expected_contact_m: f64, offset_m: f64, travel_m: f64, clearance_m: f64) -> f64 {
+    let furthest_m = (PARK_TRAVEL_RATIO * travel_m - offset_m).max(offset_m) + PARK_SIDEWAYS_SHARE * travel_m;
+    expected_contact_m - (furthest_m - offset_m) - clearance_m
 }
 
 /// What the planner sends.
@@ -76,7 +153,8 @@ impl StartLimits {
 enum Phase {
     /// Waiting for the part to come to rest before measuring.
     Settling { until_ns: u64 },
-    /// Collecting one table revolution of probe runout.
+    /// Collecting probe runout: a revolution (stopped), or on the fly from a quarter turn
+    /// on until the estimate is precise enough (at most a revolution).
     Measuring { fit: RunoutFit, start_rad: f64, deadline_ns: u64 },
     /// Waiting for motion's report on the strike.
     Striking { sent_ns: u64 },
@@ -94,6 +172,48 @@ struct Active {
     strike: Option<StrikeInFlight>,
     /// Where the tip meets this part, against the believed radius and calibration.
     contact_bias: ContactBias,
+    accepted_ns: u64,
+    /// The latest sample's time: each period is charged to the phase it was spent in.
+    last_sample_ns: u64,
+    times: CyclePhaseTimes,
+    /// The table's speed now (the measuring speed until the first strike on the fly).
+    table_rad_per_s: f64,
+}
+
+impl Active {
+    /// Charges the plant time since the last sample to the planner's own phase (motion's
+    /// impulse times come with its report).
+    fn charge(&mut self, time_ns: u64) {
+        let dt_s = time_ns.saturating_sub(self.last_sample_ns) as f64 * 1e-9;
+        self.last_sample_ns = self.last_sample_ns.max(time_ns);
+        match self.phase {
+            Phase::Settling { .. } => self.times.settling_s += dt_s,
+            Phase::Measuring { .. } => self.times.measuring_s += dt_s,
+            Phase::Striking { .. } => {}
+        }
+    }
+
+    fn cycle_time_s(&self) -> f64 {
+        self.last_sample_ns.saturating_sub(self.accepted_ns) as f64 * 1e-9
+    }
+
+    /// An event of this cycle with its settings, mode and times filled in.
+    fn event(&self, kind: CycleEventKind, mode: PlannerMode, time_ns: u64) -> CycleEvent {
+        let s = &self.settings;
+        CycleEvent {
+            cycle_id: s.cycle_id,
+            kind: kind.code(),
+            strike_number: self.strikes,
+            strategy: s.strategy.code(),
+            planner_mode: mode.code(),
+            max_strikes: s.max_strikes,
+            tolerance_m: s.tolerance_m,
+            plant_time_ns: time_ns,
+            cycle_time_s: self.cycle_time_s(),
+            phase_times: self.times,
+            ..Default::default()
+        }
+    }
 }
 
 /// A strike sent to motion: what was asked, from which estimate, and motion's report once
@@ -105,6 +225,13 @@ struct StrikeInFlight {
     bias_m: f64,
     offset_before: OffsetEstimate,
     report: Option<ImpulseReport>,
+    /// The part's predicted free slide (on the fly: on the turning table).
+    slide_s: f64,
+    /// Its path length over the chord from start to rest (1 when straight): a curved slide
+    /// lands short of its length, which is what friction sees.
+    path_over_chord: f64,
+    /// On the fly: the contact it was planned for.
+    geometry: Option<StrikeGeometry>,
 }
 
 pub struct Planner {
@@ -122,8 +249,11 @@ pub struct Planner {
     settle_ns: u64,
     period_s: f64,
     push_velocity_m_per_s: f64,
-    /// Plant time a revolution of runout may take before the measurement is given up.
-    measure_timeout_ns: u64,
+    mode: PlannerMode,
+    measure_rad_per_s: f64,
+    strike_table_velocity_rad_per_s: f64,
+    park_clearance_m: f64,
+    travel_min_m: f64,
     start_limits: StartLimits,
     defaults: Settings,
     active: Option<Active>,
@@ -157,9 +287,13 @@ impl Planner {
             settle_ns: (p.settle_s * 1e9) as u64,
             period_s: config.servo_period_s(),
             push_velocity_m_per_s: p.push_velocity_m_per_s,
-            measure_timeout_ns: (MEASURE_TIMEOUT_REVOLUTIONS * core::f64::consts::TAU
-                / config.motion.measure_table_velocity_rad_per_s
-                * 1e9) as u64,
+            mode: p.mode,
+            measure_rad_per_s: config.motion.measure_table_velocity_rad_per_s,
+            strike_table_velocity_rad_per_s: p
+                .strike_table_velocity_rad_per_s
+                .min(config.axes.table_max_velocity_rad_per_s),
+            park_clearance_m: config.motion.park_clearance_m,
+            travel_min_m: config.axes.slide_travel_min_m,
             start_limits: StartLimits(config.clone()),
             defaults: Settings {
                 cycle_id: 0,
@@ -196,11 +330,14 @@ impl Planner {
         let mut s = self.last;
         s.process_id = std::process::id();
         s.phase = self.phase().code();
+        s.mode = self.mode.code();
         if let Some(a) = &self.active {
             s.cycle_id = a.settings.cycle_id;
             s.strikes = a.strikes;
             s.strategy = a.settings.strategy.code();
             s.last_offset_m = a.estimate.map_or(f64::NAN, |e| e.magnitude_m);
+            s.cycle_time_s = a.cycle_time_s();
+            s.phase_times = a.times;
         }
         s
     }
@@ -276,6 +413,7 @@ impl Planner {
             cycle_id: settings.cycle_id,
             kind: CycleEventKind::Accepted.code(),
             strategy: settings.strategy.code(),
+            planner_mode: self.mode.code(),
             max_strikes: settings.max_strikes,
             tolerance_m: settings.tolerance_m,
             plant_time_ns: self.latest_time_ns,
@@ -289,6 +427,10 @@ impl Planner {
             estimate: None,
             strike: None,
             contact_bias: ContactBias::new(CONTACT_BIAS_PRIOR_STD_M),
+            accepted_ns: self.latest_time_ns,
+            last_sample_ns: self.latest_time_ns,
+            times: CyclePhaseTimes::default(),
+            table_rad_per_s: self.measure_rad_per_s,
         });
     }
 
@@ -304,14 +446,18 @@ impl Planner {
         self.last_valid = Some(*sample);
         self.latest_time_ns = sample.time_ns;
         let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
+        let on_the_fly = self.mode == PlannerMode::OnTheFly;
         let Some(active) = self.active.as_mut() else { return };
+        active.charge(sample.time_ns);
+        let measure_timeout_ns =
+            (MEASURE_TIMEOUT_REVOLUTIONS * TAU / active.table_rad_per_s.abs().max(1e-3) * 1e9) as u64;
         match &mut active.phase {
             Phase::Settling { until_ns } => {
                 if sample.time_ns >= *until_ns {
                     active.phase = Phase::Measuring {
                         fit: RunoutFit::new(self.probe),
                         start_rad: table_rad,
-                        deadline_ns: sample.time_ns + self.measure_timeout_ns,
+                        deadline_ns: sample.time_ns + measure_timeout_ns,
                     };
                 }
             }
@@ -323,7 +469,8 @@ impl Planner {
                 if sample.probe_runout_m.is_finite() {
                     fit.add(table_rad, sample.probe_runout_m);
                 }
-                if (table_rad - *start_rad).abs() >= core::f64::consts::TAU {
+                let arc_rad = (table_rad - *start_rad).abs();
+                if arc_rad >= TAU {
                     let result = fit.estimate(self.probe_angle_rad, self.part_radius_m);
                     match result {
                         Ok(estimate) => self.measured(estimate, table_rad, sample.time_ns, out),
@@ -332,6 +479,26 @@ impl Planner {
                             self.finish(CycleEnd::ProbeOutOfRange, 0, out)
                         }
                         Err(_) => self.finish(CycleEnd::BadMeasurement, 0, out),
+                    }
+                } else if on_the_fly
+                    && arc_rad >= MIN_MEASUREMENT_ARC_RAD
+                    && fit.samples().is_multiple_of(ARC_CHECK_EVERY)
+                {
+                    let tolerance_m = active.settings.tolerance_m;
+                    match fit.estimate(self.probe_angle_rad, self.part_radius_m) {
+                        // The part still moved when the window opened: open it again.
+                        Ok(e) if e.residual_rms_m > self.max_fit_residual_m => {
+                            *fit = RunoutFit::new(self.probe);
+                            *start_rad = table_rad;
+                        }
+                        Ok(e)
+                            if e.magnitude_std_error_m
+                                <= ARC_OFFSET_SHARE * e.magnitude_m + ARC_TOLERANCE_SHARE * tolerance_m =>
+                        {
+                            self.measured(e, table_rad, sample.time_ns, out)
+                        }
+                        // Not precise enough yet, or not yet measurable: more arc.
+                        _ => {}
                     }
                 }
             }
@@ -353,15 +520,19 @@ impl Planner {
         let Some(mut active) = self.active.take() else { return };
         active.estimate = Some(estimate);
         let strike = active.strike.take();
-        if let Some(StrikeInFlight { cmd, bias_m, offset_before, report: Some(report) }) = strike {
+        if let Some(flight @ StrikeInFlight { bias_m, report: Some(report), .. }) = strike {
             let bias = (&mut active.contact_bias, bias_m);
-            let without_effect = self.learn_from_strike(&cmd, bias, &offset_before, &report, &estimate);
+            let without_effect = self.learn_from_strike(&flight, bias, &report, &estimate);
             active.strikes_without_effect =
                 if without_effect { active.strikes_without_effect + 1 } else { 0 };
         }
-        out.push(Output::Event(measured_event(&active, &estimate, time_ns)));
+        out.push(Output::Event(CycleEvent {
+            offset_before_m: estimate.magnitude_m,
+            offset_phase_rad: estimate.table_frame_angle_rad,
+            ..active.event(CycleEventKind::Measured, self.mode, time_ns)
+        }));
         if let Some(strike) = strike {
-            out.push(Output::Event(self.strike_event(&active.settings, &strike, &estimate, time_ns)));
+            out.push(Output::Event(self.strike_event(&active, &strike, &estimate, time_ns)));
         }
         let end = self.end_after(&active, &estimate);
         self.active = Some(active);
@@ -378,12 +549,12 @@ impl Planner {
     /// command used) is learnt from both.
     fn learn_from_strike(
         &mut self,
-        cmd: &ImpulseCommand,
+        flight: &StrikeInFlight,
         (bias, bias_used_m): (&mut ContactBias, f64),
-        before: &OffsetEstimate,
         report: &ImpulseReport,
         after: &OffsetEstimate,
     ) -> bool {
+        let (cmd, before) = (&flight.cmd, &flight.offset_before);
         let travel = travel_along_strike(before, after);
         let travel_std_m =
             (before.magnitude_std_error_m.powi(2) + after.magnitude_std_error_m.powi(2)).sqrt().max(1e-8);
@@ -398,12 +569,21 @@ impl Planner {
                 cmd.strike_velocity_m_per_s,
                 self.period_s,
             );
+            // On the fly the identifier reads the contact as the head-on strike it models.
+            let (before_m_per_s, after_m_per_s) = match flight.geometry {
+                Some(g) => g.head_on_velocities(
+                    report.velocity_before_contact_m_per_s,
+                    report.velocity_after_contact_m_per_s,
+                ),
+                None => (report.velocity_before_contact_m_per_s, report.velocity_after_contact_m_per_s),
+            };
             self.identifier.observe(
                 &prior,
                 &StrikeObservation {
-                    velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
-                    velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
-                    travel_m: travel,
+                    velocity_before_m_per_s: before_m_per_s,
+                    velocity_after_m_per_s: after_m_per_s,
+                    // What friction saw: the curved path's length, not its chord.
+                    travel_m: travel * flight.path_over_chord,
                     travel_std_m,
                 },
             );
@@ -417,7 +597,7 @@ impl Planner {
     /// what the identifier now believes.
     fn strike_event(
         &self,
-        s: &Settings,
+        active: &Active,
         strike: &StrikeInFlight,
         after: &OffsetEstimate,
         time_ns: u64,
@@ -425,11 +605,7 @@ impl Planner {
         let (cmd, before) = (&strike.cmd, &strike.offset_before);
         let report = strike.report.unwrap_or_default();
         CycleEvent {
-            cycle_id: s.cycle_id,
-            kind: CycleEventKind::Strike.code(),
             strike_number: cmd.strike_number,
-            strategy: s.strategy.code(),
-            max_strikes: s.max_strikes,
             mode: cmd.mode,
             offset_before_m: before.magnitude_m,
             offset_phase_rad: before.table_frame_angle_rad,
@@ -437,11 +613,10 @@ impl Planner {
             commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
             velocity_before_contact_m_per_s: report.velocity_before_contact_m_per_s,
             velocity_after_contact_m_per_s: report.velocity_after_contact_m_per_s,
-            tolerance_m: s.tolerance_m,
-            plant_time_ns: time_ns,
             friction_estimate: self.identifier.model(&self.model).friction_kinetic,
             restitution_estimate: self.identifier.impact.restitution(),
-            ..Default::default()
+            table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
+            ..active.event(CycleEventKind::Strike, self.mode, time_ns)
         }
     }
 
@@ -473,32 +648,124 @@ impl Planner {
             Some(Strategy::Adaptive) => self.identifier.model(&self.model),
             _ => self.model,
         };
+        let Some(settings) = self.active.as_ref().map(|a| a.settings) else { return };
+        let shot = self.plan_shot(&settings, &model, &estimate);
+        let on_the_fly = self.mode == PlannerMode::OnTheFly;
+        let (radius_m, clearance_m, travel_min_m) = (self.part_radius_m, self.park_clearance_m, self.travel_min_m);
         let Some(active) = self.active.as_mut() else { return };
-        let s = active.settings;
-        let (mode, velocity, push_distance_m) =
-            match plan_impulse(s.strategy, &model, estimate.magnitude_m, s.constant_velocity_m_per_s) {
-                Impulse::Strike { velocity_m_per_s } => (ImpulseMode::Strike, velocity_m_per_s, 0.0),
-                Impulse::Push { distance_m } => (ImpulseMode::Push, self.push_velocity_m_per_s, distance_m),
-            };
         active.strikes += 1;
+        if shot.table_rad_per_s != 0.0 {
+            active.table_rad_per_s = shot.table_rad_per_s;
+        }
         let bias_m = active.contact_bias.bias_m();
+        let (alpha_rad, contact_m) = match shot.geometry {
+            Some(g) => (g.alpha_rad, g.contact_m),
+            None => (0.0, -(estimate.magnitude_m + radius_m)),
+        };
+        let expected_contact_m = contact_m + bias_m;
         let cmd = ImpulseCommand {
-            cycle_id: s.cycle_id,
+            cycle_id: settings.cycle_id,
             measured_at_ns: time_ns,
             strike_number: active.strikes,
-            mode: mode.code(),
-            // Turn the table so the offset points from the slide toward the axis (world −x).
+            mode: shot.mode.code(),
+            // Turn the table so the offset points from the slide toward the axis (world −x),
+            // or on the fly past that line by the aim's α.
             table_angle_rad: table_rad
-                + cell_shared::geometry::wrap_pi(PI - estimate.table_frame_angle_rad - table_rad),
-            expected_contact_m: -(estimate.magnitude_m + self.part_radius_m) + bias_m,
-            strike_velocity_m_per_s: velocity,
-            push_distance_m,
-            table_velocity_rad_per_s: 0.0,
-            park_position_m: 0.0,
+                + cell_shared::geometry::wrap_pi(PI + alpha_rad - estimate.table_frame_angle_rad - table_rad),
+            expected_contact_m,
+            strike_velocity_m_per_s: shot.velocity_m_per_s,
+            push_distance_m: shot.push_distance_m,
+            table_velocity_rad_per_s: shot.table_rad_per_s,
+            park_position_m: if on_the_fly {
+                park_position_m(expected_contact_m, estimate.magnitude_m, shot.travel_m, clearance_m)
+                    .max(travel_min_m)
+            } else {
+                0.0
+            },
         };
-        active.strike = Some(StrikeInFlight { cmd, bias_m, offset_before: estimate, report: None });
+        active.strike = Some(StrikeInFlight {
+            cmd,
+            bias_m,
+            offset_before: estimate,
+            report: None,
+            slide_s: shot.slide_s,
+            path_over_chord: shot.path_over_chord,
+            geometry: shot.geometry,
+        });
         active.phase = Phase::Striking { sent_ns: time_ns };
         out.push(Output::Impulse(cmd));
+    }
+
+    /// The impulse for this estimate. Stopped, and for a push (it would drag the tip across
+    /// a turning part): straight at the axis with the table still. On the fly: at the table
+    /// speed the part's friction allows, aimed for the curved path it takes.
+    fn plan_shot(&self, s: &Settings, model: &StrikeModel, estimate: &OffsetEstimate) -> Shot {
+        let d = estimate.magnitude_m;
+        let part_velocity = |slide_m_per_s: f64| strategy_part_velocity(s.strategy, model, slide_m_per_s);
+        match plan_impulse(s.strategy, model, d, s.constant_velocity_m_per_s) {
+            Impulse::Push { distance_m } => Shot {
+                mode: ImpulseMode::Push,
+                velocity_m_per_s: self.push_velocity_m_per_s,
+                push_distance_m: distance_m,
+                travel_m: distance_m,
+                ..Shot::STRAIGHT
+            },
+            Impulse::Strike { velocity_m_per_s } if self.mode == PlannerMode::Stopped => Shot {
+                velocity_m_per_s,
+                travel_m: model.slide_distance_stribeck(part_velocity(velocity_m_per_s)),
+                ..Shot::STRAIGHT
+            },
+            Impulse::Strike { .. } => self.plan_on_the_fly(s, model, estimate),
+        }
+    }
+
+    /// A strike with the table turning at the speed the part's friction allows, aimed for
+    /// the curved path the part takes: the aim's direction comes from where the table brings
+    /// the part's centre to the slide's line (see [`StrikeGeometry`]), and its part speed
+    /// from a slide velocity that counts the part's own motion along the contact normal.
+    fn plan_on_the_fly(&self, s: &Settings, model: &StrikeModel, estimate: &OffsetEstimate) -> Shot {
+        let (d, radius_m) = (estimate.magnitude_m, self.part_radius_m);
+        let omega = self.strike_table_velocity(model, d);
+        let limits = (model.min_velocity_m_per_s, model.max_velocity_m_per_s);
+        // The slide velocity for a distance struck that way, within the slide's limits, and
+        // whether the limits (or a constant strategy) decided it rather than the distance.
+        let slide_for = |distance_m: f64, g: &StrikeGeometry| {
+            match part_velocity_for_distance(s.strategy, model, distance_m) {
+                None => (s.constant_velocity_m_per_s, true),
+                Some(vp) => {
+                    let v = g.slide_velocity_m_per_s(s.strategy, model, vp);
+                    let limited = v.clamp(limits.0, limits.1);
+                    (limited, limited != v)
+                }
+            }
+        };
+        let velocity_for = |distance_m: f64, offset_rad: f64| {
+            let g = StrikeGeometry::for_direction(d, radius_m, omega, offset_rad);
+            let (v, limited) = slide_for(distance_m, &g);
+            (g.part_velocity_m_per_s(s.strategy, model, v), limited)
+        };
+        let part = offset_vector(estimate);
+        let a = aim(model, omega, part, velocity_for);
+        let geometry = StrikeGeometry::for_direction(d, radius_m, omega, a.direction_offset_rad);
+        let chord_m = (a.landing_m - part).norm();
+        let path_m = model.slide_distance_stribeck(a.part_velocity_m_per_s);
+        Shot {
+            mode: ImpulseMode::Strike,
+            velocity_m_per_s: slide_for(a.requested_distance_m, &geometry).0,
+            push_distance_m: 0.0,
+            table_rad_per_s: omega,
+            geometry: Some(geometry),
+            slide_s: a.slide_duration_s,
+            path_over_chord: if chord_m > 0.0 { (path_m / chord_m).clamp(1.0, 2.0) } else { 1.0 },
+            travel_m: chord_m,
+        }
+    }
+
+    /// The fastest the table may turn for a strike with the part `d` from the axis: the
+    /// configured speed, and no faster than a share of the believed friction holds the part.
+    fn strike_table_velocity(&self, model: &StrikeModel, offset_m: f64) -> f64 {
+        let hold_m_per_s2 = HOLD_FRICTION_SHARE * model.friction_kinetic * GRAVITY_M_PER_S2;
+        self.strike_table_velocity_rad_per_s.min((hold_m_per_s2 / offset_m.max(1e-9)).sqrt())
     }
 
     pub fn on_report(&mut self, report: &ImpulseReport, out: &mut Vec<Output>) {
@@ -509,11 +776,18 @@ impl Planner {
         if report.cycle_id != strike.cmd.cycle_id || report.strike_number != strike.cmd.strike_number {
             return; // an old cycle's report
         }
+        active.times.add_impulse(&report.times);
         if ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Completed) {
             strike.report = Some(*report);
             // From when the strike ended, not from how far this planner has read: a planner
-            // running behind would otherwise measure samples taken while the part moved.
-            active.phase = Phase::Settling { until_ns: now.max(report.completed_at_ns) + settle_ns };
+            // running behind would otherwise measure samples taken while the part moved. On
+            // the fly the slide parks while the part slides: from the part's predicted rest.
+            let rest_ns = if strike.cmd.table_velocity_rad_per_s != 0.0 {
+                report.contact_time_ns + (SLIDE_TIME_MARGIN * strike.slide_s * 1e9) as u64
+            } else {
+                report.completed_at_ns
+            };
+            active.phase = Phase::Settling { until_ns: now.max(rest_ns) + settle_ns };
         } else {
             self.finish(CycleEnd::MotionFault, report.reason, out);
         }
@@ -523,42 +797,21 @@ impl Planner {
         let Some(active) = self.active.take() else { return };
         let s = active.settings;
         let event = CycleEvent {
-            cycle_id: s.cycle_id,
-            kind: CycleEventKind::Done.code(),
-            strike_number: active.strikes,
-            strategy: s.strategy.code(),
             end: end.code(),
             motion_reason,
-            max_strikes: s.max_strikes,
             offset_after_m: active.estimate.map_or(f64::NAN, |e| e.magnitude_m),
-            tolerance_m: s.tolerance_m,
-            plant_time_ns: self.latest_time_ns,
-            ..Default::default()
+            ..active.event(CycleEventKind::Done, self.mode, self.latest_time_ns)
         };
         self.last = PlannerStatus {
             cycle_id: s.cycle_id,
             strikes: active.strikes,
             strategy: s.strategy.code(),
             last_offset_m: event.offset_after_m,
+            cycle_time_s: event.cycle_time_s,
+            phase_times: event.phase_times,
             ..Default::default()
         };
         out.push(Output::Event(event));
-    }
-}
-
-/// The measurement event: the offset the cycle now works from.
-fn measured_event(active: &Active, estimate: &OffsetEstimate, time_ns: u64) -> CycleEvent {
-    let s = &active.settings;
-    CycleEvent {
-        cycle_id: s.cycle_id,
-        kind: CycleEventKind::Measured.code(),
-        strike_number: active.strikes,
-        strategy: s.strategy.code(),
-        offset_before_m: estimate.magnitude_m,
-        offset_phase_rad: estimate.table_frame_angle_rad,
-        tolerance_m: s.tolerance_m,
-        plant_time_ns: time_ns,
-        ..Default::default()
     }
 }
 

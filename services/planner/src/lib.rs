@@ -7,3 +7,4 @@ pub mod cycle;
 pub mod estimate;
 pub mod identify;
 pub mod strategy;
+pub mod strike_geometry;

@@ -160,11 +160,20 @@ pub fn strike_velocity(
 
 /// The velocity the strategy's model asks for, before the slide's limits.
 fn required_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> f64 {
+    match (strategy, part_velocity_for_distance(strategy, model, distance_m)) {
+        (Strategy::EnergyEq15, Some(vp)) => model.slide_velocity_eq15(vp),
+        (_, Some(vp)) => model.slide_velocity_eq13(vp),
+        (_, None) => constant_m_per_s,
+    }
+}
+
+/// The part speed the strategy's energy balance asks for to slide `distance_m` (Coulomb for
+/// the paper's equations, Stribeck and viscous for `adaptive`); None for `constant`.
+pub fn part_velocity_for_distance(strategy: Strategy, model: &StrikeModel, distance_m: f64) -> Option<f64> {
     match strategy {
-        Strategy::Constant => constant_m_per_s,
-        Strategy::EnergyEq13 => model.slide_velocity_eq13(model.part_velocity_for(distance_m)),
-        Strategy::EnergyEq15 => model.slide_velocity_eq15(model.part_velocity_for(distance_m)),
-        Strategy::Adaptive => model.slide_velocity_eq13(model.part_velocity_for_stribeck(distance_m)),
+        Strategy::Constant => None,
+        Strategy::EnergyEq13 | Strategy::EnergyEq15 => Some(model.part_velocity_for(distance_m)),
+        Strategy::Adaptive => Some(model.part_velocity_for_stribeck(distance_m)),
     }
 }
 

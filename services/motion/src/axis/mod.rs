@@ -137,7 +137,7 @@ impl Axis {
                 // Both axes stop: the table ramps down at its acceleration limit and stays
                 // at rest until the next cycle; a slide parked near the part goes home.
                 self.table.standstill_rad_per_s = 0.0;
-                if matches!(self.phase, Phase::Standstill) {
+                if matches!(self.phase, Phase::Standstill | Phase::Park { .. }) {
                     self.go_home_if_away();
                 }
                 if matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::Retract { job: None }) {
@@ -183,7 +183,7 @@ impl Axis {
                 self.active_cycle_id = 0;
                 // The cycle is over: the slide leaves its park for home.
                 self.table.standstill_rad_per_s = self.table.measure_rad_per_s;
-                if matches!(self.phase, Phase::Standstill) {
+                if matches!(self.phase, Phase::Standstill | Phase::Park { .. }) {
                     self.go_home_if_away();
                 }
             }
@@ -262,7 +262,7 @@ impl Axis {
             // (A measurement a little ahead of `now_ns` is allowed and has age zero: an unsigned
             // difference would wrap and call it ancient.)
             Some(Reason::Stale)
-        } else if !matches!(self.phase, Phase::Standstill) {
+        } else if !matches!(self.phase, Phase::Standstill | Phase::Park { .. }) {
             Some(Reason::Busy)
         } else {
             None
@@ -333,7 +333,8 @@ impl Axis {
             Phase::Approach { job } | Phase::AwaitingAngle { job, .. } => self.approach_end_m(job),
             Phase::Strike { job, .. } => job.cmd.expected_contact_m + self.limits.contact_search_m,
             Phase::Push { job } => job.cmd.expected_contact_m + job.cmd.push_distance_m,
-            Phase::Retract { job } => self.retract_target_m(job.as_ref()),
+            Phase::Retract { .. } => self.home_m,
+            Phase::Park { target_m } => *target_m,
             _ => self.controller.stop_point_m(self.error_stop_deceleration_m_per_s2),
         }
     }

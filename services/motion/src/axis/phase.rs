@@ -63,6 +63,11 @@ pub enum Phase {
     Retract {
         job: Option<Job>,
     },
+    /// On the fly, after a strike: the slide moves to its park outside the part's swept
+    /// circle, the table turning; the next impulse may start from here.
+    Park {
+        target_m: f64,
+    },
     /// SS1: a controlled stop, then torque off until a reset.
     ErrorStop {
         deceleration_m_per_s2: f64,
@@ -84,7 +89,7 @@ impl Phase {
             Phase::Push { .. } => AxisState::Push,
             Phase::Brake { .. } => AxisState::Brake,
             Phase::Stopping { .. } => AxisState::Stopping,
-            Phase::Retract { .. } => AxisState::Retract,
+            Phase::Retract { .. } | Phase::Park { .. } => AxisState::Retract,
             Phase::ErrorStop { .. } => AxisState::ErrorStop,
         }
     }

@@ -63,7 +63,7 @@ impl Axis {
                 self.step_push(job, m);
                 self.job_table_velocity(&job, m)
             }
-            Phase::Brake { job, onset, settled } => self.step_brake(job, onset, settled, m),
+            Phase::Brake { job, onset, settled } => self.step_brake(job, onset, settled, m, out),
             Phase::Stopping { deceleration_m_per_s2, settled } => {
                 let mut settled = settled;
                 if self.stop_settled(deceleration_m_per_s2, &mut settled, m) {
@@ -73,21 +73,19 @@ impl Axis {
                 }
                 0.0
             }
-            Phase::Retract { job } => {
-                let goal = Goal::Position {
-                    target_m: self.retract_target_m(job.as_ref()),
-                    max_velocity_m_per_s: self.approach_velocity_m_per_s,
-                    acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
-                };
-                if self.controller.reference.advance(goal, self.period_s) {
+            Phase::Retract { .. } => {
+                if self.move_slide_to(self.home_m) {
                     out.report = self.end_job(Phase::Standstill, ImpulseOutcome::Completed, Reason::None);
                 }
-                // Parking on the fly, the table turns on; going home otherwise (after an
-                // abort, a failure or a reset the tip may be near the part), it stops.
-                match job {
-                    Some(job) if job.on_the_fly() => job.cmd.table_velocity_rad_per_s,
-                    _ => 0.0,
+                // After an abort, a failure or a reset the tip may be near the part: the
+                // table waits for it to be home.
+                0.0
+            }
+            Phase::Park { target_m } => {
+                if self.move_slide_to(target_m) {
+                    self.enter(Phase::Standstill);
                 }
+                self.table.standstill_rad_per_s
             }
             Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off } => {
                 self.step_error_stop(deceleration_m_per_s2, settled, torque_off, m);
@@ -106,12 +104,14 @@ impl Axis {
         }
     }
 
-    /// Where a retract ends: the impulse's park position on the fly, else home.
-    pub(super) fn retract_target_m(&self, job: Option<&Job>) -> f64 {
-        match job {
-            Some(job) if job.cmd.park_position_m != 0.0 => job.cmd.park_position_m,
-            _ => self.home_m,
-        }
+    /// One period of a move to `target_m` at the approach's velocity; true once there.
+    fn move_slide_to(&mut self, target_m: f64) -> bool {
+        let goal = Goal::Position {
+            target_m,
+            max_velocity_m_per_s: self.approach_velocity_m_per_s,
+            acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
+        };
+        self.controller.reference.advance(goal, self.period_s)
     }
 
     /// Periods with no command (motion late, samples lost or refused) happened all the same:
@@ -380,6 +380,7 @@ impl Axis {
         mut onset: Option<ContactDetector>,
         mut settled: SettledPeriods,
         m: &Measured,
+        out: &mut AxisOutput,
     ) -> f64 {
         if let (Some(detector), Some(job)) = (onset.as_mut(), job.as_mut()) {
             if detector.follow(self.strike_period(true, true, m), &self.detector) {
@@ -406,7 +407,15 @@ impl Axis {
             None => 0.0,
         };
         if settled_now {
-            self.enter(Phase::Retract { job });
+            match job {
+                // On the fly the impulse is over: the slide parks while the part slides on,
+                // and the next impulse may come before it is there.
+                Some(j) if j.on_the_fly() => {
+                    let park = Phase::Park { target_m: j.cmd.park_position_m };
+                    out.report = self.end_job(park, ImpulseOutcome::Completed, Reason::None);
+                }
+                _ => self.enter(Phase::Retract { job }),
+            }
         } else {
             self.phase = Phase::Brake { job, onset, settled };
         }
