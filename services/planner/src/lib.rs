@@ -3,6 +3,7 @@
 
 pub mod contact_bias;
 pub mod cycle;
+pub mod cycle_time;
 pub mod estimate;
 pub mod identify;
 pub mod strategy;

@@ -4,8 +4,10 @@
 
 use std::time::{Duration, Instant};
 
+use cell_shared::config::{CellConfig, PlannerMode};
 use cell_shared::exit;
 use cell_shared::messages::*;
+use planner::cycle_time::{self, CycleTimeBound};
 
 use crate::client::{CellStatus, ANSWER_TIMEOUT};
 use crate::output::{strategy_of, CycleProgress, CycleSummary};
@@ -47,21 +49,40 @@ pub struct CycleFollower {
     /// What the planner and motion are doing, for the progress line.
     activity: String,
     planner: PlannerWatch,
+    /// The cycle's configuration (its `planner.mode` the one the planner named), for the
+    /// lower bound of its time.
+    config: CellConfig,
+    /// The cycle's first measured offset: the start of the lower bound (before it,
+    /// `plant.initial_offset_m`).
+    first_offset_m: Option<f64>,
 }
 
 impl CycleFollower {
-    /// Following cycle `id` (its start request's id), sent at `now`.
-    pub fn new(id: u64, max_strikes: u32, now: Instant) -> Self {
+    /// Following cycle `id` (its start request's id, sent for `config`) from `now`.
+    pub fn new(id: u64, config: &CellConfig, now: Instant) -> Self {
         Self {
             id,
             started: now,
-            deadline: now + STRIKE_WALL_TIMEOUT * (max_strikes + 1),
+            deadline: now + STRIKE_WALL_TIMEOUT * (config.planner.max_strikes + 1),
             accepted_at_plant_ns: None,
             abort_sent: false,
             progress: CycleProgress { offset_m: f64::NAN, ..Default::default() },
             activity: String::from("starting"),
             planner: PlannerWatch::default(),
+            config: config.clone(),
+            first_offset_m: None,
         }
+    }
+
+    /// The offset the lower bound starts from: the cycle's first measurement, else the
+    /// configured initial offset.
+    fn bound_start_offset_m(&self) -> f64 {
+        self.first_offset_m.unwrap_or(self.config.plant.initial_offset_m)
+    }
+
+    /// The fastest this cycle could be (`planner::cycle_time::lower_bound`).
+    pub fn lower_bound(&self) -> CycleTimeBound {
+        cycle_time::lower_bound(&self.config, self.bound_start_offset_m())
     }
 
     /// Whether `event` belongs to this cycle (the stream carries every cycle's events).
@@ -75,10 +96,17 @@ impl CycleFollower {
 
     /// An event of this cycle (see [`Self::ours`]).
     pub fn on_event(&mut self, event: &CycleEvent) -> Next {
+        if let Some(mode) = PlannerMode::from_code(event.planner_mode) {
+            self.config.planner.mode = mode;
+        }
+        self.progress.cycle_time_s = self.progress.cycle_time_s.max(event.cycle_time_s);
         match event.event_kind() {
             Some(CycleEventKind::Measured) => {
                 if self.progress.start_offset_m == 0.0 {
                     self.progress.start_offset_m = event.offset_before_m;
+                }
+                if self.first_offset_m.is_none() && event.offset_before_m.is_finite() {
+                    self.first_offset_m = Some(event.offset_before_m);
                 }
                 self.progress.offset_m = event.offset_before_m;
                 Next::Follow
@@ -116,7 +144,20 @@ impl CycleFollower {
             }
         }
         self.activity = activity(status);
+        if let Some(t) = self.cycle_time_s(status) {
+            self.progress.cycle_time_s = self.progress.cycle_time_s.max(t);
+        }
         Next::Follow
+    }
+
+    /// Plant time since the acceptance as `status` tells it: the planner's count for this
+    /// cycle, else the plant's clock.
+    fn cycle_time_s(&self, status: &CellStatus) -> Option<f64> {
+        let accepted_ns = self.accepted_at_plant_ns?;
+        let planner = status.planner.filter(|p| p.cycle_id == self.id && p.cycle_time_s > 0.0);
+        planner
+            .map(|p| p.cycle_time_s)
+            .or_else(|| status.plant.map(|p| p.time_ns.saturating_sub(accepted_ns) as f64 * 1e-9))
     }
 
     /// The clock: the planner must answer the start, and the cycle end, in time.
@@ -146,10 +187,9 @@ impl CycleFollower {
         Next::Fail { abort: false, error: CliError::new(exit::CYCLE_FAILED, format!("cycle lost: {why}")) }
     }
 
-    /// The progress line at `now`.
-    pub fn progress_line(&self, now: Instant) -> String {
-        let progress =
-            CycleProgress { elapsed_s: now.duration_since(self.started).as_secs_f64(), ..self.progress };
+    /// The progress line.
+    pub fn progress_line(&self) -> String {
+        let progress = CycleProgress { lower_bound_s: self.lower_bound().total_s, ..self.progress };
         progress.line(&self.activity)
     }
 
@@ -157,6 +197,7 @@ impl CycleFollower {
     pub fn summary(&self, done: &CycleEvent, status: &CellStatus, now: Instant) -> CycleSummary {
         let end = CycleEnd::from_code(done.end).unwrap_or(CycleEnd::None);
         let plant_ns = done.plant_time_ns.saturating_sub(self.accepted_at_plant_ns.unwrap_or(0));
+        let plant_time_s = plant_ns as f64 * 1e-9;
         CycleSummary {
             cycle_id: self.id,
             converged: end == CycleEnd::Converged,
@@ -168,8 +209,14 @@ impl CycleFollower {
             motion_reason: motion_reason(done, end, status),
             tolerance_m: done.tolerance_m,
             end_detail: None,
-            plant_time_s: plant_ns as f64 * 1e-9,
+            plant_time_s,
             wall_time_s: now.duration_since(self.started).as_secs_f64(),
+            planner_mode: PlannerMode::from_code(done.planner_mode),
+            // A planner that counts no cycle time: the plant's clock from the acceptance.
+            cycle_time_s: if done.cycle_time_s > 0.0 { done.cycle_time_s } else { plant_time_s },
+            phase_times: done.phase_times,
+            lower_bound: self.lower_bound(),
+            lower_bound_start_offset_m: self.bound_start_offset_m(),
         }
     }
 }
@@ -188,12 +235,17 @@ fn motion_reason(done: &CycleEvent, end: CycleEnd, status: &CellStatus) -> Optio
         .filter(|r| *r != Reason::None)
 }
 
+/// What the cell is doing, in a word or two: motion's state while it moves, else the
+/// planner's phase.
 fn activity(status: &CellStatus) -> String {
-    format!(
-        "planner {}, motion {}",
-        status.planner.and_then(|p| PlannerPhase::from_code(p.phase)).map_or("?", PlannerPhase::describe),
-        status.motion.and_then(|m| AxisState::from_code(m.state)).map_or("?", AxisState::describe),
-    )
+    let motion = status.motion.and_then(|m| AxisState::from_code(m.state));
+    match motion {
+        Some(AxisState::Standstill | AxisState::Disabled) | None => {
+            status.planner.and_then(|p| PlannerPhase::from_code(p.phase)).map_or("?", PlannerPhase::describe)
+        }
+        Some(state) => state.describe(),
+    }
+    .to_string()
 }
 
 /// The planner's refusal of a start request, as the CLI reports it.
@@ -247,7 +299,7 @@ mod tests {
     }
 
     fn accepted(now: Instant) -> CycleFollower {
-        let mut f = CycleFollower::new(ID, 30, now);
+        let mut f = CycleFollower::new(ID, &CellConfig::default(), now);
         let accept = CycleEvent { plant_time_ns: 2_000_000_000, ..event(CycleEventKind::Accepted) };
         assert!(matches!(f.on_event(&accept), Next::ShowStart(e) if e.cycle_id == ID));
         f
@@ -267,7 +319,7 @@ mod tests {
 
     #[test]
     fn other_cycles_events_are_not_ours() {
-        let f = CycleFollower::new(ID, 30, Instant::now());
+        let f = CycleFollower::new(ID, &CellConfig::default(), Instant::now());
         assert!(f.ours(&event(CycleEventKind::Strike)));
         assert!(!f.ours(&CycleEvent { cycle_id: ID + 1, ..event(CycleEventKind::Done) }));
     }
@@ -275,7 +327,7 @@ mod tests {
     #[test]
     fn the_planner_must_answer_the_start_in_time() {
         let t0 = Instant::now();
-        let waiting = CycleFollower::new(ID, 30, t0);
+        let waiting = CycleFollower::new(ID, &CellConfig::default(), t0);
         assert!(!waiting.accepted());
         assert!(matches!(waiting.on_tick(t0 + Duration::from_secs(4)), Next::Follow));
         let (abort, error) = failure(waiting.on_tick(t0 + Duration::from_millis(5001)));
@@ -297,7 +349,7 @@ mod tests {
 
     #[test]
     fn a_refusal_fails_with_the_exit_code_of_its_cause() {
-        let mut f = CycleFollower::new(ID, 30, Instant::now());
+        let mut f = CycleFollower::new(ID, &CellConfig::default(), Instant::now());
         let busy = CycleEvent { end: CycleEnd::Busy.code(), ..event(CycleEventKind::Rejected) };
         let (abort, error) = failure(f.on_event(&busy));
         assert!(!abort);
@@ -359,7 +411,7 @@ mod tests {
     #[test]
     fn before_the_acceptance_the_planner_is_not_judged() {
         let t0 = Instant::now();
-        let mut f = CycleFollower::new(ID, 30, t0);
+        let mut f = CycleFollower::new(ID, &CellConfig::default(), t0);
         let foreign = planner(10, ID - 1, PlannerPhase::Idle);
         assert!(matches!(f.on_status(&foreign, t0), Next::Follow));
         assert!(matches!(f.on_status(&foreign, t0 + Duration::from_secs(3)), Next::Follow));
@@ -369,16 +421,105 @@ mod tests {
     fn the_progress_line_follows_measurements_strikes_and_activity() {
         let t0 = Instant::now();
         let mut f = accepted(t0);
-        let measured = CycleEvent { offset_before_m: 20e-3, ..event(CycleEventKind::Measured) };
+        // Before any measurement, the bound starts from the configured 20 mm (3.85 s).
+        assert!(f.progress_line().ends_with("starting  0.0 s (≥ 3.9 s)"), "{}", f.progress_line());
+        // The first measurement sets the bound's start: 12 mm, one capped strike and the
+        // final one; the slide's 58 mm to the contact take 0.6962 s, one revolution between
+        // the strikes 1 s, the final measurement 0.25 s: 1.9462 s.
+        let measured =
+            CycleEvent { offset_before_m: 12e-3, cycle_time_s: 0.6, ..event(CycleEventKind::Measured) };
         assert!(matches!(f.on_event(&measured), Next::Follow));
-        let strike = CycleEvent { strike_number: 1, offset_after_m: 1e-3, ..event(CycleEventKind::Strike) };
+        let bound = cycle_time::lower_bound(&CellConfig::default(), 12e-3);
+        assert_eq!(f.lower_bound(), bound);
+        assert_eq!(bound.strikes, 2);
+        assert!((bound.total_s - 1.946_208).abs() < 1e-6, "{bound:?}");
+        // A later measurement does not move it.
+        let again = CycleEvent { offset_before_m: 20e-3, ..measured };
+        f.on_event(&again);
+        assert_eq!(f.lower_bound(), bound);
+        let strike = CycleEvent { strike_number: 1, offset_after_m: 0.5e-3, ..event(CycleEventKind::Strike) };
         assert!(matches!(f.on_event(&strike), Next::ShowStrike(_)));
+        // The planner's cycle time for our cycle, motion's state while it moves.
         let mut status = planner(10, ID, PlannerPhase::Striking);
-        status.motion = Some(MotionStatus { state: AxisState::Retract.code(), ..Default::default() });
+        status.planner.as_mut().unwrap().cycle_time_s = 2.46;
+        status.motion = Some(MotionStatus { state: AxisState::AwaitingAngle.code(), ..Default::default() });
         f.on_status(&status, t0);
-        let line = f.progress_line(t0 + Duration::from_millis(1500));
-        assert!(line.contains("strike 1/30  offset 1000.000 µm"), "{line}");
-        assert!(line.ends_with("planner striking, motion retract  1.5 s"), "{line}");
+        let line = f.progress_line();
+        assert_eq!(
+            line,
+            format!(
+                "[####------] strike 1/30  offset 500.000 µm  awaiting angle  2.5 s (≥ {:.1} s)",
+                bound.total_s
+            )
+        );
+        // Standing still, the planner's phase; without the planner's count, the plant's clock
+        // from the acceptance (at 2 s).
+        let mut status = planner(10, ID, PlannerPhase::Measuring);
+        status.motion = Some(MotionStatus { state: AxisState::Standstill.code(), ..Default::default() });
+        status.plant = Some(PlantStatus { time_ns: 5_100_000_000, ..Default::default() });
+        f.on_status(&status, t0);
+        assert!(f.progress_line().ends_with("  measuring  3.1 s (≥ 1.9 s)"), "{}", f.progress_line());
+    }
+
+    #[test]
+    fn the_lower_bound_follows_the_mode_the_planner_names() {
+        let t0 = Instant::now();
+        let mut f = CycleFollower::new(ID, &CellConfig::default(), t0);
+        let stopped = CycleEvent {
+            plant_time_ns: 1,
+            planner_mode: PlannerMode::Stopped.code(),
+            ..event(CycleEventKind::Accepted)
+        };
+        f.on_event(&stopped);
+        let mut config = CellConfig::default();
+        config.planner.mode = PlannerMode::Stopped;
+        assert_eq!(f.lower_bound(), cycle_time::lower_bound(&config, 20e-3));
+        assert!(f.lower_bound().total_s > 14.0);
+        // An event without a mode (code 0) changes nothing.
+        f.on_event(&event(CycleEventKind::Measured));
+        assert_eq!(f.config.planner.mode, PlannerMode::Stopped);
+    }
+
+    #[test]
+    fn the_summary_carries_the_planners_times_and_the_bound_from_the_first_measurement() {
+        let t0 = Instant::now();
+        let mut f = accepted(t0);
+        let measured = CycleEvent { offset_before_m: 15e-3, ..event(CycleEventKind::Measured) };
+        f.on_event(&measured);
+        let phase_times = CyclePhaseTimes {
+            measuring_s: 1.1,
+            settling_s: 0.8,
+            awaiting_angle_s: 2.4,
+            approach_s: 0.6,
+            striking_s: 1.22,
+        };
+        let done = CycleEvent {
+            end: CycleEnd::Converged.code(),
+            strike_number: 4,
+            plant_time_ns: 8_200_000_000,
+            planner_mode: PlannerMode::OnTheFly.code(),
+            cycle_time_s: 6.12,
+            phase_times,
+            ..event(CycleEventKind::Done)
+        };
+        let s = f.summary(&done, &CellStatus::default(), t0);
+        assert_eq!(
+            (s.cycle_time_s, s.phase_times, s.planner_mode),
+            (6.12, phase_times, Some(PlannerMode::OnTheFly))
+        );
+        assert_eq!(s.lower_bound, cycle_time::lower_bound(&CellConfig::default(), 15e-3));
+        assert_eq!(s.lower_bound_start_offset_m, 15e-3);
+        let v = crate::output::done_json(&s);
+        assert_eq!(
+            (v["cycle_time_s"].as_f64(), v["planner_mode"].as_str()),
+            (Some(6.12), Some("on-the-fly"))
+        );
+        assert_eq!(v["cycle_time_lower_bound_s"].as_f64(), Some(s.lower_bound.total_s));
+        assert_eq!(v["phase_times_s"]["awaiting_angle"], 2.4);
+        // With no measurement, the configured start offset (20 mm: 3.85 s).
+        let unmeasured = accepted(t0).summary(&done, &CellStatus::default(), t0);
+        assert_eq!(unmeasured.lower_bound_start_offset_m, 20e-3);
+        assert!((unmeasured.lower_bound.total_s - 3.850_208).abs() < 1e-6, "{:?}", unmeasured.lower_bound);
     }
 
     #[test]
@@ -402,6 +543,8 @@ mod tests {
         assert_eq!((s.cycle_id, s.strikes, s.end), (ID, 4, CycleEnd::MotionFault));
         assert_eq!(s.motion_reason, Some(Reason::FollowingError));
         assert!((s.plant_time_s - 10.0).abs() < 1e-9 && (s.wall_time_s - 3.0).abs() < 1e-9);
+        // No cycle time from the planner: the plant's clock; no mode named.
+        assert_eq!((s.cycle_time_s, s.planner_mode), (s.plant_time_s, None));
         let carried = CycleEvent { motion_reason: Reason::NoContact.code(), ..done };
         assert_eq!(f.summary(&carried, &status, t0).motion_reason, Some(Reason::NoContact));
         let converged = CycleEvent { end: CycleEnd::Converged.code(), ..done };

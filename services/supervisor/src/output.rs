@@ -1,7 +1,9 @@
 //! What the supervisor prints: one line per event, as text or as one JSON object per line.
 //! Numbers are shown in the units operators read (µm, mm/min, mm/s); the JSON keys say so.
 
+use cell_shared::config::PlannerMode;
 use cell_shared::messages::*;
+use planner::cycle_time::CycleTimeBound;
 use serde_json::{json, Value};
 use std::cell::Cell;
 use std::io::{IsTerminal, Write};
@@ -28,6 +30,51 @@ pub struct CycleSummary {
     /// Simulated (plant) time and wall time the cycle took.
     pub plant_time_s: f64,
     pub wall_time_s: f64,
+    /// How the cell struck (None: the planner named no mode it knows).
+    pub planner_mode: Option<PlannerMode>,
+    /// The planner's plant time from the acceptance to the end, and where it went.
+    pub cycle_time_s: f64,
+    pub phase_times: CyclePhaseTimes,
+    /// The fastest the cycle could have been (`planner::cycle_time::lower_bound`), and the
+    /// start offset it was computed for.
+    pub lower_bound: CycleTimeBound,
+    pub lower_bound_start_offset_m: f64,
+}
+
+/// The planner mode a code names, as the outputs write it (`null` / `?` when unknown).
+pub fn planner_mode_name(code: u32) -> Option<&'static str> {
+    PlannerMode::from_code(code).map(PlannerMode::name)
+}
+
+/// `phase_times_s` of the JSON outputs.
+pub fn phase_times_json(t: &CyclePhaseTimes) -> Value {
+    json!({
+        "measuring": t.measuring_s,
+        "settling": t.settling_s,
+        "awaiting_angle": t.awaiting_angle_s,
+        "approach": t.approach_s,
+        "striking": t.striking_s,
+    })
+}
+
+/// `measuring 1.10, settling 0.80, awaiting angle 2.40, approach 0.60, striking 1.22` (s).
+pub fn phase_times_text(t: &CyclePhaseTimes) -> String {
+    format!(
+        "measuring {:.2}, settling {:.2}, awaiting angle {:.2}, approach {:.2}, striking {:.2}",
+        t.measuring_s, t.settling_s, t.awaiting_angle_s, t.approach_s, t.striking_s
+    )
+}
+
+/// The bound's parts, for the run record.
+pub fn lower_bound_json(bound: &CycleTimeBound, start_offset_m: f64) -> Value {
+    json!({
+        "total_s": bound.total_s,
+        "start_offset_um": um(start_offset_m),
+        "strikes": bound.strikes,
+        "first_strike_s": bound.first_strike_s,
+        "between_strikes_s": bound.between_strikes_s,
+        "final_measurement_s": bound.final_measurement_s,
+    })
 }
 
 fn um(m: f64) -> Value {
@@ -85,6 +132,9 @@ pub fn strike_json(e: &CycleEvent) -> Value {
         "velocity_before_contact_mm_per_s": e.velocity_before_contact_m_per_s * 1e3,
         "velocity_after_contact_mm_per_s": e.velocity_after_contact_m_per_s * 1e3,
         "strategy": strategy_name(e.strategy),
+        "planner_mode": planner_mode_name(e.planner_mode),
+        "table_velocity_rad_per_s": e.table_velocity_rad_per_s,
+        "cycle_time_s": e.cycle_time_s,
     })
 }
 
@@ -126,6 +176,10 @@ pub fn done_json(s: &CycleSummary) -> Value {
         "end_detail": s.end_detail,
         "plant_time_s": s.plant_time_s,
         "wall_time_s": s.wall_time_s,
+        "planner_mode": s.planner_mode.map(PlannerMode::name),
+        "cycle_time_s": s.cycle_time_s,
+        "cycle_time_lower_bound_s": s.lower_bound.total_s,
+        "phase_times_s": phase_times_json(&s.phase_times),
     })
 }
 
@@ -141,13 +195,18 @@ pub fn done_text(s: &CycleSummary) -> String {
     } else {
         "nothing measured".to_string()
     };
+    let mode = s.planner_mode.map_or("?", PlannerMode::name);
     format!(
-        "{verdict}: {}{reason} after {} strike{} — {measured}{truth} (tolerance {:.3} µm, {})",
+        "{verdict}: {}{reason} after {} strike{} — {measured}{truth} (tolerance {:.3} µm, {})\n\
+         cycle {:.2} s (lower bound {:.2} s, {mode}): {}",
         s.end,
         s.strikes,
         if s.strikes == 1 { "" } else { "s" },
         s.tolerance_m * 1e6,
-        s.strategy
+        s.strategy,
+        s.cycle_time_s,
+        s.lower_bound.total_s,
+        phase_times_text(&s.phase_times),
     )
 }
 
@@ -240,8 +299,13 @@ pub struct CycleProgress {
     pub start_offset_m: f64,
     pub offset_m: f64,
     pub tolerance_m: f64,
-    pub elapsed_s: f64,
+    /// Plant time since the cycle was accepted, and the fastest the cycle could be.
+    pub cycle_time_s: f64,
+    pub lower_bound_s: f64,
 }
+
+/// Columns of the progress line's bar (without its brackets).
+const PROGRESS_BAR: usize = 10;
 
 impl CycleProgress {
     /// Share of the way from the first measured offset to the tolerance, on a log scale
@@ -254,21 +318,23 @@ impl CycleProgress {
         ((d0 / d).ln() / (d0 / tol).ln()).clamp(0.0, 1.0)
     }
 
+    /// `[####------] strike 2/30  offset 223.607 µm  awaiting angle  6.1 s (≥ 3.9 s)`: at
+    /// most 80 columns up to 99 strikes, offsets under 100 mm and cycles under 1000 s.
     pub fn line(&self, activity: &str) -> String {
-        const WIDTH: usize = 24;
-        let filled = (self.fraction() * WIDTH as f64).round() as usize;
-        let offset = if self.offset_m.is_finite() {
-            format!("offset {:.3} µm", self.offset_m * 1e6)
-        } else {
-            "offset not measured yet".to_string()
+        let filled = (self.fraction() * PROGRESS_BAR as f64).round() as usize;
+        let offset = match self.offset_m * 1e6 {
+            um if um >= 1000.0 => format!("offset {um:.1} µm"),
+            um if um.is_finite() => format!("offset {um:.3} µm"),
+            _ => "offset not measured yet".to_string(),
         };
         format!(
-            "[{}{}] strike {}/{}  {offset}  {activity}  {:.1} s",
+            "[{}{}] strike {}/{}  {offset}  {activity}  {:.1} s (≥ {:.1} s)",
             "#".repeat(filled),
-            "-".repeat(WIDTH - filled),
+            "-".repeat(PROGRESS_BAR - filled),
             self.strikes,
             self.max_strikes,
-            self.elapsed_s
+            self.cycle_time_s,
+            self.lower_bound_s,
         )
     }
 }
@@ -285,18 +351,33 @@ mod tests {
             start_offset_m: 20e-3,
             offset_m: f64::NAN,
             tolerance_m: 2.5e-6,
-            elapsed_s: 1.3,
+            cycle_time_s: 1.34,
+            lower_bound_s: 3.8502,
         };
         assert_eq!(p.fraction(), 0.0);
-        assert!(p.line("measuring").contains("offset not measured yet"));
+        assert!(p.line("measuring").contains("strike 2/30  offset not measured yet  measuring"));
         // 20 mm → 2.5 µm is a factor 8000; halfway on the log scale is √8000 ≈ 223.6 µm.
         p.offset_m = 20e-3 / 8000f64.sqrt();
         assert!((p.fraction() - 0.5).abs() < 1e-12);
-        let line = p.line("striking");
-        assert!(line.starts_with("[############------------] strike 2/30"), "{line}");
-        assert!(line.contains("offset 223.607 µm") && line.ends_with("striking  1.3 s"), "{line}");
+        assert_eq!(
+            p.line("striking"),
+            "[#####-----] strike 2/30  offset 223.607 µm  striking  1.3 s (≥ 3.9 s)"
+        );
+        p.offset_m = 13.35734e-3;
+        assert!(p.line("approach").contains("  offset 13357.3 µm  approach  "), "{}", p.line("approach"));
         p.offset_m = 1e-6;
         assert_eq!(p.fraction(), 1.0);
+        // The widest line fits 80 columns.
+        let widest = CycleProgress {
+            strikes: 99,
+            max_strikes: 99,
+            offset_m: 99.99994e-3,
+            cycle_time_s: 999.94,
+            lower_bound_s: 99.94,
+            ..p
+        };
+        let line = widest.line("awaiting angle");
+        assert!(line.chars().count() <= 80, "{} columns: {line}", line.chars().count());
     }
 
     #[test]
@@ -306,12 +387,21 @@ mod tests {
             offset_before_m: 20e-3,
             offset_after_m: 13.5e-3,
             commanded_velocity_m_per_s: 5.0 / 60.0,
+            planner_mode: PlannerMode::OnTheFly.code(),
+            table_velocity_rad_per_s: 6.25,
+            cycle_time_s: 1.5,
             ..Default::default()
         };
         let v = strike_json(&e);
         assert_eq!(v["strike"], 2);
         assert_eq!(v["offset_before_um"], 20000.0);
         assert!((v["commanded_velocity_mm_per_min"].as_f64().unwrap() - 5000.0).abs() < 1e-9);
+        assert_eq!(v["planner_mode"], "on-the-fly");
+        assert_eq!(
+            (v["table_velocity_rad_per_s"].as_f64(), v["cycle_time_s"].as_f64()),
+            (Some(6.25), Some(1.5))
+        );
+        assert!(strike_json(&CycleEvent::default())["planner_mode"].is_null());
     }
 
     #[test]
@@ -329,6 +419,11 @@ mod tests {
             end_detail: None,
             plant_time_s: 20.0,
             wall_time_s: 1.0,
+            planner_mode: Some(PlannerMode::OnTheFly),
+            cycle_time_s: 6.12,
+            phase_times: phase_times(),
+            lower_bound: CycleTimeBound { total_s: 3.85, strikes: 4, ..Default::default() },
+            lower_bound_start_offset_m: 20e-3,
         };
         let v = done_json(&s);
         for key in ["converged", "strikes", "final_offset_um", "true_offset_um", "strategy"] {
@@ -336,6 +431,43 @@ mod tests {
         }
         assert_eq!(v["strategy"], "energy-eq13");
         assert_eq!(v["true_offset_um"], 1.2);
+        assert_eq!(v["planner_mode"], "on-the-fly");
+        assert_eq!(v["cycle_time_s"], 6.12);
+        assert_eq!(v["cycle_time_lower_bound_s"], 3.85);
+        assert_eq!(
+            v["phase_times_s"],
+            json!({"measuring": 1.1, "settling": 0.8, "awaiting_angle": 2.4, "approach": 0.6, "striking": 1.22})
+        );
+        let stopped = CycleSummary { planner_mode: Some(PlannerMode::Stopped), ..s.clone() };
+        assert_eq!(done_json(&stopped)["planner_mode"], "stopped");
+        assert!(done_json(&CycleSummary { planner_mode: None, ..s.clone() })["planner_mode"].is_null());
+        let text = done_text(&s);
+        assert_eq!(
+            text.lines().nth(1),
+            Some(
+                "cycle 6.12 s (lower bound 3.85 s, on-the-fly): measuring 1.10, settling 0.80, \
+                 awaiting angle 2.40, approach 0.60, striking 1.22"
+            ),
+            "{text}"
+        );
+        assert!(
+            text.starts_with("centred: offset inside tolerance after 5 strikes — measured 1.000 µm"),
+            "{text}"
+        );
+        let bound =
+            lower_bound_json(&CycleTimeBound { total_s: 3.85, strikes: 4, ..Default::default() }, 20e-3);
+        assert_eq!((bound["total_s"].as_f64(), bound["strikes"].as_u64()), (Some(3.85), Some(4)));
+        assert_eq!(bound["start_offset_um"], 20000.0);
+    }
+
+    fn phase_times() -> CyclePhaseTimes {
+        CyclePhaseTimes {
+            measuring_s: 1.1,
+            settling_s: 0.8,
+            awaiting_angle_s: 2.4,
+            approach_s: 0.6,
+            striking_s: 1.22,
+        }
     }
 
     #[test]
@@ -354,6 +486,11 @@ mod tests {
             end_detail: Some(probe.beyond_range_advice(0.03)),
             plant_time_s: 2.0,
             wall_time_s: 0.1,
+            planner_mode: None,
+            cycle_time_s: 2.0,
+            phase_times: CyclePhaseTimes { measuring_s: 2.0, ..Default::default() },
+            lower_bound: CycleTimeBound::default(),
+            lower_bound_start_offset_m: 0.02,
         };
         let text = done_text(&s);
         for needed in
@@ -361,6 +498,13 @@ mod tests {
         {
             assert!(text.contains(needed), "{needed}: {text}");
         }
+        assert!(
+            text.ends_with(
+                "\ncycle 2.00 s (lower bound 0.00 s, ?): measuring 2.00, settling 0.00, \
+                                awaiting angle 0.00, approach 0.00, striking 0.00"
+            ),
+            "{text}"
+        );
         assert_eq!(done_json(&s)["end_detail"], s.end_detail.unwrap());
     }
 }

@@ -115,6 +115,7 @@ impl CycleRecorder {
             "ran_on": self.origin.name(),
             "recorded_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
             "result": result,
+            "cycle_time_lower_bound": output::lower_bound_json(&summary.lower_bound, summary.lower_bound_start_offset_m),
             "strikes": self.strikes.iter().map(output::strike_json).collect::<Vec<_>>(),
             "measurements_um": self.measurements.iter().map(|(m, a)| json!({"offset_um": m * 1e6, "angle_rad": a})).collect::<Vec<_>>(),
             "config": config,
@@ -191,4 +192,81 @@ pub fn list(runs_dir: &Path) -> std::io::Result<Vec<(String, Option<Value>)>> {
     }
     rows.sort_by(|a, b| b.0.cmp(&a.0));
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cell_shared::config::PlannerMode;
+    use planner::cycle_time::lower_bound;
+
+    #[test]
+    fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
+        let config = CellConfig::default();
+        let phase_times = CyclePhaseTimes {
+            measuring_s: 1.1,
+            settling_s: 0.8,
+            awaiting_angle_s: 2.4,
+            approach_s: 0.6,
+            striking_s: 1.22,
+        };
+        let summary = CycleSummary {
+            cycle_id: 7,
+            converged: true,
+            strikes: 4,
+            final_offset_m: 1e-6,
+            true_offset_m: None,
+            strategy: Strategy::Adaptive,
+            end: CycleEnd::Converged,
+            motion_reason: None,
+            tolerance_m: 2.5e-6,
+            end_detail: None,
+            plant_time_s: 6.2,
+            wall_time_s: 0.1,
+            planner_mode: Some(PlannerMode::OnTheFly),
+            cycle_time_s: 6.12,
+            phase_times,
+            lower_bound: lower_bound(&config, 20e-3),
+            lower_bound_start_offset_m: 20e-3,
+        };
+        let strike = CycleEvent {
+            kind: CycleEventKind::Strike.code(),
+            strike_number: 1,
+            planner_mode: PlannerMode::OnTheFly.code(),
+            table_velocity_rad_per_s: 6.0,
+            cycle_time_s: 0.7,
+            ..Default::default()
+        };
+        let recorder = CycleRecorder {
+            partial: PathBuf::new(),
+            origin: Origin::NewCell,
+            traffic: None,
+            traffic_error: None,
+            measurements: vec![(20e-3, 1.0)],
+            strikes: vec![strike],
+        };
+        let v = recorder.summary_json(&config, &summary);
+        let result = &v["result"];
+        assert_eq!(result["planner_mode"], "on-the-fly");
+        assert_eq!(result["cycle_time_s"], 6.12);
+        assert!((result["cycle_time_lower_bound_s"].as_f64().unwrap() - 3.850_208).abs() < 1e-6, "{result}");
+        assert_eq!(
+            result["phase_times_s"],
+            json!({"measuring": 1.1, "settling": 0.8, "awaiting_angle": 2.4, "approach": 0.6, "striking": 1.22})
+        );
+        let bound = &v["cycle_time_lower_bound"];
+        assert_eq!(bound["total_s"], result["cycle_time_lower_bound_s"]);
+        assert_eq!((bound["strikes"].as_u64(), bound["start_offset_um"].as_f64()), (Some(4), Some(20000.0)));
+        assert!((bound["first_strike_s"].as_f64().unwrap() - 0.600_208).abs() < 1e-6, "{bound}");
+        assert_eq!(
+            (bound["between_strikes_s"].as_f64(), bound["final_measurement_s"].as_f64()),
+            (Some(3.0), Some(0.25))
+        );
+        let strike = &v["strikes"][0];
+        assert_eq!(
+            (strike["planner_mode"].as_str(), strike["table_velocity_rad_per_s"].as_f64()),
+            (Some("on-the-fly"), Some(6.0))
+        );
+        assert_eq!(strike["cycle_time_s"], 0.7);
+    }
 }

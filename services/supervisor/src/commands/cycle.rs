@@ -86,7 +86,7 @@ fn start_detached(client: &CellClient, config: &CellConfig, printer: &Printer) -
     let request = start_request(config);
     client.discard_events()?;
     let id = client.send(request)?;
-    let mut follower = CycleFollower::new(id, config.planner.max_strikes, Instant::now());
+    let mut follower = CycleFollower::new(id, config, Instant::now());
     loop {
         while let Some(event) = client.next_event()? {
             if !follower.ours(&event) {
@@ -147,7 +147,7 @@ fn follow_cycle(
     let mut recorder = CycleRecorder::start(config, request.request_id, origin);
     recorder.poll();
     let id = client.send(request)?;
-    let mut follower = CycleFollower::new(id, config.planner.max_strikes, Instant::now());
+    let mut follower = CycleFollower::new(id, config, Instant::now());
     let mut status_polled = Instant::now();
     loop {
         while let Some(event) = client.next_event()? {
@@ -169,7 +169,7 @@ fn follow_cycle(
             carry_out(follower.on_status(&status, Instant::now()), client, printer)?;
         }
         if follower.accepted() {
-            printer.progress(|| follower.progress_line(Instant::now()));
+            printer.progress(|| follower.progress_line());
         }
         carry_out(follower.on_tick(Instant::now()), client, printer)?;
         if process::termination_requested() {

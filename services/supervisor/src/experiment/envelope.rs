@@ -94,6 +94,7 @@ impl Envelope {
         a.table_max_velocity_rad_per_s = a.table_max_velocity_rad_per_s.min(omega);
         a.table_max_acceleration_rad_per_s2 = a.table_max_acceleration_rad_per_s2.min(alpha);
         c.motion.measure_table_velocity_rad_per_s = c.motion.measure_table_velocity_rad_per_s.min(omega);
+        c.planner.strike_table_velocity_rad_per_s = c.planner.strike_table_velocity_rad_per_s.min(omega);
         c
     }
 

@@ -7,6 +7,7 @@ use cell_shared::exit;
 use cell_shared::messages::*;
 use serde_json::{json, Value};
 
+use crate::output::{phase_times_json, phase_times_text, planner_mode_name};
 use crate::presence::Presence;
 
 /// One daemon as `status` found it: its pid on the node registry, its last status (only
@@ -88,6 +89,9 @@ impl StatusReport {
                 "cycle_id": p.cycle_id,
                 "strikes": p.strikes,
                 "last_offset_um": if p.last_offset_m.is_finite() { json!(p.last_offset_m * 1e6) } else { json!(null) },
+                "planner_mode": planner_mode_name(p.mode),
+                "cycle_time_s": p.cycle_time_s,
+                "phase_times_s": phase_times_json(&p.phase_times),
             })),
             "plant_sim": plant.map(|p| json!({
                 "pid": self.plant.pid,
@@ -158,7 +162,12 @@ fn planner_lines(pid: &str, p: &PlannerStatus) -> Vec<String> {
         0 => "no cycle yet".to_string(),
         id => format!("cycle {id} strikes {} offset {:.3} µm", p.strikes, p.last_offset_m * 1e6),
     };
-    vec![format!("{pid} {phase:<12} {cycle}")]
+    let mode = planner_mode_name(p.mode).unwrap_or("?");
+    let times = match p.cycle_id {
+        0 => String::new(),
+        _ => format!("  cycle {:.2} s: {}", p.cycle_time_s, phase_times_text(&p.phase_times)),
+    };
+    vec![format!("{pid} {phase:<12} {cycle}"), format!("mode {mode}{times}")]
 }
 
 fn plant_lines(pid: &str, p: &PlantStatus) -> Vec<String> {
@@ -207,6 +216,7 @@ fn plant_conditions(flags: u32) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cell_shared::config::PlannerMode;
 
     fn motion() -> MotionStatus {
         MotionStatus {
@@ -238,6 +248,15 @@ mod tests {
             cycle_id: 42,
             strikes: 3,
             last_offset_m: 12.3456e-6,
+            mode: PlannerMode::OnTheFly.code(),
+            cycle_time_s: 6.12,
+            phase_times: CyclePhaseTimes {
+                measuring_s: 1.1,
+                settling_s: 0.8,
+                awaiting_angle_s: 2.4,
+                approach_s: 0.6,
+                striking_s: 1.22,
+            },
             ..Default::default()
         };
         let plant = PlantStatus {
@@ -266,6 +285,7 @@ mod tests {
              \x20            realtime: false (missing: SCHED_FIFO, CPU pinning)  periods 123456 missed 7 overruns 2 rejected samples 1\n\
              \x20            wake-up lateness p50/p99/p99.9/max 12/81/1250/4000 µs  latency 3/10/20/51 µs\n\
              \x20 planner    pid 102     idle         cycle 42 strikes 3 offset 12.346 µm\n\
+             \x20            mode on-the-fly  cycle 6.12 s: measuring 1.10, settling 0.80, awaiting angle 2.40, approach 0.60, striking 1.22\n\
              \x20 plant-sim  pid 103     lockstep t = 12.3 s, late commands 4, slide at a hard stop, part beyond the probe"
         );
     }
@@ -281,6 +301,7 @@ mod tests {
             "cell 'cell-a'\n\
              \x20 motion     not running\n\
              \x20 planner    pid 102     idle         no cycle yet\n\
+             \x20            mode ?\n\
              \x20 plant-sim  pid 103     running, but no status within 0.3 s"
         );
         assert_eq!(r.exit_code(), exit::NOT_RUNNING);
@@ -307,8 +328,14 @@ mod tests {
         );
         assert_eq!(
             v["planner"].to_string(),
-            r#"{"cycle_id":42,"last_offset_um":12.3456,"phase":"idle","pid":102,"strikes":3}"#
+            r#"{"cycle_id":42,"cycle_time_s":6.12,"last_offset_um":12.3456,"phase":"idle","phase_times_s":{"approach":0.6,"awaiting_angle":2.4,"measuring":1.1,"settling":0.8,"striking":1.22},"pid":102,"planner_mode":"on-the-fly","strikes":3}"#
         );
+        let mut stopped = report();
+        stopped.planner.status.as_mut().unwrap().mode = PlannerMode::Stopped.code();
+        assert_eq!(stopped.json()["planner"]["planner_mode"], "stopped");
+        assert!(stopped.text().contains("\n             mode stopped  cycle 6.12 s: measuring 1.10,"));
+        stopped.planner.status.as_mut().unwrap().mode = 0;
+        assert!(stopped.json()["planner"]["planner_mode"].is_null());
         assert_eq!(
             v["plant_sim"].to_string(),
             r#"{"contacts":5,"drive_watchdog_tripped":false,"late_commands":4,"lockstep":true,"part_slipping_unpushed":false,"pid":103,"slide_at_hard_stop":true,"time_s":12.345}"#
