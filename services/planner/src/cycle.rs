@@ -12,18 +12,16 @@ use cell_shared::messages::{
     ImpulseCommand, ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus,
     SensorSample, Strategy,
 };
-use nalgebra::Vector2;
 use cell_shared::probe::Probe;
 use cell_shared::stream::SuccessorCheck;
+use nalgebra::Vector2;
 
 use crate::aim::aim;
 use crate::contact_bias::ContactBias;
 use crate::cycle_time::MIN_MEASUREMENT_ARC_RAD;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
-use crate::strategy::{
-    part_velocity_for_distance, plan_impulse, Impulse, StrikeModel, GRAVITY_M_PER_S2,
-};
+use crate::strategy::{part_velocity_for_distance, plan_impulse, Impulse, StrikeModel, GRAVITY_M_PER_S2};
 use crate::strike_geometry::StrikeGeometry;
 
 /// Plant time motion has to finish a strike before the cycle gives up.
@@ -651,7 +649,8 @@ impl Planner {
         let Some(settings) = self.active.as_ref().map(|a| a.settings) else { return };
         let shot = self.plan_shot(&settings, &model, &estimate);
         let on_the_fly = self.mode == PlannerMode::OnTheFly;
-        let (radius_m, clearance_m, travel_min_m) = (self.part_radius_m, self.park_clearance_m, self.travel_min_m);
+        let (radius_m, clearance_m, travel_min_m) =
+            (self.part_radius_m, self.park_clearance_m, self.travel_min_m);
         let Some(active) = self.active.as_mut() else { return };
         active.strikes += 1;
         if shot.table_rad_per_s != 0.0 {
@@ -729,14 +728,14 @@ impl Planner {
         let limits = (model.min_velocity_m_per_s, model.max_velocity_m_per_s);
         // The slide velocity for a distance struck that way, within the slide's limits, and
         // whether the limits (or a constant strategy) decided it rather than the distance.
-        let slide_for = |distance_m: f64, g: &StrikeGeometry| {
-            match part_velocity_for_distance(s.strategy, model, distance_m) {
-                None => (s.constant_velocity_m_per_s, true),
-                Some(vp) => {
-                    let v = g.slide_velocity_m_per_s(s.strategy, model, vp);
-                    let limited = v.clamp(limits.0, limits.1);
-                    (limited, limited != v)
-                }
+        let slide_for = |distance_m: f64, g: &StrikeGeometry| match part_velocity_for_distance(
+            s.strategy, model, distance_m,
+        ) {
+            None => (s.constant_velocity_m_per_s, true),
+            Some(vp) => {
+                let v = g.slide_velocity_m_per_s(s.strategy, model, vp);
+                let limited = v.clamp(limits.0, limits.1);
+                (limited, limited != v)
             }
         };
         let velocity_for = |distance_m: f64, offset_rad: f64| {
@@ -783,7 +782,8 @@ impl Planner {
             // running behind would otherwise measure samples taken while the part moved. On
             // the fly the slide parks while the part slides: from the part's predicted rest.
             let rest_ns = if strike.cmd.table_velocity_rad_per_s != 0.0 {
-                report.contact_time_ns + (SLIDE_TIME_MARGIN * strike.slide_s * 1e9) as u64
+                let slide_ns = (SLIDE_TIME_MARGIN * strike.slide_s * 1e9) as u64;
+                report.completed_at_ns.max(report.contact_time_ns + slide_ns)
             } else {
                 report.completed_at_ns
             };
@@ -822,6 +822,95 @@ mod tests {
 
     /// The slide at home (-100 mm at 50 nm per count): a reading the stream check accepts.
     const HOME_COUNTS: i64 = -2_000_000;
+
+    /// The cell with `planner.mode = "stopped"`.
+    fn stopped() -> CellConfig {
+        CellConfig::from_toml_with_overrides("", &["planner.mode=stopped".into()]).unwrap()
+    }
+
+    fn only_impulse(out: &[Output]) -> ImpulseCommand {
+        let mut impulses =
+            out.iter().filter_map(|o| if let Output::Impulse(c) = o { Some(*c) } else { None });
+        let cmd = impulses.next().expect("an impulse");
+        assert!(impulses.next().is_none(), "{out:?}");
+        cmd
+    }
+
+    #[test]
+    fn on_the_fly_a_quarter_turn_plans_a_capped_strike_timed_to_the_turning_part() {
+        let config = CellConfig::default();
+        // The table at π rad/s: a quarter turn is 500 samples; past it the estimate is taken.
+        let quarter_turn = |samples| {
+            let mut p = Planner::new(&config);
+            start(&mut p, 5, Strategy::Adaptive);
+            let (mut out, mut t) = (Vec::new(), 0);
+            turn(&mut p, 0.020, 1.0, samples, &mut t, &mut out);
+            (p, out)
+        };
+        let (_, early) = quarter_turn(480);
+        assert!(early.iter().all(|o| matches!(o, Output::Event(_))), "{early:?}");
+        let (p, out) = quarter_turn(540);
+        let cmd = only_impulse(&out);
+        let measured = out.iter().find_map(|o| match o {
+            Output::Event(e) if e.event_kind() == Some(CycleEventKind::Measured) => Some(*e),
+            _ => None,
+        });
+        assert!((measured.expect("a measurement").offset_before_m - 0.020).abs() < 1e-6);
+        // Capped, with the table as fast as half the believed friction holds the part at
+        // 20 mm: ω² d = 0.5 μk g.
+        assert_eq!(cmd.strike_velocity_m_per_s, config.axes.slide_max_velocity_m_per_s);
+        let hold = (0.5 * 0.14 * GRAVITY_M_PER_S2 / 0.020f64).sqrt();
+        assert!((cmd.table_velocity_rad_per_s - hold).abs() < 1e-3 * hold, "{cmd:?}");
+        // Aimed past the straight line (the part before the slide's line at contact, so it
+        // curves onto the radial line), meeting the tip short of its edge's extreme.
+        let straight = cell_shared::geometry::wrap_pi(PI - 1.0);
+        let past = cell_shared::geometry::wrap_pi(cmd.table_angle_rad - straight);
+        assert!((-0.3..-0.05).contains(&past), "α = {past}");
+        assert!(cmd.expected_contact_m > -0.050 && cmd.expected_contact_m < -0.0485, "{cmd:?}");
+        // Parked outside the circle the part sweeps, by at least the clearance.
+        assert!(cmd.park_position_m <= cmd.expected_contact_m - config.motion.park_clearance_m, "{cmd:?}");
+        // The cycle's times so far: measuring, but for the first sample's settle, until the
+        // strike went out (motion's report brings the strike's own times).
+        let status = p.status();
+        assert_eq!(status.mode, PlannerMode::OnTheFly.code());
+        let measured_s = cmd.measured_at_ns as f64 * 1e-9;
+        assert!((status.phase_times.measuring_s - (measured_s - 1e-3)).abs() < 2e-3, "{status:?}");
+        assert!((status.cycle_time_s - 0.54).abs() < 2e-3, "{status:?}");
+    }
+
+    #[test]
+    fn on_the_fly_a_push_stops_the_table_and_an_impulse_report_adds_motions_times() {
+        let mut p = Planner::new(&CellConfig::default());
+        start(&mut p, 5, Strategy::Adaptive);
+        let (mut out, mut t) = (Vec::new(), 0);
+        // 3 µm: below the slowest strike's slide, so pushed, with the table still.
+        turn(&mut p, 3e-6, 1.0, 2100, &mut t, &mut out);
+        let cmd = only_impulse(&out);
+        assert_eq!(cmd.impulse_mode(), Some(ImpulseMode::Push));
+        assert_eq!(cmd.table_velocity_rad_per_s, 0.0);
+        let times = cell_shared::messages::ImpulseTimes {
+            aligning_s: 0.3,
+            approach_s: 0.2,
+            strike_s: 0.1,
+            retract_s: 0.0,
+        };
+        let before = p.status().phase_times;
+        p.on_report(
+            &ImpulseReport {
+                cycle_id: 5,
+                strike_number: 1,
+                outcome: ImpulseOutcome::Completed.code(),
+                completed_at_ns: t,
+                times,
+                ..Default::default()
+            },
+            &mut out,
+        );
+        let after = p.status().phase_times;
+        assert!((after.awaiting_angle_s - before.awaiting_angle_s - 0.3).abs() < 1e-12);
+        assert!((after.approach_s - before.approach_s - 0.2).abs() < 1e-12);
+        assert!((after.striking_s - before.striking_s - 0.1).abs() < 1e-12);
+    }
 
     fn start(planner: &mut Planner, id: u64, strategy: Strategy) -> Vec<Output> {
         let mut out = Vec::new();
@@ -918,7 +1007,7 @@ mod tests {
 
     #[test]
     fn an_error_stop_between_strikes_ends_the_cycle_naming_motions_fault() {
-        let mut p = Planner::new(&CellConfig::default());
+        let mut p = Planner::new(&stopped());
         start(&mut p, 12, Strategy::Adaptive);
         let (mut out, mut t) = (Vec::new(), 0);
         // Half a revolution into the measurement (no strike in flight), motion latches.
@@ -973,7 +1062,7 @@ mod tests {
 
     #[test]
     fn first_measurement_plans_a_capped_strike_toward_the_axis() {
-        let mut p = Planner::new(&CellConfig::default());
+        let mut p = Planner::new(&stopped());
         let accepted = start(&mut p, 5, Strategy::EnergyEq13);
         assert!(matches!(accepted[0], Output::Event(e) if e.kind == CycleEventKind::Accepted.code()));
         let mut out = Vec::new();

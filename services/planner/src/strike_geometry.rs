@@ -38,7 +38,12 @@ pub struct StrikeGeometry {
 impl StrikeGeometry {
     /// The contact that pushes a part `offset_m` from the axis (radius `radius_m`, the
     /// table at `omega_rad_per_s`) at `direction_offset_rad` from straight at the axis.
-    pub fn for_direction(offset_m: f64, radius_m: f64, omega_rad_per_s: f64, direction_offset_rad: f64) -> Self {
+    pub fn for_direction(
+        offset_m: f64,
+        radius_m: f64,
+        omega_rad_per_s: f64,
+        direction_offset_rad: f64,
+    ) -> Self {
         let (d, r) = (offset_m, radius_m);
         // δ(α) = −α − asin(d sin α / R), decreasing in α (d < R).
         let delta = |alpha: f64| -alpha - (d * alpha.sin() / r).clamp(-1.0, 1.0).asin();
@@ -85,7 +90,8 @@ impl StrikeGeometry {
 
     /// Slide velocity that gives the part `part_m_per_s` (inverse of the above).
     pub fn slide_velocity_m_per_s(&self, strategy: Strategy, model: &StrikeModel, part_m_per_s: f64) -> f64 {
-        (part_m_per_s / gain(strategy, model, self.normal.x) + self.part_normal_velocity_m_per_s) / self.normal.x
+        (part_m_per_s / gain(strategy, model, self.normal.x) + self.part_normal_velocity_m_per_s)
+            / self.normal.x
     }
 
     /// The slide's velocities before and after this contact as a head-on strike on a part at
