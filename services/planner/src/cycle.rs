@@ -16,12 +16,12 @@ use cell_shared::probe::Probe;
 use cell_shared::stream::SuccessorCheck;
 use nalgebra::Vector2;
 
-use crate::aim::aim;
 use crate::contact_bias::ContactBias;
 use crate::cycle_time::MIN_MEASUREMENT_ARC_RAD;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
-use crate::strategy::{part_velocity_for_distance, plan_impulse, Impulse, StrikeModel, GRAVITY_M_PER_S2};
+use crate::on_the_fly::{FlyingStrike, FlyingStrikeRequest};
+use crate::strategy::{plan_impulse, Impulse, StrikeModel, GRAVITY_M_PER_S2};
 use crate::strike_geometry::StrikeGeometry;
 
 /// Plant time motion has to finish a strike before the cycle gives up.
@@ -723,40 +723,26 @@ impl Planner {
     /// the part's centre to the slide's line (see [`StrikeGeometry`]), and its part speed
     /// from a slide velocity that counts the part's own motion along the contact normal.
     fn plan_on_the_fly(&self, s: &Settings, model: &StrikeModel, estimate: &OffsetEstimate) -> Shot {
-        let (d, radius_m) = (estimate.magnitude_m, self.part_radius_m);
-        let omega = self.strike_table_velocity(model, d);
-        let limits = (model.min_velocity_m_per_s, model.max_velocity_m_per_s);
-        // The slide velocity for a distance struck that way, within the slide's limits, and
-        // whether the limits (or a constant strategy) decided it rather than the distance.
-        let slide_for = |distance_m: f64, g: &StrikeGeometry| match part_velocity_for_distance(
-            s.strategy, model, distance_m,
-        ) {
-            None => (s.constant_velocity_m_per_s, true),
-            Some(vp) => {
-                let v = g.slide_velocity_m_per_s(s.strategy, model, vp);
-                let limited = v.clamp(limits.0, limits.1);
-                (limited, limited != v)
-            }
+        let omega = self.strike_table_velocity(model, estimate.magnitude_m);
+        let part_m = offset_vector(estimate);
+        let request = FlyingStrikeRequest {
+            strategy: s.strategy,
+            model,
+            part_m,
+            part_radius_m: self.part_radius_m,
+            table_rad_per_s: omega,
+            constant_velocity_m_per_s: s.constant_velocity_m_per_s,
         };
-        let velocity_for = |distance_m: f64, offset_rad: f64| {
-            let g = StrikeGeometry::for_direction(d, radius_m, omega, offset_rad);
-            let (v, limited) = slide_for(distance_m, &g);
-            (g.part_velocity_m_per_s(s.strategy, model, v), limited)
-        };
-        let part = offset_vector(estimate);
-        let a = aim(model, omega, part, velocity_for);
-        let geometry = StrikeGeometry::for_direction(d, radius_m, omega, a.direction_offset_rad);
-        let chord_m = (a.landing_m - part).norm();
-        let path_m = model.slide_distance_stribeck(a.part_velocity_m_per_s);
+        let strike = FlyingStrike::plan(&request, true);
         Shot {
             mode: ImpulseMode::Strike,
-            velocity_m_per_s: slide_for(a.requested_distance_m, &geometry).0,
+            velocity_m_per_s: strike.slide_velocity_m_per_s,
             push_distance_m: 0.0,
             table_rad_per_s: omega,
-            geometry: Some(geometry),
-            slide_s: a.slide_duration_s,
-            path_over_chord: if chord_m > 0.0 { (path_m / chord_m).clamp(1.0, 2.0) } else { 1.0 },
-            travel_m: chord_m,
+            geometry: Some(strike.geometry),
+            slide_s: strike.aim.slide_duration_s,
+            path_over_chord: strike.path_over_chord(model, part_m),
+            travel_m: (strike.aim.landing_m - part_m).norm(),
         }
     }
 

@@ -7,5 +7,6 @@ pub mod cycle;
 pub mod cycle_time;
 pub mod estimate;
 pub mod identify;
+pub mod on_the_fly;
 pub mod strategy;
 pub mod strike_geometry;

@@ -254,7 +254,6 @@ impl ContactDetector {
     pub fn hold_for_the_contact(&self, s: &DetectorSettings) -> bool {
         let (Some(alarm), Some(c)) = (self.alarm.as_ref(), self.contact(s)) else { return false };
         let alarm_s = alarm.samples[TESTED].k * s.period_s;
-        let may_last = alarm_s - (c.time_ns - self.first_time_ns) as f64 * 1e-9 < s.period_s;
         let (t, a) = (2.0 * s.period_s, PART_DECELERATION_MAX_M_PER_S2);
         let slide_m_per_s = c.velocity_after_m_per_s.max(0.0);
         let part_m_per_s = slide_m_per_s + RESTITUTION_MIN * c.velocity_before_m_per_s;
@@ -263,7 +262,11 @@ impl ContactDetector {
         } else {
             part_m_per_s * part_m_per_s / (2.0 * a)
         };
-        may_last && slide_m_per_s * t < part_travel_m
+        let coast_m = slide_m_per_s * t;
+        // The onset is placed to a fraction of a period: a contact placed just over a period
+        // before the alarm may have begun just under it, and still be on.
+        let may_last = alarm_s - (c.time_ns - self.first_time_ns) as f64 * 1e-9 < 1.5 * s.period_s;
+        may_last && coast_m < part_travel_m
     }
 
     /// The contact placed back from the residuals after the alarm.

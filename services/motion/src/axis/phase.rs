@@ -63,10 +63,12 @@ pub enum Phase {
     Retract {
         job: Option<Job>,
     },
-    /// On the fly, after a strike: the slide moves to its park outside the part's swept
-    /// circle, the table turning; the next impulse may start from here.
+    /// After an impulse told to park: the slide moves to its park outside the part's swept
+    /// circle, the table turning at the strike's speed (still after a push); the next
+    /// impulse may start from here.
     Park {
         target_m: f64,
+        table_rad_per_s: f64,
     },
     /// SS1: a controlled stop, then torque off until a reset.
     ErrorStop {

@@ -81,11 +81,11 @@ impl Axis {
                 // table waits for it to be home.
                 0.0
             }
-            Phase::Park { target_m } => {
+            Phase::Park { target_m, table_rad_per_s } => {
                 if self.move_slide_to(target_m) {
                     self.enter(Phase::Standstill);
                 }
-                self.table.standstill_rad_per_s
+                table_rad_per_s
             }
             Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off } => {
                 self.step_error_stop(deceleration_m_per_s2, settled, torque_off, m);
@@ -408,10 +408,12 @@ impl Axis {
         };
         if settled_now {
             match job {
-                // On the fly the impulse is over: the slide parks while the part slides on,
-                // and the next impulse may come before it is there.
-                Some(j) if j.on_the_fly() => {
-                    let park = Phase::Park { target_m: j.cmd.park_position_m };
+                // Told to park (on the fly), the impulse is over: the slide parks while the
+                // part slides on, and the next impulse may come before it is there. After a
+                // stopped impulse (a push) the table turns again only once it is parked.
+                Some(j) if j.cmd.park_position_m != 0.0 => {
+                    let table_rad_per_s = j.cmd.table_velocity_rad_per_s;
+                    let park = Phase::Park { target_m: j.cmd.park_position_m, table_rad_per_s };
                     out.report = self.end_job(park, ImpulseOutcome::Completed, Reason::None);
                 }
                 _ => self.enter(Phase::Retract { job }),
