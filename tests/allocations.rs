@@ -51,7 +51,9 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 /// iceoryx2 0.10 allocates one reference-counted record per published sample.
 const ALLOCATIONS_PER_PUBLISHED_SAMPLE: u64 = 1;
 const WARM_UP_PERIODS: u64 = 1_000;
-const MEASURED_PERIODS: u64 = 12_000;
+/// 2.5 s of plant time: on the fly from 20 mm the next two strikes come within it, before the
+/// cycle ends (and the lockstep plant, the cell idle, holds its clock).
+const MEASURED_PERIODS: u64 = 2_500;
 
 #[test]
 fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
@@ -90,10 +92,11 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
             // Steady state: every peer has sent at least once. iceoryx2 maps a publisher's
             // data segment (allocating, once: ~19 allocations) when its first sample is
             // received — for the planner's impulse publisher that is the first strike. So
-            // the window opens after the first strike is back at standstill.
+            // the window opens once the first strike's brake is over (on the fly the slide
+            // parks and goes on to the next strike without standing still in between).
             let state = servo.axis().state();
             first_strike_seen |= state == AxisState::Strike;
-            let steady = first_strike_seen && state == AxisState::Standstill;
+            let steady = first_strike_seen && !matches!(state, AxisState::Strike | AxisState::Brake);
             if counting_from.is_none() && steady && periods >= WARM_UP_PERIODS {
                 counting_from = Some(periods);
                 published_at_start = servo.published();

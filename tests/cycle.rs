@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use cell_shared::messages::Reason;
+use cell_shared::messages::{GroundTruth, Reason};
 use cell_tests::{cycle_done, describe, json_lines, Cell};
 
 /// `supervisor run --fast --json` from the default 20 mm: centred, checked against the
@@ -191,6 +191,71 @@ fn abort_mid_strike_stops_the_slide() {
     } else {
         assert!(state == "retract" || state == "standstill", "motion is {state}: {fault}");
     }
+}
+
+/// Abort while the table turns at a strike's speed (on the fly, the slide on its way to the
+/// part): both axes stop in a controlled way, by the simulator's truth. The table slows no
+/// harder than its acceleration limit to rest and stays there; the slide stops without
+/// touching the part and goes home; the cycle ends as aborted.
+#[test]
+fn abort_while_the_table_turns_stops_both_axes() {
+    let mut cell = Cell::new("");
+    let limit_rad_per_s2 = cell.config().axes.table_max_acceleration_rad_per_s2;
+    let up = cell.supervisor(&["up", "--detach"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let mut truth = cell.ground_truth();
+    let rate = |a: &GroundTruth, b: &GroundTruth| {
+        (b.table_angle_rad - a.table_angle_rad) / (b.time_ns.saturating_sub(a.time_ns).max(1) as f64 * 1e-9)
+    };
+    let start = cell.spawn_supervisor(&["start", "--json"]);
+    // From 20 mm the first strike's table turns at 5.9 rad/s (it measured at π).
+    let mut last: Option<GroundTruth> = None;
+    let fast = truth
+        .wait_for(Duration::from_secs(20), |t| {
+            let fast = last.is_some_and(|l| rate(&l, t) > 4.5);
+            last = Some(*t);
+            fast
+        })
+        .expect("the table came to the strike's speed");
+    let abort = cell.supervisor(&["abort", "--json"]);
+    assert_eq!(abort.status.code(), Some(0), "{}", describe(&abort));
+    // Follow the table to rest: never slowed harder than its limit (5 % for differencing the
+    // truth's angle over the periods a reader sees).
+    let (mut prev, mut hardest) = (None::<(GroundTruth, f64)>, 0.0f64);
+    let mut before = fast;
+    let rest = truth
+        .wait_for(Duration::from_secs(3), |t| {
+            let r = rate(&before, t);
+            if let Some((p, pr)) = prev {
+                let dt = t.time_ns.saturating_sub(p.time_ns) as f64 * 1e-9;
+                if dt > 0.0 {
+                    hardest = hardest.max((pr - r) / dt);
+                }
+            }
+            prev = Some((*t, r));
+            before = *t;
+            r.abs() < 1e-3
+        })
+        .expect("the table came to rest");
+    assert!(hardest <= 1.05 * limit_rad_per_s2, "slowed at {hardest} rad/s² (limit {limit_rad_per_s2})");
+    assert!(
+        rest.time_ns - fast.time_ns < 1_500_000_000,
+        "the table took {} ns to stop",
+        rest.time_ns - fast.time_ns
+    );
+    let home = truth
+        .wait_for(Duration::from_secs(5), |t| {
+            (t.slide_position_m - cell.config().axes.slide_home_m).abs() < 1e-4
+                && t.slide_velocity_m_per_s.abs() < 1e-4
+        })
+        .expect("the slide went home");
+    assert_eq!(home.contacts, fast.contacts, "the aborted strike touched the part");
+    // And the table stays at rest.
+    std::thread::sleep(Duration::from_millis(500));
+    let later = truth.latest(Duration::from_secs(1)).expect("ground truth");
+    assert!((later.table_angle_rad - home.table_angle_rad).abs() < 1e-3, "the table turned again");
+    let started = cell.wait_supervisor(start, Duration::from_secs(10));
+    assert_eq!(cycle_done(&json_lines(&started))["end"], "aborted", "{}", describe(&started));
 }
 
 /// `experiment envelope --daemons`: the same draws (truth apart from belief: other parts,

@@ -41,7 +41,7 @@ fn the_same_seed_twice_gives_the_same_cycle_bit_for_bit_and_another_seed_another
         "a whole cycle compared: {:?}",
         same.compared
     );
-    assert!(count("sensor") > 10_000 && count("drive") > 10_000, "the periods compared: {:?}", same.compared);
+    assert!(count("sensor") > 3_000 && count("drive") > 3_000, "the periods compared: {:?}", same.compared);
     for key in ["strikes", "final_offset_um", "true_offset_um", "plant_time_s", "end"] {
         assert_eq!(done_first[key], done_second[key], "{key}");
     }
@@ -91,7 +91,7 @@ fn replay_reproduces_a_recorded_run_and_names_where_a_changed_one_parts() {
     assert_eq!(same.status.code(), Some(0), "{}", describe(&same));
     let line = json_lines(&same).into_iter().find(|l| l["event"] == "replay").expect("a replay line");
     assert_eq!(line["identical"], true, "{line}");
-    assert!(line["compared"]["sensor"].as_u64().unwrap() > 10_000, "{line}");
+    assert!(line["compared"]["sensor"].as_u64().unwrap() > 3_000, "{line}");
     assert!(line["compared"]["cycle-events"].as_u64().unwrap() >= 5, "{line}");
     let replayed = line["replayed"].as_str().unwrap();
     assert_ne!(replayed, id, "the replay leaves a record of its own");

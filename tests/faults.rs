@@ -448,7 +448,8 @@ fn planner_sigkill() {
             }
             assert!(Instant::now() < deadline, "the planner was not restarted: {v}");
         }
-        // ...and nothing strikes on its own: slide at home and at rest, the part still.
+        // ...and nothing strikes on its own: the slide at rest, at home or (on the fly) parked
+        // outside the part's swept circle, and the part still.
         std::thread::sleep(Duration::from_millis(300));
         let before = truth.latest(Duration::from_secs(5)).expect("ground truth");
         std::thread::sleep(Duration::from_secs(1));
@@ -460,8 +461,11 @@ fn planner_sigkill() {
             "slide moving at {}",
             after.slide_velocity_m_per_s
         );
-        let home = cell.config().axes.slide_home_m;
-        assert!((after.slide_position_m - home).abs() < 20e-6, "slide at {}", after.slide_position_m);
+        let config = cell.config();
+        let at_home = (after.slide_position_m - config.axes.slide_home_m).abs() < 20e-6;
+        let sweep_m = after.offset_m() + config.true_part_radius_m();
+        let parked = after.slide_position_m < -sweep_m - 0.5 * config.motion.park_clearance_m;
+        assert!(at_home || parked, "slide at {} (the part sweeps {sweep_m} m)", after.slide_position_m);
         assert!((after.offset_m() - before.offset_m()).abs() < 1e-9, "the part moved on the table");
         assert_eq!(watch.poll(), Some(AxisState::Standstill));
         tally.add(&phase, "motion held at standstill, planner restarted");

@@ -1,5 +1,5 @@
 //! The cell's benchmark: `cargo bench -p cell-tests --bench cell [-- --quick] [-- --only SECTION]
-//! [-- --output PATH]` (sections: ipc, servo, sim, positioning, scaling).
+//! [-- --output PATH]` (sections: ipc, servo, sim, positioning, scaling, cycle).
 //!
 //! 1. IPC round trip through motion's real code path, beside a bare iceoryx2 ping-pong and a
 //!    Unix-domain-socket ping-pong ([`ipc`]);
@@ -7,13 +7,15 @@
 //!    `clock_nanosleep` loop ([`servo`]);
 //! 3. simulation speed, lockstep cycle and plant alone ([`sim`]);
 //! 4. strikes to tolerance per strategy beside the lower bound ([`positioning`]);
-//! 5. scaling with payload size and with the number of sensor subscribers ([`scaling`]).
+//! 5. scaling with payload size and with the number of sensor subscribers ([`scaling`]);
+//! 6. real-time cycle time on the fly and stopped, beside its lower bound ([`cycle_time`]).
 //!
 //! Every table is printed as it is measured; the markdown report goes to `BENCHMARKS.md`
 //! at the workspace root (or `--output PATH`; a relative path is taken from the workspace
 //! root). It needs the workspace's binaries: `cargo build --release --workspace` first.
 //! Nothing is asserted: the machine is shared and noisy; the numbers are the result.
 
+mod cycle_time;
 mod ipc;
 mod positioning;
 mod report;
@@ -85,7 +87,7 @@ fn usage(problem: &str) -> ! {
 type Section = dyn FnMut(&Options, &mut Report);
 
 /// The sections, in report order (`--only NAME` runs one).
-const SECTIONS: [&str; 5] = ["ipc", "servo", "sim", "positioning", "scaling"];
+const SECTIONS: [&str; 6] = ["ipc", "servo", "sim", "positioning", "scaling", "cycle"];
 
 fn main() {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
@@ -151,12 +153,13 @@ fn main() {
         f(&opts, &mut report);
         eprintln!("[{name}: {:.1} s]", t.elapsed().as_secs_f64());
     };
-    let runs: [(&str, &mut Section); 5] = [
+    let runs: [(&str, &mut Section); 6] = [
         ("ipc", &mut ipc::run),
         ("servo", &mut servo::run),
         ("sim", &mut sim::run),
         ("positioning", &mut positioning::run),
         ("scaling", &mut scaling::run),
+        ("cycle", &mut cycle_time::run),
     ];
     for (name, run) in runs {
         if only.as_deref().is_none_or(|o| o == name) {

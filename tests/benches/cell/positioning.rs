@@ -22,9 +22,15 @@ pub fn run(opts: &Options, report: &mut Report) {
         ),
     );
     let cell = Cell::new("");
-    let t = Instant::now();
-    let table = tables(&cell, &["experiment", "montecarlo", "--runs", &runs.to_string()]);
-    report.say(&format!("{table}\n\n({runs} runs per strategy in {:.0} s)\n", t.elapsed().as_secs_f64()));
+    for mode in MODES {
+        let t = Instant::now();
+        let table =
+            tables(&cell, &mode_args(mode, &["experiment", "montecarlo", "--runs", &runs.to_string()]));
+        report.say(&format!(
+            "`planner.mode = \"{mode}\"`:\n\n{table}\n\n({runs} runs per strategy in {:.0} s)\n",
+            t.elapsed().as_secs_f64()
+        ));
+    }
 
     let runs = opts.pick(1000, 10);
     report.say(&format!(
@@ -35,14 +41,30 @@ pub fn run(opts: &Options, report: &mut Report) {
          strikes beside each run's own lower bound (an estimate: capped strikes, the final one and the \
          corrections its scatter forces, with perfect knowledge).\n"
     ));
-    let t = Instant::now();
-    let table = tables(&cell, &["experiment", "envelope", "--runs", &runs.to_string()]);
-    report.say(&format!("{table}\n\n({runs} runs in {:.0} s)\n", t.elapsed().as_secs_f64()));
+    for mode in MODES {
+        let t = Instant::now();
+        let table = tables(&cell, &mode_args(mode, &["experiment", "envelope", "--runs", &runs.to_string()]));
+        report.say(&format!(
+            "`planner.mode = \"{mode}\"`:\n\n{table}\n\n({runs} runs in {:.0} s)\n",
+            t.elapsed().as_secs_f64()
+        ));
+    }
+}
+
+/// Both ways of striking, the default first.
+const MODES: [&str; 2] = ["on-the-fly", "stopped"];
+
+/// `args` with the planner's mode set.
+fn mode_args<'a>(mode: &str, args: &[&'a str]) -> Vec<String> {
+    let mut all = vec!["--set".to_string(), format!("planner.mode={mode}")];
+    all.extend(args.iter().map(|a| a.to_string()));
+    all
 }
 
 /// Runs the supervisor and keeps what its report shows in tables (and the line above each).
-fn tables(cell: &Cell, args: &[&str]) -> String {
-    let out = cell.supervisor(args);
+fn tables(cell: &Cell, args: &[String]) -> String {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = cell.supervisor(&args);
     assert_eq!(out.status.code(), Some(0), "{}", cell_tests::describe(&out));
     let text = String::from_utf8(out.stdout).expect("UTF-8 output");
     text.lines()

@@ -124,6 +124,13 @@ impl Axis {
             && self.controller.reference.velocity_m_per_s == 0.0
     }
 
+    /// Standing still beside the part, on the fly: the slide goes home when the cycle ends,
+    /// so there is still something to do (a lockstep plant must not hold its clock).
+    fn parked_away(&self) -> bool {
+        matches!(self.phase, Phase::Standstill)
+            && (self.controller.reference.position_m - self.home_m).abs() > sequence::HOME_TOLERANCE_M
+    }
+
     /// Applies a supervisor request. Returns a report when it ends an impulse (abort).
     pub fn handle_control(&mut self, req: &ControlRequest) -> Option<ImpulseReport> {
         self.last_request_id = req.request_id;
@@ -319,7 +326,7 @@ impl Axis {
             slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
             table_velocity_rad_per_s: self.table.limited(table_velocity),
             flags: if torque_on { DRIVE_ENABLED } else { 0 },
-            motion_flags: if self.at_rest() { MOTION_AT_REST } else { 0 },
+            motion_flags: if self.at_rest() && !self.parked_away() { MOTION_AT_REST } else { 0 },
         };
         self.enabled_periods = if torque_on { self.enabled_periods.saturating_add(1) } else { 0 };
     }

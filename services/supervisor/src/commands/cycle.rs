@@ -156,6 +156,7 @@ fn follow_cycle(
             }
             recorder.on_event(&event);
             if let Some(done) = carry_out(follower.on_event(&event), client, printer)? {
+                wait_for_the_slide_home(client, config, &mut recorder)?;
                 let mut summary = follower.summary(&done, &client.poll_status()?, Instant::now());
                 summary.end_detail = end_detail(config, summary.end);
                 write_record(recorder, config, &summary, printer);
@@ -180,6 +181,34 @@ fn follow_cycle(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+/// Longest a finished cycle waits for the slide to be home.
+const HOME_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// On the fly the slide waits beside the part until the cycle ends, then goes home: the
+/// command returns once it is there (or motion is stopped in error-stop, or has no torque),
+/// so what comes next (`place`, another `start`) finds the cell idle. The record holds the
+/// move. Gives up quietly after [`HOME_TIMEOUT`]: the cycle's result stands.
+fn wait_for_the_slide_home(
+    client: &mut CellClient,
+    config: &CellConfig,
+    recorder: &mut CycleRecorder,
+) -> CliResult<()> {
+    let deadline = Instant::now() + HOME_TIMEOUT;
+    while Instant::now() < deadline {
+        recorder.poll();
+        if let Some(m) = client.poll_status()?.motion {
+            let home = (m.slide_position_m - config.axes.slide_home_m).abs() < 1e-4;
+            match AxisState::from_code(m.state) {
+                Some(AxisState::Standstill) if home => return Ok(()),
+                Some(AxisState::ErrorStop | AxisState::Disabled) => return Ok(()),
+                _ => {}
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Ok(())
 }
 
 /// What the configuration adds to a cycle's end: a part beyond the probe's range is told
