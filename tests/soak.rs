@@ -41,8 +41,11 @@ fn cycle_from(cell: &Cell, offset_mm: f64, angle_deg: f64) -> Value {
     assert_eq!(out.status.code(), Some(0), "from {offset_mm} mm at {angle_deg}°: {}", describe(&out));
     let lines = json_lines(&out);
     let first = lines.iter().find(|v| v["event"] == "strike").expect("a strike");
+    // On the fly the first estimate may come from a quarter turn: 0.2 µm + 3·10⁻⁴ of the
+    // offset within three standard errors (1 µm + 5·10⁻⁴ here).
+    let allowed_um = 1.0 + 5e-4 * offset_mm * 1e3;
     assert!(
-        (first["offset_before_um"].as_f64().unwrap() - offset_mm * 1e3).abs() < 1.0,
+        (first["offset_before_um"].as_f64().unwrap() - offset_mm * 1e3).abs() < allowed_um,
         "the cycle started from the placed part: {first}"
     );
     cycle_done(&lines).clone()

@@ -1,14 +1,17 @@
 //! On the fly the slide waits and parks beside a turning part. By the simulator's truth the
-//! tip never enters the circle the part sweeps about the table's axis except to strike: from
-//! a contact's onset through its brake. Judged with the truth apart from the belief (the
+//! tip never enters the circle the part sweeps about the table's axis except to strike:
+//! during motion's run-up, contact and brake (a strike aimed off the slide's line meets the
+//! part inside that circle: the part turns into the tip's path, on time), and the moments
+//! after a contact while the part leaves. Judged with the truth apart from the belief (the
 //! part's size, the tip's calibration, friction, restitution and mass wrong), whole cycles.
 
 use cell_lab::{start_request, Lab, SETTLE_PERIODS};
 use cell_shared::config::CellConfig;
-use cell_shared::messages::{CycleEnd, CycleEventKind};
+use cell_shared::messages::{AxisState, CycleEnd, CycleEventKind};
 
-/// A contact's strike may keep the tip inside the circle this long after its onset: the
-/// contact, the detection and the brake (a few periods), and the part leaving the tip behind.
+/// A strike may keep the tip inside the circle this long after its onset, or after motion's
+/// strike, push or brake: the part leaving the tip behind, or the tip leaving the part it
+/// pushed (the table still).
 const STRIKE_WINDOW_NS: u64 = 60_000_000;
 
 /// How a cycle went by the truth: its end, the periods the tip spent inside the swept circle
@@ -27,7 +30,7 @@ fn sweep(set: &[String]) -> Sweep {
     let mut lab = Lab::new(&config);
     let mut s =
         Sweep { end: None, strikes: 0, intruding_periods: 0, deepest_m: 0.0, final_offset_m: f64::NAN };
-    let (mut contacts, mut onset_ns) = (0, None);
+    let (mut contacts, mut onset_ns, mut strike_ns) = (0, None, None);
     for period in 0..400_000u64 {
         if period == SETTLE_PERIODS {
             lab.control(start_request(&config));
@@ -46,7 +49,11 @@ fn sweep(set: &[String]) -> Sweep {
         }
         let tip_m = t.slide_position_m + config.plant.tip_position_error_m;
         let depth_m = tip_m + (t.offset_m() + radius_m);
-        let striking = onset_ns.is_some_and(|at| t.time_ns.saturating_sub(at) < STRIKE_WINDOW_NS);
+        if matches!(lab.servo.axis.state(), AxisState::Strike | AxisState::Push | AxisState::Brake) {
+            strike_ns = Some(t.time_ns);
+        }
+        let recent = |at: Option<u64>| at.is_some_and(|at| t.time_ns.saturating_sub(at) < STRIKE_WINDOW_NS);
+        let striking = recent(strike_ns) || recent(onset_ns);
         if depth_m > 0.0 && !striking {
             s.intruding_periods += 1;
             s.deepest_m = s.deepest_m.max(depth_m);

@@ -218,6 +218,9 @@ mod tests {
         assert_eq!(check_impulse(&push(0.5e-3, -0.05, 51e-6), &l), Err(Reason::PushOutOfRange));
         assert_eq!(check_impulse(&push(0.5e-3, -0.05, 0.0), &l), Err(Reason::PushOutOfRange));
         assert_eq!(check_impulse(&push(0.5e-3, -0.05, f64::NAN), &l), Err(Reason::NotFinite));
+        // A push drags the tip across a turning part: only with the table still.
+        let turning = ImpulseCommand { table_velocity_rad_per_s: 1.0, ..push(0.5e-3, -0.05, 3e-6) };
+        assert_eq!(check_impulse(&turning, &l), Err(Reason::PushOutOfRange));
         // A push that would carry the tip past the soft limit.
         assert_eq!(
             check_impulse(&push(0.5e-3, l.travel_max_m - 1e-6, 2e-6), &l),

@@ -176,3 +176,63 @@ fn a_refused_sample_asks_the_drive_to_hold_and_blind_error_stop_to_quick_stop() 
     assert_eq!(out.drive.flags, DRIVE_QUICK_STOP);
     assert_eq!(f.latched(), Some(Reason::EncoderFault));
 }
+
+/// On the fly, against an ideal plant (the slide on motion's reference, the table turning at
+/// the commanded speed within its acceleration limit): the slide waits at the run-up's start
+/// with the table at the strike's speed, and the run-up begins in the period from which the
+/// reference meets the part at the commanded angle (modulo a turn).
+#[test]
+fn on_the_fly_the_run_up_meets_the_part_at_the_strike_angle() {
+    let mut f = Feed::at_home();
+    let encoders = cell_shared::geometry::Encoders::new(&f.config.axes);
+    let (omega, target_rad, contact_m, v) = (6.0, 2.0, -0.040, 0.05);
+    let alpha_max = f.config.axes.table_max_acceleration_rad_per_s2;
+    f.axis.handle_cycle_event(&CycleEvent { cycle_id: 3, kind: CycleEventKind::Accepted.code(), ..Default::default() });
+    let cmd = ImpulseCommand {
+        cycle_id: 3,
+        strike_number: 1,
+        measured_at_ns: f.sequence * PERIOD_NS,
+        table_angle_rad: target_rad,
+        expected_contact_m: contact_m,
+        strike_velocity_m_per_s: v,
+        table_velocity_rad_per_s: omega,
+        park_position_m: contact_m - 5e-3,
+        ..Default::default()
+    };
+    assert!(f.axis.handle_impulse(&cmd).is_none());
+    let waiting_at = f.axis.limits.awaiting_position_m(contact_m, v);
+    let (mut table_rad, mut rate) = (0.0f64, 0.0f64);
+    let mut waited = false;
+    for _ in 0..20_000 {
+        f.sequence += 1;
+        let slide_m = f.axis.controller.reference.position_m;
+        let sample = SensorSample {
+            sequence: f.sequence,
+            time_ns: f.sequence * PERIOD_NS,
+            slide_encoder_counts: (slide_m / f.config.axes.slide_encoder_resolution_m).round() as i64,
+            table_encoder_counts: encoders.table_counts(table_rad),
+            drive_flags: DRIVE_ENABLED,
+            ..Default::default()
+        };
+        f.axis.on_sample(&sample, &mut f.out);
+        let state = f.axis.state();
+        waited |= state == AxisState::AwaitingAngle;
+        if state != AxisState::Strike {
+            // Outside the part's swept circle until the run-up.
+            assert!(f.axis.controller.reference.position_m <= waiting_at + 1e-9, "{state:?}");
+        }
+        if f.axis.controller.reference.position_m >= contact_m {
+            assert_eq!(state, AxisState::Strike);
+            assert!(waited, "it waited for the angle");
+            // The slide follows its reference a period later, when the table has turned on.
+            let at_contact = table_rad + rate * 1e-3;
+            let error = cell_shared::geometry::wrap_pi(at_contact - target_rad);
+            assert!(error.abs() <= omega * 1.5e-3, "met the part {error} rad from the strike's angle");
+            return;
+        }
+        let dw = (f.out.drive.table_velocity_rad_per_s - rate).clamp(-alpha_max * 1e-3, alpha_max * 1e-3);
+        rate += dw;
+        table_rad += rate * 1e-3;
+    }
+    panic!("the run-up never reached the part");
+}

@@ -156,9 +156,9 @@ fn follow_cycle(
             }
             recorder.on_event(&event);
             if let Some(done) = carry_out(follower.on_event(&event), client, printer)? {
-                wait_for_the_slide_home(client, config, &mut recorder)?;
                 let mut summary = follower.summary(&done, &client.poll_status()?, Instant::now());
                 summary.end_detail = end_detail(config, summary.end);
+                wait_for_the_slide_home(client, config, &mut recorder)?;
                 write_record(recorder, config, &summary, printer);
                 return Ok(summary);
             }
