@@ -20,21 +20,12 @@ const RATES_RAD_PER_S: [f64; 3] = [0.5, 1.0, 3.0];
 const OFFSETS_M: [f64; 2] = [1e-3, 5e-3];
 
 fn config(omega: f64, offset_m: f64) -> CellConfig {
-    let c = CellConfig::default();
-    let p = &c.plant;
-    let set = [
-        "plant.friction_scatter=0".to_string(),
-        "plant.restitution_scatter=0".to_string(),
+    cell_lab::truth_as_believed(&[
         format!("plant.initial_offset_m={offset_m}"),
         "plant.initial_angle_rad=2.0".to_string(),
         // Already turning at the strike's speed while standing still.
         format!("motion.measure_table_velocity_rad_per_s={omega}"),
-        format!("planner.friction_kinetic={}", p.friction_kinetic),
-        format!("planner.friction_static={}", p.friction_static),
-        format!("planner.stribeck_velocity_m_per_s={}", p.stribeck_velocity_m_per_s),
-        format!("planner.friction_viscous_n_s_per_m={}", p.friction_viscous_n_s_per_m),
-    ];
-    CellConfig::from_toml_with_overrides("", &set).expect("a valid configuration")
+    ])
 }
 
 fn to_table_frame(x_m: f64, y_m: f64, table_rad: f64) -> Vector2<f64> {

@@ -20,21 +20,10 @@ const START_ANGLE_RAD: f64 = 2.5;
 const TURN_BEFORE_PERIODS: usize = 333;
 
 fn config(offset_m: f64) -> CellConfig {
-    // Truth = belief: the planner's friction is set to the plant's, and the plant draws no
-    // scatter.
-    let c = CellConfig::default();
-    let p = &c.plant;
-    let set = [
-        "plant.friction_scatter=0".to_string(),
-        "plant.restitution_scatter=0".to_string(),
+    cell_lab::truth_as_believed(&[
         format!("plant.initial_offset_m={offset_m}"),
         format!("plant.initial_angle_rad={START_ANGLE_RAD}"),
-        format!("planner.friction_kinetic={}", p.friction_kinetic),
-        format!("planner.friction_static={}", p.friction_static),
-        format!("planner.stribeck_velocity_m_per_s={}", p.stribeck_velocity_m_per_s),
-        format!("planner.friction_viscous_n_s_per_m={}", p.friction_viscous_n_s_per_m),
-    ];
-    CellConfig::from_toml_with_overrides("", &set).expect("a valid configuration")
+    ])
 }
 
 fn rotate(v: Vector2<f64>, angle_rad: f64) -> Vector2<f64> {
