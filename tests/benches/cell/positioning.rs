@@ -55,7 +55,7 @@ pub fn run(opts: &Options, report: &mut Report) {
 const MODES: [&str; 2] = ["on-the-fly", "stopped"];
 
 /// `args` with the planner's mode set.
-fn mode_args<'a>(mode: &str, args: &[&'a str]) -> Vec<String> {
+fn mode_args(mode: &str, args: &[&str]) -> Vec<String> {
     let mut all = vec!["--set".to_string(), format!("planner.mode={mode}")];
     all.extend(args.iter().map(|a| a.to_string()));
     all

@@ -187,7 +187,11 @@ fn on_the_fly_the_run_up_meets_the_part_at_the_strike_angle() {
     let encoders = cell_shared::geometry::Encoders::new(&f.config.axes);
     let (omega, target_rad, contact_m, v) = (6.0, 2.0, -0.040, 0.05);
     let alpha_max = f.config.axes.table_max_acceleration_rad_per_s2;
-    f.axis.handle_cycle_event(&CycleEvent { cycle_id: 3, kind: CycleEventKind::Accepted.code(), ..Default::default() });
+    f.axis.handle_cycle_event(&CycleEvent {
+        cycle_id: 3,
+        kind: CycleEventKind::Accepted.code(),
+        ..Default::default()
+    });
     let cmd = ImpulseCommand {
         cycle_id: 3,
         strike_number: 1,
