@@ -251,6 +251,11 @@ impl ContactDetector {
     /// at the envelope's highest friction and lowest restitution, stays ahead of a slide that
     /// coasts on for two periods at its velocity after the contact (a light part struck
     /// slowly would be caught again: it must be braked for at once).
+    /// At-speed periods the detector needs, from a fresh start, before it can see a contact.
+    pub fn periods_to_arm(s: &DetectorSettings) -> u64 {
+        s.arm_after_periods.max(WINDOW as u64) + 1
+    }
+
     pub fn hold_for_the_contact(&self, s: &DetectorSettings) -> bool {
         let (Some(alarm), Some(c)) = (self.alarm.as_ref(), self.contact(s)) else { return false };
         let alarm_s = alarm.samples[TESTED].k * s.period_s;

@@ -239,6 +239,7 @@ impl Axis {
                 commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
                 ..Default::default()
             },
+            reruns: 0,
         };
         if on_the_fly {
             // The table comes to the strike's speed while the slide approaches.

@@ -11,6 +11,8 @@ pub struct Job {
     pub cmd: ImpulseCommand,
     pub table_target_rad: f64,
     pub report: ImpulseReport,
+    /// Run-ups broken off so far (see `Phase::Rerun`).
+    pub reruns: u8,
 }
 
 impl Job {
@@ -46,6 +48,13 @@ pub enum Phase {
     },
     Push {
         job: Job,
+    },
+    /// Samples stopped in the run-up too close to the part for the contact detector, which
+    /// starts afresh after a gap, to be ready again: brake to rest, then approach the
+    /// run-up's start again and strike anew (on the fly, a revolution later).
+    Rerun {
+        job: Job,
+        settled: SettledPeriods,
     },
     /// After a contact (the job goes on to the retract; the first braking periods still place
     /// the contact's onset: `onset` until they have) or after a failed strike (already
@@ -89,7 +98,7 @@ impl Phase {
             Phase::AwaitingAngle { .. } => AxisState::AwaitingAngle,
             Phase::Strike { .. } => AxisState::Strike,
             Phase::Push { .. } => AxisState::Push,
-            Phase::Brake { .. } => AxisState::Brake,
+            Phase::Brake { .. } | Phase::Rerun { .. } => AxisState::Brake,
             Phase::Stopping { .. } => AxisState::Stopping,
             Phase::Retract { .. } | Phase::Park { .. } => AxisState::Retract,
             Phase::ErrorStop { .. } => AxisState::ErrorStop,
@@ -102,6 +111,7 @@ impl Phase {
             Phase::Aligning { job, .. }
             | Phase::Approach { job }
             | Phase::AwaitingAngle { job, .. }
+            | Phase::Rerun { job, .. }
             | Phase::Strike { job, .. }
             | Phase::Push { job } => Some(*job),
             Phase::Brake { job, .. } | Phase::Retract { job } => *job,
@@ -114,7 +124,7 @@ impl Phase {
         let (job, slot) = match self {
             Phase::Aligning { job, .. } | Phase::AwaitingAngle { job, .. } => (job, 0),
             Phase::Approach { job } => (job, 1),
-            Phase::Strike { job, .. } | Phase::Push { job } => (job, 2),
+            Phase::Strike { job, .. } | Phase::Push { job } | Phase::Rerun { job, .. } => (job, 2),
             Phase::Brake { job: Some(job), .. } => (job, 2),
             Phase::Retract { job: Some(job) } => (job, 3),
             _ => return,

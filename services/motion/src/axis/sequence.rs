@@ -28,6 +28,8 @@ const SS1_AT_REST_M_PER_S: f64 = 1e-4;
 const SS1_MAX_S: f64 = 0.5;
 /// Slide is "home" within this distance.
 pub(super) const HOME_TOLERANCE_M: f64 = 10e-6;
+/// Run-ups an impulse may break off for gaps in the samples (see `Phase::Rerun`).
+const MAX_RERUNS: u8 = 3;
 /// A run-up longer than this is not timed further (the approach's end is never that far).
 const MAX_RUN_UP_PERIODS: u32 = 100_000;
 /// On the fly, the table may turn this many revolutions (plus a second to come to speed)
@@ -64,6 +66,15 @@ impl Axis {
                 self.job_table_velocity(&job, m)
             }
             Phase::Brake { job, onset, settled } => self.step_brake(job, onset, settled, m, out),
+            Phase::Rerun { job, settled } => {
+                let mut settled = settled;
+                if self.stop_settled(self.limits.brake_deceleration_m_per_s2, &mut settled, m) {
+                    self.enter(Phase::Approach { job });
+                } else {
+                    self.phase = Phase::Rerun { job, settled };
+                }
+                self.job_table_velocity(&job, m)
+            }
             Phase::Stopping { deceleration_m_per_s2, settled } => {
                 let mut settled = settled;
                 if self.stop_settled(deceleration_m_per_s2, &mut settled, m) {
@@ -259,6 +270,13 @@ impl Axis {
         {
             return self.brake_on_contact_in_a_gap(job, held.velocity_m_per_s, m);
         }
+        if !period.contiguous && !near_part && self.detector_blind_at_contact(&job, m) {
+            let mut job = job;
+            job.reruns += 1;
+            self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+            self.enter(Phase::Rerun { job, settled: 0 });
+            return;
+        }
         if detector.alarm_just_raised() {
             // Coasted on for the period after the alarm: the contact is over now.
             detector.follow(period, &self.detector);
@@ -287,6 +305,16 @@ impl Axis {
             return;
         }
         self.phase = Phase::Strike { job, detector };
+    }
+
+    /// After a gap in the run-up (the detector starts afresh): whether the cruise left before
+    /// the expected contact is too short for it to be ready. Not after [`MAX_RERUNS`] run-ups
+    /// broken off already (a machine that stalls that often strikes as best it can).
+    fn detector_blind_at_contact(&self, job: &Job, m: &Measured) -> bool {
+        let v = job.cmd.strike_velocity_m_per_s;
+        let left_m = job.cmd.expected_contact_m - self.limits.strike_margin_m - m.slide_m;
+        let periods_left = left_m / (v * self.period_s);
+        job.reruns < MAX_RERUNS && periods_left < ContactDetector::periods_to_arm(&self.detector) as f64
     }
 
     /// What the contact detector sees of the period that ended with `m`: the encoder and the

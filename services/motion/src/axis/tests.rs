@@ -183,6 +183,19 @@ fn a_refused_sample_asks_the_drive_to_hold_and_blind_error_stop_to_quick_stop() 
 /// reference meets the part at the commanded angle (modulo a turn).
 #[test]
 fn on_the_fly_the_run_up_meets_the_part_at_the_strike_angle() {
+    on_the_fly_run_up(None);
+}
+
+/// Samples stop for 3 periods 1.5 mm before the part, in the run-up: the contact detector
+/// (which starts afresh after a gap) would not be ready by the contact, so the run-up is
+/// broken off, the slide brakes, goes back to the run-up's start and is timed again, and
+/// meets the part at the strike angle a revolution later.
+#[test]
+fn on_the_fly_a_gap_close_before_the_part_breaks_the_run_up_off_and_times_it_again() {
+    on_the_fly_run_up(Some(1.5e-3));
+}
+
+fn on_the_fly_run_up(gap_before_contact_m: Option<f64>) {
     let mut f = Feed::at_home();
     let encoders = cell_shared::geometry::Encoders::new(&f.config.axes);
     let (omega, target_rad, contact_m, v) = (6.0, 2.0, -0.040, 0.05);
@@ -206,9 +219,23 @@ fn on_the_fly_the_run_up_meets_the_part_at_the_strike_angle() {
     assert!(f.axis.handle_impulse(&cmd).is_none());
     let waiting_at = f.axis.limits.awaiting_position_m(contact_m, v);
     let (mut table_rad, mut rate) = (0.0f64, 0.0f64);
-    let mut waited = false;
+    let (mut waited, mut gap_pending, mut broken_off) = (false, gap_before_contact_m, false);
     for _ in 0..20_000 {
         f.sequence += 1;
+        if let Some(before_m) = gap_pending {
+            if f.axis.state() == AxisState::Strike
+                && f.axis.controller.reference.position_m > contact_m - before_m
+            {
+                // Three periods without a sample: the drive holds the set-point meanwhile.
+                for _ in 0..3 {
+                    f.axis.controller.reference.position_m +=
+                        f.axis.controller.reference.velocity_m_per_s * 1e-3;
+                    table_rad += rate * 1e-3;
+                }
+                f.sequence += 3;
+                gap_pending = None;
+            }
+        }
         let slide_m = f.axis.controller.reference.position_m;
         let sample = SensorSample {
             sequence: f.sequence,
@@ -220,14 +247,17 @@ fn on_the_fly_the_run_up_meets_the_part_at_the_strike_angle() {
         };
         f.axis.on_sample(&sample, &mut f.out);
         let state = f.axis.state();
+        broken_off |= gap_before_contact_m.is_some() && gap_pending.is_none() && state == AxisState::Brake;
         waited |= state == AxisState::AwaitingAngle;
         if state != AxisState::Strike {
-            // Outside the part's swept circle until the run-up.
-            assert!(f.axis.controller.reference.position_m <= waiting_at + 1e-9, "{state:?}");
+            // Outside the run-up until it (once broken off, outside the part's swept circle).
+            let limit_m = if broken_off { contact_m } else { waiting_at };
+            assert!(f.axis.controller.reference.position_m <= limit_m + 1e-9, "{state:?}");
         }
         if f.axis.controller.reference.position_m >= contact_m {
             assert_eq!(state, AxisState::Strike);
             assert!(waited, "it waited for the angle");
+            assert_eq!(broken_off, gap_before_contact_m.is_some(), "broke the run-up off for the gap");
             // The slide follows its reference a period later, when the table has turned on.
             let at_contact = table_rad + rate * 1e-3;
             let error = cell_shared::geometry::wrap_pi(at_contact - target_rad);
