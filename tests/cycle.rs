@@ -220,19 +220,21 @@ fn abort_while_the_table_turns_stops_both_axes() {
     let abort = cell.supervisor(&["abort", "--json"]);
     assert_eq!(abort.status.code(), Some(0), "{}", describe(&abort));
     // Follow the table to rest: never slowed harder than its limit (5 % for differencing the
-    // truth's angle over the periods a reader sees).
-    let (mut prev, mut hardest) = (None::<(GroundTruth, f64)>, 0.0f64);
+    // truth's angle over the periods a reader sees). A rate is the mean over the interval
+    // between two samples the reader got, so it is taken at the interval's middle.
+    let (mut prev, mut hardest) = (None::<(f64, f64)>, 0.0f64);
     let mut before = fast;
     let rest = truth
         .wait_for(Duration::from_secs(3), |t| {
             let r = rate(&before, t);
-            if let Some((p, pr)) = prev {
-                let dt = t.time_ns.saturating_sub(p.time_ns) as f64 * 1e-9;
+            let middle_s = (before.time_ns + t.time_ns) as f64 * 0.5e-9;
+            if let Some((prev_middle_s, pr)) = prev {
+                let dt = middle_s - prev_middle_s;
                 if dt > 0.0 {
                     hardest = hardest.max((pr - r) / dt);
                 }
             }
-            prev = Some((*t, r));
+            prev = Some((middle_s, r));
             before = *t;
             r.abs() < 1e-3
         })
