@@ -427,3 +427,41 @@ fn start_is_refused_in_error_stop_until_reset() {
     assert_eq!(started.status.code(), Some(0), "{}", describe(&started));
     assert_eq!(cell.supervisor(&["abort"]).status.code(), Some(0));
 }
+
+/// A reader that goes (`run --fast --json | head -1`, `runs list | head -1`) closes the pipe:
+/// the command neither panics nor abandons its cycle. It finishes the cycle, writes the
+/// whole run record (no `.incomplete` folder) and exits with the code it would have had.
+/// (The pipe is closed before the command writes anything, so every write meets it closed.)
+#[test]
+fn a_closed_standard_output_is_not_a_failed_cycle() {
+    let cell = Cell::new("");
+    let unread = |args: &[&str]| {
+        let mut child = cell
+            .command(args)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn supervisor");
+        drop(child.stdout.take());
+        child.wait_with_output().unwrap()
+    };
+    let out = unread(&["run", "--fast", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let runs: Vec<String> = std::fs::read_dir(cell.dir().join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    assert!(!runs[0].ends_with(".incomplete"), "{runs:?}");
+    let summary =
+        std::fs::read_to_string(cell.dir().join("runs").join(&runs[0]).join("summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
+    assert_eq!(summary["result"]["converged"], true, "{summary}");
+    let out = unread(&["runs", "list"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let out = unread(&["--json", "runs", "show", "no-such-run"]);
+    assert_eq!(out.status.code(), Some(2), "an error's own code: {}", describe(&out));
+}

@@ -70,7 +70,8 @@ impl Cell {
         Cell { prefix, config_path, dir, children: Vec::new(), _serial: serial }
     }
 
-    fn command(&self, args: &[&str]) -> Command {
+    /// The supervisor on this cell's configuration, in its folder (stdio as the caller sets it).
+    pub fn command(&self, args: &[&str]) -> Command {
         let mut c = Command::new(bin_dir().join("supervisor"));
         // Run records (`supervisor.runs_dir`, relative) land in this cell's own folder.
         c.arg("--config")

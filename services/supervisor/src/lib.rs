@@ -22,6 +22,7 @@ pub mod presence;
 pub mod record;
 pub mod recorder;
 pub mod replay;
+pub mod stdout;
 
 /// A failed command: what to tell the operator and which exit code to return.
 #[derive(Debug)]

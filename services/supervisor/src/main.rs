@@ -43,10 +43,8 @@ fn main() {
         Ok(code) => std::process::exit(code),
         Err(e) => {
             if cell.json {
-                println!(
-                    "{}",
-                    serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message})
-                );
+                let error = serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message});
+                supervisor::stdout::line(&error.to_string());
             }
             eprintln!("supervisor: {}", e.message);
             std::process::exit(e.code);

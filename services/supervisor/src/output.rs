@@ -253,9 +253,9 @@ impl Printer {
         self.clear_progress();
         if self.silent {
         } else if self.json {
-            println!("{value}");
+            crate::stdout::line(&value.to_string());
         } else {
-            println!("{}", text());
+            crate::stdout::line(&text());
         }
     }
 

@@ -51,16 +51,16 @@ pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
     })?;
     if cell.json {
         let v: serde_json::Value = serde_json::from_str(&text)?;
-        println!("{v}");
+        crate::stdout::line(&v.to_string());
     } else {
-        println!("{text}");
+        crate::stdout::line(&text);
     }
     Ok(exit::OK)
 }
 
 /// `config default` and `config check`.
 pub fn config_default() -> CliResult {
-    print!("{}", cell_shared::config::documented_toml(&CellConfig::default()));
+    crate::stdout::write(&cell_shared::config::documented_toml(&CellConfig::default()));
     Ok(exit::OK)
 }
 
