@@ -76,6 +76,16 @@ impl core::fmt::Display for Bound {
     }
 }
 
+/// A number as a person reads it: at most 12 significant digits, so a bound computed in
+/// floating point shows as `0.05`, not `0.049999999999999996`.
+pub fn readable(v: f64) -> String {
+    if !v.is_finite() || v == 0.0 {
+        return v.to_string();
+    }
+    let rounded: f64 = format!("{v:.11e}").parse().unwrap_or(v);
+    rounded.to_string()
+}
+
 impl core::fmt::Display for Range {
     /// The range as the docs show it (bounds that depend on other keys by name).
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
@@ -109,11 +119,26 @@ impl Key {
         let refuse =
             |value: String, allowed: String| ConfigError::OutOfRange { key: self.name, value, allowed };
         match ((self.value)(c), &self.range) {
-            (Value::Real(v), Range::Real(..)) => {
+            (Value::Real(v), Range::Real(min_bound, max_bound)) => {
                 let (min, max) = self.bounds(c).expect("a real range");
+                // A bound another key sets is named, so the pair can be changed together.
+                let from = [min_bound, max_bound]
+                    .iter()
+                    .filter_map(|b| match b {
+                        Bound::Key(name) | Bound::Derived(name, _) => {
+                            Some(format!("{} is {name}", readable(b.resolve(c))))
+                        }
+                        Bound::Num(_) => None,
+                    })
+                    .collect::<Vec<_>>();
+                let from =
+                    if from.is_empty() { String::new() } else { format!(", where {}", from.join(" and ")) };
                 match self.admits(c, v) {
                     true => Ok(()),
-                    false => Err(refuse(v.to_string(), format!("a finite number in [{min}, {max}]"))),
+                    false => Err(refuse(
+                        readable(v),
+                        format!("a finite number in [{}, {}]{from}", readable(min), readable(max)),
+                    )),
                 }
             }
             (Value::Integer(v), Range::Integer(min, max)) => match (*min..=*max).contains(&v) {
@@ -126,6 +151,19 @@ impl Key {
             },
             (Value::Unset, _) | (_, Range::Any) | (Value::Choice, Range::Choice(_)) => Ok(()),
             (value, range) => unreachable!("{}: a {value:?} checked against {range}", self.name),
+        }
+    }
+}
+
+impl Key {
+    /// The other keys this key's range is bounded by (`Of(key)` bounds).
+    pub fn bounded_by(&self) -> Vec<&'static str> {
+        match &self.range {
+            Range::Real(min, max) => [min, max]
+                .iter()
+                .filter_map(|b| if let Bound::Key(name) = b { Some(*name) } else { None })
+                .collect(),
+            _ => Vec::new(),
         }
     }
 }

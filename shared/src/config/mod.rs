@@ -100,6 +100,22 @@ impl core::fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+/// A key out of range only through another key the overrides set (its bound): the error
+/// says which one was set, and that the two go together.
+fn name_what_was_set(e: ConfigError, overrides: &[String]) -> ConfigError {
+    let ConfigError::OutOfRange { key: name, value, allowed } = e else { return e };
+    let set = |k: &str| overrides.iter().find(|o| o.split('=').next().map(str::trim) == Some(k));
+    if set(name).is_some() {
+        return ConfigError::OutOfRange { key: name, value, allowed };
+    }
+    let by = keys::key(name).bounded_by().into_iter().find_map(set);
+    let allowed = match by {
+        Some(o) => format!("{allowed} (you set {o}: set {name} with it)"),
+        None => allowed,
+    };
+    ConfigError::OutOfRange { key: name, value, allowed }
+}
+
 impl CellConfig {
     /// Loads an optional file, applies `section.key=value` overrides, and validates.
     pub fn load(path: Option<&std::path::Path>, overrides: &[String]) -> Result<Self, ConfigError> {
@@ -120,7 +136,7 @@ impl CellConfig {
         let config: CellConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| ConfigError::Parse { detail: e.to_string() })?;
-        config.validate()?;
+        config.validate().map_err(|e| name_what_was_set(e, overrides))?;
         Ok(config)
     }
 
@@ -196,6 +212,29 @@ mod tests {
         let text = CellConfig::default().to_toml();
         let parsed = CellConfig::from_toml_with_overrides(&text, &[]).unwrap();
         assert_eq!(parsed, CellConfig::default());
+    }
+
+    #[test]
+    fn a_key_out_of_range_through_its_pair_names_the_pair_and_which_was_set() {
+        let err = CellConfig::from_toml_with_overrides("", &["planner.friction_kinetic=0.3".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("'planner.friction_static' = 0.17"), "{err}");
+        assert!(err.contains("where 0.3 is planner.friction_kinetic"), "{err}");
+        assert!(err.contains("you set planner.friction_kinetic=0.3"), "{err}");
+        // Set itself, the key is named as set, its pair still shown.
+        let err = CellConfig::from_toml_with_overrides("", &["planner.friction_static=0.1".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("[0.14, 2], where 0.14 is planner.friction_kinetic") && !err.contains("you set"),
+            "{err}"
+        );
+        // Bounds computed in floating point read as a person writes them.
+        assert_eq!(keys::readable(0.1 / 2.0 + 1e-18), "0.05");
+        assert_eq!(keys::readable(0.049999999999999996), "0.05");
+        assert_eq!(keys::readable(5.0 / 60.0), "0.0833333333333");
+        assert_eq!(keys::readable(2.5e-6), "0.0000025");
     }
 
     #[test]
