@@ -465,3 +465,31 @@ fn a_closed_standard_output_is_not_a_failed_cycle() {
     let out = unread(&["--json", "runs", "show", "no-such-run"]);
     assert_eq!(out.status.code(), Some(2), "an error's own code: {}", describe(&out));
 }
+
+/// `watch` opens with the cell's current state (both daemons reporting), stamps every line,
+/// and exits 3 within a second of `down` instead of repeating its last line.
+#[test]
+fn watch_stamps_every_line_and_exits_3_when_the_cell_goes_away() {
+    let mut cell = Cell::new("");
+    let up = cell.supervisor(&["up", "--detach", "--fast"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let watch = cell.spawn_supervisor(&["watch", "--json"]);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let down = cell.supervisor(&["down"]);
+    assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+    let after_down = std::time::Instant::now();
+    let out = cell.wait_supervisor(watch, std::time::Duration::from_secs(10));
+    let took = after_down.elapsed();
+    assert_eq!(out.status.code(), Some(3), "{}", describe(&out));
+    assert!(took < std::time::Duration::from_secs(1), "watch took {took:?} to notice the cell gone");
+    let lines = json_lines(&out);
+    let first = &lines[0];
+    assert_eq!(first["event"], "state", "{first}");
+    assert_eq!(first["motion"], "standstill", "{first}");
+    assert_eq!(first["planner"], "idle", "{first}");
+    let watched = &lines[..lines.len() - 1]; // the last is the command's error line
+    assert!(watched.iter().all(|l| l["time_unix_s"].as_f64().is_some_and(|t| t > 1.7e9)), "{lines:?}");
+    let gone = &lines[lines.len() - 2];
+    assert_eq!(gone["event"], "cell_gone", "{lines:?}");
+    assert_eq!(lines.last().unwrap()["exit_code"], 3, "{lines:?}");
+}

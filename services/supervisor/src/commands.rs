@@ -32,11 +32,15 @@ pub use requests::{control, place};
 
 const READY_TIMEOUT: Duration = Duration::from_secs(20);
 
+/// The cell's daemons the node registry does not list as alive.
+fn missing_daemons(prefix: &str) -> Vec<&'static str> {
+    let alive = daemons::alive_nodes(prefix);
+    daemons::DAEMONS.iter().copied().filter(|r| !alive.iter().any(|n| n.role == *r)).collect()
+}
+
 /// Fails with NOT_RUNNING unless all three daemons are alive on the prefix.
 fn require_up(prefix: &str) -> CliResult<()> {
-    let alive = daemons::alive_nodes(prefix);
-    let missing: Vec<&str> =
-        daemons::DAEMONS.iter().copied().filter(|r| !alive.iter().any(|n| n.role == *r)).collect();
+    let missing = missing_daemons(prefix);
     if missing.is_empty() {
         Ok(())
     } else {

@@ -11,7 +11,7 @@ use serde_json::json;
 use super::options::{load_config, lockstep_if};
 use super::{require_up, READY_TIMEOUT};
 use crate::cli::CellArgs;
-use crate::client::CellClient;
+use crate::client::{CellClient, CellStatus};
 use crate::daemons::{self, Daemons};
 use crate::output::status::{Daemon, StatusReport};
 use crate::output::{self, Printer};
@@ -155,34 +155,68 @@ fn wait_for_reports(
     }
 }
 
-/// `watch`: one line per change (motion state, planner phase, measurement, strike, cycle
-/// end) and a timing line every few seconds, until Ctrl-C or `--for-seconds`.
+/// `watch`: one line per change (motion state, planner phase, cycle start, measurement,
+/// strike, cycle end) and a timing line every few seconds, each stamped, until Ctrl-C,
+/// `--for-seconds`, or the cell going away (exit 3, within a second of `down`). It opens
+/// with the cell's current state (and the cycle in progress, if any).
 pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
+    use output::watch::Stamp;
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
-    require_up(&config.cell.prefix)?;
+    let prefix = &config.cell.prefix;
+    require_up(prefix)?;
     let mut client = CellClient::open(&config)?;
     // None: until Ctrl-C (also for a span beyond what the clock can hold).
     let until = for_seconds
         .and_then(|s| Duration::try_from_secs_f64(s).ok())
         .and_then(|span| Instant::now().checked_add(span));
-    let mut last = (None, None);
-    let mut next_timing = Instant::now();
+    let plant_s = |s: &CellStatus| s.plant.map(|p| p.time_ns as f64 * 1e-9);
+    // The current state first: motion and the planner have both reported (or a second passed).
+    let opened = Instant::now();
+    let mut s = client.poll_status()?;
+    while (s.motion.is_none() || s.planner.is_none()) && opened.elapsed() < WATCH_FIRST_STATUS {
+        std::thread::sleep(Duration::from_millis(20));
+        s = client.poll_status()?;
+    }
+    let states = |s: &CellStatus| (s.motion.map(|m| m.state), s.planner.map(|p| p.phase));
+    let mut last = states(&s);
+    output::watch::states(&printer, Stamp::now(plant_s(&s)), last.0, last.1);
+    if let Some(p) = &s.planner {
+        output::watch::running(&printer, Stamp::now(plant_s(&s)), p);
+    }
+    let mut next_timing = Instant::now() + WATCH_TIMING_EVERY;
+    let mut next_presence = Instant::now() + WATCH_PRESENCE_EVERY;
     while !process::termination_requested() && until.is_none_or(|t| Instant::now() < t) {
         let s = client.poll_status()?;
-        let states = (s.motion.map(|m| m.state), s.planner.map(|p| p.phase));
-        if states != last {
-            last = states;
-            output::watch::states(&printer, states.0, states.1);
+        let stamp = Stamp::now(plant_s(&s));
+        if states(&s) != last {
+            last = states(&s);
+            output::watch::states(&printer, stamp, last.0, last.1);
         }
         while let Some(e) = client.next_event()? {
-            output::watch::event(&printer, &e);
+            output::watch::event(&printer, stamp, &e);
         }
         if let Some(m) = s.motion.filter(|_| Instant::now() >= next_timing) {
-            next_timing = Instant::now() + Duration::from_secs(5);
-            output::watch::timing(&printer, &m);
+            next_timing = Instant::now() + WATCH_TIMING_EVERY;
+            output::watch::timing(&printer, stamp, &m);
+        }
+        if Instant::now() >= next_presence {
+            next_presence = Instant::now() + WATCH_PRESENCE_EVERY;
+            let missing = super::missing_daemons(prefix);
+            if !missing.is_empty() {
+                output::watch::gone(&printer, stamp, &missing);
+                let why = format!("cell '{prefix}' went away ({} not running)", missing.join(", "));
+                return Err(CliError::new(exit::NOT_RUNNING, why));
+            }
         }
         std::thread::sleep(Duration::from_millis(50));
     }
     Ok(exit::OK)
 }
+
+/// How long `watch` waits for motion and the planner to report before its first line.
+const WATCH_FIRST_STATUS: Duration = Duration::from_secs(1);
+/// How often `watch` prints motion's timing.
+const WATCH_TIMING_EVERY: Duration = Duration::from_secs(5);
+/// How often `watch` checks that the cell's daemons are still there.
+const WATCH_PRESENCE_EVERY: Duration = Duration::from_millis(300);
