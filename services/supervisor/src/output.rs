@@ -269,7 +269,7 @@ impl Printer {
             return;
         }
         let mut err = std::io::stderr().lock();
-        let _ = write!(err, "\r\x1b[2K{}", text());
+        let _ = write!(err, "\r\x1b[2K{}", fit_width(&text(), terminal_columns()));
         let _ = err.flush();
         self.progress_shown.set(true);
         self.progress_drawn_at.set(Some(Instant::now()));
@@ -282,6 +282,28 @@ impl Printer {
             let _ = err.flush();
             self.progress_drawn_at.set(None);
         }
+    }
+}
+
+/// The terminal's width on standard error (80 when it cannot be read).
+fn terminal_columns() -> usize {
+    let mut size = libc::winsize { ws_row: 0, ws_col: 0, ws_xpixel: 0, ws_ypixel: 0 };
+    // SAFETY: TIOCGWINSZ only writes the winsize it is given.
+    let read = unsafe { libc::ioctl(libc::STDERR_FILENO, libc::TIOCGWINSZ, &mut size) } == 0;
+    if read && size.ws_col > 0 {
+        size.ws_col as usize
+    } else {
+        80
+    }
+}
+
+/// `line` cut to fit `columns` (one column spare, so the cursor never wraps it): a
+/// redrawn line that wraps leaves a copy behind on every redraw.
+pub fn fit_width(line: &str, columns: usize) -> String {
+    let room = columns.saturating_sub(1);
+    match line.char_indices().nth(room) {
+        Some((cut, _)) => format!("{}…", &line[..line[..cut].char_indices().last().map_or(0, |(i, _)| i)]),
+        None => line.to_string(),
     }
 }
 
@@ -342,6 +364,19 @@ impl CycleProgress {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_progress_line_is_cut_to_the_terminal_with_a_column_spare() {
+        let line = "[####------] strike 1/30  offset 500.000 µm  awaiting angle  2.5 s (≥ 1.9 s)";
+        assert_eq!(fit_width(line, 200), line);
+        for columns in [20, 40, 60] {
+            let cut = fit_width(line, columns);
+            assert_eq!(cut.chars().count(), columns - 1, "{cut}");
+            assert!(cut.ends_with('…'), "{cut}");
+            assert!(line.starts_with(cut.trim_end_matches('…')), "{cut}");
+        }
+        assert_eq!(fit_width(line, 0), "…");
+    }
 
     #[test]
     fn progress_advances_on_a_log_scale_toward_the_tolerance() {
