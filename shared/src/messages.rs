@@ -669,6 +669,43 @@ impl CycleEvent {
 mod tests {
     use super::*;
 
+    /// The README names payload types by their pinned type names: each it names is current.
+    #[test]
+    fn the_readme_names_the_current_payload_types() {
+        use iceoryx2::prelude::ZeroCopySend;
+        // SAFETY: `type_name` returns the pinned name the derive was given; nothing else.
+        let current: [&str; 11] = unsafe {
+            [
+                SensorSample::type_name(),
+                DriveCommand::type_name(),
+                LockstepAck::type_name(),
+                ImpulseCommand::type_name(),
+                ImpulseReport::type_name(),
+                ControlRequest::type_name(),
+                MotionStatus::type_name(),
+                PlannerStatus::type_name(),
+                PlantStatus::type_name(),
+                GroundTruth::type_name(),
+                CycleEvent::type_name(),
+            ]
+        };
+        let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+        let named: Vec<&str> = readme
+            .match_indices("cell.")
+            .filter_map(|(at, _)| {
+                let rest = &readme[at..];
+                let end = rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '.')).unwrap_or(rest.len());
+                let name = rest[..end].trim_end_matches('.');
+                let versioned = name.rsplit('.').next().is_some_and(|v| v.starts_with('v') && v.len() > 1);
+                (name.matches('.').count() == 2 && versioned).then_some(name)
+            })
+            .collect();
+        assert!(!named.is_empty(), "the README names no payload type");
+        for name in named {
+            assert!(current.contains(&name), "the README names {name}, which is not a current payload type");
+        }
+    }
+
     #[test]
     fn strategy_names_parse_back_and_unknown_names_are_refused() {
         for &s in Strategy::ALL {
