@@ -168,3 +168,36 @@ fn a_full_disk_is_reported_and_the_cycle_stands() {
         drop(disk);
     }
 }
+
+/// Experiments go to `supervisor.runs_dir` with the run records, where `runs list` names them
+/// experiments, not incomplete runs; `runs show` of a lost cycle's `.incomplete` folder says
+/// what it is and where its recording is.
+#[test]
+fn experiments_and_lost_cycles_are_named_for_what_they_are() {
+    let cell = Cell::new("[supervisor]\nruns_dir = \"records\"\n");
+    let out = cell.supervisor(&["experiment", "montecarlo", "--runs", "2"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let records = cell.dir().join("records");
+    let names: Vec<String> = std::fs::read_dir(&records)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().any(|n| n.starts_with("montecarlo-")), "{names:?}");
+    assert!(!cell.dir().join("runs").exists(), "the experiment ignored supervisor.runs_dir");
+    let lost = records.join("1797000000000000001.incomplete");
+    std::fs::create_dir_all(&lost).unwrap();
+    std::fs::write(lost.join("recording.mcap"), b"").unwrap();
+    let listed = json_lines(&cell.supervisor(&["--json", "runs", "list"]));
+    let of =
+        |prefix: &str| listed.iter().find(|l| l["id"].as_str().unwrap().starts_with(prefix)).unwrap().clone();
+    assert_eq!(of("montecarlo-")["experiment"], "montecarlo", "{listed:?}");
+    assert_eq!(of("montecarlo-")["incomplete"], Value::Null, "{listed:?}");
+    assert_eq!(of("1797000000000000001")["incomplete"], true, "{listed:?}");
+    let shown = cell.supervisor(&["runs", "show", "1797000000000000001.incomplete"]);
+    assert_eq!(shown.status.code(), Some(1), "{}", describe(&shown));
+    let err = String::from_utf8_lossy(&shown.stderr);
+    assert!(err.contains("incomplete") && err.contains("recording.mcap"), "{err}");
+    let experiment = of("montecarlo-")["id"].as_str().unwrap().to_string();
+    let shown = cell.supervisor(&["runs", "show", &experiment]);
+    assert_eq!(shown.status.code(), Some(0), "{}", describe(&shown));
+}

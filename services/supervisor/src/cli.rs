@@ -100,9 +100,9 @@ pub enum Command {
     Experiment {
         #[command(subcommand)]
         which: ExperimentKind,
-        /// Folder the run folder is created in.
-        #[arg(long, default_value = "runs", global = true)]
-        out: PathBuf,
+        /// Folder the run folder is created in (default: `supervisor.runs_dir`).
+        #[arg(long, global = true)]
+        out: Option<PathBuf>,
     },
     /// The run records of past cycles.
     Runs {

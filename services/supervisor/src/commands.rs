@@ -55,21 +55,25 @@ fn require_up(prefix: &str) -> CliResult<()> {
 }
 
 /// `experiment paper` / `experiment montecarlo` on the in-process cell.
-pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: &std::path::Path) -> CliResult {
+/// `experiment`: its run folder goes to `--out`, else to `supervisor.runs_dir` with the run
+/// records (`runs list` names it an experiment).
+pub fn experiment(cell: &CellArgs, which: &ExperimentKind, out: Option<&std::path::Path>) -> CliResult {
     let printer = Printer::new(cell.json);
-    match which {
+    let options = match which {
         ExperimentKind::Paper { offset_mm } => {
-            let offset =
-                OptionOverride::new("--offset-mm", offset_mm, "plant.initial_offset_m", offset_mm * 1e-3);
-            let config = load_config(cell, &[offset])?;
-            crate::experiment::paper(&config, *offset_mm, out, &printer)
+            vec![OptionOverride::new("--offset-mm", offset_mm, "plant.initial_offset_m", offset_mm * 1e-3)]
         }
+        _ => vec![],
+    };
+    let config = load_config(cell, &options)?;
+    let runs_dir = std::path::PathBuf::from(&config.supervisor.runs_dir);
+    let out = out.unwrap_or(&runs_dir);
+    match which {
+        ExperimentKind::Paper { offset_mm } => crate::experiment::paper(&config, *offset_mm, out, &printer),
         ExperimentKind::Montecarlo { runs, friction_bias } => {
-            let config = load_config(cell, &[])?;
             crate::experiment::montecarlo(&config, *runs, *friction_bias, out, &printer)
         }
         ExperimentKind::Envelope { runs, seed, daemons } => {
-            let config = load_config(cell, &[])?;
             crate::experiment::envelope(&config, *runs, *seed, *daemons, out, &printer)
         }
     }

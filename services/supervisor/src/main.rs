@@ -32,7 +32,7 @@ fn main() {
         Command::Status => commands::status(cell),
         Command::Watch { for_seconds } => commands::watch(cell, *for_seconds),
         Command::Down => commands::down(cell),
-        Command::Experiment { which, out } => commands::experiment(cell, which, out),
+        Command::Experiment { which, out } => commands::experiment(cell, which, out.as_deref()),
         Command::Runs { action: RunsAction::List } => commands::runs_list(cell),
         Command::Runs { action: RunsAction::Show { id } } => commands::runs_show(cell, id),
         Command::Replay { id } => commands::replay(cell, id),

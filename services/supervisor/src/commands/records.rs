@@ -31,9 +31,14 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
                     )
                 });
             }
-            None => printer.emit(json!({"event": "run", "id": name, "incomplete": true}), || {
-                format!("{name}  (incomplete)")
-            }),
+            None => match crate::experiment::kind_of_folder(&name) {
+                Some(kind) => printer.emit(json!({"event": "run", "id": name, "experiment": kind}), || {
+                    format!("{name}  (experiment {kind})")
+                }),
+                None => printer.emit(json!({"event": "run", "id": name, "incomplete": true}), || {
+                    format!("{name}  (incomplete)")
+                }),
+            },
         }
     }
     Ok(exit::OK)
@@ -42,7 +47,11 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
 /// `runs show ID`: one record's summary.
 pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
     let config = load_config(cell, &[])?;
-    let path = std::path::Path::new(&config.supervisor.runs_dir).join(id).join("summary.json");
+    let folder = std::path::Path::new(&config.supervisor.runs_dir).join(id);
+    let path = folder.join("summary.json");
+    if folder.is_dir() && !path.exists() {
+        return show_without_summary(&folder, id);
+    }
     let text = std::fs::read_to_string(&path).map_err(|e| {
         CliError::new(
             exit::USAGE,
@@ -56,6 +65,32 @@ pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
         crate::stdout::line(&text);
     }
     Ok(exit::OK)
+}
+
+/// A run folder with no summary: an experiment's (its report), or a cycle that was lost
+/// (what was recorded of it stays in its recording).
+fn show_without_summary(folder: &std::path::Path, id: &str) -> CliResult {
+    if crate::experiment::kind_of_folder(id).is_some() {
+        let report = ["summary.md", "report.md"].iter().map(|f| folder.join(f)).find(|p| p.exists());
+        let mut files: Vec<String> = std::fs::read_dir(folder)
+            .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", folder.display())))?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .collect();
+        files.sort();
+        let text = report.and_then(|p| std::fs::read_to_string(p).ok());
+        crate::stdout::line(&text.unwrap_or_else(|| format!("experiment {id}: {}", files.join(", "))));
+        return Ok(exit::OK);
+    }
+    let recording = folder.join("recording.mcap");
+    let what = if recording.exists() {
+        format!("what was recorded of it is in {}", recording.display())
+    } else {
+        "nothing was recorded of it".to_string()
+    };
+    Err(CliError::new(
+        exit::CYCLE_FAILED,
+        format!("run '{id}' is incomplete: its cycle was lost before it ended (no summary.json); {what}"),
+    ))
 }
 
 /// `config default` and `config check`.

@@ -23,6 +23,18 @@ use svg::Series;
 
 const MAX_PERIODS: u64 = 2_000_000;
 
+/// The experiments' run folders are named `KIND-<unix seconds>`.
+pub const KINDS: [&str; 3] = ["paper", "montecarlo", "envelope"];
+
+/// The experiment a run folder holds, by its name.
+pub fn kind_of_folder(name: &str) -> Option<&'static str> {
+    KINDS.iter().copied().find(|k| {
+        name.strip_prefix(k)
+            .and_then(|rest| rest.strip_prefix('-'))
+            .is_some_and(|stamp| !stamp.is_empty() && stamp.chars().all(|c| c.is_ascii_digit()))
+    })
+}
+
 fn run_folder(base: &Path, name: &str) -> CliResult<PathBuf> {
     let stamp =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
