@@ -51,7 +51,9 @@ fn commands_need_a_running_cell() {
 #[test]
 fn second_up_and_second_start_are_refused_as_busy() {
     let cell = Cell::new("");
-    let up = cell.supervisor(&["up", "--detach", "--fast"]);
+    // Real time: a lockstep cycle on the fly is over in a tenth of a second, before the
+    // second start could find it running.
+    let up = cell.supervisor(&["up", "--detach"]);
     assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
     let again = cell.supervisor(&["up", "--detach"]);
     assert_eq!(again.status.code(), Some(4), "{}", describe(&again));

@@ -184,7 +184,7 @@ pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
     if let Some(p) = &s.planner {
         output::watch::running(&printer, Stamp::now(plant_s(&s)), p);
     }
-    let mut next_timing = Instant::now() + WATCH_TIMING_EVERY;
+    let mut next_timing = Instant::now();
     let mut next_presence = Instant::now() + WATCH_PRESENCE_EVERY;
     while !process::termination_requested() && until.is_none_or(|t| Instant::now() < t) {
         let s = client.poll_status()?;
