@@ -27,8 +27,3 @@ pub fn write(text: &str) {
 pub fn line(text: &str) {
     write(&format!("{text}\n"));
 }
-
-/// Whether a write found standard output closed.
-pub fn closed() -> bool {
-    CLOSED.load(Ordering::Relaxed)
-}
