@@ -201,3 +201,58 @@ fn experiments_and_lost_cycles_are_named_for_what_they_are() {
     let shown = cell.supervisor(&["runs", "show", &experiment]);
     assert_eq!(shown.status.code(), Some(0), "{}", describe(&shown));
 }
+
+/// A default lockstep cycle's recording, read by an independent reader (the Python `mcap`
+/// package, `tests/read_recording.py`): small, compressed, every message valid against its
+/// channel's typed JSON Schema, on the plant's time line, with a metadata record. Its cycle
+/// id survives a reader that holds JSON numbers as doubles (jq, JavaScript).
+#[test]
+fn a_recording_is_small_typed_and_on_plant_time() {
+    let cell = Cell::new("");
+    let out = cell.supervisor(&["run", "--fast", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let lines = json_lines(&out);
+    let done = cycle_done(&lines);
+    let id_as_double = done["cycle_id"].as_f64().expect("cycle_id is a number");
+    let id = done["cycle_id"].as_u64().unwrap();
+    assert_eq!(id_as_double as u64, id, "cycle_id {id} is not exact as a double (above 2^53)");
+    let folder = cell.dir().join("runs").join(format!("{}", id_as_double as u64));
+    let recording = folder.join("recording.mcap");
+    let bytes =
+        std::fs::metadata(&recording).unwrap_or_else(|e| panic!("{}: {e}", recording.display())).len();
+    let plant_time_s = done["plant_time_s"].as_f64().unwrap();
+    println!("recording: {bytes} bytes for {plant_time_s:.2} s of plant time");
+    assert!(bytes <= 5_000_000, "the recording is {bytes} bytes, above 5 MB");
+    let shown = cell.supervisor(&["runs", "show", &format!("{}", id_as_double as u64)]);
+    assert_eq!(shown.status.code(), Some(0), "{}", describe(&shown));
+
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("read_recording.py");
+    let read = Command::new("python3")
+        .arg(&script)
+        .arg(&recording)
+        .output()
+        .expect("python3 runs (.ci/run installs the mcap and jsonschema packages)");
+    assert!(read.status.success(), "{}", describe(&read));
+    let report: Value = serde_json::from_slice(&read.stdout).unwrap();
+    println!("{report}");
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(report["messages"], summary["recording"]["messages"], "{report}");
+    assert_eq!(report["compressions"], serde_json::json!(["zstd"]));
+    assert_eq!(report["metadata"]["cycle_id"], id.to_string());
+    assert_eq!(
+        (report["metadata"]["clock"].as_str(), report["config_clock"].as_str()),
+        (Some("lockstep"), Some("lockstep"))
+    );
+    for topic in ["/sensor", "/ground-truth", "/cycle-events", "/status/motion", "/drive"] {
+        let count = report["channels"].as_object().unwrap().iter().find(|(k, _)| k.ends_with(topic));
+        assert!(count.is_some_and(|(_, n)| n.as_u64() > Some(0)), "no {topic} messages: {report}");
+    }
+    // The time line is the plant's: as long as the cycle's plant time (the recording starts
+    // a little before the cycle and ends as the slide is home), not the lockstep's wall time.
+    let span_s = report["log_time_span_s"].as_f64().unwrap();
+    assert!(
+        span_s >= plant_time_s && span_s < plant_time_s + 3.0,
+        "log_time spans {span_s} s, the cycle {plant_time_s} s"
+    );
+}

@@ -55,7 +55,13 @@ impl CycleRecorder {
         let partial = Path::new(&config.supervisor.runs_dir).join(format!("{cycle_id}{INCOMPLETE}"));
         let traffic = std::fs::create_dir_all(&partial)
             .map_err(|e| format!("cannot create {}: {e}", partial.display()))
-            .and_then(|_| TrafficRecorder::start(config, &partial.join("recording.mcap")));
+            .and_then(|_| {
+                TrafficRecorder::start(
+                    config,
+                    &partial.join("recording.mcap"),
+                    metadata(config, cycle_id, origin),
+                )
+            });
         let (traffic, traffic_error) = match traffic {
             Ok(t) => (Some(t), None),
             Err(e) => (None, Some(e)),
@@ -166,6 +172,23 @@ impl CycleRecorder {
             summary.tolerance_m * 1e6,
         )
     }
+}
+
+/// The recording's `cell` metadata record: which cycle, where it ran, and the configuration.
+fn metadata(
+    config: &CellConfig,
+    cycle_id: u64,
+    origin: Origin,
+) -> std::collections::BTreeMap<String, String> {
+    [
+        ("cycle_id", cycle_id.to_string()),
+        ("ran_on", origin.name().to_string()),
+        ("clock", config.cell.clock.name().to_string()),
+        ("configuration", serde_json::to_string(config).expect("json")),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
 }
 
 /// One line per record in the runs folder, newest first: (folder name, summary or None if

@@ -55,6 +55,11 @@ macro_rules! choice {
 
         impl $name {
             pub const NAMES: &'static [&'static str] = &[$($text,)+];
+
+            /// Its name in the file.
+            pub fn name(self) -> &'static str {
+                match self { $($name::$variant => $text,)+ }
+            }
         }
     };
 }

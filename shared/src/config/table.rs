@@ -31,10 +31,6 @@ impl PlannerMode {
     pub fn from_code(code: u32) -> Option<Self> {
         [PlannerMode::OnTheFly, PlannerMode::Stopped].into_iter().find(|m| m.code() == code)
     }
-
-    pub fn name(self) -> &'static str {
-        Self::NAMES[self.code() as usize - 1]
-    }
 }
 
 choice! {
