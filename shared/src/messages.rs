@@ -560,6 +560,40 @@ pub struct PlantStatus {
     pub _reserved_place: u32,
 }
 
+coded_enum!(
+    /// How the recorder's last cycle record went (`RecorderStatus::last_record_result`).
+    RecordResult {
+        None = 0 => "no record yet",
+        Written = 1 => "written",
+        /// The cycle ended without its end being seen (the planner lost it, or the recorder
+        /// was stopped while recording): written as the record of a lost cycle.
+        Lost = 2 => "written as a lost cycle",
+        /// It could not be written (full disk, no permission): see the recorder's log.
+        Failed = 3 => "could not be written",
+    }
+);
+
+/// The recorder's periodic status (and one at once after each record it writes).
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
+#[type_name("cell.RecorderStatus.v1")]
+#[repr(C)]
+pub struct RecorderStatus {
+    pub process_id: u32,
+    /// 1 while a cycle is being recorded.
+    pub recording: u32,
+    /// The cycle being recorded (0: none).
+    pub recording_cycle_id: u64,
+    /// The cycle of the last record written (0: none yet).
+    pub last_record_cycle_id: u64,
+    /// [`RecordResult`] code of it.
+    pub last_record_result: u32,
+    /// Cycle records in `supervisor.runs_dir` after the retention rule ran.
+    pub records_kept: u32,
+    pub records_bytes: u64,
+    /// Records the retention rule removed since the recorder started.
+    pub records_removed: u64,
+}
+
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
 /// by motion or the planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
@@ -674,7 +708,7 @@ mod tests {
     fn the_readme_names_the_current_payload_types() {
         use iceoryx2::prelude::ZeroCopySend;
         // SAFETY: `type_name` returns the pinned name the derive was given; nothing else.
-        let current: [&str; 11] = unsafe {
+        let current: [&str; 12] = unsafe {
             [
                 SensorSample::type_name(),
                 DriveCommand::type_name(),
@@ -687,6 +721,7 @@ mod tests {
                 PlantStatus::type_name(),
                 GroundTruth::type_name(),
                 CycleEvent::type_name(),
+                RecorderStatus::type_name(),
             ]
         };
         let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();

@@ -23,6 +23,7 @@ pub struct CellStatus {
     pub planner: Option<PlannerStatus>,
     pub plant: Option<PlantStatus>,
     pub truth: Option<GroundTruth>,
+    pub recorder: Option<RecorderStatus>,
 }
 
 pub struct CellClient {
@@ -32,6 +33,7 @@ pub struct CellClient {
     motion: Sub<MotionStatus>,
     planner: Sub<PlannerStatus>,
     plant: Sub<PlantStatus>,
+    recorder: Sub<RecorderStatus>,
     /// Only for commands that report the simulator's truth (`run`, `start`): every new
     /// subscriber makes the plant's publisher set up a connection in its loop.
     truth: Option<Sub<GroundTruth>>,
@@ -41,23 +43,34 @@ pub struct CellClient {
 impl CellClient {
     /// Ports for control and status (no ground truth).
     pub fn open(config: &CellConfig) -> CliResult<Self> {
-        Self::open_with(config, false)
+        Self::open_with(config, false, "supervisor")
     }
 
     /// Ports including the simulator's ground truth.
     pub fn open_with_truth(config: &CellConfig) -> CliResult<Self> {
-        Self::open_with(config, true)
+        Self::open_with(config, true, "supervisor")
     }
 
-    fn open_with(config: &CellConfig, with_truth: bool) -> CliResult<Self> {
+    /// Ports including the ground truth, on a node named `node_name` (the recorder's).
+    pub fn open_as(config: &CellConfig, node_name: &str) -> CliResult<Self> {
+        Self::open_with(config, true, node_name)
+    }
+
+    /// The node the ports are on, for a caller's own ports.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self._node
+    }
+
+    fn open_with(config: &CellConfig, with_truth: bool, node_name: &str) -> CliResult<Self> {
         let prefix = &config.cell.prefix;
-        let node = services::create_node(prefix, "supervisor")?;
+        let node = services::create_node(prefix, node_name)?;
         Ok(Self {
             control: CONTROL.open(&node, prefix)?.publisher_builder().create()?,
             events: CYCLE_EVENTS.open(&node, prefix)?.subscriber_builder().create()?,
             motion: MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
             planner: PLANNER_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
             plant: PLANT_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
+            recorder: RECORDER_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
             truth: if with_truth {
                 Some(GROUND_TRUTH.open(&node, prefix)?.subscriber_builder().create()?)
             } else {
@@ -94,6 +107,7 @@ impl CellClient {
         newest(&self.motion, &mut self.status.motion)?;
         newest(&self.planner, &mut self.status.planner)?;
         newest(&self.plant, &mut self.status.plant)?;
+        newest(&self.recorder, &mut self.status.recorder)?;
         if let Some(truth) = &self.truth {
             newest(truth, &mut self.status.truth)?;
         }

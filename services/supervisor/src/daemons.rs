@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use cell_runtime::daemon::write_atomically;
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::services::{list_cell_nodes, remove_dead_nodes, NodeEntry};
@@ -12,7 +13,7 @@ use cell_shared::services::{list_cell_nodes, remove_dead_nodes, NodeEntry};
 use crate::{CliError, CliResult};
 
 /// The daemons in start order (stop order is motion and planner first, then the plant).
-pub const DAEMONS: [&str; 3] = ["plant-sim", "motion", "planner"];
+pub const DAEMONS: [&str; 4] = ["plant-sim", "motion", "planner", "recorder"];
 
 /// Where a daemon's binary is: `CELL_BIN_DIR`, else next to this executable.
 pub fn binary_path(name: &str) -> CliResult<PathBuf> {
@@ -36,22 +37,6 @@ pub fn binary_path(name: &str) -> CliResult<PathBuf> {
 }
 
 pub use cell_runtime::daemon::state_dir;
-
-/// Writes a file atomically: a crash leaves the old file or the new one, never half.
-pub fn write_atomically(path: &Path, contents: &str) -> std::io::Result<()> {
-    use std::io::Write as _;
-    let tmp = path.with_extension("tmp");
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(contents.as_bytes())?;
-        f.sync_all()
-    });
-    if let Err(e) = written {
-        // No half-written file left behind (a full disk, say).
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path)
-}
 
 /// Alive nodes of this cell, by role.
 pub fn alive_nodes(prefix: &str) -> Vec<NodeEntry> {

@@ -208,7 +208,7 @@ impl CycleFollower {
             end,
             motion_reason: motion_reason(done, end, status),
             tolerance_m: done.tolerance_m,
-            end_detail: None,
+            end_detail: end_detail(&self.config, end),
             plant_time_s,
             wall_time_s: now.duration_since(self.started).as_secs_f64(),
             planner_mode: PlannerMode::from_code(done.planner_mode),
@@ -219,6 +219,13 @@ impl CycleFollower {
             lower_bound_start_offset_m: self.bound_start_offset_m(),
         }
     }
+}
+
+/// What the configuration adds to a cycle's end: a part beyond the probe's range is told
+/// the range and where it would be measured.
+fn end_detail(config: &CellConfig, end: CycleEnd) -> Option<String> {
+    (end == CycleEnd::ProbeOutOfRange)
+        .then(|| cell_shared::probe::Probe::new(&config.axes).beyond_range_advice(config.part.radius_m))
 }
 
 /// Motion's part in the end: the reason the `Done` event carries, else — for a cycle that

@@ -1,11 +1,15 @@
 //! The supervisor: the operator's CLI and the keeper of the cell's daemons.
 //!
 //! - [`cli`]: the command line;
-//! - [`daemons`]: finding, spawning, watching and stopping plant-sim, motion and planner;
+//! - [`daemons`]: finding, spawning, watching and stopping plant-sim, motion, planner and
+//!   the recorder;
 //! - [`client`]: the iceoryx2 ports a CLI uses to talk to a running cell;
 //! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
 //! - [`presence`]: whether a daemon reports, is silent (since when) or is not running;
-//! - [`record`]: the run record each cycle leaves;
+//! - [`keeper`]: the recorder daemon (`src/bin/recorder.rs`): every cycle's record, whoever
+//!   started it; [`recorder`] its MCAP recording, [`record`] the run record's folder,
+//!   [`running_config`] the configuration the daemons say they run, [`retention`] how many
+//!   records stay;
 //! - [`replay`]: two recordings of a lockstep cycle compared message by message;
 //! - [`follow`]: what the supervisor decides while it follows a cycle;
 //! - [`commands`]: one function per subcommand;
@@ -17,11 +21,14 @@ pub mod commands;
 pub mod daemons;
 pub mod experiment;
 pub mod follow;
+pub mod keeper;
 pub mod output;
 pub mod presence;
 pub mod record;
 pub mod recorder;
 pub mod replay;
+pub mod retention;
+pub mod running_config;
 pub mod stdout;
 
 /// A failed command: what to tell the operator and which exit code to return.

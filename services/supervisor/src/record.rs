@@ -14,7 +14,7 @@ use serde_json::{json, Value};
 
 use crate::experiment::svg::{self, Series};
 use crate::output::{self, CycleSummary};
-use crate::recorder::TrafficRecorder;
+use crate::recorder::Traffic;
 
 const INCOMPLETE: &str = ".incomplete";
 
@@ -37,42 +37,47 @@ impl Origin {
     }
 }
 
-/// Collects a cycle's events as they stream in, and records all traffic meanwhile.
+/// One cycle's record in the making: its folder, and the events the summary and plots are
+/// drawn from. The recording itself is [`Traffic`]'s, begun here.
 pub struct CycleRecorder {
+    pub cycle_id: u64,
     partial: PathBuf,
     origin: Origin,
-    traffic: Option<TrafficRecorder>,
+    /// Why there is no recording (the folder or file could not be made).
     traffic_error: Option<String>,
+    /// Which daemon stated which part of the configuration (`running_config`).
+    config_sources: Value,
     /// Every measurement: (magnitude, table-frame angle).
     measurements: Vec<(f64, f64)>,
     strikes: Vec<CycleEvent>,
 }
 
 impl CycleRecorder {
-    /// Opens `<runs_dir>/<cycle id>.incomplete/` and starts `recording.mcap` there. Failing
-    /// to record (full disk, no permission) is reported, never fatal to the cycle.
-    pub fn start(config: &CellConfig, cycle_id: u64, origin: Origin) -> Self {
+    /// Opens `<runs_dir>/<cycle id>.incomplete/` and starts `recording.mcap` there with the
+    /// start request. Failing to record (full disk, no permission) is reported in the
+    /// record, never fatal.
+    pub fn begin(
+        config: &CellConfig,
+        start: &ControlRequest,
+        origin: Origin,
+        config_sources: Value,
+        traffic: &mut Traffic,
+    ) -> Self {
+        let cycle_id = start.request_id;
         let partial = Path::new(&config.supervisor.runs_dir).join(format!("{cycle_id}{INCOMPLETE}"));
-        let traffic = std::fs::create_dir_all(&partial)
+        let begun = std::fs::create_dir_all(&partial)
             .map_err(|e| format!("cannot create {}: {e}", partial.display()))
             .and_then(|_| {
-                TrafficRecorder::start(
-                    config,
-                    &partial.join("recording.mcap"),
-                    metadata(config, cycle_id, origin),
-                )
+                traffic.begin(&partial.join("recording.mcap"), metadata(config, cycle_id, origin), start)
             });
-        let (traffic, traffic_error) = match traffic {
-            Ok(t) => (Some(t), None),
-            Err(e) => (None, Some(e)),
-        };
-        Self { partial, origin, traffic, traffic_error, measurements: Vec::new(), strikes: Vec::new() }
-    }
-
-    /// Moves recorded traffic to the file; call often.
-    pub fn poll(&mut self) {
-        if let Some(t) = self.traffic.as_mut() {
-            t.poll();
+        Self {
+            cycle_id,
+            partial,
+            origin,
+            traffic_error: begun.err(),
+            config_sources,
+            measurements: Vec::new(),
+            strikes: Vec::new(),
         }
     }
 
@@ -86,45 +91,69 @@ impl CycleRecorder {
         }
     }
 
-    /// Finishes the recording and writes the record; returns its folder.
-    pub fn write(mut self, config: &CellConfig, summary: &CycleSummary) -> Result<PathBuf, String> {
+    /// A cycle that never ran (the planner refused it): no record.
+    pub fn discard(self, traffic: &mut Traffic) {
+        traffic.discard();
+        let _ = std::fs::remove_dir_all(&self.partial);
+    }
+
+    /// Finishes the recording and writes the record of a cycle that ended (`Ok`) or was
+    /// lost (`Err(why)`), from the configuration the daemons run; returns its folder.
+    pub fn write(
+        self,
+        config: &CellConfig,
+        outcome: Result<&CycleSummary, &str>,
+        traffic: &mut Traffic,
+    ) -> Result<PathBuf, String> {
         let base = Path::new(&config.supervisor.runs_dir);
-        let final_dir = base.join(summary.cycle_id.to_string());
+        let final_dir = base.join(self.cycle_id.to_string());
         let partial = self.partial.clone();
-        let recording = match self.traffic.take().map(TrafficRecorder::finish) {
-            Some(Ok(messages)) => json!({"file": "recording.mcap", "messages": messages}),
-            Some(Err(e)) => json!({"file": "recording.mcap", "error": e}),
-            None => json!({"error": self.traffic_error.clone().unwrap_or_default()}),
+        let recording = match (&self.traffic_error, traffic.finish()) {
+            (Some(e), _) => json!({"error": e}),
+            (None, Ok(messages)) => json!({"file": "recording.mcap", "messages": messages}),
+            (None, Err(e)) => json!({"file": "recording.mcap", "error": e}),
         };
         let fail = |what: &str, e: std::io::Error| format!("run record {}: {what}: {e}", final_dir.display());
         std::fs::create_dir_all(&partial).map_err(|e| fail("cannot create the folder", e))?;
-        let mut summary_json = self.summary_json(config, summary);
+        let mut summary_json = self.summary_json(config, outcome);
         summary_json["recording"] = recording;
+        let tolerance_m = outcome.map_or(config.tolerance_m(), |s| s.tolerance_m);
         let files = [
             ("summary.json", serde_json::to_string_pretty(&summary_json).expect("json")),
             ("strikes.csv", self.strikes_csv()),
-            ("offset.svg", self.offset_svg(summary)),
-            ("polar.svg", self.polar_svg(summary)),
+            ("offset.svg", self.offset_svg(outcome.ok(), config.planner.strategy, tolerance_m)),
+            ("polar.svg", self.polar_svg(tolerance_m)),
         ];
         for (name, text) in files {
-            crate::daemons::write_atomically(&partial.join(name), &text).map_err(|e| fail(name, e))?;
+            cell_runtime::daemon::write_atomically(&partial.join(name), &text).map_err(|e| fail(name, e))?;
         }
         std::fs::rename(&partial, &final_dir).map_err(|e| fail("cannot complete the folder", e))?;
         Ok(final_dir)
     }
 
-    fn summary_json(&self, config: &CellConfig, summary: &CycleSummary) -> Value {
-        let mut result = output::done_json(summary);
-        result.as_object_mut().expect("object").remove("event");
+    fn summary_json(&self, config: &CellConfig, outcome: Result<&CycleSummary, &str>) -> Value {
+        let (result, bound) = match outcome {
+            Ok(summary) => {
+                let mut result = output::done_json(summary);
+                result.as_object_mut().expect("object").remove("event");
+                let bound =
+                    output::lower_bound_json(&summary.lower_bound, summary.lower_bound_start_offset_m);
+                (result, bound)
+            }
+            Err(why) => {
+                (json!({"converged": false, "lost": why, "strikes": self.strikes.len()}), Value::Null)
+            }
+        };
         json!({
-            "cycle_id": summary.cycle_id,
+            "cycle_id": self.cycle_id,
             "ran_on": self.origin.name(),
             "recorded_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
             "result": result,
-            "cycle_time_lower_bound": output::lower_bound_json(&summary.lower_bound, summary.lower_bound_start_offset_m),
+            "cycle_time_lower_bound": bound,
             "strikes": self.strikes.iter().map(output::strike_json).collect::<Vec<_>>(),
             "measurements_um": self.measurements.iter().map(|(m, a)| json!({"offset_um": m * 1e6, "angle_rad": a})).collect::<Vec<_>>(),
             "config": config,
+            "config_stated_by": self.config_sources,
         })
     }
 
@@ -150,26 +179,27 @@ impl CycleRecorder {
         csv
     }
 
-    fn offset_svg(&self, summary: &CycleSummary) -> String {
+    fn offset_svg(&self, summary: Option<&CycleSummary>, strategy: Strategy, tolerance_m: f64) -> String {
         let start = self.measurements.first().map_or(f64::NAN, |m| m.0 * 1e6);
         let points = std::iter::once((0.0, start))
             .chain(self.strikes.iter().map(|e| (e.strike_number as f64, e.offset_after_m * 1e6)))
             .collect();
-        let series = [Series { label: summary.strategy.describe().into(), points }];
+        let strategy = summary.map_or(strategy, |s| s.strategy);
+        let series = [Series { label: strategy.describe().into(), points }];
         svg::offset_chart(
-            &format!("Cycle {}: off-centre distance vs strike", summary.cycle_id),
+            &format!("Cycle {}: off-centre distance vs strike", self.cycle_id),
             &series,
-            summary.tolerance_m * 1e6,
+            tolerance_m * 1e6,
         )
     }
 
-    fn polar_svg(&self, summary: &CycleSummary) -> String {
+    fn polar_svg(&self, tolerance_m: f64) -> String {
         let points = self.measurements.iter().map(|(m, a)| (m * a.cos() * 1e6, m * a.sin() * 1e6)).collect();
         let series = [Series { label: "measured".into(), points }];
         svg::polar_chart(
-            &format!("Cycle {}: part path (table frame, measured)", summary.cycle_id),
+            &format!("Cycle {}: part path (table frame, measured)", self.cycle_id),
             &series,
-            summary.tolerance_m * 1e6,
+            tolerance_m * 1e6,
         )
     }
 }
@@ -189,6 +219,48 @@ fn metadata(
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect()
+}
+
+/// Finishes the `.incomplete` folders a killed recorder left, as records of lost cycles
+/// (what was recorded stays; a recording without its footer is said to be torn). Returns
+/// each cycle id and what was done.
+pub fn finish_stale(config: &CellConfig) -> Vec<(u64, String)> {
+    let base = Path::new(&config.supervisor.runs_dir);
+    let Ok(entries) = std::fs::read_dir(base) else { return Vec::new() };
+    let mut done = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(id) = name.strip_suffix(INCOMPLETE).and_then(|id| id.parse::<u64>().ok()) else { continue };
+        let folder = entry.path();
+        let recording = folder.join("recording.mcap");
+        let readable =
+            std::fs::read(&recording).ok().is_some_and(|b| matches!(mcap::Summary::read(&b), Ok(Some(_))));
+        let summary = json!({
+            "cycle_id": id,
+            "result": {"converged": false, "lost": "the recorder stopped (killed or crashed) while recording this cycle"},
+            "recording": if readable {
+                json!({"file": "recording.mcap"})
+            } else {
+                json!({"file": "recording.mcap", "error": "torn: the recorder stopped before its footer (read it as a stream)"})
+            },
+            "strikes": [],
+            "measurements_um": [],
+        });
+        let final_dir = base.join(id.to_string());
+        let written = cell_runtime::daemon::write_atomically(
+            &folder.join("summary.json"),
+            &serde_json::to_string_pretty(&summary).expect("json"),
+        )
+        .and_then(|_| std::fs::rename(&folder, &final_dir));
+        done.push((
+            id,
+            match written {
+                Ok(()) => format!("finished {} as the record of a lost cycle", final_dir.display()),
+                Err(e) => format!("cannot finish {}: {e}", folder.display()),
+            },
+        ));
+    }
+    done
 }
 
 /// One line per record in the runs folder, newest first: (folder name, summary or None if
@@ -261,14 +333,15 @@ mod tests {
             ..Default::default()
         };
         let recorder = CycleRecorder {
+            cycle_id: 7,
             partial: PathBuf::new(),
             origin: Origin::NewCell,
-            traffic: None,
             traffic_error: None,
+            config_sources: Value::Null,
             measurements: vec![(20e-3, 1.0)],
             strikes: vec![strike],
         };
-        let v = recorder.summary_json(&config, &summary);
+        let v = recorder.summary_json(&config, Ok(&summary));
         let result = &v["result"];
         assert_eq!(result["planner_mode"], "on-the-fly");
         assert_eq!(result["cycle_time_s"], 6.12);

@@ -33,6 +33,37 @@ pub fn heartbeat_path(state_dir: &Path, role: &str) -> PathBuf {
     state_dir.join(format!("{role}.heartbeat"))
 }
 
+/// Where a daemon states the configuration it runs, as JSON `{"process_id", "config"}`:
+/// a run record is built from what the daemons say they run, not from what a CLI asked.
+pub fn running_config_path(state_dir: &Path, role: &str) -> PathBuf {
+    state_dir.join(format!("{role}.running.json"))
+}
+
+/// Writes `contents` to `path` through a temporary file and a rename: a reader sees the
+/// old file or the new one, never a torn one, and a failed write (full disk) leaves none.
+pub fn write_atomically(path: &Path, contents: &str) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let tmp = path.with_extension("tmp");
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(contents.as_bytes())?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// States the configuration this process runs (see [`running_config_path`]).
+fn report_running_config(dir: &Path, role: &str, config: &CellConfig) {
+    let report = serde_json::json!({"process_id": std::process::id(), "config": config});
+    let path = running_config_path(dir, role);
+    if let Err(e) = write_atomically(&path, &report.to_string()) {
+        tracing::warn!("cannot state the running configuration in {}: {e}", path.display());
+    }
+}
+
 pub type DaemonResult = Result<(), Box<dyn std::error::Error>>;
 
 /// Parses the command line, loads and validates the configuration, sets up logging and
@@ -59,6 +90,7 @@ pub fn run_daemon(
         tracing::warn!("no heartbeat file: cannot create {}: {e}", dir.display());
     }
     process::set_heartbeat_file(heartbeat_path(&dir, name));
+    report_running_config(&dir, name, &config);
     match body(&config) {
         Ok(()) => std::process::exit(exit::OK),
         Err(e) => {

@@ -339,8 +339,18 @@ section! {
     pub struct SupervisorSection in supervisor {
         /// Folder of the run records (relative to the working directory).
         runs_dir: String = "runs".into(), "", Range::Text { valid: |dir| !dir.is_empty(), allowed: "a folder path" };
-        /// How often `up` restarts a planner that died (motion is never restarted).
+        /// How often `up` restarts a planner (or the recorder) that died (motion is never
+        /// restarted).
         planner_restarts: u32 = 3, "", int(0, 100);
+        /// How many records of converged cycles the recorder keeps in `runs_dir`, newest
+        /// first; it removes older ones after writing each record.
+        keep_runs: u32 = 200, "", int(1, 1_000_000);
+        /// How many records of failed or lost cycles it keeps (kept longer: they are the
+        /// ones worth reading).
+        keep_failed_runs: u32 = 1000, "", int(1, 1_000_000);
+        /// At most this much in cycle records altogether: the oldest go first, converged
+        /// before failed (the newest record is always kept). Experiments are not counted.
+        keep_runs_max_bytes: u64 = 10_000_000_000, "B", int(10_000_000, 1_000_000_000_000_000);
     }
 }
 

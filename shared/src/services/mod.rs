@@ -73,6 +73,7 @@ pub const LOCKSTEP_ACK: Topic<LockstepAck> =
 pub const MOTION_STATUS: Topic<MotionStatus> = Topic::new("status/motion", STATUS);
 pub const PLANNER_STATUS: Topic<PlannerStatus> = Topic::new("status/planner", STATUS);
 pub const PLANT_STATUS: Topic<PlantStatus> = Topic::new("status/plant-sim", STATUS);
+pub const RECORDER_STATUS: Topic<RecorderStatus> = Topic::new("status/recorder", STATUS);
 /// Plant → supervisor, tests. Simulation only.
 pub const GROUND_TRUTH: Topic<GroundTruth> =
     Topic::new("ground-truth", Qos { history: 1, buffer: 2048, max_publishers: 1, max_subscribers: 8 });

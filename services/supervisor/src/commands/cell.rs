@@ -63,9 +63,10 @@ enum UpEnding {
     Failed(String),
 }
 
-/// Watches the daemons until the cell must come down. A dead planner is restarted within
-/// `supervisor.planner_restarts` (the servo never waits on it); motion is never restarted
-/// silently after a fault.
+/// Watches the daemons until the cell must come down. A dead planner or recorder is
+/// restarted within `supervisor.planner_restarts` (the servo waits on neither; a restarted
+/// recorder finishes what its predecessor left as a lost cycle's record); motion is never
+/// restarted silently after a fault.
 fn keep_up(daemons: &mut Daemons, config: &CellConfig, printer: &Printer) -> CliResult<UpEnding> {
     let mut restarts_left = config.supervisor.planner_restarts;
     while !process::termination_requested() {
@@ -76,7 +77,7 @@ fn keep_up(daemons: &mut Daemons, config: &CellConfig, printer: &Printer) -> Cli
         if gone.orderly {
             return Ok(UpEnding::StoppedBy(gone.role));
         }
-        if gone.role != "planner" || restarts_left == 0 {
+        if !["planner", "recorder"].contains(&gone.role) || restarts_left == 0 {
             return Ok(UpEnding::Failed(gone.why));
         }
         restarts_left -= 1;

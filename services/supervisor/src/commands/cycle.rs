@@ -15,7 +15,7 @@ use crate::client::{start_request, CellClient};
 use crate::daemons::{self, Daemons};
 use crate::follow::{CycleFollower, Next};
 use crate::output::{self, CycleSummary, Printer};
-use crate::record::{CycleRecorder, Origin};
+use crate::running_config::START_KEYS;
 use crate::{CliError, CliResult};
 
 /// How often a followed cycle looks at the cell's status (for the planner and the
@@ -49,7 +49,7 @@ pub fn cycle_on_new_daemons(config: &CellConfig, printer: &Printer) -> CliResult
     let result = (|| -> CliResult<CycleSummary> {
         let mut client = CellClient::open_with_truth(config)?;
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
-        let summary = follow_cycle(&mut client, config, printer, Origin::NewCell, || daemons.exited())?;
+        let summary = follow_cycle(&mut client, config, printer, || daemons.exited())?;
         client.send_control(ControlKind::Shutdown)?;
         Ok(summary)
     })();
@@ -59,6 +59,7 @@ pub fn cycle_on_new_daemons(config: &CellConfig, printer: &Printer) -> CliResult
 
 /// `start`: a cycle on a running cell.
 pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
+    refuse_keys_a_start_cannot_apply(&cell.overrides)?;
     let config = load_config(cell, &cycle_overrides(cycle))?;
     let printer = Printer::new(cell.json);
     let prefix = config.cell.prefix.clone();
@@ -70,7 +71,7 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     }
     // The node registry is a folder scan: look at it twice a second, not every poll.
     let mut next_check = Instant::now();
-    let summary = follow_cycle(&mut client, &config, &printer, Origin::RunningCell, || {
+    let summary = follow_cycle(&mut client, &config, &printer, || {
         if Instant::now() < next_check {
             return None;
         }
@@ -79,6 +80,33 @@ pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
     })?;
     printer.emit(output::done_json(&summary), || output::done_text(&summary));
     Ok(summary_code(&summary))
+}
+
+/// A start request carries only the planner's cycle keys ([`START_KEYS`]); the running
+/// daemons keep the rest of the configuration they were started with. `cell.prefix` names
+/// the cell. Anything else would be recorded but not applied: refused, naming the keys.
+fn refuse_keys_a_start_cannot_apply(overrides: &[String]) -> CliResult<()> {
+    let key_of = |o: &String| o.split_once('=').map_or(o.trim(), |(k, _)| k.trim()).to_string();
+    let refused: Vec<String> = overrides
+        .iter()
+        .map(key_of)
+        .filter(|k| k != "cell.prefix" && !START_KEYS.contains(&k.as_str()))
+        .collect();
+    if refused.is_empty() {
+        return Ok(());
+    }
+    Err(CliError::new(
+        exit::USAGE,
+        format!(
+            "start cannot apply {} to a running cell: its daemons keep the configuration they were \
+             started with. A start carries only {} (or --strategy, --tolerance-um, \
+             --velocity-mm-per-min, --max-strikes). To run with them: `supervisor down`, then \
+             `supervisor --set KEY=VALUE up`, or `supervisor --set KEY=VALUE run` for one cycle on \
+             a new cell",
+            refused.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", "),
+            START_KEYS.join(", ")
+        ),
+    ))
 }
 
 /// Sends a start request and returns once the planner accepted it.
@@ -133,19 +161,22 @@ fn refuse_in_error_stop(client: &mut CellClient) -> CliResult<()> {
     }
 }
 
-/// Sends a start request and follows the cycle to its end, printing each strike.
+/// Sends a start request and follows the cycle to its end, printing each strike; returns
+/// once the slide is home and the recorder has written the cycle's record.
 fn follow_cycle(
     client: &mut CellClient,
     config: &CellConfig,
     printer: &Printer,
-    origin: Origin,
     mut daemon_gone: impl FnMut() -> Option<String>,
 ) -> CliResult<CycleSummary> {
     let request = start_request(config);
     client.discard_events()?;
-    // Recording starts before the request, so it holds the whole exchange.
-    let mut recorder = CycleRecorder::start(config, request.request_id, origin);
-    recorder.poll();
+    let recorder = client.poll_status()?.recorder;
+    if recorder.is_none() {
+        printer.emit(json!({"event": "not_recorded", "message": NO_RECORDER}), || {
+            format!("warning: {NO_RECORDER}")
+        });
+    }
     let id = client.send(request)?;
     let mut follower = CycleFollower::new(id, config, Instant::now());
     let mut status_polled = Instant::now();
@@ -154,16 +185,15 @@ fn follow_cycle(
             if !follower.ours(&event) {
                 continue;
             }
-            recorder.on_event(&event);
             if let Some(done) = carry_out(follower.on_event(&event), client, printer)? {
-                let mut summary = follower.summary(&done, &client.poll_status()?, Instant::now());
-                summary.end_detail = end_detail(config, summary.end);
-                wait_for_the_slide_home(client, config, &mut recorder)?;
-                write_record(recorder, config, &summary, printer);
+                let summary = follower.summary(&done, &client.poll_status()?, Instant::now());
+                wait_for_the_slide_home(client, config)?;
+                if recorder.is_some() {
+                    show_record(client, config, id, printer)?;
+                }
                 return Ok(summary);
             }
         }
-        recorder.poll();
         if status_polled.elapsed() > STATUS_POLL {
             status_polled = Instant::now();
             let status = client.poll_status()?;
@@ -183,21 +213,18 @@ fn follow_cycle(
     }
 }
 
-/// Longest a finished cycle waits for the slide to be home.
+const NO_RECORDER: &str = "no recorder is running on this cell: the cycle leaves no run record (start the cell with `supervisor up`, or the cell-recorder unit)";
+
+/// Longest a finished cycle waits for the slide to be home, and then for its record.
 const HOME_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// On the fly the slide waits beside the part until the cycle ends, then goes home: the
 /// command returns once it is there (or motion is stopped in error-stop, or has no torque),
-/// so what comes next (`place`, another `start`) finds the cell idle. The record holds the
-/// move. Gives up quietly after [`HOME_TIMEOUT`]: the cycle's result stands.
-fn wait_for_the_slide_home(
-    client: &mut CellClient,
-    config: &CellConfig,
-    recorder: &mut CycleRecorder,
-) -> CliResult<()> {
+/// so what comes next (`place`, another `start`) finds the cell idle. Gives up quietly after
+/// [`HOME_TIMEOUT`]: the cycle's result stands.
+fn wait_for_the_slide_home(client: &mut CellClient, config: &CellConfig) -> CliResult<()> {
     let deadline = Instant::now() + HOME_TIMEOUT;
     while Instant::now() < deadline {
-        recorder.poll();
         if let Some(m) = client.poll_status()?.motion {
             let home = (m.slide_position_m - config.axes.slide_home_m).abs() < 1e-4;
             match AxisState::from_code(m.state) {
@@ -211,11 +238,35 @@ fn wait_for_the_slide_home(
     Ok(())
 }
 
-/// What the configuration adds to a cycle's end: a part beyond the probe's range is told
-/// the range and where it would be measured.
-fn end_detail(config: &CellConfig, end: CycleEnd) -> Option<String> {
-    (end == CycleEnd::ProbeOutOfRange)
-        .then(|| cell_shared::probe::Probe::new(&config.axes).beyond_range_advice(config.part.radius_m))
+/// Waits for the recorder to say it wrote cycle `id`'s record, and says where it is.
+fn show_record(client: &mut CellClient, config: &CellConfig, id: u64, printer: &Printer) -> CliResult<()> {
+    let deadline = Instant::now() + HOME_TIMEOUT;
+    while Instant::now() < deadline {
+        if let Some(r) = client.poll_status()?.recorder.filter(|r| r.last_record_cycle_id == id) {
+            let folder = std::path::Path::new(&config.supervisor.runs_dir).join(id.to_string());
+            match RecordResult::from_code(r.last_record_result) {
+                Some(RecordResult::Written | RecordResult::Lost) => printer
+                    .emit(json!({"event": "run_record", "folder": folder}), || {
+                        format!("run record: {}", folder.display())
+                    }),
+                _ => {
+                    let why = format!(
+                        "the recorder could not write the run record of cycle {id}: {}",
+                        crate::keeper::last_error(&config.cell.prefix, id)
+                            .unwrap_or_else(|| "see its log".into())
+                    );
+                    printer.emit(json!({"event": "run_record_failed", "message": why}), || {
+                        format!("warning: {why}")
+                    })
+                }
+            }
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let why = format!("the recorder did not say it wrote the record of cycle {id} within {HOME_TIMEOUT:?}");
+    printer.emit(json!({"event": "run_record_failed", "message": why}), || format!("warning: {why}"));
+    Ok(())
 }
 
 /// Does what the follower decided; returns the cycle's `Done` event once it came.
@@ -236,16 +287,4 @@ fn carry_out(next: Next, client: &CellClient, printer: &Printer) -> CliResult<Op
         }
     }
     Ok(None)
-}
-
-/// Writes the cycle's run record. One that cannot be written (full disk, say) is reported;
-/// the cycle's result stands.
-fn write_record(recorder: CycleRecorder, config: &CellConfig, summary: &CycleSummary, printer: &Printer) {
-    match recorder.write(config, summary) {
-        Ok(dir) => printer
-            .emit(json!({"event": "run_record", "folder": dir}), || format!("run record: {}", dir.display())),
-        Err(why) => {
-            printer.emit(json!({"event": "run_record_failed", "message": why}), || format!("warning: {why}"))
-        }
-    }
 }

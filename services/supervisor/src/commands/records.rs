@@ -17,8 +17,30 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
     let dir = std::path::Path::new(&config.supervisor.runs_dir);
     let rows = record::list(dir)
         .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", dir.display())))?;
+    let rule = crate::retention::Rule::of(&config.supervisor);
+    let kept = crate::retention::records(dir).unwrap_or_default();
+    let bytes: u64 = kept.iter().map(|r| r.bytes).sum();
+    printer.emit(
+        json!({"event": "retention", "keep_runs": rule.keep_runs, "keep_failed_runs": rule.keep_failed_runs,
+               "keep_runs_max_bytes": rule.max_bytes, "records": kept.len(), "bytes": bytes}),
+        || {
+            format!(
+                "{}: {} cycle records, {} (the recorder keeps {})",
+                dir.display(),
+                kept.len(),
+                crate::retention::human_bytes(bytes),
+                rule.describe()
+            )
+        },
+    );
     for (name, summary) in rows {
         match summary {
+            Some(v) if v["result"]["lost"].is_string() => {
+                let why = v["result"]["lost"].as_str().unwrap_or_default();
+                printer.emit(json!({"event": "run", "id": name, "result": v["result"]}), || {
+                    format!("{name}  lost: {why}")
+                })
+            }
             Some(v) => {
                 let r = &v["result"];
                 printer.emit(json!({"event": "run", "id": name, "result": r}), || {

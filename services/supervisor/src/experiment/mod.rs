@@ -46,7 +46,7 @@ fn run_folder(base: &Path, name: &str) -> CliResult<PathBuf> {
 }
 
 fn write(dir: &Path, file: &str, text: &str) -> CliResult<()> {
-    crate::daemons::write_atomically(&dir.join(file), text).map_err(|e| {
+    cell_runtime::daemon::write_atomically(&dir.join(file), text).map_err(|e| {
         CliError::new(
             exit::INTERNAL,
             format!("cannot write {}: {e} (is the disk full?)", dir.join(file).display()),

@@ -1,5 +1,6 @@
-//! Records every service's traffic of a cycle to MCAP, in the supervisor — never in
-//! motion's loop. Messages are JSON with a typed JSON Schema per channel (`typed`), in
+//! Records every service's traffic of a cycle to MCAP, in the recorder daemon — never in
+//! motion's loop. Its subscribers stay open for its life; a file is open only while a cycle
+//! is recorded (in between, what arrives is drained and dropped). Messages are JSON with a typed JSON Schema per channel (`typed`), in
 //! zstd-compressed chunks with message and chunk indexes and statistics, so Foxglove can
 //! seek. `log_time` is the plant's clock (the simulation's time line, in lockstep too);
 //! `publish_time` is the wall clock when the message was recorded. A metadata record
@@ -15,7 +16,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use cell_shared::config::CellConfig;
-use cell_shared::messages::SensorSample;
+use cell_shared::messages::{ControlRequest, SensorSample};
 use cell_shared::services::{self, Topic};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -23,14 +24,54 @@ use typed::{PlantClock, Recorded};
 
 type Writer = mcap::Writer<BufWriter<File>>;
 
-/// Uncompressed chunk size: small enough that a killed supervisor loses little.
+/// Uncompressed chunk size: small enough that a killed recorder loses little.
 const CHUNK_BYTES: u64 = 1 << 20;
 
+/// Writes one message on `channel`, on the plant's time line.
+fn write<T: Recorded>(
+    writer: &mut Writer,
+    channel: u16,
+    sequence: &mut u32,
+    message: &T,
+    clock: &mut PlantClock,
+    wall_ns: u64,
+) -> Result<(), String> {
+    let log_time = message.plant_time_ns(clock).unwrap_or(clock.latest_ns);
+    clock.observe(log_time);
+    let json = serde_json::to_vec(&typed::to_json(message)).map_err(|e| e.to_string())?;
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: *sequence,
+        log_time,
+        publish_time: wall_ns,
+    };
+    writer.write_to_known_channel(&header, &json).map_err(|e| with_causes(&e))?;
+    *sequence = sequence.wrapping_add(1);
+    Ok(())
+}
+
+/// Adds `T`'s schema and the channel of service `topic` to a new file.
+fn register<T: ZeroCopySend + Recorded>(writer: &mut Writer, topic: &str) -> Result<u16, String> {
+    // SAFETY: reading the type name the payload was registered with.
+    let type_name = unsafe { <T as ZeroCopySend>::type_name() };
+    let schema_json = serde_json::to_vec(&typed::schema::<T>(type_name)).map_err(|e| e.to_string())?;
+    let schema = writer.add_schema(type_name, "jsonschema", &schema_json).map_err(|e| e.to_string())?;
+    writer.add_channel(schema, topic, "json", &Default::default()).map_err(|e| e.to_string())
+}
+
 trait Tap {
-    fn drain(&mut self, writer: &mut Writer, clock: &mut PlantClock, wall_ns: u64) -> Result<u64, String>;
+    fn register(&mut self, writer: &mut Writer) -> Result<(), String>;
+    /// Drains the subscriber into `writer`, or drops what arrived when there is none.
+    fn drain(
+        &mut self,
+        writer: Option<&mut Writer>,
+        clock: &mut PlantClock,
+        wall_ns: u64,
+    ) -> Result<u64, String>;
 }
 
 struct TopicTap<T: Debug + ZeroCopySend + 'static> {
+    topic: String,
     channel: u16,
     sequence: u32,
     sub: Subscriber<ipc::Service, T, ()>,
@@ -38,36 +79,70 @@ struct TopicTap<T: Debug + ZeroCopySend + 'static> {
     observe: fn(&mut PlantClock, &T),
 }
 
+impl<T: Debug + ZeroCopySend + Recorded + 'static> TopicTap<T> {
+    fn open(
+        node: &Node<ipc::Service>,
+        prefix: &str,
+        topic: &Topic<T>,
+        observe: fn(&mut PlantClock, &T),
+    ) -> Result<Self, String> {
+        let sub = topic
+            .open(node, prefix)
+            .map_err(|e| e.to_string())?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("{e:?}"))?;
+        Ok(Self {
+            topic: services::service_name(prefix, topic.suffix),
+            channel: 0,
+            sequence: 0,
+            sub,
+            observe,
+        })
+    }
+}
+
 impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
-    fn drain(&mut self, writer: &mut Writer, clock: &mut PlantClock, wall_ns: u64) -> Result<u64, String> {
+    fn register(&mut self, writer: &mut Writer) -> Result<(), String> {
+        self.channel = register::<T>(writer, &self.topic)?;
+        self.sequence = 0;
+        Ok(())
+    }
+
+    fn drain(
+        &mut self,
+        mut writer: Option<&mut Writer>,
+        clock: &mut PlantClock,
+        wall_ns: u64,
+    ) -> Result<u64, String> {
         let mut n = 0;
         while let Some(sample) = self.sub.receive().map_err(|e| format!("{e:?}"))? {
             (self.observe)(clock, &sample);
-            let log_time = sample.plant_time_ns(clock).unwrap_or(clock.latest_ns);
-            clock.observe(log_time);
-            let json = serde_json::to_vec(&typed::to_json(&*sample)).map_err(|e| e.to_string())?;
-            let header = mcap::records::MessageHeader {
-                channel_id: self.channel,
-                sequence: self.sequence,
-                log_time,
-                publish_time: wall_ns,
-            };
-            writer.write_to_known_channel(&header, &json).map_err(|e| with_causes(&e))?;
-            self.sequence = self.sequence.wrapping_add(1);
-            n += 1;
+            if let Some(w) = writer.as_deref_mut() {
+                write(w, self.channel, &mut self.sequence, &*sample, clock, wall_ns)?;
+                n += 1;
+            }
         }
         Ok(n)
     }
 }
 
-pub struct TrafficRecorder {
-    _node: Node<ipc::Service>,
+/// An open recording file.
+struct Recording {
     path: PathBuf,
-    taps: Vec<Box<dyn Tap>>,
-    writer: Option<Writer>,
+    writer: Writer,
+    messages: u64,
+}
+
+/// Every service of the cell, subscribed for the recorder's life.
+pub struct Traffic {
+    /// Control requests come first: a start request opens a recording that holds it.
+    control: TopicTap<ControlRequest>,
+    streams: Vec<Box<dyn Tap>>,
     clock: PlantClock,
-    pub messages: u64,
-    pub error: Option<String>,
+    file: Option<Recording>,
+    /// Why the current recording stopped early (a full disk), if it did.
+    error: Option<String>,
 }
 
 /// An error and its causes ("I/O error …: No space left on device").
@@ -86,114 +161,160 @@ fn unix_ns() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
 
-impl TrafficRecorder {
-    /// Opens a subscriber on every service of the cell and starts `path`; `metadata` goes
-    /// into its `cell` metadata record.
-    pub fn start(
-        config: &CellConfig,
-        path: &Path,
-        metadata: BTreeMap<String, String>,
-    ) -> Result<Self, String> {
+impl Traffic {
+    /// Opens a subscriber on every service of the cell, on `node`.
+    pub fn open(node: &Node<ipc::Service>, config: &CellConfig) -> Result<Self, String> {
         let prefix = &config.cell.prefix;
-        let node = services::create_node(prefix, "recorder").map_err(|e| e.to_string())?;
-        let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-        let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .profile("")
-            .library("impulsive-actuation cell supervisor")
-            .chunk_size(Some(CHUNK_BYTES))
-            .create(BufWriter::new(file))
-            .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
-        let mut taps: Vec<Box<dyn Tap>> = Vec::new();
-        writer
-            .write_metadata(&mcap::records::Metadata { name: "cell".into(), metadata })
-            .map_err(|e| format!("cannot start {}: {}", path.display(), with_causes(&e)))?;
-        fn tap<T: Debug + ZeroCopySend + Recorded + 'static>(
+        fn nothing<T>(_: &mut PlantClock, _: &T) {}
+        fn boxed<T: Debug + ZeroCopySend + Recorded + 'static>(
             node: &Node<ipc::Service>,
             prefix: &str,
             topic: &Topic<T>,
-            writer: &mut Writer,
-            taps: &mut Vec<Box<dyn Tap>>,
-            observe: fn(&mut PlantClock, &T),
-        ) -> Result<(), String> {
-            let sub = topic
-                .open(node, prefix)
-                .map_err(|e| e.to_string())?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| format!("{e:?}"))?;
-            // SAFETY: reading the type name the payload was registered with.
-            let type_name = unsafe { <T as ZeroCopySend>::type_name() };
-            let schema_json =
-                serde_json::to_vec(&typed::schema::<T>(type_name)).map_err(|e| e.to_string())?;
-            let schema =
-                writer.add_schema(type_name, "jsonschema", &schema_json).map_err(|e| e.to_string())?;
-            let channel = writer
-                .add_channel(
-                    schema,
-                    &services::service_name(prefix, topic.suffix),
-                    "json",
-                    &Default::default(),
-                )
-                .map_err(|e| e.to_string())?;
-            taps.push(Box::new(TopicTap { channel, sequence: 0, sub, observe }));
-            Ok(())
+        ) -> Result<Box<dyn Tap>, String> {
+            Ok(Box::new(TopicTap::open(node, prefix, topic, nothing)?))
         }
-        fn nothing<T>(_: &mut PlantClock, _: &T) {}
-        // The sensor first: each poll places the others on the samples it has just drained.
-        tap(&node, prefix, &services::SENSOR, &mut writer, &mut taps, |clock, s: &SensorSample| {
-            clock.observe_sample(s)
-        })?;
-        tap(&node, prefix, &services::DRIVE, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::IMPULSE, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::IMPULSE_REPORT, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::CONTROL, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::CYCLE_EVENTS, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::MOTION_STATUS, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::PLANNER_STATUS, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::PLANT_STATUS, &mut writer, &mut taps, nothing)?;
-        tap(&node, prefix, &services::GROUND_TRUTH, &mut writer, &mut taps, nothing)?;
+        let control = TopicTap::open(node, prefix, &services::CONTROL, nothing)?;
+        let streams = vec![
+            // The sensor first: each poll places the others on the samples it has just drained.
+            Box::new(TopicTap::open(node, prefix, &services::SENSOR, |clock, s: &SensorSample| {
+                clock.observe_sample(s)
+            })?) as Box<dyn Tap>,
+            boxed(node, prefix, &services::DRIVE)?,
+            boxed(node, prefix, &services::IMPULSE)?,
+            boxed(node, prefix, &services::IMPULSE_REPORT)?,
+            boxed(node, prefix, &services::CYCLE_EVENTS)?,
+            boxed(node, prefix, &services::MOTION_STATUS)?,
+            boxed(node, prefix, &services::PLANNER_STATUS)?,
+            boxed(node, prefix, &services::PLANT_STATUS)?,
+            boxed(node, prefix, &services::GROUND_TRUTH)?,
+        ];
         Ok(Self {
-            _node: node,
-            path: path.to_path_buf(),
-            taps,
-            writer: Some(writer),
+            control,
+            streams,
             clock: PlantClock::new(config.servo_period_s()),
-            messages: 0,
+            file: None,
             error: None,
         })
     }
 
-    /// Drains every service into the file (call often: subscriber buffers are finite).
-    pub fn poll(&mut self) {
-        let Some(writer) = self.writer.as_mut() else { return };
-        let now = unix_ns();
-        for tap in &mut self.taps {
-            match tap.drain(writer, &mut self.clock, now) {
-                Ok(n) => self.messages += n,
-                Err(e) => {
-                    // A torn recording is worth less than the space it holds (the disk is
-                    // likely full): drop it, so the summary and plots still fit.
-                    self.writer = None;
-                    let removed = std::fs::remove_file(&self.path).is_ok();
-                    self.error = Some(format!(
-                        "recording stopped: {e}{}",
-                        if removed { " (the partial recording was removed)" } else { "" }
-                    ));
-                    return;
+    pub fn recording(&self) -> bool {
+        self.file.is_some()
+    }
+
+    /// Starts `path` (a previous recording still open is finished first) and writes
+    /// `first` into it; `metadata` goes into its `cell` metadata record.
+    pub fn begin(
+        &mut self,
+        path: &Path,
+        metadata: BTreeMap<String, String>,
+        first: &ControlRequest,
+    ) -> Result<(), String> {
+        let _ = self.finish();
+        self.error = None;
+        let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .library("impulsive-actuation cell recorder")
+            .chunk_size(Some(CHUNK_BYTES))
+            .create(BufWriter::new(file))
+            .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
+        writer
+            .write_metadata(&mcap::records::Metadata { name: "cell".into(), metadata })
+            .map_err(|e| format!("cannot start {}: {}", path.display(), with_causes(&e)))?;
+        self.control.register(&mut writer)?;
+        for tap in &mut self.streams {
+            tap.register(&mut writer)?;
+        }
+        write(
+            &mut writer,
+            self.control.channel,
+            &mut self.control.sequence,
+            first,
+            &mut self.clock,
+            unix_ns(),
+        )?;
+        self.file = Some(Recording { path: path.to_path_buf(), writer, messages: 1 });
+        Ok(())
+    }
+
+    /// The control requests that arrived (written into the recording, if one is open).
+    pub fn poll_control(&mut self) -> Vec<ControlRequest> {
+        let mut requests = Vec::new();
+        while let Ok(Some(sample)) = self.control.sub.receive() {
+            requests.push(*sample);
+        }
+        if let Some(f) = self.file.as_mut() {
+            let now = unix_ns();
+            for r in &requests {
+                let written = write(
+                    &mut f.writer,
+                    self.control.channel,
+                    &mut self.control.sequence,
+                    r,
+                    &mut self.clock,
+                    now,
+                );
+                match written {
+                    Ok(()) => f.messages += 1,
+                    Err(e) => {
+                        self.stop_on(e);
+                        break;
+                    }
                 }
+            }
+        }
+        requests
+    }
+
+    /// Drains every other service into the recording, or drops what arrived (call often:
+    /// subscriber buffers are finite).
+    pub fn poll_streams(&mut self) {
+        let now = unix_ns();
+        for tap in &mut self.streams {
+            let writer = self.file.as_mut().map(|f| &mut f.writer);
+            match tap.drain(writer, &mut self.clock, now) {
+                Ok(n) => {
+                    if let Some(f) = self.file.as_mut() {
+                        f.messages += n;
+                    }
+                }
+                Err(e) => return self.stop_on(e),
             }
         }
     }
 
-    /// Final drain and footer. Returns an error text if the recording is incomplete.
-    pub fn finish(mut self) -> Result<u64, String> {
-        self.poll();
+    /// A torn recording is worth less than the space it holds (the disk is likely full):
+    /// drop it, so the summary and plots still fit.
+    fn stop_on(&mut self, e: String) {
+        if let Some(f) = self.file.take() {
+            drop(f.writer);
+            let removed = std::fs::remove_file(&f.path).is_ok();
+            self.error = Some(format!(
+                "recording stopped: {e}{}",
+                if removed { " (the partial recording was removed)" } else { "" }
+            ));
+        }
+    }
+
+    /// Final drain and footer of the open recording: its message count, or why it is
+    /// incomplete.
+    pub fn finish(&mut self) -> Result<u64, String> {
+        self.poll_streams();
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let mut writer = self.writer.take().expect("writer");
-        writer.finish().map_err(|e| format!("recording not finished: {}", with_causes(&e)))?;
-        Ok(self.messages)
+        let mut f = self.file.take().ok_or("no recording open")?;
+        f.writer.finish().map_err(|e| format!("recording not finished: {}", with_causes(&e)))?;
+        Ok(f.messages)
+    }
+
+    /// Closes the open recording without its footer and removes it (a start refused).
+    pub fn discard(&mut self) {
+        if let Some(f) = self.file.take() {
+            drop(f.writer);
+            let _ = std::fs::remove_file(&f.path);
+        }
+        self.error = None;
     }
 }

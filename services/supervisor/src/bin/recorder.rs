@@ -1,0 +1,23 @@
+//! `recorder`: the daemon that records every cycle of the cell (`supervisor::keeper`).
+//! Started by `supervisor up` and `run` with the other daemons, or by its own systemd unit.
+
+use cell_runtime::daemon::DaemonResult;
+use cell_runtime::process;
+use cell_shared::config::CellConfig;
+
+fn main() {
+    cell_runtime::daemon::run_daemon(
+        "recorder",
+        "Records every cycle of the positioning cell to its runs folder",
+        run,
+    )
+}
+
+fn run(config: &CellConfig) -> DaemonResult {
+    let mut keeper = supervisor::keeper::Keeper::open(config)?;
+    process::notify_systemd("READY=1");
+    tracing::info!(prefix = %config.cell.prefix, runs_dir = %config.supervisor.runs_dir, "recorder running");
+    keeper.run()?;
+    tracing::info!("recorder stopped");
+    Ok(())
+}
