@@ -12,7 +12,7 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
 use serde_json::{json, Value};
 
-use crate::experiment::svg::{self, Series};
+use crate::experiment::svg::{self, Mark, Point, Series};
 use crate::output::{self, CycleSummary};
 use crate::recorder::TrafficRecorder;
 
@@ -104,7 +104,7 @@ impl CycleRecorder {
             ("summary.json", serde_json::to_string_pretty(&summary_json).expect("json")),
             ("strikes.csv", self.strikes_csv()),
             ("offset.svg", self.offset_svg(summary)),
-            ("polar.svg", self.polar_svg(summary)),
+            ("polar.svg", self.polar_svg(config, summary)),
         ];
         for (name, text) in files {
             crate::daemons::write_atomically(&partial.join(name), &text).map_err(|e| fail(name, e))?;
@@ -152,26 +152,54 @@ impl CycleRecorder {
 
     fn offset_svg(&self, summary: &CycleSummary) -> String {
         let start = self.measurements.first().map_or(f64::NAN, |m| m.0 * 1e6);
-        let points = std::iter::once((0.0, start))
-            .chain(self.strikes.iter().map(|e| (e.strike_number as f64, e.offset_after_m * 1e6)))
+        let points = std::iter::once(Point { x: 0.0, y: start, mark: Mark::Start })
+            .chain(self.strikes.iter().map(|e| Point {
+                x: e.strike_number as f64,
+                y: e.offset_after_m * 1e6,
+                mark: mark_of(e),
+            }))
             .collect();
         let series = [Series { label: summary.strategy.describe().into(), points }];
         svg::offset_chart(
-            &format!("Cycle {}: off-centre distance vs strike", summary.cycle_id),
+            "Off-centre distance after each impulse (measured)",
+            &subtitle(summary),
             &series,
             summary.tolerance_m * 1e6,
         )
     }
 
-    fn polar_svg(&self, summary: &CycleSummary) -> String {
-        let points = self.measurements.iter().map(|(m, a)| (m * a.cos() * 1e6, m * a.sin() * 1e6)).collect();
-        let series = [Series { label: "measured".into(), points }];
+    /// Measurement k (from 1) follows strike k: the planner measures after every impulse.
+    fn polar_svg(&self, config: &CellConfig, summary: &CycleSummary) -> String {
+        let points = self
+            .measurements
+            .iter()
+            .enumerate()
+            .map(|(k, (m, a))| Point {
+                x: m * a.cos() * 1e6,
+                y: m * a.sin() * 1e6,
+                mark: k.checked_sub(1).and_then(|s| self.strikes.get(s)).map_or(Mark::Start, mark_of),
+            })
+            .collect();
+        let series = [Series { label: "measured (probe)".into(), points }];
         svg::polar_chart(
-            &format!("Cycle {}: part path (table frame, measured)", summary.cycle_id),
+            "Part path in the table frame (measured)",
+            &subtitle(summary),
             &series,
             summary.tolerance_m * 1e6,
+            config.axes.probe_angle_rad,
         )
     }
+}
+
+fn mark_of(strike: &CycleEvent) -> Mark {
+    Mark::after(ImpulseMode::from_code(strike.mode) == Some(ImpulseMode::Push))
+}
+
+/// The plots' second line: which cycle (its long id kept out of the title) and how it ended.
+fn subtitle(summary: &CycleSummary) -> String {
+    let verdict =
+        if summary.converged { "centred".to_string() } else { format!("NOT centred: {}", summary.end) };
+    format!("cycle {} · {} · {verdict}", summary.cycle_id, summary.strategy.describe())
 }
 
 /// The recording's `cell` metadata record: which cycle, where it ran, and the configuration.

@@ -19,7 +19,7 @@ use crate::{CliError, CliResult};
 use envelope::{Envelope, EnvelopeRun};
 use random::Lcg;
 use sim::{run_cycle, CycleResult};
-use svg::Series;
+use svg::{Mark, Point, Series};
 
 const MAX_PERIODS: u64 = 2_000_000;
 
@@ -123,29 +123,43 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
     let tolerance_um = config.tolerance_m() * 1e6;
     let series = |polar: bool| -> Vec<Series> {
         runs.iter()
-            .map(|(label, r)| Series {
-                label: label.clone(),
-                points: if polar {
-                    std::iter::once((r.start_m.0 * 1e6, r.start_m.1 * 1e6))
-                        .chain(r.strikes.iter().map(|s| (s.true_x_m * 1e6, s.true_y_m * 1e6)))
-                        .collect()
-                } else {
-                    std::iter::once((0.0, offset_mm * 1e3))
-                        .chain(r.strikes.iter().map(|s| (s.number as f64, s.measured_offset_after_m * 1e6)))
-                        .collect()
-                },
+            .map(|(label, r)| {
+                let start = match polar {
+                    true => (r.start_m.0 * 1e6, r.start_m.1 * 1e6),
+                    false => (0.0, offset_mm * 1e3),
+                };
+                let after = r.strikes.iter().map(|s| match polar {
+                    true => (s.true_x_m * 1e6, s.true_y_m * 1e6, Mark::after(s.pushed)),
+                    false => (s.number as f64, s.measured_offset_after_m * 1e6, Mark::after(s.pushed)),
+                });
+                let points = std::iter::once((start.0, start.1, Mark::Start))
+                    .chain(after)
+                    .map(|(x, y, mark)| Point { x, y, mark })
+                    .collect();
+                Series { label: label.clone(), points }
             })
             .collect()
     };
-    let title = format!("Off-centre distance vs strike, from {offset_mm} mm (paper Figs. 3, 6, 7, 9)");
-    write(&dir, "offset.svg", &svg::offset_chart(&title, &series(false), tolerance_um))?;
+    let from = format!("from {offset_mm} mm, the same simulated cell and start for every run");
+    write(
+        &dir,
+        "offset.svg",
+        &svg::offset_chart(
+            "Off-centre distance after each impulse (paper Figs. 3, 6, 7, 9)",
+            &format!("measured, {from}"),
+            &series(false),
+            tolerance_um,
+        ),
+    )?;
     write(
         &dir,
         "polar.svg",
         &svg::polar_chart(
             "Part path in the table frame (paper Figs. 2, 4, 5, 8)",
+            &format!("true position after each impulse, {from}; one panel per run"),
             &series(true),
             tolerance_um,
+            config.axes.probe_angle_rad,
         ),
     )?;
     let rows: Vec<(String, &CycleResult)> = runs.iter().map(|(l, r)| (l.clone(), r)).collect();
