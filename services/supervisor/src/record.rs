@@ -251,9 +251,7 @@ mod tests {
     use cell_shared::config::PlannerMode;
     use planner::cycle_time::lower_bound;
 
-    #[test]
-    fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
-        let config = CellConfig::default();
+    fn summary(config: &CellConfig) -> CycleSummary {
         let phase_times = CyclePhaseTimes {
             measuring_s: 1.1,
             settling_s: 0.8,
@@ -261,7 +259,7 @@ mod tests {
             approach_s: 0.6,
             striking_s: 1.22,
         };
-        let summary = CycleSummary {
+        CycleSummary {
             cycle_id: 7,
             converged: true,
             strikes: 4,
@@ -277,9 +275,26 @@ mod tests {
             planner_mode: Some(PlannerMode::OnTheFly),
             cycle_time_s: 6.12,
             phase_times,
-            lower_bound: lower_bound(&config, 20e-3),
+            lower_bound: lower_bound(config, 20e-3),
             lower_bound_start_offset_m: 20e-3,
-        };
+        }
+    }
+
+    fn recorder(measurements: Vec<(f64, f64)>, strikes: Vec<CycleEvent>) -> CycleRecorder {
+        CycleRecorder {
+            partial: PathBuf::new(),
+            origin: Origin::NewCell,
+            traffic: None,
+            traffic_error: None,
+            measurements,
+            strikes,
+        }
+    }
+
+    #[test]
+    fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
+        let config = CellConfig::default();
+        let summary = summary(&config);
         let strike = CycleEvent {
             kind: CycleEventKind::Strike.code(),
             strike_number: 1,
@@ -288,14 +303,7 @@ mod tests {
             cycle_time_s: 0.7,
             ..Default::default()
         };
-        let recorder = CycleRecorder {
-            partial: PathBuf::new(),
-            origin: Origin::NewCell,
-            traffic: None,
-            traffic_error: None,
-            measurements: vec![(20e-3, 1.0)],
-            strikes: vec![strike],
-        };
+        let recorder = recorder(vec![(20e-3, 1.0)], vec![strike]);
         let v = recorder.summary_json(&config, &summary);
         let result = &v["result"];
         assert_eq!(result["planner_mode"], "on-the-fly");
@@ -319,5 +327,59 @@ mod tests {
             (Some("on-the-fly"), Some(6.0))
         );
         assert_eq!(strike["cycle_time_s"], 0.7);
+    }
+
+    /// A real cycle id is 16 to 19 digits: in the title it would drown what the chart shows.
+    #[test]
+    fn the_plots_keep_the_cycle_id_in_the_subtitle_and_draw_pushes_as_pushes() {
+        let config = CellConfig::default();
+        let summary = CycleSummary { cycle_id: 1_797_712_478_279_446_123, ..summary(&config) };
+        let impulse = |n: u32, mode: ImpulseMode, after_m: f64| CycleEvent {
+            kind: CycleEventKind::Strike.code(),
+            strike_number: n,
+            mode: mode.code(),
+            offset_after_m: after_m,
+            ..Default::default()
+        };
+        let strikes = vec![impulse(1, ImpulseMode::Strike, 40e-6), impulse(2, ImpulseMode::Push, 1e-6)];
+        let recorder = recorder(vec![(2e-3, 1.0), (40e-6, 4.1), (1e-6, 4.0)], strikes);
+        for (name, svg) in [
+            ("run-offset", recorder.offset_svg(&summary)),
+            ("run-polar", recorder.polar_svg(&config, &summary)),
+        ] {
+            svg::tests::check_readable(&svg, name);
+            let texts: Vec<String> = svg::tests::labels(&svg).into_iter().map(|l| l.0).collect();
+            assert!(!texts[0].contains("1797712478279446123"), "{name}: title {:?}", texts[0]);
+            assert!(
+                texts[1].contains("cycle 1797712478279446123") && texts[1].contains("centred"),
+                "{name}: {:?}",
+                texts[1]
+            );
+            let marks: Vec<String> = svg::tests::markers(&svg, "mark").into_iter().map(|m| m.0).collect();
+            assert_eq!(marks, ["start", "strike", "push"], "{name}");
+        }
+    }
+
+    #[test]
+    fn the_plots_of_a_cycle_that_measured_nothing_say_it_is_not_centred() {
+        let config = CellConfig::default();
+        let summary = CycleSummary {
+            converged: false,
+            strikes: 0,
+            final_offset_m: f64::NAN,
+            end: CycleEnd::ProbeFrozen,
+            ..summary(&config)
+        };
+        let recorder = recorder(Vec::new(), Vec::new());
+        for (name, svg) in [
+            ("frozen-offset", recorder.offset_svg(&summary)),
+            ("frozen-polar", recorder.polar_svg(&config, &summary)),
+        ] {
+            svg::tests::check_readable(&svg, name);
+            assert!(svg::tests::markers(&svg, "mark").is_empty(), "{name}: a point drawn");
+            let texts: Vec<String> = svg::tests::labels(&svg).into_iter().map(|l| l.0).collect();
+            assert!(texts.iter().any(|t| t == svg::NOT_MEASURED), "{name}: {texts:?}");
+            assert!(texts[1].contains("NOT centred: the probe reading froze"), "{name}: {:?}", texts[1]);
+        }
     }
 }
