@@ -26,7 +26,7 @@ fn systemd_units_verify() {
         std::fs::write(dir.join(&name), text).unwrap();
         units.push(dir.join(&name));
     }
-    assert_eq!(units.len(), 4, "three services and a target");
+    assert_eq!(units.len(), 5, "four services and a target");
     let out = Command::new("systemd-analyze").arg("verify").args(&units).output().unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     let stderr = String::from_utf8_lossy(&out.stderr);

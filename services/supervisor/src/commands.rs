@@ -35,7 +35,7 @@ const READY_TIMEOUT: Duration = Duration::from_secs(20);
 /// The cell's daemons the node registry does not list as alive.
 fn missing_daemons(prefix: &str) -> Vec<&'static str> {
     let alive = daemons::alive_nodes(prefix);
-    daemons::DAEMONS.iter().copied().filter(|r| !alive.iter().any(|n| n.role == *r)).collect()
+    daemons::CELL_DAEMONS.iter().copied().filter(|r| !alive.iter().any(|n| n.role == *r)).collect()
 }
 
 /// Fails with NOT_RUNNING unless all three daemons are alive on the prefix.

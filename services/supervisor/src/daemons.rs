@@ -14,6 +14,9 @@ use crate::{CliError, CliResult};
 
 /// The daemons in start order (stop order is motion and planner first, then the plant).
 pub const DAEMONS: [&str; 4] = ["plant-sim", "motion", "planner", "recorder"];
+/// The daemons the cell runs on: a cell without its recorder still runs (its cycles leave
+/// no record, and `start` says so).
+pub const CELL_DAEMONS: [&str; 3] = ["plant-sim", "motion", "planner"];
 
 /// Where a daemon's binary is: `CELL_BIN_DIR`, else next to this executable.
 pub fn binary_path(name: &str) -> CliResult<PathBuf> {

@@ -12,7 +12,7 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
 use serde_json::{json, Value};
 
-use crate::experiment::svg::{self, Series};
+use crate::experiment::svg::{self, Mark, Point, Series};
 use crate::output::{self, CycleSummary};
 use crate::recorder::Traffic;
 
@@ -121,8 +121,8 @@ impl CycleRecorder {
         let files = [
             ("summary.json", serde_json::to_string_pretty(&summary_json).expect("json")),
             ("strikes.csv", self.strikes_csv()),
-            ("offset.svg", self.offset_svg(outcome.ok(), config.planner.strategy, tolerance_m)),
-            ("polar.svg", self.polar_svg(tolerance_m)),
+            ("offset.svg", self.offset_svg(outcome, config.planner.strategy, tolerance_m)),
+            ("polar.svg", self.polar_svg(config, outcome, tolerance_m)),
         ];
         for (name, text) in files {
             cell_runtime::daemon::write_atomically(&partial.join(name), &text).map_err(|e| fail(name, e))?;
@@ -179,30 +179,63 @@ impl CycleRecorder {
         csv
     }
 
-    fn offset_svg(&self, summary: Option<&CycleSummary>, strategy: Strategy, tolerance_m: f64) -> String {
+    fn offset_svg(&self, outcome: Result<&CycleSummary, &str>, strategy: Strategy, tolerance_m: f64) -> String {
         let start = self.measurements.first().map_or(f64::NAN, |m| m.0 * 1e6);
-        let points = std::iter::once((0.0, start))
-            .chain(self.strikes.iter().map(|e| (e.strike_number as f64, e.offset_after_m * 1e6)))
+        let points = std::iter::once(Point { x: 0.0, y: start, mark: Mark::Start })
+            .chain(self.strikes.iter().map(|e| Point {
+                x: e.strike_number as f64,
+                y: e.offset_after_m * 1e6,
+                mark: mark_of(e),
+            }))
             .collect();
-        let strategy = summary.map_or(strategy, |s| s.strategy);
-        let series = [Series { label: strategy.describe().into(), points }];
+        let label = outcome.map_or(strategy, |s| s.strategy).describe().into();
+        let series = [Series { label, points }];
         svg::offset_chart(
-            &format!("Cycle {}: off-centre distance vs strike", self.cycle_id),
+            "Off-centre distance after each impulse (measured)",
+            &self.subtitle(outcome, strategy),
             &series,
             tolerance_m * 1e6,
         )
     }
 
-    fn polar_svg(&self, tolerance_m: f64) -> String {
-        let points = self.measurements.iter().map(|(m, a)| (m * a.cos() * 1e6, m * a.sin() * 1e6)).collect();
-        let series = [Series { label: "measured".into(), points }];
+    /// The plots' second line: which cycle (its long id kept out of the title) and how it
+    /// ended (or that it was lost).
+    fn subtitle(&self, outcome: Result<&CycleSummary, &str>, strategy: Strategy) -> String {
+        let (strategy, verdict) = match outcome {
+            Ok(s) if s.converged => (s.strategy, "centred".to_string()),
+            Ok(s) => (s.strategy, format!("NOT centred: {}", s.end)),
+            Err(why) => (strategy, format!("NOT centred: lost ({why})")),
+        };
+        format!("cycle {} · {} · {verdict}", self.cycle_id, strategy.describe())
+    }
+
+    /// Measurement k (from 1) follows strike k: the planner measures after every impulse.
+    fn polar_svg(&self, config: &CellConfig, outcome: Result<&CycleSummary, &str>, tolerance_m: f64) -> String {
+        let points = self
+            .measurements
+            .iter()
+            .enumerate()
+            .map(|(k, (m, a))| Point {
+                x: m * a.cos() * 1e6,
+                y: m * a.sin() * 1e6,
+                mark: k.checked_sub(1).and_then(|s| self.strikes.get(s)).map_or(Mark::Start, mark_of),
+            })
+            .collect();
+        let series = [Series { label: "measured (probe)".into(), points }];
         svg::polar_chart(
-            &format!("Cycle {}: part path (table frame, measured)", self.cycle_id),
+            "Part path in the table frame (measured)",
+            &self.subtitle(outcome, config.planner.strategy),
             &series,
             tolerance_m * 1e6,
+            config.axes.probe_angle_rad,
         )
     }
 }
+
+fn mark_of(strike: &CycleEvent) -> Mark {
+    Mark::after(ImpulseMode::from_code(strike.mode) == Some(ImpulseMode::Push))
+}
+
 
 /// The recording's `cell` metadata record: which cycle, where it ran, and the configuration.
 fn metadata(
@@ -295,9 +328,7 @@ mod tests {
     use cell_shared::config::PlannerMode;
     use planner::cycle_time::lower_bound;
 
-    #[test]
-    fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
-        let config = CellConfig::default();
+    fn summary(config: &CellConfig) -> CycleSummary {
         let phase_times = CyclePhaseTimes {
             measuring_s: 1.1,
             settling_s: 0.8,
@@ -305,7 +336,7 @@ mod tests {
             approach_s: 0.6,
             striking_s: 1.22,
         };
-        let summary = CycleSummary {
+        CycleSummary {
             cycle_id: 7,
             converged: true,
             strikes: 4,
@@ -321,9 +352,27 @@ mod tests {
             planner_mode: Some(PlannerMode::OnTheFly),
             cycle_time_s: 6.12,
             phase_times,
-            lower_bound: lower_bound(&config, 20e-3),
+            lower_bound: lower_bound(config, 20e-3),
             lower_bound_start_offset_m: 20e-3,
-        };
+        }
+    }
+
+    fn recorder(measurements: Vec<(f64, f64)>, strikes: Vec<CycleEvent>) -> CycleRecorder {
+        CycleRecorder {
+            cycle_id: 7,
+            partial: PathBuf::new(),
+            origin: Origin::NewCell,
+            traffic_error: None,
+            config_sources: Value::Null,
+            measurements,
+            strikes,
+        }
+    }
+
+    #[test]
+    fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
+        let config = CellConfig::default();
+        let summary = summary(&config);
         let strike = CycleEvent {
             kind: CycleEventKind::Strike.code(),
             strike_number: 1,
@@ -332,15 +381,7 @@ mod tests {
             cycle_time_s: 0.7,
             ..Default::default()
         };
-        let recorder = CycleRecorder {
-            cycle_id: 7,
-            partial: PathBuf::new(),
-            origin: Origin::NewCell,
-            traffic_error: None,
-            config_sources: Value::Null,
-            measurements: vec![(20e-3, 1.0)],
-            strikes: vec![strike],
-        };
+        let recorder = recorder(vec![(20e-3, 1.0)], vec![strike]);
         let v = recorder.summary_json(&config, Ok(&summary));
         let result = &v["result"];
         assert_eq!(result["planner_mode"], "on-the-fly");
@@ -364,5 +405,60 @@ mod tests {
             (Some("on-the-fly"), Some(6.0))
         );
         assert_eq!(strike["cycle_time_s"], 0.7);
+    }
+
+    /// A real cycle id is 16 to 19 digits: in the title it would drown what the chart shows.
+    #[test]
+    fn the_plots_keep_the_cycle_id_in_the_subtitle_and_draw_pushes_as_pushes() {
+        let config = CellConfig::default();
+        let summary = CycleSummary { cycle_id: 1_797_712_478_279_446_123, ..summary(&config) };
+        let impulse = |n: u32, mode: ImpulseMode, after_m: f64| CycleEvent {
+            kind: CycleEventKind::Strike.code(),
+            strike_number: n,
+            mode: mode.code(),
+            offset_after_m: after_m,
+            ..Default::default()
+        };
+        let strikes = vec![impulse(1, ImpulseMode::Strike, 40e-6), impulse(2, ImpulseMode::Push, 1e-6)];
+        let recorder =
+            CycleRecorder { cycle_id: summary.cycle_id, ..recorder(vec![(2e-3, 1.0), (40e-6, 4.1), (1e-6, 4.0)], strikes) };
+        for (name, svg) in [
+            ("run-offset", recorder.offset_svg(Ok(&summary), summary.strategy, summary.tolerance_m)),
+            ("run-polar", recorder.polar_svg(&config, Ok(&summary), summary.tolerance_m)),
+        ] {
+            svg::tests::check_readable(&svg, name);
+            let texts: Vec<String> = svg::tests::labels(&svg).into_iter().map(|l| l.0).collect();
+            assert!(!texts[0].contains("1797712478279446123"), "{name}: title {:?}", texts[0]);
+            assert!(
+                texts[1].contains("cycle 1797712478279446123") && texts[1].contains("centred"),
+                "{name}: {:?}",
+                texts[1]
+            );
+            let marks: Vec<String> = svg::tests::markers(&svg, "mark").into_iter().map(|m| m.0).collect();
+            assert_eq!(marks, ["start", "strike", "push"], "{name}");
+        }
+    }
+
+    #[test]
+    fn the_plots_of_a_cycle_that_measured_nothing_say_it_is_not_centred() {
+        let config = CellConfig::default();
+        let summary = CycleSummary {
+            converged: false,
+            strikes: 0,
+            final_offset_m: f64::NAN,
+            end: CycleEnd::ProbeFrozen,
+            ..summary(&config)
+        };
+        let recorder = recorder(Vec::new(), Vec::new());
+        for (name, svg) in [
+            ("frozen-offset", recorder.offset_svg(Ok(&summary), summary.strategy, summary.tolerance_m)),
+            ("frozen-polar", recorder.polar_svg(&config, Ok(&summary), summary.tolerance_m)),
+        ] {
+            svg::tests::check_readable(&svg, name);
+            assert!(svg::tests::markers(&svg, "mark").is_empty(), "{name}: a point drawn");
+            let texts: Vec<String> = svg::tests::labels(&svg).into_iter().map(|l| l.0).collect();
+            assert!(texts.iter().any(|t| t == svg::NOT_MEASURED), "{name}: {texts:?}");
+            assert!(texts[1].contains("NOT centred: the probe reading froze"), "{name}: {:?}", texts[1]);
+        }
     }
 }
