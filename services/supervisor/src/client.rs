@@ -38,6 +38,7 @@ pub struct CellClient {
     /// subscriber makes the plant's publisher set up a connection in its loop.
     truth: Option<Sub<GroundTruth>>,
     pub status: CellStatus,
+    period_s: f64,
 }
 
 impl CellClient {
@@ -78,6 +79,7 @@ impl CellClient {
             },
             _node: node,
             status: CellStatus::default(),
+            period_s: config.servo_period_s(),
         })
     }
 
@@ -137,7 +139,11 @@ impl CellClient {
             let s = self.poll_status()?;
             let motion_ready =
                 s.motion.is_some_and(|m| AxisState::from_code(m.state) == Some(AxisState::Standstill));
-            if motion_ready && s.planner.is_some() && s.plant.is_some() {
+            // A lockstep plant runs its settling periods, then holds its clock until a request
+            // comes: a start sent once it holds begins at the same simulated instant always.
+            let settled_ns = services::SETTLE_PERIODS * (self.period_s * 1e9).round() as u64;
+            let plant_ready = s.plant.is_some_and(|p| p.lockstep == 0 || p.time_ns >= settled_ns);
+            if motion_ready && s.planner.is_some() && plant_ready && s.recorder.is_some() {
                 return Ok(());
             }
             if let Some(why) = abort_check() {
@@ -147,11 +153,12 @@ impl CellClient {
                 return Err(CliError::new(
                     exit::TIMEOUT,
                     format!(
-                        "cell not ready after {timeout:?} (motion: {}, planner: {}, plant-sim: {})",
+                        "cell not ready after {timeout:?} (motion: {}, planner: {}, plant-sim: {}, recorder: {})",
                         s.motion.map_or("silent".to_string(), |m| AxisState::from_code(m.state)
                             .map_or("?".into(), |a| a.to_string())),
                         if s.planner.is_some() { "ok" } else { "silent" },
                         if s.plant.is_some() { "ok" } else { "silent" },
+                        if s.recorder.is_some() { "ok" } else { "silent" },
                     ),
                 ));
             }

@@ -179,7 +179,12 @@ impl CycleRecorder {
         csv
     }
 
-    fn offset_svg(&self, outcome: Result<&CycleSummary, &str>, strategy: Strategy, tolerance_m: f64) -> String {
+    fn offset_svg(
+        &self,
+        outcome: Result<&CycleSummary, &str>,
+        strategy: Strategy,
+        tolerance_m: f64,
+    ) -> String {
         let start = self.measurements.first().map_or(f64::NAN, |m| m.0 * 1e6);
         let points = std::iter::once(Point { x: 0.0, y: start, mark: Mark::Start })
             .chain(self.strikes.iter().map(|e| Point {
@@ -210,7 +215,12 @@ impl CycleRecorder {
     }
 
     /// Measurement k (from 1) follows strike k: the planner measures after every impulse.
-    fn polar_svg(&self, config: &CellConfig, outcome: Result<&CycleSummary, &str>, tolerance_m: f64) -> String {
+    fn polar_svg(
+        &self,
+        config: &CellConfig,
+        outcome: Result<&CycleSummary, &str>,
+        tolerance_m: f64,
+    ) -> String {
         let points = self
             .measurements
             .iter()
@@ -235,7 +245,6 @@ impl CycleRecorder {
 fn mark_of(strike: &CycleEvent) -> Mark {
     Mark::after(ImpulseMode::from_code(strike.mode) == Some(ImpulseMode::Push))
 }
-
 
 /// The recording's `cell` metadata record: which cycle, where it ran, and the configuration.
 fn metadata(
@@ -420,8 +429,10 @@ mod tests {
             ..Default::default()
         };
         let strikes = vec![impulse(1, ImpulseMode::Strike, 40e-6), impulse(2, ImpulseMode::Push, 1e-6)];
-        let recorder =
-            CycleRecorder { cycle_id: summary.cycle_id, ..recorder(vec![(2e-3, 1.0), (40e-6, 4.1), (1e-6, 4.0)], strikes) };
+        let recorder = CycleRecorder {
+            cycle_id: summary.cycle_id,
+            ..recorder(vec![(2e-3, 1.0), (40e-6, 4.1), (1e-6, 4.0)], strikes)
+        };
         for (name, svg) in [
             ("run-offset", recorder.offset_svg(Ok(&summary), summary.strategy, summary.tolerance_m)),
             ("run-polar", recorder.polar_svg(&config, Ok(&summary), summary.tolerance_m)),

@@ -164,10 +164,18 @@ fn compare_by_field(
     period_s: f64,
 ) -> (usize, Option<Difference>) {
     let key = |v: &Value| v.get(field).and_then(Value::as_u64);
-    let replayed: BTreeMap<u64, &Value> = b.iter().filter_map(|v| Some((key(v)?, v))).collect();
+    // A held lockstep plant re-publishes its last sample now and then: a sample counts once,
+    // as first published (how many refreshes a recording holds depends on wall time).
+    let mut replayed: BTreeMap<u64, &Value> = BTreeMap::new();
+    for v in b {
+        if let Some(k) = key(v) {
+            replayed.entry(k).or_insert(v);
+        }
+    }
+    let mut seen = std::collections::BTreeSet::new();
     let mut compared = 0;
     for x in a {
-        let Some(k) = key(x) else { continue };
+        let Some(k) = key(x).filter(|k| seen.insert(*k)) else { continue };
         let Some(y) = replayed.get(&k) else { continue };
         compared += 1;
         if let Some(mut d) = first_field_difference(topic, format!("sequence {k}"), x, y) {

@@ -135,6 +135,7 @@ impl CellConfig {
     pub fn from_toml_with_overrides(text: &str, overrides: &[String]) -> Result<Self, ConfigError> {
         let mut table: toml::Table =
             toml::from_str(text).map_err(|e| ConfigError::Parse { detail: e.to_string() })?;
+        refuse_both_tolerances(&table)?;
         for item in overrides {
             apply_override(&mut table, item)?;
         }
@@ -203,13 +204,52 @@ fn apply_override(table: &mut toml::Table, item: &str) -> Result<(), ConfigError
         .unwrap_or_else(|| toml::Value::String(raw.to_string()));
     let entry = table.entry(section.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
     let section_table = entry.as_table_mut().ok_or_else(|| bad("section is not a table"))?;
+    // One tolerance in two units: the one set last replaces the other.
+    if section == "planner" {
+        let other = match key {
+            "tolerance_m" => Some("tolerance_um"),
+            "tolerance_um" => Some("tolerance_m"),
+            _ => None,
+        };
+        if let Some(other) = other {
+            section_table.remove(other);
+        }
+    }
     section_table.insert(key.to_string(), value);
     Ok(())
+}
+
+/// A file that gives the tolerance twice (`planner.tolerance_m` and `planner.tolerance_um`)
+/// says two things: neither may silently win.
+fn refuse_both_tolerances(table: &toml::Table) -> Result<(), ConfigError> {
+    let planner = table.get("planner").and_then(toml::Value::as_table);
+    match planner.map(|p| (p.get("tolerance_m"), p.get("tolerance_um"))) {
+        Some((Some(m), Some(um))) => Err(ConfigError::Parse {
+            detail: format!(
+                "planner.tolerance_m = {m} and planner.tolerance_um = {um} are both set: they are one \
+                 tolerance in two units, keep one (`--set` of either replaces the other)"
+            ),
+        }),
+        _ => Ok(()),
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_tolerance_is_set_once_in_one_unit() {
+        let both = "[planner]\ntolerance_m = 5e-6\ntolerance_um = 1.0\n";
+        let err = CellConfig::from_toml_with_overrides(both, &[]).unwrap_err().to_string();
+        assert!(err.contains("planner.tolerance_m = 0.000005") && err.contains("planner.tolerance_um = 1.0"), "{err}");
+        let file_m = "[planner]\ntolerance_m = 5e-6\n";
+        let c = CellConfig::from_toml_with_overrides(file_m, &["planner.tolerance_um=1".into()]).unwrap();
+        assert_eq!(c.tolerance_m(), 1e-6, "the override in µm replaces the file's metres");
+        let file_um = "[planner]\ntolerance_um = 1.0\n";
+        let c = CellConfig::from_toml_with_overrides(file_um, &["planner.tolerance_m=4e-6".into()]).unwrap();
+        assert_eq!((c.tolerance_m(), c.planner.tolerance_um), (4e-6, None), "and metres replace µm");
+    }
     use crate::messages::Strategy;
 
     #[test]

@@ -305,7 +305,8 @@ section! {
             real(Of("axes.slide_min_strike_velocity_m_per_s"), Of("axes.slide_max_velocity_m_per_s"));
         /// Tolerance on the final offset.
         tolerance_m: f64 = 2.5e-6, "m", real(Of("axes.slide_encoder_resolution_m"), Num(1e-2));
-        /// Tolerance in micrometres; when given it replaces `tolerance_m`.
+        /// The tolerance in micrometres, instead of `tolerance_m`: a file gives one of the
+        /// two (both is refused), and a `--set` of either replaces the other.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         tolerance_um: Option<f64> = None, "µm", real(
             Derived("axes.slide_encoder_resolution_m in µm", |c| c.axes.slide_encoder_resolution_m * 1e6),

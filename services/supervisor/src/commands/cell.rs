@@ -126,6 +126,7 @@ pub fn status(cell: &CellArgs) -> CliResult {
         motion: Daemon::found(&prefix, "motion", alive("motion"), client.status.motion),
         planner: Daemon::found(&prefix, "planner", alive("planner"), client.status.planner),
         plant: Daemon::found(&prefix, "plant-sim", alive("plant-sim"), client.status.plant),
+        recorder: Daemon::found(&prefix, "recorder", alive("recorder"), client.status.recorder),
         prefix,
     };
     Printer::new(cell.json).emit(report.json(), || report.text());
@@ -148,6 +149,7 @@ fn wait_for_reports(
             ("motion", s.motion.is_some()),
             ("planner", s.planner.is_some()),
             ("plant-sim", s.plant.is_some()),
+            ("recorder", s.recorder.is_some()),
         ];
         if heard.iter().all(|(role, h)| *h || !alive(role)) || started.elapsed() > wait {
             return Ok(started.elapsed());

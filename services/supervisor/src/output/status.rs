@@ -37,6 +37,9 @@ pub struct StatusReport {
     pub motion: Daemon<MotionStatus>,
     pub planner: Daemon<PlannerStatus>,
     pub plant: Daemon<PlantStatus>,
+    /// Shown, but not counted in the exit code: the cell runs without it (its cycles then
+    /// leave no record).
+    pub recorder: Daemon<RecorderStatus>,
 }
 
 impl StatusReport {
@@ -103,6 +106,16 @@ impl StatusReport {
                 "slide_at_hard_stop": p.flags & TRUTH_HARD_STOP != 0,
                 "part_slipping_unpushed": p.flags & TRUTH_PART_SLIPPING_UNPUSHED != 0,
             })),
+            "recorder": self.recorder.status.map(|r| json!({
+                "pid": self.recorder.pid,
+                "recording_cycle_id": (r.recording != 0).then_some(r.recording_cycle_id),
+                "last_record_cycle_id": (r.last_record_cycle_id != 0).then_some(r.last_record_cycle_id),
+                "last_record": RecordResult::from_code(r.last_record_result).map(RecordResult::describe),
+                "records_kept": r.records_kept,
+                "records_bytes": r.records_bytes,
+                "records_removed": r.records_removed,
+            })),
+            "recorder_running": self.recorder.pid.is_some(),
         })
     }
 
@@ -113,6 +126,10 @@ impl StatusReport {
             block("motion", &self.motion, waited, motion_lines),
             block("planner", &self.planner, waited, planner_lines),
             block("plant-sim", &self.plant, waited, plant_lines),
+            match self.recorder.pid {
+                Some(_) => block("recorder", &self.recorder, waited, recorder_lines),
+                None => format!("  {:<ROLE_WIDTH$} not running: cycles leave no run record", "recorder"),
+            },
         ]
         .join("\n")
     }
@@ -177,6 +194,21 @@ fn plant_lines(pid: &str, p: &PlantStatus) -> Vec<String> {
         "{pid} {clock} t = {time_s:.1} s, late commands {}{}",
         p.late_commands,
         plant_conditions(p.flags)
+    )]
+}
+
+fn recorder_lines(pid: &str, r: &RecorderStatus) -> Vec<String> {
+    let now =
+        if r.recording != 0 { format!("recording cycle {}", r.recording_cycle_id) } else { "idle".into() };
+    let last = match RecordResult::from_code(r.last_record_result) {
+        Some(RecordResult::None) | None => "no record yet".to_string(),
+        Some(result) => format!("last record: cycle {} {}", r.last_record_cycle_id, result.describe()),
+    };
+    vec![format!(
+        "{pid} {now}, {last}; {} records kept ({}), {} removed",
+        r.records_kept,
+        crate::retention::human_bytes(r.records_bytes),
+        r.records_removed
     )]
 }
 
@@ -273,6 +305,17 @@ mod tests {
             motion: Daemon { pid: Some(101), status: Some(motion()), presence: Presence::Reporting },
             planner: Daemon { pid: Some(102), status: Some(planner), presence: Presence::Reporting },
             plant: Daemon { pid: Some(103), status: Some(plant), presence: Presence::Reporting },
+            recorder: Daemon {
+                pid: Some(104),
+                status: Some(RecorderStatus {
+                    last_record_cycle_id: 41,
+                    last_record_result: RecordResult::Written.code(),
+                    records_kept: 12,
+                    records_bytes: 14_200_000,
+                    ..Default::default()
+                }),
+                presence: Presence::Reporting,
+            },
         }
     }
 
@@ -286,7 +329,8 @@ mod tests {
              \x20            wake-up lateness p50/p99/p99.9/max 12/81/1250/4000 µs  latency 3/10/20/51 µs\n\
              \x20 planner    pid 102     idle         cycle 42 strikes 3 offset 12.346 µm\n\
              \x20            mode on-the-fly  cycle 6.12 s: measuring 1.10, settling 0.80, awaiting angle 2.40, approach 0.60, striking 1.22\n\
-             \x20 plant-sim  pid 103     lockstep t = 12.3 s, late commands 4, slide at a hard stop, part beyond the probe"
+             \x20 plant-sim  pid 103     lockstep t = 12.3 s, late commands 4, slide at a hard stop, part beyond the probe\n\
+             \x20 recorder   pid 104     idle, last record: cycle 41 written; 12 records kept (14.2 MB), 0 removed"
         );
     }
 
@@ -296,13 +340,15 @@ mod tests {
         r.motion = Daemon { pid: None, status: None, presence: Presence::NotRunning { last_heard: None } };
         r.planner.status = Some(PlannerStatus { phase: PlannerPhase::Idle.code(), ..Default::default() });
         r.plant = Daemon { pid: Some(103), status: None, presence: Presence::Running { pid: 103 } };
+        r.recorder = Daemon { pid: None, status: None, presence: Presence::NotRunning { last_heard: None } };
         assert_eq!(
             r.text(),
             "cell 'cell-a'\n\
              \x20 motion     not running\n\
              \x20 planner    pid 102     idle         no cycle yet\n\
              \x20            mode ?\n\
-             \x20 plant-sim  pid 103     running, but no status within 0.3 s"
+             \x20 plant-sim  pid 103     running, but no status within 0.3 s\n\
+             \x20 recorder   not running: cycles leave no run record"
         );
         assert_eq!(r.exit_code(), exit::NOT_RUNNING);
         r.motion.presence = Presence::Silent { pid: 101, since: None };

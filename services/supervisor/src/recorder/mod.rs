@@ -209,7 +209,11 @@ impl Traffic {
         metadata: BTreeMap<String, String>,
         first: &ControlRequest,
     ) -> Result<(), String> {
-        let _ = self.finish();
+        // Only a recording still open is drained here: what is queued now belongs to the
+        // cycle that starts (its acceptance may already be waiting).
+        if self.file.is_some() {
+            let _ = self.finish();
+        }
         self.error = None;
         let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         let mut writer = mcap::WriteOptions::new()
