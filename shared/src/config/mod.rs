@@ -242,7 +242,10 @@ mod tests {
     fn the_tolerance_is_set_once_in_one_unit() {
         let both = "[planner]\ntolerance_m = 5e-6\ntolerance_um = 1.0\n";
         let err = CellConfig::from_toml_with_overrides(both, &[]).unwrap_err().to_string();
-        assert!(err.contains("planner.tolerance_m = 0.000005") && err.contains("planner.tolerance_um = 1.0"), "{err}");
+        assert!(
+            err.contains("planner.tolerance_m = 0.000005") && err.contains("planner.tolerance_um = 1.0"),
+            "{err}"
+        );
         let file_m = "[planner]\ntolerance_m = 5e-6\n";
         let c = CellConfig::from_toml_with_overrides(file_m, &["planner.tolerance_um=1".into()]).unwrap();
         assert_eq!(c.tolerance_m(), 1e-6, "the override in µm replaces the file's metres");
