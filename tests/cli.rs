@@ -417,7 +417,8 @@ fn start_is_refused_in_error_stop_until_reset() {
         assert!(err.contains("error-stop") && err.contains("`supervisor reset`"), "{err}");
         assert!(err.contains("sensor samples stopped"), "names motion's fault: {err}");
     }
-    assert!(cell.supervisor(&["runs", "list"]).stdout.is_empty(), "a refused start leaves no run record");
+    let runs = json_lines(&cell.supervisor(&["--json", "runs", "list"]));
+    assert!(runs.iter().all(|l| l["event"] != "run"), "a refused start leaves no run record: {runs:?}");
     let reset = cell.supervisor(&["reset"]);
     assert_eq!(reset.status.code(), Some(0), "{}", describe(&reset));
     let deadline = Instant::now() + Duration::from_secs(20);

@@ -15,7 +15,7 @@ fn operator_session_through_the_cli() {
     let cell = Cell::new("");
     let up = ok(&cell, &["up", "--detach", "--fast", "--json"]);
     assert_eq!(up[0]["event"], "up");
-    assert_eq!(up[0]["daemons"].as_array().unwrap().len(), 3, "{}", up[0]);
+    assert_eq!(up[0]["daemons"].as_array().unwrap().len(), 4, "{}", up[0]);
 
     // A whole cycle, followed; it leaves a consistent run record.
     let lines = ok(&cell, &["start", "--json"]);
@@ -37,10 +37,12 @@ fn operator_session_through_the_cli() {
     let csv_final: f64 = last_row[after].parse().unwrap();
     assert!((csv_final - done["final_offset_um"].as_f64().unwrap()).abs() < 0.001);
     let svg = std::fs::read_to_string(folder.join("offset.svg")).unwrap();
-    assert_eq!(svg.matches("<circle").count(), strikes + 1, "start + one point per strike");
+    let points = svg.matches("class=\"mark ").count();
+    assert_eq!(points, strikes + 1, "start + one point per impulse");
     assert!(std::fs::read_to_string(folder.join("polar.svg")).unwrap().contains("<polyline"));
     check_recording(&folder.join("recording.mcap"), strikes, &summary);
-    let listed = ok(&cell, &["runs", "list", "--json"]);
+    let listed: Vec<Value> =
+        ok(&cell, &["runs", "list", "--json"]).into_iter().filter(|l| l["event"] == "run").collect();
     assert_eq!(listed.len(), 1);
     assert_eq!(listed[0]["result"]["converged"], true);
 
@@ -139,9 +141,10 @@ fn check_recording(path: &std::path::Path, strikes: usize, summary: &Value) {
         let id = *channels.iter().find(|(_, t)| t.ends_with(suffix)).unwrap().0;
         messages.iter().filter(move |(c, _)| *c == id).map(|(_, v)| v)
     };
-    let completed = on("/impulse-report").filter(|v| v["outcome"] == 0).count();
+    // Enumerations are recorded by name.
+    let completed = on("/impulse-report").filter(|v| v["outcome"] == "completed").count();
     assert_eq!(completed, strikes, "completed impulse reports");
-    let strike_events = on("/cycle-events").filter(|v| v["kind"] == 3).count();
+    let strike_events = on("/cycle-events").filter(|v| v["kind"] == "strike").count();
     assert_eq!(strike_events, strikes);
     let sequences: Vec<u64> = on("/sensor").map(|v| v["sequence"].as_u64().unwrap()).collect();
     assert!(sequences.len() > 1000, "{} sensor samples", sequences.len());

@@ -139,10 +139,14 @@ impl CellConfig {
         for item in overrides {
             apply_override(&mut table, item)?;
         }
-        let config: CellConfig = toml::Value::Table(table)
+        let mut config: CellConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| ConfigError::Parse { detail: e.to_string() })?;
         config.validate().map_err(|e| name_what_was_set(e, overrides))?;
+        // One spelling from here on (what is written back, recorded and sent): metres.
+        if let Some(um) = config.planner.tolerance_um.take() {
+            config.planner.tolerance_m = um * 1e-6;
+        }
         Ok(config)
     }
 

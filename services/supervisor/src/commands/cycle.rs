@@ -171,7 +171,7 @@ fn follow_cycle(
 ) -> CliResult<CycleSummary> {
     let request = start_request(config);
     client.discard_events()?;
-    let recorder = client.poll_status()?.recorder;
+    let recorder = recorder_status(client)?;
     if recorder.is_none() {
         printer.emit(json!({"event": "not_recorded", "message": NO_RECORDER}), || {
             format!("warning: {NO_RECORDER}")
@@ -210,6 +210,19 @@ fn follow_cycle(
             carry_out(follower.on_daemon_gone(&why), client, printer)?;
         }
         std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The recorder's status, as soon as it comes (a new subscriber gets the last one a moment
+/// after it connects), or None after a second: no recorder runs.
+fn recorder_status(client: &mut CellClient) -> CliResult<Option<RecorderStatus>> {
+    let deadline = Instant::now() + Duration::from_secs(1);
+    loop {
+        let recorder = client.poll_status()?.recorder;
+        if recorder.is_some() || Instant::now() > deadline {
+            return Ok(recorder);
+        }
+        std::thread::sleep(Duration::from_millis(10));
     }
 }
 
