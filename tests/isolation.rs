@@ -73,6 +73,11 @@ fn resources_are_owner_only_and_another_user_cannot_use_the_cell() {
     let start = as_nobody(&["start", "--detach"]);
     assert_ne!(start.status.code(), Some(0), "another user started a cycle: {}", describe(&start));
     assert_eq!(start.status.code(), Some(3), "{}", describe(&start));
+    let err = String::from_utf8_lossy(&start.stderr);
+    assert!(
+        err.contains("not visible to you") && err.contains("sudo -u cell"),
+        "says why and what to do: {err}"
+    );
 
     // The owner's cell is untouched: idle, no cycle, no fault.
     let mine = json_lines(&cell.supervisor(&["status", "--json"])).remove(0);
