@@ -63,13 +63,18 @@ fn planner_stall_kill_and_cpu_hog_leave_the_servo_alone() {
 
     // Safe state: motion finishes whatever strike was under way and holds at standstill,
     // the slide at home and at rest, the part resting on the table.
-    let deadline = Instant::now() + Duration::from_secs(15);
+    let deadline = Instant::now() + Duration::from_secs(25);
     let mut truth = cell.ground_truth();
     loop {
         let (_, _, status) = motion_counters(&cell);
         let state = status["motion"]["state"].as_str().unwrap().to_string();
         assert_ne!(state, "error-stop", "{status}");
-        if state == "standstill" {
+        // A slide parked beside the part (on the fly) goes home once no impulse comes.
+        let home = (status["motion"]["slide_position_mm"].as_f64().unwrap()
+            - cell.config().axes.slide_home_m * 1e3)
+            .abs()
+            < 0.02;
+        if state == "standstill" && home {
             assert!(status["planner"].is_null(), "the planner is dead: {status}");
             break;
         }

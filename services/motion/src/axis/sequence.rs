@@ -28,6 +28,10 @@ const SS1_AT_REST_M_PER_S: f64 = 1e-4;
 const SS1_MAX_S: f64 = 0.5;
 /// Slide is "home" within this distance.
 pub(super) const HOME_TOLERANCE_M: f64 = 10e-6;
+/// Longest a parked slide waits for the next impulse of its cycle: well above the longest
+/// gap between strikes on the fly (settling, a measuring turn, a push's table stop: a few
+/// seconds), so a live cycle never loses its park to it.
+pub(super) const PARK_TIMEOUT_S: f64 = 10.0;
 /// Run-ups an impulse may break off for gaps in the samples (see `Phase::Rerun`).
 const MAX_RERUNS: u8 = 3;
 /// A run-up longer than this is not timed further (the approach's end is never that far).
@@ -44,6 +48,12 @@ impl Axis {
         match self.phase {
             Phase::Disabled => self.step_disabled(m),
             Phase::Standstill => {
+                // A slide parked beside the part waits for its cycle's next impulse; when none
+                // comes (the planner died, a cycle nobody ends) it goes home rather than stay
+                // in the part's way.
+                if self.periods_in_state as f64 * self.period_s > PARK_TIMEOUT_S {
+                    self.go_home_if_away();
+                }
                 self.hold_slide();
                 self.table.hold_rad = m.table_rad;
                 self.table.standstill_rad_per_s

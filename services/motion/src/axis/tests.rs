@@ -270,3 +270,37 @@ fn on_the_fly_run_up(gap_before_contact_m: Option<f64>) {
     }
     panic!("the run-up never reached the part");
 }
+
+/// On the fly the slide parks beside the part between strikes. When no impulse comes (the
+/// planner died mid-cycle), it waits out `PARK_TIMEOUT_S`, not a moment less, then goes home.
+#[test]
+fn a_parked_slide_goes_home_when_no_impulse_comes() {
+    let mut f = Feed::at_home();
+    f.axis.handle_cycle_event(&CycleEvent {
+        cycle_id: 3,
+        kind: CycleEventKind::Accepted.code(),
+        ..Default::default()
+    });
+    let home_m = f.config.axes.slide_home_m;
+    let park_m = home_m + 0.03;
+    f.axis.enter(Phase::Park { target_m: park_m, table_rad_per_s: 0.0 });
+    let timeout_periods = (super::sequence::PARK_TIMEOUT_S * 1e3) as usize;
+    let mut parked_at = None;
+    for i in 0..3 * timeout_periods {
+        let slide_m = f.axis.controller.reference.position_m;
+        f.sample(slide_m, DRIVE_ENABLED);
+        let state = f.axis.state();
+        if parked_at.is_none() && state == AxisState::Standstill && (slide_m - park_m).abs() < 1e-6 {
+            parked_at = Some(i);
+        }
+        let Some(p) = parked_at else { continue };
+        if i - p < timeout_periods - 10 {
+            assert!((slide_m - park_m).abs() < 1e-6, "left the park after {} periods", i - p);
+        }
+        if state == AxisState::Standstill && (slide_m - home_m).abs() < 1e-5 {
+            assert!(i - p >= timeout_periods, "home after {} periods", i - p);
+            return;
+        }
+    }
+    panic!("the slide never went home: {:?} at {}", f.axis.state(), f.axis.controller.reference.position_m);
+}
