@@ -202,6 +202,21 @@ pub fn place_request(
     }
 }
 
+/// Longest a finished cycle waits for the slide to be home (the CLI, and the recorder before
+/// it writes the record).
+pub const HOME_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Whether motion has finished moving after a cycle: at standstill at home, or stopped for
+/// good (error-stop, torque off).
+pub fn slide_home_or_stopped(motion: &MotionStatus, config: &CellConfig) -> bool {
+    let home = (motion.slide_position_m - config.axes.slide_home_m).abs() < 1e-4;
+    match AxisState::from_code(motion.state) {
+        Some(AxisState::Standstill) => home,
+        Some(AxisState::ErrorStop | AxisState::Disabled) => true,
+        _ => false,
+    }
+}
+
 /// A request id that no earlier request on this machine used: microseconds since the epoch,
 /// and above any id this process gave before. It stays below 2^53 (until the year 2255), so
 /// a JSON reader that holds numbers as doubles (jq, JavaScript, Foxglove) reads it exactly:

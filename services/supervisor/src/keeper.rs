@@ -17,7 +17,7 @@ use cell_shared::services;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 
-use crate::client::{CellClient, CellStatus};
+use crate::client::{slide_home_or_stopped, CellClient, CellStatus, HOME_TIMEOUT};
 use crate::follow::{CycleFollower, Next};
 use crate::record::{self, CycleRecorder, Origin};
 use crate::recorder::Traffic;
@@ -26,8 +26,6 @@ use crate::running_config;
 
 /// How often the recorder looks at the cell's status and says its own.
 const STATUS_EVERY: Duration = Duration::from_millis(100);
-/// Longest a finished cycle's record waits for the slide to be home.
-const HOME_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Where the recorder leaves why it could not write its last record: `<cycle id>\n<why>`.
 pub fn last_error_path(prefix: &str) -> std::path::PathBuf {
@@ -122,7 +120,8 @@ impl Keeper {
             self.on_event(&event, now);
         }
         if let Some((_, ended_at)) = self.active.as_ref().and_then(|a| a.ended.as_ref()) {
-            if self.slide_home() || ended_at.elapsed() > HOME_TIMEOUT {
+            let home = self.cell.motion.is_some_and(|m| slide_home_or_stopped(&m, &self.config));
+            if home || ended_at.elapsed() > HOME_TIMEOUT {
                 self.write_ended();
             }
         }
@@ -184,17 +183,6 @@ impl Keeper {
         if let Some(error) = next {
             self.write_lost(&error.message);
         }
-    }
-
-    fn slide_home(&self) -> bool {
-        self.cell.motion.is_some_and(|m| {
-            let home = (m.slide_position_m - self.config.axes.slide_home_m).abs() < 1e-4;
-            match AxisState::from_code(m.state) {
-                Some(AxisState::Standstill) => home,
-                Some(AxisState::ErrorStop | AxisState::Disabled) => true,
-                _ => false,
-            }
-        })
     }
 
     fn discard(&mut self) {

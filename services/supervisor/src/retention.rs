@@ -95,27 +95,21 @@ fn folder_bytes(folder: &Path) -> u64 {
         .unwrap_or(0)
 }
 
-/// The cycle records in `runs_dir`, newest first.
-pub fn records(runs_dir: &Path) -> std::io::Result<Vec<Record>> {
-    let mut rows: Vec<Record> = crate::record::list(runs_dir)?
-        .into_iter()
+/// The cycle records among `rows` (`record::list` of `runs_dir`: newest first, with their
+/// summaries), in the same order.
+pub fn records(runs_dir: &Path, rows: &[(String, Option<serde_json::Value>)]) -> Vec<Record> {
+    rows.iter()
         .filter_map(|(name, summary)| {
-            let summary = summary?;
-            let folder = runs_dir.join(&name);
-            Some(Record {
-                converged: summary["result"]["converged"] == true,
-                bytes: folder_bytes(&folder),
-                folder,
-            })
+            let folder = runs_dir.join(name);
+            let converged = summary.as_ref()?["result"]["converged"] == true;
+            Some(Record { converged, bytes: folder_bytes(&folder), folder })
         })
-        .collect();
-    rows.sort_by(|a, b| b.folder.cmp(&a.folder));
-    Ok(rows)
+        .collect()
 }
 
 /// Applies the rule to `runs_dir`.
 pub fn apply(runs_dir: &Path, rule: &Rule) -> std::io::Result<Kept> {
-    let records = records(runs_dir)?;
+    let records = records(runs_dir, &crate::record::list(runs_dir)?);
     let remove = choose(&records, rule);
     for &i in &remove {
         if let Err(e) = std::fs::remove_dir_all(&records[i].folder) {

@@ -11,7 +11,7 @@ use serde_json::json;
 use super::options::{cycle_overrides, load_config, lockstep_if};
 use super::{require_up, READY_TIMEOUT};
 use crate::cli::{CellArgs, CycleArgs};
-use crate::client::{start_request, CellClient};
+use crate::client::{slide_home_or_stopped, start_request, CellClient, HOME_TIMEOUT};
 use crate::daemons::{self, Daemons};
 use crate::follow::{CycleFollower, Next};
 use crate::output::{self, CycleSummary, Printer};
@@ -228,9 +228,6 @@ fn recorder_status(client: &mut CellClient) -> CliResult<Option<RecorderStatus>>
 
 const NO_RECORDER: &str = "no recorder is running on this cell: the cycle leaves no run record (start the cell with `supervisor up`, or the cell-recorder unit)";
 
-/// Longest a finished cycle waits for the slide to be home, and then for its record.
-const HOME_TIMEOUT: Duration = Duration::from_secs(10);
-
 /// On the fly the slide waits beside the part until the cycle ends, then goes home: the
 /// command returns once it is there (or motion is stopped in error-stop, or has no torque),
 /// so what comes next (`place`, another `start`) finds the cell idle. Gives up quietly after
@@ -238,13 +235,8 @@ const HOME_TIMEOUT: Duration = Duration::from_secs(10);
 fn wait_for_the_slide_home(client: &mut CellClient, config: &CellConfig) -> CliResult<()> {
     let deadline = Instant::now() + HOME_TIMEOUT;
     while Instant::now() < deadline {
-        if let Some(m) = client.poll_status()?.motion {
-            let home = (m.slide_position_m - config.axes.slide_home_m).abs() < 1e-4;
-            match AxisState::from_code(m.state) {
-                Some(AxisState::Standstill) if home => return Ok(()),
-                Some(AxisState::ErrorStop | AxisState::Disabled) => return Ok(()),
-                _ => {}
-            }
+        if client.poll_status()?.motion.is_some_and(|m| slide_home_or_stopped(&m, config)) {
+            return Ok(());
         }
         std::thread::sleep(Duration::from_millis(10));
     }

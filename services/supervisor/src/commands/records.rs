@@ -18,7 +18,7 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
     let rows = record::list(dir)
         .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", dir.display())))?;
     let rule = crate::retention::Rule::of(&config.supervisor);
-    let kept = crate::retention::records(dir).unwrap_or_default();
+    let kept = crate::retention::records(dir, &rows);
     let bytes: u64 = kept.iter().map(|r| r.bytes).sum();
     printer.emit(
         json!({"event": "retention", "keep_runs": rule.keep_runs, "keep_failed_runs": rule.keep_failed_runs,

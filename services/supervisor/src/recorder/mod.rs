@@ -128,7 +128,7 @@ impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
 }
 
 /// An open recording file.
-struct Recording {
+struct OpenFile {
     path: PathBuf,
     writer: Writer,
     messages: u64,
@@ -140,7 +140,7 @@ pub struct Traffic {
     control: TopicTap<ControlRequest>,
     streams: Vec<Box<dyn Tap>>,
     clock: PlantClock,
-    file: Option<Recording>,
+    file: Option<OpenFile>,
     /// Why the current recording stopped early (a full disk), if it did.
     error: Option<String>,
 }
@@ -238,7 +238,7 @@ impl Traffic {
             &mut self.clock,
             unix_ns(),
         )?;
-        self.file = Some(Recording { path: path.to_path_buf(), writer, messages: 1 });
+        self.file = Some(OpenFile { path: path.to_path_buf(), writer, messages: 1 });
         Ok(())
     }
 

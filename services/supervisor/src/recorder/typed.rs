@@ -213,10 +213,7 @@ pub fn to_json<T: Recorded>(message: &T) -> Value {
         .into_iter()
         .filter(|(k, _)| !is_padding(k))
         .map(|(k, v)| match T::FIELDS.iter().find(|(name, _)| *name == k) {
-            Some((_, field)) => {
-                let converted = convert(*field, &v);
-                (k, converted)
-            }
+            Some((_, field)) => (k, convert(*field, &v)),
             None => (k, v),
         })
         .collect();
