@@ -2,7 +2,8 @@
 
 use std::time::Duration;
 
-use cell_shared::messages::{GroundTruth, Reason};
+use cell_shared::messages::GroundTruth;
+use cell_tests::processes::{error_stop_by_a_stall, StallCounters};
 use cell_tests::{cycle_done, describe, json_lines, Cell};
 
 /// `supervisor run --fast --json` from the default 20 mm: centred, checked against the
@@ -150,6 +151,8 @@ fn abort_mid_strike_stops_the_slide() {
     // The approach moves at ≤ 50 mm/s; above 70 mm/s the slide is in the strike. This VM's
     // own stalls can latch error-stop before the strike (the cycle then ends on its own):
     // such a cycle is reset and started again, at most twice.
+    // (Read before the start: a status request between the strike and the abort would delay it.)
+    let counters = StallCounters::read(&cell);
     let mut attempts = 0;
     let (start, striking) = loop {
         attempts += 1;
@@ -179,17 +182,18 @@ fn abort_mid_strike_stops_the_slide() {
     assert_eq!(started.status.code(), Some(1), "{}", describe(&started));
     let lines = json_lines(&started);
     assert_eq!(cycle_done(&lines)["end"], "aborted");
-    let status = cell.supervisor(&["status", "--json"]);
-    let status = &json_lines(&status)[0];
-    let state = status["motion"]["state"].as_str().unwrap();
-    let fault = status["motion"]["last_fault"].as_str().unwrap_or("?");
     // A stall of this VM after the abort may still latch error-stop (the slide was already
     // judged stopped short of the part above); any other fault is the abort's own doing.
-    let stalled = [Reason::SensorTimeout, Reason::DriveFault].iter().any(|r| r.describe() == fault);
-    if state == "error-stop" && stalled {
-        eprintln!("motion latched error-stop after the abort on this VM's own stall: {fault}");
-    } else {
-        assert!(state == "retract" || state == "standstill", "motion is {state}: {fault}");
+    match error_stop_by_a_stall(&cell, &counters) {
+        Ok(Some(stall)) => {
+            eprintln!("motion latched error-stop after the abort on this VM's own stall: {stall}")
+        }
+        Ok(None) => {
+            let status = cell.supervisor(&["status", "--json"]);
+            let state = json_lines(&status)[0]["motion"]["state"].as_str().unwrap_or("?").to_string();
+            assert!(state == "retract" || state == "standstill", "motion is {state}");
+        }
+        Err(fault) => panic!("{fault}"),
     }
 }
 
@@ -207,6 +211,7 @@ fn abort_while_the_table_turns_stops_both_axes() {
     let rate = |a: &GroundTruth, b: &GroundTruth| {
         (b.table_angle_rad - a.table_angle_rad) / (b.time_ns.saturating_sub(a.time_ns).max(1) as f64 * 1e-9)
     };
+    let counters = StallCounters::read(&cell);
     let start = cell.spawn_supervisor(&["start", "--json"]);
     // From 20 mm the first strike's table turns at 5.9 rad/s (it measured at π).
     let mut last: Option<GroundTruth> = None;
@@ -245,12 +250,23 @@ fn abort_while_the_table_turns_stops_both_axes() {
         "the table took {} ns to stop",
         rest.time_ns - fast.time_ns
     );
-    let home = truth
-        .wait_for(Duration::from_secs(5), |t| {
-            (t.slide_position_m - cell.config().axes.slide_home_m).abs() < 1e-4
-                && t.slide_velocity_m_per_s.abs() < 1e-4
-        })
-        .expect("the slide went home");
+    let home_m = cell.config().axes.slide_home_m;
+    let home = truth.wait_for(Duration::from_secs(5), |t| {
+        (t.slide_position_m - home_m).abs() < 1e-4 && t.slide_velocity_m_per_s.abs() < 1e-4
+    });
+    // A stall of this VM may latch error-stop on the way home: the slide then stops where
+    // it is (by the truth), still without touching the part.
+    let home = match (home, error_stop_by_a_stall(&cell, &counters)) {
+        (Some(home), _) => home,
+        (None, Ok(Some(stall))) => {
+            eprintln!("motion latched error-stop on the way home on this VM's own stall: {stall}");
+            truth
+                .wait_for(Duration::from_secs(2), |t| t.slide_velocity_m_per_s.abs() < 1e-4)
+                .expect("the slide stopped")
+        }
+        (None, Ok(None)) => panic!("the slide did not go home, and motion is not in error-stop"),
+        (None, Err(fault)) => panic!("the slide did not go home: {fault}"),
+    };
     assert_eq!(home.contacts, fast.contacts, "the aborted strike touched the part");
     // And the table stays at rest.
     std::thread::sleep(Duration::from_millis(500));

@@ -5,6 +5,8 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+use cell_shared::messages::Reason;
+
 use crate::{json_lines, Cell};
 
 pub fn signal(pid: i32, sig: libc::c_int) {
@@ -67,5 +69,63 @@ pub fn wait_all_up(cell: &Cell) -> [i32; 3] {
         }
         assert!(Instant::now() < deadline, "cell never came up: {v}");
         std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// What this VM's own stalls leave in the cell's counters: drive commands the plant got
+/// late or not at all, plant-sim's own stalls, and periods motion missed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StallCounters {
+    pub late_commands: u64,
+    pub plant_stalls: u64,
+    pub motion_missed_periods: u64,
+}
+
+impl StallCounters {
+    pub fn read(cell: &Cell) -> Self {
+        Self::from_status(&status(cell).1)
+    }
+
+    fn from_status(v: &Value) -> Self {
+        let count = |role: &str, key: &str| v[role][key].as_u64().unwrap_or(0);
+        StallCounters {
+            late_commands: count("plant_sim", "late_commands"),
+            plant_stalls: count("plant_sim", "stalls"),
+            motion_missed_periods: count("motion", "missed_periods"),
+        }
+    }
+
+    /// How the counters rose since `before` (None: they did not).
+    fn rose_since(&self, before: &StallCounters) -> Option<String> {
+        let (late, stalls, missed) = (
+            self.late_commands.saturating_sub(before.late_commands),
+            self.plant_stalls.saturating_sub(before.plant_stalls),
+            self.motion_missed_periods.saturating_sub(before.motion_missed_periods),
+        );
+        (late + stalls + missed > 0).then(|| {
+            format!("{late} late drive commands, {stalls} plant-sim stalls, {missed} periods motion missed")
+        })
+    }
+}
+
+/// Whether motion is in error-stop, and if so whether this VM's own stalls latched it.
+/// `Ok(None)`: not in error-stop. `Ok(Some(why))`: a fault a stall causes (samples
+/// stopped, the drive's watchdog, or the slide off its reference after the drive held
+/// through late commands), with the stall counters risen since `before`. `Err(why)`: an
+/// error-stop no stall explains.
+pub fn error_stop_by_a_stall(cell: &Cell, before: &StallCounters) -> Result<Option<String>, String> {
+    let (_, v) = status(cell);
+    if v["motion"]["state"].as_str() != Some("error-stop") {
+        return Ok(None);
+    }
+    let fault = v["motion"]["last_fault"].as_str().unwrap_or("?").to_string();
+    let by_stall = [Reason::SensorTimeout, Reason::DriveFault, Reason::FollowingError]
+        .iter()
+        .any(|r| r.describe() == fault);
+    match (by_stall, StallCounters::from_status(&v).rose_since(before)) {
+        (true, Some(stalls)) => Ok(Some(format!("{fault} ({stalls})"))),
+        (_, stalls) => {
+            Err(format!("motion latched error-stop: {fault} ({})", stalls.as_deref().unwrap_or("no stall")))
+        }
     }
 }

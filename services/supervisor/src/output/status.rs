@@ -101,6 +101,8 @@ impl StatusReport {
                 "lockstep": p.lockstep != 0,
                 "time_s": p.time_ns as f64 * 1e-9,
                 "late_commands": p.late_commands,
+                "stalls": p.stalls,
+                "stalled_periods": p.stalled_periods,
                 "contacts": p.strikes,
                 "drive_watchdog_tripped": p.flags & TRUTH_WATCHDOG_TRIPPED != 0,
                 "slide_at_hard_stop": p.flags & TRUTH_HARD_STOP != 0,
@@ -297,6 +299,8 @@ mod tests {
             time_ns: 12_345_000_000,
             late_commands: 4,
             strikes: 5,
+            stalls: 2,
+            stalled_periods: 9,
             ..Default::default()
         };
         StatusReport {
@@ -384,7 +388,7 @@ mod tests {
         assert!(stopped.json()["planner"]["planner_mode"].is_null());
         assert_eq!(
             v["plant_sim"].to_string(),
-            r#"{"contacts":5,"drive_watchdog_tripped":false,"late_commands":4,"lockstep":true,"part_slipping_unpushed":false,"pid":103,"slide_at_hard_stop":true,"time_s":12.345}"#
+            r#"{"contacts":5,"drive_watchdog_tripped":false,"late_commands":4,"lockstep":true,"part_slipping_unpushed":false,"pid":103,"slide_at_hard_stop":true,"stalled_periods":9,"stalls":2,"time_s":12.345}"#
         );
         assert_eq!(report().exit_code(), exit::OK);
     }
