@@ -309,6 +309,69 @@ fn a_slow_push_carries_the_part_onto_the_axis() {
     }
 }
 
+/// The paper's baseline: a drive at a constant velocity through the contact to where the
+/// part would be centred. The slide stops there (within a few micrometres: it brakes as
+/// hard as the slide may), after catching the part again on the way (the part leaves the tip
+/// faster than the slide and slows under friction), and the part slides on past the axis,
+/// no further than one impact from a rigid slide would send it from rest: (1+ε)²v²/(2μk g).
+#[test]
+fn a_drive_carries_the_part_past_the_axis_and_stops_where_planned() {
+    for mm_per_min in [500.0, 2000.0] {
+        let v = mm_per_min * MM_PER_MIN;
+        let mut c = config();
+        let offset_m = 2e-3;
+        c.plant.initial_offset_m = offset_m;
+        c.plant.friction_scatter = 0.0;
+        c.plant.restitution_scatter = 0.0;
+        let mut l = Loop::new(&c);
+        l.run(50, |_| {});
+        l.start_cycle(7);
+        let contact_m = -offset_m - c.part.radius_m;
+        let cmd = ImpulseCommand {
+            mode: ImpulseMode::Drive.code(),
+            push_distance_m: offset_m,
+            ..strike_command(7, v, contact_m)
+        };
+        assert!(l.servo.axis.handle_impulse(&cmd).is_none());
+        let report = l.run(20_000, |_| {}).expect("report");
+        assert_eq!(
+            report.outcome,
+            ImpulseOutcome::Completed.code(),
+            "{mm_per_min}: reason {}",
+            report.reason
+        );
+        let truth = l.servo.plant.ground_truth();
+        assert!(
+            truth.contacts >= 2,
+            "{mm_per_min}: {} contacts: the slide never caught the part again",
+            truth.contacts
+        );
+        // The first contact, as motion placed it, at the expected contact.
+        assert!(
+            (report.contact_position_m - contact_m).abs() < 20e-6,
+            "{mm_per_min}: contact at {}",
+            report.contact_position_m
+        );
+        let target_m = contact_m + offset_m;
+        // Stopped from the velocity within one period, the position loop overshoots by less
+        // than a period's travel (the paper's slide: 17 µm from full speed).
+        let overshoot_m = l.max_slide_m - target_m;
+        assert!(
+            (0.0..v * c.servo_period_s()).contains(&overshoot_m),
+            "{mm_per_min}: slide went {overshoot_m} m past {target_m}"
+        );
+        eprintln!("{mm_per_min} mm/min: {} contacts, overshoot {:.1} µm, part {:.1} µm past the axis (flight {:.1} µm)", truth.contacts, overshoot_m * 1e6, truth.part_x_m * 1e6, ((1.0 + c.plant.restitution) * v).powi(2) / (2.0 * c.plant.friction_kinetic * 9.81) * 1e6);
+        let p = &c.plant;
+        let flight_m = ((1.0 + p.restitution) * v).powi(2) / (2.0 * p.friction_kinetic * 9.81);
+        assert!(
+            truth.part_x_m > 0.0 && truth.part_x_m < flight_m,
+            "{mm_per_min}: part at {} m (one flight {flight_m})",
+            truth.part_x_m
+        );
+        assert_eq!(l.servo.axis.state(), AxisState::Standstill);
+    }
+}
+
 #[test]
 fn an_encoder_dropout_mid_strike_stops_the_slide_short_of_the_part() {
     // Full speed toward the part (20 mm off-centre); the encoders read zero for 50 periods.

@@ -52,6 +52,9 @@ coded_enum!(
         /// On the fly: the slide waits outside the part's swept circle, the table turning,
         /// for the moment a run-up meets the part at the strike's angle.
         AwaitingAngle = 10 => "awaiting angle",
+        /// Driving through the contact at a constant velocity to a planned position (the
+        /// paper's baseline).
+        Drive = 11 => "drive",
     }
 );
 
@@ -85,6 +88,7 @@ coded_enum!(
         DriveFault = 24 => "the drive stopped the slide on its own: its command watchdog fired (motion stalled)",
         TableVelocityAboveLimit = 25 => "the strike's table velocity is above the table's velocity limit",
         ParkInsideSweep = 26 => "the park position is not outside the part's swept circle by the park clearance, or is outside the slide's travel",
+        DriveOutOfRange = 27 => "drive distance is not above zero, or the table is turning (a drive needs the table still)",
     }
 );
 
@@ -105,6 +109,10 @@ coded_enum!(
         /// Creep into the part and push it a distance in sustained contact: for residuals
         /// below what the slowest strike would move.
         Push = 1 => "push",
+        /// Drive at a constant velocity through the contact to a planned position, then
+        /// stop; the part slides on (the paper's "position planning actuation at constant
+        /// velocity", its baseline).
+        Drive = 2 => "drive",
     }
 );
 
@@ -123,7 +131,7 @@ coded_enum!(
 coded_enum!(
     /// How the planner chooses each strike's velocity.
     Strategy {
-        /// Paper's baseline: every strike at one fixed velocity.
+        /// Every strike at one fixed velocity, braking on contact.
         Constant = 0 => "constant",
         /// Energy balance including the slide/part mass ratio (paper eq. 13).
         EnergyEq13 = 1 => "energy-eq13",
@@ -132,6 +140,9 @@ coded_enum!(
         /// Energy balance with friction and restitution identified from every strike, and
         /// Stribeck/viscous friction in the free-slide distance.
         Adaptive = 3 => "adaptive",
+        /// The paper's baseline: drive at one fixed velocity to where the part would be
+        /// centred, through the contact, and stop there (stopped table).
+        PositionConstant = 4 => "position-constant",
     }
 );
 
@@ -228,10 +239,12 @@ pub const DRIVE_HOLD: u32 = 8;
 /// `SensorSample::drive_flags` bit: the drive's command watchdog fired and it stopped the
 /// slide on its own; latched until motion commands torque off at rest.
 pub const DRIVE_FAULT: u32 = 4;
+/// Sensor sample: `slide_drive_force_n` is the force the drive applied over the period.
+pub const DRIVE_FORCE_REPORTED: u32 = 16;
 
 /// One servo period's measurement, published by the plant (or a hardware bridge).
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.SensorSample.v3")]
+#[type_name("cell.SensorSample.v4")]
 #[repr(C)]
 pub struct SensorSample {
     /// Increments by one per servo period; never repeats within a plant's life.
@@ -248,11 +261,16 @@ pub struct SensorSample {
     /// `axes.probe_resolution_m`, held at `axes.probe_range_min_m` / `_max_m` (a reading at a
     /// limit is the end stop, not a measurement: `cell_shared::probe`).
     pub probe_runout_m: f64,
+    /// The force the slide drive applied, mean over the period before this sample (its
+    /// own current measurement, with `DRIVE_FORCE_REPORTED`): motion's force and the
+    /// drive's own velocity loop together.
+    pub slide_drive_force_n: f64,
     /// Lockstep: the id of the last control request the plant has let through by this
     /// sample (0: none yet). Motion and the planner act on a request at the sample that lets
     /// it through, so it takes effect at the same simulated instant every time.
     pub last_released_request_id: u64,
-    /// `DRIVE_ENABLED` (torque on), `DRIVE_FAULT` (the drive stopped the slide on its own).
+    /// `DRIVE_ENABLED` (torque on), `DRIVE_FAULT` (the drive stopped the slide on its own),
+    /// `DRIVE_FORCE_REPORTED` (`slide_drive_force_n` holds the applied force).
     pub drive_flags: u32,
     /// Lockstep: how many control requests the plant has let through (a wrapping count).
     pub released_requests: u32,
@@ -340,7 +358,7 @@ pub struct ImpulseCommand {
     pub expected_contact_m: f64,
     /// Slide velocity to hold at contact (for a push: the creep velocity).
     pub strike_velocity_m_per_s: f64,
-    /// Push only: how far past `expected_contact_m` the tip carries the part.
+    /// Push and drive: how far past `expected_contact_m` the tip carries the part.
     pub push_distance_m: f64,
     /// The table's velocity at contact. 0: the stopped mode (the table turns to the angle
     /// and stops there; the slide starts from home and goes back home). Otherwise the strike
@@ -654,7 +672,7 @@ impl GroundTruth {
 
 /// The cycle's story, as the planner tells it: one event per step.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.CycleEvent.v4")]
+#[type_name("cell.CycleEvent.v5")]
 #[repr(C)]
 pub struct CycleEvent {
     pub cycle_id: u64,
@@ -685,6 +703,10 @@ pub struct CycleEvent {
     /// The planner's friction coefficient (μk) and restitution after this strike.
     pub friction_estimate: f64,
     pub restitution_estimate: f64,
+    /// Strike: the effective slide mass the identifier now believes in (the part's believed
+    /// mass over the identified mass ratio). A stiff drive makes the slide act heavier in
+    /// the contact than its own mass (`axes.slide_servo_gain_n_s_per_m`).
+    pub slide_mass_estimate_kg: f64,
     /// The table's velocity at the strike (for `Strike`; 0: stopped).
     pub table_velocity_rad_per_s: f64,
     /// Plant time since the cycle was accepted, and where it went (for `Done`, and so far

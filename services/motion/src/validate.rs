@@ -111,23 +111,32 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
     if v <= 0.0 {
         return Err(Reason::VelocityNotPositive);
     }
-    // A relative 1e-9 allowance: 5000 mm/min written as 5000 / 60000 must not be refused
-    // for a rounding error in the last bit.
     let within = |limit: f64| v <= limit * (1.0 + 1e-9);
     let (start, end) = match mode {
         ImpulseMode::Strike => {
-            if !within(limits.max_velocity_m_per_s) {
-                return Err(Reason::VelocityAboveLimit);
-            }
-            if v < limits.min_strike_velocity_m_per_s * (1.0 - 1e-9) {
-                return Err(Reason::VelocityBelowMinimum);
-            }
+            check_strike_velocity(v, limits)?;
             let start = if omega != 0.0 {
                 limits.awaiting_position_m(contact, v)
             } else {
                 contact - limits.strike_run_up_m(v)
             };
             (start, contact + limits.overtravel_m(v))
+        }
+        ImpulseMode::Drive => {
+            check_strike_velocity(v, limits)?;
+            let d = cmd.push_distance_m;
+            if !d.is_finite() {
+                return Err(Reason::NotFinite);
+            }
+            // Driven through the part with the table still, to the planned position; the
+            // stop at its end is planned at the strike's acceleration.
+            if !(d > 0.0 && omega == 0.0) {
+                return Err(Reason::DriveOutOfRange);
+            }
+            (
+                contact - limits.strike_run_up_m(v),
+                contact + d + stopping_distance_m(v, limits.brake_deceleration_m_per_s2),
+            )
         }
         ImpulseMode::Push => {
             let d = cmd.push_distance_m;
@@ -152,6 +161,19 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
     };
     if start < limits.travel_min_m || end > limits.travel_max_m {
         return Err(Reason::ContactOutOfTravel);
+    }
+    Ok(())
+}
+
+/// A strike's (or drive's) velocity: within the slide's limit, and no slower than the
+/// slowest strike it delivers. A relative 1e-9 allowance: 5000 mm/min written as
+/// 5000 / 60000 must not be refused for a rounding error in the last bit.
+fn check_strike_velocity(v: f64, limits: &ImpulseLimits) -> Result<(), Reason> {
+    if v > limits.max_velocity_m_per_s * (1.0 + 1e-9) {
+        return Err(Reason::VelocityAboveLimit);
+    }
+    if v < limits.min_strike_velocity_m_per_s * (1.0 - 1e-9) {
+        return Err(Reason::VelocityBelowMinimum);
     }
     Ok(())
 }
@@ -207,6 +229,27 @@ mod tests {
             check_impulse(&ImpulseCommand { mode: 7, ..cmd(0.05, -0.05) }, &l),
             Err(Reason::UnknownCode)
         );
+    }
+
+    #[test]
+    fn a_drive_needs_a_still_table_a_distance_and_the_travel_to_stop_in() {
+        let l = limits();
+        let drive = |v: f64, distance: f64, omega: f64| ImpulseCommand {
+            mode: ImpulseMode::Drive.code(),
+            push_distance_m: distance,
+            table_velocity_rad_per_s: omega,
+            ..cmd(v, -0.05)
+        };
+        assert_eq!(check_impulse(&drive(500.0 / 60_000.0, 70e-6, 0.0), &l), Ok(()));
+        // Some millimetres at 2000 mm/min: the part is driven most of the way to the axis.
+        assert_eq!(check_impulse(&drive(2000.0 / 60_000.0, 5e-3, 0.0), &l), Ok(()));
+        assert_eq!(check_impulse(&drive(500.0 / 60_000.0, 0.0, 0.0), &l), Err(Reason::DriveOutOfRange));
+        assert_eq!(check_impulse(&drive(500.0 / 60_000.0, 70e-6, 1.0), &l), Err(Reason::DriveOutOfRange));
+        assert_eq!(check_impulse(&drive(500.0 / 60_000.0, f64::NAN, 0.0), &l), Err(Reason::NotFinite));
+        assert_eq!(check_impulse(&drive(0.1, 70e-6, 0.0), &l), Err(Reason::VelocityAboveLimit));
+        assert_eq!(check_impulse(&drive(1e-3, 70e-6, 0.0), &l), Err(Reason::VelocityBelowMinimum));
+        // Its end (and the stop after it) must lie inside the travel.
+        assert_eq!(check_impulse(&drive(500.0 / 60_000.0, 0.05, 0.0), &l), Err(Reason::ContactOutOfTravel));
     }
 
     #[test]

@@ -560,6 +560,9 @@ impl Planner {
         let planned = if cmd.impulse_mode() == Some(ImpulseMode::Push) {
             bias.observe_push(bias_used_m, cmd.push_distance_m, travel, travel_std_m);
             cmd.push_distance_m
+        } else if cmd.impulse_mode() == Some(ImpulseMode::Drive) {
+            // The paper's baseline plans from the geometry alone and learns nothing.
+            cmd.push_distance_m
         } else {
             bias.observe_strike(
                 cmd.expected_contact_m - bias_used_m,
@@ -613,6 +616,7 @@ impl Planner {
             velocity_after_contact_m_per_s: report.velocity_after_contact_m_per_s,
             friction_estimate: self.identifier.model(&self.model).friction_kinetic,
             restitution_estimate: self.identifier.impact.restitution(),
+            slide_mass_estimate_kg: self.model.part_mass_kg / self.identifier.impact.mass_ratio(),
             table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
             ..active.event(CycleEventKind::Strike, self.mode, time_ns)
         }
@@ -705,6 +709,14 @@ impl Planner {
             Impulse::Push { distance_m } => Shot {
                 mode: ImpulseMode::Push,
                 velocity_m_per_s: self.push_velocity_m_per_s,
+                push_distance_m: distance_m,
+                travel_m: distance_m,
+                ..Shot::STRAIGHT
+            },
+            // Through the part with the table still, as a push (stopped or on the fly).
+            Impulse::Drive { velocity_m_per_s, distance_m } => Shot {
+                mode: ImpulseMode::Drive,
+                velocity_m_per_s,
                 push_distance_m: distance_m,
                 travel_m: distance_m,
                 ..Shot::STRAIGHT

@@ -171,7 +171,7 @@ fn required_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, c
 /// the paper's equations, Stribeck and viscous for `adaptive`); None for `constant`.
 pub fn part_velocity_for_distance(strategy: Strategy, model: &StrikeModel, distance_m: f64) -> Option<f64> {
     match strategy {
-        Strategy::Constant => None,
+        Strategy::Constant | Strategy::PositionConstant => None,
         Strategy::EnergyEq13 | Strategy::EnergyEq15 => Some(model.part_velocity_for(distance_m)),
         Strategy::Adaptive => Some(model.part_velocity_for_stribeck(distance_m)),
     }
@@ -187,17 +187,28 @@ pub enum Impulse {
     Push {
         distance_m: f64,
     },
+    /// Drive the tip at `velocity_m_per_s` through the contact to `distance_m` past it,
+    /// where the part's centre would be on the axis (the paper's baseline).
+    Drive {
+        velocity_m_per_s: f64,
+        distance_m: f64,
+    },
 }
 
 /// What to do about a part `distance_m` from the centre. `adaptive` falls back to a slow
 /// push when even the slowest strike would send the part further than the residual (the
-/// paper's methods keep striking at the slowest velocity and overshoot).
+/// paper's methods keep striking at the slowest velocity and overshoot). The paper's
+/// baseline drives the tip to where the part would be centred, at its constant velocity.
 pub fn plan_impulse(
     strategy: Strategy,
     model: &StrikeModel,
     distance_m: f64,
     constant_m_per_s: f64,
 ) -> Impulse {
+    if strategy == Strategy::PositionConstant {
+        let velocity_m_per_s = constant_m_per_s.clamp(model.min_velocity_m_per_s, model.max_velocity_m_per_s);
+        return Impulse::Drive { velocity_m_per_s, distance_m };
+    }
     let required = required_velocity(strategy, model, distance_m, constant_m_per_s);
     if strategy == Strategy::Adaptive && required < model.min_velocity_m_per_s {
         return Impulse::Push { distance_m };
@@ -303,6 +314,20 @@ pub(crate) mod tests {
         assert_eq!(
             plan_impulse(Strategy::EnergyEq13, &m, 1e-6, 0.0),
             Impulse::Strike { velocity_m_per_s: 2.0e-3 }
+        );
+    }
+
+    #[test]
+    fn position_constant_drives_to_the_centre_at_its_velocity() {
+        let m = model();
+        assert_eq!(
+            plan_impulse(Strategy::PositionConstant, &m, 70e-6, 500.0 / MM_PER_MIN),
+            Impulse::Drive { velocity_m_per_s: 500.0 / MM_PER_MIN, distance_m: 70e-6 }
+        );
+        // Within what the slide delivers.
+        assert_eq!(
+            plan_impulse(Strategy::PositionConstant, &m, 1e-3, 1.0),
+            Impulse::Drive { velocity_m_per_s: m.max_velocity_m_per_s, distance_m: 1e-3 }
         );
     }
 

@@ -100,6 +100,8 @@ pub struct DriveOutput {
 #[derive(Debug, Clone)]
 pub struct SlideDrive {
     mass_kg: f64,
+    /// The velocity loop's gain while following motion (`axes.slide_servo_gain_n_s_per_m`).
+    servo_gain_n_s_per_m: f64,
     max_force_n: f64,
     max_velocity_m_per_s: f64,
     max_acceleration_m_per_s2: f64,
@@ -122,6 +124,7 @@ impl SlideDrive {
         let a = &config.axes;
         Self {
             mass_kg: a.slide_mass_kg,
+            servo_gain_n_s_per_m: config.axes.slide_servo_gain_n_s_per_m,
             max_force_n: a.slide_max_force_n,
             max_velocity_m_per_s: a.slide_max_velocity_m_per_s,
             max_acceleration_m_per_s2: a.slide_max_acceleration_m_per_s2,
@@ -201,7 +204,9 @@ impl SlideDrive {
     pub fn substep(&mut self, h: f64, x: f64, v: f64) -> DriveOutput {
         let force = match self.mode {
             Mode::Off => 0.0,
-            Mode::Following { force_n } => force_n,
+            // Motion's force, and the drive's own loop on motion's velocity set-point.
+            Mode::Following { force_n } => (force_n + self.servo_gain_n_s_per_m * (self.hold_velocity - v))
+                .clamp(-self.max_force_n, self.max_force_n),
             Mode::Holding { velocity_m_per_s, .. } => self.track(self.limited(velocity_m_per_s, x), 0.0, v),
             Mode::QuickStop { velocity_m_per_s } => {
                 let step = self.quick_stop_m_per_s2 * h;

@@ -17,8 +17,8 @@
 use cell_shared::config::{key, CellConfig, MIN_CONTACT_SUBSTEPS};
 use cell_shared::geometry::{reduced_mass_kg, Encoders};
 use cell_shared::messages::{
-    GroundTruth, PlaceResult, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, TRUTH_HARD_STOP, TRUTH_PART_LOST,
-    TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
+    GroundTruth, PlaceResult, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, DRIVE_FORCE_REPORTED,
+    TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_shared::probe::Probe;
 use nalgebra::Vector2;
@@ -125,6 +125,8 @@ pub struct Plant {
     contact_slide_velocity_after: f64,
     elapsed_s: f64,
     drive: SlideDrive,
+    /// The force the drive applied over the last period, its mean (the sample reports it).
+    period_drive_force_n: f64,
     /// Fastest the slide has moved, and how often it has run into a hard stop (ground truth
     /// for safety tests: a stall between two published samples is not missed).
     peak_slide_speed_m_per_s: f64,
@@ -217,6 +219,7 @@ impl Plant {
             elapsed_s: 0.0,
             // Torque stays off until the first drive command arrives.
             drive: SlideDrive::new(config),
+            period_drive_force_n: 0.0,
             peak_slide_speed_m_per_s: 0.0,
             recent_peak_slide_speed_m_per_s: 0.0,
             hard_stop_hits: 0,
@@ -256,10 +259,13 @@ impl Plant {
         self.drive.on_period(command, self.slide_v_m_per_s);
         self.set_flag(TRUTH_WATCHDOG_TRIPPED, self.drive.faulted());
         let h = self.p.period_s / self.p.substeps as f64;
+        let mut force_sum_n = 0.0;
         for _ in 0..self.p.substeps {
             let out = self.drive.substep(h, self.slide_x_m, self.slide_v_m_per_s);
+            force_sum_n += out.slide_force_n;
             self.substep(h, out.slide_force_n, out.table_velocity_rad_per_s, contact_possible);
         }
+        self.period_drive_force_n = force_sum_n / self.p.substeps as f64;
         self.time_ns += self.p.period_ns;
         self.sequence += 1;
     }
@@ -530,8 +536,10 @@ impl Plant {
                 .p
                 .probe
                 .reading_m(self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal()),
+            slide_drive_force_n: self.period_drive_force_n,
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
-                | if self.drive.faulted() { DRIVE_FAULT } else { 0 },
+                | if self.drive.faulted() { DRIVE_FAULT } else { 0 }
+                | DRIVE_FORCE_REPORTED,
             released_requests: 0, // the runner counts them
             last_released_request_id: 0,
             published_ns: 0,
@@ -948,6 +956,37 @@ mod tests {
         plant.step_period(Some(&accelerate));
         plant.set_slide(-0.090, v);
         plant
+    }
+
+    /// The drive's velocity loop pulls the slide to motion's set-point on top of motion's
+    /// force (gain × shortfall), and the sample reports the force the drive applied: with
+    /// no loop, motion's force exactly; with one, its mean over the period.
+    #[test]
+    fn the_drives_velocity_loop_adds_to_motions_force_and_the_sample_reports_it() {
+        for gain in [0.0, 2000.0] {
+            let c = config(&[&format!("axes.slide_servo_gain_n_s_per_m={gain}")]);
+            let mut plant = Plant::new(&c);
+            run(&mut plant, 2);
+            // Coasting at 50 mm/s, told 40 mm/s with 10 N: the loop brakes toward 40.
+            plant.set_slide(-0.090, 0.05);
+            let command = PlantInputs {
+                slide_velocity_setpoint_m_per_s: 0.04,
+                slide_hold_limit_m: 0.0,
+                ..PlantInputs::torque_on(10.0, 0.0)
+            };
+            plant.step_period(Some(&command));
+            let sample = plant.sample();
+            assert_ne!(sample.drive_flags & DRIVE_FORCE_REPORTED, 0);
+            let v_after = plant.ground_truth().slide_velocity_m_per_s;
+            if gain == 0.0 {
+                assert_eq!(sample.slide_drive_force_n, 10.0);
+            } else {
+                // Over the period the shortfall decays from −10 mm/s (−20 N) toward the
+                // balance of 10 N, the bearings and the loop: the mean lies between.
+                assert!((-10.0..0.0).contains(&sample.slide_drive_force_n), "{}", sample.slide_drive_force_n);
+                assert!(v_after < 0.048, "the loop slowed the slide: {v_after} m/s");
+            }
+        }
     }
 
     #[test]

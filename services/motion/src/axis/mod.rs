@@ -340,7 +340,9 @@ impl Axis {
         match &self.phase {
             Phase::Approach { job } | Phase::AwaitingAngle { job, .. } => self.approach_end_m(job),
             Phase::Strike { job, .. } => job.cmd.expected_contact_m + self.limits.contact_search_m,
-            Phase::Push { job } => job.cmd.expected_contact_m + job.cmd.push_distance_m,
+            Phase::Push { job } | Phase::Drive { job, .. } => {
+                job.cmd.expected_contact_m + job.cmd.push_distance_m
+            }
             Phase::Retract { .. } => self.home_m,
             Phase::Park { target_m, .. } => *target_m,
             _ => self.controller.stop_point_m(self.error_stop_deceleration_m_per_s2),

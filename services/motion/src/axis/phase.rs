@@ -49,6 +49,12 @@ pub enum Phase {
     Push {
         job: Job,
     },
+    /// Driving at the job's velocity to its planned position, through any contacts;
+    /// `detector` places the first one for the report.
+    Drive {
+        job: Job,
+        detector: ContactDetector,
+    },
     /// Samples stopped in the run-up too close to the part for the contact detector, which
     /// starts afresh after a gap, to be ready again: brake to rest, then approach the
     /// run-up's start again and strike anew (on the fly, a revolution later).
@@ -98,6 +104,7 @@ impl Phase {
             Phase::AwaitingAngle { .. } => AxisState::AwaitingAngle,
             Phase::Strike { .. } => AxisState::Strike,
             Phase::Push { .. } => AxisState::Push,
+            Phase::Drive { .. } => AxisState::Drive,
             Phase::Brake { .. } | Phase::Rerun { .. } => AxisState::Brake,
             Phase::Stopping { .. } => AxisState::Stopping,
             Phase::Retract { .. } | Phase::Park { .. } => AxisState::Retract,
@@ -113,6 +120,7 @@ impl Phase {
             | Phase::AwaitingAngle { job, .. }
             | Phase::Rerun { job, .. }
             | Phase::Strike { job, .. }
+            | Phase::Drive { job, .. }
             | Phase::Push { job } => Some(*job),
             Phase::Brake { job, .. } | Phase::Retract { job } => *job,
             _ => None,
@@ -124,7 +132,10 @@ impl Phase {
         let (job, slot) = match self {
             Phase::Aligning { job, .. } | Phase::AwaitingAngle { job, .. } => (job, 0),
             Phase::Approach { job } => (job, 1),
-            Phase::Strike { job, .. } | Phase::Push { job } | Phase::Rerun { job, .. } => (job, 2),
+            Phase::Strike { job, .. }
+            | Phase::Drive { job, .. }
+            | Phase::Push { job }
+            | Phase::Rerun { job, .. } => (job, 2),
             Phase::Brake { job: Some(job), .. } => (job, 2),
             Phase::Retract { job: Some(job) } => (job, 3),
             _ => return,

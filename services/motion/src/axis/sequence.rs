@@ -8,7 +8,7 @@ use super::phase::{Job, Phase, SettledPeriods};
 use super::stream_guard::Measured;
 use super::table::TableAxis;
 use super::{Axis, AxisOutput};
-use crate::trajectory::{Goal, Reference};
+use crate::trajectory::{stopping_distance_m, Goal, Reference};
 use crate::validate::PUSH_SLOW_ZONE_M;
 use core::f64::consts::TAU;
 
@@ -73,6 +73,10 @@ impl Axis {
             }
             Phase::Push { job } => {
                 self.step_push(job, m);
+                self.job_table_velocity(&job, m)
+            }
+            Phase::Drive { job, detector } => {
+                self.step_drive(job, detector, m);
                 self.job_table_velocity(&job, m)
             }
             Phase::Brake { job, onset, settled } => self.step_brake(job, onset, settled, m, out),
@@ -211,6 +215,8 @@ impl Axis {
             let mut job = job;
             job.report.max_position_m = m.slide_m;
             self.enter(Phase::Push { job });
+        } else if job.cmd.impulse_mode() == Some(ImpulseMode::Drive) {
+            self.enter(Phase::Drive { job, detector: ContactDetector::default() });
         } else if job.on_the_fly() {
             let run_up_periods = self.run_up_periods(&job);
             self.enter(Phase::AwaitingAngle { job, run_up_periods });
@@ -330,6 +336,9 @@ impl Axis {
     /// What the contact detector sees of the period that ended with `m`: the encoder and the
     /// force motion commanded over it, less the friction it believes in.
     fn strike_period(&self, at_speed: bool, near_part: bool, m: &Measured) -> StrikePeriod {
+        // What the drive applied, when it says (its own velocity loop adds to motion's force:
+        // `axes.slide_servo_gain_n_s_per_m`), else what motion commanded.
+        let force_n = m.drive_force_n.unwrap_or(self.last_force_n);
         StrikePeriod {
             at_speed,
             near_part,
@@ -337,8 +346,8 @@ impl Axis {
             time_ns: m.time_ns,
             slide_m: m.slide_m,
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
-            force_n: self.last_force_n,
-            net_force_n: self.last_force_n - self.controller.friction_feed_forward(m.slide_velocity_m_per_s),
+            force_n,
+            net_force_n: force_n - self.controller.friction_feed_forward(m.slide_velocity_m_per_s),
         }
     }
 
@@ -407,6 +416,57 @@ impl Axis {
         };
         self.controller.reference.advance(creep, self.period_s);
         self.phase = Phase::Push { job };
+    }
+
+    /// The paper's baseline: the reference runs on at the job's velocity to the planned
+    /// position (the expected contact plus the drive distance) and stops there as hard as
+    /// the slide brakes (the paper's slide stops within 17 µm from full speed), through
+    /// whatever contacts come on the way: the part bounces ahead and is caught again, and
+    /// leaves the tip at the stop to slide on. The detector places the first contact for
+    /// the report (none when the drive's end came first: a short drive brakes before the
+    /// detector has seen the contact).
+    fn step_drive(&mut self, mut job: Job, mut detector: ContactDetector, m: &Measured) {
+        let v = job.cmd.strike_velocity_m_per_s;
+        let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
+        let stop_m_per_s2 = self.limits.brake_deceleration_m_per_s2;
+        let r = self.controller.reference;
+        let goal = if target_m - r.position_m
+            <= stopping_distance_m(r.velocity_m_per_s, stop_m_per_s2) + r.velocity_m_per_s * self.period_s
+        {
+            Goal::Position { target_m, max_velocity_m_per_s: v, acceleration_m_per_s2: stop_m_per_s2 }
+        } else {
+            Goal::Velocity {
+                target_m_per_s: v,
+                acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
+            }
+        };
+        let at_speed = self.controller.reference.velocity_m_per_s == v;
+        // (A velocity goal's `true` means at speed, not there.)
+        let arrived =
+            self.controller.reference.advance(goal, self.period_s) && matches!(goal, Goal::Position { .. });
+        job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
+        if job.report.part_touched == 0 {
+            let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
+            if detector.observe(self.strike_period(at_speed, near_part, m), &self.detector) {
+                let r = &mut job.report;
+                r.part_touched = 1;
+                r.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
+                // Driven through, the slide has no free velocity after the contact to learn from.
+                r.velocity_after_contact_m_per_s = f64::NAN;
+                r.contact_impulse_n_s = f64::NAN;
+                r.contact_position_m = m.slide_m;
+                r.contact_time_ns = m.time_ns;
+                r.table_angle_at_contact_rad = m.table_rad;
+            }
+        }
+        if !arrived {
+            self.phase = Phase::Drive { job, detector };
+            return;
+        }
+        if job.report.part_touched == 0 {
+            job.report.contact_position_m = f64::NAN;
+        }
+        self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
     }
 
     /// After a contact (the full brake: the part must not be hit twice) or a failed strike.

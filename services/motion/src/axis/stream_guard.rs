@@ -4,7 +4,7 @@
 
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
-use cell_shared::messages::{Reason, SensorSample};
+use cell_shared::messages::{Reason, SensorSample, DRIVE_FORCE_REPORTED};
 use cell_shared::stream::SuccessorCheck;
 
 /// One accepted sample, decoded.
@@ -14,6 +14,9 @@ pub struct Measured {
     /// Sequence distance from the previous valid sample (1 unless periods were missed).
     pub periods_since_last: u64,
     pub drive_flags: u32,
+    /// The force the drive applied over the period before this sample, when it says
+    /// (`DRIVE_FORCE_REPORTED`).
+    pub drive_force_n: Option<f64>,
     pub slide_m: f64,
     /// Mean velocity since the previous valid sample.
     pub slide_velocity_m_per_s: f64,
@@ -70,6 +73,9 @@ impl StreamGuard {
             table_rad,
             periods_since_last: 1,
             drive_flags: sample.drive_flags,
+            drive_force_n: (sample.drive_flags & DRIVE_FORCE_REPORTED != 0
+                && sample.slide_drive_force_n.is_finite())
+            .then_some(sample.slide_drive_force_n),
             ..Default::default()
         };
         if let (Some(gap), Some(prev)) = (gap, self.latest) {

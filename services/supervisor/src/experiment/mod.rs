@@ -2,6 +2,7 @@
 //! in-process lockstep cell ([`sim`]), written to a run folder with tables and plots.
 
 pub mod envelope;
+pub mod paper;
 mod random;
 pub mod sim;
 pub mod svg;
@@ -17,9 +18,9 @@ use serde_json::json;
 use crate::output::Printer;
 use crate::{CliError, CliResult};
 use envelope::{Envelope, EnvelopeRun};
+pub use paper::paper;
 use random::Lcg;
 use sim::{run_cycle, CycleResult};
-use svg::{Mark, Point, Series};
 
 const MAX_PERIODS: u64 = 2_000_000;
 
@@ -59,141 +60,6 @@ fn with(config: &CellConfig, strategy: Strategy, edit: impl FnOnce(&mut CellConf
     c.planner.strategy = strategy;
     edit(&mut c);
     c
-}
-
-fn strikes_csv(rows: &[(String, &CycleResult)]) -> String {
-    let mut csv = String::from(
-        "run,strategy,strike,commanded_velocity_mm_per_min,measured_offset_before_um,measured_offset_after_um,true_offset_after_um,friction_estimate,restitution_estimate\n",
-    );
-    for (label, r) in rows {
-        for s in &r.strikes {
-            let _ = writeln!(
-                csv,
-                "{label},{},{},{:.3},{:.4},{:.4},{:.4},{:.5},{:.5}",
-                r.strategy.describe(),
-                s.number,
-                s.commanded_velocity_m_per_s * 60_000.0,
-                s.measured_offset_before_m * 1e6,
-                s.measured_offset_after_m * 1e6,
-                s.true_offset_m() * 1e6,
-                s.friction_estimate,
-                s.restitution_estimate
-            );
-        }
-    }
-    csv
-}
-
-/// Mean measured offset once the part has first been driven past the axis (the offset grew
-/// from one strike to the next): the size of the limit cycle. None if it never crossed.
-fn limit_cycle_um(r: &CycleResult) -> Option<f64> {
-    let first = r.strikes.iter().position(|s| s.measured_offset_after_m > s.measured_offset_before_m)?;
-    let cycle = &r.strikes[first..];
-    Some(cycle.iter().map(|s| s.measured_offset_after_m).sum::<f64>() / cycle.len() as f64 * 1e6)
-}
-
-/// Strikes that happened to leave the part within `tolerance_m` (by the truth).
-fn lucky_strikes(r: &CycleResult, tolerance_m: f64) -> usize {
-    r.strikes.iter().filter(|s| s.true_offset_m() < tolerance_m).count()
-}
-
-/// The paper's comparison: constant velocity at 500, 1000 and 2000 mm/min and the energy
-/// balance (eq. 13 and adaptive) on the same simulated cell from the same start. The
-/// constant-velocity runs do not stop at the tolerance (they would only by chance: the
-/// limit cycle is a random walk with the scatter); they strike 60 times, so the limit cycle
-/// shows, and the table counts the strikes that landed inside the tolerance anyway.
-pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer) -> CliResult {
-    let start = |c: &mut CellConfig| c.plant.initial_offset_m = offset_mm * 1e-3;
-    let mut runs: Vec<(String, CycleResult)> = Vec::new();
-    for mm_per_min in [500.0, 1000.0, 2000.0] {
-        let c = with(config, Strategy::Constant, |c| {
-            start(c);
-            c.planner.constant_velocity_m_per_s = mm_per_min / 60_000.0;
-            c.planner.max_strikes = 60;
-            c.planner.tolerance_um = Some(2.0 * c.axes.slide_encoder_resolution_m * 1e6);
-        });
-        runs.push((format!("constant {mm_per_min} mm/min"), run_cycle(&c, MAX_PERIODS)));
-    }
-    for strategy in [Strategy::EnergyEq13, Strategy::Adaptive] {
-        let c = with(config, strategy, start);
-        let label = c.planner.strategy.describe().to_string();
-        runs.push((label, run_cycle(&c, MAX_PERIODS)));
-    }
-    let dir = run_folder(out, "paper")?;
-    let tolerance_um = config.tolerance_m() * 1e6;
-    let series = |polar: bool| -> Vec<Series> {
-        runs.iter()
-            .map(|(label, r)| {
-                let start = match polar {
-                    true => (r.start_m.0 * 1e6, r.start_m.1 * 1e6),
-                    false => (0.0, offset_mm * 1e3),
-                };
-                let after = r.strikes.iter().map(|s| match polar {
-                    true => (s.true_x_m * 1e6, s.true_y_m * 1e6, Mark::after(s.pushed)),
-                    false => (s.number as f64, s.measured_offset_after_m * 1e6, Mark::after(s.pushed)),
-                });
-                let points = std::iter::once((start.0, start.1, Mark::Start))
-                    .chain(after)
-                    .map(|(x, y, mark)| Point { x, y, mark })
-                    .collect();
-                Series { label: label.clone(), points }
-            })
-            .collect()
-    };
-    let from = format!("from {offset_mm} mm, the same simulated cell and start for every run");
-    write(
-        &dir,
-        "offset.svg",
-        &svg::offset_chart(
-            "Off-centre distance after each impulse (paper Figs. 3, 6, 7, 9)",
-            &format!("measured, {from}"),
-            &series(false),
-            tolerance_um,
-        ),
-    )?;
-    write(
-        &dir,
-        "polar.svg",
-        &svg::polar_chart(
-            "Part path in the table frame (paper Figs. 2, 4, 5, 8)",
-            &format!("true position after each impulse, {from}; one panel per run"),
-            &series(true),
-            tolerance_um,
-            config.axes.probe_angle_rad,
-        ),
-    )?;
-    let rows: Vec<(String, &CycleResult)> = runs.iter().map(|(l, r)| (l.clone(), r)).collect();
-    write(&dir, "strikes.csv", &strikes_csv(&rows))?;
-
-    let tolerance_m = config.tolerance_m();
-    let mut table = String::from(
-        "| run | strikes | result | final true offset (µm) | limit cycle: mean offset after first crossing (µm) | strikes landing < tolerance |\n|---|---|---|---|---|---|\n",
-    );
-    for (label, r) in &runs {
-        let _ = writeln!(
-            table,
-            "| {label} | {} | {} | {:.3} | {} | {} |",
-            r.strikes.len(),
-            r.end.describe(),
-            r.final_true_offset_m * 1e6,
-            limit_cycle_um(r).map_or("–".into(), |v| format!("{v:.1}")),
-            lucky_strikes(r, tolerance_m)
-        );
-    }
-    let ratio =
-        limit_cycle_um(&runs[2].1).unwrap_or(f64::NAN) / limit_cycle_um(&runs[0].1).unwrap_or(f64::NAN);
-    let _ = writeln!(table, "\nLimit-cycle size 2000 vs 500 mm/min: ratio {ratio:.1} (v² ratio 16).");
-    write(
-        &dir,
-        "summary.md",
-        &format!(
-            "# Paper experiment\n\nStart {offset_mm} mm off-centre; tolerance {tolerance_um} µm.\n\n{table}"
-        ),
-    )?;
-    printer.emit(json!({"event": "experiment_done", "experiment": "paper", "folder": dir, "limit_cycle_ratio_2000_vs_500": ratio}), || {
-        format!("{table}\nwritten to {}", dir.display())
-    });
-    Ok(exit::OK)
 }
 
 /// Strikes a perfectly informed planner needs for this start and scatter: the capped

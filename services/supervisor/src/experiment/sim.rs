@@ -19,6 +19,7 @@ pub struct StrikeRecord {
     pub true_y_m: f64,
     pub friction_estimate: f64,
     pub restitution_estimate: f64,
+    pub slide_mass_estimate_kg: f64,
 }
 
 impl StrikeRecord {
@@ -76,6 +77,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
                 true_y_m: y,
                 friction_estimate: event.friction_estimate,
                 restitution_estimate: event.restitution_estimate,
+                slide_mass_estimate_kg: event.slide_mass_estimate_kg,
             });
         }
     });
