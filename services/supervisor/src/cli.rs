@@ -126,7 +126,8 @@ pub enum Command {
 
 #[derive(Subcommand)]
 pub enum ExperimentKind {
-    /// Constant velocity at 500/1000/2000 mm/min beside energy balance (paper Figs. 2–9).
+    /// The paper's baseline (position planning at constant velocity) and the strike at
+    /// constant velocity, at 500/1000/2000 mm/min, beside energy balance (paper Figs. 2–9).
     Paper {
         /// Initial offset for every run, in mm (plant.initial_offset_m's range).
         #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = finite)]
