@@ -88,6 +88,7 @@ const DRIVE_FLAGS: Field = Field::Flags(&[
     (DRIVE_QUICK_STOP, "quick stop"),
     (DRIVE_FAULT, "fault"),
     (DRIVE_HOLD, "hold"),
+    (DRIVE_FORCE_REPORTED, "force reported"),
 ]);
 const TRUTH_FLAGS: Field = Field::Flags(&[
     (TRUTH_WATCHDOG_TRIPPED, "watchdog tripped"),
