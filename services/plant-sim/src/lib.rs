@@ -6,6 +6,7 @@ pub mod contact;
 pub mod drive;
 pub mod friction;
 pub mod friction_hold;
+pub mod limit_surface;
 pub mod plant;
 pub mod rng;
 pub mod runner;

@@ -10,9 +10,10 @@
 //! Friction (see [`crate::friction`]) acts on the slip between the part and the table
 //! surface under it, integrated over the contact patch, so sliding and spinning decay
 //! together and a part on a turning table is carried along. Stick follows Karnopp: inside a
-//! small slip-velocity band the part locks to the table as long as holding it there needs
-//! less than μs·W of force and (2/3)·μs·W·R of torque; locked, it moves exactly with the
-//! table, so integration error cannot make it creep.
+//! small slip-velocity band the part locks to the table as long as the force and the torque
+//! that holding it there needs lie inside the patch's limit surface together (see
+//! [`crate::limit_surface`]); locked, it moves exactly with the table, so integration error
+//! cannot make it creep.
 
 use cell_shared::config::{key, CellConfig, MIN_CONTACT_SUBSTEPS};
 use cell_shared::geometry::{reduced_mass_kg, Encoders};
@@ -28,6 +29,7 @@ pub use crate::drive::PlantInputs;
 use crate::drive::SlideDrive;
 use crate::friction::{FrictionLaw, Patch};
 use crate::friction_hold::{hold_substeps, HeldFriction};
+use crate::limit_surface;
 use crate::rng::Rng;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
@@ -496,7 +498,8 @@ impl Plant {
         slip + rim
     }
 
-    /// Whether static friction can hold the part on the table surface.
+    /// Whether static friction can hold the part on the table surface: the force and the
+    /// torque that holding it needs, on the patch's limit surface together.
     fn can_stick(
         &self,
         surface_accel: Vector2<f64>,
@@ -506,10 +509,13 @@ impl Plant {
         let weight = self.p.part_mass_kg * GRAVITY_M_PER_S2;
         let force_needed = surface_accel * self.p.part_mass_kg - contact_on_part;
         let torque_needed = self.p.part_inertia_kg_m2 * table_accel;
-        let force_ok = force_needed.norm() <= self.friction.mu_static * weight;
-        let torque_ok =
-            torque_needed.abs() <= 2.0 / 3.0 * self.friction.mu_static * weight * self.p.part_radius_m;
-        force_ok && torque_ok
+        limit_surface::holds(
+            force_needed.norm(),
+            torque_needed,
+            self.friction.mu_static,
+            weight,
+            self.p.part_radius_m,
+        )
     }
 
     fn in_contact_recently(&self) -> bool {
@@ -1211,7 +1217,7 @@ mod tests {
     /// friction held for at most `hold_max_substeps`: the truth once it sticks the last time,
     /// and the periods it took.
     fn slide_to_rest(hold_max_substeps: u32, torn_loose: bool) -> (GroundTruth, usize) {
-        // Torque (I·Ω̇ ≤ 2/3·μs·W·R) holds the part up to 74 rad/s² of table acceleration.
+        // Torque alone (I·Ω̇ ≤ 2/3·μs·W·R) holds the part up to 74 rad/s² of table acceleration.
         let c = config(&["axes.table_max_acceleration_rad_per_s2=200"]);
         let mut plant = Plant::new(&c);
         plant.p.friction_hold_max_substeps = hold_max_substeps;
