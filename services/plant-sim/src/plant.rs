@@ -439,10 +439,12 @@ impl Plant {
         let new_spin = self.part_spin_rad_per_s - table_rate;
         let slip_stopped = new_slip.norm() < band || new_slip.dot(&slip) < 0.0;
         let spin_stopped = (new_spin * self.p.part_radius_m).abs() < band || new_spin * spin < 0.0;
+        // The tip may still press on it (a push that has slowed to rest): the part sticks if
+        // the friction holding it there needs, inertia less the contact force, is on the
+        // limit surface; otherwise it would chatter about zero slip as long as the tip presses.
         if slip_stopped
             && spin_stopped
-            && contact_on_part.norm() == 0.0
-            && self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros())
+            && self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, contact_on_part)
         {
             self.part_stuck = true;
             self.held_friction.release();
@@ -902,6 +904,51 @@ mod tests {
         assert!(creep.abs() < 50e-9, "crept {creep} m over 9 s");
         let (broke, _) = push_with(1.1);
         assert!(broke > 1e-3, "above μs·W the part must slide, moved {broke}");
+    }
+
+    #[test]
+    fn a_pushed_part_sticks() {
+        // The tip against the part's edge (x = −0.050), the slide free of its own friction.
+        let c = config(&[
+            "plant.initial_angle_rad=3.141592653589793",
+            "plant.slide_friction_n=0.0",
+            "plant.slide_viscous_n_s_per_m=0.0",
+        ]);
+        let mut plant = Plant::new(&c);
+        plant.set_slide(-0.050, 0.0);
+        let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
+        let force = |slide_force_n| PlantInputs { slide_force_n, ..COAST };
+        // A slow push: the tip's force ramped to 1.2 μs·W over 20 ms tears the part loose,
+        // then eased to 0.5 μs·W (below kinetic friction too), which slows the part and the
+        // slide behind it to rest together, the tip still pressing.
+        for k in 0..40 {
+            plant.step_period(Some(&force(1.2 * static_n * (k as f64 / 20.0).min(1.0))));
+        }
+        let pushed = plant.ground_truth();
+        assert!(!plant.part_stuck() && pushed.part_speed_m_per_s > 0.1e-3, "{pushed:?}");
+        let hold = force(0.5 * static_n);
+        let mut stuck_at = None;
+        let mut transitions = 0;
+        let mut was_stuck = false;
+        for period in 0..2000 {
+            plant.step_period(Some(&hold));
+            let t = plant.ground_truth();
+            transitions += (plant.part_stuck() != was_stuck) as u32;
+            was_stuck = plant.part_stuck();
+            assert!((t.contact_force_n - 0.5 * static_n).abs() < 0.5 * static_n, "the tip left: {t:?}");
+            match stuck_at {
+                None if plant.part_stuck() => stuck_at = Some((period, t.part_x_m)),
+                // Stuck for good: no slip inside a period either, or the part would have moved.
+                Some((_, x)) => assert!(plant.part_stuck() && t.part_x_m == x, "slipped again at {period}"),
+                None => {}
+            }
+        }
+        let (period, _) = stuck_at.expect("the pushed part never stuck");
+        assert!(period < 200, "stuck only after {period} ms");
+        assert_eq!(transitions, 1, "stick/slip chatter");
+        let t = plant.ground_truth();
+        assert!((t.contact_force_n - 0.5 * static_n).abs() < 1e-3 * static_n, "{}", t.contact_force_n);
+        assert!(t.part_x_m - (-0.020) > 1e-6, "the push moved the part {} m", t.part_x_m + 0.020);
     }
 
     fn scripted_trace(seed: u64) -> Vec<(SensorSample, GroundTruth)> {
