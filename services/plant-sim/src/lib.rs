@@ -8,6 +8,7 @@ pub mod friction;
 pub mod friction_hold;
 pub mod limit_surface;
 pub mod plant;
+pub mod presliding;
 pub mod rng;
 pub mod runner;
 pub mod stream_fault;

@@ -30,6 +30,7 @@ use crate::drive::SlideDrive;
 use crate::friction::{FrictionLaw, Patch};
 use crate::friction_hold::{hold_substeps, HeldFriction};
 use crate::limit_surface;
+use crate::presliding::{Bristle, Deflection};
 use crate::rng::Rng;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
@@ -80,6 +81,8 @@ struct Params {
     restitution: f64,
     restitution_scatter: f64,
     contact_stiffness_n_per_m: f64,
+    presliding_stiffness_n_per_m: f64,
+    presliding_damping_ratio: f64,
     patch_rings: usize,
     patch_sectors: usize,
     /// The most sub-steps one evaluation of the patch friction serves (a period's).
@@ -101,6 +104,9 @@ pub struct Plant {
     restitution_table: RestitutionTable,
     contact: ContactLaw,
     friction: FrictionLaw,
+    /// The stuck part's presliding bristle (off: stuck rigidly), and how far it gives way.
+    bristle: Bristle,
+    presliding: Deflection,
     friction_scale: f64,
     restitution_now: f64,
     encoders: Encoders,
@@ -174,6 +180,8 @@ impl Plant {
                 restitution: pl.restitution,
                 restitution_scatter: pl.restitution_scatter,
                 contact_stiffness_n_per_m: pl.contact_stiffness_n_per_m,
+                presliding_stiffness_n_per_m: pl.presliding_stiffness_n_per_m,
+                presliding_damping_ratio: pl.presliding_damping_ratio,
                 patch_rings: pl.patch_rings as usize,
                 patch_sectors: pl.patch_sectors as usize,
                 friction_hold_max_substeps: pl.substeps,
@@ -192,6 +200,8 @@ impl Plant {
             ),
             contact: ContactLaw::with_damping_ratio(pl.contact_stiffness_n_per_m, 1.0, 0.0),
             friction,
+            bristle: Bristle::default(),
+            presliding: Deflection::default(),
             friction_scale: 1.0,
             restitution_now: pl.restitution,
             encoders: Encoders::new(a),
@@ -229,13 +239,14 @@ impl Plant {
     }
 
     /// Gives the part a body: its mass and radius, and what follows from them (inertia of a
-    /// uniform disc, the friction patch, the contact's reduced mass).
+    /// uniform disc, the friction patch, the contact's reduced mass, the bristle's damping).
     fn set_part_body(&mut self, mass_kg: f64, radius_m: f64) {
         let p = &mut self.p;
         p.part_mass_kg = mass_kg;
         p.part_radius_m = radius_m;
         p.part_inertia_kg_m2 = 0.5 * mass_kg * radius_m * radius_m;
         self.patch = Patch::new(radius_m, p.patch_rings, p.patch_sectors);
+        self.bristle = Bristle::new(p.presliding_stiffness_n_per_m, p.presliding_damping_ratio, mass_kg);
         self.contact = ContactLaw::with_damping_ratio(
             p.contact_stiffness_n_per_m,
             reduced_mass_kg(p.slide_mass_kg, mass_kg),
@@ -403,9 +414,13 @@ impl Plant {
         if self.part_stuck {
             if self.can_stick(surface_accel, table_accel, contact_on_part) {
                 let (s, c) = (table_rate * h).sin_cos();
-                self.part_position_m = Vector2::new(c * r.x - s * r.y, s * r.x + c * r.y);
+                let turn = |v: Vector2<f64>| Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y);
+                self.part_position_m = turn(r);
                 self.part_velocity_m_per_s =
                     Vector2::new(-self.part_position_m.y, self.part_position_m.x) * table_rate;
+                if self.bristle.on() {
+                    self.step_presliding(h, turn, contact_on_part - surface_accel * m);
+                }
                 self.part_spin_rad_per_s = table_rate;
                 self.part_angle_rad += table_rate * h;
                 return;
@@ -448,11 +463,27 @@ impl Plant {
         {
             self.part_stuck = true;
             self.held_friction.release();
+            self.presliding = Deflection::default();
             self.part_velocity_m_per_s = surface_velocity;
             self.part_spin_rad_per_s = table_rate;
         }
         let lost = r.norm() > self.p.part_radius_m * 0.999; // centre past the edge of the probe's reach
         self.set_flag(TRUTH_PART_LOST, lost);
+    }
+
+    /// The stuck part gives way on its bristle under `load_n` (see [`crate::presliding`]): the
+    /// bristle's root is the point of the table it stuck to, which `turn` carries on with the
+    /// table this sub-step, and the bristle with it (the Coriolis term of a micrometre's
+    /// deflection on the turning table is left out). Its rate adds to the surface's velocity.
+    fn step_presliding(&mut self, h: f64, turn: impl Fn(Vector2<f64>) -> Vector2<f64>, load_n: Vector2<f64>) {
+        let now = Deflection {
+            displacement_m: turn(self.presliding.displacement_m),
+            rate_m_per_s: turn(self.presliding.rate_m_per_s),
+        };
+        let next = self.bristle.step(h, self.p.part_mass_kg, load_n, now);
+        self.part_position_m += next.displacement_m - now.displacement_m;
+        self.part_velocity_m_per_s += next.rate_m_per_s;
+        self.presliding = next;
     }
 
     /// The patch's friction on the part slipping at `slip` with relative spin `spin`: the last
@@ -601,6 +632,7 @@ impl Plant {
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
+        self.presliding = Deflection::default();
         self.held_friction.release();
         PlaceResult::Placed
     }
@@ -870,13 +902,15 @@ mod tests {
         assert!((miss - 27e-6).abs() < 0.2 * 27e-6, "miss {miss} (estimate {expected})");
     }
 
-    /// Pushes a resting part with a steady tip force and reports its displacement.
-    fn push_with(force_fraction_of_static: f64) -> (f64, f64) {
-        let c = config(&[
+    /// Pushes a resting part with a steady tip force (the config's defaults but for `set`)
+    /// and reports its displacement after 1 s, and how far it moved in the next 9 s.
+    fn push_with(force_fraction_of_static: f64, set: &[&str]) -> (f64, f64) {
+        let push_from_the_slide = [
             "plant.initial_angle_rad=3.141592653589793",
             "plant.slide_friction_n=0.0",
             "plant.slide_viscous_n_s_per_m=0.0",
-        ]);
+        ];
+        let c = config(&[&push_from_the_slide[..], set].concat());
         let mut plant = Plant::new(&c);
         // Tip touching the part's edge at x = −0.050.
         plant.set_slide(-0.050, 0.0);
@@ -899,11 +933,52 @@ mod tests {
 
     #[test]
     fn stick_holds_below_static_friction_without_creep() {
-        let (first, creep) = push_with(0.9);
+        let (first, creep) = push_with(0.9, &[]);
         assert!(first.abs() < 50e-9, "moved {first} m");
         assert!(creep.abs() < 50e-9, "crept {creep} m over 9 s");
-        let (broke, _) = push_with(1.1);
+        let (broke, _) = push_with(1.1, &[]);
         assert!(broke > 1e-3, "above μs·W the part must slide, moved {broke}");
+    }
+
+    #[test]
+    fn presliding_gives_way_by_force_over_stiffness_below_breakaway() {
+        let c = config(&[]);
+        let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
+        let (rigid, _) = push_with(0.9, &[]);
+        assert_eq!(rigid, 0.0, "the law off: stuck rigidly");
+        for stiffness in [1e6, 1e8] {
+            let set = format!("plant.presliding_stiffness_n_per_m={stiffness}");
+            let (given, creep) = push_with(0.9, &[&set]);
+            let expected = 0.9 * static_n / stiffness;
+            assert!((given - expected).abs() < 1e-6 * expected, "σ0 {stiffness}: {given} m vs {expected} m");
+            assert!(creep.abs() < 1e-6 * expected, "σ0 {stiffness}: crept {creep} m");
+            let (broke, _) = push_with(1.1, &[&set]);
+            assert!(broke > 1e-3, "σ0 {stiffness}: breakaway where it is without the law, moved {broke}");
+        }
+    }
+
+    #[test]
+    fn presliding_springs_back_when_the_load_goes() {
+        // A stuck part on a table turning at a steady rate gives way outward by m·ω²·r/σ0, and
+        // returns to the point it stuck to when the table stops.
+        let stiffness = 1e6;
+        let c =
+            config(&[&format!("plant.presliding_stiffness_n_per_m={stiffness}"), "plant.probe_noise_m=0.0"]);
+        let mut plant = Plant::new(&c);
+        let start = plant.ground_truth().offset_m();
+        let omega = 2.0;
+        for _ in 0..2000 {
+            plant.step_period(Some(&PlantInputs { table_velocity_rad_per_s: omega, ..COAST }));
+        }
+        assert!(plant.part_stuck());
+        let outward = plant.ground_truth().offset_m() - start;
+        let expected = c.part.mass_kg * omega * omega * start / stiffness;
+        assert!((outward - expected).abs() < 1e-3 * expected, "{outward} m vs {expected} m");
+        for _ in 0..2000 {
+            plant.step_period(Some(&COAST));
+        }
+        let back = plant.ground_truth().offset_m() - start;
+        assert!(plant.part_stuck() && back.abs() < 1e-3 * expected, "{back} m from where it stuck");
     }
 
     #[test]

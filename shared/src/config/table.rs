@@ -185,6 +185,12 @@ section! {
         friction_viscous_n_s_per_m: f64 = 0.4, "N·s/m", real(Num(0.0), Num(1e3));
         /// Relative standard deviation of the friction coefficients, drawn anew per strike.
         friction_scatter: f64 = 0.03, "", real(Num(0.0), Num(0.3));
+        /// Presliding (Dahl/LuGre bristle): tangential stiffness of the part's contact with the
+        /// table below breakaway; a stuck part gives way by F/stiffness under a force F, and
+        /// springs back (0: off, the part stuck rigidly).
+        presliding_stiffness_n_per_m: f64 = 0.0, "N/m", real(Num(0.0), Num(1e10));
+        /// Presliding: the bristle's damping, as a ratio of critical on the part's mass.
+        presliding_damping_ratio: f64 = 1.0, "", real(Num(0.0), Num(10.0));
         /// Tip/part coefficient of restitution.
         restitution: f64 = 0.85, "", real(Num(0.05), Num(0.99));
         /// Relative standard deviation of the restitution, drawn anew per strike.

@@ -1,0 +1,94 @@
+//! Presliding: below breakaway a real part is not rigidly stuck. The asperities of its
+//! contact with the table deflect elastically, so a tangential load F moves it by F/σ0
+//! before anything slides, and it springs back when the load goes (Dahl 1968; the bristle
+//! of LuGre, Canudas de Wit et al. 1995). A stuck part here carries such a bristle
+//! between itself and the point of the table it stuck to: a spring σ0 and a damper σ1,
+//! translational only (the stuck part turns rigidly with the table).
+//!
+//! Breakaway is left where it is without the bristle (the friction that holding the part
+//! needs leaves the limit surface, [`crate::limit_surface`]), so the law changes what happens
+//! below breakaway and nothing else: in steady state the bristle's force is that need.
+//!
+//! The spring and the damper are integrated implicitly (backward Euler), so the sub-step
+//! bounds neither: explicit, critically damped, the stiffest bristle on the lightest part
+//! would need ω·h < 0.83, and the implicit step also lands exactly on F/σ0 at rest.
+
+use nalgebra::Vector2;
+
+/// A part's bristle: stiffness and damping (zero stiffness: off, the part stuck rigidly).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Bristle {
+    stiffness_n_per_m: f64,
+    damping_n_s_per_m: f64,
+}
+
+/// The bristle's deflection (the part's displacement from the point it stuck to) and its rate.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Deflection {
+    pub displacement_m: Vector2<f64>,
+    pub rate_m_per_s: Vector2<f64>,
+}
+
+impl Bristle {
+    /// A bristle of `stiffness_n_per_m` under a part of `mass_kg`, damped at `damping_ratio`
+    /// of critical (σ1 = 2ζ·sqrt(σ0·m): the same ratio for every part's mass).
+    pub fn new(stiffness_n_per_m: f64, damping_ratio: f64, mass_kg: f64) -> Self {
+        let damping_n_s_per_m = 2.0 * damping_ratio * (stiffness_n_per_m * mass_kg).sqrt();
+        Self { stiffness_n_per_m, damping_n_s_per_m }
+    }
+
+    pub fn on(&self) -> bool {
+        self.stiffness_n_per_m > 0.0
+    }
+
+    /// The deflection `h` seconds on, of a part of `mass_kg` under `load_n`: every force on
+    /// it besides the bristle's, less what moving with the table surface takes (m·a_surface).
+    pub fn step(&self, h: f64, mass_kg: f64, load_n: Vector2<f64>, now: Deflection) -> Deflection {
+        let (k, c) = (self.stiffness_n_per_m, self.damping_n_s_per_m);
+        // m (ż' − ż)/h = load − k z' − c ż', with z' = z + h ż'.
+        let rate_m_per_s = (now.rate_m_per_s + (load_n - now.displacement_m * k) * (h / mass_kg))
+            / (1.0 + h * c / mass_kg + h * h * k / mass_kg);
+        Deflection { displacement_m: now.displacement_m + rate_m_per_s * h, rate_m_per_s }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn settle(bristle: &Bristle, mass_kg: f64, load_n: Vector2<f64>, steps: usize) -> Deflection {
+        (0..steps).fold(Deflection::default(), |d, _| bristle.step(5e-6, mass_kg, load_n, d))
+    }
+
+    #[test]
+    fn a_steady_load_deflects_by_load_over_stiffness() {
+        let bristle = Bristle::new(1e6, 1.0, 0.8);
+        let d = settle(&bristle, 0.8, Vector2::new(1.2, -0.5), 20_000);
+        let expected = Vector2::new(1.2e-6, -0.5e-6);
+        assert!((d.displacement_m - expected).norm() < 1e-15, "{d:?}");
+        assert!(d.rate_m_per_s.norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_stiffest_bristle_on_the_lightest_part_is_stable_at_the_sub_step() {
+        // ω·h = sqrt(1e10 / 0.01)·5 µs = 5: far past what an explicit step survives.
+        let bristle = Bristle::new(1e10, 0.0, 0.01);
+        let d = settle(&bristle, 0.01, Vector2::new(1.0, 0.0), 1000);
+        assert!((d.displacement_m.x - 1e-10).abs() < 1e-16, "{d:?}");
+    }
+
+    #[test]
+    fn critical_damping_does_not_overshoot() {
+        let bristle = Bristle::new(1e7, 1.0, 0.5);
+        let mut d = Deflection::default();
+        for _ in 0..20_000 {
+            d = bristle.step(5e-6, 0.5, Vector2::new(2.0, 0.0), d);
+            assert!(d.displacement_m.x <= 2e-7 * (1.0 + 1e-12), "{d:?}");
+        }
+    }
+
+    #[test]
+    fn off_is_zero_stiffness() {
+        assert!(!Bristle::new(0.0, 1.0, 0.8).on() && Bristle::new(1e6, 1.0, 0.8).on());
+    }
+}
