@@ -93,6 +93,7 @@ struct Params {
     probe: Probe,
     spindle_error_m: f64,
     spindle_phase_rad: f64,
+    probe_drift_m_per_s: f64,
 }
 
 /// The simulated cell.
@@ -190,6 +191,7 @@ impl Plant {
                 probe: Probe::new(a),
                 spindle_error_m: pl.probe_spindle_error_m,
                 spindle_phase_rad: pl.probe_spindle_phase_rad,
+                probe_drift_m_per_s: pl.probe_drift_m_per_s,
             },
             patch: Patch::new(0.0, 1, 4),
             held_friction: HeldFriction::default(),
@@ -555,20 +557,20 @@ impl Plant {
         self.in_contact || self.contacts > 0 && self.elapsed_s - self.contact_started_s < 1.0
     }
 
-    /// The sensor sample at the current instant (encoders quantised, probe with noise and
-    /// the spindle's once-per-revolution error, as its gauge shows them: rounded to its
-    /// resolution and held at its end stops).
+    /// The sensor sample at the current instant (encoders quantised, probe with noise, the
+    /// spindle's once-per-revolution error and its thermal drift, as its gauge shows them:
+    /// rounded to its resolution and held at its end stops).
     pub fn sample(&mut self) -> SensorSample {
         let spindle = self.p.spindle_error_m * (self.table_angle_rad + self.p.spindle_phase_rad).cos();
+        let drift = self.p.probe_drift_m_per_s * (self.time_ns as f64 * 1e-9);
         SensorSample {
             sequence: self.sequence,
             time_ns: self.time_ns,
             slide_encoder_counts: self.encoders.slide_counts(self.slide_x_m),
             table_encoder_counts: self.encoders.table_counts(self.table_angle_rad),
-            probe_runout_m: self
-                .p
-                .probe
-                .reading_m(self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal()),
+            probe_runout_m: self.p.probe.reading_m(
+                self.probe_runout_m() + spindle + drift + self.p.probe_noise_m * self.rng.normal(),
+            ),
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
                 | if self.drive.faulted() { DRIVE_FAULT } else { 0 },
             released_requests: 0, // the runner counts them
@@ -1310,6 +1312,24 @@ mod tests {
             plant.step_period(Some(&turn));
         }
         assert!(at_max > 300 && at_min > 300 && inside > 600, "{at_max} {at_min} {inside}");
+    }
+
+    #[test]
+    fn the_probe_drifts_by_its_rate_times_plant_time() {
+        let rate = 20e-9;
+        let c = config(&[
+            "plant.probe_noise_m=0.0",
+            "axes.probe_resolution_m=1e-9",
+            &format!("plant.probe_drift_m_per_s={rate}"),
+        ]);
+        let still = config(&["plant.probe_noise_m=0.0", "axes.probe_resolution_m=1e-9"]);
+        let (mut drifting, mut steady) = (Plant::new(&c), Plant::new(&still));
+        run(&mut drifting, 5000);
+        run(&mut steady, 5000);
+        let drifted = drifting.sample().probe_runout_m - steady.sample().probe_runout_m;
+        // 5 s at 20 nm/s: 100 nm, within the gauge's rounding (1 nm).
+        assert!((drifted - rate * 5.0).abs() <= 1e-9, "drifted {drifted} m");
+        assert_eq!(drifting.probe_runout_m(), steady.probe_runout_m(), "the part itself did not move");
     }
 
     #[test]

@@ -211,6 +211,8 @@ section! {
         probe_spindle_error_m: f64 = 0.0, "m", real(Num(0.0), Num(1e-3));
         /// Once-per-revolution spindle error seen by the probe: phase.
         probe_spindle_phase_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
+        /// The probe's thermal drift: its reading grows by this rate times plant time.
+        probe_drift_m_per_s: f64 = 0.0, "m/s", real(Num(-1e-6), Num(1e-6));
         /// Hard stops sit this far beyond the soft travel limits.
         slide_hard_stop_margin_m: f64 = 2.0e-3, "m", real(Num(1e-4), Num(0.05));
         /// Integration sub-steps per servo period (a contact must span 20 of them).
