@@ -459,13 +459,11 @@ impl Plant {
         // The tip may still press on it (a push that has slowed to rest): the part sticks if
         // the friction holding it there needs, inertia less the contact force, is on the
         // limit surface; otherwise it would chatter about zero slip as long as the tip presses.
-        if slip_stopped
-            && spin_stopped
-            && self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, contact_on_part)
-        {
+        let surface_accel_now = surface_acceleration(r, table_rate, table_accel);
+        if slip_stopped && spin_stopped && self.can_stick(surface_accel_now, table_accel, contact_on_part) {
             self.part_stuck = true;
             self.held_friction.release();
-            self.presliding = Deflection::default();
+            self.presliding = self.bristle.holding(contact_on_part - surface_accel_now * m);
             self.part_velocity_m_per_s = surface_velocity;
             self.part_spin_rad_per_s = table_rate;
         }
@@ -983,49 +981,81 @@ mod tests {
         assert!(plant.part_stuck() && back.abs() < 1e-3 * expected, "{back} m from where it stuck");
     }
 
-    #[test]
-    fn a_pushed_part_sticks() {
-        // The tip against the part's edge (x = −0.050), the slide free of its own friction.
-        let c = config(&[
+    /// A slow push from rest by the tip (the config's defaults but for `set`; the slide free
+    /// of its own friction): its force ramped to 1.2 μs·W over 20 ms tears the part loose,
+    /// then eased to 0.5 μs·W (below kinetic friction too), which slows the part and the
+    /// slide behind it to rest together, the tip still pressing. Run for 2 s of that: the
+    /// plant, the period the part stuck in, how often it changed between stuck and slipping,
+    /// how far it moved from where it was in that period, and the contact force that held it.
+    fn push_to_rest(set: &[&str]) -> (Plant, usize, u32, f64, f64) {
+        let push_from_the_slide = [
             "plant.initial_angle_rad=3.141592653589793",
             "plant.slide_friction_n=0.0",
             "plant.slide_viscous_n_s_per_m=0.0",
-        ]);
+        ];
+        let c = config(&[&push_from_the_slide[..], set].concat());
         let mut plant = Plant::new(&c);
+        // The tip against the part's edge (x = −0.050).
         plant.set_slide(-0.050, 0.0);
         let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
         let force = |slide_force_n| PlantInputs { slide_force_n, ..COAST };
-        // A slow push: the tip's force ramped to 1.2 μs·W over 20 ms tears the part loose,
-        // then eased to 0.5 μs·W (below kinetic friction too), which slows the part and the
-        // slide behind it to rest together, the tip still pressing.
         for k in 0..40 {
             plant.step_period(Some(&force(1.2 * static_n * (k as f64 / 20.0).min(1.0))));
         }
         let pushed = plant.ground_truth();
         assert!(!plant.part_stuck() && pushed.part_speed_m_per_s > 0.1e-3, "{pushed:?}");
         let hold = force(0.5 * static_n);
-        let mut stuck_at = None;
-        let mut transitions = 0;
-        let mut was_stuck = false;
+        let (mut stuck_at, mut transitions, mut was_stuck, mut moved) = (None, 0, false, 0.0f64);
         for period in 0..2000 {
             plant.step_period(Some(&hold));
             let t = plant.ground_truth();
             transitions += (plant.part_stuck() != was_stuck) as u32;
             was_stuck = plant.part_stuck();
             assert!((t.contact_force_n - 0.5 * static_n).abs() < 0.5 * static_n, "the tip left: {t:?}");
-            match stuck_at {
-                None if plant.part_stuck() => stuck_at = Some((period, t.part_x_m)),
-                // Stuck for good: no slip inside a period either, or the part would have moved.
-                Some((_, x)) => assert!(plant.part_stuck() && t.part_x_m == x, "slipped again at {period}"),
-                None => {}
+            if plant.part_stuck() && stuck_at.is_none() {
+                stuck_at = Some((period, t.part_x_m));
+            }
+            if let Some((_, x)) = stuck_at {
+                moved = moved.max((t.part_x_m - x).abs());
             }
         }
-        let (period, _) = stuck_at.expect("the pushed part never stuck");
-        assert!(period < 200, "stuck only after {period} ms");
-        assert_eq!(transitions, 1, "stick/slip chatter");
         let t = plant.ground_truth();
-        assert!((t.contact_force_n - 0.5 * static_n).abs() < 1e-3 * static_n, "{}", t.contact_force_n);
         assert!(t.part_x_m - (-0.020) > 1e-6, "the push moved the part {} m", t.part_x_m + 0.020);
+        assert!((t.contact_force_n - 0.5 * static_n).abs() < 1e-3 * static_n, "{}", t.contact_force_n);
+        let (period, _) = stuck_at.expect("the pushed part never stuck");
+        (plant, period, transitions, moved, t.contact_force_n)
+    }
+
+    #[test]
+    fn a_pushed_part_sticks() {
+        let (plant, stuck_at, transitions, moved, _) = push_to_rest(&[]);
+        assert!(stuck_at < 200, "stuck only after {stuck_at} ms");
+        assert_eq!(transitions, 1, "stick/slip chatter");
+        // Not even a slip inside a period: stuck, it does not move on the still table.
+        assert!(plant.part_stuck() && moved == 0.0, "moved {moved} m once stuck");
+    }
+
+    #[test]
+    fn a_pushed_part_springs_back_by_its_load_over_the_presliding_stiffness() {
+        let stiffness = 1e6;
+        let (mut plant, stuck_at, transitions, moved, held_n) =
+            push_to_rest(&[&format!("plant.presliding_stiffness_n_per_m={stiffness}")]);
+        assert!(stuck_at < 200 && transitions == 1, "stuck at {stuck_at} ms, {transitions} transitions");
+        // Stuck, it gives way only as the load on it settles (the slide's momentum spent):
+        // less than static friction's worth of bristle.
+        let c = config(&[]);
+        let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
+        assert!(moved < static_n / stiffness, "moved {moved} m once stuck");
+        let held_at = plant.ground_truth().part_x_m;
+        // The tip pulled away: the bristle lets go of the load it held.
+        for _ in 0..200 {
+            plant.step_period(Some(&PlantInputs { slide_force_n: -5.0, ..COAST }));
+        }
+        let t = plant.ground_truth();
+        assert!(plant.part_stuck() && t.contact_force_n == 0.0, "{t:?}");
+        let back = held_at - t.part_x_m;
+        let expected = held_n / stiffness;
+        assert!((back - expected).abs() < 1e-3 * expected, "sprang back {back} m, expected {expected} m");
     }
 
     fn scripted_trace(seed: u64) -> Vec<(SensorSample, GroundTruth)> {

@@ -5,6 +5,11 @@
 //! between itself and the point of the table it stuck to: a spring σ0 and a damper σ1,
 //! translational only (the stuck part turns rigidly with the table).
 //!
+//! A part that sticks while still loaded (a push that slowed to rest with the tip pressing)
+//! sticks with its bristle already carrying that load, as the friction it slid on had: the
+//! friction force runs on through the stick, and the part springs back by load/σ0 once the
+//! load goes, to the point it stuck to.
+//!
 //! Breakaway is left where it is without the bristle (the friction that holding the part
 //! needs leaves the limit surface, [`crate::limit_surface`]), so the law changes what happens
 //! below breakaway and nothing else: in steady state the bristle's force is that need.
@@ -41,6 +46,15 @@ impl Bristle {
         self.stiffness_n_per_m > 0.0
     }
 
+    /// The deflection at rest under `load_n` (see [`Bristle::step`]): what the bristle of a
+    /// part that sticks under that load starts from. None when the bristle is off.
+    pub fn holding(&self, load_n: Vector2<f64>) -> Deflection {
+        if !self.on() {
+            return Deflection::default();
+        }
+        Deflection { displacement_m: load_n / self.stiffness_n_per_m, rate_m_per_s: Vector2::zeros() }
+    }
+
     /// The deflection `h` seconds on, of a part of `mass_kg` under `load_n`: every force on
     /// it besides the bristle's, less what moving with the table surface takes (m·a_surface).
     pub fn step(&self, h: f64, mass_kg: f64, load_n: Vector2<f64>, now: Deflection) -> Deflection {
@@ -57,7 +71,17 @@ mod tests {
     use super::*;
 
     fn settle(bristle: &Bristle, mass_kg: f64, load_n: Vector2<f64>, steps: usize) -> Deflection {
-        (0..steps).fold(Deflection::default(), |d, _| bristle.step(5e-6, mass_kg, load_n, d))
+        settle_from(bristle, mass_kg, load_n, Deflection::default(), steps)
+    }
+
+    fn settle_from(
+        bristle: &Bristle,
+        mass_kg: f64,
+        load_n: Vector2<f64>,
+        from: Deflection,
+        steps: usize,
+    ) -> Deflection {
+        (0..steps).fold(from, |d, _| bristle.step(5e-6, mass_kg, load_n, d))
     }
 
     #[test]
@@ -88,7 +112,20 @@ mod tests {
     }
 
     #[test]
-    fn off_is_zero_stiffness() {
+    fn a_part_that_sticks_under_a_load_stays_put_until_it_goes_then_springs_back() {
+        let bristle = Bristle::new(1e6, 1.0, 0.8);
+        let load = Vector2::new(0.7, 0.0);
+        let held = bristle.holding(load);
+        assert_eq!(held.displacement_m, Vector2::new(0.7e-6, 0.0));
+        let d = (0..1000).fold(held, |d, _| bristle.step(5e-6, 0.8, load, d));
+        assert!((d.displacement_m - held.displacement_m).norm() < 1e-18, "{d:?}");
+        let back = settle_from(&bristle, 0.8, Vector2::zeros(), held, 20_000);
+        assert!(back.displacement_m.norm() < 1e-15, "{back:?}");
+    }
+
+    #[test]
+    fn off_holds_nothing() {
         assert!(!Bristle::new(0.0, 1.0, 0.8).on() && Bristle::new(1e6, 1.0, 0.8).on());
+        assert_eq!(Bristle::new(0.0, 1.0, 0.8).holding(Vector2::new(1.0, 0.0)), Deflection::default());
     }
 }
