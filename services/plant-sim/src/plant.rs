@@ -50,6 +50,11 @@ fn admits((min, max): (f64, f64), value: f64) -> bool {
     (min..=max).contains(&value)
 }
 
+/// `v` turned by the angle whose sine and cosine are `turn`.
+fn rotated(v: Vector2<f64>, (s, c): (f64, f64)) -> Vector2<f64> {
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
 /// Acceleration of the table surface at `r` (centripetal and tangential).
 fn surface_acceleration(r: Vector2<f64>, rate: f64, accel: f64) -> Vector2<f64> {
     -r * rate * rate + Vector2::new(-r.y, r.x) * accel
@@ -415,9 +420,8 @@ impl Plant {
 
         if self.part_stuck {
             if self.can_stick(surface_accel, table_accel, contact_on_part) {
-                let (s, c) = (table_rate * h).sin_cos();
-                let turn = |v: Vector2<f64>| Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y);
-                self.part_position_m = turn(r);
+                let turn = (table_rate * h).sin_cos();
+                self.part_position_m = rotated(r, turn);
                 self.part_velocity_m_per_s =
                     Vector2::new(-self.part_position_m.y, self.part_position_m.x) * table_rate;
                 if self.bristle.on() {
@@ -472,13 +476,13 @@ impl Plant {
     }
 
     /// The stuck part gives way on its bristle under `load_n` (see [`crate::presliding`]): the
-    /// bristle's root is the point of the table it stuck to, which `turn` carries on with the
-    /// table this sub-step, and the bristle with it (the Coriolis term of a micrometre's
+    /// bristle's root is the point of the table it stuck to, which the table carries on by
+    /// `turn` (sine, cosine) this sub-step, and the bristle with it (the Coriolis term of a micrometre's
     /// deflection on the turning table is left out). Its rate adds to the surface's velocity.
-    fn step_presliding(&mut self, h: f64, turn: impl Fn(Vector2<f64>) -> Vector2<f64>, load_n: Vector2<f64>) {
+    fn step_presliding(&mut self, h: f64, turn: (f64, f64), load_n: Vector2<f64>) {
         let now = Deflection {
-            displacement_m: turn(self.presliding.displacement_m),
-            rate_m_per_s: turn(self.presliding.rate_m_per_s),
+            displacement_m: rotated(self.presliding.displacement_m, turn),
+            rate_m_per_s: rotated(self.presliding.rate_m_per_s, turn),
         };
         let next = self.bristle.step(h, self.p.part_mass_kg, load_n, now);
         self.part_position_m += next.displacement_m - now.displacement_m;

@@ -1,7 +1,8 @@
 //! `experiment envelope`: parts the cell was not tuned for. Each run draws the simulator's
-//! truth (part, friction law, restitution, scatter, start, slide, tip calibration) from an
-//! envelope, and the cell's belief apart from it (priors off by stated ranges), then runs
-//! one cycle and judges it by the truth.
+//! truth (part, friction law, restitution, scatter, start, slide, tip calibration, presliding,
+//! the probe's spindle error and drift) from an envelope, and the cell's belief apart from it
+//! (priors off by stated ranges; the cell knows nothing of the last three), then runs one
+//! cycle and judges it by the truth.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -36,6 +37,12 @@ pub struct Envelope {
     /// Calibration errors up to ± these: the part's radius and the tip's position.
     pub radius_error_m: f64,
     pub tip_error_m: f64,
+    /// Tangential stiffness of the part's stuck contact with the table (log-uniform).
+    pub presliding_stiffness_n_per_m: (f64, f64),
+    /// The probe's once-per-revolution spindle error up to this (at any phase), and its
+    /// thermal drift up to ± this.
+    pub spindle_error_m: f64,
+    pub probe_drift_m_per_s: f64,
 }
 
 impl Default for Envelope {
@@ -56,6 +63,12 @@ impl Default for Envelope {
             slide_mass_error: 0.05,
             radius_error_m: 0.2e-3,
             tip_error_m: 0.1e-3,
+            // Tangential stiffness of a steel part's contact with a steel table: presliding at
+            // breakaway (μs·W/σ0) from 0.5 nm (the lightest, slipperiest part, stiff end) to
+            // 24 µm (the heaviest, stickiest, soft end). The plant's step is implicit in it.
+            presliding_stiffness_n_per_m: (1e6, 1e8),
+            spindle_error_m: 2e-6,
+            probe_drift_m_per_s: 20e-9,
         }
     }
 }
@@ -134,6 +147,13 @@ impl Envelope {
         c.planner.friction_static = c.planner.friction_kinetic * uniform(&mut rng, self.static_over_kinetic);
         c.planner.restitution =
             (c.plant.restitution * off_by(&mut rng, self.restitution_prior_error)).clamp(0.05, 0.99);
+        // More of the truth, which the cell has no key for: drawn last, so a seed's other
+        // draws are what they were before these were added.
+        let p = &mut c.plant;
+        p.presliding_stiffness_n_per_m = log_uniform(&mut rng, self.presliding_stiffness_n_per_m);
+        p.probe_spindle_error_m = self.spindle_error_m * rng.uniform();
+        p.probe_spindle_phase_rad = uniform(&mut rng, (0.0, core::f64::consts::TAU));
+        p.probe_drift_m_per_s = self.probe_drift_m_per_s * (2.0 * rng.uniform() - 1.0);
         c
     }
 
@@ -146,7 +166,8 @@ impl Envelope {
             "part mass {} kg (log-uniform), radius {} mm, μk {}, μs/μk {}, Stribeck velocity {} mm/s, \
              viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
-             mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm. Axes to suit: travel [{}, {}] mm, \
+             mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm; presliding stiffness {:e}–{:e} N/m \
+             (log-uniform), spindle error 0–{} µm at any phase, probe drift ±{} nm/s (unknown to the cell). Axes to suit: travel [{}, {}] mm, \
              home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
@@ -164,6 +185,10 @@ impl Envelope {
             self.slide_mass_error * 100.0,
             self.radius_error_m * 1e3,
             self.tip_error_m * 1e3,
+            self.presliding_stiffness_n_per_m.0,
+            self.presliding_stiffness_n_per_m.1,
+            round(self.spindle_error_m * 1e6),
+            round(self.probe_drift_m_per_s * 1e9),
             round(cell.axes.slide_travel_min_m * 1e3),
             round(cell.axes.slide_travel_max_m * 1e3),
             round(cell.axes.slide_home_m * 1e3),
@@ -309,13 +334,14 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
     let mut csv = String::from(
         "seed,verdict,end,strikes,lower_bound,final_true_offset_um,part_mass_kg,believed_part_mass_kg,\
          part_radius_mm,believed_part_radius_mm,friction_kinetic,believed_friction_kinetic,restitution,\
-         believed_restitution,friction_scatter,start_offset_mm,tip_error_um\n",
+         believed_restitution,friction_scatter,start_offset_mm,tip_error_um,presliding_stiffness_n_per_m,\
+         spindle_error_um,spindle_phase_rad,probe_drift_nm_per_s\n",
     );
     for r in runs {
         let c = &r.config;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1}",
+            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3e},{:.3},{:.3},{:.2}",
             r.seed,
             r.verdict.describe(),
             r.end.describe(),
@@ -333,6 +359,10 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
             c.plant.friction_scatter,
             c.plant.initial_offset_m * 1e3,
             c.plant.tip_position_error_m * 1e6,
+            c.plant.presliding_stiffness_n_per_m,
+            c.plant.probe_spindle_error_m * 1e6,
+            c.plant.probe_spindle_phase_rad,
+            c.plant.probe_drift_m_per_s * 1e9,
         );
     }
     csv
@@ -356,6 +386,9 @@ mod tests {
             assert!(c.plant.initial_offset_m <= 0.9 * r + 1e-12);
             assert!((c.part.mass_kg / m - 1.0).abs() <= 0.3 + 1e-12);
             assert!((c.part.radius_m - r).abs() <= 0.2e-3 + 1e-12);
+            let p = &c.plant;
+            assert!((1e6..=1e8).contains(&p.presliding_stiffness_n_per_m), "seed {seed}");
+            assert!(p.probe_spindle_error_m <= 2e-6 && p.probe_drift_m_per_s.abs() <= 20e-9, "seed {seed}");
             apart += (c.part.mass_kg != m && c.planner.friction_kinetic != c.plant.friction_kinetic) as u32;
         }
         assert_eq!(apart, 300, "every draw's belief differs from its truth");
