@@ -329,6 +329,15 @@ fn spread<T: Copy + Default>(sorted: &[T]) -> (T, T, T) {
     }
 }
 
+/// A text field of a CSV line: quoted when it holds a comma (a verdict may), so it stays one field.
+fn csv_text(text: &str) -> String {
+    if text.contains([',', '"']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
 /// One line per run, for a closer look at any of them.
 pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
     let mut csv = String::from(
@@ -343,8 +352,8 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
             csv,
             "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3e},{:.3},{:.3},{:.2}",
             r.seed,
-            r.verdict.describe(),
-            r.end.describe(),
+            csv_text(&r.verdict.describe()),
+            csv_text(r.end.describe()),
             r.strikes,
             r.lower_bound,
             r.final_true_offset_m * 1e6,
@@ -393,5 +402,13 @@ mod tests {
         }
         assert_eq!(apart, 300, "every draw's belief differs from its truth");
         assert_eq!(e.draw(&cell, 7), e.draw(&cell, 7), "a seed is one draw");
+    }
+
+    #[test]
+    fn a_verdict_with_a_comma_is_one_csv_field() {
+        assert_eq!(csv_text("centred"), "centred");
+        let off = Verdict::ConvergedOffCentre.describe();
+        assert_eq!(csv_text(&off), "\"converged by the measurement, off-centre by the truth\"");
+        assert_eq!(csv_text("a \"b\", c"), "\"a \"\"b\"\", c\"");
     }
 }
