@@ -477,8 +477,9 @@ impl Plant {
 
     /// The stuck part gives way on its bristle under `load_n` (see [`crate::presliding`]): the
     /// bristle's root is the point of the table it stuck to, which the table carries on by
-    /// `turn` (sine, cosine) this sub-step, and the bristle with it (the Coriolis term of a micrometre's
-    /// deflection on the turning table is left out). Its rate adds to the surface's velocity.
+    /// `turn` (sine, cosine) this sub-step, and the bristle with it (the Coriolis term of a
+    /// micrometre's deflection on the turning table is left out). Its rate adds to the
+    /// surface's velocity.
     fn step_presliding(&mut self, h: f64, turn: (f64, f64), load_n: Vector2<f64>) {
         let now = Deflection {
             displacement_m: rotated(self.presliding.displacement_m, turn),
