@@ -166,8 +166,9 @@ impl Envelope {
             "part mass {} kg (log-uniform), radius {} mm, μk {}, μs/μk {}, Stribeck velocity {} mm/s, \
              viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
-             mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm; presliding stiffness {:e}–{:e} N/m \
-             (log-uniform), spindle error 0–{} µm at any phase, probe drift ±{} nm/s (unknown to the cell). Axes to suit: travel [{}, {}] mm, \
+             mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm; unknown to the cell, \
+             presliding stiffness {:e}–{:e} N/m (log-uniform), spindle error 0–{} µm at any phase, \
+             probe drift ±{} nm/s. Axes to suit: travel [{}, {}] mm, \
              home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
