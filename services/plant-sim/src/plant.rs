@@ -10,9 +10,10 @@
 //! Friction (see [`crate::friction`]) acts on the slip between the part and the table
 //! surface under it, integrated over the contact patch, so sliding and spinning decay
 //! together and a part on a turning table is carried along. Stick follows Karnopp: inside a
-//! small slip-velocity band the part locks to the table as long as holding it there needs
-//! less than μs·W of force and (2/3)·μs·W·R of torque; locked, it moves exactly with the
-//! table, so integration error cannot make it creep.
+//! small slip-velocity band the part locks to the table as long as the force and the torque
+//! that holding it there needs lie inside the patch's limit surface together (see
+//! [`crate::limit_surface`]); locked, it moves exactly with the table, so integration error
+//! cannot make it creep.
 
 use cell_shared::config::{key, CellConfig, MIN_CONTACT_SUBSTEPS};
 use cell_shared::geometry::{reduced_mass_kg, Encoders};
@@ -28,6 +29,8 @@ pub use crate::drive::PlantInputs;
 use crate::drive::SlideDrive;
 use crate::friction::{FrictionLaw, Patch};
 use crate::friction_hold::{hold_substeps, HeldFriction};
+use crate::limit_surface;
+use crate::presliding::{Bristle, Deflection};
 use crate::rng::Rng;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
@@ -45,6 +48,11 @@ pub struct Placement {
 
 fn admits((min, max): (f64, f64), value: f64) -> bool {
     (min..=max).contains(&value)
+}
+
+/// `v` turned by the angle whose sine and cosine are `turn`.
+fn rotated(v: Vector2<f64>, (s, c): (f64, f64)) -> Vector2<f64> {
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }
 
 /// Acceleration of the table surface at `r` (centripetal and tangential).
@@ -78,6 +86,8 @@ struct Params {
     restitution: f64,
     restitution_scatter: f64,
     contact_stiffness_n_per_m: f64,
+    presliding_stiffness_n_per_m: f64,
+    presliding_damping_ratio: f64,
     patch_rings: usize,
     patch_sectors: usize,
     /// The most sub-steps one evaluation of the patch friction serves (a period's).
@@ -88,6 +98,7 @@ struct Params {
     probe: Probe,
     spindle_error_m: f64,
     spindle_phase_rad: f64,
+    probe_drift_m_per_s: f64,
 }
 
 /// The simulated cell.
@@ -99,6 +110,9 @@ pub struct Plant {
     restitution_table: RestitutionTable,
     contact: ContactLaw,
     friction: FrictionLaw,
+    /// The stuck part's presliding bristle (off: stuck rigidly), and how far it gives way.
+    bristle: Bristle,
+    presliding: Deflection,
     friction_scale: f64,
     restitution_now: f64,
     encoders: Encoders,
@@ -174,6 +188,8 @@ impl Plant {
                 restitution: pl.restitution,
                 restitution_scatter: pl.restitution_scatter,
                 contact_stiffness_n_per_m: pl.contact_stiffness_n_per_m,
+                presliding_stiffness_n_per_m: pl.presliding_stiffness_n_per_m,
+                presliding_damping_ratio: pl.presliding_damping_ratio,
                 patch_rings: pl.patch_rings as usize,
                 patch_sectors: pl.patch_sectors as usize,
                 friction_hold_max_substeps: pl.substeps,
@@ -182,6 +198,7 @@ impl Plant {
                 probe: Probe::new(a),
                 spindle_error_m: pl.probe_spindle_error_m,
                 spindle_phase_rad: pl.probe_spindle_phase_rad,
+                probe_drift_m_per_s: pl.probe_drift_m_per_s,
             },
             patch: Patch::new(0.0, 1, 4),
             held_friction: HeldFriction::default(),
@@ -192,6 +209,8 @@ impl Plant {
             ),
             contact: ContactLaw::with_damping_ratio(pl.contact_stiffness_n_per_m, 1.0, 0.0),
             friction,
+            bristle: Bristle::default(),
+            presliding: Deflection::default(),
             friction_scale: 1.0,
             restitution_now: pl.restitution,
             encoders: Encoders::new(a),
@@ -230,13 +249,14 @@ impl Plant {
     }
 
     /// Gives the part a body: its mass and radius, and what follows from them (inertia of a
-    /// uniform disc, the friction patch, the contact's reduced mass).
+    /// uniform disc, the friction patch, the contact's reduced mass, the bristle's damping).
     fn set_part_body(&mut self, mass_kg: f64, radius_m: f64) {
         let p = &mut self.p;
         p.part_mass_kg = mass_kg;
         p.part_radius_m = radius_m;
         p.part_inertia_kg_m2 = 0.5 * mass_kg * radius_m * radius_m;
         self.patch = Patch::new(radius_m, p.patch_rings, p.patch_sectors);
+        self.bristle = Bristle::new(p.presliding_stiffness_n_per_m, p.presliding_damping_ratio, mass_kg);
         self.contact = ContactLaw::with_damping_ratio(
             p.contact_stiffness_n_per_m,
             reduced_mass_kg(p.slide_mass_kg, mass_kg),
@@ -406,10 +426,13 @@ impl Plant {
 
         if self.part_stuck {
             if self.can_stick(surface_accel, table_accel, contact_on_part) {
-                let (s, c) = (table_rate * h).sin_cos();
-                self.part_position_m = Vector2::new(c * r.x - s * r.y, s * r.x + c * r.y);
+                let turn = (table_rate * h).sin_cos();
+                self.part_position_m = rotated(r, turn);
                 self.part_velocity_m_per_s =
                     Vector2::new(-self.part_position_m.y, self.part_position_m.x) * table_rate;
+                if self.bristle.on() {
+                    self.step_presliding(h, turn, contact_on_part - surface_accel * m);
+                }
                 self.part_spin_rad_per_s = table_rate;
                 self.part_angle_rad += table_rate * h;
                 return;
@@ -443,18 +466,35 @@ impl Plant {
         let new_spin = self.part_spin_rad_per_s - table_rate;
         let slip_stopped = new_slip.norm() < band || new_slip.dot(&slip) < 0.0;
         let spin_stopped = (new_spin * self.p.part_radius_m).abs() < band || new_spin * spin < 0.0;
-        if slip_stopped
-            && spin_stopped
-            && contact_on_part.norm() == 0.0
-            && self.can_stick(surface_acceleration(r, table_rate, table_accel), table_accel, Vector2::zeros())
-        {
+        // The tip may still press on it (a push that has slowed to rest): the part sticks if
+        // the friction holding it there needs, inertia less the contact force, is on the
+        // limit surface; otherwise it would chatter about zero slip as long as the tip presses.
+        let surface_accel_now = surface_acceleration(r, table_rate, table_accel);
+        if slip_stopped && spin_stopped && self.can_stick(surface_accel_now, table_accel, contact_on_part) {
             self.part_stuck = true;
             self.held_friction.release();
+            self.presliding = self.bristle.holding(contact_on_part - surface_accel_now * m);
             self.part_velocity_m_per_s = surface_velocity;
             self.part_spin_rad_per_s = table_rate;
         }
         let lost = r.norm() > self.p.part_radius_m * 0.999; // centre past the edge of the probe's reach
         self.set_flag(TRUTH_PART_LOST, lost);
+    }
+
+    /// The stuck part gives way on its bristle under `load_n` (see [`crate::presliding`]): the
+    /// bristle's root is the point of the table it stuck to, which the table carries on by
+    /// `turn` (sine, cosine) this sub-step, and the bristle with it (the Coriolis term of a
+    /// micrometre's deflection on the turning table is left out). Its rate adds to the
+    /// surface's velocity.
+    fn step_presliding(&mut self, h: f64, turn: (f64, f64), load_n: Vector2<f64>) {
+        let now = Deflection {
+            displacement_m: rotated(self.presliding.displacement_m, turn),
+            rate_m_per_s: rotated(self.presliding.rate_m_per_s, turn),
+        };
+        let next = self.bristle.step(h, self.p.part_mass_kg, load_n, now);
+        self.part_position_m += next.displacement_m - now.displacement_m;
+        self.part_velocity_m_per_s += next.rate_m_per_s;
+        self.presliding = next;
     }
 
     /// The patch's friction on the part slipping at `slip` with relative spin `spin`: the last
@@ -502,7 +542,8 @@ impl Plant {
         slip + rim
     }
 
-    /// Whether static friction can hold the part on the table surface.
+    /// Whether static friction can hold the part on the table surface: the force and the
+    /// torque that holding it needs, on the patch's limit surface together.
     fn can_stick(
         &self,
         surface_accel: Vector2<f64>,
@@ -512,30 +553,33 @@ impl Plant {
         let weight = self.p.part_mass_kg * GRAVITY_M_PER_S2;
         let force_needed = surface_accel * self.p.part_mass_kg - contact_on_part;
         let torque_needed = self.p.part_inertia_kg_m2 * table_accel;
-        let force_ok = force_needed.norm() <= self.friction.mu_static * weight;
-        let torque_ok =
-            torque_needed.abs() <= 2.0 / 3.0 * self.friction.mu_static * weight * self.p.part_radius_m;
-        force_ok && torque_ok
+        limit_surface::holds(
+            force_needed.norm(),
+            torque_needed,
+            self.friction.mu_static,
+            weight,
+            self.p.part_radius_m,
+        )
     }
 
     fn in_contact_recently(&self) -> bool {
         self.in_contact || self.contacts > 0 && self.elapsed_s - self.contact_started_s < 1.0
     }
 
-    /// The sensor sample at the current instant (encoders quantised, probe with noise and
-    /// the spindle's once-per-revolution error, as its gauge shows them: rounded to its
-    /// resolution and held at its end stops).
+    /// The sensor sample at the current instant (encoders quantised, probe with noise, the
+    /// spindle's once-per-revolution error and its thermal drift, as its gauge shows them:
+    /// rounded to its resolution and held at its end stops).
     pub fn sample(&mut self) -> SensorSample {
         let spindle = self.p.spindle_error_m * (self.table_angle_rad + self.p.spindle_phase_rad).cos();
+        let drift = self.p.probe_drift_m_per_s * (self.time_ns as f64 * 1e-9);
         SensorSample {
             sequence: self.sequence,
             time_ns: self.time_ns,
             slide_encoder_counts: self.encoders.slide_counts(self.slide_x_m),
             table_encoder_counts: self.encoders.table_counts(self.table_angle_rad),
-            probe_runout_m: self
-                .p
-                .probe
-                .reading_m(self.probe_runout_m() + spindle + self.p.probe_noise_m * self.rng.normal()),
+            probe_runout_m: self.p.probe.reading_m(
+                self.probe_runout_m() + spindle + drift + self.p.probe_noise_m * self.rng.normal(),
+            ),
             slide_drive_force_n: self.period_drive_force_n,
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
                 | if self.drive.faulted() { DRIVE_FAULT } else { 0 }
@@ -601,6 +645,7 @@ impl Plant {
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
+        self.presliding = Deflection::default();
         self.held_friction.release();
         PlaceResult::Placed
     }
@@ -870,13 +915,15 @@ mod tests {
         assert!((miss - 27e-6).abs() < 0.2 * 27e-6, "miss {miss} (estimate {expected})");
     }
 
-    /// Pushes a resting part with a steady tip force and reports its displacement.
-    fn push_with(force_fraction_of_static: f64) -> (f64, f64) {
-        let c = config(&[
+    /// Pushes a resting part with a steady tip force (the config's defaults but for `set`)
+    /// and reports its displacement after 1 s, and how far it moved in the next 9 s.
+    fn push_with(force_fraction_of_static: f64, set: &[&str]) -> (f64, f64) {
+        let push_from_the_slide = [
             "plant.initial_angle_rad=3.141592653589793",
             "plant.slide_friction_n=0.0",
             "plant.slide_viscous_n_s_per_m=0.0",
-        ]);
+        ];
+        let c = config(&[&push_from_the_slide[..], set].concat());
         let mut plant = Plant::new(&c);
         // Tip touching the part's edge at x = −0.050.
         plant.set_slide(-0.050, 0.0);
@@ -899,11 +946,129 @@ mod tests {
 
     #[test]
     fn stick_holds_below_static_friction_without_creep() {
-        let (first, creep) = push_with(0.9);
+        let (first, creep) = push_with(0.9, &[]);
         assert!(first.abs() < 50e-9, "moved {first} m");
         assert!(creep.abs() < 50e-9, "crept {creep} m over 9 s");
-        let (broke, _) = push_with(1.1);
+        let (broke, _) = push_with(1.1, &[]);
         assert!(broke > 1e-3, "above μs·W the part must slide, moved {broke}");
+    }
+
+    #[test]
+    fn presliding_gives_way_by_force_over_stiffness_below_breakaway() {
+        let c = config(&[]);
+        let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
+        let (rigid, _) = push_with(0.9, &[]);
+        assert_eq!(rigid, 0.0, "the law off: stuck rigidly");
+        for stiffness in [1e6, 1e8] {
+            let set = format!("plant.presliding_stiffness_n_per_m={stiffness}");
+            let (given, creep) = push_with(0.9, &[&set]);
+            let expected = 0.9 * static_n / stiffness;
+            assert!((given - expected).abs() < 1e-6 * expected, "σ0 {stiffness}: {given} m vs {expected} m");
+            assert!(creep.abs() < 1e-6 * expected, "σ0 {stiffness}: crept {creep} m");
+            let (broke, _) = push_with(1.1, &[&set]);
+            assert!(broke > 1e-3, "σ0 {stiffness}: breakaway where it is without the law, moved {broke}");
+        }
+    }
+
+    #[test]
+    fn presliding_springs_back_when_the_load_goes() {
+        // A stuck part on a table turning at a steady rate gives way outward by m·ω²·r/σ0, and
+        // returns to the point it stuck to when the table stops.
+        let stiffness = 1e6;
+        let c =
+            config(&[&format!("plant.presliding_stiffness_n_per_m={stiffness}"), "plant.probe_noise_m=0.0"]);
+        let mut plant = Plant::new(&c);
+        let start = plant.ground_truth().offset_m();
+        let omega = 2.0;
+        for _ in 0..2000 {
+            plant.step_period(Some(&PlantInputs { table_velocity_rad_per_s: omega, ..COAST }));
+        }
+        assert!(plant.part_stuck());
+        let outward = plant.ground_truth().offset_m() - start;
+        let expected = c.part.mass_kg * omega * omega * start / stiffness;
+        assert!((outward - expected).abs() < 1e-3 * expected, "{outward} m vs {expected} m");
+        for _ in 0..2000 {
+            plant.step_period(Some(&COAST));
+        }
+        let back = plant.ground_truth().offset_m() - start;
+        assert!(plant.part_stuck() && back.abs() < 1e-3 * expected, "{back} m from where it stuck");
+    }
+
+    /// A slow push from rest by the tip (the config's defaults but for `set`; the slide free
+    /// of its own friction): its force ramped to 1.2 μs·W over 20 ms tears the part loose,
+    /// then eased to 0.5 μs·W (below kinetic friction too), which slows the part and the
+    /// slide behind it to rest together, the tip still pressing. Run for 2 s of that: the
+    /// plant, the period the part stuck in, how often it changed between stuck and slipping,
+    /// how far it moved from where it was in that period, and the contact force that held it.
+    fn push_to_rest(set: &[&str]) -> (Plant, usize, u32, f64, f64) {
+        let push_from_the_slide = [
+            "plant.initial_angle_rad=3.141592653589793",
+            "plant.slide_friction_n=0.0",
+            "plant.slide_viscous_n_s_per_m=0.0",
+        ];
+        let c = config(&[&push_from_the_slide[..], set].concat());
+        let mut plant = Plant::new(&c);
+        // The tip against the part's edge (x = −0.050).
+        plant.set_slide(-0.050, 0.0);
+        let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
+        let force = |slide_force_n| PlantInputs { slide_force_n, ..COAST };
+        for k in 0..40 {
+            plant.step_period(Some(&force(1.2 * static_n * (k as f64 / 20.0).min(1.0))));
+        }
+        let pushed = plant.ground_truth();
+        assert!(!plant.part_stuck() && pushed.part_speed_m_per_s > 0.1e-3, "{pushed:?}");
+        let hold = force(0.5 * static_n);
+        let (mut stuck_at, mut transitions, mut was_stuck, mut moved) = (None, 0, false, 0.0f64);
+        for period in 0..2000 {
+            plant.step_period(Some(&hold));
+            let t = plant.ground_truth();
+            transitions += (plant.part_stuck() != was_stuck) as u32;
+            was_stuck = plant.part_stuck();
+            assert!((t.contact_force_n - 0.5 * static_n).abs() < 0.5 * static_n, "the tip left: {t:?}");
+            if plant.part_stuck() && stuck_at.is_none() {
+                stuck_at = Some((period, t.part_x_m));
+            }
+            if let Some((_, x)) = stuck_at {
+                moved = moved.max((t.part_x_m - x).abs());
+            }
+        }
+        let t = plant.ground_truth();
+        assert!(t.part_x_m - (-0.020) > 1e-6, "the push moved the part {} m", t.part_x_m + 0.020);
+        assert!((t.contact_force_n - 0.5 * static_n).abs() < 1e-3 * static_n, "{}", t.contact_force_n);
+        let (period, _) = stuck_at.expect("the pushed part never stuck");
+        (plant, period, transitions, moved, t.contact_force_n)
+    }
+
+    #[test]
+    fn a_pushed_part_sticks() {
+        let (plant, stuck_at, transitions, moved, _) = push_to_rest(&[]);
+        assert!(stuck_at < 200, "stuck only after {stuck_at} ms");
+        assert_eq!(transitions, 1, "stick/slip chatter");
+        // Not even a slip inside a period: stuck, it does not move on the still table.
+        assert!(plant.part_stuck() && moved == 0.0, "moved {moved} m once stuck");
+    }
+
+    #[test]
+    fn a_pushed_part_springs_back_by_its_load_over_the_presliding_stiffness() {
+        let stiffness = 1e6;
+        let (mut plant, stuck_at, transitions, moved, held_n) =
+            push_to_rest(&[&format!("plant.presliding_stiffness_n_per_m={stiffness}")]);
+        assert!(stuck_at < 200 && transitions == 1, "stuck at {stuck_at} ms, {transitions} transitions");
+        // Stuck, it gives way only as the load on it settles (the slide's momentum spent):
+        // less than static friction's worth of bristle.
+        let c = config(&[]);
+        let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
+        assert!(moved < static_n / stiffness, "moved {moved} m once stuck");
+        let held_at = plant.ground_truth().part_x_m;
+        // The tip pulled away: the bristle lets go of the load it held.
+        for _ in 0..200 {
+            plant.step_period(Some(&PlantInputs { slide_force_n: -5.0, ..COAST }));
+        }
+        let t = plant.ground_truth();
+        assert!(plant.part_stuck() && t.contact_force_n == 0.0, "{t:?}");
+        let back = held_at - t.part_x_m;
+        let expected = held_n / stiffness;
+        assert!((back - expected).abs() < 1e-3 * expected, "sprang back {back} m, expected {expected} m");
     }
 
     fn scripted_trace(seed: u64) -> Vec<(SensorSample, GroundTruth)> {
@@ -1224,6 +1389,24 @@ mod tests {
     }
 
     #[test]
+    fn the_probe_drifts_by_its_rate_times_plant_time() {
+        let rate = 20e-9;
+        let c = config(&[
+            "plant.probe_noise_m=0.0",
+            "axes.probe_resolution_m=1e-9",
+            &format!("plant.probe_drift_m_per_s={rate}"),
+        ]);
+        let still = config(&["plant.probe_noise_m=0.0", "axes.probe_resolution_m=1e-9"]);
+        let (mut drifting, mut steady) = (Plant::new(&c), Plant::new(&still));
+        run(&mut drifting, 5000);
+        run(&mut steady, 5000);
+        let drifted = drifting.sample().probe_runout_m - steady.sample().probe_runout_m;
+        // 5 s at 20 nm/s: 100 nm, within the gauge's rounding (1 nm).
+        assert!((drifted - rate * 5.0).abs() <= 1e-9, "drifted {drifted} m");
+        assert_eq!(drifting.probe_runout_m(), steady.probe_runout_m(), "the part itself did not move");
+    }
+
+    #[test]
     fn encoder_quantises_to_50_nm() {
         let c = config(&[]);
         let mut plant = Plant::new(&c);
@@ -1250,7 +1433,7 @@ mod tests {
     /// friction held for at most `hold_max_substeps`: the truth once it sticks the last time,
     /// and the periods it took.
     fn slide_to_rest(hold_max_substeps: u32, torn_loose: bool) -> (GroundTruth, usize) {
-        // Torque (I·Ω̇ ≤ 2/3·μs·W·R) holds the part up to 74 rad/s² of table acceleration.
+        // Torque alone (I·Ω̇ ≤ 2/3·μs·W·R) holds the part up to 74 rad/s² of table acceleration.
         let c = config(&["axes.table_max_acceleration_rad_per_s2=200"]);
         let mut plant = Plant::new(&c);
         plant.p.friction_hold_max_substeps = hold_max_substeps;

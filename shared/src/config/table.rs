@@ -195,6 +195,12 @@ section! {
         friction_viscous_n_s_per_m: f64 = 0.4, "N·s/m", real(Num(0.0), Num(1e3));
         /// Relative standard deviation of the friction coefficients, drawn anew per strike.
         friction_scatter: f64 = 0.03, "", real(Num(0.0), Num(0.3));
+        /// Presliding (Dahl/LuGre bristle): tangential stiffness of the part's contact with the
+        /// table below breakaway; a stuck part gives way by F/stiffness under a force F, and
+        /// springs back (0: off, the part stuck rigidly).
+        presliding_stiffness_n_per_m: f64 = 0.0, "N/m", real(Num(0.0), Num(1e10));
+        /// Presliding: the bristle's damping, as a ratio of critical on the part's mass.
+        presliding_damping_ratio: f64 = 1.0, "", real(Num(0.0), Num(10.0));
         /// Tip/part coefficient of restitution.
         restitution: f64 = 0.85, "", real(Num(0.05), Num(0.99));
         /// Relative standard deviation of the restitution, drawn anew per strike.
@@ -215,6 +221,8 @@ section! {
         probe_spindle_error_m: f64 = 0.0, "m", real(Num(0.0), Num(1e-3));
         /// Once-per-revolution spindle error seen by the probe: phase.
         probe_spindle_phase_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
+        /// The probe's thermal drift: its reading grows by this rate times plant time.
+        probe_drift_m_per_s: f64 = 0.0, "m/s", real(Num(-1e-6), Num(1e-6));
         /// Hard stops sit this far beyond the soft travel limits.
         slide_hard_stop_margin_m: f64 = 2.0e-3, "m", real(Num(1e-4), Num(0.05));
         /// Integration sub-steps per servo period (a contact must span 20 of them).
