@@ -304,11 +304,7 @@ fn the_envelope_through_the_daemons_agrees_with_the_in_process_cell() {
     let _ = std::fs::remove_dir_all(&out_dir);
     let verdicts: Vec<String> =
         in_process.iter().map(|row| row.split(',').take(2).collect::<Vec<_>>().join(",")).collect();
-    // Both converge by the measurement, but the probe's spindle error the truth draws (0.61
-    // and 1.43 µm, which the cell cannot tell from an offset) leaves them 2.7 and 2.9 µm off
-    // by the truth.
-    let off_centre = "\"converged by the measurement";
-    assert_eq!(verdicts, [format!("5,{off_centre}"), format!("6,{off_centre}")]);
+    assert_eq!(verdicts, ["5,centred", "6,centred"]);
     // The lockstep barrier: the same cycles, strikes and final offsets included.
     assert_eq!(on_daemons, in_process);
 }

@@ -32,12 +32,15 @@ pub fn disc_runout_m(offset_m: f64, beta_rad: f64, radius_m: f64) -> f64 {
 }
 
 /// The gauge's range and resolution (`axes.probe_range_min_m`, `axes.probe_range_max_m`,
-/// `axes.probe_resolution_m`).
+/// `axes.probe_resolution_m`), and the spindle error calibrated at it
+/// (`axes.probe_spindle_error_m`, `axes.probe_spindle_phase_rad`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Probe {
     pub range_min_m: f64,
     pub range_max_m: f64,
     pub resolution_m: f64,
+    pub spindle_error_m: f64,
+    pub spindle_phase_rad: f64,
 }
 
 impl Probe {
@@ -46,7 +49,15 @@ impl Probe {
             range_min_m: axes.probe_range_min_m,
             range_max_m: axes.probe_range_max_m,
             resolution_m: axes.probe_resolution_m,
+            spindle_error_m: axes.probe_spindle_error_m,
+            spindle_phase_rad: axes.probe_spindle_phase_rad,
         }
+    }
+
+    /// The calibrated spindle error in a reading taken at `table_angle_rad` (the encoder's
+    /// accumulated angle): what a measurement takes off it.
+    pub fn spindle_error_at_m(&self, table_angle_rad: f64) -> f64 {
+        self.spindle_error_m * (table_angle_rad + self.spindle_phase_rad).cos()
     }
 
     /// What the gauge shows for a runout: rounded to the resolution, held at the end stops.
@@ -119,7 +130,13 @@ mod tests {
     use super::*;
 
     fn narrow() -> Probe {
-        Probe { range_min_m: -2e-3, range_max_m: 2e-3, resolution_m: 1e-6 }
+        Probe {
+            range_min_m: -2e-3,
+            range_max_m: 2e-3,
+            resolution_m: 1e-6,
+            spindle_error_m: 0.0,
+            spindle_phase_rad: 0.0,
+        }
     }
 
     #[test]

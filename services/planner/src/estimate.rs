@@ -143,14 +143,16 @@ impl RunoutFit {
             self.saturated += 1;
             return;
         }
+        // A frozen probe repeats its raw reading; the fit takes the calibrated spindle error off.
+        self.identical_run = if self.last_runout_m == Some(runout_m) { self.identical_run + 1 } else { 1 };
+        self.longest_identical_run = self.longest_identical_run.max(self.identical_run);
+        self.last_runout_m = Some(runout_m);
+        let runout_m = runout_m - self.probe.spindle_error_at_m(table_angle_rad);
         let a = regressors(table_angle_rad);
         self.ata += a * a.transpose();
         self.aty += a * runout_m;
         self.yty += runout_m * runout_m;
         self.samples += 1;
-        self.identical_run = if self.last_runout_m == Some(runout_m) { self.identical_run + 1 } else { 1 };
-        self.longest_identical_run = self.longest_identical_run.max(self.identical_run);
-        self.last_runout_m = Some(runout_m);
         self.readings.push((table_angle_rad, runout_m));
     }
 
@@ -358,6 +360,28 @@ mod tests {
     /// Deterministic pseudo-noise of 0.25 µm rms.
     fn probe_noise(i: usize) -> f64 {
         0.25e-6 * 2f64.sqrt() * ((i as f64) * 12.9898).sin()
+    }
+
+    /// A spindle error of 1.5 µm once per revolution reads as 1.5 µm of offset to one probe;
+    /// calibrated (`axes.probe_spindle_error_m`, `_phase_rad`), it is taken off each reading.
+    #[test]
+    fn a_calibrated_spindle_error_is_taken_off_the_readings() {
+        let (d, psi, r) = (2e-6, 0.7, 0.03);
+        let (amplitude_m, phase_rad) = (1.5e-6, 2.0);
+        let read = |probe: Probe| {
+            let mut f = RunoutFit::new(probe);
+            for i in 0..2000 {
+                let table = 0.3 + TAU * i as f64 / 2000.0;
+                let spindle = amplitude_m * (table + phase_rad).cos();
+                f.add(table, probe.reading_m(runout(d, psi, r, table, FRAC_PI_2) + spindle));
+            }
+            f.estimate(FRAC_PI_2, r).unwrap()
+        };
+        let uncalibrated = read(default_probe());
+        assert!((uncalibrated.magnitude_m - d).abs() > 0.5e-6, "{uncalibrated:?}");
+        let calibrated =
+            read(Probe { spindle_error_m: amplitude_m, spindle_phase_rad: phase_rad, ..default_probe() });
+        assert!((calibrated.magnitude_m - d).abs() < 0.05e-6, "{calibrated:?}");
     }
 
     #[test]

@@ -507,7 +507,13 @@ mod tests {
 
     #[test]
     fn a_part_beyond_the_probes_range_is_told_the_range_and_where_it_would_be_measured() {
-        let probe = cell_shared::probe::Probe { range_min_m: -2e-3, range_max_m: 2e-3, resolution_m: 50e-9 };
+        let probe = cell_shared::probe::Probe {
+            range_min_m: -2e-3,
+            range_max_m: 2e-3,
+            resolution_m: 50e-9,
+            spindle_error_m: 0.0,
+            spindle_phase_rad: 0.0,
+        };
         let s = CycleSummary {
             cycle_id: 1,
             converged: false,

@@ -145,6 +145,13 @@ section! {
             real(Derived("100 × axes.probe_resolution_m", |c| 100.0 * c.axes.probe_resolution_m), Num(0.1));
         /// The probe's resolution: each reading is rounded to a multiple of it.
         probe_resolution_m: f64 = 50e-9, "m", real(Num(1e-9), Num(1e-5));
+        /// The spindle's once-per-revolution radial error at the probe, as calibrated (by a
+        /// reversal against a master): amplitude. The planner takes
+        /// amplitude × cos(table angle + phase) off every reading, since one probe cannot
+        /// tell this first harmonic from a part's offset.
+        probe_spindle_error_m: f64 = 0.0, "m", real(Num(0.0), Num(1e-3));
+        /// The calibrated spindle error's phase (see `axes.probe_spindle_error_m`).
+        probe_spindle_phase_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
     }
 }
 

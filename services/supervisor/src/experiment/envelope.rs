@@ -43,6 +43,11 @@ pub struct Envelope {
     /// thermal drift up to ± this.
     pub spindle_error_m: f64,
     pub probe_drift_m_per_s: f64,
+    /// The cell's calibration of the spindle error (`axes.probe_spindle_*`) is off by up to
+    /// ± these in amplitude and phase: one probe cannot tell the error from an offset, so an
+    /// uncalibrated micrometre of it is a micrometre off-centre.
+    pub spindle_calibration_error_m: f64,
+    pub spindle_phase_error_rad: f64,
 }
 
 impl Default for Envelope {
@@ -68,6 +73,8 @@ impl Default for Envelope {
             // 24 µm (the heaviest, stickiest, soft end). The plant's step is implicit in it.
             presliding_stiffness_n_per_m: (1e6, 1e8),
             spindle_error_m: 2e-6,
+            spindle_calibration_error_m: 0.1e-6,
+            spindle_phase_error_rad: 0.05,
             probe_drift_m_per_s: 20e-9,
         }
     }
@@ -154,6 +161,11 @@ impl Envelope {
         p.probe_spindle_error_m = self.spindle_error_m * rng.uniform();
         p.probe_spindle_phase_rad = uniform(&mut rng, (0.0, core::f64::consts::TAU));
         p.probe_drift_m_per_s = self.probe_drift_m_per_s * (2.0 * rng.uniform() - 1.0);
+        // The spindle error as calibrated, apart from it.
+        let calibration_m = self.spindle_calibration_error_m * (2.0 * rng.uniform() - 1.0);
+        c.axes.probe_spindle_error_m = (c.plant.probe_spindle_error_m + calibration_m).max(0.0);
+        c.axes.probe_spindle_phase_rad =
+            c.plant.probe_spindle_phase_rad + self.spindle_phase_error_rad * (2.0 * rng.uniform() - 1.0);
         c
     }
 
@@ -167,8 +179,8 @@ impl Envelope {
              viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
              mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm; unknown to the cell, \
-             presliding stiffness {:e}–{:e} N/m (log-uniform), spindle error 0–{} µm at any phase, \
-             probe drift ±{} nm/s. Axes to suit: travel [{}, {}] mm, \
+             presliding stiffness {:e}–{:e} N/m (log-uniform), spindle error 0–{} µm at any phase \
+             (calibrated to ±{} µm and ±{} rad), probe drift ±{} nm/s. Axes to suit: travel [{}, {}] mm, \
              home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
@@ -189,6 +201,8 @@ impl Envelope {
             self.presliding_stiffness_n_per_m.0,
             self.presliding_stiffness_n_per_m.1,
             round(self.spindle_error_m * 1e6),
+            round(self.spindle_calibration_error_m * 1e6),
+            round(self.spindle_phase_error_rad),
             round(self.probe_drift_m_per_s * 1e9),
             round(cell.axes.slide_travel_min_m * 1e3),
             round(cell.axes.slide_travel_max_m * 1e3),
@@ -345,13 +359,14 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
         "seed,verdict,end,strikes,lower_bound,final_true_offset_um,part_mass_kg,believed_part_mass_kg,\
          part_radius_mm,believed_part_radius_mm,friction_kinetic,believed_friction_kinetic,restitution,\
          believed_restitution,friction_scatter,start_offset_mm,tip_error_um,presliding_stiffness_n_per_m,\
-         spindle_error_um,spindle_phase_rad,probe_drift_nm_per_s\n",
+         spindle_error_um,spindle_phase_rad,calibrated_spindle_error_um,calibrated_spindle_phase_rad,\
+         probe_drift_nm_per_s\n",
     );
     for r in runs {
         let c = &r.config;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3e},{:.3},{:.3},{:.2}",
+            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3e},{:.3},{:.3},{:.3},{:.3},{:.2}",
             r.seed,
             csv_text(&r.verdict.describe()),
             csv_text(r.end.describe()),
@@ -372,6 +387,8 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
             c.plant.presliding_stiffness_n_per_m,
             c.plant.probe_spindle_error_m * 1e6,
             c.plant.probe_spindle_phase_rad,
+            c.axes.probe_spindle_error_m * 1e6,
+            c.axes.probe_spindle_phase_rad,
             c.plant.probe_drift_m_per_s * 1e9,
         );
     }
