@@ -18,8 +18,9 @@ pub use planner::cycle::Planner;
 pub use plant_sim::{Plant, PlantInputs};
 
 /// `set` applied to the default configuration, then the simulated plant made exactly what
-/// the cell believes of its friction (the planner's friction law set to the plant's) and
-/// drawing no strike-to-strike scatter: for tests of a model against the truth.
+/// the cell believes of its friction and contact (the planner's friction law and contact
+/// stiffness set to the plant's) and drawing no strike-to-strike scatter: for tests of a
+/// model against the truth.
 pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
     let mut c =
         cell_shared::config::CellConfig::from_toml_with_overrides("", set).expect("a valid configuration");
@@ -29,6 +30,7 @@ pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
     c.planner.friction_static = c.plant.friction_static;
     c.planner.stribeck_velocity_m_per_s = c.plant.stribeck_velocity_m_per_s;
     c.planner.friction_viscous_n_s_per_m = c.plant.friction_viscous_n_s_per_m;
+    c.planner.contact_stiffness_n_per_m = c.plant.contact_stiffness_n_per_m;
     c.validate().expect("still valid");
     c
 }

@@ -4,8 +4,9 @@
 //! The method, for a part `d0` from the table axis:
 //!
 //! - **Strikes** `n`: one strike at the slide's velocity cap moves the part at most
-//!   `reach = slide_distance_stribeck(part_velocity_from_slide(axes.slide_max_velocity_m_per_s))`
-//!   with the plant's true (mean) friction and restitution ([`StrikeModel::plant_truth`]).
+//!   `reach` ([`capped_strike_travel_m`]: the free slide under Coulomb, Stribeck and viscous
+//!   friction and the travel during the contact) with the plant's true (mean) friction,
+//!   restitution and contact ([`StrikeModel::plant_truth`]).
 //!   `n = floor(d0 / reach) + 1`: the capped strikes and the final one (from 20 mm with the
 //!   defaults, 3 + 1 = 4); `n = 0` when `d0` is already inside the tolerance.
 //! - **On the fly** (`planner.mode = "on-the-fly"`), the table turning at
@@ -35,6 +36,7 @@ use core::f64::consts::TAU;
 
 use cell_shared::config::{CellConfig, PlannerMode};
 
+use crate::contact_travel::capped_strike_travel_m;
 use crate::strategy::StrikeModel;
 
 /// The least table arc an offset measurement takes (a quarter turn: the first harmonic of
@@ -115,7 +117,7 @@ fn strikes_needed(config: &CellConfig, d0: f64) -> u32 {
         return 0;
     }
     let truth = StrikeModel::plant_truth(config);
-    let reach_m = truth.slide_distance_stribeck(truth.part_velocity_from_slide(truth.max_velocity_m_per_s));
+    let reach_m = capped_strike_travel_m(&truth);
     ((d0 / reach_m).floor() as u32).saturating_add(1)
 }
 

@@ -7,12 +7,15 @@
 //!   cannot tell ρ from ε (only that line through them), so the two are estimated together
 //!   (an extended Kalman filter over (ρ, ε) from their priors): a heavy part's strikes pin
 //!   the line steeply, a light part's (ρ → 0) hardly tell ε at all;
-//! - friction, from the travel: the part left at v_p = v_before·(1+ε̂)/(1+ρ̂) and slid the
-//!   measured distance s; the estimate is the factor on the prior friction curve (Coulomb +
-//!   Stribeck + viscous) that makes that curve slide exactly s (for pure Coulomb friction,
-//!   μ = v_p²/(2 g s)). Whatever the impact estimate leaves wrong in v_p, this factor takes
-//!   up (the travel depends on v_p²/μ), so the plan's velocity-to-travel map is right after
-//!   one strike even where ρ and ε are not separately known.
+//! - friction, from the travel: the part was given v_p = v_before·(1+ε̂)/(1+ρ̂), moved
+//!   x_c while the contact lasted and left it a little slower, at v_e, for friction took
+//!   from it meanwhile ([`crate::contact_travel`]), and slid the rest of the measured
+//!   distance, s − x_c; the estimate is the factor on the prior friction curve (Coulomb +
+//!   Stribeck + viscous) that makes that curve slide exactly s − x_c from v_e (for pure
+//!   Coulomb friction, μ = v_e²/(2 g (s − x_c))). Left in, x_c would read as friction 13 %
+//!   too low at the slowest strike. Whatever the impact estimate leaves wrong in v_p, this
+//!   factor takes up (the slide depends on v_p²/μ), so the plan's velocity-to-travel map is
+//!   right after one strike even where ρ and ε are not separately known.
 //!
 //! Each estimate has a random-walk process noise (the "forgetting": the table surface
 //! changes from strike to strike) and a measurement noise from the sensor resolution:
@@ -22,6 +25,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
+use crate::contact_travel::StrikeContact;
 use crate::strategy::StrikeModel;
 
 /// One scalar parameter's estimate.
@@ -139,7 +143,12 @@ impl Identifier {
         // velocity is recovered through the servo's own force), whichever is larger.
         let sigma_va = self.velocity_resolution_m_per_s.max(0.01 * va.abs());
         let ratio_std = (sigma_va / vb).max(0.002);
-        let ratio = va / vb;
+        // The table's friction through the contact slowed the slide too; the impact law is
+        // the pair's alone (3 % of the ratio at the slowest strike).
+        let believed = self.model(prior);
+        let friction_loss_m_per_s = StrikeContact::of(&believed)
+            .friction_velocity_loss_m_per_s(&believed, believed.part_velocity_from_slide(vb));
+        let ratio = (va + friction_loss_m_per_s) / vb;
         if ratio.is_finite() && (-1.0..=1.0).contains(&ratio) {
             self.impact.update(ratio, ratio_std);
         }
@@ -147,16 +156,19 @@ impl Identifier {
         // over 1 − ratio). Not the impact estimate's own uncertainty: whatever it has wrong
         // the friction scale takes up consistently, strike after strike.
         let k_relative_std = ratio_std / (1.0 - ratio).max(1e-3);
-        if o.travel_m > 0.0 {
-            let current = self.model(prior);
-            let vp = current.part_velocity_from_slide(vb);
-            // Scale of the prior friction curve that slides the part exactly the measured
-            // distance (distance ∝ 1/scale for Coulomb friction; near enough with the rest).
-            let scale_obs =
-                self.friction_scale.value.clamp(0.2, 5.0) * current.slide_distance_stribeck(vp) / o.travel_m;
+        let current = self.model(prior);
+        let vp = current.part_velocity_from_slide(vb);
+        let contact = StrikeContact::of(&current);
+        // What friction alone did: the travel after the contact, from the speed it left.
+        let slide_m = o.travel_m - contact.travel_m(vp);
+        if slide_m > 0.0 {
+            // Scale of the prior friction curve that slides the part exactly that far
+            // (distance ∝ 1/scale for Coulomb friction; near enough with the rest).
+            let predicted_m = current.slide_distance_stribeck(contact.exit_velocity_m_per_s(&current, vp));
+            let scale_obs = self.friction_scale.value.clamp(0.2, 5.0) * predicted_m / slide_m;
             // Relative error: the travel's, and twice the part speed's (the travel goes with
             // its square).
-            let relative = ((o.travel_std_m / o.travel_m).powi(2) + (2.0 * k_relative_std).powi(2)).sqrt();
+            let relative = ((o.travel_std_m / slide_m).powi(2) + (2.0 * k_relative_std).powi(2)).sqrt();
             if scale_obs.is_finite() {
                 self.friction_scale.update(scale_obs, (scale_obs * relative).max(0.005));
             }
@@ -167,6 +179,7 @@ impl Identifier {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::contact_travel::strike_travel_m;
     use crate::strategy::tests::model;
 
     #[test]
@@ -208,7 +221,7 @@ mod tests {
             let vp = truth.part_velocity_from_slide(vb);
             let va = vb * (prior.slide_mass_kg - prior.restitution * prior.part_mass_kg)
                 / (prior.slide_mass_kg + prior.part_mass_kg);
-            let travel = truth.slide_distance_stribeck(vp);
+            let travel = strike_travel_m(&truth, vp);
             id.observe(
                 &prior,
                 &StrikeObservation {
@@ -223,14 +236,33 @@ mod tests {
     }
 
     /// What a strike of `truth` at `vb` shows: the slide's velocity after, and the travel.
+    /// (The table's friction through the contact slows the slide as well as the part.)
     fn observed(truth: &StrikeModel, vb: f64) -> StrikeObservation {
         let rho = truth.part_mass_kg / truth.slide_mass_kg;
+        let vp = truth.part_velocity_from_slide(vb);
+        let friction_loss = StrikeContact::of(truth).friction_velocity_loss_m_per_s(truth, vp);
         StrikeObservation {
             velocity_before_m_per_s: vb,
-            velocity_after_m_per_s: vb * (1.0 - truth.restitution * rho) / (1.0 + rho),
-            travel_m: truth.slide_distance_stribeck(truth.part_velocity_from_slide(vb)),
+            velocity_after_m_per_s: vb * (1.0 - truth.restitution * rho) / (1.0 + rho) - friction_loss,
+            travel_m: strike_travel_m(truth, vp),
             travel_std_m: 1e-7,
         }
+    }
+
+    #[test]
+    fn the_slowest_strikes_travel_during_the_contact_is_not_read_as_friction() {
+        // The prior is the truth. At 120 mm/min the part moves 4.09 µm, of which its free
+        // slide from eq. 13's speed accounts for 3.64: taken as all slide, that would say
+        // friction 0.891 of the truth.
+        let truth = model();
+        let o = observed(&truth, 2.0e-3);
+        let vp = truth.part_velocity_from_slide(2.0e-3);
+        assert!((truth.slide_distance_stribeck(vp) / o.travel_m - 0.891).abs() < 0.001);
+        let mut id = Identifier::new(&truth, 5e-5);
+        for _ in 0..20 {
+            id.observe(&truth, &o);
+        }
+        assert!((id.friction_scale.value - 1.0).abs() < 1e-3, "{}", id.friction_scale.value);
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 pub mod aim;
 pub mod contact_bias;
+pub mod contact_travel;
 pub mod cycle;
 pub mod cycle_time;
 pub mod estimate;

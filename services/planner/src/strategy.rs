@@ -1,9 +1,12 @@
 //! How hard to strike: the paper's energy balance (eq. 13, eq. 15), its constant-velocity
-//! baseline, and the adaptive plan that uses identified friction and restitution and the
-//! Stribeck/viscous free-slide distance.
+//! baseline, and the adaptive plan that uses identified friction and restitution, the
+//! Stribeck/viscous free-slide distance and the travel during the contact
+//! ([`crate::contact_travel`]).
 
 use cell_shared::config::CellConfig;
 use cell_shared::messages::Strategy;
+
+use crate::contact_travel;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
 
@@ -15,6 +18,7 @@ pub struct StrikeModel {
     pub stribeck_velocity_m_per_s: f64,
     pub friction_viscous_n_s_per_m: f64,
     pub restitution: f64,
+    pub contact_stiffness_n_per_m: f64,
     pub slide_mass_kg: f64,
     pub part_mass_kg: f64,
     pub max_velocity_m_per_s: f64,
@@ -22,7 +26,7 @@ pub struct StrikeModel {
     pub min_velocity_m_per_s: f64,
 }
 
-/// Friction and restitution of a part on the table.
+/// Friction of a part on the table, and its contact with the tip.
 #[derive(Debug, Clone, Copy)]
 struct Surface {
     friction_kinetic: f64,
@@ -30,6 +34,7 @@ struct Surface {
     stribeck_velocity_m_per_s: f64,
     friction_viscous_n_s_per_m: f64,
     restitution: f64,
+    contact_stiffness_n_per_m: f64,
 }
 
 impl StrikeModel {
@@ -44,6 +49,7 @@ impl StrikeModel {
                 stribeck_velocity_m_per_s: p.stribeck_velocity_m_per_s,
                 friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
                 restitution: p.restitution,
+                contact_stiffness_n_per_m: p.contact_stiffness_n_per_m,
             },
             (config.axes.slide_mass_kg, config.part.mass_kg),
         )
@@ -60,6 +66,7 @@ impl StrikeModel {
                 stribeck_velocity_m_per_s: p.stribeck_velocity_m_per_s,
                 friction_viscous_n_s_per_m: p.friction_viscous_n_s_per_m,
                 restitution: p.restitution,
+                contact_stiffness_n_per_m: p.contact_stiffness_n_per_m,
             },
             (config.true_slide_mass_kg(), config.true_part_mass_kg()),
         )
@@ -72,6 +79,7 @@ impl StrikeModel {
             stribeck_velocity_m_per_s: s.stribeck_velocity_m_per_s,
             friction_viscous_n_s_per_m: s.friction_viscous_n_s_per_m,
             restitution: s.restitution,
+            contact_stiffness_n_per_m: s.contact_stiffness_n_per_m,
             slide_mass_kg,
             part_mass_kg,
             max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
@@ -136,15 +144,6 @@ impl StrikeModel {
         slide_velocity_m_per_s * self.slide_mass_kg * (1.0 + self.restitution)
             / (self.slide_mass_kg + self.part_mass_kg)
     }
-
-    /// Distance one strike at the velocity cap moves the part under this plan (Coulomb).
-    pub fn capped_strike_distance_m(&self, strategy: Strategy) -> f64 {
-        let v0 = match strategy {
-            Strategy::EnergyEq15 => self.max_velocity_m_per_s * (1.0 + self.restitution),
-            _ => self.part_velocity_from_slide(self.max_velocity_m_per_s),
-        };
-        v0 * v0 / (2.0 * self.friction_kinetic * GRAVITY_M_PER_S2)
-    }
 }
 
 /// Strike velocity for a part `distance_m` from the centre, inside what the slide delivers.
@@ -167,13 +166,14 @@ fn required_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, c
     }
 }
 
-/// The part speed the strategy's energy balance asks for to slide `distance_m` (Coulomb for
-/// the paper's equations, Stribeck and viscous for `adaptive`); None for `constant`.
+/// The part speed the strategy's energy balance asks for to move the part `distance_m`
+/// (Coulomb for the paper's equations; for `adaptive`, Stribeck and viscous friction and the
+/// part's travel during the contact); None for `constant`.
 pub fn part_velocity_for_distance(strategy: Strategy, model: &StrikeModel, distance_m: f64) -> Option<f64> {
     match strategy {
         Strategy::Constant => None,
         Strategy::EnergyEq13 | Strategy::EnergyEq15 => Some(model.part_velocity_for(distance_m)),
-        Strategy::Adaptive => Some(model.part_velocity_for_stribeck(distance_m)),
+        Strategy::Adaptive => Some(contact_travel::part_velocity_for_strike_travel(model, distance_m)),
     }
 }
 
@@ -205,10 +205,10 @@ pub fn plan_impulse(
     Impulse::Strike { velocity_m_per_s: strike_velocity(strategy, model, distance_m, constant_m_per_s) }
 }
 
-/// Smallest residual `adaptive` still strikes (the slowest strike's free slide); below it
-/// the part is pushed.
+/// Smallest residual `adaptive` still strikes (the slowest strike's travel); below it the
+/// part is pushed.
 pub fn smallest_strike_distance_m(model: &StrikeModel) -> f64 {
-    model.slide_distance_stribeck(model.part_velocity_from_slide(model.min_velocity_m_per_s))
+    contact_travel::strike_travel_m(model, model.part_velocity_from_slide(model.min_velocity_m_per_s))
 }
 
 #[cfg(test)]
@@ -222,6 +222,7 @@ pub(crate) mod tests {
             stribeck_velocity_m_per_s: 1e-3,
             friction_viscous_n_s_per_m: 0.4,
             restitution: 0.85,
+            contact_stiffness_n_per_m: 5.0e7,
             slide_mass_kg: 5.07,
             part_mass_kg: 0.8,
             max_velocity_m_per_s: 5.0 / 60.0,
@@ -248,14 +249,8 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn longest_single_strike_at_the_cap() {
+    fn twenty_millimetres_ask_for_the_cap() {
         let m = model();
-        let d15 = m.capped_strike_distance_m(Strategy::EnergyEq15) * 1e3;
-        let d13 = m.capped_strike_distance_m(Strategy::EnergyEq13) * 1e3;
-        assert!((d15 - 8.653).abs() < 0.001, "eq15 {d15} mm");
-        assert!((d13 - 6.455).abs() < 0.001, "eq13 {d13} mm");
-        // So 20 mm takes three capped strikes and a final one under eq. 13.
-        assert_eq!((20.0 / d13).floor(), 3.0);
         assert_eq!(strike_velocity(Strategy::EnergyEq13, &m, 0.020, 0.0), 5.0 / 60.0);
     }
 
@@ -286,14 +281,14 @@ pub(crate) mod tests {
     fn adaptive_pushes_what_the_slowest_strike_would_overshoot() {
         let m = model();
         // 120 mm/min gives the part 3.20 mm/s (eq. 13), which slides 3.72 µm under Coulomb
-        // friction (eq. 7) and a little less with the viscous and Stribeck terms: residuals
-        // below that are pushed.
+        // friction (eq. 7), 3.64 µm with the viscous and Stribeck terms, and moves it 4.09 µm
+        // with its travel during the contact: residuals below that are pushed.
         let v0 = m.part_velocity_from_slide(2.0e-3);
         assert!((v0 - 3.196e-3).abs() < 1e-6, "{v0}");
         let smallest = smallest_strike_distance_m(&m);
         let coulomb = v0 * v0 / (2.0 * m.friction_kinetic * GRAVITY_M_PER_S2);
         assert!((coulomb - 3.72e-6).abs() < 0.01e-6, "{coulomb}");
-        assert!((3.5e-6..coulomb).contains(&smallest), "{smallest}");
+        assert!((smallest - 4.089e-6).abs() < 0.002e-6, "{smallest}");
         assert_eq!(plan_impulse(Strategy::Adaptive, &m, 2.9e-6, 0.0), Impulse::Push { distance_m: 2.9e-6 });
         let Impulse::Strike { velocity_m_per_s } = plan_impulse(Strategy::Adaptive, &m, 10e-6, 0.0) else {
             panic!("10 µm is struck")

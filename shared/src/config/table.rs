@@ -325,6 +325,9 @@ section! {
         friction_viscous_n_s_per_m: f64 = 0.4, "N·s/m", real(Num(0.0), Num(1e3));
         /// The planner's model of the tip/part restitution.
         restitution: f64 = 0.85, "", real(Num(0.0), Num(1.0));
+        /// The planner's model of the tip/part contact stiffness: with the masses and the
+        /// restitution, how long a contact lasts and how far the part moves meanwhile.
+        contact_stiffness_n_per_m: f64 = 5.0e7, "N/m", real(Num(1e4), Num(1e10));
         /// Largest RMS residual of the runout fit that still counts as a measurement.
         max_fit_residual_m: f64 = 2.0e-6, "m", real(Num(1e-9), Num(1e-3));
         /// Time to wait after a strike for the part to come to rest before measuring.
