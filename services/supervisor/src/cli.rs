@@ -132,7 +132,8 @@ pub enum ExperimentKind {
         #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = finite)]
         offset_mm: f64,
     },
-    /// Strikes to tolerance per strategy over seeded scatter, beside the lower bound.
+    /// Strikes to tolerance per strategy over seeded scatter, beside an informed planner's
+    /// estimate (not a bound).
     Montecarlo {
         #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
         runs: u32,

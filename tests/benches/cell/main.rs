@@ -6,7 +6,7 @@
 //! 2. servo timing at 1 and 4 kHz, idle and with a core burnt, beside a bare
 //!    `clock_nanosleep` loop ([`servo`]);
 //! 3. simulation speed, lockstep cycle and plant alone ([`sim`]);
-//! 4. strikes to tolerance per strategy beside the lower bound ([`positioning`]);
+//! 4. strikes to tolerance per strategy beside an informed planner's estimate ([`positioning`]);
 //! 5. scaling with payload size and with the number of sensor subscribers ([`scaling`]);
 //! 6. real-time cycle time on the fly and stopped, beside its lower bound ([`cycle_time`]).
 //!

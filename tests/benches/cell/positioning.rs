@@ -1,6 +1,6 @@
 //! Section 4, positioning: strikes to tolerance per strategy from `supervisor experiment
 //! montecarlo` (seeded scatter, the daemons' libraries stepped together in one process),
-//! beside the lower bound a perfectly informed planner needs for the same scatter; and
+//! beside the strikes a perfectly informed planner is estimated to need for the same scatter; and
 //! `supervisor experiment envelope`: parts the cell was not tuned for, judged by the truth.
 
 use std::time::Instant;
@@ -17,8 +17,9 @@ pub fn run(opts: &Options, report: &mut Report) {
         &format!(
             "`supervisor experiment montecarlo --runs {runs}`: from the default 20 mm start to the default \
              2.5 µm tolerance, default friction and restitution scatter, seeds 1..{runs} (start angles \
-             spread with the seed). The last row is the experiment's lower bound for the same scatter \
-             (capped strikes + the final one + the corrections the scatter forces, perfect knowledge)."
+             spread with the seed). The last row is the informed-planner estimate for the same scatter \
+             (capped strikes at the truth's mean reach + the final one + the corrections the scatter \
+             forces, perfect knowledge): an estimate, not a bound."
         ),
     );
     let cell = Cell::new("");
@@ -38,8 +39,9 @@ pub fn run(opts: &Options, report: &mut Report) {
          drawn from the envelope the README states under \"Which parts the cell handles\" (part 0.1–5 kg, \
          20–60 mm, μk 0.05–0.35, ε 0.5–0.95, start up to 0.9 R, priors off by ±50 % / ±50 % / ±30 %, \
          radius ±0.2 mm and tip ±0.1 mm calibration errors), judged by the simulator's ground truth; \
-         strikes beside each run's own lower bound (an estimate: capped strikes, the final one and the \
-         corrections its scatter forces, with perfect knowledge).\n"
+         strikes beside each run's own informed-planner estimate (capped strikes at the truth's mean \
+         reach, the final one and the corrections its scatter forces, with perfect knowledge: an \
+         estimate, not a bound).\n"
     ));
     for mode in MODES {
         let t = Instant::now();

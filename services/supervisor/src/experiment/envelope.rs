@@ -206,7 +206,8 @@ impl Verdict {
     }
 }
 
-/// One run: its draw, how it ended by the truth, its strikes and lower bound.
+/// One run: its draw, how it ended by the truth, its strikes and the informed planner's
+/// estimate of them.
 pub struct EnvelopeRun {
     pub seed: u64,
     pub config: CellConfig,
@@ -214,25 +215,25 @@ pub struct EnvelopeRun {
     pub end: CycleEnd,
     pub strikes: usize,
     pub final_true_offset_m: f64,
-    pub lower_bound: usize,
+    pub informed_estimate: usize,
 }
 
 impl EnvelopeRun {
     /// A cycle on the in-process cell.
-    pub fn in_process(seed: u64, config: CellConfig, r: &CycleResult, lower_bound: usize) -> Self {
+    pub fn in_process(seed: u64, config: CellConfig, r: &CycleResult, informed_estimate: usize) -> Self {
         Self {
             seed,
             verdict: Verdict::of(r.end, r.motion_reason, r.final_true_offset_m, r.tolerance_m),
             end: r.end,
             strikes: r.strikes.len(),
             final_true_offset_m: r.final_true_offset_m,
-            lower_bound,
+            informed_estimate,
             config,
         }
     }
 
     /// A cycle through the four daemons (the truth from plant-sim's ground truth).
-    pub fn on_daemons(seed: u64, config: CellConfig, s: &CycleSummary, lower_bound: usize) -> Self {
+    pub fn on_daemons(seed: u64, config: CellConfig, s: &CycleSummary, informed_estimate: usize) -> Self {
         let true_offset_m = s.true_offset_m.unwrap_or(f64::NAN);
         Self {
             seed,
@@ -240,41 +241,43 @@ impl EnvelopeRun {
             end: s.end,
             strikes: s.strikes as usize,
             final_true_offset_m: true_offset_m,
-            lower_bound,
+            informed_estimate,
             config,
         }
     }
 }
 
-/// The report: success rate, strikes beside the bounds, failures by reason.
+/// The report: success rate, strikes beside the informed planner's estimates, failures by
+/// reason.
 pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
     let total = runs.len();
     let centred: Vec<&EnvelopeRun> = runs.iter().filter(|r| r.verdict == Verdict::Centred).collect();
     let mut strikes: Vec<usize> = centred.iter().map(|r| r.strikes).collect();
-    let mut bounds: Vec<usize> = centred.iter().map(|r| r.lower_bound).collect();
-    let mut excess: Vec<i64> = centred.iter().map(|r| r.strikes as i64 - r.lower_bound as i64).collect();
+    let mut estimates: Vec<usize> = centred.iter().map(|r| r.informed_estimate).collect();
+    let mut excess: Vec<i64> =
+        centred.iter().map(|r| r.strikes as i64 - r.informed_estimate as i64).collect();
     strikes.sort_unstable();
-    bounds.sort_unstable();
+    estimates.sort_unstable();
     excess.sort_unstable();
     let mut failures: BTreeMap<String, usize> = BTreeMap::new();
     for r in runs.iter().filter(|r| r.verdict != Verdict::Centred) {
         *failures.entry(r.verdict.describe()).or_default() += 1;
     }
     let rate = centred.len() as f64 / total.max(1) as f64;
-    let (strikes, bounds, excess) = (spread(&strikes), spread(&bounds), spread(&excess));
+    let (strikes, estimates, excess) = (spread(&strikes), spread(&estimates), spread(&excess));
     let mut table = format!(
         "Centred within the tolerance by ground truth: {} of {total} ({:.1} %).\n\n\
          | of the centred runs | median | p90 | max |\n|---|---|---|---|\n\
-         | strikes | {} | {} | {} |\n| lower bound (estimate, perfect knowledge) | {} | {} | {} |\n\
-         | strikes − the run's own bound | {} | {} | {} |\n",
+         | strikes | {} | {} | {} |\n| informed-planner estimate (perfect knowledge) | {} | {} | {} |\n\
+         | strikes − the run's own estimate | {} | {} | {} |\n",
         centred.len(),
         rate * 100.0,
         strikes.0,
         strikes.1,
         strikes.2,
-        bounds.0,
-        bounds.1,
-        bounds.2,
+        estimates.0,
+        estimates.1,
+        estimates.2,
         excess.0,
         excess.1,
         excess.2,
@@ -290,7 +293,7 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
     let json = serde_json::json!({
         "runs": total, "centred": centred.len(), "success_rate": rate,
         "strikes": {"median": strikes.0, "p90": strikes.1},
-        "excess_over_bound": {"median": excess.0, "p90": excess.1},
+        "excess_over_informed_estimate": {"median": excess.0, "p90": excess.1},
         "failures": failures,
     });
     (table, json)
@@ -307,7 +310,7 @@ fn spread<T: Copy + Default>(sorted: &[T]) -> (T, T, T) {
 /// One line per run, for a closer look at any of them.
 pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
     let mut csv = String::from(
-        "seed,verdict,end,strikes,lower_bound,final_true_offset_um,part_mass_kg,believed_part_mass_kg,\
+        "seed,verdict,end,strikes,informed_estimate,final_true_offset_um,part_mass_kg,believed_part_mass_kg,\
          part_radius_mm,believed_part_radius_mm,friction_kinetic,believed_friction_kinetic,restitution,\
          believed_restitution,friction_scatter,start_offset_mm,tip_error_um\n",
     );
@@ -320,7 +323,7 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
             r.verdict.describe(),
             r.end.describe(),
             r.strikes,
-            r.lower_bound,
+            r.informed_estimate,
             r.final_true_offset_m * 1e6,
             c.true_part_mass_kg(),
             c.part.mass_kg,

@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::messages::Strategy;
+use planner::contact_travel::capped_strike_travel_m;
+use planner::strategy::StrikeModel;
 use serde_json::json;
 
 use crate::output::Printer;
@@ -196,20 +198,30 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
     Ok(exit::OK)
 }
 
-/// Strikes a perfectly informed planner needs for this start and scatter: the capped
-/// strikes, the final one, and the corrections the scatter forces (each strike's travel
-/// is off by the friction and restitution scatter; a correction is needed while the
-/// residual exceeds the tolerance). A residual below the slowest strike's free slide takes
-/// one push (the slow-push fallback), which ends the cycle.
-fn lower_bound(config: &CellConfig, seed: u64) -> usize {
+/// How [`informed_planner_strikes`] counts, for the tables that show it.
+pub const INFORMED_ESTIMATE_METHOD: &str = "Informed-planner estimate: an estimate, not a bound. The capped \
+     strikes at the truth's mean reach (Coulomb, Stribeck and viscous friction and the travel during the \
+     contact, head-on), the final strike, and one correction per strike while the residual, each strike off by \
+     the friction and restitution scatter (drawn from the experiment's own seeded source, not the plant's), \
+     exceeds the tolerance; a residual below the slowest strike's travel takes one push. A run may need fewer: \
+     its own draws differ, and on the fly a strike meets the part turning toward the tip and moves it further \
+     than head-on.";
+
+/// Strikes a perfectly informed planner is expected to need for this start and scatter (see
+/// [`INFORMED_ESTIMATE_METHOD`]). Not a bound: the scatter it draws is not the run's, and a
+/// strike on the fly can move the part further than the head-on reach it counts with; no
+/// bound is to be had from Gaussian scatter anyway (a strike on a low draw of friction goes
+/// arbitrarily far). The reach is the truth's whole friction law and contact
+/// ([`capped_strike_travel_m`]): eq. 7 alone says 6.45 mm for the default part where it
+/// moves 6.27 mm, and counts one capped strike too few from 18.9 mm.
+fn informed_planner_strikes(config: &CellConfig, seed: u64) -> usize {
     let p = &config.plant;
     let smallest_strike_m = cell_lab::smallest_strike_distance_m(config);
-    let ms = config.true_slide_mass_kg();
-    let mp = config.true_part_mass_kg();
-    let v0 = config.axes.slide_max_velocity_m_per_s * ms * (1.0 + p.restitution) / (ms + mp);
-    let capped_distance = v0 * v0 / (2.0 * p.friction_kinetic * cell_shared::geometry::GRAVITY_M_PER_S2);
+    let capped_distance = capped_strike_travel_m(&StrikeModel::plant_truth(config));
     let capped = (p.initial_offset_m / capped_distance).floor() as usize;
     let mut residual = p.initial_offset_m - capped as f64 * capped_distance;
+    // A strike's travel goes with v_p²/μ: the friction's scatter, and twice the part
+    // speed's (v_p ∝ 1 + ε).
     let sigma = (p.friction_scatter.powi(2)
         + (2.0 * p.restitution_scatter * p.restitution / (1.0 + p.restitution)).powi(2))
     .sqrt();
@@ -300,13 +312,13 @@ pub fn montecarlo(
             json!({"strategy": strategy.describe(), "reached": counts.len(), "median": row.1, "p90": row.2}),
         );
     }
-    let mut bounds: Vec<usize> = configs.iter().map(|c| lower_bound(c, c.plant.seed)).collect();
-    bounds.sort_unstable();
-    table.push_str(&stats_row("lower bound (perfect knowledge)", runs as usize, &bounds).0);
-    if !notes.is_empty() {
-        table.push('\n');
-        table.push_str(&notes);
-    }
+    let mut estimates: Vec<usize> =
+        configs.iter().map(|c| informed_planner_strikes(c, c.plant.seed)).collect();
+    estimates.sort_unstable();
+    table.push_str(&stats_row("informed-planner estimate (perfect knowledge)", runs as usize, &estimates).0);
+    table.push('\n');
+    table.push_str(&notes);
+    let _ = writeln!(table, "{INFORMED_ESTIMATE_METHOD}");
     let dir = run_folder(out, "montecarlo")?;
     write(&dir, "runs.csv", &csv)?;
     let bias = if friction_bias != 0.0 {
@@ -382,15 +394,15 @@ pub fn envelope(
     } else {
         parallel_map(&seeds, |&s| {
             let c = e.draw(&cell, s);
-            let (result, bound) = (run_cycle(&c, MAX_PERIODS), lower_bound(&c, s));
-            EnvelopeRun::in_process(s, c, &result, bound)
+            let (result, estimate) = (run_cycle(&c, MAX_PERIODS), informed_planner_strikes(&c, s));
+            EnvelopeRun::in_process(s, c, &result, estimate)
         })
     };
     let (table, summary) = envelope::report(&results);
     write(&dir, "runs.csv", &envelope::runs_csv(&results))?;
     let text = format!(
         "# Envelope: parts the cell was not tuned for\n\n{runs} runs from seed {seed} {}, tolerance {} µm, \
-         strategy {}.\n\nEnvelope: {}\n\n{table}",
+         strategy {}.\n\nEnvelope: {}\n\n{table}\n{INFORMED_ESTIMATE_METHOD}\n",
         if daemons { "through the four daemons (lockstep)" } else { "on the in-process cell" },
         config.tolerance_m() * 1e6,
         config.planner.strategy.describe(),
@@ -424,8 +436,8 @@ fn envelope_on_daemons(
         let records = dir.join("records").join(format!("seed-{seed}"));
         c.supervisor.runs_dir = records.display().to_string();
         let summary = crate::commands::cycle_on_new_daemons(&c, &quiet)?;
-        let bound = lower_bound(&c, seed);
-        let run = EnvelopeRun::on_daemons(seed, c, &summary, bound);
+        let estimate = informed_planner_strikes(&c, seed);
+        let run = EnvelopeRun::on_daemons(seed, c, &summary, estimate);
         if run.verdict == envelope::Verdict::Centred {
             let _ = std::fs::remove_dir_all(&records);
             let _ = std::fs::remove_dir_all(cell_runtime::daemon::state_dir(&run.config.cell.prefix));
@@ -436,4 +448,27 @@ fn envelope_on_daemons(
         runs.push(run);
     }
     Ok(runs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn without_scatter(offset_m: f64) -> CellConfig {
+        let set = [
+            format!("plant.initial_offset_m={offset_m}"),
+            "plant.friction_scatter=0".into(),
+            "plant.restitution_scatter=0".into(),
+        ];
+        CellConfig::from_toml_with_overrides("", &set).unwrap()
+    }
+
+    #[test]
+    fn the_informed_estimate_counts_capped_strikes_at_the_truths_reach() {
+        // The default part's capped strike moves it 6.27 mm: 20 mm and 18.9 mm both take
+        // three capped strikes and a final one (eq. 7's 6.45 mm would count two for 18.9).
+        assert_eq!(informed_planner_strikes(&without_scatter(20e-3), 1), 4);
+        assert_eq!(informed_planner_strikes(&without_scatter(18.9e-3), 1), 4);
+        assert_eq!(informed_planner_strikes(&without_scatter(18.7e-3), 1), 3);
+    }
 }
