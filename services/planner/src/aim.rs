@@ -238,7 +238,9 @@ fn strike(
 /// strike) held it short of what the distance asks. Only the turning table's
 /// effect is corrected: the target is where the strategy's own plan would land the part on
 /// a still table (by this model), on the radial line — the axis for `adaptive`, whose plan
-/// is this model's; a Coulomb-only strategy keeps its own shortfall. A few fixed-point steps
+/// is this model's (short of it by the travel during the contact, which the strike adds
+/// before the slide these paths follow: [`crate::contact_travel`]); a Coulomb-only strategy
+/// keeps its own shortfall. A few fixed-point steps
 /// turn the aim by the angle between the predicted travel and the radial direction, and
 /// scale the requested distance by |target| / |travel| as long as the velocity follows the
 /// distance; once it does not (capped, or constant) only the direction is corrected, onto

@@ -1,8 +1,8 @@
 //! How far a strike moves the part, contact included. The energy balance slides the part
 //! from the speed eq. 13 gives it as if the impact were instantaneous; the tip's contact is
 //! compliant and lasts about a third of a millisecond, and the part moves meanwhile: 0.6 µm
-//! of a 3.6 µm slide at the slowest strike (120 mm/min), which a plan and an identification
-//! that leave it out read as friction 13 % too low.
+//! beside a 3.6 µm free slide at the slowest strike (120 mm/min), which a plan leaves short
+//! and an identification that leaves it out reads as friction 11 % too low.
 //!
 //! The contact is a linear spring k and a damper c tuned to the restitution, the force
 //! clamped at zero (the tip cannot pull) — the simulator's law, and a model of a real tip.
@@ -31,8 +31,8 @@
 //! alone makes them: Δv = (m_p/M)·a(v_p)·T (67 µm/s at 120 mm/min: 0.15 µm less slide, and
 //! a slide velocity ratio 3 % lower, which the identification must not read as restitution). Rest to rest the part moves x_p(T) + s(v_p − Δv), s
 //! the free slide under Coulomb, Stribeck and viscous friction. Against the simulator
-//! (`cell-lab`'s `contact_travel` test) that is within 0.5 % from 120 to 2000 mm/min, where
-//! the contact-free plan was 13 % to 0.6 % short. Nothing follows the contact: motion brakes
+//! (`cell-lab`'s `contact_travel` test) that is within 0.8 % from 120 to 2000 mm/min, where
+//! the free slide alone falls 11 % to 0.6 % short. Nothing follows the contact: motion brakes
 //! within a few periods, before the slide, left at (m_s − ε·m_p)/M·v, could catch the part
 //! again (the simulator counts one contact per strike).
 

@@ -149,8 +149,9 @@ mod tests {
         let config = CellConfig::default();
         let b = lower_bound(&config, 0.020);
         // Reach at the 5000 mm/min cap: the part leaves at 83.33 · 5.07 · 1.85 / 5.87
-        // = 133.2 mm/s, which slides 6.455 mm under Coulomb friction and a little less
-        // with the viscous term: 20 mm takes 3 capped strikes and the final one.
+        // = 133.2 mm/s, which slides 6.455 mm under Coulomb friction, 6.254 mm with the
+        // viscous term, and moves 6.272 mm with the travel during the contact: 20 mm takes 3
+        // capped strikes and the final one.
         assert_eq!(b.strikes, 4);
         // First strike: the measurement, a quarter turn at π rad/s = 0.5 s, or the slide's
         // 50 mm from home (−100 mm) to the contact (−(20 + 30) mm): 83.33 mm/s reached

@@ -3,7 +3,9 @@
 //!
 //! Each strike gives two observations:
 //! - the impact, from the slide's velocity ratio: momentum and Newton's restitution give
-//!   v_after/v_before = (1 − ε·ρ)/(1 + ρ), ρ = m_p/m_s the effective mass ratio. One ratio
+//!   v_after/v_before = (1 − ε·ρ)/(1 + ρ), ρ = m_p/m_s the effective mass ratio, once what
+//!   the table's friction took from the slide through the contact is added back to v_after
+//!   ([`crate::contact_travel`]; 3 % of the ratio at the slowest strike). One ratio
 //!   cannot tell ρ from ε (only that line through them), so the two are estimated together
 //!   (an extended Kalman filter over (ρ, ε) from their priors): a heavy part's strikes pin
 //!   the line steeply, a light part's (ρ → 0) hardly tell ε at all;
