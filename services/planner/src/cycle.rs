@@ -45,6 +45,9 @@ const SLIDE_TIME_MARGIN: f64 = 1.5;
 /// [`PARK_SIDEWAYS_SHARE`] of it sideways.
 const PARK_TRAVEL_RATIO: f64 = 2.5;
 const PARK_SIDEWAYS_SHARE: f64 = 0.3;
+/// An impulse that moved the part less than this share of what it was planned to had no
+/// effect (two in a row: the part is stuck).
+const WITHOUT_EFFECT_SHARE: f64 = 0.1;
 /// Standard errors added to the measured offset before comparing with the tolerance.
 const CONFIDENCE_SIGMAS: f64 = 2.0;
 /// What the tip's contact may differ from the believed radius and calibration before any
@@ -540,11 +543,14 @@ impl Planner {
         }
     }
 
-    /// Feeds a strike's outcome to the identifier; true when it moved the part less than a
-    /// tenth of what the configured model expected (a push teaches nothing about free-slide
-    /// friction or restitution and is judged against its own distance).
-    /// Where the tip met the part (against `bias`: the contact bias and the value the
-    /// command used) is learnt from both.
+    /// Feeds a strike's outcome to the identifier; true when it had no effect: moved the
+    /// part less than [`WITHOUT_EFFECT_SHARE`] of what the configured model expected (a push
+    /// teaches nothing about free-slide friction or restitution and is judged against its
+    /// own distance). Where the tip met the part (against `bias`: the contact bias and the
+    /// value the command used) is learnt from both. A strike without effect teaches nothing:
+    /// motion may have taken something else for the contact (seen: a false alarm 0.5 mm
+    /// short of a 0.11 kg part, whose position taken for the contact's put the next pushes
+    /// short of the part), and its velocities are not an impact's.
     fn learn_from_strike(
         &mut self,
         flight: &StrikeInFlight,
@@ -557,38 +563,41 @@ impl Planner {
         let travel_std_m =
             (before.magnitude_std_error_m.powi(2) + after.magnitude_std_error_m.powi(2)).sqrt().max(1e-8);
         let prior = self.model;
-        let planned = if cmd.impulse_mode() == Some(ImpulseMode::Push) {
+        if cmd.impulse_mode() == Some(ImpulseMode::Push) {
             bias.observe_push(bias_used_m, cmd.push_distance_m, travel, travel_std_m);
-            cmd.push_distance_m
-        } else {
-            bias.observe_strike(
-                cmd.expected_contact_m - bias_used_m,
-                report.contact_position_m,
-                cmd.strike_velocity_m_per_s,
-                self.period_s,
-            );
-            // On the fly the identifier reads the contact as the head-on strike it models.
-            let (before_m_per_s, after_m_per_s) = match flight.geometry {
-                Some(g) => g.head_on_velocities(
-                    report.velocity_before_contact_m_per_s,
-                    report.velocity_after_contact_m_per_s,
-                ),
-                None => (report.velocity_before_contact_m_per_s, report.velocity_after_contact_m_per_s),
-            };
-            self.identifier.observe(
-                &prior,
-                &StrikeObservation {
-                    velocity_before_m_per_s: before_m_per_s,
-                    velocity_after_m_per_s: after_m_per_s,
-                    // What friction saw: the curved path's length, not its chord.
-                    travel_m: travel * flight.path_over_chord,
-                    travel_std_m,
-                },
-            );
-            // What the configured model expects this strike velocity to do.
-            prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s))
+            return travel < WITHOUT_EFFECT_SHARE * cmd.push_distance_m;
+        }
+        // What the configured model expects this strike velocity to do.
+        let planned =
+            prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s));
+        if travel < WITHOUT_EFFECT_SHARE * planned {
+            return true;
+        }
+        bias.observe_strike(
+            cmd.expected_contact_m - bias_used_m,
+            report.contact_position_m,
+            cmd.strike_velocity_m_per_s,
+            self.period_s,
+        );
+        // On the fly the identifier reads the contact as the head-on strike it models.
+        let (before_m_per_s, after_m_per_s) = match flight.geometry {
+            Some(g) => g.head_on_velocities(
+                report.velocity_before_contact_m_per_s,
+                report.velocity_after_contact_m_per_s,
+            ),
+            None => (report.velocity_before_contact_m_per_s, report.velocity_after_contact_m_per_s),
         };
-        travel < 0.1 * planned
+        self.identifier.observe(
+            &prior,
+            &StrikeObservation {
+                velocity_before_m_per_s: before_m_per_s,
+                velocity_after_m_per_s: after_m_per_s,
+                // What friction saw: the curved path's length, not its chord.
+                travel_m: travel * flight.path_over_chord,
+                travel_std_m,
+            },
+        );
+        false
     }
 
     /// The strike event: what was asked, what motion measured, what the offset became, and

@@ -471,4 +471,21 @@ mod tests {
         assert_eq!(informed_planner_strikes(&without_scatter(18.9e-3), 1), 4);
         assert_eq!(informed_planner_strikes(&without_scatter(18.7e-3), 1), 3);
     }
+
+    #[test]
+    fn a_strike_motion_took_a_false_contact_for_does_not_put_the_pushes_short() {
+        // Envelope draw 75 on the fly (a 0.11 kg part): motion reports a contact 0.5 mm short
+        // of the part at 330 µm; taken for the contact's position it put both final pushes
+        // short of the part, and the cycle ended "part stuck" 5.5 µm off.
+        let e = Envelope::default();
+        let c = e.draw(&e.cell(&CellConfig::default()), 75);
+        let r = run_cycle(&c, MAX_PERIODS);
+        assert_eq!(
+            r.end,
+            cell_shared::messages::CycleEnd::Converged,
+            "{:.2} µm",
+            r.final_true_offset_m * 1e6
+        );
+        assert!(r.final_true_offset_m < c.tolerance_m());
+    }
 }
