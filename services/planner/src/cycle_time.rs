@@ -4,8 +4,9 @@
 //! The method, for a part `d0` from the table axis:
 //!
 //! - **Strikes** `n`: one strike at the slide's velocity cap moves the part at most
-//!   `reach = slide_distance_stribeck(part_velocity_from_slide(axes.slide_max_velocity_m_per_s))`
-//!   with the plant's true (mean) friction and restitution ([`StrikeModel::plant_truth`]).
+//!   `reach` ([`capped_strike_travel_m`]: the free slide under Coulomb, Stribeck and viscous
+//!   friction and the travel during the contact) with the plant's true (mean) friction,
+//!   restitution and contact ([`StrikeModel::plant_truth`]).
 //!   `n = floor(d0 / reach) + 1`: the capped strikes and the final one (from 20 mm with the
 //!   defaults, 3 + 1 = 4); `n = 0` when `d0` is already inside the tolerance.
 //! - **On the fly** (`planner.mode = "on-the-fly"`), the table turning at
@@ -35,6 +36,7 @@ use core::f64::consts::TAU;
 
 use cell_shared::config::{CellConfig, PlannerMode};
 
+use crate::contact_travel::capped_strike_travel_m;
 use crate::strategy::StrikeModel;
 
 /// The least table arc an offset measurement takes (a quarter turn: the first harmonic of
@@ -115,7 +117,7 @@ fn strikes_needed(config: &CellConfig, d0: f64) -> u32 {
         return 0;
     }
     let truth = StrikeModel::plant_truth(config);
-    let reach_m = truth.slide_distance_stribeck(truth.part_velocity_from_slide(truth.max_velocity_m_per_s));
+    let reach_m = capped_strike_travel_m(&truth);
     ((d0 / reach_m).floor() as u32).saturating_add(1)
 }
 
@@ -147,8 +149,9 @@ mod tests {
         let config = CellConfig::default();
         let b = lower_bound(&config, 0.020);
         // Reach at the 5000 mm/min cap: the part leaves at 83.33 · 5.07 · 1.85 / 5.87
-        // = 133.2 mm/s, which slides 6.455 mm under Coulomb friction and a little less
-        // with the viscous term: 20 mm takes 3 capped strikes and the final one.
+        // = 133.2 mm/s, which slides 6.455 mm under Coulomb friction, 6.254 mm with the
+        // viscous term, and moves 6.272 mm with the travel during the contact: 20 mm takes 3
+        // capped strikes and the final one.
         assert_eq!(b.strikes, 4);
         // First strike: the measurement, a quarter turn at π rad/s = 0.5 s, or the slide's
         // 50 mm from home (−100 mm) to the contact (−(20 + 30) mm): 83.33 mm/s reached
