@@ -915,9 +915,9 @@ mod tests {
         assert!((miss - 27e-6).abs() < 0.2 * 27e-6, "miss {miss} (estimate {expected})");
     }
 
-    /// Pushes a resting part with a steady tip force (the config's defaults but for `set`)
-    /// and reports its displacement after 1 s, and how far it moved in the next 9 s.
-    fn push_with(force_fraction_of_static: f64, set: &[&str]) -> (f64, f64) {
+    /// The default part on the slide's side, the tip touching its edge (x = −0.050), the
+    /// slide's bearings frictionless so the tip's force is all the part feels (and `set`).
+    fn tip_on_the_part(set: &[&str]) -> (CellConfig, Plant) {
         let push_from_the_slide = [
             "plant.initial_angle_rad=3.141592653589793",
             "plant.slide_friction_n=0.0",
@@ -925,8 +925,14 @@ mod tests {
         ];
         let c = config(&[&push_from_the_slide[..], set].concat());
         let mut plant = Plant::new(&c);
-        // Tip touching the part's edge at x = −0.050.
         plant.set_slide(-0.050, 0.0);
+        (c, plant)
+    }
+
+    /// Pushes a resting part with a steady tip force (the config's defaults but for `set`)
+    /// and reports its displacement after 1 s, and how far it moved in the next 9 s.
+    fn push_with(force_fraction_of_static: f64, set: &[&str]) -> (f64, f64) {
+        let (c, mut plant) = tip_on_the_part(set);
         let weight = c.part.mass_kg * GRAVITY_M_PER_S2;
         let push = PlantInputs {
             slide_force_n: force_fraction_of_static * c.plant.friction_static * weight,
@@ -1001,15 +1007,7 @@ mod tests {
     /// plant, the period the part stuck in, how often it changed between stuck and slipping,
     /// how far it moved from where it was in that period, and the contact force that held it.
     fn push_to_rest(set: &[&str]) -> (Plant, usize, u32, f64, f64) {
-        let push_from_the_slide = [
-            "plant.initial_angle_rad=3.141592653589793",
-            "plant.slide_friction_n=0.0",
-            "plant.slide_viscous_n_s_per_m=0.0",
-        ];
-        let c = config(&[&push_from_the_slide[..], set].concat());
-        let mut plant = Plant::new(&c);
-        // The tip against the part's edge (x = −0.050).
-        plant.set_slide(-0.050, 0.0);
+        let (c, mut plant) = tip_on_the_part(set);
         let static_n = c.plant.friction_static * c.part.mass_kg * GRAVITY_M_PER_S2;
         let force = |slide_force_n| PlantInputs { slide_force_n, ..COAST };
         for k in 0..40 {
