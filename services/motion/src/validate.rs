@@ -129,7 +129,7 @@ pub fn check_impulse(cmd: &ImpulseCommand, limits: &ImpulseLimits) -> Result<(),
                 return Err(Reason::NotFinite);
             }
             // Driven through the part with the table still, to the planned position; the
-            // stop at its end is planned at the strike's acceleration.
+            // stop at its end is at the brake's deceleration.
             if !(d > 0.0 && omega == 0.0) {
                 return Err(Reason::DriveOutOfRange);
             }

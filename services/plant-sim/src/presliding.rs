@@ -47,7 +47,7 @@ impl Bristle {
     }
 
     /// The deflection at rest under `load_n` (see [`Bristle::step`]): what the bristle of a
-    /// part that sticks under that load starts from. None when the bristle is off.
+    /// part that sticks under that load starts from. Zero when the bristle is off.
     pub fn holding(&self, load_n: Vector2<f64>) -> Deflection {
         if !self.on() {
             return Deflection::default();

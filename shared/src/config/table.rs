@@ -308,16 +308,6 @@ section! {
         slide_friction_n: f64 = 2.0, "N", real(Num(0.0), Of("axes.slide_max_force_n"));
         /// Slide viscous feed-forward (should match the slide's bearings).
         slide_viscous_n_s_per_m: f64 = 10.0, "N·s/m", real(Num(0.0), Num(1e4));
-        /// The drive's own velocity loop, at the sub-step rate: it adds this gain times
-        /// (motion's velocity set-point − the slide's velocity) to motion's force, within the
-        /// motor's force, so in a contact the slide acts as a heavier mass (the paper's servo
-        /// lets "the slider act as a very large free impact mass"). 0: motion's force alone,
-        /// a free slide in the contact. At most half the true slide mass per sub-step (the
-        /// explicit integration's stability).
-        slide_servo_gain_n_s_per_m: f64 = 0.0, "N·s/m",
-            real(Num(0.0), Derived("0.5 · slide mass · plant.substeps · cell.servo_rate_hz", |c| {
-                0.5 * c.true_slide_mass_kg() * c.plant.substeps as f64 * c.cell.servo_rate_hz
-            }));
         /// SCHED_FIFO priority of the servo thread (0: normal scheduling).
         realtime_priority: u32 = 80, "", int(0, 99);
         /// CPU to pin the servo thread to (-1: no pinning).

@@ -334,7 +334,8 @@ impl Axis {
     }
 
     /// What the contact detector sees of the period that ended with `m`: the encoder and the
-    /// force motion commanded over it, less the friction it believes in.
+    /// force on the slide over it (what the drive applied, else what motion commanded), less
+    /// the friction it believes in.
     fn strike_period(&self, at_speed: bool, near_part: bool, m: &Measured) -> StrikePeriod {
         // What the drive applied, when it says (its own velocity loop adds to motion's force:
         // `axes.slide_servo_gain_n_s_per_m`), else what motion commanded.
@@ -429,9 +430,10 @@ impl Axis {
         let v = job.cmd.strike_velocity_m_per_s;
         let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
         let stop_m_per_s2 = self.limits.brake_deceleration_m_per_s2;
-        let r = self.controller.reference;
-        let goal = if target_m - r.position_m
-            <= stopping_distance_m(r.velocity_m_per_s, stop_m_per_s2) + r.velocity_m_per_s * self.period_s
+        let reference = self.controller.reference;
+        let goal = if target_m - reference.position_m
+            <= stopping_distance_m(reference.velocity_m_per_s, stop_m_per_s2)
+                + reference.velocity_m_per_s * self.period_s
         {
             Goal::Position { target_m, max_velocity_m_per_s: v, acceleration_m_per_s2: stop_m_per_s2 }
         } else {
@@ -440,7 +442,7 @@ impl Axis {
                 acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
             }
         };
-        let at_speed = self.controller.reference.velocity_m_per_s == v;
+        let at_speed = reference.velocity_m_per_s == v;
         // (A velocity goal's `true` means at speed, not there.)
         let arrived =
             self.controller.reference.advance(goal, self.period_s) && matches!(goal, Goal::Position { .. });
