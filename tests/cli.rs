@@ -321,6 +321,9 @@ fn place_is_checked_against_the_tip_and_the_reach() {
     let prefix = cell.prefix.clone();
     std::thread::scope(|scope| {
         let holder = scope.spawn(|| hold_slide(&prefix, tip_m, config.axes.slide_mass_kg, &stop));
+        // A failed assertion below must stop the holder too: the scope would wait for it for
+        // good (seen once in CI: the test hung instead of failing).
+        let _stop_on_unwind = StopOnDrop(&stop);
         let mut truth = cell.ground_truth();
         let held = truth.wait_for(Duration::from_secs(20), |t| {
             (t.slide_position_m - tip_m).abs() < 2e-4 && t.slide_velocity_m_per_s.abs() < 1e-3
@@ -384,6 +387,15 @@ fn place_is_checked_against_the_tip_and_the_reach() {
         stop.store(true, Ordering::Relaxed);
         holder.join().unwrap();
     });
+}
+
+/// Sets its flag when dropped, on a panic's unwinding as at the end.
+struct StopOnDrop<'a>(&'a std::sync::atomic::AtomicBool);
+
+impl Drop for StopOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
 }
 
 fn signal(pid: i64, sig: libc::c_int) {
