@@ -6,7 +6,7 @@ use cell_lab::{start_request, truth_as_believed, ClosedLoop, Lab};
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{AxisState, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseReport};
 use planner::contact_travel::strike_travel_m;
-use planner::identify::{Identifier, StrikeObservation};
+use planner::identify::{predicted_ratio, Identifier, StrikeObservation};
 use planner::strategy::StrikeModel;
 
 const MM_PER_MIN: f64 = 1.0 / 60_000.0;
@@ -149,4 +149,113 @@ fn slow_strikes_in_a_cycle_identify_the_plants_friction() {
             }
         }
     }
+}
+
+#[test]
+fn motion_measures_the_impact_whatever_the_drives_loop() {
+    // Motion takes the force the drive reports out of the slide's motion, so it reads the
+    // contact's impulse over the free mass, 1 − ρ·G of the velocity, whatever the drive's
+    // loop gave back meanwhile. Before the drive ramped its set-point through a period and
+    // the detector took the velocity before the contact from the last sample before it,
+    // the paper's gain read 22 % fast before the contact and a ratio of 0.636.
+    for gain in [0.0, 3e3, 1e4, 3e4, 1e5] {
+        let c = believed(&[&format!("axes.slide_servo_gain_n_s_per_m={gain}")]);
+        let truth = StrikeModel::plant_truth(&c);
+        let v = 1000.0 * MM_PER_MIN;
+        let (report, (before, after), _) = strike(&c, v);
+        let measured = report.velocity_after_contact_m_per_s / report.velocity_before_contact_m_per_s;
+        let rho = truth.part_mass_kg / truth.slide_mass_kg;
+        let model = predicted_ratio(&truth, rho, truth.restitution);
+        println!(
+            "gain {gain:e} N·s/m: before {:.3} mm/s (true {:.3}), ratio {measured:.4} (model {model:.4}); true slide ratio at separation {:.4} (model {:.4})",
+            report.velocity_before_contact_m_per_s * 1e3,
+            before * 1e3,
+            after / before,
+            truth.impact().slide_speed_ratio
+        );
+        assert!(
+            (report.velocity_before_contact_m_per_s / before - 1.0).abs() < 0.003,
+            "gain {gain}: {report:?}"
+        );
+        // The table's friction through the contact takes another 0.006 (added back by the
+        // identifier).
+        assert!((measured - model).abs() < 0.015, "gain {gain}: {measured} against {model}");
+        assert!(
+            (after / before - truth.impact().slide_speed_ratio).abs() < 0.01,
+            "gain {gain}: {}",
+            after / before
+        );
+    }
+}
+
+#[test]
+fn a_slide_its_drive_holds_strikes_harder_and_is_identified_heavier() {
+    // The paper's servo (1e5 N·s/m): the part leaves 11.6 % faster than off a free slide,
+    // which acts as 78 kg in the contact.
+    let c = believed(&["axes.slide_servo_gain_n_s_per_m=1e5"]);
+    let truth = StrikeModel::plant_truth(&c);
+    let free = StrikeModel { slide_servo_gain_n_s_per_m: 0.0, ..truth };
+    let mut observations = Vec::new();
+    for mm_per_min in [500.0, 1000.0, 2000.0] {
+        let v = mm_per_min * MM_PER_MIN;
+        let (report, _, travel_m) = strike(&c, v);
+        let held_m = strike_travel_m(&truth, truth.part_velocity_from_slide(v));
+        let free_m = strike_travel_m(&free, free.part_velocity_from_slide(v));
+        println!(
+            "{mm_per_min} mm/min: travel {:.2} um; held slide's model {:+.2} %, free law {:+.2} %",
+            travel_m * 1e6,
+            100.0 * (held_m / travel_m - 1.0),
+            100.0 * (free_m / travel_m - 1.0)
+        );
+        assert!((held_m / travel_m - 1.0).abs() < 0.015, "{mm_per_min} mm/min");
+        assert!(free_m / travel_m - 1.0 < -0.15, "{mm_per_min} mm/min: the free law is not short");
+        observations.push(StrikeObservation {
+            velocity_before_m_per_s: report.velocity_before_contact_m_per_s,
+            velocity_after_m_per_s: report.velocity_after_contact_m_per_s,
+            travel_m,
+            travel_std_m: 1e-8,
+        });
+    }
+    let true_effective_kg = truth.impact().effective_slide_mass_kg();
+    // The identifier from the part's mass right and 25 % off, and a restitution 18 % low:
+    // the ratio pins only a line through mass and restitution, so the effective mass is as
+    // good as the priors along it; the plan's travel is right whatever they are.
+    for (part_kg, restitution, within) in
+        [(0.8, 0.85, 0.05), (0.6, 0.85, 0.2), (1.0, 0.85, 0.2), (0.8, 0.7, 0.2)]
+    {
+        let prior = StrikeModel { part_mass_kg: part_kg, restitution, ..truth };
+        let mut id = Identifier::new(&prior, c.axes.slide_encoder_resolution_m / c.servo_period_s());
+        for o in observations.iter().cycle().take(12) {
+            id.observe(&prior, o);
+        }
+        let m = id.model(&prior);
+        let effective_kg = m.impact().effective_slide_mass_kg();
+        println!(
+            "prior {part_kg} kg, ε {restitution}: part {:.3} kg, ε {:.3}, effective slide {effective_kg:.1} kg (truth {true_effective_kg:.1}), friction {:.3} of the truth",
+            m.part_mass_kg,
+            m.restitution,
+            m.friction_kinetic / truth.friction_kinetic
+        );
+        assert!(
+            (effective_kg / true_effective_kg - 1.0).abs() < within,
+            "prior {part_kg} kg, ε {restitution}"
+        );
+        for (v, o) in [500.0, 1000.0, 2000.0].iter().zip(&observations) {
+            let planned_m = strike_travel_m(&m, m.part_velocity_from_slide(v * MM_PER_MIN));
+            assert!(
+                (planned_m / o.travel_m - 1.0).abs() < 0.03,
+                "prior {part_kg} kg, ε {restitution}, {v} mm/min"
+            );
+        }
+    }
+    // Believing a free slide, the same strikes read as a part 23 % heavier than it is.
+    let mut id = Identifier::new(&free, c.axes.slide_encoder_resolution_m / c.servo_period_s());
+    for o in observations.iter().cycle().take(12) {
+        id.observe(&free, o);
+    }
+    println!(
+        "believing a free slide: part {:.3} kg, ε {:.3}",
+        id.model(&free).part_mass_kg,
+        id.model(&free).restitution
+    );
 }

@@ -672,7 +672,7 @@ impl GroundTruth {
 
 /// The cycle's story, as the planner tells it: one event per step.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.CycleEvent.v5")]
+#[type_name("cell.CycleEvent.v6")]
 #[repr(C)]
 pub struct CycleEvent {
     pub cycle_id: u64,
@@ -703,10 +703,12 @@ pub struct CycleEvent {
     /// The planner's friction coefficient (μk) and restitution after this strike.
     pub friction_estimate: f64,
     pub restitution_estimate: f64,
-    /// Strike: the effective slide mass the identifier now believes in (the part's believed
-    /// mass over the identified mass ratio). A stiff drive makes the slide act heavier in
-    /// the contact than its own mass (`axes.slide_servo_gain_n_s_per_m`).
+    /// Strike: the slide's effective mass in the contact as the identifier now believes it
+    /// (the part's momentum over the velocity the slide lost): the slide's own mass for a
+    /// free slide, heavier as its drive's loop holds it (`axes.slide_servo_gain_n_s_per_m`).
     pub slide_mass_estimate_kg: f64,
+    /// Strike: the part's mass as the identifier now believes it (from the mass ratio).
+    pub part_mass_estimate_kg: f64,
     /// The table's velocity at the strike (for `Strike`; 0: stopped).
     pub table_velocity_rad_per_s: f64,
     /// Plant time since the cycle was accepted, and where it went (for `Done`, and so far

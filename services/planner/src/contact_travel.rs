@@ -69,19 +69,25 @@ impl NormalisedContact {
         Self { restitution: -decay * (cos - zeta / wd * sin), duration, penetration: decay * sin / wd }
     }
 
-    /// The contact that gives `restitution` (bisection: it falls as the damping rises).
+    /// The contact that gives `restitution`.
     pub fn for_restitution(restitution: f64) -> Self {
-        let (mut lo, mut hi) = (0.0, MAX_DAMPING_RATIO);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if Self::for_damping_ratio(mid).restitution > restitution {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        Self::for_damping_ratio(0.5 * (lo + hi))
+        Self::for_damping_ratio(damping_ratio_for_restitution(restitution))
     }
+}
+
+/// The clamped contact's damping ratio that gives `restitution` (bisection: the
+/// restitution falls as the damping rises).
+pub fn damping_ratio_for_restitution(restitution: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, MAX_DAMPING_RATIO);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if NormalisedContact::for_damping_ratio(mid).restitution > restitution {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// The contact of one model's strikes (linear in the part's speed, so computed once).

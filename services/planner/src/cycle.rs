@@ -100,10 +100,11 @@ impl Shot {
 }
 
 /// The part's velocity a slide velocity gives, as the strategy believes it (eq. 15 for an
-/// infinitely heavy slide; the mass ratio otherwise).
+/// infinitely heavy slide, eq. 13 for a free one; the model's impact otherwise).
 fn strategy_part_velocity(strategy: Strategy, model: &StrikeModel, slide_m_per_s: f64) -> f64 {
     match strategy {
         Strategy::EnergyEq15 => slide_m_per_s * (1.0 + model.restitution),
+        Strategy::EnergyEq13 => slide_m_per_s / model.slide_velocity_eq13(1.0),
         _ => model.part_velocity_from_slide(slide_m_per_s),
     }
 }
@@ -615,6 +616,7 @@ impl Planner {
     ) -> CycleEvent {
         let (cmd, before) = (&strike.cmd, &strike.offset_before);
         let report = strike.report.unwrap_or_default();
+        let believed = self.identifier.model(&self.model);
         CycleEvent {
             strike_number: cmd.strike_number,
             mode: cmd.mode,
@@ -624,9 +626,10 @@ impl Planner {
             commanded_velocity_m_per_s: cmd.strike_velocity_m_per_s,
             velocity_before_contact_m_per_s: report.velocity_before_contact_m_per_s,
             velocity_after_contact_m_per_s: report.velocity_after_contact_m_per_s,
-            friction_estimate: self.identifier.model(&self.model).friction_kinetic,
+            friction_estimate: believed.friction_kinetic,
             restitution_estimate: self.identifier.impact.restitution(),
-            slide_mass_estimate_kg: self.model.part_mass_kg / self.identifier.impact.mass_ratio(),
+            slide_mass_estimate_kg: believed.impact().effective_slide_mass_kg(),
+            part_mass_estimate_kg: believed.part_mass_kg,
             table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
             ..active.event(CycleEventKind::Strike, self.mode, time_ns)
         }

@@ -3,12 +3,17 @@
 //!
 //! Each strike gives two observations:
 //! - the impact, from the slide's velocity ratio: momentum and Newton's restitution give
-//!   v_after/v_before = (1 − ε·ρ)/(1 + ρ), ρ = m_p/m_s the effective mass ratio, once what
-//!   the table's friction took from the slide through the contact is added back to v_after
-//!   ([`crate::contact_travel`]; 3 % of the ratio at the slowest strike). One ratio
-//!   cannot tell ρ from ε (only that line through them), so the two are estimated together
-//!   (an extended Kalman filter over (ρ, ε) from their priors): a heavy part's strikes pin
-//!   the line steeply, a light part's (ρ → 0) hardly tell ε at all;
+//!   v_after/v_before = (1 − ε·ρ)/(1 + ρ), ρ = m_p/m_s the part's mass over the slide's,
+//!   once what the table's friction took from the slide through the contact is added back
+//!   to v_after ([`crate::contact_travel`]; 3 % of the ratio at the slowest strike). Motion
+//!   integrates out the force the drive applied, so the ratio is 1 − ρ·G whatever the
+//!   drive's loop did, G the part's speed gain: for a slide its drive holds, G is that of
+//!   the contact with the loop ([`crate::servo_impact`]), and ρ stays the part's own mass
+//!   ratio where the free law would read a lighter slide (3.8 kg for 5.07 at the paper's
+//!   gain). One ratio cannot tell ρ from ε (only that line through them), so the two are
+//!   estimated together (an extended Kalman filter over (ρ, ε) from their priors): a heavy
+//!   part's strikes pin the line steeply, a light part's (ρ → 0) hardly tell ε at all. The
+//!   slide's effective mass in the contact follows from them and the loop;
 //! - friction, from the travel: the part was given v_p = v_before·(1+ε̂)/(1+ρ̂), moved
 //!   x_c while the contact lasted and left it a little slower, at v_e, for friction took
 //!   from it meanwhile ([`crate::contact_travel`]), and slid the rest of the measured
@@ -84,17 +89,38 @@ impl ImpactEstimate {
         self.value.y.clamp(0.05, 0.99)
     }
 
-    /// One velocity ratio v_after/v_before = (1 − ερ)/(1 + ρ), of standard deviation `std`.
-    fn update(&mut self, ratio: f64, std: f64) {
+    /// One velocity ratio v_after/v_before, of standard deviation `std`: 1 − ρ·G, G the
+    /// part's speed gain ([`predicted_ratio`]).
+    fn update(&mut self, prior: &StrikeModel, ratio: f64, std: f64) {
         self.covariance += self.process;
         let (rho, eps) = (self.mass_ratio(), self.restitution());
-        let predicted = (1.0 - eps * rho) / (1.0 + rho);
-        let h = Vector2::new(-(1.0 + eps) / (1.0 + rho).powi(2), -rho / (1.0 + rho));
+        let predicted = predicted_ratio(prior, rho, eps);
+        // Central differences: the held slide's impact is integrated, not closed.
+        let (d_rho, d_eps) = (RATIO_STEP * rho, RATIO_STEP);
+        let h = Vector2::new(
+            (predicted_ratio(prior, rho + d_rho, eps) - predicted_ratio(prior, rho - d_rho, eps))
+                / (2.0 * d_rho),
+            (predicted_ratio(prior, rho, eps + d_eps) - predicted_ratio(prior, rho, eps - d_eps))
+                / (2.0 * d_eps),
+        );
         let innovation_variance = (h.transpose() * self.covariance * h)[0] + std * std;
         let gain = self.covariance * h / innovation_variance;
         self.value += gain * (ratio - predicted);
         self.covariance -= gain * h.transpose() * self.covariance;
     }
+}
+
+/// Relative step of the ratio's derivatives (far above the integration's error, far below
+/// the estimates' spread).
+const RATIO_STEP: f64 = 1e-4;
+
+/// The slide's velocity ratio over a contact with a part of mass ratio ρ and restitution ε,
+/// as motion measures it (the force the drive applied integrated out, so what the slide
+/// lost is the contact's impulse over its own mass): 1 − ρ·G. For a free slide, with eq.
+/// 13's G = (1 + ε)/(1 + ρ), that is (1 − ερ)/(1 + ρ).
+pub fn predicted_ratio(prior: &StrikeModel, rho: f64, eps: f64) -> f64 {
+    let model = StrikeModel { part_mass_kg: rho * prior.slide_mass_kg, restitution: eps, ..*prior };
+    1.0 - rho * model.impact().part_speed_gain
 }
 
 #[derive(Debug, Clone)]
@@ -152,7 +178,7 @@ impl Identifier {
             .friction_velocity_loss_m_per_s(&believed, believed.part_velocity_from_slide(vb));
         let ratio = (va + friction_loss_m_per_s) / vb;
         if ratio.is_finite() && (-1.0..=1.0).contains(&ratio) {
-            self.impact.update(ratio, ratio_std);
+            self.impact.update(prior, ratio, ratio_std);
         }
         // This strike's part-speed error (v_p = (v_before − v_after)/ρ: the ratio's noise
         // over 1 − ratio). Not the impact estimate's own uncertainty: whatever it has wrong
@@ -245,7 +271,7 @@ mod tests {
         let friction_loss = StrikeContact::of(truth).friction_velocity_loss_m_per_s(truth, vp);
         StrikeObservation {
             velocity_before_m_per_s: vb,
-            velocity_after_m_per_s: vb * (1.0 - truth.restitution * rho) / (1.0 + rho) - friction_loss,
+            velocity_after_m_per_s: vb * predicted_ratio(truth, rho, truth.restitution) - friction_loss,
             travel_m: strike_travel_m(truth, vp),
             travel_std_m: 1e-7,
         }

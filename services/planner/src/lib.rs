@@ -9,5 +9,6 @@ pub mod cycle_time;
 pub mod estimate;
 pub mod identify;
 pub mod on_the_fly;
+pub mod servo_impact;
 pub mod strategy;
 pub mod strike_geometry;

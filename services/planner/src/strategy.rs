@@ -7,6 +7,7 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::Strategy;
 
 use crate::contact_travel;
+use crate::servo_impact::{ImpactSetup, ServoImpact};
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
 
@@ -21,6 +22,9 @@ pub struct StrikeModel {
     pub contact_stiffness_n_per_m: f64,
     pub slide_mass_kg: f64,
     pub part_mass_kg: f64,
+    /// The slide drive's velocity loop (`axes.slide_servo_gain_n_s_per_m`): a drive setting,
+    /// the same in the belief and the truth; it makes the slide act heavier in the contact.
+    pub slide_servo_gain_n_s_per_m: f64,
     pub max_velocity_m_per_s: f64,
     /// Slowest strike the slide delivers (motion refuses slower ones).
     pub min_velocity_m_per_s: f64,
@@ -82,6 +86,7 @@ impl StrikeModel {
             contact_stiffness_n_per_m: s.contact_stiffness_n_per_m,
             slide_mass_kg,
             part_mass_kg,
+            slide_servo_gain_n_s_per_m: config.axes.slide_servo_gain_n_s_per_m,
             max_velocity_m_per_s: config.axes.slide_max_velocity_m_per_s,
             min_velocity_m_per_s: config.axes.slide_min_strike_velocity_m_per_s,
         }
@@ -127,8 +132,8 @@ impl StrikeModel {
         0.5 * (lo + hi)
     }
 
-    /// Slide velocity that gives the part `part_velocity`: momentum and Newton's
-    /// restitution, v = (m_s + m_p) / (m_s (1 + ε)) · v0 (paper eq. 13).
+    /// Slide velocity that gives the part `part_velocity` off a free slide: momentum and
+    /// Newton's restitution, v = (m_s + m_p) / (m_s (1 + ε)) · v0 (paper eq. 13).
     pub fn slide_velocity_eq13(&self, part_velocity_m_per_s: f64) -> f64 {
         (self.slide_mass_kg + self.part_mass_kg) / (self.slide_mass_kg * (1.0 + self.restitution))
             * part_velocity_m_per_s
@@ -139,10 +144,26 @@ impl StrikeModel {
         part_velocity_m_per_s / (1.0 + self.restitution)
     }
 
-    /// Part speed a slide velocity gives (inverse of eq. 13).
+    /// How the model's strikes end: eq. 13's impact for a free slide, the contact with the
+    /// drive's velocity loop for a held one ([`ServoImpact`]).
+    pub fn impact(&self) -> ServoImpact {
+        ServoImpact::of(&ImpactSetup {
+            slide_mass_kg: self.slide_mass_kg,
+            part_mass_kg: self.part_mass_kg,
+            contact_stiffness_n_per_m: self.contact_stiffness_n_per_m,
+            restitution: self.restitution,
+            servo_gain_n_s_per_m: self.slide_servo_gain_n_s_per_m,
+        })
+    }
+
+    /// Part speed a slide velocity gives (for a free slide, the inverse of eq. 13).
     pub fn part_velocity_from_slide(&self, slide_velocity_m_per_s: f64) -> f64 {
-        slide_velocity_m_per_s * self.slide_mass_kg * (1.0 + self.restitution)
-            / (self.slide_mass_kg + self.part_mass_kg)
+        slide_velocity_m_per_s * self.impact().part_speed_gain
+    }
+
+    /// Slide velocity that gives the part `part_velocity` (for a free slide, eq. 13).
+    pub fn slide_velocity_for_part(&self, part_velocity_m_per_s: f64) -> f64 {
+        part_velocity_m_per_s / self.impact().part_speed_gain
     }
 }
 
@@ -161,7 +182,8 @@ pub fn strike_velocity(
 fn required_velocity(strategy: Strategy, model: &StrikeModel, distance_m: f64, constant_m_per_s: f64) -> f64 {
     match (strategy, part_velocity_for_distance(strategy, model, distance_m)) {
         (Strategy::EnergyEq15, Some(vp)) => model.slide_velocity_eq15(vp),
-        (_, Some(vp)) => model.slide_velocity_eq13(vp),
+        (Strategy::EnergyEq13, Some(vp)) => model.slide_velocity_eq13(vp),
+        (_, Some(vp)) => model.slide_velocity_for_part(vp),
         (_, None) => constant_m_per_s,
     }
 }
@@ -236,6 +258,7 @@ pub(crate) mod tests {
             contact_stiffness_n_per_m: 5.0e7,
             slide_mass_kg: 5.07,
             part_mass_kg: 0.8,
+            slide_servo_gain_n_s_per_m: 0.0,
             max_velocity_m_per_s: 5.0 / 60.0,
             min_velocity_m_per_s: 2.0e-3,
         }

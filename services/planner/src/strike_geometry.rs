@@ -11,7 +11,9 @@
 //! axis, is atan2(n) − α; the part's velocity along n before the contact is (ω ẑ × P)·n.
 //! Newton's restitution along n with the slide moving in x only gives the part
 //! u = k·(v_s n_x − (ω ẑ × P)·n) along n, k = (1 + ε)·m_s / (m_s + m_p n_x²) (eq. 13 with
-//! the slide's mass seen along n; eq. 15 for an infinitely heavy slide: k = 1 + ε).
+//! the slide's mass seen along n; eq. 15 for an infinitely heavy slide: k = 1 + ε; the
+//! model's impact with the part's mass m_p n_x² for a slide its drive holds,
+//! [`crate::servo_impact`]).
 
 use cell_shared::messages::Strategy;
 use nalgebra::Vector2;
@@ -104,11 +106,14 @@ impl StrikeGeometry {
 }
 
 /// Part speed per unit of normal approach speed (see the module's formula).
+/// The slide moves along x only, so along the normal the part weighs m_p·n_x² against it.
 fn gain(strategy: Strategy, model: &StrikeModel, normal_x: f64) -> f64 {
     let e = 1.0 + model.restitution;
+    let seen_part_mass_kg = model.part_mass_kg * normal_x * normal_x;
     match strategy {
         Strategy::EnergyEq15 => e,
-        _ => e * model.slide_mass_kg / (model.slide_mass_kg + model.part_mass_kg * normal_x * normal_x),
+        Strategy::EnergyEq13 => e * model.slide_mass_kg / (model.slide_mass_kg + seen_part_mass_kg),
+        _ => StrikeModel { part_mass_kg: seen_part_mass_kg, ..*model }.impact().part_speed_gain,
     }
 }
 

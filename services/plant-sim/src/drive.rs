@@ -82,8 +82,9 @@ impl PlantInputs {
 enum Mode {
     /// Torque off.
     Off,
-    /// Applying motion's force.
-    Following { force_n: f64 },
+    /// Applying motion's force; the velocity loop's set-point ramps from `from_m_per_s` at
+    /// the period's start to the command's at its end.
+    Following { force_n: f64, from_m_per_s: f64 },
     /// A command is missing: hold the last velocity set-point, but stop at the hold limit.
     Holding { velocity_m_per_s: f64, missed: u32 },
     /// Ramping the velocity set-point to zero, then torque off.
@@ -108,6 +109,9 @@ pub struct SlideDrive {
     max_table_rad_per_s: f64,
     quick_stop_m_per_s2: f64,
     watchdog_periods: u32,
+    period_s: f64,
+    /// Time into the current period (the velocity set-point's ramp).
+    elapsed_s: f64,
     mode: Mode,
     /// The velocity set-point of the last command (held while the next is missing) and the
     /// position the hold stops at, at the latest (NaN: no limit given, stop at once).
@@ -131,6 +135,8 @@ impl SlideDrive {
             max_table_rad_per_s: a.table_max_velocity_rad_per_s,
             quick_stop_m_per_s2: config.plant.drive_quick_stop_deceleration_m_per_s2,
             watchdog_periods: config.plant.watchdog_periods,
+            period_s: config.servo_period_s(),
+            elapsed_s: 0.0,
             mode: Mode::Off,
             hold_velocity: 0.0,
             hold_limit_m: f64::NAN,
@@ -143,6 +149,7 @@ impl SlideDrive {
     /// Takes this period's command (`None`: none arrived in time). `slide_m_per_s` is the
     /// slide's velocity now (where a quick stop starts its ramp).
     pub fn on_period(&mut self, command: Option<&PlantInputs>, slide_m_per_s: f64) {
+        self.elapsed_s = 0.0;
         let Some(c) = command else { return self.on_missed_command(slide_m_per_s) };
         if c.hold {
             // Motion is alive but blind for this period: hold, without counting it as missed.
@@ -166,8 +173,19 @@ impl SlideDrive {
             self.mode = Mode::Off;
             self.table_rad_per_s = 0.0;
         } else {
-            self.mode =
-                Mode::Following { force_n: c.slide_force_n.clamp(-self.max_force_n, self.max_force_n) };
+            // The set-point is the reference's velocity at the period's end; the drive
+            // interpolates to it (as drives do between cyclic set-points), from the last one
+            // when it was following, else from where the slide is. A step instead would jerk
+            // a stiff loop's slide to the new velocity at the period's start, where motion's
+            // contact detector models a period's force as spread over it.
+            let from_m_per_s = match self.mode {
+                Mode::Following { .. } => self.hold_velocity,
+                _ => slide_m_per_s,
+            };
+            self.mode = Mode::Following {
+                force_n: c.slide_force_n.clamp(-self.max_force_n, self.max_force_n),
+                from_m_per_s,
+            };
             self.hold_velocity = c
                 .slide_velocity_setpoint_m_per_s
                 .clamp(-self.max_velocity_m_per_s, self.max_velocity_m_per_s);
@@ -205,8 +223,12 @@ impl SlideDrive {
         let force = match self.mode {
             Mode::Off => 0.0,
             // Motion's force, and the drive's own loop on motion's velocity set-point.
-            Mode::Following { force_n } => (force_n + self.servo_gain_n_s_per_m * (self.hold_velocity - v))
-                .clamp(-self.max_force_n, self.max_force_n),
+            Mode::Following { force_n, from_m_per_s } => {
+                let share = (self.elapsed_s + 0.5 * h) / self.period_s;
+                let setpoint_m_per_s = from_m_per_s + (self.hold_velocity - from_m_per_s) * share.min(1.0);
+                (force_n + self.servo_gain_n_s_per_m * (setpoint_m_per_s - v))
+                    .clamp(-self.max_force_n, self.max_force_n)
+            }
             Mode::Holding { velocity_m_per_s, .. } => self.track(self.limited(velocity_m_per_s, x), 0.0, v),
             Mode::QuickStop { velocity_m_per_s } => {
                 let step = self.quick_stop_m_per_s2 * h;
@@ -224,6 +246,7 @@ impl SlideDrive {
                 }
             }
         };
+        self.elapsed_s += h;
         DriveOutput { slide_force_n: force, table_velocity_rad_per_s: self.table_rad_per_s }
     }
 

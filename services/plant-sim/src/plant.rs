@@ -1131,12 +1131,14 @@ mod tests {
             let mut plant = Plant::new(&c);
             run(&mut plant, 2);
             // Coasting at 50 mm/s, told 40 mm/s with 10 N: the loop brakes toward 40.
-            plant.set_slide(-0.090, 0.05);
             let command = PlantInputs {
                 slide_velocity_setpoint_m_per_s: 0.04,
                 slide_hold_limit_m: 0.0,
                 ..PlantInputs::torque_on(10.0, 0.0)
             };
+            // A period on the set-point first (the drive ramps from the last one).
+            plant.step_period(Some(&command));
+            plant.set_slide(-0.090, 0.05);
             plant.step_period(Some(&command));
             let sample = plant.sample();
             assert_ne!(sample.drive_flags & DRIVE_FORCE_REPORTED, 0);
@@ -1150,6 +1152,40 @@ mod tests {
                 assert!(v_after < 0.048, "the loop slowed the slide: {v_after} m/s");
             }
         }
+    }
+
+    /// The drive ramps its velocity set-point through the period, as motion's reference
+    /// does: a slide accelerated by motion's feed-forward alone leaves a stiff loop idle,
+    /// where a set-point stepped at the period's start would have it jerk the slide ahead.
+    #[test]
+    fn a_ramped_set_point_and_its_feed_forward_leave_the_loop_idle() {
+        let c = config(&[
+            "axes.slide_servo_gain_n_s_per_m=50000",
+            "plant.slide_friction_n=0.0",
+            "plant.slide_viscous_n_s_per_m=0.0",
+        ]);
+        let mut plant = Plant::new(&c);
+        run(&mut plant, 2);
+        let (v0, a) = (0.04, 2.0);
+        let mass = c.true_slide_mass_kg();
+        let hold = |v: f64, force_n: f64| PlantInputs {
+            slide_velocity_setpoint_m_per_s: v,
+            slide_hold_limit_m: 0.0,
+            ..PlantInputs::torque_on(force_n, 0.0)
+        };
+        plant.set_slide(-0.090, v0);
+        plant.step_period(Some(&hold(v0, 0.0)));
+        plant.set_slide(-0.090, v0);
+        plant.step_period(Some(&hold(v0, 0.0)));
+        let period_s = c.servo_period_s();
+        for k in 1..=5 {
+            let feed_forward_n = mass * a;
+            plant.step_period(Some(&hold(v0 + a * period_s * k as f64, feed_forward_n)));
+            let loop_n = plant.sample().slide_drive_force_n - feed_forward_n;
+            assert!(loop_n.abs() < 0.05 * mass * a, "period {k}: the loop added {loop_n} N");
+        }
+        let v = plant.ground_truth().slide_velocity_m_per_s;
+        assert!((v - (v0 + 5.0 * a * period_s)).abs() < 1e-4, "{v} m/s");
     }
 
     #[test]

@@ -159,12 +159,12 @@ impl CycleRecorder {
 
     fn strikes_csv(&self) -> String {
         let mut csv = String::from(
-            "strike,mode,offset_before_um,offset_after_um,commanded_velocity_mm_per_min,velocity_before_contact_mm_per_s,velocity_after_contact_mm_per_s,friction_estimate,restitution_estimate,slide_mass_estimate_kg\n",
+            "strike,mode,offset_before_um,offset_after_um,commanded_velocity_mm_per_min,velocity_before_contact_mm_per_s,velocity_after_contact_mm_per_s,friction_estimate,restitution_estimate,slide_mass_estimate_kg,part_mass_estimate_kg\n",
         );
         for e in &self.strikes {
             let _ = writeln!(
                 csv,
-                "{},{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5},{:.4}",
+                "{},{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5},{:.4},{:.4}",
                 e.strike_number,
                 crate::output::mode_name(e.mode),
                 e.offset_before_m * 1e6,
@@ -174,7 +174,8 @@ impl CycleRecorder {
                 e.velocity_after_contact_m_per_s * 1e3,
                 e.friction_estimate,
                 e.restitution_estimate,
-                e.slide_mass_estimate_kg
+                e.slide_mass_estimate_kg,
+                e.part_mass_estimate_kg
             );
         }
         csv

@@ -103,6 +103,10 @@ pub struct StrikePeriod {
     /// Force commanded for that period, and that less the believed friction at that velocity.
     pub force_n: f64,
     pub net_force_n: f64,
+    /// The force motion commanded for that period, less the same friction: what the model
+    /// carries through part of the period to the contact's onset (the drive's own reaction to
+    /// a contact within the period is in the reported force, but came after the onset).
+    pub commanded_net_force_n: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -113,6 +117,10 @@ struct Sample {
     compensated_m: f64,
     model_position_m: f64,
     model_velocity_m_per_s: f64,
+    /// What the commanded force alone accelerated the model by over the period that ended
+    /// with this sample, and what the drive's own loop added.
+    commanded_acceleration_m_per_s2: f64,
+    loop_acceleration_m_per_s2: f64,
 }
 
 /// The contact as placed back from the residuals.
@@ -306,17 +314,25 @@ impl ContactDetector {
             }
         }
         let onset = hinge.onset_k;
-        // The model's state at the onset, between the samples either side of it.
+        // The model's state at the onset, carried on from the last sample before it under
+        // the force of the contact's period as it was before the contact: what motion
+        // commanded for it, and what the drive's loop added in the period before. The
+        // period ends with the loop's reaction to the contact in the model already (a stiff
+        // loop gives back most of the contact's impulse within it), which an interpolation
+        // would take for the slide's state before the contact.
         let i = samples.iter().rposition(|x| x.k <= onset).unwrap_or(0).min(alarm.count - 2);
         let (a, b) = (samples[i], samples[i + 1]);
-        let f = (onset - a.k) / (b.k - a.k);
-        let lerp = |u: f64, v: f64| u + (v - u) * f;
+        let into_s = (onset - a.k) * s.period_s;
+        let acceleration = b.commanded_acceleration_m_per_s2 + a.loop_acceleration_m_per_s2;
         let velocity_before_m_per_s = alarm.trend.slope_m_per_period(onset) / s.period_s
-            + lerp(a.model_velocity_m_per_s, b.model_velocity_m_per_s);
+            + a.model_velocity_m_per_s
+            + acceleration * into_s;
         let lost_m_per_s = hinge.deficit_m_per_period / s.period_s;
+        let model_position_m =
+            a.model_position_m + (a.model_velocity_m_per_s + 0.5 * acceleration * into_s) * into_s;
         Some(Contact {
             time_ns: self.first_time_ns + (onset * s.period_s * 1e9).round() as u64,
-            position_m: alarm.trend.at(onset) + lerp(a.model_position_m, b.model_position_m),
+            position_m: alarm.trend.at(onset) + model_position_m,
             velocity_before_m_per_s,
             velocity_after_m_per_s: velocity_before_m_per_s - lost_m_per_s,
             impulse_n_s: s.slide_mass_kg * lost_m_per_s,
@@ -345,6 +361,8 @@ impl ContactDetector {
             compensated_m: p.slide_m - self.model_position_m,
             model_position_m: self.model_position_m,
             model_velocity_m_per_s: self.model_velocity_m_per_s,
+            commanded_acceleration_m_per_s2: p.commanded_net_force_n / s.slide_mass_kg,
+            loop_acceleration_m_per_s2: (p.net_force_n - p.commanded_net_force_n) / s.slide_mass_kg,
         }
     }
 
@@ -434,6 +452,7 @@ mod tests {
                 slide_velocity_m_per_s: velocity,
                 force_n: 2.0,
                 net_force_n: 0.0,
+                commanded_net_force_n: 0.0,
             }
         }
 

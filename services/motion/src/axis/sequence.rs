@@ -340,6 +340,7 @@ impl Axis {
         // What the drive applied, when it says (its own velocity loop adds to motion's force:
         // `axes.slide_servo_gain_n_s_per_m`), else what motion commanded.
         let force_n = m.drive_force_n.unwrap_or(self.last_force_n);
+        let friction_n = self.controller.friction_feed_forward(m.slide_velocity_m_per_s);
         StrikePeriod {
             at_speed,
             near_part,
@@ -348,7 +349,8 @@ impl Axis {
             slide_m: m.slide_m,
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
             force_n,
-            net_force_n: force_n - self.controller.friction_feed_forward(m.slide_velocity_m_per_s),
+            net_force_n: force_n - friction_n,
+            commanded_net_force_n: self.last_force_n - friction_n,
         }
     }
 

@@ -142,14 +142,14 @@ pub fn entries_within(r: &CycleResult, tolerance_m: f64) -> usize {
 
 fn strikes_csv(runs: &[PaperRun]) -> String {
     let mut csv = String::from(
-        "run,strategy,strike,commanded_velocity_mm_per_min,measured_offset_before_um,measured_offset_after_um,true_offset_after_um,friction_estimate,restitution_estimate,slide_mass_estimate_kg\n",
+        "run,strategy,strike,commanded_velocity_mm_per_min,measured_offset_before_um,measured_offset_after_um,true_offset_after_um,friction_estimate,restitution_estimate,slide_mass_estimate_kg,part_mass_estimate_kg\n",
     );
     for run in runs {
         let r = &run.result;
         for s in &r.strikes {
             let _ = writeln!(
                 csv,
-                "{},{},{},{:.3},{:.4},{:.4},{:.4},{:.5},{:.5},{:.4}",
+                "{},{},{},{:.3},{:.4},{:.4},{:.4},{:.5},{:.5},{:.4},{:.4}",
                 run.label,
                 r.strategy.describe(),
                 s.number,
@@ -159,7 +159,8 @@ fn strikes_csv(runs: &[PaperRun]) -> String {
                 s.true_offset_m() * 1e6,
                 s.friction_estimate,
                 s.restitution_estimate,
-                s.slide_mass_estimate_kg
+                s.slide_mass_estimate_kg,
+                s.part_mass_estimate_kg
             );
         }
     }
@@ -290,11 +291,13 @@ fn table(runs: &[PaperRun], tolerance_m: f64) -> String {
     }
     let _ = writeln!(
         t,
-        "\n| run | impulses | result | final true offset (µm) | slide mass the identifier believes (kg) |\n|---|---|---|---|---|"
+        "\n| run | impulses | result | final true offset (µm) | effective slide mass, part mass the identifier believes (kg) |\n|---|---|---|---|---|"
     );
     for run in runs.iter().filter(|r| r.protocol == Protocol::EnergyBalance) {
         let r = &run.result;
-        let mass = r.strikes.last().map_or("–".to_string(), |s| format!("{:.2}", s.slide_mass_estimate_kg));
+        let mass = r.strikes.last().map_or("–".to_string(), |s| {
+            format!("{:.1}, {:.3}", s.slide_mass_estimate_kg, s.part_mass_estimate_kg)
+        });
         let _ = writeln!(
             t,
             "| {} | {} | {} | {:.3} | {mass} |",
@@ -396,6 +399,7 @@ mod tests {
             friction_estimate: 0.14,
             restitution_estimate: 0.85,
             slide_mass_estimate_kg: 5.07,
+            part_mass_estimate_kg: 0.8,
         };
         let r = CycleResult {
             strategy: Strategy::PositionConstant,

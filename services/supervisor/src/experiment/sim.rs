@@ -20,6 +20,7 @@ pub struct StrikeRecord {
     pub friction_estimate: f64,
     pub restitution_estimate: f64,
     pub slide_mass_estimate_kg: f64,
+    pub part_mass_estimate_kg: f64,
 }
 
 impl StrikeRecord {
@@ -78,6 +79,7 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
                 friction_estimate: event.friction_estimate,
                 restitution_estimate: event.restitution_estimate,
                 slide_mass_estimate_kg: event.slide_mass_estimate_kg,
+                part_mass_estimate_kg: event.part_mass_estimate_kg,
             });
         }
     });

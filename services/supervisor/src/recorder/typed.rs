@@ -337,7 +337,7 @@ mod tests {
 
     #[test]
     fn the_schema_types_every_field_and_gives_units() {
-        let s = schema::<CycleEvent>("cell.CycleEvent.v5");
+        let s = schema::<CycleEvent>("cell.CycleEvent.v6");
         let p = &s["properties"];
         assert_eq!(p["kind"]["enum"], json!(["accepted", "rejected", "measured", "strike", "done"]));
         assert_eq!(p["planner_mode"]["enum"], json!(["none", "on-the-fly", "stopped"]));
