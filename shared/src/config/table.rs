@@ -114,8 +114,10 @@ section! {
         /// this gain times (motion's velocity set-point − the slide's velocity) to motion's
         /// force, within the motor's force, so in a contact the slide acts as a heavier mass
         /// (the paper's servo lets "the slider act as a very large free impact mass"). 0:
-        /// motion's force alone, a free slide in the contact. At most half the true slide
-        /// mass per simulated sub-step (the simulator's explicit integration).
+        /// motion's force alone, a free slide in the contact. The set-point is ramped through
+        /// each period, as drives interpolate cyclic set-points. The planner's impact model
+        /// takes the loop in (`services/planner/src/servo_impact.rs`). At most half the true
+        /// slide mass per simulated sub-step (the simulator's explicit integration).
         slide_servo_gain_n_s_per_m: f64 = 0.0, "N·s/m",
             real(Num(0.0), Derived("0.5 · slide mass · plant.substeps · cell.servo_rate_hz", |c| {
                 0.5 * c.true_slide_mass_kg() * c.plant.substeps as f64 * c.cell.servo_rate_hz
