@@ -22,7 +22,7 @@ pub const NOT_MEASURED: &str = "no offset measured — not centred";
 pub enum Mark {
     /// The start, before any impulse.
     Start,
-    /// After a strike: the slide hits the part and it slides free.
+    /// After a strike or a drive: the slide hits the part and it slides free.
     Strike,
     /// After a push: the slide creeps into the part and carries it in contact.
     Push,
@@ -94,7 +94,8 @@ fn header(width: f64, height: f64, title: &str, subtitle: &str) -> String {
     svg
 }
 
-/// A point's marker: a ring at the start, a dot after a strike, a triangle after a push.
+/// A point's marker: a ring at the start, a dot after a strike or a drive, a triangle after a
+/// push.
 /// `role` is "mark" on a chart and "key" in the legend.
 fn marker(svg: &mut String, (x, y): (f64, f64), mark: Mark, colour: &str, role: &str) {
     let class = format!("{role} {}", mark.name());
@@ -146,7 +147,7 @@ fn legend(svg: &mut String, (x, mut y): (f64, f64), series: &[Series], notes: &[
     }
     y += 6.0;
     let kinds =
-        [(Mark::Start, "start"), (Mark::Strike, "after a strike"), (Mark::Push, "after a push (in contact)")];
+        [(Mark::Start, "start"), (Mark::Strike, "after a strike or a drive"), (Mark::Push, "after a push (in contact)")];
     for (mark, meaning) in kinds {
         marker(svg, (x + 10.0, y), mark, "#444", "key");
         text(svg, (x + 26.0, y + 4.0), 11.0, "start", "black", meaning);
