@@ -89,6 +89,7 @@ coded_enum!(
         TableVelocityAboveLimit = 25 => "the strike's table velocity is above the table's velocity limit",
         ParkInsideSweep = 26 => "the park position is not outside the part's swept circle by the park clearance, or is outside the slide's travel",
         DriveOutOfRange = 27 => "drive distance is not above zero, or the table is turning (a drive needs the table still)",
+        DriveStatusFault = 28 => "the drive reported holding more periods than have passed since the last sample (its status is corrupt)",
     }
 );
 
@@ -244,7 +245,7 @@ pub const DRIVE_FORCE_REPORTED: u32 = 16;
 
 /// One servo period's measurement, published by the plant (or a hardware bridge).
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.SensorSample.v4")]
+#[type_name("cell.SensorSample.v5")]
 #[repr(C)]
 pub struct SensorSample {
     /// Increments by one per servo period; never repeats within a plant's life.
@@ -274,6 +275,13 @@ pub struct SensorSample {
     pub drive_flags: u32,
     /// Lockstep: how many control requests the plant has let through (a wrapping count).
     pub released_requests: u32,
+    /// The drive's status counter: the periods it has held a velocity set-point of its own
+    /// instead of applying a fresh command (one missed, or `DRIVE_HOLD`), through the period
+    /// before this sample (a wrapping count). Two samples' difference is how many of the
+    /// periods between them the drive held, which their sequences alone do not show: a late
+    /// command leaves the next sample one period on all the same.
+    pub drive_held_periods: u32,
+    pub _reserved: u32,
 }
 
 /// Motion's answer to one sensor sample: slide force and table velocity set-points.

@@ -117,6 +117,8 @@ pub struct SlideDrive {
     table_rad_per_s: f64,
     /// The command watchdog fired; cleared by a torque-off command once at rest.
     fault: bool,
+    /// Periods spent holding (a wrapping count: the status counter each sample reports).
+    held_periods: u32,
 }
 
 impl SlideDrive {
@@ -137,12 +139,21 @@ impl SlideDrive {
             hold_deceleration_m_per_s2: config.plant.drive_quick_stop_deceleration_m_per_s2,
             table_rad_per_s: 0.0,
             fault: false,
+            held_periods: 0,
         }
     }
 
     /// Takes this period's command (`None`: none arrived in time). `slide_m_per_s` is the
-    /// slide's velocity now (where a quick stop starts its ramp).
+    /// slide's velocity now (where a quick stop starts its ramp). A period it holds through
+    /// is counted, so motion learns of it from the next sample.
     pub fn on_period(&mut self, command: Option<&PlantInputs>, slide_m_per_s: f64) {
+        self.take_command(command, slide_m_per_s);
+        if let Mode::Holding { .. } = self.mode {
+            self.held_periods = self.held_periods.wrapping_add(1);
+        }
+    }
+
+    fn take_command(&mut self, command: Option<&PlantInputs>, slide_m_per_s: f64) {
         let Some(c) = command else { return self.on_missed_command(slide_m_per_s) };
         if c.hold {
             // Motion is alive but blind for this period: hold, without counting it as missed.
@@ -246,6 +257,11 @@ impl SlideDrive {
     /// Torque on (the drive acts on the slide).
     pub fn torque_on(&self) -> bool {
         self.mode != Mode::Off
+    }
+
+    /// Periods the drive has held a set-point of its own so far (wrapping).
+    pub fn held_periods(&self) -> u32 {
+        self.held_periods
     }
 
     /// The command watchdog fired and motion has not yet acknowledged it.

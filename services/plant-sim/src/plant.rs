@@ -584,9 +584,11 @@ impl Plant {
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
                 | if self.drive.faulted() { DRIVE_FAULT } else { 0 }
                 | DRIVE_FORCE_REPORTED,
+            drive_held_periods: self.drive.held_periods(),
             released_requests: 0, // the runner counts them
             last_released_request_id: 0,
             published_ns: 0,
+            _reserved: 0,
         }
     }
 

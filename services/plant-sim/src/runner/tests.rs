@@ -58,6 +58,31 @@ fn only_periods_without_an_answer_count_as_late() {
     assert_eq!(r.late_commands(), 3);
 }
 
+/// A late command leaves the next sample one sequence number on, as ever: the drive's held
+/// count is what tells motion it held (a command it was told to hold for counts too; the
+/// periods after its watchdog has fired are a quick stop, not a hold).
+#[test]
+fn the_sample_after_a_missing_command_reports_the_hold() {
+    let mut r = runner();
+    let held = |r: &mut Runner, answer: Option<PlantInputs>| {
+        let sample = r.begin_period((0, 0), || 0)[0];
+        r.apply_answer(answer.as_ref());
+        (sample.sequence, sample.drive_held_periods)
+    };
+    let (sequence, before) = held(&mut r, Some(hold()));
+    assert_eq!(held(&mut r, None), (sequence + 1, before), "the answered period held nothing");
+    assert_eq!(held(&mut r, Some(hold())), (sequence + 2, before + 1), "the late one is reported");
+    let told_to_hold = PlantInputs { hold: true, ..hold() };
+    assert_eq!(held(&mut r, Some(told_to_hold)).1, before + 1);
+    assert_eq!(held(&mut r, Some(hold())).1, before + 2, "a commanded hold is a hold");
+    assert_eq!(held(&mut r, None).1, before + 2);
+    // A stall as long as the watchdog: held until it fires, then stopped.
+    let watchdog = CellConfig::default().plant.watchdog_periods;
+    r.run_through_stall(2 * watchdog as u64);
+    let (_, after) = held(&mut r, None);
+    assert_eq!(after, before + 2 + (watchdog - 1), "held through the misses before the watchdog fired");
+}
+
 #[test]
 fn a_stall_runs_the_plant_through_the_skipped_periods_and_is_counted() {
     let mut r = runner();
