@@ -93,8 +93,9 @@ pub struct StrikePeriod {
     pub at_speed: bool,
     /// The tip is within the strike margin of the expected contact, or past it.
     pub near_part: bool,
-    /// This sample follows the last one by exactly one period (after a gap the drive held a
-    /// velocity of its own: the model knows nothing of that force).
+    /// This sample follows the last one by exactly one period, whose force the model knows
+    /// (after a gap, or a period the drive held without reporting the force it applied, the
+    /// drive held a velocity of its own: the model knows nothing of that force).
     pub contiguous: bool,
     pub time_ns: u64,
     pub slide_m: f64,

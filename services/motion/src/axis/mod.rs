@@ -3,12 +3,14 @@
 //! output is written into a caller-owned buffer so the loop never allocates.
 //!
 //! Its parts, each testable on its own: the [`stream_guard`] decodes and refuses samples,
-//! the [`monitor`] trips error-stop, the [`controller`] makes the slide follow its reference,
+//! the [`monitor`] trips error-stop, the [`controller`] makes the slide follow its reference
+//! ([`drive_hold`]: also where the drive took it through periods it held),
 //! the [`contact`] detector sees the part, [`table`] drives the rotary table; [`phase`] is
 //! the state with its data, and `sequence` steps it.
 
 mod contact;
 mod controller;
+mod drive_hold;
 mod monitor;
 mod phase;
 mod sequence;
@@ -27,6 +29,7 @@ use crate::trajectory::Reference;
 use crate::validate::{check_impulse, ImpulseLimits};
 use contact::DetectorSettings;
 use controller::PositionController;
+use drive_hold::{DriveHold, HoldSetPoint};
 use monitor::{Commanded, Monitor};
 use phase::{Job, Phase};
 use stream_guard::{Measured, StreamGuard};
@@ -67,10 +70,10 @@ pub struct Axis {
     last_request_id: u64,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
-    /// Of the command for the period just applied: its force and its hold limit (where the
-    /// drive stops a held velocity).
+    /// The force of the last command sent.
     last_force_n: f64,
-    sent_hold_limit_m: f64,
+    /// What the drive holds through a missing command.
+    drive_hold: DriveHold,
     /// Consecutive periods motion has commanded the drive enabled.
     enabled_periods: u32,
     /// The state the last status published said.
@@ -108,7 +111,7 @@ impl Axis {
             last_request_id: 0,
             last_impulse_end_ns: 0,
             last_force_n: 0.0,
-            sent_hold_limit_m: a.slide_home_m,
+            drive_hold: DriveHold::new(a.slide_home_m),
             enabled_periods: 0,
             reported_state: None,
         }
@@ -318,12 +321,16 @@ impl Axis {
         let force = if torque_on { self.controller.force(m.slide_m, m.slide_velocity_m_per_s) } else { 0.0 };
         let reference = self.controller.reference;
         self.last_force_n = force;
-        self.sent_hold_limit_m = self.hold_limit_m();
+        let hold = HoldSetPoint {
+            velocity_m_per_s: if torque_on { reference.velocity_m_per_s } else { 0.0 },
+            limit_m: self.hold_limit_m(),
+        };
+        self.drive_hold.sent(hold);
         out.drive = DriveCommand {
             answers_sequence: sequence,
             slide_force_n: force,
-            slide_velocity_setpoint_m_per_s: if torque_on { reference.velocity_m_per_s } else { 0.0 },
-            slide_hold_limit_m: self.sent_hold_limit_m,
+            slide_velocity_setpoint_m_per_s: hold.velocity_m_per_s,
+            slide_hold_limit_m: hold.limit_m,
             slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
             table_velocity_rad_per_s: self.table.limited(table_velocity),
             flags: if torque_on { DRIVE_ENABLED } else { 0 },

@@ -139,19 +139,14 @@ impl Axis {
         self.controller.reference.advance(goal, self.period_s)
     }
 
-    /// Periods with no command (motion late, samples lost or refused) happened all the same:
-    /// the drive held the last velocity set-point up to its hold limit. The reference goes
-    /// where the drive took the slide, so the loop neither pulls it back nor calls the hold a
-    /// following error; then it takes this period's step.
+    /// Periods with no fresh command (motion late, samples lost or refused) happened all the
+    /// same: the drive held a velocity set-point up to its hold limit. The reference goes
+    /// where the drive took the slide (see [`super::drive_hold`]); then it takes this
+    /// period's step.
     fn follow_the_drive_through_a_gap(&mut self, m: &Measured) {
-        let missed = m.periods_since_last.saturating_sub(1);
-        if missed > 0 && self.phase.servoing() && self.enabled_periods > 0 {
-            self.controller.reference.hold(
-                missed as f64 * self.period_s,
-                self.sent_hold_limit_m,
-                self.error_stop_deceleration_m_per_s2,
-            );
-        }
+        let follow = self.phase.servoing() && self.enabled_periods > 0;
+        let decel = self.error_stop_deceleration_m_per_s2;
+        self.drive_hold.follow(&mut self.controller, m, self.period_s, decel, follow);
     }
 
     /// The slide keeps its reference's (zero) velocity.
@@ -336,14 +331,17 @@ impl Axis {
     /// What the contact detector sees of the period that ended with `m`: the encoder and the
     /// force on the slide over it (what the drive applied, else what motion commanded), less
     /// the friction it believes in.
-    fn strike_period(&self, at_speed: bool, near_part: bool, m: &Measured) -> StrikePeriod {
+    pub(super) fn strike_period(&self, at_speed: bool, near_part: bool, m: &Measured) -> StrikePeriod {
         // What the drive applied, when it says (its own velocity loop adds to motion's force:
         // `axes.slide_servo_gain_n_s_per_m`), else what motion commanded.
         let force_n = m.drive_force_n.unwrap_or(self.last_force_n);
+        // A period the drive held is one the model knows the force of only when the drive
+        // reports what it applied: the force motion commanded for it was never applied.
+        let held_unknown = m.held_periods > 0 && m.drive_force_n.is_none();
         StrikePeriod {
             at_speed,
             near_part,
-            contiguous: m.periods_since_last == 1,
+            contiguous: m.periods_since_last == 1 && !held_unknown,
             time_ns: m.time_ns,
             slide_m: m.slide_m,
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
@@ -553,9 +551,9 @@ impl Axis {
             self.phase = Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off: true };
             return;
         }
-        // After a gap (samples stopped or were refused) the stop planned at the latch is
-        // stale: plan it again from this sample.
-        if m.periods_since_last > 1 {
+        // After a gap (samples stopped or were refused) or a hold (commands came late) the
+        // stop planned at the latch is stale: plan it again from this sample.
+        if !m.contiguous() {
             deceleration_m_per_s2 = self.plan_stop_from(Some(m));
         }
         let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration_m_per_s2 };

@@ -1,6 +1,7 @@
 //! The stream guard: decodes each sensor sample into SI units and refuses one that is not a
-//! valid successor of the last accepted one ([`SuccessorCheck`]). It counts the refusals and
-//! says when they amount to a fault; the axis then acts on nothing it refused.
+//! valid successor of the last accepted one ([`SuccessorCheck`]), or whose drive status
+//! counts more held periods than have passed. It counts the refusals and says when they
+//! amount to a fault; the axis then acts on nothing it refused.
 
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::Encoders;
@@ -13,6 +14,9 @@ pub struct Measured {
     pub time_ns: u64,
     /// Sequence distance from the previous valid sample (1 unless periods were missed).
     pub periods_since_last: u64,
+    /// Of those periods, how many the drive held a set-point of its own instead of applying
+    /// a fresh command (motion's came late, or was `DRIVE_HOLD`): at most `periods_since_last`.
+    pub held_periods: u64,
     pub drive_flags: u32,
     /// The force the drive applied over the period before this sample, when it says
     /// (`DRIVE_FORCE_REPORTED`).
@@ -22,6 +26,14 @@ pub struct Measured {
     pub slide_velocity_m_per_s: f64,
     pub table_rad: f64,
     pub table_rate_rad_per_s: f64,
+}
+
+impl Measured {
+    /// One period since the last sample, over which the drive applied motion's command: what
+    /// motion assumed of the period is what happened.
+    pub fn contiguous(&self) -> bool {
+        self.periods_since_last == 1 && self.held_periods == 0
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -53,14 +65,16 @@ impl StreamGuard {
     }
 
     /// The sample decoded, or `Err(fault)` when it is refused: `Some(reason)` once the refusal
-    /// is a fault (an encoder jump at once; any other refusal when it has persisted as long as
-    /// a sensor timeout), `None` while it is not (yet).
+    /// is a fault (an encoder jump or a corrupt drive status at once; any other refusal when
+    /// it has persisted as long as a sensor timeout), `None` while it is not (yet).
     pub fn accept(&mut self, sample: &SensorSample) -> Result<Measured, Option<Reason>> {
         let gap = match &self.last_valid {
-            Some(prev) => match self.successor.check(prev, sample) {
-                Ok(gap) => Some(gap),
-                Err(reason) => return Err(self.refuse(reason)),
-            },
+            Some(prev) => {
+                match self.successor.check(prev, sample).and_then(|gap| held_periods(prev, sample, gap)) {
+                    Ok(gap_and_held) => Some(gap_and_held),
+                    Err(reason) => return Err(self.refuse(reason)),
+                }
+            }
             None => None,
         };
         self.consecutive_refused = 0;
@@ -78,8 +92,9 @@ impl StreamGuard {
             .then_some(sample.slide_drive_force_n),
             ..Default::default()
         };
-        if let (Some(gap), Some(prev)) = (gap, self.latest) {
+        if let (Some((gap, held)), Some(prev)) = (gap, self.latest) {
             measured.periods_since_last = gap;
+            measured.held_periods = held;
             let dt = gap as f64 * self.period_s;
             measured.slide_velocity_m_per_s = (slide_m - prev.slide_m) / dt;
             measured.table_rate_rad_per_s = (table_rad - prev.table_rad) / dt;
@@ -91,7 +106,9 @@ impl StreamGuard {
     fn refuse(&mut self, reason: Reason) -> Option<Reason> {
         self.refused += 1;
         self.consecutive_refused += 1;
-        if reason == Reason::EncoderFault {
+        if matches!(reason, Reason::EncoderFault | Reason::DriveStatusFault) {
+            // Either leaves no measurement to act on: the slide's position, or what the
+            // drive did with motion's commands.
             Some(reason)
         } else if self.consecutive_refused >= self.fault_after_refusals {
             Some(Reason::SensorStreamFault)
@@ -117,6 +134,18 @@ impl StreamGuard {
 
     pub fn slide_resolution_m(&self) -> f64 {
         self.encoders.slide_resolution_m
+    }
+}
+
+/// The gap and how many of its periods the drive held, from the drive's wrapping status
+/// counter. A drive cannot hold more periods than have passed: such a count is a corrupt
+/// status, and no hold it reports can be followed.
+fn held_periods(prev: &SensorSample, next: &SensorSample, gap: u64) -> Result<(u64, u64), Reason> {
+    let held = u64::from(next.drive_held_periods.wrapping_sub(prev.drive_held_periods));
+    if held <= gap {
+        Ok((gap, held))
+    } else {
+        Err(Reason::DriveStatusFault)
     }
 }
 
@@ -146,6 +175,27 @@ mod tests {
         let m = guard.accept(&sample(4, 300)).unwrap();
         assert_eq!(m.periods_since_last, 3);
         assert!((m.slide_velocity_m_per_s - 100.0 * resolution / 1e-3).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_drives_held_periods_are_counted_over_the_gap_and_never_more_than_it() {
+        let mut guard = StreamGuard::new(&CellConfig::default());
+        let held =
+            |sequence: u64, count: u32| SensorSample { drive_held_periods: count, ..sample(sequence, 0) };
+        // The counter wraps: what counts is its difference since the last accepted sample.
+        let first = guard.accept(&held(1, u32::MAX)).unwrap();
+        assert!(first.contiguous());
+        let late = guard.accept(&held(2, 0)).unwrap();
+        assert_eq!((late.periods_since_last, late.held_periods), (1, 1));
+        assert!(!late.contiguous(), "one period on, but the drive held it");
+        let gap = guard.accept(&held(5, 2)).unwrap();
+        assert_eq!((gap.periods_since_last, gap.held_periods), (3, 2));
+        // Four held in three periods: no drive counts that. Refused at once, named.
+        assert_eq!(guard.accept(&held(8, 6)).unwrap_err(), Some(Reason::DriveStatusFault));
+        assert_eq!(guard.latest().unwrap().time_ns, 5_000_000);
+        // A count that went back wraps to billions: the same.
+        assert_eq!(guard.accept(&held(9, 1)).unwrap_err(), Some(Reason::DriveStatusFault));
+        assert_eq!(guard.accept(&held(10, 2)).unwrap().held_periods, 0);
     }
 
     #[test]

@@ -12,14 +12,26 @@ struct Feed {
     axis: Axis,
     out: AxisOutput,
     sequence: u64,
+    /// The drive's held-period counter the samples report.
+    drive_held_periods: u32,
     config: CellConfig,
 }
 
 impl Feed {
+    fn new(config: CellConfig) -> Self {
+        Feed {
+            axis: Axis::new(&config),
+            out: AxisOutput::default(),
+            sequence: 0,
+            drive_held_periods: 0,
+            config,
+        }
+    }
+
     /// An axis standing still at home.
     fn at_home() -> Self {
         let config = CellConfig::default();
-        let mut feed = Feed { axis: Axis::new(&config), out: AxisOutput::default(), sequence: 0, config };
+        let mut feed = Feed::new(config);
         for _ in 0..10 {
             feed.sample(feed.config.axes.slide_home_m, DRIVE_ENABLED);
         }
@@ -34,6 +46,7 @@ impl Feed {
             time_ns: self.sequence * PERIOD_NS,
             slide_encoder_counts: (slide_m / self.config.axes.slide_encoder_resolution_m).round() as i64,
             drive_flags,
+            drive_held_periods: self.drive_held_periods,
             ..Default::default()
         };
         self.axis.on_sample(&sample, &mut self.out);
@@ -137,7 +150,7 @@ fn a_sensor_timeout_plans_the_stop_from_the_next_valid_sample() {
 fn retracting() -> (Feed, f64) {
     let config = CellConfig::default();
     let mut x = config.axes.slide_home_m + 10e-3;
-    let mut f = Feed { axis: Axis::new(&config), out: AxisOutput::default(), sequence: 0, config };
+    let mut f = Feed::new(config);
     for _ in 0..20 {
         f.sample(x, DRIVE_ENABLED);
         x = f.axis.controller.reference.position_m;
@@ -161,6 +174,61 @@ fn a_stall_is_no_following_error_when_the_drive_held_the_set_point() {
     g.sequence += 29;
     g.sample(y, DRIVE_ENABLED);
     assert_eq!(g.latched(), Some(Reason::FollowingError));
+}
+
+/// Motion answers late for 25 periods in a row just as a retract sets off from rest (a loaded
+/// machine): the drive holds the set-point of the last command it applied, and each sample,
+/// one period on as ever, reports the hold. The reference follows the drive (it would have
+/// ramped on to the retract's speed, 0.75 mm ahead of the slide by the end: a following
+/// error), and once commands arrive in time again the ramp goes on from there.
+#[test]
+fn late_commands_the_drive_held_through_are_followed_not_a_following_error() {
+    let config = CellConfig::default();
+    let (period_s, approach_m_per_s) = (config.servo_period_s(), config.motion.approach_velocity_m_per_s);
+    let mut x = config.axes.slide_home_m + 10e-3;
+    let mut f = Feed::new(config);
+    for _ in 0..3 {
+        f.sample(x, DRIVE_ENABLED);
+        x = f.axis.controller.reference.position_m;
+    }
+    assert_eq!(f.axis.state(), AxisState::Retract);
+    let held_m_per_s = f.out.drive.slide_velocity_setpoint_m_per_s;
+    assert!(-approach_m_per_s < held_m_per_s && held_m_per_s < 0.0, "mid-ramp: {held_m_per_s} m/s");
+    // The last command applied; the one answering this sample comes late, and so on.
+    f.sample(x, DRIVE_ENABLED);
+    for n in 0..25 {
+        x += held_m_per_s * period_s;
+        f.drive_held_periods += 1;
+        f.sample(x, DRIVE_ENABLED);
+        assert_eq!(f.latched(), None, "held period {n}: {:?}", f.axis.controller.reference);
+        // Re-based on the drive's velocity where the hold took the slide, before this
+        // period's step of the ramp.
+        let (now_m, now_m_per_s) = f.axis.controller.reference_now();
+        assert!((now_m_per_s - held_m_per_s).abs() < 1e-12, "{now_m_per_s} m/s, held {held_m_per_s}");
+        assert!((now_m - x).abs() < 1e-6, "{} µm from the slide", (now_m - x) * 1e6);
+    }
+    for _ in 0..10 {
+        x = f.axis.controller.reference.position_m;
+        f.sample(x, DRIVE_ENABLED);
+        assert_eq!(f.latched(), None);
+    }
+    assert_eq!(f.axis.controller.reference.velocity_m_per_s, -approach_m_per_s, "the ramp went on");
+}
+
+/// The contact detector's model integrates the force over each period: a period the drive
+/// held breaks it when that force is the one motion commanded (never applied), not when the
+/// drive reported the force it applied instead.
+#[test]
+fn a_held_period_breaks_the_contact_model_unless_the_drive_reports_its_force() {
+    let f = Feed::at_home();
+    let on_time = Measured { periods_since_last: 1, ..Default::default() };
+    let held = Measured { held_periods: 1, ..on_time };
+    assert!(f.axis.strike_period(true, true, &on_time).contiguous);
+    assert!(!f.axis.strike_period(true, true, &held).contiguous, "the commanded force was not applied");
+    let reported = Measured { drive_force_n: Some(3.0), ..held };
+    assert!(f.axis.strike_period(true, true, &reported).contiguous, "the applied force is known");
+    let gap = Measured { periods_since_last: 2, ..reported };
+    assert!(!f.axis.strike_period(true, true, &gap).contiguous, "a gap is never contiguous");
 }
 
 #[test]
