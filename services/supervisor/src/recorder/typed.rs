@@ -223,7 +223,7 @@ pub fn to_json<T: Recorded>(message: &T) -> Value {
 
 /// The unit a field's name ends in (the project's naming rule), for its description.
 fn unit_of(key: &str) -> Option<&'static str> {
-    const UNITS: [(&str, &str); 12] = [
+    const UNITS: [(&str, &str); 13] = [
         ("_m_per_s2", "m/s²"),
         ("_rad_per_s", "rad/s"),
         ("_m_per_s", "m/s"),
@@ -233,6 +233,7 @@ fn unit_of(key: &str) -> Option<&'static str> {
         ("_kg", "kg"),
         ("_hz", "Hz"),
         ("_counts", "encoder counts"),
+        ("_periods", "servo periods"),
         ("_m", "m"),
         ("_s", "s"),
         ("_n", "N"),
@@ -346,6 +347,9 @@ mod tests {
         assert_eq!(p["phase_times"]["properties"]["measuring_s"]["description"], "unit: s");
         assert_eq!(p["table_velocity_rad_per_s"]["description"], "unit: rad/s");
         assert_eq!(s["additionalProperties"], false);
+        let s = schema::<SensorSample>("cell.SensorSample.v5");
+        let held = &s["properties"]["drive_held_periods"];
+        assert_eq!(held, &json!({"type": "integer", "description": "unit: servo periods"}));
         let s = schema::<GroundTruth>("cell.GroundTruth.v4");
         assert!(s["properties"].get("_reserved").is_none());
         assert_eq!(s["required"].as_array().unwrap().len(), s["properties"].as_object().unwrap().len());
