@@ -2,7 +2,7 @@
 //! at the commanded velocity, contact is found from the encoder alone, and the measured
 //! velocities agree with the plant's truth.
 
-use cell_lab::{ClosedLoop, Plant};
+use cell_lab::{ClosedLoop, Plant, PlantInputs};
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEvent, CycleEventKind, GroundTruth, ImpulseCommand,
@@ -714,6 +714,85 @@ fn a_contact_while_samples_are_missing_is_still_found_and_none_is_made_up() {
                 (Reason::NoContact.code(), 0, 0),
                 "{case}"
             );
+        }
+    }
+}
+
+/// Where a run of late commands starts.
+#[derive(Debug, Clone, Copy)]
+enum LateFrom {
+    /// This many periods after the strike state began (its run-up, at the strike acceleration).
+    RunUp(i64),
+    /// This many periods after the plant's first contact; negative, as many periods of the
+    /// cruise's travel before the expected contact.
+    Contact(i64),
+}
+
+/// Strikes at the velocity cap with motion answering every sample but `late` of them too
+/// late to count (a loaded machine), from `from`; the drive holds on its own meanwhile and
+/// each next sample, one period on, reports the hold. The report, the plant's contacts, and
+/// whether the slide braked before the first (the run-up broken off).
+fn strike_through_late_commands(c: &CellConfig, from: LateFrom, late: i64) -> (ImpulseReport, u64, bool) {
+    let offset_m = c.plant.initial_offset_m;
+    let cmd = strike_command(7, 5000.0 * MM_PER_MIN, -offset_m - c.part.radius_m);
+    let cruise_m_per_period = cmd.strike_velocity_m_per_s * c.servo_period_s();
+    let mut l = commanded(c, c, &cmd);
+    let (mut first_late, mut broken_off) = (None, false);
+    for period in 0..40_000i64 {
+        let t = l.servo.plant.ground_truth();
+        let (started, after) = match from {
+            LateFrom::RunUp(n) => (l.servo.axis.state() == AxisState::Strike, n),
+            LateFrom::Contact(n) => {
+                let ahead_m = (-n).max(0) as f64 * cruise_m_per_period;
+                (t.contacts > 0 || t.slide_position_m >= cmd.expected_contact_m - ahead_m, n.max(0))
+            }
+        };
+        if first_late.is_none() && started {
+            first_late = Some(period + after);
+        }
+        let sample = l.servo.plant.sample();
+        l.servo.axis.on_sample(&sample, &mut l.servo.out);
+        broken_off |= l.servo.axis.state() == AxisState::Brake && l.servo.plant.contacts() == 0;
+        let is_late = first_late.is_some_and(|p| (p..p + late).contains(&period));
+        let answer = PlantInputs::from_command(&l.servo.out.drive);
+        l.servo.plant.step_period((!is_late).then_some(&answer));
+        if let Some(report) = l.servo.out.report {
+            return (report, l.servo.plant.contacts(), broken_off);
+        }
+    }
+    panic!("no report");
+}
+
+/// 25 late commands as the strike's run-up accelerates: the drive holds the velocity of the
+/// last it applied while motion's plan ramps on (0.6 mm ahead by the end); motion follows
+/// the drive, so no following error, and the strike goes on to the part.
+#[test]
+fn late_commands_through_a_run_up_are_followed_and_the_strike_goes_on() {
+    let mut c = config();
+    c.plant.initial_offset_m = 0.0136;
+    for after in [0, 5] {
+        let (report, contacts, _) = strike_through_late_commands(&c, LateFrom::RunUp(after), 25);
+        let reason = Reason::from_code(report.reason);
+        assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "late from {after}: {reason:?}");
+        assert_eq!((report.part_touched, contacts), (1, 1), "late from {after}");
+    }
+}
+
+/// Late commands in the cruise before the contact and about it: the drive held, but it
+/// reports the force it applied, so the detector's model holds through (taking each such
+/// period as a gap would break the run-up off for a late command within 40 periods of the
+/// part, and a strike on the fly off for a revolution), and the contact is found.
+#[test]
+fn late_commands_before_and_about_the_contact_leave_the_strike_whole() {
+    let mut c = config();
+    c.plant.initial_offset_m = 0.0136;
+    for at in [-40, -20, -10, -5, -3, -2, -1, 0, 1, 2] {
+        for late in [1, 2, 3, 5] {
+            let (report, contacts, broken_off) =
+                strike_through_late_commands(&c, LateFrom::Contact(at), late);
+            let case = format!("{late} late from {at}: {:?}", Reason::from_code(report.reason));
+            assert_eq!(report.outcome, ImpulseOutcome::Completed.code(), "{case}");
+            assert_eq!((report.part_touched, contacts, broken_off), (1, 1, false), "{case}");
         }
     }
 }
