@@ -35,7 +35,7 @@ impl DriveHold {
     }
 
     /// Takes the sample `m`, and when the drive held through periods since the last one
-    /// (`follow`: motion had it servoing with torque on), puts the controller's reference
+    /// (and `servoing`: motion had it servoing with torque on), puts the controller's reference
     /// where the hold took the slide, so the loop neither pulls the slide back nor calls the
     /// hold a following error. Either the last command sent acted over its period and the
     /// drive held its set-point through the rest of a gap; or, every period held (it came
@@ -47,7 +47,7 @@ impl DriveHold {
         m: &Measured,
         period_s: f64,
         deceleration_m_per_s2: f64,
-        follow: bool,
+        servoing: bool,
     ) {
         let last_acted = m.held_periods < m.periods_since_last;
         if last_acted {
@@ -58,7 +58,7 @@ impl DriveHold {
         } else {
             (controller.reference_now().0, m.periods_since_last)
         };
-        if periods == 0 || !follow {
+        if periods == 0 || !servoing {
             return;
         }
         let held = self.applied;

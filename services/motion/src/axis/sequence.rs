@@ -144,9 +144,9 @@ impl Axis {
     /// where the drive took the slide (see [`super::drive_hold`]); then it takes this
     /// period's step.
     fn follow_the_drive_through_a_gap(&mut self, m: &Measured) {
-        let follow = self.phase.servoing() && self.enabled_periods > 0;
+        let servoing = self.phase.servoing() && self.enabled_periods > 0;
         let decel = self.error_stop_deceleration_m_per_s2;
-        self.drive_hold.follow(&mut self.controller, m, self.period_s, decel, follow);
+        self.drive_hold.follow(&mut self.controller, m, self.period_s, decel, servoing);
     }
 
     /// The slide keeps its reference's (zero) velocity.
