@@ -146,8 +146,11 @@ fn legend(svg: &mut String, (x, mut y): (f64, f64), series: &[Series], notes: &[
         y += 20.0;
     }
     y += 6.0;
-    let kinds =
-        [(Mark::Start, "start"), (Mark::Strike, "after a strike or a drive"), (Mark::Push, "after a push (in contact)")];
+    let kinds = [
+        (Mark::Start, "start"),
+        (Mark::Strike, "after a strike or a drive"),
+        (Mark::Push, "after a push (in contact)"),
+    ];
     for (mark, meaning) in kinds {
         marker(svg, (x + 10.0, y), mark, "#444", "key");
         text(svg, (x + 26.0, y + 4.0), 11.0, "start", "black", meaning);
