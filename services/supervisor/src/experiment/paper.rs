@@ -386,6 +386,31 @@ mod tests {
         }
     }
 
+    /// On the paper's held slide `adaptive` learns from its strikes how heavy the slide acts
+    /// in the contact, from a belief of the part 25 % light and its restitution 12 % low
+    /// (a free slide's law would have it 5.07 kg, whatever the strikes said).
+    #[test]
+    fn adaptive_identifies_the_held_slides_effective_mass() {
+        let mut config = CellConfig::default();
+        config.plant.part_mass_kg = Some(config.part.mass_kg);
+        config.part.mass_kg *= 0.75;
+        config.planner.restitution = 0.75;
+        let cell = paper_cell(&config, 2.0);
+        let truth_kg = planner::strategy::StrikeModel::plant_truth(&cell).impact().effective_slide_mass_kg();
+        let prior_kg = planner::strategy::StrikeModel::prior(&cell).impact().effective_slide_mass_kg();
+        let r = run_cycle(&with(&cell, Strategy::Adaptive, |_| {}), MAX_PERIODS);
+        assert_eq!(r.end, CycleEnd::Converged, "{:?}", r.end);
+        let learnt_kg = r.strikes.last().expect("a strike").slide_mass_estimate_kg;
+        println!(
+            "effective slide mass: prior {prior_kg:.1} kg, learnt {learnt_kg:.1} kg, truth {truth_kg:.1} kg"
+        );
+        assert!((learnt_kg / truth_kg - 1.0).abs() < 0.25, "learnt {learnt_kg} kg, truth {truth_kg} kg");
+        assert!(
+            (learnt_kg - truth_kg).abs() < (prior_kg - truth_kg).abs(),
+            "no closer than the prior {prior_kg}"
+        );
+    }
+
     #[test]
     fn the_band_starts_where_the_part_first_crossed_the_axis() {
         let strike = |number: u32, x_um: f64| StrikeRecord {
