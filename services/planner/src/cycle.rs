@@ -144,6 +144,7 @@ impl StartLimits {
     fn admit(&self, s: &Settings) -> bool {
         let admits = |name, value| key(name).admits(&self.0, value);
         admits("planner.tolerance_m", s.tolerance_m)
+            && self.0.axes.probe_spindle_uncertainty_m <= 0.5 * s.tolerance_m
             && admits("planner.max_strikes", s.max_strikes as f64)
             && admits("planner.constant_velocity_m_per_s", s.constant_velocity_m_per_s)
     }
@@ -256,6 +257,8 @@ pub struct Planner {
     strike_table_velocity_rad_per_s: f64,
     park_clearance_m: f64,
     travel_min_m: f64,
+    /// `axes.probe_spindle_uncertainty_m`.
+    spindle_uncertainty_m: f64,
     start_limits: StartLimits,
     defaults: Settings,
     active: Option<Active>,
@@ -296,6 +299,7 @@ impl Planner {
                 .min(config.axes.table_max_velocity_rad_per_s),
             park_clearance_m: config.motion.park_clearance_m,
             travel_min_m: config.axes.slide_travel_min_m,
+            spindle_uncertainty_m: config.axes.probe_spindle_uncertainty_m,
             start_limits: StartLimits(config.clone()),
             defaults: Settings {
                 cycle_id: 0,
@@ -638,7 +642,11 @@ impl Planner {
     /// How the cycle ends after this measurement, if it does.
     fn end_after(&self, active: &Active, estimate: &OffsetEstimate) -> Option<CycleEnd> {
         let s = &active.settings;
-        if estimate.magnitude_m + CONFIDENCE_SIGMAS * estimate.magnitude_std_error_m < s.tolerance_m {
+        // What no measurement shows, the spindle calibration's uncertainty, is counted in.
+        let bound_m = estimate.magnitude_m
+            + CONFIDENCE_SIGMAS * estimate.magnitude_std_error_m
+            + self.spindle_uncertainty_m;
+        if bound_m < s.tolerance_m {
             Some(CycleEnd::Converged)
         } else if active.strikes >= s.max_strikes {
             Some(CycleEnd::StrikeLimit)
@@ -1108,6 +1116,32 @@ mod tests {
         });
         assert_eq!(done.expect("done").end, CycleEnd::Converged.code());
         assert_eq!(p.phase(), PlannerPhase::Idle);
+    }
+
+    /// A part measured 2.2 µm off is centred within 2.5 µm, but not if the spindle's
+    /// calibration may be 0.4 µm off (which no measurement shows); a calibration as uncertain
+    /// as half the tolerance is refused outright.
+    #[test]
+    fn the_spindle_calibrations_uncertainty_counts_against_the_tolerance() {
+        let with = |uncertainty_m: f64| {
+            CellConfig::from_toml_with_overrides(
+                "",
+                &[format!("axes.probe_spindle_uncertainty_m={uncertainty_m}")],
+            )
+        };
+        let converges = |uncertainty_m: f64| {
+            let mut p = Planner::new(&with(uncertainty_m).unwrap());
+            start(&mut p, 5, Strategy::EnergyEq13);
+            let (mut out, mut t) = (Vec::new(), 0);
+            revolution(&mut p, 2.2e-6, 0.0, &mut t, &mut out);
+            out.iter().any(|o| {
+                matches!(o, Output::Event(e) if e.kind == CycleEventKind::Done.code() && e.end == CycleEnd::Converged.code())
+            })
+        };
+        assert!(converges(0.0));
+        assert!(!converges(0.4e-6));
+        let refused = with(1.3e-6).unwrap_err().to_string();
+        assert!(refused.contains("axes.probe_spindle_uncertainty_m"), "{refused}");
     }
 
     #[test]

@@ -166,6 +166,9 @@ impl Envelope {
         c.axes.probe_spindle_error_m = (c.plant.probe_spindle_error_m + calibration_m).max(0.0);
         c.axes.probe_spindle_phase_rad =
             c.plant.probe_spindle_phase_rad + self.spindle_phase_error_rad * (2.0 * rng.uniform() - 1.0);
+        // What the calibration states of itself: its bounds, not this draw's error.
+        c.axes.probe_spindle_uncertainty_m =
+            self.spindle_calibration_error_m + self.spindle_phase_error_rad * c.axes.probe_spindle_error_m;
         c
     }
 
@@ -180,7 +183,7 @@ impl Envelope {
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
              mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm; unknown to the cell, \
              presliding stiffness {:e}–{:e} N/m (log-uniform), spindle error 0–{} µm at any phase \
-             (calibrated to ±{} µm and ±{} rad), probe drift ±{} nm/s. Axes to suit: travel [{}, {}] mm, \
+             (calibrated to ±{} µm and ±{} rad, the bound the cell counts against the tolerance), probe drift ±{} nm/s. Axes to suit: travel [{}, {}] mm, \
              home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
