@@ -1,7 +1,8 @@
 //! Contact detection during a strike, for any part/slide mass ratio: the encoder against the
-//! free-slide model driven by the force motion itself commanded.
+//! free-slide model driven by the force the drive applied (as its samples report it; else
+//! the force motion commanded).
 //!
-//! Integrating the commanded force less the believed friction over the slide mass gives the
+//! Integrating that force less the believed friction over the slide mass gives the
 //! model's displacement z; the measured position minus it, p = x − z, moves on a straight line
 //! while nothing else pushes the slide, whatever the servo does. A contact's impulse J takes
 //! J/m_slide off the slide's velocity, so from its onset p falls away from that line at the
