@@ -19,6 +19,9 @@ pub struct PositionController {
     friction_n: f64,
     viscous_n_s_per_m: f64,
     max_force_n: f64,
+    /// The fastest the position loop may ask the slide to go while it catches up with its
+    /// reference (see [`Self::force`]).
+    max_catch_up_m_per_s: f64,
     period_s: f64,
 }
 
@@ -35,6 +38,8 @@ impl PositionController {
             friction_n: m.slide_friction_n,
             viscous_n_s_per_m: m.slide_viscous_n_s_per_m,
             max_force_n: a.slide_max_force_n,
+            // Half way from the speed limit to where motion's own monitor trips overspeed.
+            max_catch_up_m_per_s: a.slide_max_velocity_m_per_s * (1.0 + 0.5 * m.overspeed_margin),
             period_s: config.servo_period_s(),
         }
     }
@@ -51,13 +56,20 @@ impl PositionController {
         (r.position_m - (velocity_before + 0.5 * r.acceleration_m_per_s2 * t) * t, velocity_before)
     }
 
-    /// The force for this period, within the motor's limit.
+    /// The force for this period, within the motor's limit. The PD loop written as the
+    /// velocity the position error asks for (the reference's, plus kp/kd of the error) and a
+    /// damper toward it, so that velocity can be capped: a slide that fell behind a reference
+    /// at the speed limit (a stall, a late command, the part pushing back) catches up no faster
+    /// than [`Self::max_catch_up_m_per_s`], not 13 mm/s over the limit for a period's lag
+    /// at 5000 mm/min (kp/kd = 157 /s). Below the cap it is the PD loop exactly.
     pub fn force(&self, slide_m: f64, slide_velocity_m_per_s: f64) -> f64 {
         let r = &self.reference;
         let (position_now, velocity_before) = self.reference_now();
+        let asked_m_per_s = (velocity_before
+            + self.kp_n_per_m / self.kd_n_s_per_m * (position_now - slide_m))
+            .clamp(-self.max_catch_up_m_per_s, self.max_catch_up_m_per_s);
         let force = self.mass_kg * r.acceleration_m_per_s2
-            + self.kp_n_per_m * (position_now - slide_m)
-            + self.kd_n_s_per_m * (velocity_before - slide_velocity_m_per_s)
+            + self.kd_n_s_per_m * (asked_m_per_s - slide_velocity_m_per_s)
             + self.friction_feed_forward(r.velocity_m_per_s);
         force.clamp(-self.max_force_n, self.max_force_n)
     }
@@ -116,7 +128,30 @@ mod tests {
         let extra = c.force(-10e-6, 0.0) - c.force(0.0, 0.0);
         assert!((extra - m * omega * omega * 10e-6).abs() < 1e-9, "{extra} N");
         // Clamped to the motor.
-        assert_eq!(c.force(-1.0, 0.0), config.axes.slide_max_force_n);
+        assert_eq!(c.force(0.0, -10.0), config.axes.slide_max_force_n);
+    }
+
+    #[test]
+    fn a_slide_behind_a_reference_at_the_speed_limit_catches_up_no_faster_than_the_cap() {
+        let (mut c, config) = controller();
+        let v_max = config.axes.slide_max_velocity_m_per_s;
+        let cap = v_max * (1.0 + 0.5 * config.motion.overspeed_margin);
+        c.reference = Reference::moving(0.01, v_max);
+        let (x, _) = c.reference_now();
+        let ff = c.friction_feed_forward(v_max);
+        // A period's travel behind (83 µm) at the limit: the PD loop would ask for
+        // kp/kd·83 µm, 13 mm/s over the limit; capped, the damper pulls to the cap only.
+        let lag_m = v_max * config.servo_period_s();
+        let kd = c.kd_n_s_per_m;
+        assert!((c.force(x - lag_m, v_max) - (ff + kd * (cap - v_max))).abs() < 1e-9);
+        // At the cap it asks for no more than friction; beyond it, for braking.
+        assert!((c.force(x - lag_m, cap) - ff).abs() < 1e-9);
+        assert!(c.force(x - lag_m, cap + 1e-3) < ff);
+        // Within the cap the loop is the PD loop: 10 µm behind at half the limit.
+        c.reference = Reference::moving(0.01, 0.5 * v_max);
+        let (x, v) = c.reference_now();
+        let extra = c.force(x - 10e-6, v) - c.force(x, v);
+        assert!((extra - c.kp_n_per_m * 10e-6).abs() < 1e-9, "{extra} N");
     }
 
     #[test]
