@@ -90,7 +90,7 @@ impl ServoImpact {
         let damping = 2.0 * damping_ratio_for_restitution(s.restitution) * (k * m).sqrt();
         let free_duration_s = core::f64::consts::PI * (m / k).sqrt();
         let dt = (free_duration_s / STEPS_PER_CONTACT).min(m_s / g / STEPS_PER_LOOP_TIME_CONSTANT);
-        let force = |x: &State| (k * x.penetration_m + damping * (x.slide_m_per_s - x.part_m_per_s)).max(0.0);
+        let force = |x: &State| Self::unclamped(x, k, damping).max(0.0);
         let rate = |x: &State| {
             let f = force(x);
             State {

@@ -102,7 +102,8 @@ pub struct StrikePeriod {
     pub slide_m: f64,
     /// Mean velocity over the period that ended with this sample.
     pub slide_velocity_m_per_s: f64,
-    /// Force commanded for that period, and that less the believed friction at that velocity.
+    /// Force the drive applied over that period (else the commanded one), and that less the
+    /// believed friction at that velocity.
     pub force_n: f64,
     pub net_force_n: f64,
     /// The force motion commanded for that period, less the same friction: what the model
