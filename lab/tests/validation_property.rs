@@ -30,8 +30,47 @@ struct Wild {
     periods_after: u32,
 }
 
+/// A command motion should take: a strike in range for the active cycle, from a fresh
+/// measurement, stopped or on the fly within the table's limit, parked at home.
+fn plausible() -> impl Strategy<Value = Wild> {
+    (
+        1u32..6,
+        -4.0..4.0f64,
+        -0.07..-0.04f64,
+        0.0025..0.08f64,
+        prop_oneof![Just(0.0), -6.0..6.0f64],
+        0u32..4000,
+    )
+        .prop_map(
+            |(
+                strike_number,
+                table_angle_rad,
+                expected_contact_m,
+                v,
+                table_velocity_rad_per_s,
+                periods_after,
+            )| {
+                Wild {
+                    cmd: ImpulseCommand {
+                        cycle_id: 7,
+                        strike_number,
+                        table_angle_rad,
+                        expected_contact_m,
+                        strike_velocity_m_per_s: v,
+                        table_velocity_rad_per_s,
+                        ..Default::default()
+                    },
+                    fresh_measurement: true,
+                    control_kind: None,
+                    periods_after,
+                }
+            },
+        )
+}
+
 fn wild() -> impl Strategy<Value = Wild> {
-    // Mostly plausible values (so many commands are accepted and executed), the rest wild.
+    // Each field mostly plausible, the rest wild: most of these are refused, for one reason
+    // or several.
     (
         prop_oneof![3 => Just(7u64), 1 => any::<u64>()],
         prop_oneof![3 => 1u32..6, 1 => any::<u32>()],
@@ -91,7 +130,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     /// The property; run by the test below, which also checks it was not vacuous.
-    fn nothing_outside_the_limits_is_executed(messages in prop::collection::vec(wild(), 1..6)) {
+    fn nothing_outside_the_limits_is_executed(messages in prop::collection::vec(prop_oneof![plausible(), wild()], 1..6)) {
         let config = CellConfig::default();
         let limits = ImpulseLimits::new(&config);
         let mut cell = ClosedLoop::new(&config);
@@ -138,7 +177,10 @@ proptest! {
 #[test]
 fn nothing_outside_the_limits_is_executed_whatever_is_sent() {
     nothing_outside_the_limits_is_executed();
-    // The property must have watched real, accepted strikes, not only refusals.
+    // The property must have watched real, accepted strikes, not only refusals. Half the
+    // messages are plausible, and about 73 of a run's ~190 are taken (the rest are refused as
+    // busy, or wild). When every message was drawn field by field, wild a quarter of the
+    // time, few were whole: 3 to 11 were taken per run, and once in CI only 1.
     let accepted = ACCEPTED.load(std::sync::atomic::Ordering::Relaxed);
-    assert!(accepted >= 3, "only {accepted} commands accepted over 64 cases");
+    assert!(accepted >= 24, "only {accepted} commands accepted over 64 cases (expected about 73)");
 }
