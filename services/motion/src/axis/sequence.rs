@@ -284,7 +284,7 @@ impl Axis {
         if !period.contiguous && !near_part && self.detector_blind_at_contact(&job, m) {
             let mut job = job;
             job.reruns += 1;
-            self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+            self.brake_from_the_slide(m);
             self.enter(Phase::Rerun { job, settled: 0 });
             return;
         }
@@ -386,7 +386,7 @@ impl Axis {
         r.contact_time_ns = m.time_ns;
         r.table_angle_at_contact_rad = m.table_rad;
         r.max_position_m = m.slide_m;
-        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+        self.brake_from_the_slide(m);
         self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
     }
 
@@ -603,17 +603,24 @@ impl Axis {
         self.end_job(stop, ImpulseOutcome::Failed, reason)
     }
 
-    /// Fails the strike and brakes from this very period (a reference merely reset to the
-    /// slide's motion would carry it on for one more).
+    /// Fails the strike and brakes from this very period.
     fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
         self.last_reason = reason;
+        self.brake_from_the_slide(m);
+        self.end_job(Phase::Brake { job: None, onset: None, settled: 0 }, ImpulseOutcome::Failed, reason)
+    }
+
+    /// Re-bases the reference on the slide's measured motion and brakes it over this period,
+    /// from within a period's step. The measurement is the period's start and the reference
+    /// its end: a reference merely put at the measurement lags the slide by a period, and
+    /// brakes it only from the next.
+    fn brake_from_the_slide(&mut self, m: &Measured) {
         self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         let stop = Goal::Velocity {
             target_m_per_s: 0.0,
             acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
         };
         self.controller.reference.advance(stop, self.period_s);
-        self.end_job(Phase::Brake { job: None, onset: None, settled: 0 }, ImpulseOutcome::Failed, reason)
     }
 
     fn fail_and_retract(&mut self, reason: Reason) -> Option<ImpulseReport> {

@@ -315,7 +315,16 @@ fn on_the_fly_run_up(gap_before_contact_m: Option<f64>) {
         };
         f.axis.on_sample(&sample, &mut f.out);
         let state = f.axis.state();
-        broken_off |= gap_before_contact_m.is_some() && gap_pending.is_none() && state == AxisState::Brake;
+        let breaks_off = gap_before_contact_m.is_some() && gap_pending.is_none() && state == AxisState::Brake;
+        if breaks_off && !broken_off {
+            // It brakes from where the slide is, from this very period (a reference put at the
+            // sample, not advanced over the period, would pull the slide back 50 µm).
+            let (now_m, velocity_m_per_s) = f.axis.controller.reference_now();
+            let resolution_m = f.config.axes.slide_encoder_resolution_m;
+            assert!((now_m - slide_m).abs() <= resolution_m, "reference {now_m} m, slide {slide_m} m");
+            assert!(f.axis.controller.reference.velocity_m_per_s < velocity_m_per_s, "brakes this period");
+        }
+        broken_off |= breaks_off;
         waited |= state == AxisState::AwaitingAngle;
         if state != AxisState::Strike {
             // Outside the run-up until it (once broken off, outside the part's swept circle).
