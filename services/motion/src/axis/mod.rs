@@ -156,7 +156,7 @@ impl Axis {
                 if matches!(self.phase, Phase::ErrorStop { .. }) {
                     return None;
                 }
-                let deceleration_m_per_s2 = self.plan_stop_from(self.guard.latest().as_ref());
+                let deceleration_m_per_s2 = self.plan_stop_between_samples();
                 self.end_job(
                     Phase::Stopping { deceleration_m_per_s2, settled: 0 },
                     ImpulseOutcome::Failed,
@@ -311,7 +311,7 @@ impl Axis {
         // Checked once the reference has advanced (and followed the drive through a gap).
         if self.phase.servoing() && self.monitor.following_error(self.controller.reference_now().0, m.slide_m)
         {
-            out.report = self.fault(Reason::FollowingError, Some(&m));
+            out.report = self.fault_after_the_step(Reason::FollowingError, &m);
         }
         self.command_drive(sample.sequence, &m, table_velocity, out);
     }

@@ -583,7 +583,8 @@ impl Axis {
     /// A controlled stop (abort or fault) from the measured state: spread over at least
     /// `STOP_PERIODS` periods (a one-period stop makes the position loop overshoot into
     /// reverse), never harder than the configured error-stop deceleration. Returns the
-    /// deceleration.
+    /// deceleration. The reference is put at the sample, the start of its period: a caller
+    /// past this period's step, or between samples, carries it on over the period.
     pub(super) fn plan_stop_from(&mut self, m: Option<&Measured>) -> f64 {
         let Some(m) = m else { return self.error_stop_deceleration_m_per_s2 };
         self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
@@ -601,6 +602,32 @@ impl Axis {
         let deceleration_m_per_s2 = self.plan_stop_from(m);
         let stop = Phase::ErrorStop { deceleration_m_per_s2, settled: 0, torque_off: false };
         self.end_job(stop, ImpulseOutcome::Failed, reason)
+    }
+
+    /// A fault found once this period's step is done: error-stop as [`Self::fault`], braking
+    /// over this period too (else the reference, put at the sample, lags the slide by a
+    /// period through the whole stop).
+    pub(super) fn fault_after_the_step(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
+        let report = self.fault(reason, Some(m));
+        if let Phase::ErrorStop { deceleration_m_per_s2, .. } = self.phase {
+            let stop = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration_m_per_s2 };
+            self.controller.reference.advance(stop, self.period_s);
+        }
+        report
+    }
+
+    /// The stop for a request, which comes between samples: planned from the last sample and
+    /// carried on over the period that sample's command acts over, since the next step starts
+    /// from that period's end (else the reference lags the slide by a period through the stop).
+    pub(super) fn plan_stop_between_samples(&mut self) -> f64 {
+        let latest = self.guard.latest();
+        let deceleration_m_per_s2 = self.plan_stop_from(latest.as_ref());
+        if let Some(m) = latest {
+            let coast =
+                Goal::Velocity { target_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+            self.controller.reference.advance(coast, self.period_s);
+        }
+        deceleration_m_per_s2
     }
 
     /// Fails the strike and brakes from this very period.

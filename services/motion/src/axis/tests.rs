@@ -88,6 +88,57 @@ fn following_error_latches_error_stop_below_the_speed_limit() {
     }
     assert_eq!(f.latched(), Some(Reason::FollowingError));
     assert!(x - home > bound, "tripped at {} m, inside the bound {bound} m", x - home);
+    // The stop starts from where the slide is in the period it trips (a reference put at the
+    // sample after the step lags the slide by a period's travel, here 50 µm).
+    let now_m = f.axis.controller.reference_now().0;
+    assert!((now_m - x).abs() < 1e-6, "the stop starts {} m from the slide", now_m - x);
+}
+
+/// An abort comes between samples. The stop starts from where the slide is, so a slide
+/// that follows its reference stays on it through the whole stop: a reference put back at
+/// the last sample lagged it by a period's travel to the end (the loop pulling back 16 N at
+/// 50 mm/s, and the stop ending a period short).
+#[test]
+fn an_abort_between_samples_stops_the_slide_from_where_it_is() {
+    let mut f = Feed::at_home();
+    f.axis.handle_cycle_event(&CycleEvent {
+        cycle_id: 3,
+        kind: CycleEventKind::Accepted.code(),
+        ..Default::default()
+    });
+    let v = f.config.motion.approach_velocity_m_per_s;
+    let cmd = ImpulseCommand {
+        cycle_id: 3,
+        strike_number: 1,
+        measured_at_ns: f.sequence * PERIOD_NS,
+        expected_contact_m: -0.040,
+        strike_velocity_m_per_s: 0.05,
+        ..Default::default()
+    };
+    assert!(f.axis.handle_impulse(&cmd).is_none());
+    let mut x = f.config.axes.slide_home_m;
+    let mut at_speed = 0;
+    while at_speed < 5 {
+        f.sample(x, DRIVE_ENABLED);
+        x = f.axis.controller.reference.position_m;
+        let cruising = f.axis.state() == AxisState::Approach
+            && (f.axis.controller.reference.velocity_m_per_s - v).abs() < 1e-9;
+        at_speed = if cruising { at_speed + 1 } else { 0 };
+        assert!(f.sequence < 10_000, "never reached the approach's speed: {:?}", f.axis.state());
+    }
+    let report =
+        f.axis.handle_control(&ControlRequest { kind: ControlKind::Abort.code(), ..Default::default() });
+    assert_eq!(report.map(|r| Reason::from_code(r.reason)), Some(Some(Reason::Aborted)));
+    let mut last_m = x;
+    while f.axis.state() == AxisState::Stopping {
+        f.sample(x, DRIVE_ENABLED);
+        let now_m = f.axis.controller.reference_now().0;
+        assert!((now_m - x).abs() < 1e-6, "the stop's reference is {} m from the slide", now_m - x);
+        assert!(x >= last_m - 1e-9, "the slide was pulled back to {x} m from {last_m} m");
+        last_m = x;
+        x = f.axis.controller.reference.position_m;
+        assert!(f.sequence < 20_000, "the stop never ended");
+    }
 }
 
 #[test]
