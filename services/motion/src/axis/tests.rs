@@ -53,6 +53,12 @@ impl Feed {
         &self.out
     }
 
+    /// The planner announces that it accepted cycle `cycle_id`.
+    fn accept_cycle(&mut self, cycle_id: u64) {
+        let accepted = CycleEvent { cycle_id, kind: CycleEventKind::Accepted.code(), ..Default::default() };
+        self.axis.handle_cycle_event(&accepted);
+    }
+
     fn latched(&self) -> Option<Reason> {
         (self.axis.state() == AxisState::ErrorStop)
             .then(|| Reason::from_code(self.axis.status(false).last_reason))
@@ -101,11 +107,7 @@ fn following_error_latches_error_stop_below_the_speed_limit() {
 #[test]
 fn an_abort_between_samples_stops_the_slide_from_where_it_is() {
     let mut f = Feed::at_home();
-    f.axis.handle_cycle_event(&CycleEvent {
-        cycle_id: 3,
-        kind: CycleEventKind::Accepted.code(),
-        ..Default::default()
-    });
+    f.accept_cycle(3);
     let v = f.config.motion.approach_velocity_m_per_s;
     let cmd = ImpulseCommand {
         cycle_id: 3,
@@ -319,11 +321,7 @@ fn on_the_fly_run_up(gap_before_contact_m: Option<f64>) {
     let encoders = cell_shared::geometry::Encoders::new(&f.config.axes);
     let (omega, target_rad, contact_m, v) = (6.0, 2.0, -0.040, 0.05);
     let alpha_max = f.config.axes.table_max_acceleration_rad_per_s2;
-    f.axis.handle_cycle_event(&CycleEvent {
-        cycle_id: 3,
-        kind: CycleEventKind::Accepted.code(),
-        ..Default::default()
-    });
+    f.accept_cycle(3);
     let cmd = ImpulseCommand {
         cycle_id: 3,
         strike_number: 1,
@@ -404,11 +402,7 @@ fn on_the_fly_run_up(gap_before_contact_m: Option<f64>) {
 #[test]
 fn a_parked_slide_goes_home_when_no_impulse_comes() {
     let mut f = Feed::at_home();
-    f.axis.handle_cycle_event(&CycleEvent {
-        cycle_id: 3,
-        kind: CycleEventKind::Accepted.code(),
-        ..Default::default()
-    });
+    f.accept_cycle(3);
     let home_m = f.config.axes.slide_home_m;
     let park_m = home_m + 0.03;
     f.axis.enter(Phase::Park { target_m: park_m, table_rad_per_s: 0.0 });
