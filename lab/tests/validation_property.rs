@@ -178,7 +178,7 @@ proptest! {
 fn nothing_outside_the_limits_is_executed_whatever_is_sent() {
     nothing_outside_the_limits_is_executed();
     // The property must have watched real, accepted strikes, not only refusals. Half the
-    // messages are plausible, and about 73 of a run's ~190 are taken (the rest are refused as
+    // messages are plausible, and about 73 of a run's ~200 are taken (the rest are refused as
     // busy, or wild). When every message was drawn field by field, wild a quarter of the
     // time, few were whole: 3 to 11 were taken per run, and once in CI only 1.
     let accepted = ACCEPTED.load(std::sync::atomic::Ordering::Relaxed);

@@ -144,7 +144,7 @@ impl StartLimits {
     fn admit(&self, s: &Settings) -> bool {
         let admits = |name, value| key(name).admits(&self.0, value);
         admits("planner.tolerance_m", s.tolerance_m)
-            && self.0.axes.probe_spindle_uncertainty_m <= 0.5 * s.tolerance_m
+            && self.0.axes.probe_spindle_uncertainty_m <= CellConfig::max_spindle_uncertainty_m(s.tolerance_m)
             && admits("planner.max_strikes", s.max_strikes as f64)
             && admits("planner.constant_velocity_m_per_s", s.constant_velocity_m_per_s)
     }

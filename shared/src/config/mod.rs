@@ -159,6 +159,13 @@ impl CellConfig {
         self.planner.tolerance_um.map_or(self.planner.tolerance_m, |um| um * 1e-6)
     }
 
+    /// The most `axes.probe_spindle_uncertainty_m` may be for a tolerance: half of it (of at
+    /// least 0, so a bad tolerance is the tolerance's error, not this key's). Checked on the
+    /// configuration's tolerance and on each start request's.
+    pub fn max_spindle_uncertainty_m(tolerance_m: f64) -> f64 {
+        0.5 * tolerance_m.max(0.0)
+    }
+
     /// Largest offset of a part's centre from the table axis that the slide can still reach:
     /// the part's near edge, turned toward the slide, stays ahead of the tip at home.
     pub fn max_part_offset_m(&self) -> f64 {

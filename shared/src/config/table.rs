@@ -156,10 +156,9 @@ section! {
         probe_spindle_phase_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
         /// How far that calibration may be off (the amplitude of the first harmonic it may
         /// leave in): no measurement can show it, so the planner counts it against the
-        /// tolerance before it calls a part centred. (A bad tolerance is the tolerance's
-        /// error, not this key's: the bound is taken from it at no less than 0.)
+        /// tolerance before it calls a part centred.
         probe_spindle_uncertainty_m: f64 = 0.0, "m",
-            real(Num(0.0), Derived("half the tolerance", |c| 0.5 * c.tolerance_m().max(0.0)));
+            real(Num(0.0), Derived("half the tolerance", |c| CellConfig::max_spindle_uncertainty_m(c.tolerance_m())));
     }
 }
 

@@ -301,10 +301,9 @@ impl Axis {
             }
             // The rest of the contact: the slide coasts on at the velocity it has (friction
             // feed-forward alone; the strike reference would push it after the part).
-            let v = m.slide_velocity_m_per_s;
-            self.controller.reference = Reference::moving(m.slide_m, v);
-            let coast = Goal::Velocity { target_m_per_s: v, acceleration_m_per_s2: 0.0 };
-            self.controller.reference.advance(coast, self.period_s);
+            let coast =
+                Goal::Velocity { target_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
+            self.follow_the_slide_toward(coast, m);
             self.phase = Phase::Strike { job, detector };
             return;
         }
@@ -364,12 +363,11 @@ impl Axis {
         job.report.contact_time_ns = m.time_ns;
         job.report.table_angle_at_contact_rad = m.table_rad;
         job.report.max_position_m = m.slide_m;
-        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         let half_speed = Goal::Velocity {
             target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
             acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
         };
-        self.controller.reference.advance(half_speed, self.period_s);
+        self.follow_the_slide_toward(half_speed, m);
         self.enter(Phase::Brake { job: Some(job), onset: Some(detector), settled: 0 });
     }
 
@@ -637,17 +635,22 @@ impl Axis {
         self.end_job(Phase::Brake { job: None, onset: None, settled: 0 }, ImpulseOutcome::Failed, reason)
     }
 
-    /// Re-bases the reference on the slide's measured motion and brakes it over this period,
-    /// from within a period's step. The measurement is the period's start and the reference
-    /// its end: a reference merely put at the measurement lags the slide by a period, and
-    /// brakes it only from the next.
+    /// Re-bases the reference on the slide's measured motion and brakes it over this period.
     fn brake_from_the_slide(&mut self, m: &Measured) {
-        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
         let stop = Goal::Velocity {
             target_m_per_s: 0.0,
             acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
         };
-        self.controller.reference.advance(stop, self.period_s);
+        self.follow_the_slide_toward(stop, m);
+    }
+
+    /// Re-bases the reference on the slide's measured motion and advances it over this period
+    /// toward `goal`, from within a period's step. The measurement is the period's start and
+    /// the reference its end: a reference merely put at the measurement lags the slide by a
+    /// period, and acts on the goal only from the next.
+    fn follow_the_slide_toward(&mut self, goal: Goal, m: &Measured) {
+        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
+        self.controller.reference.advance(goal, self.period_s);
     }
 
     fn fail_and_retract(&mut self, reason: Reason) -> Option<ImpulseReport> {
