@@ -10,5 +10,6 @@ pub mod exit;
 pub mod geometry;
 pub mod messages;
 pub mod probe;
+pub mod request_order;
 pub mod services;
 pub mod stream;

@@ -491,7 +491,7 @@ pub struct ControlRequest {
 
 /// Motion's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.MotionStatus.v3")]
+#[type_name("cell.MotionStatus.v4")]
 #[repr(C)]
 pub struct MotionStatus {
     pub process_id: u32,
@@ -507,6 +507,9 @@ pub struct MotionStatus {
     pub last_request_result: u32,
     pub active_cycle_id: u64,
     pub last_handled_request_id: u64,
+    /// `request_id` of the newest abort (or shutdown) handled (0: none yet): motion follows
+    /// no cycle asked for before it (`cell_shared::request_order`).
+    pub aborts_through_request_id: u64,
     pub periods: u64,
     pub missed_periods: u64,
     pub overruns: u64,
@@ -516,6 +519,13 @@ pub struct MotionStatus {
     pub slide_position_m: f64,
     pub slide_velocity_m_per_s: f64,
     pub table_angle_rad: f64,
+    pub table_velocity_rad_per_s: f64,
+    /// 1 when both axes are at rest by motion's measurement: in a state that moves
+    /// nothing, the slide still, the table stopped where it is meant to stop (error-stop,
+    /// torque off, standstill after an abort) or turning at its idle speed (error-stop is
+    /// not rest until they have stopped).
+    pub axes_settled: u32,
+    pub _reserved: u32,
     pub last_sample_time_ns: u64,
     /// Wake-up lateness (sample published → motion awake) percentiles.
     pub wake_p50_ns: u64,
@@ -538,7 +548,7 @@ pub const RT_NO_PIN: u32 = 4;
 
 /// Planner's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.PlannerStatus.v2")]
+#[type_name("cell.PlannerStatus.v3")]
 #[repr(C)]
 pub struct PlannerStatus {
     pub process_id: u32,
@@ -556,6 +566,11 @@ pub struct PlannerStatus {
     pub cycle_time_s: f64,
     /// Where it went.
     pub phase_times: CyclePhaseTimes,
+    /// `request_id` of the newest abort (or shutdown) handled (0: none yet): no cycle
+    /// asked for before it runs from then on. Published at once after handling it.
+    pub aborts_through_request_id: u64,
+    /// The cycle that abort stopped (0: none was running).
+    pub aborted_cycle_id: u64,
 }
 
 /// Plant simulator's periodic status.
@@ -596,6 +611,9 @@ coded_enum!(
         Lost = 2 => "written as a lost cycle",
         /// It could not be written (full disk, no permission): see the recorder's log.
         Failed = 3 => "could not be written",
+        /// Written, but its recording was dropped (the disk filled while recording, or the
+        /// file could not be made): its summary.json says why.
+        WrittenWithoutRecording = 4 => "written without its recording (the disk filled, or the file could not be made)",
     }
 );
 
@@ -623,7 +641,7 @@ pub struct RecorderStatus {
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
 /// by motion or the planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.GroundTruth.v4")]
+#[type_name("cell.GroundTruth.v5")]
 #[repr(C)]
 pub struct GroundTruth {
     pub time_ns: u64,
@@ -638,6 +656,7 @@ pub struct GroundTruth {
     pub slide_position_m: f64,
     pub slide_velocity_m_per_s: f64,
     pub table_angle_rad: f64,
+    pub table_velocity_rad_per_s: f64,
     pub contact_force_n: f64,
     /// Number of tip/part contacts so far.
     pub contacts: u64,

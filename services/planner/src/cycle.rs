@@ -13,6 +13,7 @@ use cell_shared::messages::{
     SensorSample, Strategy,
 };
 use cell_shared::probe::Probe;
+use cell_shared::request_order::AbortLine;
 use cell_shared::stream::SuccessorCheck;
 use nalgebra::Vector2;
 
@@ -271,6 +272,10 @@ pub struct Planner {
     motion_state: Option<AxisState>,
     /// Motion's status stopped arriving (judged by the caller, who owns the clock).
     motion_silent: bool,
+    /// The starts the aborts handled so far cancel.
+    aborts: AbortLine,
+    /// The cycle the newest abort stopped (0: none was running).
+    aborted_cycle_id: u64,
 }
 
 impl Planner {
@@ -316,6 +321,8 @@ impl Planner {
             rejected_samples: 0,
             motion_state: None,
             motion_silent: false,
+            aborts: AbortLine::default(),
+            aborted_cycle_id: 0,
         }
     }
 
@@ -337,6 +344,8 @@ impl Planner {
         s.process_id = std::process::id();
         s.phase = self.phase().code();
         s.mode = self.mode.code();
+        s.aborts_through_request_id = self.aborts.through_request_id();
+        s.aborted_cycle_id = self.aborted_cycle_id;
         if let Some(a) = &self.active {
             s.cycle_id = a.settings.cycle_id;
             s.strikes = a.strikes;
@@ -373,12 +382,23 @@ impl Planner {
     pub fn on_control(&mut self, req: &ControlRequest, out: &mut Vec<Output>) {
         match ControlKind::from_code(req.kind) {
             Some(ControlKind::StartCycle) => self.start(req, out),
-            Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
-                if self.active.is_some() {
-                    self.finish(CycleEnd::Aborted, 0, out);
-                }
-            }
+            Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => self.abort(req, out),
             Some(ControlKind::Reset) | Some(ControlKind::PlacePart) | None => {}
+        }
+    }
+
+    /// Stops the cycle running if it was asked for before this abort (a shutdown stops any),
+    /// and refuses from now on every start asked for before it that comes late.
+    fn abort(&mut self, req: &ControlRequest, out: &mut Vec<Output>) {
+        let shutdown = ControlKind::from_code(req.kind) == Some(ControlKind::Shutdown);
+        let running = self.active.as_ref().map(|a| a.settings.cycle_id);
+        let stops = running.filter(|&id| shutdown || id < req.request_id);
+        self.aborts.on_abort(req.request_id);
+        if stops.is_some() {
+            self.finish(CycleEnd::Aborted, 0, out);
+        }
+        if req.request_id >= self.aborts.through_request_id() {
+            self.aborted_cycle_id = stops.unwrap_or(0);
         }
     }
 
@@ -391,6 +411,9 @@ impl Planner {
                 ..Default::default()
             }))
         };
+        if self.aborts.cancels(req.request_id) {
+            return reject(CycleEnd::Aborted, out);
+        }
         if self.active.is_some() {
             return reject(CycleEnd::Busy, out);
         }
@@ -979,6 +1002,47 @@ mod tests {
             [Output::Event(e)] => *e,
             other => panic!("expected one event, got {other:?}"),
         }
+    }
+
+    fn control(planner: &mut Planner, id: u64, kind: ControlKind) -> Vec<Output> {
+        let mut out = Vec::new();
+        planner.on_control(
+            &ControlRequest { request_id: id, kind: kind.code(), ..Default::default() },
+            &mut out,
+        );
+        out
+    }
+
+    /// Two CLIs' requests reach the planner in either order: an abort cancels every start
+    /// asked for before it, running or still to come, and no start asked for after it.
+    #[test]
+    fn an_abort_cancels_the_starts_asked_for_before_it_whichever_arrives_first() {
+        let config = CellConfig::default();
+        // The abort first, then the start asked for before it: refused as aborted.
+        let mut p = Planner::new(&config);
+        assert!(control(&mut p, 20, ControlKind::Abort).is_empty(), "nothing was running");
+        assert_eq!((p.status().aborts_through_request_id, p.status().aborted_cycle_id), (20, 0));
+        let refused = only_event(&start(&mut p, 10, Strategy::Adaptive));
+        assert_eq!(refused.event_kind(), Some(CycleEventKind::Rejected));
+        assert_eq!(CycleEnd::from_code(refused.end), Some(CycleEnd::Aborted));
+        assert_eq!(p.phase(), PlannerPhase::Idle);
+        // A start asked for after it runs, and an older abort arriving late leaves it alone.
+        let accepted = only_event(&start(&mut p, 30, Strategy::Adaptive));
+        assert_eq!(accepted.event_kind(), Some(CycleEventKind::Accepted));
+        assert!(control(&mut p, 25, ControlKind::Abort).is_empty());
+        assert_ne!(p.phase(), PlannerPhase::Idle);
+        assert_eq!(p.status().aborts_through_request_id, 25);
+        // A newer abort ends it and says so.
+        let done = only_event(&control(&mut p, 40, ControlKind::Abort));
+        assert_eq!(
+            (done.event_kind(), CycleEnd::from_code(done.end)),
+            (Some(CycleEventKind::Done), Some(CycleEnd::Aborted))
+        );
+        assert_eq!((p.status().aborts_through_request_id, p.status().aborted_cycle_id), (40, 30));
+        // A shutdown stops any cycle.
+        start(&mut p, 50, Strategy::Adaptive);
+        let done = only_event(&control(&mut p, 45, ControlKind::Shutdown));
+        assert_eq!(CycleEnd::from_code(done.end), Some(CycleEnd::Aborted));
     }
 
     #[test]

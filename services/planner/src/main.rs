@@ -148,6 +148,7 @@ fn run_realtime(
         motion.poll(&cell.ports.motion_status, cell.planner, &mut cell.out)?;
         while let Some(request) = cell.ports.control.receive()? {
             on_control(cell.planner, &mut cell.out, &request);
+            cell.next_status = Instant::now(); // its sender waits for the answer
         }
         cell.drain_reports()?;
         while let Some(sample) = cell.ports.sensor.receive()? {
@@ -202,8 +203,10 @@ fn run_lockstep(
         motion.await_answer(prefix, drive, newest)?;
         motion.poll_status(&cell.ports.motion_status, cell.planner, &mut cell.out, samples.len() as u64)?;
         let control = &cell.ports.control;
+        let mut answered = false;
         let mut take = |request: &ControlRequest| {
             on_control(cell.planner, &mut cell.out, request);
+            answered = true;
             Ok(())
         };
         pending
@@ -214,6 +217,10 @@ fn run_lockstep(
             cell.on_sample(&sample);
         }
         cell.publish()?;
+        if answered {
+            cell.next_status = Instant::now(); // its sender waits for the answer
+            cell.publish_status_when_due()?;
+        }
         let idle = cell.planner.phase() == PlannerPhase::Idle;
         let flags = if idle { PLANNER_IDLE } else { 0 };
         acks.send_copy(LockstepAck { answers_sequence: newest, role, flags, process_id })?;

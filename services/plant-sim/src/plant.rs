@@ -683,6 +683,7 @@ impl Plant {
             slide_position_m: self.slide_x_m,
             slide_velocity_m_per_s: self.slide_v_m_per_s,
             table_angle_rad: self.table_angle_rad,
+            table_velocity_rad_per_s: self.table_rate_rad_per_s,
             contact_force_n: self.contact_force_n,
             contacts: self.contacts,
             last_contact_duration_s: self.last_contact_duration_s,

@@ -206,13 +206,16 @@ pub fn place_request(
 /// it writes the record).
 pub const HOME_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// Whether motion has finished moving after a cycle: at standstill at home, or stopped for
-/// good (error-stop, torque off).
-pub fn slide_home_or_stopped(motion: &MotionStatus, config: &CellConfig) -> bool {
+/// Whether the cell has finished moving after a cycle, by motion's own measurement: both
+/// axes at rest (the slide still, the table steady), the slide at home when it stands
+/// still, or stopped where it is for good (error-stop, torque off). Being in error-stop is
+/// not rest: a slide braking and a table running down are still moving.
+pub fn axes_at_rest(motion: &MotionStatus, config: &CellConfig) -> bool {
     let home = (motion.slide_position_m - config.axes.slide_home_m).abs() < 1e-4;
+    let settled = motion.axes_settled != 0;
     match AxisState::from_code(motion.state) {
-        Some(AxisState::Standstill) => home,
-        Some(AxisState::ErrorStop | AxisState::Disabled) => true,
+        Some(AxisState::Standstill) => home && settled,
+        Some(AxisState::ErrorStop | AxisState::Disabled) => settled,
         _ => false,
     }
 }

@@ -258,6 +258,15 @@ fn activity(status: &CellStatus) -> String {
 /// The planner's refusal of a start request, as the CLI reports it.
 fn refusal(event: &CycleEvent) -> CliError {
     let end = CycleEnd::from_code(event.end).unwrap_or(CycleEnd::InvalidRequest);
+    if end == CycleEnd::Aborted {
+        return CliError::new(
+            exit::CYCLE_FAILED,
+            format!(
+                "cycle {} aborted before it began: an abort was asked for after this start",
+                event.cycle_id
+            ),
+        );
+    }
     let code = match end {
         CycleEnd::Busy => exit::BUSY,
         CycleEnd::MotionErrorStop => exit::ERROR_STOP,

@@ -1,7 +1,7 @@
 //! The recorder daemon: lives with the cell and records every cycle it runs, whoever
 //! started it (`run`, `start`, `start --detach`, a script on another terminal) and however
-//! that terminal fares (closed, killed). A cycle is recorded from its start request to the
-//! slide home after its end; a refused start leaves nothing; a cycle whose end never comes
+//! that terminal fares (closed, killed). A cycle is recorded from its start request to both
+//! axes at rest after its end (the slide home, or stopped where an error-stop left it); a refused start leaves nothing; a cycle whose end never comes
 //! (planner restarted, the cell brought down mid-cycle) is written as a lost cycle, and so
 //! is one left `.incomplete` by a recorder that was killed, when the next one starts. After
 //! each record the retention rule runs (`retention`). The record holds the configuration
@@ -17,7 +17,7 @@ use cell_shared::services;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 
-use crate::client::{slide_home_or_stopped, CellClient, CellStatus, HOME_TIMEOUT};
+use crate::client::{axes_at_rest, CellClient, CellStatus, HOME_TIMEOUT};
 use crate::follow::{CycleFollower, Next};
 use crate::record::{self, CycleRecorder, Origin};
 use crate::recorder::Traffic;
@@ -120,8 +120,15 @@ impl Keeper {
             self.on_event(&event, now);
         }
         if let Some((_, ended_at)) = self.active.as_ref().and_then(|a| a.ended.as_ref()) {
-            let home = self.cell.motion.is_some_and(|m| slide_home_or_stopped(&m, &self.config));
-            if home || ended_at.elapsed() > HOME_TIMEOUT {
+            // The stop is part of the cycle's record: it runs on until motion measures both
+            // axes at rest, at most HOME_TIMEOUT after the cycle's end.
+            let at_rest = self.cell.motion.is_some_and(|m| axes_at_rest(&m, &self.config));
+            if !at_rest && ended_at.elapsed() > HOME_TIMEOUT {
+                tracing::warn!(
+                    "the axes were not at rest {HOME_TIMEOUT:?} after the cycle's end: its record ends moving"
+                );
+            }
+            if at_rest || ended_at.elapsed() > HOME_TIMEOUT {
                 self.write_ended();
             }
         }
@@ -165,6 +172,9 @@ impl Keeper {
                 }
                 let summary = active.follower.summary(&done, &self.cell, now);
                 active.ended = Some((summary, now));
+                // The end on disk now: a recorder killed before the record is written
+                // leaves it for the next one to finish the record with.
+                self.traffic.flush();
             }
             _ => {}
         }
@@ -208,10 +218,16 @@ impl Keeper {
         self.finish(id, result, RecordResult::Lost);
     }
 
-    fn finish(&mut self, id: u64, result: Result<std::path::PathBuf, String>, kind: RecordResult) {
+    /// Says how cycle `id`'s record went: `kind` (written, or as a lost cycle), without its
+    /// recording when that was dropped (a full disk), or that it failed.
+    fn finish(&mut self, id: u64, result: Result<record::Written, String>, kind: RecordResult) {
         let kind = match result {
-            Ok(folder) => {
-                tracing::info!(cycle_id = id, folder = %folder.display(), "run record {}", kind.describe());
+            Ok(written) => {
+                let kind = match kind {
+                    RecordResult::Written if !written.with_recording => RecordResult::WrittenWithoutRecording,
+                    kind => kind,
+                };
+                tracing::info!(cycle_id = id, folder = %written.folder.display(), "run record {}", kind.describe());
                 kind
             }
             Err(why) => {

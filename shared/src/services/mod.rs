@@ -74,9 +74,10 @@ pub const MOTION_STATUS: Topic<MotionStatus> = Topic::new("status/motion", STATU
 pub const PLANNER_STATUS: Topic<PlannerStatus> = Topic::new("status/planner", STATUS);
 pub const PLANT_STATUS: Topic<PlantStatus> = Topic::new("status/plant-sim", STATUS);
 pub const RECORDER_STATUS: Topic<RecorderStatus> = Topic::new("status/recorder", STATUS);
-/// Plant → supervisor, tests. Simulation only.
+/// Plant → supervisor, tests. Simulation only. The recorder reads it in bursts and may be
+/// stalled (descheduled, stopped): 8 s of samples at 1 kHz buffered, as for the sensor.
 pub const GROUND_TRUTH: Topic<GroundTruth> =
-    Topic::new("ground-truth", Qos { history: 1, buffer: 2048, max_publishers: 1, max_subscribers: 8 });
+    Topic::new("ground-truth", Qos { history: 1, buffer: 8192, max_publishers: 1, max_subscribers: 8 });
 
 /// Plant notifies after each sensor sample (motion waits on it).
 pub const SENSOR_WAKEUP: Wakeup = Wakeup { suffix: "sensor-wakeup" };

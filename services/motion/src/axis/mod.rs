@@ -24,6 +24,7 @@ use cell_shared::messages::{
     ImpulseOutcome, ImpulseReport, MotionStatus, Reason, SensorSample, DRIVE_ENABLED, DRIVE_HOLD,
     DRIVE_QUICK_STOP, MOTION_AT_REST,
 };
+use cell_shared::request_order::AbortLine;
 
 use crate::trajectory::Reference;
 use crate::validate::{check_impulse, ImpulseLimits};
@@ -68,6 +69,11 @@ pub struct Axis {
     active_cycle_id: u64,
     last_strike_number: u32,
     last_request_id: u64,
+    /// The request id the last status published said was handled.
+    reported_request_id: u64,
+    /// The starts the aborts handled so far cancel: motion follows no such cycle, whatever
+    /// the planner (which may hear of the abort later) announces.
+    aborts: AbortLine,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
     /// The force of the last command sent.
@@ -79,6 +85,12 @@ pub struct Axis {
     /// The state the last status published said.
     reported_state: Option<AxisState>,
 }
+
+/// Below this the slide counts as still: 20 counts of the 50 nm encoder per millisecond
+/// period, well above its quantisation and well below any move.
+const SETTLED_SLIDE_SPEED_M_PER_S: f64 = 1e-3;
+/// Below this the table counts as still (a few counts of its encoder per period).
+const SETTLED_TABLE_RATE_RAD_PER_S: f64 = 0.02;
 
 impl Axis {
     pub fn new(config: &CellConfig) -> Self {
@@ -109,6 +121,8 @@ impl Axis {
             active_cycle_id: 0,
             last_strike_number: 0,
             last_request_id: 0,
+            reported_request_id: 0,
+            aborts: AbortLine::default(),
             last_impulse_end_ns: 0,
             last_force_n: 0.0,
             drive_hold: DriveHold::new(a.slide_home_m),
@@ -127,6 +141,22 @@ impl Axis {
             && self.controller.reference.velocity_m_per_s == 0.0
     }
 
+    /// Both axes at rest by motion's own measurement: in a state that moves nothing, the
+    /// slide still, and the table stopped where it is meant to stop (an error-stop, torque
+    /// off, a standstill after an abort); a standstill table that is meant to turn (at the
+    /// measuring speed, ready for the next cycle) is doing its idle duty. An error-stop is
+    /// not rest until the slide and the table have come to a stop.
+    pub fn axes_settled(&self) -> bool {
+        let Some(m) = self.guard.latest() else { return false };
+        let table_meant_to_stop = match self.phase {
+            Phase::Standstill => self.table.standstill_rad_per_s == 0.0,
+            _ => true,
+        };
+        self.at_rest()
+            && m.slide_velocity_m_per_s.abs() < SETTLED_SLIDE_SPEED_M_PER_S
+            && (!table_meant_to_stop || m.table_rate_rad_per_s.abs() < SETTLED_TABLE_RATE_RAD_PER_S)
+    }
+
     /// Standing still beside the part, on the fly: the slide goes home when the cycle ends,
     /// so there is still something to do (a lockstep plant must not hold its clock).
     fn parked_away(&self) -> bool {
@@ -142,7 +172,12 @@ impl Axis {
             // announcement (see `handle_cycle_event`), so a refused second start cannot
             // displace the running cycle.
             Some(ControlKind::StartCycle) | Some(ControlKind::PlacePart) => None,
+            Some(ControlKind::Abort) if !self.abort_applies(req.request_id) => {
+                self.aborts.on_abort(req.request_id);
+                None
+            }
             Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
+                self.aborts.on_abort(req.request_id);
                 self.active_cycle_id = 0;
                 // Both axes stop: the table ramps down at its acceleration limit and stays
                 // at rest until the next cycle; a slide parked near the part goes home.
@@ -180,10 +215,18 @@ impl Axis {
         }
     }
 
+    /// An abort stops the cycle running when that cycle was asked for before it, and
+    /// whatever moves when no cycle runs; a cycle asked for after the abort carries on.
+    fn abort_applies(&self, abort_request_id: u64) -> bool {
+        self.active_cycle_id == 0 || self.active_cycle_id < abort_request_id
+    }
+
     /// Follows the planner's cycle announcements: impulses are accepted only for the cycle
-    /// the planner accepted and has not yet ended.
+    /// the planner accepted and has not yet ended, and not for one an abort cancelled (the
+    /// planner may announce it before it hears of the abort).
     pub fn handle_cycle_event(&mut self, event: &CycleEvent) {
         match event.event_kind() {
+            Some(CycleEventKind::Accepted) if self.aborts.cancels(event.cycle_id) => {}
             Some(CycleEventKind::Accepted) => {
                 self.active_cycle_id = event.cycle_id;
                 self.last_strike_number = 0;
@@ -334,7 +377,9 @@ impl Axis {
             slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
             table_velocity_rad_per_s: self.table.limited(table_velocity),
             flags: if torque_on { DRIVE_ENABLED } else { 0 },
-            motion_flags: if self.at_rest() && !self.parked_away() { MOTION_AT_REST } else { 0 },
+            // A lockstep plant holds its clock only once the axes have stopped moving: a
+            // clock held on a braking slide or a running-down table would freeze them.
+            motion_flags: if self.axes_settled() && !self.parked_away() { MOTION_AT_REST } else { 0 },
         };
         self.enabled_periods = if torque_on { self.enabled_periods.saturating_add(1) } else { 0 };
     }
@@ -383,13 +428,16 @@ impl Axis {
 
     /// Whether the period of `sequence` publishes a status: every
     /// [`STATUS_EVERY_PERIODS`](cell_shared::services::STATUS_EVERY_PERIODS), and whenever the
-    /// state has changed since the last (the planner and `watch` see each transition).
+    /// state has changed since the last (the planner and `watch` see each transition), and
+    /// after each request handled (its sender waits for the answer).
     pub fn status_due(&mut self, sequence: u64) -> bool {
         let state = self.state();
         let due = sequence.is_multiple_of(cell_shared::services::STATUS_EVERY_PERIODS)
-            || self.reported_state != Some(state);
+            || self.reported_state != Some(state)
+            || self.reported_request_id != self.last_request_id;
         if due {
             self.reported_state = Some(state);
+            self.reported_request_id = self.last_request_id;
         }
         due
     }
@@ -404,10 +452,13 @@ impl Axis {
             realtime: realtime as u32,
             active_cycle_id: self.active_cycle_id,
             last_handled_request_id: self.last_request_id,
+            aborts_through_request_id: self.aborts.through_request_id(),
             periods: self.periods,
             slide_position_m: m.slide_m,
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
             table_angle_rad: m.table_rad,
+            table_velocity_rad_per_s: m.table_rate_rad_per_s,
+            axes_settled: self.axes_settled() as u32,
             last_sample_time_ns: m.time_ns,
             rejected_samples: self.guard.refused(),
             ..Default::default()

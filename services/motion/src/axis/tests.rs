@@ -128,8 +128,8 @@ fn an_abort_between_samples_stops_the_slide_from_where_it_is() {
         at_speed = if cruising { at_speed + 1 } else { 0 };
         assert!(f.sequence < 10_000, "never reached the approach's speed: {:?}", f.axis.state());
     }
-    let report =
-        f.axis.handle_control(&ControlRequest { kind: ControlKind::Abort.code(), ..Default::default() });
+    let abort = ControlRequest { request_id: 4, kind: ControlKind::Abort.code(), ..Default::default() };
+    let report = f.axis.handle_control(&abort);
     assert_eq!(report.map(|r| Reason::from_code(r.reason)), Some(Some(Reason::Aborted)));
     let mut last_m = x;
     while f.axis.state() == AxisState::Stopping {
@@ -425,4 +425,57 @@ fn a_parked_slide_goes_home_when_no_impulse_comes() {
         }
     }
     panic!("the slide never went home: {:?} at {}", f.axis.state(), f.axis.controller.reference.position_m);
+}
+
+fn abort(request_id: u64) -> ControlRequest {
+    ControlRequest { request_id, kind: ControlKind::Abort.code(), ..Default::default() }
+}
+
+fn strike_of(f: &Feed, cycle_id: u64) -> ImpulseCommand {
+    ImpulseCommand {
+        cycle_id,
+        strike_number: 1,
+        measured_at_ns: f.sequence * PERIOD_NS,
+        expected_contact_m: -0.040,
+        strike_velocity_m_per_s: 0.05,
+        ..Default::default()
+    }
+}
+
+/// The planner may announce a cycle after motion heard of an abort asked for after that
+/// cycle's start (the two requests came from two CLIs, each through its own publisher):
+/// motion follows no such cycle, and refuses its strikes.
+#[test]
+fn a_cycle_asked_for_before_an_abort_is_not_followed_when_announced_after_it() {
+    let mut f = Feed::at_home();
+    f.sample(f.config.axes.slide_home_m, DRIVE_ENABLED);
+    assert!(f.axis.handle_control(&abort(8)).is_none(), "nothing to stop at standstill");
+    f.accept_cycle(5);
+    let refusal = f.axis.handle_impulse(&strike_of(&f, 5)).expect("refused");
+    assert_eq!(refusal.outcome, ImpulseOutcome::Refused.code());
+    assert_eq!(f.axis.state(), AxisState::Standstill);
+    // A cycle asked for after the abort is followed.
+    f.accept_cycle(9);
+    assert!(f.axis.handle_impulse(&strike_of(&f, 9)).is_none(), "accepted");
+    assert_ne!(f.axis.state(), AxisState::Standstill);
+}
+
+/// An abort asked for before the running cycle's start (it came late) leaves that cycle
+/// alone; one asked for after it stops it. Each is answered in the next status.
+#[test]
+fn an_abort_stops_only_a_cycle_asked_for_before_it_and_is_answered_at_once() {
+    let mut f = Feed::at_home();
+    f.sample(f.config.axes.slide_home_m, DRIVE_ENABLED);
+    f.accept_cycle(5);
+    assert!(f.axis.handle_impulse(&strike_of(&f, 5)).is_none());
+    let x = f.axis.controller.reference.position_m;
+    f.sample(x, DRIVE_ENABLED);
+    let moving = f.axis.state();
+    assert!(f.axis.handle_control(&abort(4)).is_none(), "an older abort stops nothing");
+    assert_eq!(f.axis.state(), moving);
+    assert!(f.axis.status_due(f.sequence * 100 + 1), "the request is answered in the next status");
+    assert_eq!(f.axis.status(false).last_handled_request_id, 4);
+    assert!(!f.axis.status_due(f.sequence * 100 + 1), "and only once");
+    assert!(f.axis.handle_control(&abort(6)).is_some(), "the impulse ends aborted");
+    assert_eq!(f.axis.state(), AxisState::Stopping);
 }

@@ -11,7 +11,7 @@ use serde_json::json;
 use super::options::{cycle_overrides, load_config, lockstep_if};
 use super::{require_up, READY_TIMEOUT};
 use crate::cli::{CellArgs, CycleArgs};
-use crate::client::{slide_home_or_stopped, start_request, CellClient, HOME_TIMEOUT};
+use crate::client::{axes_at_rest, new_request_id, start_request, CellClient, HOME_TIMEOUT};
 use crate::daemons::{self, Daemons};
 use crate::follow::{CycleFollower, Next};
 use crate::output::{self, CycleSummary, Printer};
@@ -49,7 +49,8 @@ pub fn cycle_on_new_daemons(config: &CellConfig, printer: &Printer) -> CliResult
     let result = (|| -> CliResult<CycleSummary> {
         let mut client = CellClient::open_with_truth(config)?;
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
-        let summary = follow_cycle(&mut client, config, printer, || daemons.exited())?;
+        let request = start_request(config);
+        let summary = follow_cycle(&mut client, request, config, printer, || daemons.exited())?;
         client.send_control(ControlKind::Shutdown)?;
         Ok(summary)
     })();
@@ -59,19 +60,24 @@ pub fn cycle_on_new_daemons(config: &CellConfig, printer: &Printer) -> CliResult
 
 /// `start`: a cycle on a running cell.
 pub fn start(cell: &CellArgs, detach: bool, cycle: &CycleArgs) -> CliResult {
+    // The id orders this start against the aborts (`cell_shared::request_order`): taken
+    // when the operator asks, so an abort asked for after it cancels it, whichever of the
+    // two reaches the daemons first.
+    let asked_id = new_request_id();
     refuse_keys_a_start_cannot_apply(&cell.overrides)?;
     let config = load_config(cell, &cycle_overrides(cycle))?;
+    let request = ControlRequest { request_id: asked_id, ..start_request(&config) };
     let printer = Printer::new(cell.json);
     let prefix = config.cell.prefix.clone();
     require_up(&prefix)?;
     let mut client = CellClient::open_with_truth(&config)?;
     refuse_in_error_stop(&mut client)?;
     if detach {
-        return start_detached(&client, &config, &printer);
+        return start_detached(&client, request, &config, &printer);
     }
     // The node registry is a folder scan: look at it twice a second, not every poll.
     let mut next_check = Instant::now();
-    let summary = follow_cycle(&mut client, &config, &printer, || {
+    let summary = follow_cycle(&mut client, request, &config, &printer, || {
         if Instant::now() < next_check {
             return None;
         }
@@ -110,8 +116,12 @@ fn refuse_keys_a_start_cannot_apply(overrides: &[String]) -> CliResult<()> {
 }
 
 /// Sends a start request and returns once the planner accepted it.
-fn start_detached(client: &CellClient, config: &CellConfig, printer: &Printer) -> CliResult {
-    let request = start_request(config);
+fn start_detached(
+    client: &CellClient,
+    request: ControlRequest,
+    config: &CellConfig,
+    printer: &Printer,
+) -> CliResult {
     client.discard_events()?;
     let id = client.send(request)?;
     let mut follower = CycleFollower::new(id, config, Instant::now());
@@ -165,11 +175,11 @@ fn refuse_in_error_stop(client: &mut CellClient) -> CliResult<()> {
 /// once the slide is home and the recorder has written the cycle's record.
 fn follow_cycle(
     client: &mut CellClient,
+    request: ControlRequest,
     config: &CellConfig,
     printer: &Printer,
     mut daemon_gone: impl FnMut() -> Option<String>,
 ) -> CliResult<CycleSummary> {
-    let request = start_request(config);
     client.discard_events()?;
     let recorder = recorder_status(client)?;
     if recorder.is_none() {
@@ -235,7 +245,7 @@ const NO_RECORDER: &str = "no recorder is running on this cell: the cycle leaves
 fn wait_for_the_slide_home(client: &mut CellClient, config: &CellConfig) -> CliResult<()> {
     let deadline = Instant::now() + HOME_TIMEOUT;
     while Instant::now() < deadline {
-        if client.poll_status()?.motion.is_some_and(|m| slide_home_or_stopped(&m, config)) {
+        if client.poll_status()?.motion.is_some_and(|m| axes_at_rest(&m, config)) {
             return Ok(());
         }
         std::thread::sleep(Duration::from_millis(10));
@@ -250,10 +260,15 @@ fn show_record(client: &mut CellClient, config: &CellConfig, id: u64, printer: &
         if let Some(r) = client.poll_status()?.recorder.filter(|r| r.last_record_cycle_id == id) {
             let folder = std::path::Path::new(&config.supervisor.runs_dir).join(id.to_string());
             match RecordResult::from_code(r.last_record_result) {
-                Some(RecordResult::Written | RecordResult::Lost) => printer
-                    .emit(json!({"event": "run_record", "folder": folder}), || {
-                        format!("run record: {}", folder.display())
-                    }),
+                Some(result @ (RecordResult::Written | RecordResult::Lost)) => printer.emit(
+                    json!({"event": "run_record", "folder": folder, "result": result.describe()}),
+                    || format!("run record: {}", folder.display()),
+                ),
+                // The record stands; what is missing from it is said, not "written".
+                Some(result @ RecordResult::WrittenWithoutRecording) => printer.emit(
+                    json!({"event": "run_record", "folder": folder, "result": result.describe()}),
+                    || format!("run record: {} ({})", folder.display(), result.describe()),
+                ),
                 _ => {
                     let why = format!(
                         "the recorder could not write the run record of cycle {id}: {}",

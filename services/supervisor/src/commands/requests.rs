@@ -14,13 +14,17 @@ use crate::client::{place_request, CellClient, ANSWER_TIMEOUT};
 use crate::output::Printer;
 use crate::{CliError, CliResult};
 
-/// `abort` and `reset`: a control request that motion must acknowledge.
+/// `abort` and `reset`: a control request that motion must acknowledge (an abort, the
+/// planner too).
 pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
     let id = client.send_control(kind)?;
+    if kind == ControlKind::Abort {
+        return abort_answer(&mut client, id, &printer);
+    }
     let deadline = Instant::now() + ANSWER_TIMEOUT;
     while Instant::now() < deadline {
         if let Some(m) = client.poll_status()?.motion {
@@ -36,6 +40,65 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
         std::thread::sleep(Duration::from_millis(10));
     }
     Err(CliError::new(exit::TIMEOUT, format!("motion did not acknowledge the {kind} request within 5 s")))
+}
+
+/// Waits until abort `id` has taken effect: motion has handled it and moves the slide
+/// toward nothing (standing still, going home, stopped), and the planner has handled it,
+/// so no cycle asked for before it can run (`cell_shared::request_order`). Says which
+/// cycle it stopped, or that none was running; or, after [`ANSWER_TIMEOUT`], what is not
+/// known to have happened.
+fn abort_answer(client: &mut CellClient, id: u64, printer: &Printer) -> CliResult {
+    let deadline = Instant::now() + ANSWER_TIMEOUT;
+    loop {
+        let status = client.poll_status()?;
+        let motion = status.motion.filter(|m| m.aborts_through_request_id >= id);
+        let motion_handled = motion.is_some();
+        let motion_state = motion.and_then(|m| AxisState::from_code(m.state));
+        let motion_stopped = motion_state.is_some_and(moves_toward_nothing);
+        let planner = status.planner.filter(|p| p.aborts_through_request_id >= id);
+        if let (true, Some(planner)) = (motion_stopped, planner) {
+            let state = motion_state.map_or("?", AxisState::describe);
+            let cycle = (planner.aborts_through_request_id == id && planner.aborted_cycle_id != 0)
+                .then_some(planner.aborted_cycle_id);
+            let event = json!({"event": "abort", "request_id": id, "motion_state": state,
+                "aborted_cycle_id": cycle});
+            printer.emit(event, || match cycle {
+                Some(c) => format!("abort: done: cycle {c} aborted, motion is {state}"),
+                None => format!("abort: done: no cycle was running, motion is {state}"),
+            });
+            return Ok(exit::OK);
+        }
+        if Instant::now() > deadline {
+            return Err(abort_not_known_done(motion_handled, motion_state, planner.is_some()));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// After an abort motion is in a state that brings the slide nowhere near the part.
+fn moves_toward_nothing(state: AxisState) -> bool {
+    matches!(state, AxisState::Standstill | AxisState::Retract | AxisState::Disabled | AxisState::ErrorStop)
+}
+
+/// What an abort that did not complete within [`ANSWER_TIMEOUT`] did, as far as is known.
+fn abort_not_known_done(
+    motion_handled: bool,
+    motion_state: Option<AxisState>,
+    planner_handled: bool,
+) -> CliError {
+    let motion = match (motion_handled, motion_state) {
+        (false, _) => "motion did not acknowledge it (is it running? `supervisor status`)".to_string(),
+        (true, Some(s)) if moves_toward_nothing(s) => {
+            format!("motion stopped ({s}) and follows no cycle asked for before it")
+        }
+        (true, s) => format!("motion acknowledged it but is still {}", s.map_or("?", AxisState::describe)),
+    };
+    let planner = if planner_handled {
+        "the planner acknowledged it"
+    } else {
+        "the planner did not acknowledge it (a cycle it has accepted may still be running there)"
+    };
+    CliError::new(exit::TIMEOUT, format!("abort not confirmed within 5 s: {motion}; {planner}"))
 }
 
 /// `place`: the simulated operator puts a new part down. Plant-sim checks it against the
@@ -58,9 +121,11 @@ pub fn place(
         return Err(CliError::new(
             exit::USAGE,
             format!(
-                "--offset-mm {offset_mm} is not allowed: must be in [0, {max_mm}] (the slide's reach \
-                 for a part of radius {} mm)",
-                (radius_m * 1e6).round() / 1e3
+                "--offset-mm {} is not allowed: must be in [0, {}] (the slide's reach for a part of \
+                 radius {} mm)",
+                compact(offset_mm),
+                compact(max_mm),
+                compact((radius_m * 1e6).round() / 1e3)
             ),
         ));
     }
@@ -80,11 +145,11 @@ pub fn place(
                     (None, None) => String::new(),
                     (m, r) => format!(
                         " (mass {}, radius {})",
-                        m.map_or("as before".into(), |kg| format!("{kg} kg")),
-                        r.map_or("as before".into(), |mm| format!("{mm} mm"))
+                        m.map_or("as before".into(), |kg| format!("{} kg", compact(kg))),
+                        r.map_or("as before".into(), |mm| format!("{} mm", compact(mm)))
                     ),
                 };
-                format!("part placed {offset_mm} mm off-centre at {angle_deg}°{body}")
+                format!("part placed {} mm off-centre at {}°{body}", compact(offset_mm), compact(angle_deg))
             });
             Ok(exit::OK)
         }
@@ -92,9 +157,24 @@ pub fn place(
             let why = refusal.map_or("an unknown result code", PlaceResult::describe);
             Err(CliError::new(
                 exit::USAGE,
-                format!("plant-sim refused the part ({offset_mm} mm at {angle_deg}°): {why}"),
+                format!(
+                    "plant-sim refused the part ({} mm at {}°): {why}",
+                    compact(offset_mm),
+                    compact(angle_deg)
+                ),
             ))
         }
+    }
+}
+
+/// A number as a message shows it: as typed for everyday magnitudes, with an exponent
+/// beyond them. `{}` of an f64 never uses an exponent, so `--offset-mm 1e308` was echoed
+/// as 309 digits.
+fn compact(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 
@@ -107,9 +187,10 @@ fn check_body(flag: &str, value: Option<f64>, key: &str, to_si: f64, config: &Ce
         false => Err(CliError::new(
             exit::USAGE,
             format!(
-                "{flag} {value} is not allowed: must be in [{}, {}] ({key}'s range)",
-                min / to_si,
-                max / to_si
+                "{flag} {} is not allowed: must be in [{}, {}] ({key}'s range)",
+                compact(value),
+                compact(min / to_si),
+                compact(max / to_si)
             ),
         )),
     }
@@ -140,4 +221,16 @@ fn place_answer(client: &mut CellClient, id: u64, deadline: Instant) -> CliResul
         std::thread::sleep(Duration::from_millis(10));
     }
     Err(CliError::new(exit::TIMEOUT, "plant-sim did not answer the place request within 5 s"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::compact;
+
+    #[test]
+    fn numbers_in_messages_are_compact() {
+        let shown: Vec<String> =
+            [1e308, -1e-30, 70.0, 0.065, -3.0, 0.0, 2.5e-5, f64::NAN].map(compact).into();
+        assert_eq!(shown, ["1e308", "-1e-30", "70", "0.065", "-3", "0", "2.5e-5", "NaN"]);
+    }
 }

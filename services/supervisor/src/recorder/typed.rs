@@ -131,6 +131,7 @@ impl Recorded for MotionStatus {
         ("last_reason", REASON),
         ("last_request_result", REASON),
         ("realtime", Field::Bool),
+        ("axes_settled", Field::Bool),
         (
             "realtime_missing",
             Field::Flags(&[
@@ -350,7 +351,7 @@ mod tests {
         let s = schema::<SensorSample>("cell.SensorSample.v5");
         let held = &s["properties"]["drive_held_periods"];
         assert_eq!(held, &json!({"type": "integer", "description": "unit: servo periods"}));
-        let s = schema::<GroundTruth>("cell.GroundTruth.v4");
+        let s = schema::<GroundTruth>("cell.GroundTruth.v5");
         assert!(s["properties"].get("_reserved").is_none());
         assert_eq!(s["required"].as_array().unwrap().len(), s["properties"].as_object().unwrap().len());
     }
