@@ -77,7 +77,8 @@ pub fn lower_bound_json(bound: &CycleTimeBound, start_offset_m: f64) -> Value {
     })
 }
 
-fn um(m: f64) -> Value {
+/// Metres in µm to the nanometre, or null when not measured (NaN).
+pub(crate) fn um(m: f64) -> Value {
     if m.is_finite() {
         json!((m * 1e9).round() / 1e3)
     } else {

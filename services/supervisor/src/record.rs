@@ -18,6 +18,36 @@ use crate::recorder::Traffic;
 
 const INCOMPLETE: &str = ".incomplete";
 
+/// The most a record's `summary.json` may hold when read back (a 1000-strike cycle's is
+/// under 1 MiB).
+pub const SUMMARY_MAX_BYTES: u64 = 16 << 20;
+/// The most a record's `recording.mcap` may hold when read back (a lockstep cycle's is a
+/// few MB).
+pub const RECORDING_MAX_BYTES: u64 = 1 << 30;
+
+/// A run id is the name of a folder the recorder or an experiment writes in the runs
+/// folder, and nothing else: `<cycle id>` (decimal digits), `<cycle id>.incomplete`, or an
+/// experiment's `KIND-<unix seconds>`. Anything else (`..`, a `/`, an empty id) would name
+/// a path outside the runs folder.
+pub fn check_run_id(id: &str) -> Result<(), String> {
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let cycle = id.strip_suffix(INCOMPLETE).unwrap_or(id);
+    if digits(cycle) || crate::experiment::kind_of_folder(id).is_some() {
+        return Ok(());
+    }
+    Err(format!(
+        "run id '{id}' is not allowed: a run id is a record's folder name, a cycle id (decimal \
+         digits, e.g. 1797326109684723558, or with {INCOMPLETE}) or an experiment's {}-<unix \
+         seconds>; see `supervisor runs list`",
+        crate::experiment::KINDS.join("|")
+    ))
+}
+
+/// The folder of run `id` in `runs_dir`, once `id` is known to be a run id ([`check_run_id`]).
+pub fn run_folder(runs_dir: &Path, id: &str) -> Result<PathBuf, String> {
+    check_run_id(id).map(|()| runs_dir.join(id))
+}
+
 /// Where the recorded cycle ran: only a cycle on daemons started for it (`run`) starts from
 /// a state its record describes (configuration, seed, placement), so only it can be replayed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,6 +80,72 @@ pub struct CycleRecorder {
     /// Every measurement: (magnitude, table-frame angle).
     measurements: Vec<(f64, f64)>,
     strikes: Vec<CycleEvent>,
+    /// The cycle's end, once it came: a record written as lost after it (the cell brought
+    /// down before the slide was home) still says how the cycle ended.
+    end: Option<RecordedEnd>,
+}
+
+/// A record written: its folder, and whether its recording is in it (a recording stopped
+/// by a full disk is dropped, and the summary says why).
+#[derive(Debug)]
+pub struct Written {
+    pub folder: PathBuf,
+    pub with_recording: bool,
+}
+
+/// How a cycle ended, as far as its record saw: from its `Done` event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordedEnd {
+    pub end: Option<CycleEnd>,
+    pub strikes: u32,
+    pub final_offset_m: f64,
+}
+
+impl RecordedEnd {
+    /// From the `Done` event itself.
+    pub fn of(done: &CycleEvent) -> Self {
+        Self {
+            end: CycleEnd::from_code(done.end),
+            strikes: done.strike_number,
+            final_offset_m: done.offset_after_m,
+        }
+    }
+
+    /// From a `Done` event as the recording holds it (`recorder::typed`: codes by name).
+    fn of_recorded(done: &Value) -> Self {
+        let end = done["end"]
+            .as_str()
+            .and_then(|name| CycleEnd::ALL.iter().copied().find(|e| e.describe() == name));
+        Self {
+            end,
+            strikes: done["strike_number"].as_u64().unwrap_or(0) as u32,
+            final_offset_m: done["offset_after_m"].as_f64().unwrap_or(f64::NAN),
+        }
+    }
+
+    fn converged(&self) -> bool {
+        self.end == Some(CycleEnd::Converged)
+    }
+}
+
+/// The result of a record written as lost (`why`). Whether the cycle centred the part is
+/// taken from its end when the record saw it (`converged` true or false), and is `null`
+/// with `"converged_known": false` when it did not: never a `false` nobody measured. Null
+/// rather than a word such as "unknown", so that a reader's truth test stays right (`jq
+/// 'select(.result.converged)'`, Python's `if result["converged"]:` take only centred
+/// cycles; a string would be truthy), and `converged_known` says which null is which.
+pub fn lost_result_json(why: &str, strikes: usize, end: Option<&RecordedEnd>) -> Value {
+    match end {
+        Some(e) => json!({
+            "lost": why,
+            "converged": e.converged(),
+            "converged_known": true,
+            "end": e.end.map(CycleEnd::describe),
+            "strikes": e.strikes,
+            "final_offset_um": output::um(e.final_offset_m),
+        }),
+        None => json!({"lost": why, "converged": null, "converged_known": false, "strikes": strikes}),
+    }
 }
 
 impl CycleRecorder {
@@ -78,6 +174,7 @@ impl CycleRecorder {
             config_sources,
             measurements: Vec::new(),
             strikes: Vec::new(),
+            end: None,
         }
     }
 
@@ -87,6 +184,7 @@ impl CycleRecorder {
                 self.measurements.push((event.offset_before_m, event.offset_phase_rad))
             }
             Some(CycleEventKind::Strike) => self.strikes.push(*event),
+            Some(CycleEventKind::Done) => self.end = Some(RecordedEnd::of(event)),
             _ => {}
         }
     }
@@ -98,13 +196,14 @@ impl CycleRecorder {
     }
 
     /// Finishes the recording and writes the record of a cycle that ended (`Ok`) or was
-    /// lost (`Err(why)`), from the configuration the daemons run; returns its folder.
+    /// lost (`Err(why)`), from the configuration the daemons run; returns its folder and
+    /// whether the recording is in it.
     pub fn write(
         self,
         config: &CellConfig,
         outcome: Result<&CycleSummary, &str>,
         traffic: &mut Traffic,
-    ) -> Result<PathBuf, String> {
+    ) -> Result<Written, String> {
         let base = Path::new(&config.supervisor.runs_dir);
         let final_dir = base.join(self.cycle_id.to_string());
         let partial = self.partial.clone();
@@ -113,6 +212,7 @@ impl CycleRecorder {
             (None, Ok(messages)) => json!({"file": "recording.mcap", "messages": messages}),
             (None, Err(e)) => json!({"file": "recording.mcap", "error": e}),
         };
+        let with_recording = recording.get("error").is_none();
         let fail = |what: &str, e: std::io::Error| format!("run record {}: {what}: {e}", final_dir.display());
         std::fs::create_dir_all(&partial).map_err(|e| fail("cannot create the folder", e))?;
         let mut summary_json = self.summary_json(config, outcome);
@@ -128,7 +228,7 @@ impl CycleRecorder {
             cell_runtime::daemon::write_atomically(&partial.join(name), &text).map_err(|e| fail(name, e))?;
         }
         std::fs::rename(&partial, &final_dir).map_err(|e| fail("cannot complete the folder", e))?;
-        Ok(final_dir)
+        Ok(Written { folder: final_dir, with_recording })
     }
 
     fn summary_json(&self, config: &CellConfig, outcome: Result<&CycleSummary, &str>) -> Value {
@@ -140,9 +240,7 @@ impl CycleRecorder {
                     output::lower_bound_json(&summary.lower_bound, summary.lower_bound_start_offset_m);
                 (result, bound)
             }
-            Err(why) => {
-                (json!({"converged": false, "lost": why, "strikes": self.strikes.len()}), Value::Null)
-            }
+            Err(why) => (lost_result_json(why, self.strikes.len(), self.end.as_ref()), Value::Null),
         };
         json!({
             "cycle_id": self.cycle_id,
@@ -211,7 +309,11 @@ impl CycleRecorder {
         let (strategy, verdict) = match outcome {
             Ok(s) if s.converged => (s.strategy, "centred".to_string()),
             Ok(s) => (s.strategy, format!("NOT centred: {}", s.end)),
-            Err(why) => (strategy, format!("NOT centred: lost ({why})")),
+            Err(why) => match self.end.as_ref().map(RecordedEnd::converged) {
+                Some(true) => (strategy, format!("centred; its record was cut short ({why})")),
+                Some(false) => (strategy, format!("NOT centred; its record was cut short ({why})")),
+                None => (strategy, format!("lost before its end, result unknown ({why})")),
+            },
         };
         format!("cycle {} · {} · {verdict}", self.cycle_id, strategy.describe())
     }
@@ -266,8 +368,9 @@ fn metadata(
 }
 
 /// Finishes the `.incomplete` folders a killed recorder left, as records of lost cycles
-/// (what was recorded stays; a recording without its footer is said to be torn). Returns
-/// each cycle id and what was done.
+/// (what was recorded stays; a recording without its footer is said to be torn), each with
+/// the cycle's end when its recording holds it ([`recorded_end`]), else as unknown
+/// ([`lost_result_json`]). Returns each cycle id and what was done.
 pub fn finish_stale(config: &CellConfig) -> Vec<(u64, String)> {
     let base = Path::new(&config.supervisor.runs_dir);
     let Ok(entries) = std::fs::read_dir(base) else { return Vec::new() };
@@ -277,11 +380,13 @@ pub fn finish_stale(config: &CellConfig) -> Vec<(u64, String)> {
         let Some(id) = name.strip_suffix(INCOMPLETE).and_then(|id| id.parse::<u64>().ok()) else { continue };
         let folder = entry.path();
         let recording = folder.join("recording.mcap");
-        let readable =
-            std::fs::read(&recording).ok().is_some_and(|b| matches!(mcap::Summary::read(&b), Ok(Some(_))));
+        let bytes = cell_shared::config::read_regular_file(&recording, RECORDING_MAX_BYTES, "a recording")
+            .unwrap_or_default();
+        let readable = matches!(mcap::Summary::read(&bytes), Ok(Some(_)));
+        let why = "the recorder stopped (killed or crashed) while recording this cycle";
         let summary = json!({
             "cycle_id": id,
-            "result": {"converged": false, "lost": "the recorder stopped (killed or crashed) while recording this cycle"},
+            "result": lost_result_json(why, 0, recorded_end(&bytes, id).as_ref()),
             "recording": if readable {
                 json!({"file": "recording.mcap"})
             } else {
@@ -307,6 +412,25 @@ pub fn finish_stale(config: &CellConfig) -> Vec<(u64, String)> {
     done
 }
 
+/// A record's `summary.json`, read back (a regular file of at most [`SUMMARY_MAX_BYTES`]).
+pub fn read_summary(path: &Path) -> Result<Value, String> {
+    let text = cell_shared::config::read_regular_text(path, SUMMARY_MAX_BYTES, "a run summary")?;
+    serde_json::from_str(&text).map_err(|e| format!("not a run summary: {e}"))
+}
+
+/// Cycle `id`'s end as its recording holds it (a torn recording is read as a stream, up to
+/// where it tears): the recorder writes the chunk out when it sees the end
+/// (`Traffic::flush`), so one killed after it leaves the end readable.
+pub fn recorded_end(recording: &[u8], id: u64) -> Option<RecordedEnd> {
+    let stream = mcap::MessageStream::new(recording).ok()?;
+    stream
+        .map_while(Result::ok)
+        .filter(|m| m.channel.topic.ends_with(&format!("/{}", cell_shared::services::CYCLE_EVENTS.suffix)))
+        .filter_map(|m| serde_json::from_slice::<Value>(&m.data).ok())
+        .find(|v| v["kind"] == CycleEventKind::Done.describe() && v["cycle_id"].as_u64() == Some(id))
+        .map(|done| RecordedEnd::of_recorded(&done))
+}
+
 /// One line per record in the runs folder, newest first: (folder name, summary or None if
 /// incomplete).
 pub fn list(runs_dir: &Path) -> std::io::Result<Vec<(String, Option<Value>)>> {
@@ -323,9 +447,7 @@ pub fn list(runs_dir: &Path) -> std::io::Result<Vec<(String, Option<Value>)>> {
         let summary = if name.ends_with(INCOMPLETE) {
             None
         } else {
-            std::fs::read_to_string(entry.path().join("summary.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str(&t).ok())
+            read_summary(&entry.path().join("summary.json")).ok()
         };
         rows.push((name, summary));
     }
@@ -377,6 +499,7 @@ mod tests {
             config_sources: Value::Null,
             measurements,
             strikes,
+            end: None,
         }
     }
 
@@ -473,5 +596,123 @@ mod tests {
             assert!(texts.iter().any(|t| t == svg::NOT_MEASURED), "{name}: {texts:?}");
             assert!(texts[1].contains("NOT centred: the probe reading froze"), "{name}: {:?}", texts[1]);
         }
+    }
+
+    #[test]
+    fn run_ids_are_record_folder_names_only() {
+        for id in ["1797326109684723558", "7", "1797000000000000001.incomplete", "montecarlo-1797000000"] {
+            assert_eq!(check_run_id(id), Ok(()), "{id}");
+        }
+        for id in [
+            "",
+            "..",
+            "../evil",
+            "/etc",
+            "12/34",
+            ".incomplete",
+            "12.incomplete/..",
+            "+12",
+            " 12",
+            "paper-",
+            "x-12",
+        ] {
+            let err = check_run_id(id).unwrap_err();
+            assert!(err.starts_with(&format!("run id '{id}' is not allowed: ")), "{err}");
+            assert!(
+                err.contains("cycle id (decimal digits") && err.contains("paper|montecarlo|envelope-"),
+                "{err}"
+            );
+        }
+        assert_eq!(run_folder(Path::new("runs"), "42"), Ok(PathBuf::from("runs/42")));
+    }
+
+    fn done(end: CycleEnd) -> CycleEvent {
+        CycleEvent {
+            cycle_id: 7,
+            kind: CycleEventKind::Done.code(),
+            end: end.code(),
+            strike_number: 4,
+            offset_after_m: 0.712e-6,
+            ..Default::default()
+        }
+    }
+
+    /// A record written as lost after the cycle's end (the cell brought down before the
+    /// slide was home) says how it ended; one lost before its end says that is unknown.
+    #[test]
+    fn a_lost_record_says_how_the_cycle_ended_or_that_it_is_unknown() {
+        let config = CellConfig::default();
+        let mut recorder = recorder(vec![(20e-3, 1.0)], Vec::new());
+        let unknown = recorder.summary_json(&config, Err("the cell was brought down"));
+        assert_eq!(
+            unknown["result"],
+            json!({"lost": "the cell was brought down", "converged": null, "converged_known": false, "strikes": 0})
+        );
+        assert!(recorder.subtitle(Err("down"), Strategy::Adaptive).contains("result unknown"));
+        recorder.on_event(&done(CycleEnd::Converged));
+        let known = recorder.summary_json(&config, Err("the cell was brought down"));
+        assert_eq!(
+            known["result"],
+            json!({"lost": "the cell was brought down", "converged": true, "converged_known": true,
+                   "end": "offset inside tolerance", "strikes": 4, "final_offset_um": 0.712})
+        );
+        assert!(!recorder.subtitle(Err("down"), Strategy::Adaptive).contains("NOT centred"));
+        recorder.on_event(&done(CycleEnd::StrikeLimit));
+        assert_eq!(recorder.summary_json(&config, Err("x"))["result"]["converged"], false);
+    }
+
+    /// A torn recording as a killed recorder leaves it: the chunk written out at the
+    /// cycle's end (`Traffic::flush`), then no footer.
+    fn torn_recording(path: &Path, events: &[CycleEvent]) {
+        let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        let mut writer =
+            mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(file).unwrap();
+        let schema = writer.add_schema("cell.CycleEvent", "jsonschema", b"{}").unwrap();
+        let channel = writer.add_channel(schema, "cell/cycle-events", "json", &Default::default()).unwrap();
+        for (n, e) in events.iter().enumerate() {
+            let header = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: n as u32,
+                log_time: n as u64,
+                publish_time: 0,
+            };
+            let json = serde_json::to_vec(&crate::recorder::typed::to_json(e)).unwrap();
+            writer.write_to_known_channel(&header, &json).unwrap();
+        }
+        writer.flush().unwrap();
+        // Killed: no footer, no drop (which would finish the file).
+        std::mem::forget(writer);
+    }
+
+    /// A killed recorder's `.incomplete` folder is finished as lost with the end its
+    /// recording holds (another cycle's end is not taken), or as unknown without one.
+    #[test]
+    fn a_stale_record_takes_its_end_from_its_torn_recording() {
+        let runs = std::env::temp_dir().join(format!("stale-records-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&runs);
+        let mut config = CellConfig::default();
+        config.supervisor.runs_dir = runs.display().to_string();
+        let other = CycleEvent { cycle_id: 8, ..done(CycleEnd::StrikeLimit) };
+        let strike = CycleEvent { kind: CycleEventKind::Strike.code(), ..done(CycleEnd::None) };
+        for (id, events) in [(7, vec![other, strike, done(CycleEnd::Converged)]), (9, vec![other])] {
+            let folder = runs.join(format!("{id}{INCOMPLETE}"));
+            std::fs::create_dir_all(&folder).unwrap();
+            torn_recording(&folder.join("recording.mcap"), &events);
+        }
+        let mut done = finish_stale(&config);
+        done.sort();
+        assert_eq!(done.iter().map(|d| d.0).collect::<Vec<_>>(), [7, 9], "{done:?}");
+        let result = |id: u64| {
+            read_summary(&runs.join(id.to_string()).join("summary.json")).unwrap()["result"].clone()
+        };
+        let (seven, nine) = (result(7), result(9));
+        assert_eq!((&seven["converged"], &seven["converged_known"]), (&json!(true), &json!(true)), "{seven}");
+        assert_eq!(
+            (&seven["end"], &seven["strikes"]),
+            (&json!("offset inside tolerance"), &json!(4)),
+            "{seven}"
+        );
+        assert_eq!((&nine["converged"], &nine["converged_known"]), (&Value::Null, &json!(false)), "{nine}");
+        std::fs::remove_dir_all(&runs).unwrap();
     }
 }

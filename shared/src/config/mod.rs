@@ -5,12 +5,14 @@
 //! before anything starts.
 
 mod docs;
+mod file;
 mod keys;
 mod reach;
 
 use serde::{Deserialize, Serialize};
 
 pub use docs::{documented_toml, readme_key_table};
+pub use file::{cap_text, read_regular_file, read_regular_text, CONFIG_MAX_BYTES};
 pub use keys::{key, keys, Bound, Key, Range, Value};
 
 /// Declares a section: its struct (every field a key), its `Default` and its [`Key`]
@@ -122,11 +124,12 @@ fn name_what_was_set(e: ConfigError, overrides: &[String]) -> ConfigError {
 }
 
 impl CellConfig {
-    /// Loads an optional file, applies `section.key=value` overrides, and validates.
+    /// Loads an optional file (a regular file of at most [`CONFIG_MAX_BYTES`]: a FIFO would
+    /// block the reader for good), applies `section.key=value` overrides, and validates.
     pub fn load(path: Option<&std::path::Path>, overrides: &[String]) -> Result<Self, ConfigError> {
         let text = match path {
-            Some(p) => std::fs::read_to_string(p)
-                .map_err(|e| ConfigError::Read { path: p.display().to_string(), detail: e.to_string() })?,
+            Some(p) => read_regular_text(p, CONFIG_MAX_BYTES, "a configuration file")
+                .map_err(|detail| ConfigError::Read { path: p.display().to_string(), detail })?,
             None => String::new(),
         };
         Self::from_toml_with_overrides(&text, overrides)

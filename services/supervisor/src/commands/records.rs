@@ -37,8 +37,13 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
         match summary {
             Some(v) if v["result"]["lost"].is_string() => {
                 let why = v["result"]["lost"].as_str().unwrap_or_default();
+                let verdict = match v["result"]["converged"].as_bool() {
+                    Some(true) => "centred",
+                    Some(false) => "not centred",
+                    None => "result unknown",
+                };
                 printer.emit(json!({"event": "run", "id": name, "result": v["result"]}), || {
-                    format!("{name}  lost: {why}")
+                    format!("{name}  lost ({verdict}): {why}")
                 })
             }
             Some(v) => {
@@ -69,17 +74,19 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
 /// `runs show ID`: one record's summary.
 pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
     let config = load_config(cell, &[])?;
-    let folder = std::path::Path::new(&config.supervisor.runs_dir).join(id);
+    let folder = record::run_folder(std::path::Path::new(&config.supervisor.runs_dir), id)
+        .map_err(|e| CliError::new(exit::USAGE, e))?;
     let path = folder.join("summary.json");
     if folder.is_dir() && !path.exists() {
         return show_without_summary(&folder, id);
     }
-    let text = std::fs::read_to_string(&path).map_err(|e| {
-        CliError::new(
-            exit::USAGE,
-            format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()),
-        )
-    })?;
+    let text = cell_shared::config::read_regular_text(&path, record::SUMMARY_MAX_BYTES, "a run summary")
+        .map_err(|e| {
+            CliError::new(
+                exit::USAGE,
+                format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()),
+            )
+        })?;
     if cell.json {
         let v: serde_json::Value = serde_json::from_str(&text)?;
         crate::stdout::line(&v.to_string());

@@ -18,7 +18,8 @@ use crate::{CliError, CliResult};
 pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
     let printer = Printer::new(cell.json);
     let runs_dir = load_config(cell, &[])?.supervisor.runs_dir;
-    let folder = Path::new(&runs_dir).join(id);
+    let folder =
+        crate::record::run_folder(Path::new(&runs_dir), id).map_err(|e| CliError::new(exit::USAGE, e))?;
     let config = recorded_config(&folder, id, &cell.overrides)?;
     let recorded =
         read_recording(&folder.join("recording.mcap")).map_err(|e| CliError::new(exit::USAGE, e))?;
@@ -36,14 +37,12 @@ pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
 /// record that cannot be replayed exactly.
 fn recorded_config(folder: &Path, id: &str, overrides: &[String]) -> CliResult<CellConfig> {
     let path = folder.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| {
+    let summary = crate::record::read_summary(&path).map_err(|e| {
         CliError::new(
             exit::USAGE,
             format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()),
         )
     })?;
-    let summary: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| CliError::new(exit::USAGE, format!("{}: not a run summary: {e}", path.display())))?;
     let recorded: CellConfig = serde_json::from_value(summary["config"].clone()).map_err(|e| {
         CliError::new(exit::USAGE, format!("{}: its configuration cannot be read back: {e}", path.display()))
     })?;

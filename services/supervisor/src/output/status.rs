@@ -368,6 +368,16 @@ mod tests {
         assert!(text.contains("\n             realtime: true  periods 123456 missed 7"), "{text}");
     }
 
+    /// A record whose recording was dropped (a full disk) is not reported as "written".
+    #[test]
+    fn a_record_without_its_recording_says_so() {
+        let mut r = report();
+        r.recorder.status.as_mut().unwrap().last_record_result = RecordResult::WrittenWithoutRecording.code();
+        let said = "written without its recording (the disk filled, or the file could not be made)";
+        assert!(r.text().contains(&format!("last record: cycle 41 {said};")), "{}", r.text());
+        assert_eq!(r.json()["recorder"]["last_record"], said);
+    }
+
     #[test]
     fn json_is_pinned() {
         let v = report().json();

@@ -301,6 +301,17 @@ impl Traffic {
         }
     }
 
+    /// Drains what arrived and writes out the chunk in the making (flushed to the file), so
+    /// a recorder killed from here on leaves it readable: called at a cycle's end, which
+    /// the next recorder then finds in the torn recording (`record::recorded_end`).
+    pub fn flush(&mut self) {
+        self.poll_streams();
+        let Some(f) = self.file.as_mut() else { return };
+        if let Err(e) = f.writer.flush() {
+            self.stop_on(with_causes(&e));
+        }
+    }
+
     /// Final drain and footer of the open recording: its message count, or why it is
     /// incomplete.
     pub fn finish(&mut self) -> Result<u64, String> {
