@@ -508,3 +508,104 @@ fn watch_stamps_every_line_and_exits_3_when_the_cell_goes_away() {
     assert_eq!(gone["event"], "cell_gone", "{lines:?}");
     assert_eq!(lines.last().unwrap()["exit_code"], 3, "{lines:?}");
 }
+
+/// Runs `command` (a supervisor) and gives it `timeout`: a command that blocks (a FIFO
+/// opened for reading waits for a writer) is killed and reported, not waited on for good.
+fn supervisor_within(
+    mut command: std::process::Command,
+    timeout: std::time::Duration,
+) -> std::process::Output {
+    let mut child = command
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + timeout;
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!("{command:?} still blocked after {timeout:?}: {}", describe(&out));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// A configuration file that is not a regular file (a FIFO, a directory, a device) or is
+/// larger than 1 MiB is refused at once with exit 2, naming the path and what is allowed —
+/// `--config` and `config check` alike (a FIFO used to block the CLI for good).
+#[test]
+fn config_files_must_be_regular_files_of_at_most_1_mib() {
+    let cell = Cell::new("");
+    let fifo = cell.dir().join("config.fifo");
+    let c_path = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a NUL-terminated path in this test's own folder.
+    assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o600) }, 0, "mkfifo");
+    let large = cell.dir().join("large.toml");
+    std::fs::write(&large, "# padding\n".repeat(110_000)).unwrap();
+    let folder = cell.dir().join("a-folder");
+    std::fs::create_dir_all(&folder).unwrap();
+    let device = std::path::PathBuf::from("/dev/zero");
+    for path in [&fifo, &large, &folder, &device] {
+        let shown = path.to_str().unwrap();
+        let mut with_config = std::process::Command::new(cell_tests::bin_dir().join("supervisor"));
+        with_config.args(["--config", shown, "status"]).current_dir(cell.dir());
+        for (args, command) in
+            [("config check", cell.command(&["config", "check", shown])), ("--config", with_config)]
+        {
+            let out = supervisor_within(command, std::time::Duration::from_secs(5));
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {}", describe(&out));
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains(shown), "{args:?}: the path is named: {err}");
+            assert!(
+                err.contains("regular file") && err.contains("1 MiB"),
+                "{args:?}: what is allowed: {err}"
+            );
+        }
+    }
+}
+
+/// A run id is a record's folder name (a cycle id, `<cycle id>.incomplete`, an experiment's
+/// `KIND-<unix seconds>`): anything else — a path out of the runs folder, a separator, an
+/// empty id — is refused with exit 2 by every command that takes one, naming the value.
+#[test]
+fn run_ids_are_record_names_only() {
+    let cell = Cell::new("");
+    let evil = cell.dir().join("evil");
+    std::fs::create_dir_all(&evil).unwrap();
+    std::fs::write(evil.join("summary.json"), "{\"secret\": 1}").unwrap();
+    std::fs::create_dir_all(cell.dir().join("runs")).unwrap();
+    for id in ["../evil", "..", "/etc", "", "12/34", "12.incomplete/..", " 12", "+12"] {
+        for command in [&["runs", "show"][..], &["replay"][..]] {
+            let args: Vec<&str> = command.iter().copied().chain([id]).collect();
+            let out = cell.supervisor(&args);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {}", describe(&out));
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains(&format!("'{id}'")) && err.contains("cycle id"), "{args:?}: {err}");
+            assert!(!String::from_utf8_lossy(&out.stdout).contains("secret"), "{args:?}: read outside");
+        }
+    }
+    let out = cell.supervisor(&["runs", "show", "1797000000000000001"]);
+    assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no run record"), "{}", describe(&out));
+}
+
+/// A refused number is echoed as it was meant, not as 300 digits (`{}` of an f64 never uses
+/// an exponent).
+#[test]
+fn refused_numbers_are_printed_compactly() {
+    let cell = Cell::new("");
+    for (args, shown) in [
+        (&["place", "--offset-mm", "1e308"][..], "--offset-mm 1e308"),
+        (&["place", "--offset-mm", "3", "--mass-kg", "1e300"][..], "--mass-kg 1e300"),
+        (&["place", "--offset-mm=-1e-30"][..], "--offset-mm -1e-30"),
+    ] {
+        let out = cell.supervisor(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", describe(&out));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(shown), "{args:?}: {err}");
+        assert!(err.len() < 300, "{args:?}: {} bytes: {err}", err.len());
+    }
+}

@@ -170,6 +170,9 @@ fn a_full_disk_is_reported_and_the_cycle_stands() {
                         .unwrap();
                 let why = summary["recording"]["error"].as_str().expect("the recording failure is stated");
                 assert!(why.contains("space"), "{size}: {why}");
+                // The recorder's status says so too, not "written".
+                let result = v["result"].as_str().unwrap_or_default();
+                assert!(result.contains("without its recording"), "{size}: {v}");
             }
             Some(v) => {
                 let why = v["message"].as_str().unwrap();
@@ -389,6 +392,118 @@ fn a_killed_recorders_cycle_is_finished_as_lost_and_old_records_are_removed() {
     let lost: Value =
         serde_json::from_str(&std::fs::read_to_string(runs.join(&id).join("summary.json")).unwrap()).unwrap();
     assert!(lost["result"]["lost"].as_str().unwrap().contains("killed"), "{lost}");
+    // Killed before the cycle's end: whether it centred is not known, and not said false.
+    assert_eq!(lost["result"]["converged"], Value::Null, "{lost}");
+    assert_eq!(lost["result"]["converged_known"], false, "{lost}");
     let shown = cell.supervisor(&["runs", "show", &id]);
     assert_eq!(shown.status.code(), Some(0), "{}", describe(&shown));
+}
+
+/// The recorder's pid, as it states it in the cell's state folder.
+fn recorder_pid(cell: &Cell) -> i32 {
+    let path = cell_runtime::daemon::running_config_path(
+        &cell_runtime::daemon::state_dir(&cell.config().cell.prefix),
+        "recorder",
+    );
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            return serde_json::from_str::<Value>(&text).unwrap()["process_id"].as_i64().unwrap() as i32;
+        }
+        assert!(Instant::now() < deadline, "the recorder did not state its pid in {}", path.display());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// A `supervisor watch --json` whose lines arrive on a channel; killed and reaped on drop.
+struct Watch {
+    child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<Value>,
+}
+
+impl Watch {
+    fn spawn(cell: &Cell) -> Self {
+        use std::io::BufRead;
+        let mut child = cell
+            .command(&["--json", "watch"])
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let stdout = child.stdout.take().unwrap();
+        let (send, lines) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
+                if let Ok(v) = serde_json::from_str(&line) {
+                    if send.send(v).is_err() {
+                        break;
+                    }
+                }
+            }
+        });
+        Self { child, lines }
+    }
+
+    /// The first line of `event`, within `timeout`.
+    fn next(&self, event: &str, timeout: Duration) -> Value {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(v) if v["event"] == event => return v,
+                Ok(_) => {}
+                Err(e) => panic!("no {event} line from watch within {timeout:?}: {e}"),
+            }
+        }
+    }
+}
+
+impl Drop for Watch {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Issue 24 item 4: a recorder SIGKILLed after the cycle's end but before its record was
+/// written (the slide on its way home, real time) leaves `<id>.incomplete/`; the next
+/// recorder finishes it as lost, with the end it recorded — the part centred, as `start`
+/// said — not "converged": false.
+#[test]
+fn a_recorder_killed_after_the_cycles_end_keeps_its_result() {
+    let mut cell = Cell::new("");
+    let runs = cell.dir().join("runs");
+    let up = cell.supervisor(&["up", "--detach"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let recorder = recorder_pid(&cell);
+    let watch = Watch::spawn(&cell);
+    watch.next("state", Duration::from_secs(10));
+    let start = cell.spawn_supervisor(&["--json", "start"]);
+    let end = watch.next("cycle_end", Duration::from_secs(120));
+    // The recorder polls every 5 ms: it has seen the end by now; the slide is not home yet.
+    std::thread::sleep(Duration::from_millis(50));
+    let id = end["cycle_id"].as_u64().unwrap().to_string();
+    let partial = runs.join(format!("{id}.incomplete"));
+    assert!(partial.exists(), "the record was written within 50 ms of the end: no moment to kill in");
+    // SAFETY: the recorder this test's cell started.
+    unsafe { libc::kill(recorder, libc::SIGKILL) };
+    drop(watch);
+    let started = cell.wait_supervisor(start, Duration::from_secs(60));
+    assert_eq!(started.status.code(), Some(0), "{}", describe(&started));
+    assert_eq!(cycle_done(&json_lines(&started))["converged"], true, "{}", describe(&started));
+    let down = cell.supervisor(&["down"]);
+    assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+    assert!(partial.exists(), "a killed recorder leaves its folder marked incomplete");
+
+    let up = cell.supervisor(&["up", "--detach"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let summary = wait_for_record(&runs, &id, Duration::from_secs(30));
+    let down = cell.supervisor(&["down"]);
+    assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
+    let result = &summary["result"];
+    assert!(result["lost"].as_str().is_some_and(|w| w.contains("killed")), "{result}");
+    assert_eq!(result["converged"], true, "the recorded end says centred: {result}");
+    assert_eq!(result["converged_known"], true, "{result}");
+    assert_eq!(result["end"], "offset inside tolerance", "{result}");
 }
