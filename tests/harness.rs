@@ -259,6 +259,35 @@ impl Truth {
     }
 }
 
+/// Waits until `runs` holds a complete record of cycle `id` (the recorder writes it once the
+/// axes are at rest after the cycle's end), and returns its summary.
+pub fn wait_for_record(runs: &Path, id: &str, timeout: Duration) -> Value {
+    let deadline = Instant::now() + timeout;
+    let path = runs.join(id).join("summary.json");
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            return serde_json::from_str(&text).unwrap();
+        }
+        assert!(Instant::now() < deadline, "no record of cycle {id} in {} after {timeout:?}", runs.display());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The last message on the channel whose topic ends with `topic_suffix` in a finished MCAP
+/// recording, as the JSON it was recorded as.
+pub fn last_recorded(recording: &Path, topic_suffix: &str) -> Value {
+    let bytes = std::fs::read(recording).unwrap_or_else(|e| panic!("{}: {e}", recording.display()));
+    let mut last = None;
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic.ends_with(topic_suffix) {
+            last = Some(message.data.into_owned());
+        }
+    }
+    let data = last.unwrap_or_else(|| panic!("no {topic_suffix} message in {}", recording.display()));
+    serde_json::from_slice(&data).unwrap()
+}
+
 /// Parses JSON lines of a supervisor's stdout.
 pub fn json_lines(output: &Output) -> Vec<Value> {
     String::from_utf8_lossy(&output.stdout)

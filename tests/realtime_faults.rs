@@ -325,6 +325,41 @@ fn stalls_in_real_time_leave_the_slide_safe() {
     );
 }
 
+/// The stop is part of the cycle's record (issue 24): a plant stall of 0.3 s mid-approach
+/// and mid-strike latches error-stop, and the record runs on until motion measures both
+/// axes at rest, so its last ground truth shows the slide and the table stopped (before,
+/// the record ended at the first error-stop status, the slide at ±50 mm/s and the table at
+/// 3.7-6.28 rad/s in 6 of 7 such stops).
+#[test]
+fn an_error_stop_is_recorded_until_the_slide_and_the_table_are_at_rest() {
+    let mut rt = RtCell::up();
+    let plant = rt.pids[0];
+    let mut natural = Vec::new();
+    for phase in [Phase::Approach, Phase::Strike] {
+        rt.start_and_reach(phase, &mut natural);
+        let id = rt.client.poll_status().unwrap().planner.expect("planner status").cycle_id;
+        signal(plant, libc::SIGSTOP);
+        std::thread::sleep(Duration::from_millis(300));
+        signal(plant, libc::SIGCONT);
+        let latched = rt.wait_error_stop(Duration::from_secs(10));
+        assert!(latched.is_some(), "{phase:?}: no error-stop after a 0.3 s plant stall");
+        let runs = rt.cell.dir().join("runs");
+        let summary = cell_tests::wait_for_record(&runs, &id.to_string(), Duration::from_secs(30));
+        let last =
+            cell_tests::last_recorded(&runs.join(id.to_string()).join("recording.mcap"), "/ground-truth");
+        let slide = last["slide_velocity_m_per_s"].as_f64().unwrap();
+        let table = last["table_velocity_rad_per_s"].as_f64().unwrap();
+        eprintln!(
+            "{phase:?}: latched {latched:?}; the record's last truth: slide {:.3} mm/s, table {table:.4} rad/s; end {}",
+            slide * 1e3,
+            summary["result"]["end"]
+        );
+        assert!(slide.abs() < 1e-3, "{phase:?}: the record ends with the slide at {slide} m/s");
+        assert!(table.abs() < 0.02, "{phase:?}: the record ends with the table at {table} rad/s");
+        rt.recover(&mut natural);
+    }
+}
+
 /// When motion dies.
 #[derive(Debug, Clone, Copy)]
 enum KillAt {

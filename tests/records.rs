@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use cell_tests::{cycle_done, describe, json_lines, Cell};
+use cell_tests::{cycle_done, describe, json_lines, wait_for_record, Cell};
 use serde_json::Value;
 
 /// A complete run folder: every file present and parseable, the recording readable to its
@@ -276,20 +276,6 @@ fn a_recording_is_small_typed_and_on_plant_time() {
     );
 }
 
-/// Waits until `runs` holds a complete record of cycle `id` (the recorder writes it once the
-/// slide is home), and returns its summary.
-fn wait_for_record(runs: &Path, id: &str, timeout: Duration) -> Value {
-    let deadline = Instant::now() + timeout;
-    let path = runs.join(id).join("summary.json");
-    loop {
-        if let Ok(text) = std::fs::read_to_string(&path) {
-            return serde_json::from_str(&text).unwrap();
-        }
-        assert!(Instant::now() < deadline, "no record of cycle {id} in {} after {timeout:?}", runs.display());
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
 /// The recorder lives with the cell: a cycle started with `start --detach` (the terminal
 /// gone at once) has a complete record, holding the configuration the daemons run (set at
 /// `up`, not at `start`); a refused start leaves nothing; a `start --set` of a key the
@@ -506,4 +492,55 @@ fn a_recorder_killed_after_the_cycles_end_keeps_its_result() {
     assert_eq!(result["converged"], true, "the recorded end says centred: {result}");
     assert_eq!(result["converged_known"], true, "{result}");
     assert_eq!(result["end"], "offset inside tolerance", "{result}");
+}
+
+/// A recorder stalled for 3 s mid-cycle (SIGSTOP) loses no sensor sample and no ground
+/// truth (8 s buffered, issue 24: before, ~1 s of truth was lost and the summary said
+/// nothing), and what it did lose is stated per channel in the summary: the statuses, 4
+/// deep at ~10 Hz, lose most of the stall; channels without a sequence number say null.
+#[test]
+fn a_stalled_recorder_states_what_it_lost_per_channel() {
+    let cell = Cell::new("");
+    let up = cell.supervisor(&["up", "--detach", "--json"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    cell_tests::processes::wait_all_up(&cell);
+    let recorder = recorder_pid(&cell);
+    let mut client = supervisor::client::CellClient::open(&cell.config()).unwrap();
+    let stalled_periods = |client: &mut supervisor::client::CellClient| loop {
+        if let Some(p) = client.poll_status().unwrap().plant {
+            return p.stalled_periods;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let stalled_before = stalled_periods(&mut client);
+    let started = cell.supervisor(&["start", "--detach", "--json"]);
+    assert_eq!(started.status.code(), Some(0), "{}", describe(&started));
+    let id = json_lines(&started)[0]["cycle_id"].as_u64().expect("cycle_started names its id");
+    // The stall comes once the recording is open (else there is nothing yet to lose).
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while client.poll_status().unwrap().recorder.is_none_or(|r| r.recording_cycle_id != id) {
+        assert!(Instant::now() < deadline, "the recorder did not begin recording cycle {id}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    cell_tests::processes::signal(recorder, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_secs(3));
+    cell_tests::processes::signal(recorder, libc::SIGCONT);
+    let summary = wait_for_record(&cell.dir().join("runs"), &id.to_string(), Duration::from_secs(60));
+    let gaps = &summary["recording"]["sequence_gaps"];
+    // The plant does not publish the periods it stalled through itself (this VM stalls it
+    // now and then): those are the only gaps the sensor and the truth may have.
+    let plant_stalled = stalled_periods(&mut client) - stalled_before;
+    println!("sequence gaps after a 3 s recorder stall: {gaps}; the plant stalled {plant_stalled} periods");
+    for channel in ["sensor", "ground-truth"] {
+        let missing = gaps[channel].as_u64().expect("counted");
+        assert!(missing <= plant_stalled, "{channel} lost {missing} messages: {gaps}");
+    }
+    assert_eq!(gaps["cycle-events"], 0, "{gaps}");
+    for channel in ["status/motion", "status/planner", "status/plant-sim"] {
+        assert!(gaps[channel].as_u64().is_some_and(|n| n >= 10), "{channel}'s loss is counted: {gaps}");
+    }
+    for channel in ["control", "impulse", "impulse-report"] {
+        assert!(gaps[channel].is_null(), "{channel}: {gaps}");
+    }
+    assert!(gaps["drive"].is_u64(), "{gaps}");
 }

@@ -537,6 +537,9 @@ pub struct MotionStatus {
     pub latency_p99_ns: u64,
     pub latency_p999_ns: u64,
     pub latency_max_ns: u64,
+    /// Messages of this kind its publisher has sent, this one included (1 for the first;
+    /// from 1 again after a restart): a reader's gap in it is messages it lost.
+    pub published: u64,
 }
 
 /// `MotionStatus::realtime_missing`: SCHED_FIFO could not be set.
@@ -571,11 +574,14 @@ pub struct PlannerStatus {
     pub aborts_through_request_id: u64,
     /// The cycle that abort stopped (0: none was running).
     pub aborted_cycle_id: u64,
+    /// Messages of this kind its publisher has sent, this one included (1 for the first;
+    /// from 1 again after a restart): a reader's gap in it is messages it lost.
+    pub published: u64,
 }
 
 /// Plant simulator's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.PlantStatus.v4")]
+#[type_name("cell.PlantStatus.v5")]
 #[repr(C)]
 pub struct PlantStatus {
     pub process_id: u32,
@@ -599,6 +605,9 @@ pub struct PlantStatus {
     /// [`PlaceResult`] code of that request.
     pub last_place_result: u32,
     pub _reserved_place: u32,
+    /// Messages of this kind its publisher has sent, this one included (1 for the first;
+    /// from 1 again after a restart): a reader's gap in it is messages it lost.
+    pub published: u64,
 }
 
 coded_enum!(
@@ -619,7 +628,7 @@ coded_enum!(
 
 /// The recorder's periodic status (and one at once after each record it writes).
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.RecorderStatus.v1")]
+#[type_name("cell.RecorderStatus.v2")]
 #[repr(C)]
 pub struct RecorderStatus {
     pub process_id: u32,
@@ -636,6 +645,9 @@ pub struct RecorderStatus {
     pub records_bytes: u64,
     /// Records the retention rule removed since the recorder started.
     pub records_removed: u64,
+    /// Messages of this kind its publisher has sent, this one included (1 for the first;
+    /// from 1 again after a restart): a reader's gap in it is messages it lost.
+    pub published: u64,
 }
 
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
@@ -699,7 +711,7 @@ impl GroundTruth {
 
 /// The cycle's story, as the planner tells it: one event per step.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.CycleEvent.v6")]
+#[type_name("cell.CycleEvent.v7")]
 #[repr(C)]
 pub struct CycleEvent {
     pub cycle_id: u64,
@@ -742,6 +754,9 @@ pub struct CycleEvent {
     /// for the others).
     pub cycle_time_s: f64,
     pub phase_times: CyclePhaseTimes,
+    /// Messages of this kind its publisher has sent, this one included (1 for the first;
+    /// from 1 again after a restart): a reader's gap in it is messages it lost.
+    pub published: u64,
 }
 
 impl CycleEvent {

@@ -14,7 +14,7 @@ use core::time::Duration;
 use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
-use cell_shared::services;
+use cell_shared::services::{self, NumberedPublisher};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -39,7 +39,7 @@ pub struct ServoPorts {
     reports: Pub<ImpulseReport>,
     control: Sub<ControlRequest>,
     cycles: Sub<CycleEvent>,
-    status: Pub<MotionStatus>,
+    status: NumberedPublisher<MotionStatus>,
     lockstep_ack: Pub<LockstepAck>,
     sample_arrived: Listener<ipc::Service>,
     /// Announces each drive command (for a peer that blocks on it: a hardware bridge, the
@@ -57,7 +57,7 @@ impl ServoPorts {
             reports: IMPULSE_REPORT.open(node, prefix)?.publisher_builder().create()?,
             control: CONTROL.open(node, prefix)?.subscriber_builder().create()?,
             cycles: CYCLE_EVENTS.open(node, prefix)?.subscriber_builder().create()?,
-            status: MOTION_STATUS.open(node, prefix)?.publisher_builder().create()?,
+            status: NumberedPublisher::create(&MOTION_STATUS.open(node, prefix)?)?,
             lockstep_ack: LOCKSTEP_ACK.open(node, prefix)?.publisher_builder().create()?,
             sample_arrived: SENSOR_WAKEUP.open(node, prefix)?.listener_builder().create()?,
             wake_plant: DRIVE_WAKEUP.open(node, prefix)?.notifier_builder().create()?,
@@ -337,7 +337,7 @@ impl Servo {
     }
 
     fn publish_status(&mut self, ports: &ServoPorts) -> Result<(), ServoError> {
-        ports.status.send_copy(self.status())?;
+        ports.status.send(self.status())?;
         self.published += 1;
         Ok(())
     }

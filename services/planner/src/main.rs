@@ -11,7 +11,7 @@ use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
-use cell_shared::services;
+use cell_shared::services::{self, NumberedPublisher};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::service::ipc;
@@ -37,8 +37,8 @@ struct Ports {
     control: Sub<ControlRequest>,
     motion_status: Sub<MotionStatus>,
     impulses: Pub<ImpulseCommand>,
-    events: Pub<CycleEvent>,
-    status: Pub<PlannerStatus>,
+    events: NumberedPublisher<CycleEvent>,
+    status: NumberedPublisher<PlannerStatus>,
 }
 
 fn run(config: &CellConfig) -> DaemonResult {
@@ -50,8 +50,8 @@ fn run(config: &CellConfig) -> DaemonResult {
         control: services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?,
         motion_status: services::MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
         impulses: services::IMPULSE.open(&node, prefix)?.publisher_builder().create()?,
-        events: services::CYCLE_EVENTS.open(&node, prefix)?.publisher_builder().create()?,
-        status: services::PLANNER_STATUS.open(&node, prefix)?.publisher_builder().create()?,
+        events: NumberedPublisher::create(&services::CYCLE_EVENTS.open(&node, prefix)?)?,
+        status: NumberedPublisher::create(&services::PLANNER_STATUS.open(&node, prefix)?)?,
     };
     let mut planner = Planner::new(config);
     let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -120,7 +120,7 @@ impl Cell<'_> {
                     self.ports.impulses.send_copy(cmd)?;
                 }
                 Output::Event(event) => {
-                    self.ports.events.send_copy(event)?;
+                    self.ports.events.send(event)?;
                 }
             }
         }
@@ -129,7 +129,7 @@ impl Cell<'_> {
 
     fn publish_status_when_due(&mut self) -> DaemonResult {
         if Instant::now() >= self.next_status {
-            self.ports.status.send_copy(self.planner.status())?;
+            self.ports.status.send(self.planner.status())?;
             self.next_status = Instant::now() + STATUS_INTERVAL;
         }
         Ok(())

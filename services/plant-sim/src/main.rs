@@ -34,7 +34,7 @@ fn run(config: &CellConfig) -> DaemonResult {
     let node = services::create_node(prefix, "plant-sim")?;
     let sensor = services::SENSOR.open(&node, prefix)?.publisher_builder().create()?;
     let truth = services::GROUND_TRUTH.open(&node, prefix)?.publisher_builder().create()?;
-    let status = services::PLANT_STATUS.open(&node, prefix)?.publisher_builder().create()?;
+    let status = services::NumberedPublisher::create(&services::PLANT_STATUS.open(&node, prefix)?)?;
     let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
     let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
     let acks = services::LOCKSTEP_ACK.open(&node, prefix)?.subscriber_builder().create()?;
@@ -73,7 +73,7 @@ fn run(config: &CellConfig) -> DaemonResult {
                 let (waiter, next_refresh) = holding.get_or_insert_with(|| (Waiter::new(), Duration::ZERO));
                 if waiter.waited() >= *next_refresh {
                     *next_refresh += HELD_REFRESH;
-                    status.send_copy(runner.status())?;
+                    status.send(runner.status())?;
                     truth.send_copy(runner.publish_ground_truth())?;
                 }
                 waiter.pause();
@@ -100,7 +100,7 @@ fn run(config: &CellConfig) -> DaemonResult {
             runner.run_through_stall(pacer.overslept(process::monotonic_ns()));
         }
         if let Some(plant_status) = runner.end_period() {
-            status.send_copy(plant_status)?;
+            status.send(plant_status)?;
         }
     }
     let stalls = runner.stalls();

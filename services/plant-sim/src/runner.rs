@@ -226,6 +226,7 @@ impl Runner {
             last_place_request_id: self.place.0,
             last_place_result: self.place.1.code(),
             _reserved_place: 0,
+            published: 0, // the publisher numbers it
         }
     }
 }

@@ -13,9 +13,7 @@ use std::time::{Duration, Instant};
 use cell_runtime::process;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
-use cell_shared::services;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::prelude::*;
+use cell_shared::services::{self, NumberedPublisher};
 
 use crate::client::{axes_at_rest, CellClient, CellStatus, HOME_TIMEOUT};
 use crate::follow::{CycleFollower, Next};
@@ -52,7 +50,7 @@ pub struct Keeper {
     config: CellConfig,
     traffic: Traffic,
     client: CellClient,
-    publisher: Publisher<ipc::Service, RecorderStatus, ()>,
+    publisher: NumberedPublisher<RecorderStatus>,
     status: RecorderStatus,
     cell: CellStatus,
     active: Option<Active>,
@@ -65,12 +63,9 @@ impl Keeper {
     pub fn open(config: &CellConfig) -> Result<Self, String> {
         let client = CellClient::open_as(config, "recorder").map_err(|e| e.message)?;
         let traffic = Traffic::open(client.node(), config)?;
-        let publisher = services::RECORDER_STATUS
-            .open(client.node(), &config.cell.prefix)
-            .map_err(|e| e.to_string())?
-            .publisher_builder()
-            .create()
-            .map_err(|e| format!("{e:?}"))?;
+        let factory =
+            services::RECORDER_STATUS.open(client.node(), &config.cell.prefix).map_err(|e| e.to_string())?;
+        let publisher = NumberedPublisher::create(&factory).map_err(|e| format!("{e:?}"))?;
         let mut keeper = Self {
             config: config.clone(),
             traffic,
@@ -260,8 +255,7 @@ impl Keeper {
     }
 
     fn publish(&self) {
-        if let Ok(sample) = self.publisher.loan_uninit() {
-            let _ = sample.write_payload(self.status).send();
-        }
+        // A status the next replaces: one that cannot be sent now is not worth an error.
+        let _ = self.publisher.send(self.status);
     }
 }

@@ -207,12 +207,14 @@ impl CycleRecorder {
         let base = Path::new(&config.supervisor.runs_dir);
         let final_dir = base.join(self.cycle_id.to_string());
         let partial = self.partial.clone();
-        let recording = match (&self.traffic_error, traffic.finish()) {
+        let mut recording = match (&self.traffic_error, traffic.finish()) {
             (Some(e), _) => json!({"error": e}),
             (None, Ok(messages)) => json!({"file": "recording.mcap", "messages": messages}),
             (None, Err(e)) => json!({"file": "recording.mcap", "error": e}),
         };
         let with_recording = recording.get("error").is_none();
+        // What the recorder lost of each channel (a stall past a subscriber's buffer).
+        recording["sequence_gaps"] = traffic.sequence_gaps();
         let fail = |what: &str, e: std::io::Error| format!("run record {}: {what}: {e}", final_dir.display());
         std::fs::create_dir_all(&partial).map_err(|e| fail("cannot create the folder", e))?;
         let mut summary_json = self.summary_json(config, outcome);

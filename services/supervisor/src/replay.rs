@@ -34,9 +34,10 @@ const COMPARED: [(&str, Pairing); 6] = [
     ("ground-truth", Pairing::ByField("sequence")),
 ];
 
-/// Fields that name a run or stamp the wall clock, not what happened in it.
-const IGNORED_FIELDS: [&str; 5] =
-    ["cycle_id", "request_id", "last_released_request_id", "process_id", "published_ns"];
+/// Fields that name a run, stamp the wall clock or count a publisher's messages (a process
+/// publishes statuses in wall time too), not what happened in it.
+const IGNORED_FIELDS: [&str; 6] =
+    ["cycle_id", "request_id", "last_released_request_id", "process_id", "published_ns", "published"];
 
 /// The compared topics' messages of one recording, as JSON objects without the ignored fields.
 #[derive(Debug, Default)]

@@ -13,7 +13,9 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 
 use crate::messages::*;
 
+mod numbered;
 mod open_error;
+pub use numbered::{Numbered, NumberedPublisher};
 pub use open_error::OpenError;
 
 /// Publish-subscribe QoS of one topic.

@@ -59,8 +59,31 @@ fn register<T: ZeroCopySend + Recorded>(writer: &mut Writer, topic: &str) -> Res
     writer.add_channel(schema, topic, "json", &Default::default()).map_err(|e| e.to_string())
 }
 
+/// Messages missing from a recorded channel, from the gaps in its sequence numbers.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct SequenceGaps {
+    last: Option<u64>,
+    pub missing: u64,
+}
+
+impl SequenceGaps {
+    /// Notes the next message's sequence number. A repeat (a held lockstep plant sends its
+    /// truth again) is no gap; a smaller number is a restarted publisher counting afresh.
+    pub fn observe(&mut self, sequence: u64) {
+        if let Some(last) = self.last.filter(|&last| sequence > last + 1) {
+            self.missing += sequence - last - 1;
+        }
+        if self.last.is_none_or(|last| sequence != last) {
+            self.last = Some(sequence);
+        }
+    }
+}
+
 trait Tap {
     fn register(&mut self, writer: &mut Writer) -> Result<(), String>;
+    /// The channel's service suffix and the messages missing from it since `register`
+    /// (None: its messages carry no sequence number).
+    fn gaps(&self) -> (&str, Option<u64>);
     /// Drains the subscriber into `writer`, or drops what arrived when there is none.
     fn drain(
         &mut self,
@@ -74,6 +97,8 @@ struct TopicTap<T: Debug + ZeroCopySend + 'static> {
     topic: String,
     channel: u16,
     sequence: u32,
+    gaps: SequenceGaps,
+    suffix: &'static str,
     sub: Subscriber<ipc::Service, T, ()>,
     /// Sensor samples set the clock the others are placed on.
     observe: fn(&mut PlantClock, &T),
@@ -96,6 +121,8 @@ impl<T: Debug + ZeroCopySend + Recorded + 'static> TopicTap<T> {
             topic: services::service_name(prefix, topic.suffix),
             channel: 0,
             sequence: 0,
+            gaps: SequenceGaps::default(),
+            suffix: topic.suffix,
             sub,
             observe,
         })
@@ -106,7 +133,12 @@ impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
     fn register(&mut self, writer: &mut Writer) -> Result<(), String> {
         self.channel = register::<T>(writer, &self.topic)?;
         self.sequence = 0;
+        self.gaps = SequenceGaps::default();
         Ok(())
+    }
+
+    fn gaps(&self) -> (&str, Option<u64>) {
+        (self.suffix, T::default().sequence().map(|_| self.gaps.missing))
     }
 
     fn drain(
@@ -119,6 +151,9 @@ impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
         while let Some(sample) = self.sub.receive().map_err(|e| format!("{e:?}"))? {
             (self.observe)(clock, &sample);
             if let Some(w) = writer.as_deref_mut() {
+                if let Some(sequence) = sample.sequence() {
+                    self.gaps.observe(sequence);
+                }
                 write(w, self.channel, &mut self.sequence, &*sample, clock, wall_ns)?;
                 n += 1;
             }
@@ -312,6 +347,22 @@ impl Traffic {
         }
     }
 
+    /// Every channel's messages missing from the recording so far, by service suffix: lost
+    /// by the recorder (a stall past its subscriber's buffer), and for the sensor and the
+    /// truth also the periods the plant stalled through itself (it publishes none of them),
+    /// for the drive also the samples motion left unanswered. Null: the channel's messages
+    /// carry no sequence number (impulses and reports, numbered by their strike; control
+    /// requests, which come from many senders).
+    pub fn sequence_gaps(&self) -> serde_json::Value {
+        let mut gaps = serde_json::Map::new();
+        gaps.insert(self.control.suffix.into(), serde_json::Value::Null);
+        for tap in &self.streams {
+            let (suffix, missing) = tap.gaps();
+            gaps.insert(suffix.into(), missing.into());
+        }
+        gaps.into()
+    }
+
     /// Final drain and footer of the open recording: its message count, or why it is
     /// incomplete.
     pub fn finish(&mut self) -> Result<u64, String> {
@@ -331,5 +382,20 @@ impl Traffic {
             let _ = std::fs::remove_file(&f.path);
         }
         self.error = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SequenceGaps;
+
+    #[test]
+    fn gaps_count_the_numbers_skipped_not_repeats_or_a_restart() {
+        let mut g = SequenceGaps::default();
+        for n in [7, 8, 9, 9, 12, 13, 1, 2, 5] {
+            g.observe(n);
+        }
+        // 10, 11 skipped; 9 repeated; from 1 again (a restart); 3, 4 skipped.
+        assert_eq!(g.missing, 4);
     }
 }

@@ -31,6 +31,12 @@ pub trait Recorded: Serialize + Default {
     fn plant_time_ns(&self, _clock: &PlantClock) -> Option<u64> {
         None
     }
+
+    /// The number that counts this channel's messages one by one, if it has one (its gaps
+    /// are messages the recorder lost).
+    fn sequence(&self) -> Option<u64> {
+        None
+    }
 }
 
 /// The plant's time line as the sensor stream shows it: sequence → plant time.
@@ -102,6 +108,9 @@ impl Recorded for SensorSample {
     fn plant_time_ns(&self, _: &PlantClock) -> Option<u64> {
         Some(self.time_ns)
     }
+    fn sequence(&self) -> Option<u64> {
+        Some(self.sequence)
+    }
 }
 
 impl Recorded for DriveCommand {
@@ -109,6 +118,9 @@ impl Recorded for DriveCommand {
         &[("flags", DRIVE_FLAGS), ("motion_flags", Field::Flags(&[(MOTION_AT_REST, "at rest")]))];
     fn plant_time_ns(&self, clock: &PlantClock) -> Option<u64> {
         clock.time_of(self.answers_sequence)
+    }
+    fn sequence(&self) -> Option<u64> {
+        Some(self.answers_sequence)
     }
 }
 
@@ -144,11 +156,17 @@ impl Recorded for MotionStatus {
     fn plant_time_ns(&self, _: &PlantClock) -> Option<u64> {
         (self.last_sample_time_ns > 0).then_some(self.last_sample_time_ns)
     }
+    fn sequence(&self) -> Option<u64> {
+        Some(self.published)
+    }
 }
 
 impl Recorded for PlannerStatus {
     const FIELDS: &'static [(&'static str, Field)] =
         &[("phase", coded!(PlannerPhase)), ("strategy", STRATEGY), ("mode", PLANNER_MODE)];
+    fn sequence(&self) -> Option<u64> {
+        Some(self.published)
+    }
 }
 
 impl Recorded for PlantStatus {
@@ -157,12 +175,18 @@ impl Recorded for PlantStatus {
     fn plant_time_ns(&self, _: &PlantClock) -> Option<u64> {
         Some(self.time_ns)
     }
+    fn sequence(&self) -> Option<u64> {
+        Some(self.published)
+    }
 }
 
 impl Recorded for GroundTruth {
     const FIELDS: &'static [(&'static str, Field)] = &[("flags", TRUTH_FLAGS)];
     fn plant_time_ns(&self, _: &PlantClock) -> Option<u64> {
         Some(self.time_ns)
+    }
+    fn sequence(&self) -> Option<u64> {
+        Some(self.sequence)
     }
 }
 
@@ -177,6 +201,9 @@ impl Recorded for CycleEvent {
     ];
     fn plant_time_ns(&self, _: &PlantClock) -> Option<u64> {
         Some(self.plant_time_ns)
+    }
+    fn sequence(&self) -> Option<u64> {
+        Some(self.published)
     }
 }
 

@@ -1,0 +1,54 @@
+//! Publishers that number what they send, for the channels whose payload has no sequence
+//! of its own (statuses, cycle events): a reader that lost some (a recorder stalled past
+//! its buffer) counts them from the gaps.
+
+use core::cell::Cell;
+use core::fmt::Debug;
+
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::SendError;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+
+use crate::messages::{CycleEvent, MotionStatus, PlannerStatus, PlantStatus, RecorderStatus};
+
+/// A payload that carries the count of its kind its publisher has sent, itself included.
+pub trait Numbered: Copy + Debug + ZeroCopySend + 'static {
+    fn set_published(&mut self, count: u64);
+    fn published(&self) -> u64;
+}
+
+macro_rules! numbered {
+    ($($t:ty),*) => {$(
+        impl Numbered for $t {
+            fn set_published(&mut self, count: u64) {
+                self.published = count;
+            }
+            fn published(&self) -> u64 {
+                self.published
+            }
+        }
+    )*};
+}
+numbered!(CycleEvent, MotionStatus, PlannerStatus, PlantStatus, RecorderStatus);
+
+/// An iceoryx2 publisher that stamps each message with its count (1 for the first).
+pub struct NumberedPublisher<T: Numbered> {
+    inner: Publisher<ipc::Service, T, ()>,
+    sent: Cell<u64>,
+}
+
+impl<T: Numbered> NumberedPublisher<T> {
+    pub fn create(factory: &PortFactory<ipc::Service, T, ()>) -> Result<Self, PublisherCreateError> {
+        Ok(Self { inner: factory.publisher_builder().create()?, sent: Cell::new(0) })
+    }
+
+    /// Sends `message` numbered; a message that could not be sent leaves no gap behind.
+    pub fn send(&self, mut message: T) -> Result<(), SendError> {
+        let count = self.sent.get() + 1;
+        message.set_published(count);
+        self.inner.send_copy(message)?;
+        self.sent.set(count);
+        Ok(())
+    }
+}
