@@ -189,9 +189,7 @@ fn run_lockstep(
             samples.push(*sample);
         }
         // The newest sample is the period's (a faulty stream may repeat an older one behind it).
-        let Some(&SensorSample { sequence: newest, last_released_request_id: released, .. }) =
-            samples.iter().max_by_key(|s| s.sequence)
-        else {
+        let Some(&SensorSample { sequence: newest, .. }) = samples.iter().max_by_key(|s| s.sequence) else {
             if let Some(hello) = greeting.as_mut().and_then(Greeting::due) {
                 acks.send_copy(hello)?;
             }
@@ -209,9 +207,15 @@ fn run_lockstep(
             answered = true;
             Ok(())
         };
-        pending
-            .take_released(released, || Ok(control.receive()?.map(|r| *r)), &mut take)
-            .map_err(|e: Box<dyn std::error::Error>| e)?;
+        // Each sample lets one request through: every sample's, in the plant's order.
+        let mut releases: Vec<(u64, u64)> =
+            samples.iter().map(|s| (s.sequence, s.last_released_request_id)).collect();
+        releases.sort_unstable();
+        for (_, released) in releases {
+            pending
+                .take_released(released, || Ok(control.receive()?.map(|r| *r)), &mut take)
+                .map_err(|e: Box<dyn std::error::Error>| e)?;
+        }
         cell.drain_reports()?;
         for sample in samples.drain(..) {
             cell.on_sample(&sample);

@@ -10,7 +10,7 @@ use cell_runtime::daemon::DaemonResult;
 use cell_runtime::lockstep::Waiter;
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
-use cell_shared::messages::{DriveCommand, LockstepAck, LockstepRole};
+use cell_shared::messages::{ControlRequest, DriveCommand, LockstepAck, LockstepRole};
 use cell_shared::services;
 use plant_sim::barrier::Barrier;
 use plant_sim::runner::{Pacer, Runner};
@@ -57,14 +57,25 @@ fn run(config: &CellConfig) -> DaemonResult {
         await_participants(&acks, &mut barrier, &progress)?;
     }
 
+    // Lockstep: requests received and not yet let through. One is let through a period, so
+    // each participant applies exactly the one the sample names, whatever order the
+    // requests of several senders reached it in (`cell_runtime::lockstep::PendingRequests`).
+    let mut queued: std::collections::VecDeque<ControlRequest> =
+        std::collections::VecDeque::with_capacity(16);
     // While the clock is held: the wait, and when its status is next refreshed.
     let mut holding: Option<(Waiter, Duration)> = None;
     while !process::termination_requested() {
         progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let next = runner.next_sequence();
         while let Some(request) = control.receive()? {
+            queued.push_back(*request);
+        }
+        while let Some(request) = queued.pop_front() {
             runner.on_control(&request);
             barrier.release(request.request_id, next);
+            if lockstep {
+                break;
+            }
         }
         if lockstep {
             if barrier.hold(next, || runner.world_still()) {

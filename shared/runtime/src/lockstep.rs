@@ -129,11 +129,12 @@ impl Default for PendingRequests {
 }
 
 impl PendingRequests {
-    /// Acts (`apply`) on the requests a sample lets through: every one received up to and
-    /// including the one with id `released_id`, the last the plant let through. `receive`
+    /// Acts (`apply`) on the request a sample lets through: the one with id `released_id`
+    /// (the plant lets one through a period, so that is all of them, in the plant's order,
+    /// whatever order this process received them in from their several senders). `receive`
     /// reads the next one from this process's subscriber. A request the plant has and this
     /// process not yet is waited for briefly; one that never comes was sent before this
-    /// process subscribed (a restarted participant), and later ones stay pending.
+    /// process subscribed (a restarted participant). Others stay pending until let through.
     pub fn take_released<E>(
         &mut self,
         released_id: u64,
@@ -147,11 +148,10 @@ impl PendingRequests {
         let mut waiter = Waiter::new();
         loop {
             if let Some(k) = self.queue[..self.len].iter().position(|r| r.request_id == released_id) {
-                for request in &self.queue[..=k] {
-                    apply(request)?;
-                }
-                self.queue.copy_within(k + 1..self.len, 0);
-                self.len -= k + 1;
+                let request = self.queue[k];
+                self.queue.copy_within(k + 1..self.len, k);
+                self.len -= 1;
+                apply(&request)?;
                 break;
             }
             if waiter.waited() > RELEASED_REQUEST_WAIT {
@@ -203,13 +203,25 @@ mod tests {
     }
 
     #[test]
-    fn requests_are_taken_up_to_the_one_let_through_and_later_ones_wait() {
+    fn the_request_let_through_is_taken_and_the_others_wait() {
         let mut pending = PendingRequests::default();
         let mut queue = vec![request(3), request(2), request(1)];
         assert_eq!(take(&mut pending, 0, &mut queue), Vec::<u64>::new(), "none let through yet");
-        assert_eq!(take(&mut pending, 2, &mut queue), [1, 2]);
+        assert_eq!(take(&mut pending, 2, &mut queue), [2]);
         assert_eq!(take(&mut pending, 2, &mut queue), Vec::<u64>::new(), "2 was taken already");
+        assert_eq!(take(&mut pending, 1, &mut queue), [1]);
         assert_eq!(take(&mut pending, 3, &mut queue), [3]);
+    }
+
+    /// Two CLIs' requests reach the plant and a participant in opposite orders: the
+    /// participant takes them in the plant's order, each at the sample that lets it through.
+    #[test]
+    fn requests_are_taken_in_the_plants_order_not_in_their_arrival_order() {
+        let mut pending = PendingRequests::default();
+        // This process received 8 before 9 (popped from the end); the plant, 9 before 8.
+        let mut queue = vec![request(9), request(8)];
+        assert_eq!(take(&mut pending, 9, &mut queue), [9]);
+        assert_eq!(take(&mut pending, 8, &mut queue), [8]);
     }
 
     #[test]
