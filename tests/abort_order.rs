@@ -2,16 +2,20 @@
 //! 0, 3, 6, … 297 ms after the start was asked for, on a real-time cell and on a lockstep
 //! one. Whenever `abort` says done, the simulator's ground truth shows no contact of the tip
 //! with the part after it, and the start that was asked for before it ends aborted
-//! (refused before it began, or stopped). The verdict is the truth's contact count, read
-//! once `abort` has returned and again once the start's CLI has exited and the slide is
-//! home: no wall-clock race decides it (each pair waits for its own ends).
+//! (refused before it began, or stopped). The verdict is the truth's contact count at the
+//! plant time of the motion status `abort` was answered by, and again once the start's CLI
+//! has exited and the cell is idle: no wall-clock race decides it (each pair waits for its
+//! own ends, and the instants compared are plant time).
 
 use std::process::Output;
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+use cell_shared::messages::{AxisState, PlannerPhase};
 
 use cell_tests::processes::wait_all_up;
 use cell_tests::{describe, json_lines, Cell, Truth};
 use serde_json::Value;
+use supervisor::client::CellClient;
 
 /// The pairs: an abort every 3 ms from 0 to 297 ms after the start.
 const PAIRS: u64 = 100;
@@ -34,6 +38,7 @@ fn start_outcome(out: &Output) -> Value {
 
 fn run_pairs(cell: &mut Cell, truth: &mut Truth) -> Tally {
     let mut tally = Tally::default();
+    let mut client = CellClient::open(&cell.config()).unwrap();
     place(cell);
     for pair in 0..PAIRS {
         let delay = Duration::from_millis(pair * STEP_MS);
@@ -41,11 +46,16 @@ fn run_pairs(cell: &mut Cell, truth: &mut Truth) -> Tally {
         let start = cell.spawn_supervisor(&["start", "--json"]);
         std::thread::sleep(delay);
         let abort = cell.supervisor(&["abort", "--json"]);
-        // Everything the plant published until `abort` returned is in the queue now.
-        let contacts_at_done = truth.poll().expect("ground truth").contacts;
         assert_eq!(abort.status.code(), Some(0), "pair {pair} ({delay:?}): {}", describe(&abort));
         let said = json_lines(&abort).remove(0);
         assert_eq!(said["event"], "abort", "{said}");
+        // The truth at the plant time of the motion status that let `abort` say done: a
+        // contact counted after it began after the done.
+        let done_ns = said["plant_time_ns"].as_u64().expect("abort names its plant time");
+        let contacts_at_done = truth
+            .wait_for(Duration::from_secs(10), |t| t.time_ns >= done_ns)
+            .unwrap_or_else(|| panic!("pair {pair}: no ground truth at the abort's plant time {done_ns} ns"))
+            .contacts;
         let started = cell.wait_supervisor(start, Duration::from_secs(60));
         let outcome = start_outcome(&started);
         let context = || format!("pair {pair} ({delay:?}): abort said {said}; start: {}", describe(&started));
@@ -71,7 +81,7 @@ fn run_pairs(cell: &mut Cell, truth: &mut Truth) -> Tally {
         }
         // The slide is home (start waits for it after a cycle's end; a refused start never
         // moved it): any contact from now on would be one after the abort said done.
-        wait_planner_idle(cell);
+        wait_planner_idle(&mut client);
         let contacts_after = truth.poll().expect("ground truth").contacts;
         assert_eq!(
             contacts_after,
@@ -92,15 +102,20 @@ fn place(cell: &Cell) {
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
 }
 
-fn wait_planner_idle(cell: &Cell) {
-    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+/// Waits until the planner is idle and motion stands still (read in-process: a `status`
+/// process a poll would cost more than the pair).
+fn wait_planner_idle(client: &mut CellClient) {
+    let deadline = Instant::now() + Duration::from_secs(30);
     loop {
-        let (_, status) = cell_tests::processes::status(cell);
-        if status["planner"]["phase"] == "idle" && status["motion"]["state"] == "standstill" {
+        let s = client.poll_status().unwrap();
+        let idle = s.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle));
+        let standstill =
+            s.motion.is_some_and(|m| AxisState::from_code(m.state) == Some(AxisState::Standstill));
+        if idle && standstill {
             return;
         }
-        assert!(std::time::Instant::now() < deadline, "the cell did not come to idle: {status}");
-        std::thread::sleep(Duration::from_millis(20));
+        assert!(Instant::now() < deadline, "the cell did not come to idle: {s:?}");
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 

@@ -21,9 +21,10 @@ impl AbortLine {
     }
 
     /// Whether the cycle started by request `start_request_id` was asked for before an abort
-    /// this daemon has handled (0, no cycle, is cancelled by any abort).
+    /// this daemon has handled, or in the same microsecond (two processes may take one id:
+    /// the abort wins).
     pub fn cancels(&self, start_request_id: u64) -> bool {
-        self.through_request_id > 0 && start_request_id < self.through_request_id
+        self.through_request_id > 0 && start_request_id <= self.through_request_id
     }
 
     /// The id of the newest abort handled (0: none yet).
@@ -42,6 +43,7 @@ mod tests {
         assert!(!line.cancels(5), "no abort yet");
         line.on_abort(10);
         assert!(line.cancels(5), "a start asked for before the abort, arriving after it");
+        assert!(line.cancels(10), "a start of the same microsecond");
         assert!(!line.cancels(11), "a start asked for after the abort");
         line.on_abort(7);
         assert_eq!(line.through_request_id(), 10, "an older abort arriving late moves nothing");

@@ -392,7 +392,7 @@ impl Planner {
     fn abort(&mut self, req: &ControlRequest, out: &mut Vec<Output>) {
         let shutdown = ControlKind::from_code(req.kind) == Some(ControlKind::Shutdown);
         let running = self.active.as_ref().map(|a| a.settings.cycle_id);
-        let stops = running.filter(|&id| shutdown || id < req.request_id);
+        let stops = running.filter(|&id| shutdown || id <= req.request_id);
         self.aborts.on_abort(req.request_id);
         if stops.is_some() {
             self.finish(CycleEnd::Aborted, 0, out);

@@ -218,7 +218,7 @@ impl Axis {
     /// An abort stops the cycle running when that cycle was asked for before it, and
     /// whatever moves when no cycle runs; a cycle asked for after the abort carries on.
     fn abort_applies(&self, abort_request_id: u64) -> bool {
-        self.active_cycle_id == 0 || self.active_cycle_id < abort_request_id
+        self.active_cycle_id == 0 || self.active_cycle_id <= abort_request_id
     }
 
     /// Follows the planner's cycle announcements: impulses are accepted only for the cycle

@@ -17,11 +17,14 @@ use crate::{CliError, CliResult};
 /// `abort` and `reset`: a control request that motion must acknowledge (an abort, the
 /// planner too).
 pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
+    // Taken when the operator asks: it orders this abort against the starts
+    // (`cell_shared::request_order`), whatever the set-up below costs.
+    let request = crate::client::request(kind);
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;
     let mut client = CellClient::open(&config)?;
-    let id = client.send_control(kind)?;
+    let id = client.send(request)?;
     if kind == ControlKind::Abort {
         return abort_answer(&mut client, id, &printer);
     }
@@ -54,17 +57,18 @@ fn abort_answer(client: &mut CellClient, id: u64, printer: &Printer) -> CliResul
         let motion = status.motion.filter(|m| m.aborts_through_request_id >= id);
         let motion_handled = motion.is_some();
         let motion_state = motion.and_then(|m| AxisState::from_code(m.state));
-        let motion_stopped = motion_state.is_some_and(moves_toward_nothing);
+        let motion_stopped = motion.is_some_and(|m| moves_toward_nothing(&m));
         let planner = status.planner.filter(|p| p.aborts_through_request_id >= id);
         if let (true, Some(planner)) = (motion_stopped, planner) {
             let state = motion_state.map_or("?", AxisState::describe);
             let cycle = (planner.aborts_through_request_id == id && planner.aborted_cycle_id != 0)
                 .then_some(planner.aborted_cycle_id);
+            let plant_time_ns = motion.map_or(0, |m| m.last_sample_time_ns);
             let event = json!({"event": "abort", "request_id": id, "motion_state": state,
-                "aborted_cycle_id": cycle});
+                "aborted_cycle_id": cycle, "plant_time_ns": plant_time_ns});
             printer.emit(event, || match cycle {
                 Some(c) => format!("abort: done: cycle {c} aborted, motion is {state}"),
-                None => format!("abort: done: no cycle was running, motion is {state}"),
+                None => format!("abort: done: no cycle asked for before it was running, motion is {state}"),
             });
             return Ok(exit::OK);
         }
@@ -75,9 +79,15 @@ fn abort_answer(client: &mut CellClient, id: u64, printer: &Printer) -> CliResul
     }
 }
 
-/// After an abort motion is in a state that brings the slide nowhere near the part.
-fn moves_toward_nothing(state: AxisState) -> bool {
-    matches!(state, AxisState::Standstill | AxisState::Retract | AxisState::Disabled | AxisState::ErrorStop)
+/// After an abort motion is in a state that brings the slide nowhere near the part: still,
+/// going home, or in an error-stop that has brought the axes to rest (a slide still braking
+/// in an error-stop may yet reach the part).
+fn moves_toward_nothing(motion: &MotionStatus) -> bool {
+    match AxisState::from_code(motion.state) {
+        Some(AxisState::Standstill | AxisState::Retract | AxisState::Disabled) => true,
+        Some(AxisState::ErrorStop) => motion.axes_settled != 0,
+        _ => false,
+    }
 }
 
 /// What an abort that did not complete within [`ANSWER_TIMEOUT`] did, as far as is known.
@@ -88,7 +98,7 @@ fn abort_not_known_done(
 ) -> CliError {
     let motion = match (motion_handled, motion_state) {
         (false, _) => "motion did not acknowledge it (is it running? `supervisor status`)".to_string(),
-        (true, Some(s)) if moves_toward_nothing(s) => {
+        (true, Some(s @ (AxisState::Standstill | AxisState::Retract | AxisState::Disabled))) => {
             format!("motion stopped ({s}) and follows no cycle asked for before it")
         }
         (true, s) => format!("motion acknowledged it but is still {}", s.map_or("?", AxisState::describe)),

@@ -133,7 +133,9 @@ impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
     fn register(&mut self, writer: &mut Writer) -> Result<(), String> {
         self.channel = register::<T>(writer, &self.topic)?;
         self.sequence = 0;
-        self.gaps = SequenceGaps::default();
+        // What was lost before the recording began is not its loss; the last number seen
+        // stays, so a loss right after its start is counted.
+        self.gaps.missing = 0;
         Ok(())
     }
 
@@ -150,10 +152,10 @@ impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
         let mut n = 0;
         while let Some(sample) = self.sub.receive().map_err(|e| format!("{e:?}"))? {
             (self.observe)(clock, &sample);
+            if let Some(sequence) = sample.sequence() {
+                self.gaps.observe(sequence);
+            }
             if let Some(w) = writer.as_deref_mut() {
-                if let Some(sequence) = sample.sequence() {
-                    self.gaps.observe(sequence);
-                }
                 write(w, self.channel, &mut self.sequence, &*sample, clock, wall_ns)?;
                 n += 1;
             }
