@@ -438,20 +438,31 @@ fn planner_sigkill() {
             assert!(Instant::now() < deadline, "motion never came to standstill without its planner");
             std::thread::sleep(Duration::from_millis(2));
         }
-        // The supervisor restarts the planner.
+        let held = truth.latest(Duration::from_secs(5)).expect("ground truth");
+        // The supervisor restarts the planner. Meanwhile the lockstep plant runs on (the cell
+        // is not idle while a slide is parked beside the part), ~60× faster than a restart in
+        // wall time, so a parked slide may go home on its own after its 10 s of plant time
+        // without an impulse: holding and going home are both correct, a strike never is.
         let deadline = Instant::now() + Duration::from_secs(20);
         loop {
             let (_, v) = status(cell);
-            assert_eq!(v["motion"]["state"], "standstill", "{v}");
+            let state = v["motion"]["state"].as_str();
+            assert!(matches!(state, Some("standstill" | "retract")), "motion must hold or go home: {v}");
             if v["planner"]["pid"].as_i64().is_some_and(|p| p != planner as i64) {
                 break;
             }
             assert!(Instant::now() < deadline, "the planner was not restarted: {v}");
         }
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while watch.poll() != Some(AxisState::Standstill) {
+            assert!(Instant::now() < deadline, "motion did not come home to standstill");
+            std::thread::sleep(Duration::from_millis(2));
+        }
         // ...and nothing strikes on its own: the slide at rest, at home or (on the fly) parked
         // outside the part's swept circle, and the part still.
         std::thread::sleep(Duration::from_millis(300));
         let before = truth.latest(Duration::from_secs(5)).expect("ground truth");
+        assert_eq!(before.contacts, held.contacts, "a strike while the planner was restarted");
         std::thread::sleep(Duration::from_secs(1));
         let after = truth.poll().unwrap();
         // (The lockstep plant may hold its clock: the cell is idle.)

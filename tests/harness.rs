@@ -18,6 +18,7 @@ use serde_json::Value;
 
 pub mod pingpong;
 pub mod processes;
+pub mod python_reader;
 
 /// Cells run one at a time within a test binary: each has real-time threads and the
 /// machine has two cores.

@@ -245,12 +245,11 @@ fn a_recording_is_small_typed_and_on_plant_time() {
     let shown = cell.supervisor(&["runs", "show", &format!("{}", id_as_double as u64)]);
     assert_eq!(shown.status.code(), Some(0), "{}", describe(&shown));
 
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("read_recording.py");
-    let read = Command::new("python3")
-        .arg(&script)
+    let read = cell_tests::python_reader::python3()
+        .arg(cell_tests::python_reader::script("read_recording.py"))
         .arg(&recording)
         .output()
-        .expect("python3 runs (.ci/run installs the mcap and jsonschema packages)");
+        .expect("python3 runs");
     assert!(read.status.success(), "{}", describe(&read));
     let report: Value = serde_json::from_slice(&read.stdout).unwrap();
     println!("{report}");

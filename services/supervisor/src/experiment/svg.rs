@@ -375,7 +375,6 @@ pub fn polar_chart(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use std::process::Command;
 
     /// An axis-aligned box in px: left, top, right, bottom.
     #[derive(Debug, Clone, Copy)]
@@ -459,22 +458,40 @@ pub(crate) mod tests {
             .expect("a legend with entries")
     }
 
-    /// Renders `svg` with rsvg-convert to `<temp dir>/supervisor-plots/<name>.png`, kept there
-    /// to look at, and checks the picture has the chart's size.
+    /// Renders `svg` with resvg (a dev-dependency: no system package) to
+    /// `<temp dir>/supervisor-plots/<name>.png`, kept there to look at, with the system's
+    /// fonts for the labels; checks the picture has the chart's size and is not blank.
     pub(crate) fn render(svg: &str, name: &str) {
         let dir = std::env::temp_dir().join("supervisor-plots");
         std::fs::create_dir_all(&dir).unwrap();
         let (svg_path, png_path) = (dir.join(format!("{name}.svg")), dir.join(format!("{name}.png")));
         std::fs::write(&svg_path, svg).unwrap();
-        let status = Command::new("rsvg-convert").arg("-o").arg(&png_path).arg(&svg_path).status();
-        let status = status.unwrap_or_else(|e| {
-            panic!("rsvg-convert: {e}: install it (apt-get install librsvg2-bin; .ci/run does)")
-        });
-        assert!(status.success(), "rsvg-convert cannot render {}", svg_path.display());
-        let png = std::fs::read(&png_path).unwrap();
-        let size = |at: usize| u32::from_be_bytes(png[at..at + 4].try_into().unwrap()) as f64;
+        let mut options = resvg::usvg::Options::default();
+        let fonts = options.fontdb_mut();
+        fonts.load_system_fonts();
+        // The charts ask for `sans-serif`, which fontdb maps to Arial unless told otherwise.
+        let sans = fonts
+            .faces()
+            .flat_map(|face| face.families.iter().map(|(family, _)| family.clone()))
+            .find(|family| family.contains("Sans"))
+            .unwrap_or_else(|| {
+                panic!("no sans-serif font on this machine: the labels cannot be drawn (fonts-dejavu-core)")
+            });
+        fonts.set_sans_serif_family(sans);
+        let tree = resvg::usvg::Tree::from_str(svg, &options)
+            .unwrap_or_else(|e| panic!("{name}: not a valid SVG ({e}): {}", svg_path.display()));
+        let size = tree.size().to_int_size();
+        let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height()).expect("a canvas");
+        resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
+        pixmap.save_png(&png_path).unwrap_or_else(|e| panic!("{}: {e}", png_path.display()));
         let root = svg.lines().next().unwrap();
-        assert_eq!((size(16), size(20)), (num(root, "width"), num(root, "height")), "{name}: PNG size");
+        assert_eq!(
+            (size.width() as f64, size.height() as f64),
+            (num(root, "width"), num(root, "height")),
+            "{name}: PNG size"
+        );
+        let inked = pixmap.pixels().iter().filter(|p| p.alpha() > 0).count();
+        assert!(inked > pixmap.pixels().len() / 100, "{name}: the picture is blank ({inked} pixels drawn)");
     }
 
     /// What every chart must be: renderable, no two labels overlapping, all inside the
