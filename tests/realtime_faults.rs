@@ -354,6 +354,7 @@ fn an_error_stop_is_recorded_until_the_slide_and_the_table_are_at_rest() {
             slide * 1e3,
             summary["result"]["end"]
         );
+        assert_eq!(summary["axes_at_rest_at_end"], true, "{phase:?}: the summary says where it ended");
         assert!(slide.abs() < 1e-3, "{phase:?}: the record ends with the slide at {slide} m/s");
         assert!(table.abs() < 0.02, "{phase:?}: the record ends with the table at {table} rad/s");
         rt.recover(&mut natural);

@@ -220,27 +220,7 @@ pub fn axes_at_rest(motion: &MotionStatus, config: &CellConfig) -> bool {
     }
 }
 
-/// A request id that no earlier request on this machine used: microseconds since the epoch,
-/// and above any id this process gave before. It stays below 2^53 (until the year 2255), so
-/// a JSON reader that holds numbers as doubles (jq, JavaScript, Foxglove) reads it exactly:
-/// a cycle's id is the same number in every JSON output, the MCAP and its folder's name.
-pub fn new_request_id() -> u64 {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static LAST: AtomicU64 = AtomicU64::new(0);
-    let now_us = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_micros() as u64)
-        .unwrap_or(1)
-        .max(1);
-    let mut last = LAST.load(Ordering::Relaxed);
-    loop {
-        let next = now_us.max(last + 1);
-        match LAST.compare_exchange_weak(last, next, Ordering::Relaxed, Ordering::Relaxed) {
-            Ok(_) => return next,
-            Err(seen) => last = seen,
-        }
-    }
-}
+pub use crate::request_id::new_request_id;
 
 #[cfg(test)]
 mod tests {
@@ -251,9 +231,6 @@ mod tests {
         let abort = request(ControlKind::Abort);
         assert_eq!(abort.kind, ControlKind::Abort.code());
         assert!(abort.request_id > 0);
-        let ids: Vec<u64> = (0..1000).map(|_| new_request_id()).collect();
-        assert!(ids.windows(2).all(|w| w[1] > w[0]), "ids are fresh within a process");
-        assert!(ids.iter().all(|&id| id < 1 << 53 && (id as f64) as u64 == id), "exact as a JSON double");
         assert_eq!((abort.strategy, abort.max_strikes, abort.part_offset_m), (0, 0, 0.0));
         let place = place_request(2e-3, 0.5, None, Some(0.02));
         assert_eq!(place.kind, ControlKind::PlacePart.code());

@@ -124,6 +124,9 @@ impl Keeper {
                 );
             }
             if at_rest || ended_at.elapsed() > HOME_TIMEOUT {
+                if let Some(active) = self.active.as_mut() {
+                    active.recorder.axes_at_rest_at_end = Some(at_rest);
+                }
                 self.write_ended();
             }
         }

@@ -27,6 +27,7 @@ pub mod presence;
 pub mod record;
 pub mod recorder;
 pub mod replay;
+pub mod request_id;
 pub mod retention;
 pub mod running_config;
 pub mod stdout;

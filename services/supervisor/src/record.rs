@@ -83,6 +83,9 @@ pub struct CycleRecorder {
     /// The cycle's end, once it came: a record written as lost after it (the cell brought
     /// down before the slide was home) still says how the cycle ended.
     end: Option<RecordedEnd>,
+    /// Whether motion measured both axes at rest when the record ended (None: a record that
+    /// ended otherwise, lost or cut short); after the cap the record ends moving.
+    pub axes_at_rest_at_end: Option<bool>,
 }
 
 /// A record written: its folder, and whether its recording is in it (a recording stopped
@@ -175,6 +178,7 @@ impl CycleRecorder {
             measurements: Vec::new(),
             strikes: Vec::new(),
             end: None,
+            axes_at_rest_at_end: None,
         }
     }
 
@@ -254,6 +258,7 @@ impl CycleRecorder {
             "measurements_um": self.measurements.iter().map(|(m, a)| json!({"offset_um": m * 1e6, "angle_rad": a})).collect::<Vec<_>>(),
             "config": config,
             "config_stated_by": self.config_sources,
+            "axes_at_rest_at_end": self.axes_at_rest_at_end,
         })
     }
 
@@ -502,6 +507,7 @@ mod tests {
             measurements,
             strikes,
             end: None,
+            axes_at_rest_at_end: Some(true),
         }
     }
 
