@@ -119,29 +119,28 @@ fn wait_planner_idle(client: &mut CellClient) {
     }
 }
 
-fn up(toml: &str) -> (Cell, Truth) {
-    let cell = Cell::new(toml);
+/// The pairs on a new cell whose configuration holds `toml` (its clock), tallied.
+fn pairs_on(toml: &str, clock: &str) -> Tally {
+    let mut cell = Cell::new(toml);
     let out = cell.supervisor(&["up", "--detach", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
     wait_all_up(&cell);
-    let truth = cell.ground_truth();
-    (cell, truth)
+    let mut truth = cell.ground_truth();
+    let tally = run_pairs(&mut cell, &mut truth);
+    eprintln!("{clock}: {tally:?}");
+    tally
 }
 
 #[test]
 fn an_abort_after_a_start_in_real_time_stops_it_before_any_strike_after_it() {
-    let (mut cell, mut truth) = up("");
-    let tally = run_pairs(&mut cell, &mut truth);
-    eprintln!("real time: {tally:?}");
+    let tally = pairs_on("", "real time");
     // Both orders of arrival are exercised: refused before it began, and stopped running.
     assert!(tally.refused_before_start > 0 && tally.stopped_running > 0, "{tally:?}");
 }
 
 #[test]
 fn an_abort_after_a_start_in_lockstep_stops_it_before_any_strike_after_it() {
-    let (mut cell, mut truth) = up("clock = \"lockstep\"\n");
-    let tally = run_pairs(&mut cell, &mut truth);
-    eprintln!("lockstep: {tally:?}");
-    // Lockstep runs ~20× real time: most aborts come after strikes have begun.
+    let tally = pairs_on("clock = \"lockstep\"\n", "lockstep");
+    // Lockstep runs ~20× real time: many aborts come after strikes have begun.
     assert!(tally.stopped_running > 0 && tally.contacts_before_abort > 0, "{tally:?}");
 }

@@ -1,7 +1,8 @@
 //! The recorder daemon: lives with the cell and records every cycle it runs, whoever
 //! started it (`run`, `start`, `start --detach`, a script on another terminal) and however
 //! that terminal fares (closed, killed). A cycle is recorded from its start request to both
-//! axes at rest after its end (the slide home, or stopped where an error-stop left it); a refused start leaves nothing; a cycle whose end never comes
+//! axes at rest after its end (the slide home, or stopped where an error-stop left it); a
+//! refused start leaves nothing; a cycle whose end never comes
 //! (planner restarted, the cell brought down mid-cycle) is written as a lost cycle, and so
 //! is one left `.incomplete` by a recorder that was killed, when the next one starts. After
 //! each record the retention rule runs (`retention`). The record holds the configuration

@@ -167,17 +167,19 @@ impl Axis {
     /// Applies a supervisor request. Returns a report when it ends an impulse (abort).
     pub fn handle_control(&mut self, req: &ControlRequest) -> Option<ImpulseReport> {
         self.last_request_id = req.request_id;
-        match ControlKind::from_code(req.kind) {
+        let kind = ControlKind::from_code(req.kind);
+        // Whether it stops the running cycle is decided before it joins the line.
+        let abort_applies = self.abort_applies(req.request_id);
+        if matches!(kind, Some(ControlKind::Abort | ControlKind::Shutdown)) {
+            self.aborts.on_abort(req.request_id);
+        }
+        match kind {
             // The planner decides whether a start is accepted; motion follows its
             // announcement (see `handle_cycle_event`), so a refused second start cannot
             // displace the running cycle.
             Some(ControlKind::StartCycle) | Some(ControlKind::PlacePart) => None,
-            Some(ControlKind::Abort) if !self.abort_applies(req.request_id) => {
-                self.aborts.on_abort(req.request_id);
-                None
-            }
+            Some(ControlKind::Abort) if !abort_applies => None,
             Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
-                self.aborts.on_abort(req.request_id);
                 self.active_cycle_id = 0;
                 // Both axes stop: the table ramps down at its acceleration limit and stays
                 // at rest until the next cycle; a slide parked near the part goes home.
