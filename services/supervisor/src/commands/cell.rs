@@ -99,11 +99,13 @@ pub fn down(cell: &CellArgs) -> CliResult {
     if !running {
         return Err(CliError::new(exit::NOT_RUNNING, format!("cell '{prefix}' is not running")));
     }
-    {
-        let client = CellClient::open(&config)?;
-        client.send_control(ControlKind::Shutdown)?;
-    }
+    // The request's publisher lives until the daemons are gone: iceoryx2 takes a sample
+    // away with its publisher, and a lockstep plant holding its clock reads it only at its
+    // next look (dropped at once, `down` of a lockstep cell waited 5 s for SIGTERM).
+    let client = CellClient::open(&config)?;
+    client.send_control(ControlKind::Shutdown)?;
     let killed = daemons::stop_foreign(&prefix, Duration::from_secs(5));
+    drop(client);
     if killed.is_empty() {
         printer.info("down", &format!("cell '{prefix}' down"));
     } else {

@@ -46,15 +46,18 @@ pub fn run(cell: &CellArgs, fast: bool, cycle: &CycleArgs) -> CliResult {
 pub fn cycle_on_new_daemons(config: &CellConfig, printer: &Printer) -> CliResult<CycleSummary> {
     daemons::ensure_not_up(&config.cell.prefix)?;
     let mut daemons = Daemons::spawn(config, false)?;
+    let mut client = None;
     let result = (|| -> CliResult<CycleSummary> {
-        let mut client = CellClient::open_with_truth(config)?;
+        let client = client.insert(CellClient::open_with_truth(config)?);
         client.wait_ready(READY_TIMEOUT, || daemons.exited())?;
         let request = start_request(config);
-        let summary = follow_cycle(&mut client, request, config, printer, || daemons.exited())?;
+        let summary = follow_cycle(client, request, config, printer, || daemons.exited())?;
         client.send_control(ControlKind::Shutdown)?;
         Ok(summary)
     })();
+    // The shutdown's publisher outlives the daemons (see `down`).
     daemons.stop();
+    drop(client);
     result
 }
 
