@@ -379,11 +379,20 @@ impl Axis {
             slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
             table_velocity_rad_per_s: self.table.limited(table_velocity),
             flags: if torque_on { DRIVE_ENABLED } else { 0 },
-            // A lockstep plant holds its clock only once the axes have stopped moving: a
-            // clock held on a braking slide or a running-down table would freeze them.
-            motion_flags: if self.axes_settled() && !self.parked_away() { MOTION_AT_REST } else { 0 },
+            motion_flags: self.motion_flags(),
         };
         self.enabled_periods = if torque_on { self.enabled_periods.saturating_add(1) } else { 0 };
+    }
+
+    /// What motion tells the lockstep plant with each answer. The plant holds its clock only
+    /// once the axes have stopped moving: a clock held on a braking slide or a running-down
+    /// table would freeze them.
+    fn motion_flags(&self) -> u32 {
+        if self.axes_settled() && !self.parked_away() {
+            MOTION_AT_REST
+        } else {
+            0
+        }
     }
 
     /// How far the drive may carry the slide on its own through missed commands (see
@@ -413,6 +422,9 @@ impl Axis {
         if let (Some(reason), false) = (fault, matches!(self.phase, Phase::ErrorStop { .. })) {
             out.report = self.fault(reason, self.guard.latest().as_ref());
         }
+        // Anew, not the last answer's: an error-stop latched here leaves the table that was
+        // turning at the measuring speed to run down, and a clock held on it would freeze it.
+        out.drive.motion_flags = self.motion_flags();
         if let Phase::ErrorStop { torque_off, .. } = self.phase {
             out.drive.slide_force_n = 0.0;
             out.drive.slide_velocity_setpoint_m_per_s = 0.0;

@@ -298,6 +298,49 @@ fn a_refused_sample_asks_the_drive_to_hold_and_blind_error_stop_to_quick_stop() 
     assert_eq!(f.latched(), Some(Reason::EncoderFault));
 }
 
+/// A lockstep plant holds its clock while motion says the axes are at rest. An error-stop
+/// latched on a refused sample, the table turning at the measuring speed, is not rest: the
+/// answer must say so, not repeat the last one's "at rest" (a held clock froze the table
+/// mid-turn, and the cycle's record waited out its 10 s cap for a rest that never came).
+#[test]
+fn an_error_stop_on_a_refused_sample_is_not_rest_while_the_table_turns() {
+    let mut f = Feed::at_home();
+    f.accept_cycle(1);
+    let home = f.config.axes.slide_home_m;
+    let counts_per_rad = f.config.axes.table_encoder_counts_per_rev as f64 / std::f64::consts::TAU;
+    let measure_rad_per_s = f.axis.table.measure_rad_per_s;
+    assert!(measure_rad_per_s > 0.0);
+    let first = f.sequence;
+    let turning = |f: &mut Feed, slide_m: f64| {
+        f.sequence += 1;
+        let t_s = (f.sequence - first) as f64 * PERIOD_NS as f64 * 1e-9;
+        let sample = SensorSample {
+            sequence: f.sequence,
+            time_ns: f.sequence * PERIOD_NS,
+            slide_encoder_counts: (slide_m / f.config.axes.slide_encoder_resolution_m).round() as i64,
+            table_encoder_counts: (measure_rad_per_s * t_s * counts_per_rad).round() as i64,
+            drive_flags: DRIVE_ENABLED,
+            ..Default::default()
+        };
+        f.axis.on_sample(&sample, &mut f.out);
+        f.out.drive
+    };
+    let mut answer = turning(&mut f, home);
+    for _ in 0..20 {
+        answer = turning(&mut f, home);
+    }
+    assert_eq!(
+        (answer.motion_flags, f.axis.state()),
+        (MOTION_AT_REST, AxisState::Standstill),
+        "standing by for the measurement, the table at its duty"
+    );
+    // An encoder jump: refused, and error-stop latches with the table still turning.
+    let refused = turning(&mut f, home - 0.05);
+    assert_eq!(f.latched(), Some(Reason::EncoderFault));
+    assert_eq!(refused.answers_sequence, f.sequence);
+    assert_eq!(refused.motion_flags, 0, "an error-stop with the table turning is not rest");
+}
+
 /// On the fly, against an ideal plant (the slide on motion's reference, the table turning at
 /// the commanded speed within its acceleration limit): the slide waits at the run-up's start
 /// with the table at the strike's speed, and the run-up begins in the period from which the
