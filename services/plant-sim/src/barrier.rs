@@ -207,6 +207,21 @@ mod tests {
     }
 
     #[test]
+    fn a_held_clock_is_let_go_when_a_participant_is_gone() {
+        let mut b = Barrier::new();
+        b.on_ack(&hello(LockstepRole::Motion));
+        b.on_ack(&hello(LockstepRole::Planner));
+        for s in 0..=SETTLE_PERIODS {
+            b.begin(s);
+            answer_both(&mut b, s, true);
+        }
+        assert!(b.hold(SETTLE_PERIODS + 1, || true), "idle and settled: held");
+        b.gone(LockstepRole::Motion);
+        assert!(!b.present(LockstepRole::Motion) && b.present(LockstepRole::Planner));
+        assert!(!b.hold(SETTLE_PERIODS + 1, || true), "motion dead: time steps on for the drive's watchdog");
+    }
+
+    #[test]
     fn a_restarted_participant_is_not_waited_for_on_the_sample_it_never_received() {
         let mut b = Barrier::new();
         b.on_ack(&hello(LockstepRole::Motion));

@@ -87,6 +87,12 @@ fn run(config: &CellConfig) -> DaemonResult {
                     status.send(runner.status())?;
                     truth.send_copy(runner.publish_ground_truth())?;
                 }
+                // A participant that dies while the clock is held lets it go: simulated time
+                // steps on without it, and without motion the drive's watchdog stops the axes.
+                if waiter.liveness_check_due() {
+                    let present = LockstepRole::ALL.iter().copied().filter(|r| barrier.present(*r)).collect();
+                    step_on_without_the_dead(prefix, &mut barrier, present);
+                }
                 waiter.pause();
                 continue;
             }
@@ -183,17 +189,20 @@ fn await_answers(
                     awaited.join(" and ")
                 );
             }
-            let gone: Vec<_> =
-                barrier.awaited().filter(|r| !services::node_alive(prefix, &r.to_string())).collect();
-            for role in gone {
-                tracing::warn!(
-                    "lockstep: {role} is gone; simulated time steps on without it until it is back{}",
-                    if role == LockstepRole::Motion { " (the drive's watchdog stops the slide)" } else { "" }
-                );
-                barrier.gone(role);
-            }
+            step_on_without_the_dead(prefix, barrier, barrier.awaited().collect());
         }
         waiter.pause();
+    }
+}
+
+/// Of `roles`, those the node registry no longer lists are taken out of the barrier.
+fn step_on_without_the_dead(prefix: &str, barrier: &mut Barrier, roles: Vec<LockstepRole>) {
+    for role in roles.into_iter().filter(|r| !services::node_alive(prefix, &r.to_string())) {
+        tracing::warn!(
+            "lockstep: {role} is gone; simulated time steps on without it until it is back{}",
+            if role == LockstepRole::Motion { " (the drive's watchdog stops the slide)" } else { "" }
+        );
+        barrier.gone(role);
     }
 }
 
