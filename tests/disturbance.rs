@@ -36,7 +36,8 @@ fn margin(baseline: f64) -> f64 {
 
 #[test]
 fn planner_stall_kill_and_cpu_hog_leave_the_servo_alone() {
-    let mut cell = Cell::new("");
+    // Alone: its baseline is the servo's timing with nothing else on the machine.
+    let mut cell = Cell::alone("");
     let up = cell.supervisor(&["up", "--detach"]);
     assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
     let start = cell.supervisor(&["start", "--detach"]);

@@ -55,11 +55,12 @@ fn round_seeds(base: u64) -> Vec<u64> {
 }
 
 /// Wall time of one undisturbed lockstep cycle on this machine (measured once per test
-/// binary, before any round's cell exists): faults are injected within it.
+/// binary, its cell alone on the machine; every matrix asks before its first cell): faults
+/// are injected within it.
 fn cycle_wall_time() -> Duration {
     static WALL: OnceLock<Duration> = OnceLock::new();
     *WALL.get_or_init(|| {
-        let cell = Cell::new("");
+        let cell = Cell::alone("");
         let out = cell.supervisor(&["run", "--fast", "--json"]);
         assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
         let wall = cycle_done(&json_lines(&out))["wall_time_s"].as_f64().unwrap();
@@ -423,6 +424,33 @@ fn motion_sigstop_at_standstill() {
     assert!(latched, "after its own stall at standstill motion carried on without error-stop: {v}");
     reset_to_standstill(&cell, &mut watch);
     interrupt_up(&mut cell, up);
+}
+
+/// Regression (found by the matrix, a fault drawn after the cycle's end): motion killed
+/// while a lockstep cell is idle. The plant held its clock and looked for dead participants
+/// only while it waited for an answer, so simulated time stood still: the drive's watchdog
+/// never tripped and the slide's drive stayed enabled for good. Deterministic: the kill
+/// always hits the held clock.
+#[test]
+fn motion_sigkill_while_the_lockstep_clock_is_held() {
+    become_subreaper();
+    let cell = Cell::new("");
+    let up = cell.supervisor(&["up", "--detach", "--fast", "--json"]);
+    assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
+    let [_, motion, _] = wait_all_up(&cell);
+    let mut truth = cell.ground_truth();
+    let plant_time_ns =
+        |truth: &mut cell_tests::Truth| truth.latest(Duration::from_secs(5)).map(|t| t.time_ns);
+    let held_at = plant_time_ns(&mut truth).expect("ground truth");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(plant_time_ns(&mut truth), Some(held_at), "an idle lockstep cell holds its clock");
+    signal(motion, libc::SIGKILL);
+    reap(&[motion], Duration::from_secs(5));
+    let tripped = truth.wait_for(Duration::from_secs(10), |t| t.flags & TRUTH_WATCHDOG_TRIPPED != 0);
+    assert!(
+        tripped.is_some(),
+        "simulated time stood still after motion died: the drive's watchdog never tripped"
+    );
 }
 
 #[test]

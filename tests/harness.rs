@@ -7,7 +7,6 @@
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use cell_shared::messages::GroundTruth;
@@ -19,10 +18,8 @@ use serde_json::Value;
 pub mod pingpong;
 pub mod processes;
 pub mod python_reader;
+pub mod slots;
 
-/// Cells run one at a time within a test binary: each has real-time threads and the
-/// machine has two cores.
-static ONE_CELL_AT_A_TIME: Mutex<()> = Mutex::new(());
 static NEXT_CELL: AtomicU32 = AtomicU32::new(0);
 
 /// Folder holding the built binaries (the test executable lives in `<that>/deps`).
@@ -44,23 +41,27 @@ pub struct Cell {
     pub config_path: PathBuf,
     dir: PathBuf,
     children: Vec<Child>,
-    _serial: Option<MutexGuard<'static, ()>>,
+    _slot: Option<slots::Slot>,
 }
 
 impl Cell {
-    /// A cell whose config file holds `toml_body` plus its own prefix.
+    /// A cell whose config file holds `toml_body` plus its own prefix, sharing the machine
+    /// with the binary's other tests ([`slots`]).
     pub fn new(toml_body: &str) -> Self {
-        let serial = ONE_CELL_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-        Self::with_guard(toml_body, Some(serial))
+        Self::with_slot(toml_body, Some(slots::shared()))
     }
 
-    /// Two cells on different prefixes, side by side.
+    /// A cell with the machine to itself: for a test that measures the servo's timing.
+    pub fn alone(toml_body: &str) -> Self {
+        Self::with_slot(toml_body, Some(slots::alone()))
+    }
+
+    /// Two cells on different prefixes, side by side, with the machine to themselves.
     pub fn pair(toml_body: &str) -> (Self, Self) {
-        let serial = ONE_CELL_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-        (Self::with_guard(toml_body, Some(serial)), Self::with_guard(toml_body, None))
+        (Self::with_slot(toml_body, Some(slots::alone())), Self::with_slot(toml_body, None))
     }
 
-    fn with_guard(toml_body: &str, serial: Option<MutexGuard<'static, ()>>) -> Self {
+    fn with_slot(toml_body: &str, slot: Option<slots::Slot>) -> Self {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
         let prefix = format!("t{}x{}", std::process::id(), NEXT_CELL.fetch_add(1, Ordering::Relaxed));
         let dir = std::env::temp_dir().join(format!("cell-test-{prefix}"));
@@ -68,7 +69,7 @@ impl Cell {
         let config_path = dir.join("cell.toml");
         let body = format!("[cell]\nprefix = \"{prefix}\"\n{toml_body}");
         std::fs::write(&config_path, body).unwrap();
-        Cell { prefix, config_path, dir, children: Vec::new(), _serial: serial }
+        Cell { prefix, config_path, dir, children: Vec::new(), _slot: slot }
     }
 
     /// The supervisor on this cell's configuration, in its folder (stdio as the caller sets it).

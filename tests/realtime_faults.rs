@@ -275,19 +275,16 @@ fn assert_safe(
     v
 }
 
-#[test]
-fn stalls_in_real_time_leave_the_slide_safe() {
+/// SIGSTOPs `daemon` for each of `stalls_s` at each phase of a strike, on a cell of its own
+/// (the stalls are split over three tests so that their cells run side by side).
+fn stalls_in_real_time_leave_the_slide_safe(daemon: &str, stalls_s: &[f64], cause: Reason) {
     let mut rt = RtCell::up();
     let [plant, motion, _] = rt.pids;
-    let cases: Vec<(&str, i32, f64, Reason)> = [0.05, 0.1, 1.0, 5.0]
-        .iter()
-        .map(|&s| ("plant-sim", plant, s, Reason::SensorTimeout))
-        .chain([0.1, 1.0].iter().map(|&s| ("motion", motion, s, Reason::DriveFault)))
-        .collect();
+    let pid = if daemon == "plant-sim" { plant } else { motion };
     let started = Instant::now();
     let mut natural = Vec::new();
     for round in 0..rounds() {
-        for &(daemon, pid, stall_s, cause) in &cases {
+        for &stall_s in stalls_s {
             for phase in PHASES {
                 let what = format!("round {round}: SIGSTOP {daemon} {stall_s} s at {phase:?}");
                 let before = rt.start_and_reach(phase, &mut natural);
@@ -314,15 +311,36 @@ fn stalls_in_real_time_leave_the_slide_safe() {
     eprintln!("cycles ended by this VM's own stalls before the fault point: {natural:?}");
     let stalls = rt.client.poll_status().unwrap().plant.map(|p| (p.stalls, p.stalled_periods));
     eprintln!(
-        "{} faults in {:.0} s; plant-sim counted (stalls, periods) {stalls:?}",
-        rounds() * cases.len() * 3,
+        "{} {daemon} stalls in {:.0} s; plant-sim counted (stalls, periods) {stalls:?}",
+        rounds() * stalls_s.len() * PHASES.len(),
         started.elapsed().as_secs_f64()
     );
-    let (stalls, periods) = stalls.expect("plant status");
-    assert!(
-        stalls >= rounds() as u64 * 12 && periods >= rounds() as u64 * 3 * 6000,
-        "plant-sim did not count its stalls"
-    );
+    if daemon == "plant-sim" {
+        // Each stall is one the plant sees in its own clock: at least 95 % of its periods.
+        let (stalls, periods) = stalls.expect("plant status");
+        let injected = (rounds() * stalls_s.len() * PHASES.len()) as u64;
+        let stalled_s: f64 = stalls_s.iter().sum::<f64>() * (rounds() * PHASES.len()) as f64;
+        let period_s = rt.config.servo_period_s();
+        assert!(
+            stalls >= injected && periods as f64 >= 0.95 * stalled_s / period_s,
+            "plant-sim counted {stalls} stalls of {periods} periods for {injected} stalls of {stalled_s} s"
+        );
+    }
+}
+
+#[test]
+fn short_plant_stalls_in_real_time_leave_the_slide_safe() {
+    stalls_in_real_time_leave_the_slide_safe("plant-sim", &[0.05, 0.1], Reason::SensorTimeout);
+}
+
+#[test]
+fn long_plant_stalls_in_real_time_leave_the_slide_safe() {
+    stalls_in_real_time_leave_the_slide_safe("plant-sim", &[1.0, 5.0], Reason::SensorTimeout);
+}
+
+#[test]
+fn motion_stalls_in_real_time_leave_the_slide_safe() {
+    stalls_in_real_time_leave_the_slide_safe("motion", &[0.1, 1.0], Reason::DriveFault);
 }
 
 /// The stop is part of the cycle's record (issue 24): a plant stall of 0.3 s mid-approach
