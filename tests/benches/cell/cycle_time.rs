@@ -52,14 +52,19 @@ fn phases(v: &Value) -> String {
 }
 
 pub fn run(opts: &Options, report: &mut Report) {
-    let fly_runs = opts.pick(10, 2);
-    let stopped_runs = opts.pick(3, 1);
+    // Quick mode keeps one cycle of each clock alive; a stopped cycle would add 30 s of CI.
+    let fly_runs = opts.pick(10, 1);
+    let stopped_runs = opts.pick(3, 0);
+    let stopped = match stopped_runs {
+        0 => "none stopped (quick mode)".to_string(),
+        n => format!("1..{n} stopped"),
+    };
     report.section(
         "6. Cycle time",
         &format!(
             "`supervisor --set planner.mode=MODE --set plant.seed=N run --json` from the default 20 mm \
-             start, real time (1 kHz, the four processes), seeds 1..{fly_runs} on the fly and 1..{stopped_runs} \
-             stopped; each run's `cycle_done`: `plant_time_s` (from the cycle's acceptance to its end), \
+             start, real time (1 kHz, the four processes), seeds 1..{fly_runs} on the fly and \
+             {stopped}; each run's `cycle_done`: `plant_time_s` (from the cycle's acceptance to its end), \
              the phase times (measuring / settling / awaiting the angle / approach / striking), and the \
              computed lower bound (`cycle_time_lower_bound_s`: the first strike's measurement or \
              approach, whichever is longer, a revolution at the strike table speed between strikes, \
@@ -71,6 +76,9 @@ pub fn run(opts: &Options, report: &mut Report) {
     let mut rows = Vec::new();
     let mut medians = Vec::new();
     for (mode, runs) in [("on-the-fly", fly_runs), ("stopped", stopped_runs)] {
+        if runs == 0 {
+            continue;
+        }
         let mut times = Vec::new();
         for seed in 1..=runs {
             let live = cycle(mode, seed, false);
