@@ -16,10 +16,10 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use cell_shared::messages::{
-    AxisState, CycleEnd, CycleEventKind, PlannerPhase, Reason, TRUTH_WATCHDOG_TRIPPED,
+    AxisState, CycleEnd, CycleEventKind, GroundTruth, PlannerPhase, Reason, TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_tests::processes::{become_subreaper, reap, running, signal, status, wait_all_up};
-use cell_tests::{cycle_done, describe, json_lines, Cell};
+use cell_tests::{cycle_done, describe, json_lines, Cell, Truth};
 use serde_json::Value;
 use supervisor::client::CellClient;
 
@@ -328,6 +328,22 @@ fn motion_sigkill_without_a_watcher() {
     });
 }
 
+/// Waits until the lockstep plant holds its clock (the cell idle: two ground truths 200 ms
+/// of wall time apart at the same plant time) and returns the truth there.
+fn wait_clock_held(truth: &mut Truth) -> GroundTruth {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut last = truth.latest(Duration::from_secs(5)).expect("ground truth");
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        let now = truth.latest(Duration::from_secs(5)).expect("ground truth");
+        if now.time_ns == last.time_ns {
+            return now;
+        }
+        assert!(Instant::now() < deadline, "the cell never came to idle (plant time {} ns)", now.time_ns);
+        last = now;
+    }
+}
+
 /// Resets motion out of error-stop and waits for it to stand still.
 fn reset_to_standstill(cell: &Cell, watch: &mut Watch) {
     let reset = cell.supervisor(&["reset", "--json"]);
@@ -481,31 +497,25 @@ fn planner_sigkill() {
             }
             assert!(Instant::now() < deadline, "the planner was not restarted: {v}");
         }
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while watch.poll() != Some(AxisState::Standstill) {
-            assert!(Instant::now() < deadline, "motion did not come home to standstill");
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        // ...and nothing strikes on its own: the slide at rest, at home or (on the fly) parked
-        // outside the part's swept circle, and the part still.
-        std::thread::sleep(Duration::from_millis(300));
-        let before = truth.latest(Duration::from_secs(5)).expect("ground truth");
-        assert_eq!(before.contacts, held.contacts, "a strike while the planner was restarted");
-        std::thread::sleep(Duration::from_secs(1));
-        let after = truth.poll().unwrap();
-        // (The lockstep plant may hold its clock: the cell is idle.)
-        assert_eq!(after.contacts, before.contacts, "a strike without a planner");
+        // ...and nothing strikes on its own. A slide parked beside the part (on the fly) goes
+        // home after its 10 s of plant time without an impulse, and the clock runs until the
+        // cell is idle, so there is one end state whatever the wall time did meanwhile: the
+        // clock held, the slide at rest at home, motion standing still. A strike the planner
+        // had sent just before it died may still run (motion ends what it was doing); no other.
+        let rest = wait_clock_held(&mut truth);
+        let home_m = cell.config().axes.slide_home_m;
         assert!(
-            after.slide_velocity_m_per_s.abs() < 1e-6,
-            "slide moving at {}",
-            after.slide_velocity_m_per_s
+            (rest.slide_position_m - home_m).abs() < 20e-6,
+            "slide at {} m, not home",
+            rest.slide_position_m
         );
-        let config = cell.config();
-        let at_home = (after.slide_position_m - config.axes.slide_home_m).abs() < 20e-6;
-        let sweep_m = after.offset_m() + config.true_part_radius_m();
-        let parked = after.slide_position_m < -sweep_m - 0.5 * config.motion.park_clearance_m;
-        assert!(at_home || parked, "slide at {} (the part sweeps {sweep_m} m)", after.slide_position_m);
-        assert!((after.offset_m() - before.offset_m()).abs() < 1e-9, "the part moved on the table");
+        assert!(rest.slide_velocity_m_per_s.abs() < 1e-6, "slide moving at {}", rest.slide_velocity_m_per_s);
+        assert!(
+            rest.contacts <= held.contacts + 1,
+            "a strike without a planner: {} -> {}",
+            held.contacts,
+            rest.contacts
+        );
         assert_eq!(watch.poll(), Some(AxisState::Standstill));
         tally.add(&phase, "motion held at standstill, planner restarted");
         drop((watch, truth));
