@@ -1,6 +1,6 @@
 //! An abort is never lost (issue 24): `start` and `abort` run as two CLIs, the abort sent
-//! 0, 3, 6, … 297 ms after the start was asked for, on a real-time cell and on a lockstep
-//! one. Whenever `abort` says done, the simulator's ground truth shows no contact of the tip
+//! 0, 3, 6, … 297 ms after the start was asked for on a real-time cell, and on a lockstep
+//! one at 100 steps over its own cycle's wall time (however fast it runs here). Whenever `abort` says done, the simulator's ground truth shows no contact of the tip
 //! with the part after it, and the start that was asked for before it ends aborted
 //! (refused before it began, or stopped). The verdict is the truth's contact count at the
 //! plant time of the motion status `abort` was answered by, and again once the start's CLI
@@ -17,9 +17,9 @@ use cell_tests::{describe, json_lines, Cell, Truth};
 use serde_json::Value;
 use supervisor::client::CellClient;
 
-/// The pairs: an abort every 3 ms from 0 to 297 ms after the start.
+/// The pairs: in real time an abort every 3 ms from 0 to 297 ms after the start.
 const PAIRS: u64 = 100;
-const STEP_MS: u64 = 3;
+const REALTIME_STEP: Duration = Duration::from_millis(3);
 
 /// What one start/abort pair did.
 #[derive(Debug, Default)]
@@ -36,12 +36,12 @@ fn start_outcome(out: &Output) -> Value {
     lines.last().cloned().unwrap_or_else(|| panic!("start printed nothing: {}", describe(out)))
 }
 
-fn run_pairs(cell: &mut Cell, truth: &mut Truth) -> Tally {
+fn run_pairs(cell: &mut Cell, truth: &mut Truth, step: Duration) -> Tally {
     let mut tally = Tally::default();
     let mut client = CellClient::open(&cell.config()).unwrap();
     place(cell);
     for pair in 0..PAIRS {
-        let delay = Duration::from_millis(pair * STEP_MS);
+        let delay = step * pair as u32;
         let contacts_at_start = truth.latest(Duration::from_secs(5)).expect("ground truth").contacts;
         let start = cell.spawn_supervisor(&["start", "--json"]);
         std::thread::sleep(delay);
@@ -119,28 +119,36 @@ fn wait_planner_idle(client: &mut CellClient) {
     }
 }
 
-/// The pairs on a new cell whose configuration holds `toml` (its clock), tallied.
-fn pairs_on(toml: &str, clock: &str) -> Tally {
+/// The pairs on a new cell whose configuration holds `toml` (its clock), tallied; the aborts
+/// `step` apart, or (None) spread over the wall time of one whole `start` there.
+fn pairs_on(toml: &str, clock: &str, step: Option<Duration>) -> Tally {
     let mut cell = Cell::new(toml);
     let out = cell.supervisor(&["up", "--detach", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
     wait_all_up(&cell);
     let mut truth = cell.ground_truth();
-    let tally = run_pairs(&mut cell, &mut truth);
-    eprintln!("{clock}: {tally:?}");
+    let step = step.unwrap_or_else(|| {
+        place(&cell);
+        let started = Instant::now();
+        let out = cell.supervisor(&["start", "--json"]);
+        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+        started.elapsed() / PAIRS as u32
+    });
+    let tally = run_pairs(&mut cell, &mut truth, step);
+    eprintln!("{clock}, aborts {step:?} apart: {tally:?}");
     tally
 }
 
 #[test]
 fn an_abort_after_a_start_in_real_time_stops_it_before_any_strike_after_it() {
-    let tally = pairs_on("", "real time");
+    let tally = pairs_on("", "real time", Some(REALTIME_STEP));
     // Both orders of arrival are exercised: refused before it began, and stopped running.
     assert!(tally.refused_before_start > 0 && tally.stopped_running > 0, "{tally:?}");
 }
 
 #[test]
 fn an_abort_after_a_start_in_lockstep_stops_it_before_any_strike_after_it() {
-    let tally = pairs_on("clock = \"lockstep\"\n", "lockstep");
-    // Lockstep runs ~20× real time: many aborts come after strikes have begun.
+    let tally = pairs_on("clock = \"lockstep\"\n", "lockstep", None);
+    // The aborts span the whole cycle, whatever the speed: many come after strikes have begun.
     assert!(tally.stopped_running > 0 && tally.contacts_before_abort > 0, "{tally:?}");
 }
