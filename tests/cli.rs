@@ -186,8 +186,12 @@ fn progress_line_on_a_terminal_only() {
     let text = String::from_utf8_lossy(&tty.stdout);
     let redraws: Vec<&str> = text.split('\r').filter(|s| s.starts_with("\x1b[2K[")).collect();
     assert!(redraws.len() >= 3, "progress redrawn in place: {text}");
+    // Any k: a lockstep strike follows the last in ~20 ms of wall time, and a redraw shows
+    // only the newest (the piped run above checks strike 1 exactly).
     assert!(
-        redraws.iter().any(|r| r.contains("] strike 1/30  offset ")),
+        redraws
+            .iter()
+            .any(|r| r.split_once("] strike ").is_some_and(|(_, rest)| rest.contains("/30  offset "))),
         "progress names strike k of at most N and the offset: {redraws:?}"
     );
     assert!(text.contains("centred"), "{text}");

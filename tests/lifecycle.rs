@@ -51,7 +51,9 @@ fn operator_session_through_the_cli() {
     assert_eq!(status[0]["planner"]["phase"], "idle");
     assert_eq!(status[0]["plant_sim"]["lockstep"], true);
 
-    // Start detached, watch it for a moment, abort, reset, start again.
+    // Start detached, watch it for a moment, abort, reset, start again: the session's
+    // commands, in order. (A lockstep cycle is over within the 1.5 s watch, so the abort
+    // finds it ended; stopping a running cycle is abort_order.rs's and cycle.rs's.)
     let started = ok(&cell, &["start", "--detach", "--json"]);
     let watched = ok(&cell, &["watch", "--for-seconds", "1.5", "--json"]);
     assert!(watched.iter().any(|v| v["event"] == "state"), "{watched:?}");
@@ -60,7 +62,7 @@ fn operator_session_through_the_cli() {
     let aborted = ok(&cell, &["abort", "--json"]);
     assert_eq!(aborted[0]["event"], "abort");
     let status = ok(&cell, &["status", "--json"]);
-    assert_eq!(status[0]["planner"]["phase"], "idle", "the abort ended the cycle: {}", status[0]);
+    assert_eq!(status[0]["planner"]["phase"], "idle", "idle after the abort: {}", status[0]);
     ok(&cell, &["reset", "--json"]);
     let again = ok(&cell, &["start", "--json"]);
     assert_eq!(cycle_done(&again)["converged"], true);
