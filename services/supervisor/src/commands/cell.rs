@@ -101,7 +101,7 @@ pub fn down(cell: &CellArgs) -> CliResult {
     }
     // The request's publisher lives until the daemons are gone: iceoryx2 takes a sample
     // away with its publisher, and a lockstep plant holding its clock reads it only at its
-    // next look (dropped at once, `down` of a lockstep cell waited 5 s for SIGTERM).
+    // next look.
     let client = CellClient::open(&config)?;
     client.send_control(ControlKind::Shutdown)?;
     let killed = daemons::stop_foreign(&prefix, Duration::from_secs(5));
