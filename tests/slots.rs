@@ -36,11 +36,12 @@ fn capacity() -> usize {
     }
 }
 
-fn take(wanted: impl Fn(usize) -> usize) -> Slot {
+/// Waits until `wanted` of the slots are free (None: all of them) and takes them.
+fn take(wanted: Option<usize>) -> Slot {
     let slots = slots();
+    let taken = wanted.unwrap_or(slots.capacity);
     let mut in_use = slots.in_use.lock().unwrap_or_else(|e| e.into_inner());
     loop {
-        let taken = wanted(slots.capacity);
         if *in_use + taken <= slots.capacity {
             *in_use += taken;
             return Slot { taken };
@@ -51,12 +52,12 @@ fn take(wanted: impl Fn(usize) -> usize) -> Slot {
 
 /// One cell's share of the machine.
 pub fn shared() -> Slot {
-    take(|_| 1)
+    take(Some(1))
 }
 
 /// The whole machine: waits until no other cell of this binary runs.
 pub fn alone() -> Slot {
-    take(|capacity| capacity)
+    take(None)
 }
 
 impl Drop for Slot {
