@@ -491,7 +491,7 @@ pub struct ControlRequest {
 
 /// Motion's periodic status.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.MotionStatus.v4")]
+#[type_name("cell.MotionStatus.v5")]
 #[repr(C)]
 pub struct MotionStatus {
     pub process_id: u32,
@@ -525,7 +525,10 @@ pub struct MotionStatus {
     /// torque off, standstill after an abort) or turning at its idle speed (error-stop is
     /// not rest until they have stopped).
     pub axes_settled: u32,
-    pub _reserved: u32,
+    /// 1 when the turning part cannot come round into the tip: the table still, or the
+    /// slide behind the line outside the part's swept circle (the state says whether the
+    /// slide itself goes to the part).
+    pub out_of_the_parts_way: u32,
     pub last_sample_time_ns: u64,
     /// Wake-up lateness (sample published → motion awake) percentiles.
     pub wake_p50_ns: u64,
@@ -540,6 +543,22 @@ pub struct MotionStatus {
     /// Messages of this kind its publisher has sent, this one included (1 for the first;
     /// from 1 again after a restart): a reader's gap in it is messages it lost.
     pub published: u64,
+}
+
+impl MotionStatus {
+    /// Nothing brings the tip and the part together any more (what `supervisor abort`
+    /// waits for): the slide stands still, goes home or is disabled, and the turning part
+    /// cannot come round into it; or an error-stop has brought the axes to rest (a slide
+    /// still braking in an error-stop may yet reach the part).
+    pub fn moves_toward_nothing(&self) -> bool {
+        match AxisState::from_code(self.state) {
+            Some(AxisState::Standstill | AxisState::Retract | AxisState::Disabled) => {
+                self.out_of_the_parts_way != 0
+            }
+            Some(AxisState::ErrorStop) => self.axes_settled != 0,
+            _ => false,
+        }
+    }
 }
 
 /// `MotionStatus::realtime_missing`: SCHED_FIFO could not be set.

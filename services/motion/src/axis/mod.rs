@@ -43,6 +43,7 @@ pub struct AxisOutput {
     pub report: Option<ImpulseReport>,
 }
 
+#[derive(Clone)]
 pub struct Axis {
     limits: ImpulseLimits,
     period_s: f64,
@@ -84,6 +85,10 @@ pub struct Axis {
     enabled_periods: u32,
     /// The state the last status published said.
     reported_state: Option<AxisState>,
+    /// On the fly: the slide position behind which (toward home) the tip is outside the
+    /// circle the turning part sweeps, as the last job said (where it waited to strike);
+    /// home until a job of this part says.
+    clear_line_m: f64,
 }
 
 /// Below this the slide counts as still: 20 counts of the 50 nm encoder per millisecond
@@ -128,6 +133,7 @@ impl Axis {
             drive_hold: DriveHold::new(a.slide_home_m),
             enabled_periods: 0,
             reported_state: None,
+            clear_line_m: a.slide_home_m,
         }
     }
 
@@ -139,6 +145,15 @@ impl Axis {
     pub fn at_rest(&self) -> bool {
         matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::ErrorStop { .. })
             && self.controller.reference.velocity_m_per_s == 0.0
+    }
+
+    /// The turning part cannot come round into the tip: the table is still, or the slide
+    /// is behind the line outside the part's swept circle. (The slide may still go to the
+    /// part: this says what the part can do, the state what the slide does.)
+    pub fn out_of_the_parts_way(&self) -> bool {
+        let Some(m) = self.guard.latest() else { return false };
+        m.table_rate_rad_per_s.abs() < SETTLED_TABLE_RATE_RAD_PER_S
+            || m.slide_m <= self.clear_line_m + sequence::HOME_TOLERANCE_M
     }
 
     /// Both axes at rest by motion's own measurement: in a state that moves nothing, the
@@ -177,7 +192,12 @@ impl Axis {
             // The planner decides whether a start is accepted; motion follows its
             // announcement (see `handle_cycle_event`), so a refused second start cannot
             // displace the running cycle.
-            Some(ControlKind::StartCycle) | Some(ControlKind::PlacePart) => None,
+            Some(ControlKind::StartCycle) => None,
+            // A new part: only home is known to be outside its reach.
+            Some(ControlKind::PlacePart) => {
+                self.clear_line_m = self.home_m;
+                None
+            }
             Some(ControlKind::Abort) if !abort_applies => None,
             Some(ControlKind::Abort) | Some(ControlKind::Shutdown) => {
                 self.active_cycle_id = 0;
@@ -292,6 +312,7 @@ impl Axis {
         if on_the_fly {
             // The table comes to the strike's speed while the slide approaches.
             self.table.standstill_rad_per_s = cmd.table_velocity_rad_per_s;
+            self.clear_line_m = self.approach_end_m(&job);
             self.enter(Phase::Approach { job });
         } else {
             self.enter(Phase::Aligning { job, aligned_periods: 0 });
@@ -473,6 +494,7 @@ impl Axis {
             table_angle_rad: m.table_rad,
             table_velocity_rad_per_s: m.table_rate_rad_per_s,
             axes_settled: self.axes_settled() as u32,
+            out_of_the_parts_way: self.out_of_the_parts_way() as u32,
             last_sample_time_ns: m.time_ns,
             rejected_samples: self.guard.refused(),
             ..Default::default()

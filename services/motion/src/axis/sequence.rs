@@ -91,7 +91,11 @@ impl Axis {
             }
             Phase::Stopping { deceleration_m_per_s2, settled } => {
                 let mut settled = settled;
-                if self.stop_settled(deceleration_m_per_s2, &mut settled, m) {
+                let settled_now = self.stop_settled(deceleration_m_per_s2, &mut settled, m);
+                // With the table turning, a tip stopped in the part's path is met by it: it
+                // leaves as soon as it has stopped, without waiting to settle.
+                let in_the_parts_way = !self.out_of_the_parts_way();
+                if settled_now || in_the_parts_way && self.controller.reference.velocity_m_per_s == 0.0 {
                     self.enter(Phase::Retract { job: None });
                 } else {
                     self.phase = Phase::Stopping { deceleration_m_per_s2, settled };

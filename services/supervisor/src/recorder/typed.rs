@@ -144,6 +144,7 @@ impl Recorded for MotionStatus {
         ("last_request_result", REASON),
         ("realtime", Field::Bool),
         ("axes_settled", Field::Bool),
+        ("out_of_the_parts_way", Field::Bool),
         (
             "realtime_missing",
             Field::Flags(&[
