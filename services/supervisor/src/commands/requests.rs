@@ -46,7 +46,8 @@ pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
 }
 
 /// Waits until abort `id` has taken effect: motion has handled it and moves the slide
-/// toward nothing (standing still, going home, stopped), and the planner has handled it,
+/// toward nothing (standing still, going home, stopped, out of the turning part's way:
+/// `MotionStatus::moves_toward_nothing`), and the planner has handled it,
 /// so no cycle asked for before it can run (`cell_shared::request_order`). Says which
 /// cycle it stopped, or that none was running; or, after [`ANSWER_TIMEOUT`], what is not
 /// known to have happened.
@@ -55,9 +56,8 @@ fn abort_answer(client: &mut CellClient, id: u64, printer: &Printer) -> CliResul
     loop {
         let status = client.poll_status()?;
         let motion = status.motion.filter(|m| m.aborts_through_request_id >= id);
-        let motion_handled = motion.is_some();
         let motion_state = motion.and_then(|m| AxisState::from_code(m.state));
-        let motion_stopped = motion.is_some_and(|m| moves_toward_nothing(&m));
+        let motion_stopped = motion.is_some_and(|m| m.moves_toward_nothing());
         let planner = status.planner.filter(|p| p.aborts_through_request_id >= id);
         if let (true, Some(planner)) = (motion_stopped, planner) {
             let state = motion_state.map_or("?", AxisState::describe);
@@ -73,35 +73,31 @@ fn abort_answer(client: &mut CellClient, id: u64, printer: &Printer) -> CliResul
             return Ok(exit::OK);
         }
         if Instant::now() > deadline {
-            return Err(abort_not_known_done(motion_handled, motion_state, planner.is_some()));
+            return Err(abort_not_known_done(motion, planner.is_some()));
         }
         std::thread::sleep(Duration::from_millis(5));
     }
 }
 
-/// After an abort motion is in a state that brings the slide nowhere near the part: still,
-/// going home, or in an error-stop that has brought the axes to rest (a slide still braking
-/// in an error-stop may yet reach the part).
-fn moves_toward_nothing(motion: &MotionStatus) -> bool {
-    match AxisState::from_code(motion.state) {
-        Some(AxisState::Standstill | AxisState::Retract | AxisState::Disabled) => true,
-        Some(AxisState::ErrorStop) => motion.axes_settled != 0,
-        _ => false,
-    }
-}
-
 /// What an abort that did not complete within [`ANSWER_TIMEOUT`] did, as far as is known.
-fn abort_not_known_done(
-    motion_handled: bool,
-    motion_state: Option<AxisState>,
-    planner_handled: bool,
-) -> CliError {
-    let motion = match (motion_handled, motion_state) {
-        (false, _) => "motion did not acknowledge it (is it running? `supervisor status`)".to_string(),
-        (true, Some(s @ (AxisState::Standstill | AxisState::Retract | AxisState::Disabled))) => {
-            format!("motion stopped ({s}) and follows no cycle asked for before it")
+fn abort_not_known_done(motion: Option<MotionStatus>, planner_handled: bool) -> CliError {
+    let motion = match motion {
+        None => "motion did not acknowledge it (is it running? `supervisor status`)".to_string(),
+        Some(m) => {
+            let state = AxisState::from_code(m.state);
+            let name = state.map_or("?", AxisState::describe);
+            match state {
+                Some(AxisState::Standstill | AxisState::Retract | AxisState::Disabled)
+                    if m.out_of_the_parts_way == 0 =>
+                {
+                    format!("motion stopped ({name}) but the turning part may still meet the tip")
+                }
+                Some(AxisState::Standstill | AxisState::Retract | AxisState::Disabled) => {
+                    format!("motion stopped ({name}) and follows no cycle asked for before it")
+                }
+                _ => format!("motion acknowledged it but is still {name}"),
+            }
         }
-        (true, s) => format!("motion acknowledged it but is still {}", s.map_or("?", AxisState::describe)),
     };
     let planner = if planner_handled {
         "the planner acknowledged it"
