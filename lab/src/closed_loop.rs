@@ -5,6 +5,7 @@ use plant_sim::{Plant, PlantInputs};
 
 /// Motion's axis servoing the simulated plant: each period the plant's sample goes to the
 /// axis and the drive command answering it back to the plant, with no transport between.
+#[derive(Clone)]
 pub struct ClosedLoop {
     pub plant: Plant,
     pub axis: Axis,

@@ -17,6 +17,7 @@ pub use cell_shared::services::SETTLE_PERIODS;
 /// the control request the sample lets through, the planner's cycle events and impulses of
 /// the period before (refusing some), and the sample; then the planner takes motion's
 /// status (when one is due), the request, motion's reports and the sample, and decides.
+#[derive(Clone)]
 pub struct Lab {
     pub servo: ClosedLoop,
     pub planner: Planner,

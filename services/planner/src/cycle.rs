@@ -238,6 +238,7 @@ struct StrikeInFlight {
     geometry: Option<StrikeGeometry>,
 }
 
+#[derive(Clone)]
 pub struct Planner {
     /// The configured (prior) model.
     model: StrikeModel,
