@@ -10,7 +10,7 @@
 use std::process::Output;
 use std::time::{Duration, Instant};
 
-use cell_shared::messages::{AxisState, PlannerPhase};
+use cell_shared::messages::{AxisState, GroundTruth, PlannerPhase};
 
 use cell_tests::processes::wait_all_up;
 use cell_tests::{describe, json_lines, Cell, Truth};
@@ -43,6 +43,7 @@ fn run_pairs(cell: &mut Cell, truth: &mut Truth, step: Duration) -> Tally {
     for pair in 0..PAIRS {
         let delay = step * pair as u32;
         let contacts_at_start = truth.latest(Duration::from_secs(5)).expect("ground truth").contacts;
+        truth.keep();
         let start = cell.spawn_supervisor(&["start", "--json"]);
         std::thread::sleep(delay);
         let abort = cell.supervisor(&["abort", "--json"]);
@@ -81,13 +82,15 @@ fn run_pairs(cell: &mut Cell, truth: &mut Truth, step: Duration) -> Tally {
         }
         // The slide is home (start waits for it after a cycle's end; a refused start never
         // moved it): any contact from now on would be one after the abort said done.
-        wait_planner_idle(&mut client);
+        let motion_states = wait_planner_idle(&mut client, truth);
         let contacts_after = truth.poll().expect("ground truth").contacts;
         assert_eq!(
             contacts_after,
             contacts_at_done,
-            "pair {pair} ({delay:?}): {} contact(s) after abort said done ({said})",
-            contacts_after - contacts_at_done
+            "pair {pair} ({delay:?}): {} contact(s) after abort said done ({said}); motion after \
+             the abort: {motion_states}; the truth before and after the first of them:\n{}",
+            contacts_after - contacts_at_done,
+            truth_around_contact(truth.kept(), contacts_at_done)
         );
         tally.contacts_before_abort += contacts_at_done - contacts_at_start;
         if contacts_after > contacts_at_start {
@@ -102,17 +105,43 @@ fn place(cell: &Cell) {
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
 }
 
+/// The kept truth around the first contact after `contacts` had been counted, a line a
+/// sample, for a failing pair to show what met.
+fn truth_around_contact(kept: &[GroundTruth], contacts: u64) -> String {
+    let Some(at) = kept.iter().position(|t| t.contacts > contacts) else {
+        return "(no kept sample counts it)".into();
+    };
+    let line = |t: &GroundTruth| {
+        format!(
+            "  t {:.4} s #{} slide {:+.6} m {:+.4} m/s | part ({:+.6}, {:+.6}) m {:.4} m/s | table {:.3} rad/s | force {:.1} N, contacts {}",
+            t.time_ns as f64 * 1e-9, t.sequence, t.slide_position_m, t.slide_velocity_m_per_s, t.part_x_m,
+            t.part_y_m, t.part_speed_m_per_s, t.table_velocity_rad_per_s, t.contact_force_n, t.contacts
+        )
+    };
+    kept[at.saturating_sub(30)..(at + 10).min(kept.len())].iter().map(line).collect::<Vec<_>>().join("\n")
+}
+
 /// Waits until the planner is idle and motion stands still (read in-process: a `status`
-/// process a poll would cost more than the pair).
-fn wait_planner_idle(client: &mut CellClient) {
+/// process a poll would cost more than the pair), reading the truth meanwhile so that its
+/// queue keeps every sample. Returns motion's states on the way, each with its plant time.
+fn wait_planner_idle(client: &mut CellClient, truth: &mut Truth) -> String {
     let deadline = Instant::now() + Duration::from_secs(30);
+    let mut states = Vec::new();
     loop {
+        truth.poll();
         let s = client.poll_status().unwrap();
+        if let Some(m) = s.motion {
+            let state = AxisState::from_code(m.state).map_or("?", AxisState::describe);
+            if states.last().is_none_or(|(last, _): &(&str, u64)| *last != state) {
+                states.push((state, m.last_sample_time_ns));
+            }
+        }
         let idle = s.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle));
         let standstill =
             s.motion.is_some_and(|m| AxisState::from_code(m.state) == Some(AxisState::Standstill));
         if idle && standstill {
-            return;
+            let at = |(state, ns): &(&str, u64)| format!("{state} at {:.4} s", *ns as f64 * 1e-9);
+            return states.iter().map(at).collect::<Vec<_>>().join(", ");
         }
         assert!(Instant::now() < deadline, "the cell did not come to idle: {s:?}");
         std::thread::sleep(Duration::from_millis(5));

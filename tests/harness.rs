@@ -173,7 +173,7 @@ impl Cell {
         let node = services::create_node(&self.prefix, "test-observer").unwrap();
         let sub =
             services::GROUND_TRUTH.open(&node, &self.prefix).unwrap().subscriber_builder().create().unwrap();
-        Truth { _node: node, sub, latest: None, peak_speed_m_per_s: 0.0 }
+        Truth { _node: node, sub, latest: None, peak_speed_m_per_s: 0.0, kept: None }
     }
 }
 
@@ -198,6 +198,8 @@ pub struct Truth {
     latest: Option<GroundTruth>,
     /// Fastest slide speed since `restart_peak`, from each sample's recent peak.
     peak_speed_m_per_s: f64,
+    /// Every sample read since [`Truth::keep`], for a failing test to show.
+    kept: Option<Vec<GroundTruth>>,
 }
 
 impl Truth {
@@ -211,6 +213,21 @@ impl Truth {
     fn take(&mut self, s: &GroundTruth) {
         self.peak_speed_m_per_s = self.peak_speed_m_per_s.max(s.recent_peak_slide_speed_m_per_s);
         self.latest = Some(*s);
+        if let Some(kept) = &mut self.kept {
+            kept.push(*s);
+        }
+    }
+
+    /// From now on keeps every sample read (forgetting those kept before), for
+    /// [`Truth::kept`].
+    pub fn keep(&mut self) {
+        self.kept = Some(Vec::new());
+    }
+
+    /// The samples read since [`Truth::keep`], oldest first (those the full queue dropped
+    /// are missing: see each one's `sequence`).
+    pub fn kept(&self) -> &[GroundTruth] {
+        self.kept.as_deref().unwrap_or_default()
     }
 
     /// Starts a new window for [`Truth::peak_speed_m_per_s`] (reading what is queued first).
