@@ -356,6 +356,22 @@ fn reset_to_standstill(cell: &Cell, watch: &mut Watch) {
 /// nothing, and after SIGCONT the cycle goes on and converges as if nothing had happened.
 /// (What a stop does to a machine in real time is `realtime_faults.rs`'s and
 /// [`motion_sigstop_at_standstill`]'s.)
+/// The sequence the lockstep clock stopped at: the first one that stays put over 100 ms of
+/// wall time; fails when it never does within `timeout`.
+fn clock_stopped(truth: &mut Truth, timeout: Duration) -> Option<u64> {
+    let deadline = Instant::now() + timeout;
+    let mut last = truth.poll().map(|t| t.sequence);
+    loop {
+        std::thread::sleep(Duration::from_millis(100));
+        let now = truth.poll().map(|t| t.sequence);
+        if now.is_some() && now == last {
+            return now;
+        }
+        assert!(Instant::now() < deadline, "the clock went on for {timeout:?} without a participant");
+        last = now;
+    }
+}
+
 fn stopped_participant_pauses_the_clock(name: &str, seed: u64, which: usize) {
     matrix(name, seed, |cell, lcg, tally| {
         let (up, pids) = up_foreground(cell);
@@ -364,10 +380,9 @@ fn stopped_participant_pauses_the_clock(name: &str, seed: u64, which: usize) {
         let hold = lcg.between(Duration::from_millis(300), Duration::from_millis(2500));
         let servo_ok = |s: Option<AxisState>| assert_ne!(s, Some(AxisState::ErrorStop), "motion faulted");
         signal(pids[which], libc::SIGSTOP);
-        // The period in flight completes at most.
-        std::thread::sleep(Duration::from_millis(100));
-        let stopped_at = truth.poll().map(|t| t.sequence);
-        assert!(stopped_at.is_some(), "no ground truth from the cycle");
+        // The period in flight completes at most: the clock has stopped once it stays put
+        // for 100 ms (a lockstep period takes ~50 µs), however long that completion took.
+        let stopped_at = clock_stopped(&mut truth, Duration::from_secs(10));
         let until = Instant::now() + hold;
         while Instant::now() < until {
             servo_ok(watch.poll());
