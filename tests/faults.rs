@@ -81,7 +81,7 @@ fn assert_cycle_converges(cell: &Cell) {
 
 /// A foreground `up` on the cell, once all its daemons are up: its index and their pids.
 fn up_foreground(cell: &mut Cell) -> (usize, [i32; 3]) {
-    let up = cell.spawn_supervisor(UP);
+    let up = cell.spawn_up(UP);
     (up, wait_all_up(cell))
 }
 
@@ -443,7 +443,7 @@ fn motion_latches_after_stall(cell: &Cell, watch: &mut Watch) -> (bool, Value) {
 fn motion_sigstop_at_standstill() {
     become_subreaper();
     let mut cell = Cell::new("");
-    let up = cell.spawn_supervisor(&["up", "--json"]);
+    let up = cell.spawn_up(&["up", "--json"]);
     let [_, motion, _] = wait_all_up(&cell);
     let mut truth = cell.ground_truth();
     let mut watch = Watch::new(&cell);
@@ -595,7 +595,7 @@ fn supervisor_sigstop() {
 #[test]
 fn followed_start_ends_when_its_planner_dies() {
     let mut cell = Cell::new("");
-    let up = cell.spawn_supervisor(UP);
+    let up = cell.spawn_up(UP);
     let [_, _, planner] = wait_all_up(&cell);
     let mut watch = Watch::new(&cell);
     let start = cell.spawn_supervisor(&["start", "--json"]);

@@ -4,9 +4,13 @@
 //! sees the same prefix), runs the real `supervisor` binary against it, and on drop stops
 //! whatever is still running on that prefix and reaps every child.
 
+use std::collections::HashMap;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use cell_shared::messages::GroundTruth;
@@ -41,7 +45,40 @@ pub struct Cell {
     pub config_path: PathBuf,
     dir: PathBuf,
     children: Vec<Child>,
+    /// What each background supervisor has printed so far, by its index in `children`.
+    printed: HashMap<usize, Printed>,
     _slot: Option<slots::Slot>,
+}
+
+/// A background supervisor's stdout, read as it comes so a test can wait for one line.
+struct Printed {
+    bytes: Arc<Mutex<Vec<u8>>>,
+    reader: JoinHandle<()>,
+}
+
+impl Printed {
+    fn read_from(mut stdout: std::process::ChildStdout) -> Self {
+        let bytes = Arc::new(Mutex::new(Vec::new()));
+        let sink = Arc::clone(&bytes);
+        let reader = std::thread::spawn(move || {
+            let mut chunk = [0u8; 4096];
+            while let Ok(n) = stdout.read(&mut chunk) {
+                if n == 0 {
+                    break;
+                }
+                sink.lock().unwrap().extend_from_slice(&chunk[..n]);
+            }
+        });
+        Printed { bytes, reader }
+    }
+
+    /// The JSON lines complete so far.
+    fn lines(&self) -> Vec<Value> {
+        let bytes = self.bytes.lock().unwrap();
+        let text = String::from_utf8_lossy(&bytes);
+        let complete = text.rfind('\n').map_or("", |end| &text[..end]);
+        complete.lines().filter_map(|line| serde_json::from_str(line).ok()).collect()
+    }
 }
 
 impl Cell {
@@ -69,7 +106,7 @@ impl Cell {
         let config_path = dir.join("cell.toml");
         let body = format!("[cell]\nprefix = \"{prefix}\"\n{toml_body}");
         std::fs::write(&config_path, body).unwrap();
-        Cell { prefix, config_path, dir, children: Vec::new(), _slot: slot }
+        Cell { prefix, config_path, dir, children: Vec::new(), printed: HashMap::new(), _slot: slot }
     }
 
     /// The supervisor on this cell's configuration, in its folder (stdio as the caller sets it).
@@ -104,15 +141,57 @@ impl Cell {
 
     /// Starts the supervisor in the background; reaped on drop.
     pub fn spawn_supervisor(&mut self, args: &[&str]) -> usize {
-        let child = self
+        let mut child = self
             .command(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
+        let printed = Printed::read_from(child.stdout.take().expect("a piped stdout"));
         self.children.push(child);
+        self.printed.insert(self.children.len() - 1, printed);
         self.children.len() - 1
+    }
+
+    /// Starts a foreground `up` (`args` begin with "up" and hold `--json`) and waits until
+    /// it says the cell is up. Not the cell's status: `up` waits for more than status shows
+    /// (the plant's settling periods, the recorder), and a daemon that dies before then
+    /// fails `up` ("failed to come up") instead of being restarted.
+    pub fn spawn_up(&mut self, args: &[&str]) -> usize {
+        assert!(
+            args.first() == Some(&"up") && args.contains(&"--json"),
+            "spawn_up runs `up --json`: {args:?}"
+        );
+        let up = self.spawn_supervisor(args);
+        self.wait_for_line(up, Duration::from_secs(30), |v| v["event"] == "up");
+        up
+    }
+
+    /// Waits until the background supervisor `index` prints a JSON line `wanted` accepts;
+    /// panics with its output if it exits first or `timeout` passes.
+    pub fn wait_for_line(
+        &mut self,
+        index: usize,
+        timeout: Duration,
+        wanted: impl Fn(&Value) -> bool,
+    ) -> Value {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(line) = self.printed[&index].lines().into_iter().find(&wanted) {
+                return line;
+            }
+            let exited = self.children[index].try_wait().unwrap().is_some();
+            if exited || Instant::now() > deadline {
+                let _ = self.children[index].kill();
+                let out = self.wait_supervisor(index, Duration::from_secs(5));
+                panic!(
+                    "the supervisor never printed the line awaited within {timeout:?}: {}",
+                    describe(&out)
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
     }
 
     pub fn child_pid(&self, index: usize) -> i32 {
@@ -126,7 +205,13 @@ impl Cell {
             if let Some(_status) = self.children[index].try_wait().unwrap() {
                 let child =
                     std::mem::replace(&mut self.children[index], Command::new("true").spawn().unwrap());
-                return child.wait_with_output().unwrap();
+                let mut output = child.wait_with_output().unwrap();
+                if let Some(printed) = self.printed.remove(&index) {
+                    printed.reader.join().expect("the stdout reader");
+                    output.stdout =
+                        Arc::try_unwrap(printed.bytes).expect("the reader is done").into_inner().unwrap();
+                }
+                return output;
             }
             assert!(Instant::now() < deadline, "supervisor did not finish within {timeout:?}");
             std::thread::sleep(Duration::from_millis(20));

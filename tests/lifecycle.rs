@@ -86,7 +86,7 @@ fn status_json(cell: &Cell) -> (Option<i32>, Value) {
 fn foreground_up_restarts_a_dead_planner() {
     use std::time::{Duration, Instant};
     let mut cell = Cell::new("[supervisor]\nplanner_restarts = 1\n");
-    let up = cell.spawn_supervisor(&["up", "--fast", "--json"]);
+    let up = cell.spawn_up(&["up", "--fast", "--json"]);
     let deadline = Instant::now() + Duration::from_secs(20);
     let first_pid = loop {
         let (code, v) = status_json(&cell);
@@ -232,7 +232,7 @@ fn status_names_silent_and_dead_daemons_and_the_planner_notices_motion_gone() {
 fn foreground_up_exits_0_on_down_from_another_shell() {
     use std::time::Duration;
     let mut cell = Cell::new("");
-    let up = cell.spawn_supervisor(&["up", "--fast", "--json"]);
+    let up = cell.spawn_up(&["up", "--fast", "--json"]);
     wait_status(&cell, Duration::from_secs(20), |code, v| {
         code == Some(0) && v["motion"]["state"] == "standstill"
     });
