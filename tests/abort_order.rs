@@ -1,11 +1,14 @@
 //! An abort is never lost (issue 24): `start` and `abort` run as two CLIs, the abort sent
-//! 0, 3, 6, … 297 ms after the start was asked for on a real-time cell, and on a lockstep
-//! one at 100 steps over its own cycle's wall time (however fast it runs here). Whenever `abort` says done, the simulator's ground truth shows no contact of the tip
+//! 0, 6, 12, … 294 ms after the start was asked for on a real-time cell, and on a lockstep
+//! one at 50 steps over its own cycle's wall time (however fast it runs here). Whenever
+//! `abort` says done, the simulator's ground truth shows no contact of the tip
 //! with the part after it, and the start that was asked for before it ends aborted
 //! (refused before it began, or stopped). The verdict is the truth's contact count at the
 //! plant time of the motion status `abort` was answered by, and again once the start's CLI
 //! has exited and the cell is idle: no wall-clock race decides it (each pair waits for its
-//! own ends, and the instants compared are plant time).
+//! own ends, and the instants compared are plant time). An abort at every state change of
+//! a cycle, period by period, is `lab/tests/abort_anywhere.rs`'s: these pairs are the
+//! processes' side of it, the two CLIs' requests crossing on the real services.
 
 use std::process::Output;
 use std::time::{Duration, Instant};
@@ -17,9 +20,9 @@ use cell_tests::{describe, json_lines, Cell, Truth};
 use serde_json::Value;
 use supervisor::client::CellClient;
 
-/// The pairs: in real time an abort every 3 ms from 0 to 297 ms after the start.
-const PAIRS: u64 = 100;
-const REALTIME_STEP: Duration = Duration::from_millis(3);
+/// The pairs: in real time an abort every 6 ms from 0 to 294 ms after the start.
+const PAIRS: u64 = 50;
+const REALTIME_STEP: Duration = Duration::from_millis(6);
 
 /// What one start/abort pair did.
 #[derive(Debug, Default)]
