@@ -71,11 +71,26 @@ fn the_lab_and_the_daemons_tell_the_same_cycle_for_20_seeds() {
         daemons.keep_only(&["cycle-events"]);
         let lab = lab_events(&config);
         let c = compare(&lab, &daemons, config.servo_period_s());
-        assert!(c.total() >= 5, "seed {seed}: a whole cycle: {:?}", c.compared);
+        // A failing seed's record outlives the cell's folder, for `supervisor replay` or Python.
+        let kept = std::env::temp_dir().join(format!("determinism-{}-seed{seed}", std::process::id()));
+        if c.first_difference.is_some() || c.total() < 5 {
+            let copied = std::process::Command::new("cp").arg("-r").arg(&folder).arg(&kept).status();
+            assert!(copied.is_ok_and(|s| s.success()), "could not keep {}", folder.display());
+        }
+        // What parted them comes first: a short count alone does not say which side is short.
         assert_eq!(
-            c.first_difference, None,
-            "seed {seed}: lab against daemons ({} strikes)",
-            done["strikes"]
+            c.first_difference,
+            None,
+            "seed {seed}: lab against daemons ({:?} compared); the daemons' cycle: {done}; their \
+             record kept in {}",
+            c.compared,
+            kept.display()
+        );
+        assert!(
+            c.total() >= 5,
+            "seed {seed}: a whole cycle: {:?}; the daemons' cycle: {done}; their record kept in {}",
+            c.compared,
+            kept.display()
         );
         let _ = std::fs::remove_dir_all(&folder);
     }
