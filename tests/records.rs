@@ -453,8 +453,8 @@ impl Drop for Watch {
 
 /// Issue 24 item 4: a recorder SIGKILLed after the cycle's end but before its record was
 /// written (the slide on its way home, real time) leaves `<id>.incomplete/`; the next
-/// recorder finishes it as lost, with the end it recorded — the part centred, as `start`
-/// said — not "converged": false.
+/// recorder finishes it as lost, with the end it recorded — what `start` said, nearly always
+/// the part centred — not "converged": false.
 #[test]
 fn a_recorder_killed_after_the_cycles_end_keeps_its_result() {
     let mut cell = Cell::new("");
@@ -475,8 +475,10 @@ fn a_recorder_killed_after_the_cycles_end_keeps_its_result() {
     unsafe { libc::kill(recorder, libc::SIGKILL) };
     drop(watch);
     let started = cell.wait_supervisor(start, Duration::from_secs(60));
-    assert_eq!(started.status.code(), Some(0), "{}", describe(&started));
-    assert_eq!(cycle_done(&json_lines(&started))["converged"], true, "{}", describe(&started));
+    // Whichever way the real-time cycle ended is what the record must keep: here it is
+    // nearly always centred, but a strike can fail (a contact the tip did not feel).
+    assert!(matches!(started.status.code(), Some(0 | 1)), "{}", describe(&started));
+    let said = cycle_done(&json_lines(&started)).clone();
     let down = cell.supervisor(&["down"]);
     assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
     assert!(partial.exists(), "a killed recorder leaves its folder marked incomplete");
@@ -488,9 +490,12 @@ fn a_recorder_killed_after_the_cycles_end_keeps_its_result() {
     assert_eq!(down.status.code(), Some(0), "{}", describe(&down));
     let result = &summary["result"];
     assert!(result["lost"].as_str().is_some_and(|w| w.contains("killed")), "{result}");
-    assert_eq!(result["converged"], true, "the recorded end says centred: {result}");
+    assert_eq!(
+        result["converged"], said["converged"],
+        "the recorded end says what start said ({said}): {result}"
+    );
     assert_eq!(result["converged_known"], true, "{result}");
-    assert_eq!(result["end"], "offset inside tolerance", "{result}");
+    assert_eq!(result["end"], said["end"], "{result}");
 }
 
 /// A recorder stalled for 3 s mid-cycle (SIGSTOP) loses no sensor sample and no ground
