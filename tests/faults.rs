@@ -351,11 +351,6 @@ fn reset_to_standstill(cell: &Cell, watch: &mut Watch) {
     assert!(watch.wait_motion(AxisState::Standstill, Duration::from_secs(20)), "reset: no standstill");
 }
 
-/// Lockstep: a participant stopped (SIGSTOP) at a seeded point of the cycle pauses simulated
-/// time, whichever it is: the plant steps no further while it is stopped, motion latches
-/// nothing, and after SIGCONT the cycle goes on and converges as if nothing had happened.
-/// (What a stop does to a machine in real time is `realtime_faults.rs`'s and
-/// [`motion_sigstop_at_standstill`]'s.)
 /// The sequence the lockstep clock stopped at: the first one that stays put over 100 ms of
 /// wall time; fails when it never does within `timeout`.
 fn clock_stopped(truth: &mut Truth, timeout: Duration) -> Option<u64> {
@@ -367,11 +362,17 @@ fn clock_stopped(truth: &mut Truth, timeout: Duration) -> Option<u64> {
         if now.is_some() && now == last {
             return now;
         }
+        assert!(now.is_some() || Instant::now() < deadline, "no ground truth from the cycle in {timeout:?}");
         assert!(Instant::now() < deadline, "the clock went on for {timeout:?} without a participant");
         last = now;
     }
 }
 
+/// Lockstep: a participant stopped (SIGSTOP) at a seeded point of the cycle pauses simulated
+/// time, whichever it is: the plant steps no further while it is stopped, motion latches
+/// nothing, and after SIGCONT the cycle goes on and converges as if nothing had happened.
+/// (What a stop does to a machine in real time is `realtime_faults.rs`'s and
+/// [`motion_sigstop_at_standstill`]'s.)
 fn stopped_participant_pauses_the_clock(name: &str, seed: u64, which: usize) {
     matrix(name, seed, |cell, lcg, tally| {
         let (up, pids) = up_foreground(cell);
