@@ -476,7 +476,7 @@ fn a_recorder_killed_after_the_cycles_end_keeps_its_result() {
     drop(watch);
     let started = cell.wait_supervisor(start, Duration::from_secs(60));
     // Whichever way the real-time cycle ended is what the record must keep: here it is
-    // nearly always centred, but a strike can fail (a contact the tip did not feel).
+    // nearly always centred, but a real-time cycle can end otherwise.
     assert!(matches!(started.status.code(), Some(0 | 1)), "{}", describe(&started));
     let said = cycle_done(&json_lines(&started)).clone();
     let down = cell.supervisor(&["down"]);

@@ -31,6 +31,14 @@ impl ClosedLoop {
         sample
     }
 
+    /// One servo period motion misses (stalled): the plant steps on, its drive holding on
+    /// its own as through a stall of the machine; returns the sample the axis never read.
+    pub fn miss(&mut self) -> SensorSample {
+        let sample = self.plant.sample();
+        self.plant.step_period(None);
+        sample
+    }
+
     /// One servo period on `sample` instead of the plant's own (a corrupted sensor stream):
     /// the axis answers it and the plant applies that answer.
     pub fn answer(&mut self, sample: &SensorSample) {

@@ -82,6 +82,15 @@ impl Lab {
         std::mem::swap(&mut self.decided, &mut self.deciding);
     }
 
+    /// One period motion is stalled through: it reads and answers nothing (the drive holds
+    /// on its own); the planner reads the sample as ever, and what it decides waits for
+    /// motion with what it decided before.
+    pub fn step_motion_stalled(&mut self) {
+        let sample = self.servo.miss();
+        self.planner.on_sample(&sample, &mut self.deciding);
+        self.decided.append(&mut self.deciding);
+    }
+
     /// Lets the servo settle, starts a cycle with `start` and steps until the cycle ends or
     /// `max_periods` have passed. `on_event` sees each event up to the cycle's end. Returns
     /// how the cycle ended, `None` if it was still running.

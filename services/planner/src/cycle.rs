@@ -10,7 +10,7 @@ use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, CyclePhaseTimes,
     ImpulseCommand, ImpulseMode, ImpulseOutcome, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus,
-    SensorSample, Strategy,
+    Reason, SensorSample, Strategy,
 };
 use cell_shared::probe::Probe;
 use cell_shared::request_order::AbortLine;
@@ -550,11 +550,19 @@ impl Planner {
         let Some(mut active) = self.active.take() else { return };
         active.estimate = Some(estimate);
         let strike = active.strike.take();
+        let mut missed_the_part = false;
         if let Some(flight @ StrikeInFlight { bias_m, report: Some(report), .. }) = strike {
-            let bias = (&mut active.contact_bias, bias_m);
-            let without_effect = self.learn_from_strike(&flight, bias, &report, &estimate);
-            active.strikes_without_effect =
-                if without_effect { active.strikes_without_effect + 1 } else { 0 };
+            if report_felt_no_contact(&report) {
+                // Motion felt nothing; the measurement says whether the tip met the part
+                // (samples missed through a slow strike's contact hide it) or missed it.
+                let travel = travel_along_strike(&flight.offset_before, &estimate);
+                missed_the_part = travel < WITHOUT_EFFECT_SHARE * self.planned_travel_m(&flight.cmd);
+            } else {
+                let bias = (&mut active.contact_bias, bias_m);
+                let without_effect = self.learn_from_strike(&flight, bias, &report, &estimate);
+                active.strikes_without_effect =
+                    if without_effect { active.strikes_without_effect + 1 } else { 0 };
+            }
         }
         out.push(Output::Event(CycleEvent {
             offset_before_m: estimate.magnitude_m,
@@ -568,6 +576,7 @@ impl Planner {
         self.active = Some(active);
         match end {
             Some(end) => self.finish(end, 0, out),
+            None if missed_the_part => self.finish(CycleEnd::MotionFault, Reason::NoContact.code(), out),
             None => self.send_next_impulse(estimate, table_rad, time_ns, out),
         }
     }
@@ -594,17 +603,14 @@ impl Planner {
         let prior = self.model;
         if cmd.impulse_mode() == Some(ImpulseMode::Push) {
             bias.observe_push(bias_used_m, cmd.push_distance_m, travel, travel_std_m);
-            return travel < WITHOUT_EFFECT_SHARE * cmd.push_distance_m;
         }
-        if cmd.impulse_mode() == Some(ImpulseMode::Drive) {
-            // The paper's baseline plans from the geometry alone and learns nothing.
-            return travel < WITHOUT_EFFECT_SHARE * cmd.push_distance_m;
-        }
-        // What the configured model expects this strike velocity to do.
-        let planned =
-            prior.slide_distance_stribeck(prior.part_velocity_from_slide(cmd.strike_velocity_m_per_s));
-        if travel < WITHOUT_EFFECT_SHARE * planned {
+        if travel < WITHOUT_EFFECT_SHARE * self.planned_travel_m(cmd) {
             return true;
+        }
+        if matches!(cmd.impulse_mode(), Some(ImpulseMode::Push | ImpulseMode::Drive)) {
+            // A push teaches only the contact bias; the paper's baseline (drive) plans from
+            // the geometry alone and learns nothing.
+            return false;
         }
         bias.observe_strike(
             cmd.expected_contact_m - bias_used_m,
@@ -633,6 +639,17 @@ impl Planner {
         false
     }
 
+    /// How far the configured model expects `cmd` to move the part: a push or a drive its
+    /// own distance, a strike its velocity's free slide.
+    fn planned_travel_m(&self, cmd: &ImpulseCommand) -> f64 {
+        match cmd.impulse_mode() {
+            Some(ImpulseMode::Push | ImpulseMode::Drive) => cmd.push_distance_m,
+            _ => self
+                .model
+                .slide_distance_stribeck(self.model.part_velocity_from_slide(cmd.strike_velocity_m_per_s)),
+        }
+    }
+
     /// The strike event: what was asked, what motion measured, what the offset became, and
     /// what the identifier now believes.
     fn strike_event(
@@ -643,7 +660,12 @@ impl Planner {
         time_ns: u64,
     ) -> CycleEvent {
         let (cmd, before) = (&strike.cmd, &strike.offset_before);
-        let report = strike.report.unwrap_or_default();
+        let mut report = strike.report.unwrap_or_default();
+        if report_felt_no_contact(&report) {
+            // Not known: the contact, if any, was not felt.
+            report.velocity_before_contact_m_per_s = f64::NAN;
+            report.velocity_after_contact_m_per_s = f64::NAN;
+        }
         let believed = self.identifier.model(&self.model);
         CycleEvent {
             strike_number: cmd.strike_number,
@@ -819,13 +841,19 @@ impl Planner {
             return; // an old cycle's report
         }
         active.times.add_impulse(&report.times);
-        if ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Completed) {
+        let felt_nothing = report_felt_no_contact(report);
+        if ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Completed) || felt_nothing {
             strike.report = Some(*report);
             // From when the strike ended, not from how far this planner has read: a planner
             // running behind would otherwise measure samples taken while the part moved. On
             // the fly the slide parks while the part slides: from the part's predicted rest.
-            let rest_ns = if strike.cmd.table_velocity_rad_per_s != 0.0 {
-                let slide_ns = (SLIDE_TIME_MARGIN * strike.slide_s * 1e9) as u64;
+            // A contact motion did not feel may have come at any time before its report;
+            // the slide goes home then, with the table stopped until it is there, so the
+            // measurement's arc cannot close before motion takes the next impulse.
+            let slide_ns = (SLIDE_TIME_MARGIN * strike.slide_s * 1e9) as u64;
+            let rest_ns = if felt_nothing {
+                report.completed_at_ns + slide_ns
+            } else if strike.cmd.table_velocity_rad_per_s != 0.0 {
                 report.completed_at_ns.max(report.contact_time_ns + slide_ns)
             } else {
                 report.completed_at_ns
@@ -858,10 +886,18 @@ impl Planner {
     }
 }
 
+/// A strike motion gave up at the end of its search window, having felt no contact. It may
+/// still have met the part: a contact while motion missed samples (a stall of the machine)
+/// leaves a slow strike's slide too little behind the drive's hold to show (see
+/// `motion::axis::contact::contact_in_gap`); the next measurement tells.
+fn report_felt_no_contact(report: &ImpulseReport) -> bool {
+    ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Failed)
+        && Reason::from_code(report.reason) == Some(Reason::NoContact)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cell_shared::messages::Reason;
 
     /// The slide at home (-100 mm at 50 nm per count): a reading the stream check accepts.
     const HOME_COUNTS: i64 = -2_000_000;
@@ -996,6 +1032,13 @@ mod tests {
                 out,
             );
         }
+    }
+
+    fn first_event(out: &[Output], kind: CycleEventKind) -> Option<CycleEvent> {
+        out.iter().find_map(|o| match o {
+            Output::Event(e) if e.kind == kind.code() => Some(*e),
+            _ => None,
+        })
     }
 
     fn only_event(out: &[Output]) -> CycleEvent {
@@ -1175,10 +1218,7 @@ mod tests {
         let mut out = Vec::new();
         let mut t = 0;
         revolution(&mut p, 1.0e-6, 0.0, &mut t, &mut out);
-        let done = out.iter().find_map(|o| match o {
-            Output::Event(e) if e.kind == CycleEventKind::Done.code() => Some(*e),
-            _ => None,
-        });
+        let done = first_event(&out, CycleEventKind::Done);
         assert_eq!(done.expect("done").end, CycleEnd::Converged.code());
         assert_eq!(p.phase(), PlannerPhase::Idle);
     }
@@ -1236,10 +1276,7 @@ mod tests {
         // Samples after the end (plus the settle time) do.
         t = completed_at;
         turn(&mut p, 0.013, 1.0, 2400, &mut t, &mut out);
-        let measured = out.iter().find_map(|o| match o {
-            Output::Event(e) if e.kind == CycleEventKind::Measured.code() => Some(*e),
-            _ => None,
-        });
+        let measured = first_event(&out, CycleEventKind::Measured);
         assert!((measured.expect("a measurement").offset_before_m - 0.013).abs() < 1e-5);
     }
 
@@ -1260,10 +1297,7 @@ mod tests {
                 &mut out,
             );
         }
-        let done = out.iter().find_map(|o| match o {
-            Output::Event(e) if e.kind == CycleEventKind::Done.code() => Some(*e),
-            _ => None,
-        });
+        let done = first_event(&out, CycleEventKind::Done);
         assert_eq!(done.expect("gave up").end, CycleEnd::BadMeasurement.code());
     }
 
@@ -1288,5 +1322,47 @@ mod tests {
         assert!(
             matches!(out[0], Output::Event(e) if e.end == CycleEnd::MotionFault.code() && e.motion_reason == 3)
         );
+    }
+    /// A strike motion gave up on at the end of its search window, having felt no contact:
+    /// the next measurement decides. The part moved (a contact motion missed samples
+    /// through): the cycle goes on, and the strike's event says its velocities are not known.
+    /// It did not: the cycle ends naming motion's reason, as it did at the report before.
+    #[test]
+    fn a_strike_that_felt_no_contact_is_judged_by_the_measurement_after_it() {
+        let after = |offset_after_m: f64| {
+            let mut p = Planner::new(&stopped());
+            start(&mut p, 5, Strategy::EnergyEq13);
+            let (mut out, mut t) = (Vec::new(), 0);
+            revolution(&mut p, 0.020, 1.0, &mut t, &mut out);
+            assert_eq!(only_impulse(&out).strike_number, 1);
+            out.clear();
+            let report = ImpulseReport {
+                cycle_id: 5,
+                strike_number: 1,
+                outcome: ImpulseOutcome::Failed.code(),
+                reason: Reason::NoContact.code(),
+                completed_at_ns: t,
+                ..Default::default()
+            };
+            p.on_report(&report, &mut out);
+            assert!(out.is_empty(), "the report alone decides nothing: {out:?}");
+            assert_eq!(p.phase(), PlannerPhase::Measuring);
+            // The part's slide and the settling, then a revolution (one turn of the table:
+            // its angle must run on without a jump).
+            turn(&mut p, offset_after_m, 1.0, 8_000, &mut t, &mut out);
+            out
+        };
+        let moved = after(0.012);
+        let strike = first_event(&moved, CycleEventKind::Strike).expect("the strike's event");
+        assert!((strike.offset_after_m - 0.012).abs() < 1e-5, "{strike:?}");
+        assert!(
+            strike.velocity_before_contact_m_per_s.is_nan() && strike.velocity_after_contact_m_per_s.is_nan()
+        );
+        assert_eq!(only_impulse(&moved).strike_number, 2, "the cycle goes on: {moved:?}");
+
+        let missed = after(0.020);
+        let done = first_event(&missed, CycleEventKind::Done).expect("the cycle's end");
+        assert_eq!((done.end, done.motion_reason), (CycleEnd::MotionFault.code(), Reason::NoContact.code()));
+        assert!(!missed.iter().any(|o| matches!(o, Output::Impulse(_))), "{missed:?}");
     }
 }
