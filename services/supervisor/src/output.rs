@@ -150,15 +150,23 @@ pub fn strike_text(e: &CycleEvent) -> String {
             e.commanded_velocity_m_per_s * 60_000.0,
         );
     }
+    let contact = if e.velocity_before_contact_m_per_s.is_nan() {
+        // The planner's mark of a contact motion did not feel (samples missed through it).
+        "contact not felt".to_string()
+    } else {
+        format!(
+            "slide {:.2} -> {:.2} mm/s",
+            e.velocity_before_contact_m_per_s * 1e3,
+            e.velocity_after_contact_m_per_s * 1e3
+        )
+    };
     format!(
-        "strike {:>2}/{}  offset {:>10.3} µm -> {:>10.3} µm  at {:>7.1} mm/min  slide {:.2} -> {:.2} mm/s",
+        "strike {:>2}/{}  offset {:>10.3} µm -> {:>10.3} µm  at {:>7.1} mm/min  {contact}",
         e.strike_number,
         e.max_strikes,
         e.offset_before_m * 1e6,
         e.offset_after_m * 1e6,
         e.commanded_velocity_m_per_s * 60_000.0,
-        e.velocity_before_contact_m_per_s * 1e3,
-        e.velocity_after_contact_m_per_s * 1e3,
     )
 }
 
@@ -365,6 +373,27 @@ impl CycleProgress {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A strike whose contact motion did not feel says so, in text and as JSON nulls.
+    #[test]
+    fn a_strike_with_a_contact_not_felt_says_so() {
+        let felt = CycleEvent {
+            strike_number: 3,
+            max_strikes: 30,
+            velocity_before_contact_m_per_s: 0.042,
+            velocity_after_contact_m_per_s: 0.031,
+            ..Default::default()
+        };
+        assert!(strike_text(&felt).ends_with("slide 42.00 -> 31.00 mm/s"), "{}", strike_text(&felt));
+        let unfelt = CycleEvent {
+            velocity_before_contact_m_per_s: f64::NAN,
+            velocity_after_contact_m_per_s: f64::NAN,
+            ..felt
+        };
+        assert!(strike_text(&unfelt).ends_with("contact not felt"), "{}", strike_text(&unfelt));
+        let json = strike_json(&unfelt);
+        assert!(json["velocity_before_contact_mm_per_s"].is_null(), "{json}");
+    }
 
     #[test]
     fn a_progress_line_is_cut_to_the_terminal_with_a_column_spare() {
