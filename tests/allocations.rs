@@ -66,7 +66,7 @@ fn servo_loop_allocates_only_iceoryx2s_per_sample_record() {
 
     let node = services::create_node(&prefix, "motion").unwrap();
     let ports = ServoPorts::open(&node, &prefix).unwrap();
-    let control = services::CONTROL.open(&node, &prefix).unwrap().publisher_builder().create().unwrap();
+    let control = services::CONTROL.publisher(&node, &prefix).unwrap();
     let mut servo = Servo::new(&config, RealtimeState::default(), process::monotonic_ns());
 
     let mut started = false;

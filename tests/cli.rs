@@ -281,8 +281,8 @@ fn hold_slide(prefix: &str, target_m: f64, mass_kg: f64, stop: &std::sync::atomi
     use cell_shared::messages::{DriveCommand, DRIVE_ENABLED};
     use cell_shared::services;
     let node = services::create_node(prefix, "motion").unwrap();
-    let truth = services::GROUND_TRUTH.open(&node, prefix).unwrap().subscriber_builder().create().unwrap();
-    let drive = services::DRIVE.open(&node, prefix).unwrap().publisher_builder().create().unwrap();
+    let truth = services::GROUND_TRUTH.subscriber(&node, prefix).unwrap();
+    let drive = services::DRIVE.publisher(&node, prefix).unwrap();
     let omega = 2.0 * std::f64::consts::PI * 8.0;
     let mut answered = u64::MAX;
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {

@@ -256,8 +256,7 @@ impl Cell {
     /// Opens the simulator's ground truth, as a test-only observer.
     pub fn ground_truth(&self) -> Truth {
         let node = services::create_node(&self.prefix, "test-observer").unwrap();
-        let sub =
-            services::GROUND_TRUTH.open(&node, &self.prefix).unwrap().subscriber_builder().create().unwrap();
+        let sub = services::GROUND_TRUTH.subscriber(&node, &self.prefix).unwrap();
         Truth { _node: node, sub, latest: None, peak_speed_m_per_s: 0.0, kept: None }
     }
 }

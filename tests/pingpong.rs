@@ -12,7 +12,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use cell_shared::messages::{DriveCommand, SensorSample};
-use cell_shared::services::{self, Topic, Wakeup};
+use cell_shared::services::{self, Payload, Topic, Wakeup};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -37,7 +37,7 @@ pub struct Endpoint<Out: Debug + ZeroCopySend + 'static, In: Debug + ZeroCopySen
     spin: bool,
 }
 
-impl<Out: Debug + ZeroCopySend + 'static, In: Debug + ZeroCopySend + 'static> Endpoint<Out, In> {
+impl<Out: Payload, In: Payload> Endpoint<Out, In> {
     /// One side of a pair of the cell's services, opened through their shared definitions.
     fn cell(
         node: &Node<ipc::Service>,
@@ -46,10 +46,10 @@ impl<Out: Debug + ZeroCopySend + 'static, In: Debug + ZeroCopySend + 'static> En
         (inn, woken): (&Topic<In>, &Wakeup),
     ) -> Result<Self, Error> {
         Ok(Self {
-            tx: out.open(node, prefix)?.publisher_builder().create()?,
-            wake_peer: wake_peer.open(node, prefix)?.notifier_builder().create()?,
-            rx: inn.open(node, prefix)?.subscriber_builder().create()?,
-            woken: woken.open(node, prefix)?.listener_builder().create()?,
+            tx: out.publisher(node, prefix)?,
+            wake_peer: wake_peer.notifier(node, prefix)?,
+            rx: inn.subscriber(node, prefix)?,
+            woken: woken.listener(node, prefix)?,
             spin: false,
         })
     }
@@ -240,12 +240,7 @@ pub fn drain_sensor(prefix: &str, count: usize) -> Result<(), Error> {
             std::thread::spawn(move || -> Result<(), String> {
                 let node =
                     services::create_node(&prefix, &format!("sensor-sink{i}")).map_err(|e| e.to_string())?;
-                let sub = services::SENSOR
-                    .open(&node, &prefix)
-                    .map_err(|e| e.to_string())?
-                    .subscriber_builder()
-                    .create()
-                    .map_err(|e| format!("{e:?}"))?;
+                let sub = services::SENSOR.subscriber(&node, &prefix).map_err(|e| e.to_string())?;
                 loop {
                     while sub.receive().map_err(|e| format!("{e:?}"))?.is_some() {}
                     std::thread::sleep(services::POLL_INTERVAL);

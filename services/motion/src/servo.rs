@@ -51,16 +51,16 @@ impl ServoPorts {
     pub fn open(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, ServoError> {
         use services::*;
         Ok(Self {
-            sensor: SENSOR.open(node, prefix)?.subscriber_builder().create()?,
-            drive: DRIVE.open(node, prefix)?.publisher_builder().create()?,
-            impulses: IMPULSE.open(node, prefix)?.subscriber_builder().create()?,
-            reports: IMPULSE_REPORT.open(node, prefix)?.publisher_builder().create()?,
-            control: CONTROL.open(node, prefix)?.subscriber_builder().create()?,
-            cycles: CYCLE_EVENTS.open(node, prefix)?.subscriber_builder().create()?,
-            status: NumberedPublisher::create(&MOTION_STATUS.open(node, prefix)?)?,
-            lockstep_ack: LOCKSTEP_ACK.open(node, prefix)?.publisher_builder().create()?,
-            sample_arrived: SENSOR_WAKEUP.open(node, prefix)?.listener_builder().create()?,
-            wake_plant: DRIVE_WAKEUP.open(node, prefix)?.notifier_builder().create()?,
+            sensor: SENSOR.subscriber(node, prefix)?,
+            drive: DRIVE.publisher(node, prefix)?,
+            impulses: IMPULSE.subscriber(node, prefix)?,
+            reports: IMPULSE_REPORT.publisher(node, prefix)?,
+            control: CONTROL.subscriber(node, prefix)?,
+            cycles: CYCLE_EVENTS.subscriber(node, prefix)?,
+            status: MOTION_STATUS.numbered_publisher(node, prefix)?,
+            lockstep_ack: LOCKSTEP_ACK.publisher(node, prefix)?,
+            sample_arrived: SENSOR_WAKEUP.listener(node, prefix)?,
+            wake_plant: DRIVE_WAKEUP.notifier(node, prefix)?,
         })
     }
 }

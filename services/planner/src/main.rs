@@ -45,13 +45,13 @@ fn run(config: &CellConfig) -> DaemonResult {
     let prefix = &config.cell.prefix;
     let node = services::create_node(prefix, "planner")?;
     let ports = Ports {
-        sensor: services::SENSOR.open(&node, prefix)?.subscriber_builder().create()?,
-        reports: services::IMPULSE_REPORT.open(&node, prefix)?.subscriber_builder().create()?,
-        control: services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?,
-        motion_status: services::MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
-        impulses: services::IMPULSE.open(&node, prefix)?.publisher_builder().create()?,
-        events: NumberedPublisher::create(&services::CYCLE_EVENTS.open(&node, prefix)?)?,
-        status: NumberedPublisher::create(&services::PLANNER_STATUS.open(&node, prefix)?)?,
+        sensor: services::SENSOR.subscriber(&node, prefix)?,
+        reports: services::IMPULSE_REPORT.subscriber(&node, prefix)?,
+        control: services::CONTROL.subscriber(&node, prefix)?,
+        motion_status: services::MOTION_STATUS.subscriber(&node, prefix)?,
+        impulses: services::IMPULSE.publisher(&node, prefix)?,
+        events: services::CYCLE_EVENTS.numbered_publisher(&node, prefix)?,
+        status: services::PLANNER_STATUS.numbered_publisher(&node, prefix)?,
     };
     let mut planner = Planner::new(config);
     let progress = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -61,8 +61,8 @@ fn run(config: &CellConfig) -> DaemonResult {
     let mut cell =
         Cell { ports, planner: &mut planner, out: Vec::with_capacity(16), next_status: Instant::now() };
     if config.cell.clock == ClockMode::Lockstep {
-        let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
-        let acks = services::LOCKSTEP_ACK.open(&node, prefix)?.publisher_builder().create()?;
+        let drive = services::DRIVE.subscriber(&node, prefix)?;
+        let acks = services::LOCKSTEP_ACK.publisher(&node, prefix)?;
         run_lockstep(&mut cell, prefix, &drive, &acks, &progress)?;
     } else {
         run_realtime(&mut cell, config, &progress)?;

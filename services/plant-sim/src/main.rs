@@ -32,13 +32,13 @@ fn main() {
 fn run(config: &CellConfig) -> DaemonResult {
     let prefix = &config.cell.prefix;
     let node = services::create_node(prefix, "plant-sim")?;
-    let sensor = services::SENSOR.open(&node, prefix)?.publisher_builder().create()?;
-    let truth = services::GROUND_TRUTH.open(&node, prefix)?.publisher_builder().create()?;
-    let status = services::NumberedPublisher::create(&services::PLANT_STATUS.open(&node, prefix)?)?;
-    let drive = services::DRIVE.open(&node, prefix)?.subscriber_builder().create()?;
-    let control = services::CONTROL.open(&node, prefix)?.subscriber_builder().create()?;
-    let acks = services::LOCKSTEP_ACK.open(&node, prefix)?.subscriber_builder().create()?;
-    let wake_motion = services::SENSOR_WAKEUP.open(&node, prefix)?.notifier_builder().create()?;
+    let sensor = services::SENSOR.publisher(&node, prefix)?;
+    let truth = services::GROUND_TRUTH.publisher(&node, prefix)?;
+    let status = services::PLANT_STATUS.numbered_publisher(&node, prefix)?;
+    let drive = services::DRIVE.subscriber(&node, prefix)?;
+    let control = services::CONTROL.subscriber(&node, prefix)?;
+    let acks = services::LOCKSTEP_ACK.subscriber(&node, prefix)?;
+    let wake_motion = services::SENSOR_WAKEUP.notifier(&node, prefix)?;
 
     let rt = cell_runtime::realtime::apply_unless_lockstep(config, config.plant.realtime_priority, -1);
     for missing in &rt.missing {

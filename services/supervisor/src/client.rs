@@ -66,17 +66,13 @@ impl CellClient {
         let prefix = &config.cell.prefix;
         let node = services::create_node(prefix, node_name)?;
         Ok(Self {
-            control: CONTROL.open(&node, prefix)?.publisher_builder().create()?,
-            events: CYCLE_EVENTS.open(&node, prefix)?.subscriber_builder().create()?,
-            motion: MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
-            planner: PLANNER_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
-            plant: PLANT_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
-            recorder: RECORDER_STATUS.open(&node, prefix)?.subscriber_builder().create()?,
-            truth: if with_truth {
-                Some(GROUND_TRUTH.open(&node, prefix)?.subscriber_builder().create()?)
-            } else {
-                None
-            },
+            control: CONTROL.publisher(&node, prefix)?,
+            events: CYCLE_EVENTS.subscriber(&node, prefix)?,
+            motion: MOTION_STATUS.subscriber(&node, prefix)?,
+            planner: PLANNER_STATUS.subscriber(&node, prefix)?,
+            plant: PLANT_STATUS.subscriber(&node, prefix)?,
+            recorder: RECORDER_STATUS.subscriber(&node, prefix)?,
+            truth: if with_truth { Some(GROUND_TRUTH.subscriber(&node, prefix)?) } else { None },
             _node: node,
             status: CellStatus::default(),
             period_s: config.servo_period_s(),

@@ -64,9 +64,9 @@ impl Keeper {
     pub fn open(config: &CellConfig) -> Result<Self, String> {
         let client = CellClient::open_as(config, "recorder").map_err(|e| e.message)?;
         let traffic = Traffic::open(client.node(), config)?;
-        let factory =
-            services::RECORDER_STATUS.open(client.node(), &config.cell.prefix).map_err(|e| e.to_string())?;
-        let publisher = NumberedPublisher::create(&factory).map_err(|e| format!("{e:?}"))?;
+        let publisher = services::RECORDER_STATUS
+            .numbered_publisher(client.node(), &config.cell.prefix)
+            .map_err(|e| e.to_string())?;
         let mut keeper = Self {
             config: config.clone(),
             traffic,

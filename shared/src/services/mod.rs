@@ -15,8 +15,10 @@ use crate::messages::*;
 
 mod numbered;
 mod open_error;
+mod port_error;
 pub use numbered::{Numbered, NumberedPublisher};
 pub use open_error::OpenError;
+pub use port_error::PortCreateError;
 
 /// Publish-subscribe QoS of one topic.
 #[derive(Debug, Clone, Copy)]
@@ -120,7 +122,150 @@ impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
     }
 }
 
+impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
+    fn build_subscriber(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<Subscriber<T>, PortCreateError> {
+        let port = self.suffix;
+        self.open(node, prefix)?
+            .subscriber_builder()
+            .create()
+            .map_err(|source| PortCreateError::Subscriber { port, source })
+    }
+
+    fn build_publisher(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<Publisher<T>, PortCreateError> {
+        let port = self.suffix;
+        self.open(node, prefix)?
+            .publisher_builder()
+            .create()
+            .map_err(|source| PortCreateError::Publisher { port, source })
+    }
+}
+
+/// A subscriber of the cell's services.
+pub type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
+/// A publisher of the cell's services.
+pub type Publisher<T> = iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>;
+
+/// The payload of one of the cell's topics, whose ports are built in this crate, once per
+/// type. iceoryx2's service and port builders are generic over the payload, and a crate
+/// that called them compiled a copy of its own (in each daemon, the supervisor and each
+/// test binary: ~150 000 lines of LLVM IR per binary, most of a 15-35 s release build
+/// each); these impls are not generic, so the crates using them only link this one.
+pub trait Payload: Debug + ZeroCopySend + Sized + 'static {
+    fn create_subscriber(
+        topic: &Topic<Self>,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<Subscriber<Self>, PortCreateError>;
+    fn create_publisher(
+        topic: &Topic<Self>,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<Publisher<Self>, PortCreateError>;
+}
+
+macro_rules! payloads {
+    ($($t:ty),* $(,)?) => {$(
+        impl Payload for $t {
+            #[inline(never)]
+            fn create_subscriber(
+                topic: &Topic<Self>,
+                node: &Node<ipc::Service>,
+                prefix: &str,
+            ) -> Result<Subscriber<Self>, PortCreateError> {
+                topic.build_subscriber(node, prefix)
+            }
+            #[inline(never)]
+            fn create_publisher(
+                topic: &Topic<Self>,
+                node: &Node<ipc::Service>,
+                prefix: &str,
+            ) -> Result<Publisher<Self>, PortCreateError> {
+                topic.build_publisher(node, prefix)
+            }
+        }
+    )*};
+}
+payloads!(
+    SensorSample,
+    DriveCommand,
+    ImpulseCommand,
+    ImpulseReport,
+    ControlRequest,
+    CycleEvent,
+    LockstepAck,
+    MotionStatus,
+    PlannerStatus,
+    PlantStatus,
+    RecorderStatus,
+    GroundTruth,
+);
+
+impl<T: Payload> Topic<T> {
+    /// A subscriber on this topic, the service opened (or created) first.
+    pub fn subscriber(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<Subscriber<T>, PortCreateError> {
+        T::create_subscriber(self, node, prefix)
+    }
+
+    /// A publisher on this topic, the service opened (or created) first.
+    pub fn publisher(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<Publisher<T>, PortCreateError> {
+        T::create_publisher(self, node, prefix)
+    }
+}
+
+impl<T: Payload + Numbered> Topic<T> {
+    /// A publisher that numbers what it sends (see [`NumberedPublisher`]).
+    pub fn numbered_publisher(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<NumberedPublisher<T>, PortCreateError> {
+        Ok(NumberedPublisher::new(self.publisher(node, prefix)?))
+    }
+}
+
 impl Wakeup {
+    /// A listener for this wake-up, the service opened (or created) first.
+    pub fn listener(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, PortCreateError> {
+        let port = self.suffix;
+        self.open(node, prefix)?
+            .listener_builder()
+            .create()
+            .map_err(|source| PortCreateError::Listener { port, source })
+    }
+
+    /// A notifier of this wake-up, the service opened (or created) first.
+    pub fn notifier(
+        &self,
+        node: &Node<ipc::Service>,
+        prefix: &str,
+    ) -> Result<iceoryx2::port::notifier::Notifier<ipc::Service>, PortCreateError> {
+        let port = self.suffix;
+        self.open(node, prefix)?
+            .notifier_builder()
+            .create()
+            .map_err(|source| PortCreateError::Notifier { port, source })
+    }
+
     pub fn open(
         &self,
         node: &Node<ipc::Service>,

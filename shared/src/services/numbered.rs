@@ -5,10 +5,9 @@
 use core::cell::Cell;
 use core::fmt::Debug;
 
-use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::SendError;
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 
 use crate::messages::{CycleEvent, MotionStatus, PlannerStatus, PlantStatus, RecorderStatus};
 
@@ -39,8 +38,9 @@ pub struct NumberedPublisher<T: Numbered> {
 }
 
 impl<T: Numbered> NumberedPublisher<T> {
-    pub fn create(factory: &PortFactory<ipc::Service, T, ()>) -> Result<Self, PublisherCreateError> {
-        Ok(Self { inner: factory.publisher_builder().create()?, sent: Cell::new(0) })
+    /// Numbers what `inner` sends from 1 (see `Topic::numbered_publisher`).
+    pub fn new(inner: Publisher<ipc::Service, T, ()>) -> Self {
+        Self { inner, sent: Cell::new(0) }
     }
 
     /// Sends `message` numbered; a message that could not be sent leaves no gap behind.

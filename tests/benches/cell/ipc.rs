@@ -132,7 +132,7 @@ fn plant_round_trips(
         wait_for_sensor_subscribers(prefix, subscribers)?;
         let node = services::create_node(prefix, "bench-plant")?;
         let endpoint = Endpoint::plant(&node, prefix)?.spinning(spin);
-        let status = services::MOTION_STATUS.open(&node, prefix)?.subscriber_builder().create()?;
+        let status = services::MOTION_STATUS.subscriber(&node, prefix)?;
         real_time(if spin { 0 } else { opts.priority(70) });
         // Sequence numbers (and plant time) count on from the plant's first sample; the
         // drive reports itself enabled, as a real one does once motion enables it (motion

@@ -104,19 +104,14 @@ struct TopicTap<T: Debug + ZeroCopySend + 'static> {
     observe: fn(&mut PlantClock, &T),
 }
 
-impl<T: Debug + ZeroCopySend + Recorded + 'static> TopicTap<T> {
+impl<T: services::Payload + Recorded> TopicTap<T> {
     fn open(
         node: &Node<ipc::Service>,
         prefix: &str,
         topic: &Topic<T>,
         observe: fn(&mut PlantClock, &T),
     ) -> Result<Self, String> {
-        let sub = topic
-            .open(node, prefix)
-            .map_err(|e| e.to_string())?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| format!("{e:?}"))?;
+        let sub = topic.subscriber(node, prefix).map_err(|e| e.to_string())?;
         Ok(Self {
             topic: services::service_name(prefix, topic.suffix),
             channel: 0,
@@ -203,7 +198,7 @@ impl Traffic {
     pub fn open(node: &Node<ipc::Service>, config: &CellConfig) -> Result<Self, String> {
         let prefix = &config.cell.prefix;
         fn nothing<T>(_: &mut PlantClock, _: &T) {}
-        fn boxed<T: Debug + ZeroCopySend + Recorded + 'static>(
+        fn boxed<T: services::Payload + Recorded>(
             node: &Node<ipc::Service>,
             prefix: &str,
             topic: &Topic<T>,
