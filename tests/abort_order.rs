@@ -1,6 +1,8 @@
 //! An abort is never lost (issue 24): `start` and `abort` run as two CLIs, the abort sent
 //! 0, 6, 12, … 294 ms after the start was asked for on a real-time cell, and on a lockstep
-//! one at 50 steps over its own cycle's wall time (however fast it runs here). Whenever
+//! one at 50 steps over the plant time of one whole cycle there (however fast or loaded the
+//! machine: a step in wall time measured on one start would stretch every pair when that
+//! start ran slow, as beside CI's clippy, 40 s → 110 s for the binary). Whenever
 //! `abort` says done, the simulator's ground truth shows no contact of the tip
 //! with the part after it, and the start that was asked for before it ends aborted
 //! (refused before it began, or stopped). The verdict is the truth's contact count at the
@@ -24,6 +26,16 @@ use supervisor::client::CellClient;
 const PAIRS: u64 = 50;
 const REALTIME_STEP: Duration = Duration::from_millis(6);
 
+/// When each pair's abort is sent after its start was asked for.
+#[derive(Debug, Clone, Copy)]
+enum Spread {
+    /// `pair` times this much wall time.
+    Wall(Duration),
+    /// Once the plant's clock is `pair` times this much past where it stood at the start
+    /// (lockstep: it stands still between cycles), or the cycle is over.
+    Plant(Duration),
+}
+
 /// What one start/abort pair did.
 #[derive(Debug, Default)]
 struct Tally {
@@ -39,18 +51,28 @@ fn start_outcome(out: &Output) -> Value {
     lines.last().cloned().unwrap_or_else(|| panic!("start printed nothing: {}", describe(out)))
 }
 
-fn run_pairs(cell: &mut Cell, truth: &mut Truth, step: Duration) -> Tally {
+fn run_pairs(cell: &mut Cell, truth: &mut Truth, spread: Spread) -> Tally {
     let mut tally = Tally::default();
     let mut client = CellClient::open(&cell.config()).unwrap();
     place(cell);
     for pair in 0..PAIRS {
-        let delay = step * pair as u32;
-        let contacts_at_start = truth.latest(Duration::from_secs(5)).expect("ground truth").contacts;
+        let at_start = truth.latest(Duration::from_secs(5)).expect("ground truth");
+        let contacts_at_start = at_start.contacts;
         truth.keep();
         let start = cell.spawn_supervisor(&["start", "--json"]);
-        std::thread::sleep(delay);
+        let delay = match spread {
+            Spread::Wall(step) => {
+                std::thread::sleep(step * pair as u32);
+                format!("{:?}", step * pair as u32)
+            }
+            Spread::Plant(step) => {
+                let target_ns = at_start.time_ns + (step * pair as u32).as_nanos() as u64;
+                wait_for_plant_time(&mut client, truth, at_start.time_ns, target_ns);
+                format!("{:?} of plant time", step * pair as u32)
+            }
+        };
         let abort = cell.supervisor(&["abort", "--json"]);
-        assert_eq!(abort.status.code(), Some(0), "pair {pair} ({delay:?}): {}", describe(&abort));
+        assert_eq!(abort.status.code(), Some(0), "pair {pair} ({delay}): {}", describe(&abort));
         let said = json_lines(&abort).remove(0);
         assert_eq!(said["event"], "abort", "{said}");
         // The truth at the plant time of the motion status that let `abort` say done: a
@@ -62,7 +84,7 @@ fn run_pairs(cell: &mut Cell, truth: &mut Truth, step: Duration) -> Tally {
             .contacts;
         let started = cell.wait_supervisor(start, Duration::from_secs(60));
         let outcome = start_outcome(&started);
-        let context = || format!("pair {pair} ({delay:?}): abort said {said}; start: {}", describe(&started));
+        let context = || format!("pair {pair} ({delay}): abort said {said}; start: {}", describe(&started));
         let stopped = said["aborted_cycle_id"].as_u64();
         match (outcome["event"].as_str(), outcome["end"].as_str()) {
             // Stopped while it ran: the abort names it, the start says aborted.
@@ -90,7 +112,7 @@ fn run_pairs(cell: &mut Cell, truth: &mut Truth, step: Duration) -> Tally {
         assert_eq!(
             contacts_after,
             contacts_at_done,
-            "pair {pair} ({delay:?}): {} contact(s) after abort said done ({said}); motion after \
+            "pair {pair} ({delay}): {} contact(s) after abort said done ({said}); motion after \
              the abort: {motion_states}; the truth before and after the first of them:\n{}",
             contacts_after - contacts_at_done,
             truth_around_contact(truth.kept(), contacts_at_done)
@@ -151,23 +173,48 @@ fn wait_planner_idle(client: &mut CellClient, truth: &mut Truth) -> String {
     }
 }
 
+/// Waits until the plant's clock reaches `target_ns`, or the cycle is over (the clock moved
+/// on from `start_ns` and the planner is idle again: a cycle shorter than the one measured).
+/// Where the abort lands is all this decides; the verdict is the truth's, in plant time.
+fn wait_for_plant_time(client: &mut CellClient, truth: &mut Truth, start_ns: u64, target_ns: u64) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let now_ns = truth.poll().map_or(0, |t| t.time_ns);
+        if now_ns >= target_ns {
+            return;
+        }
+        let idle = |s: &supervisor::client::CellStatus| {
+            s.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle))
+        };
+        if now_ns > start_ns && idle(&client.poll_status().unwrap()) {
+            return;
+        }
+        assert!(Instant::now() < deadline, "the plant's clock stayed at {now_ns} ns, short of {target_ns}");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 /// The pairs on a new cell whose configuration holds `toml` (its clock), tallied; the aborts
-/// `step` apart, or (None) spread over the wall time of one whole `start` there.
+/// `step` apart in wall time, or (None) spread over the plant time of one whole cycle there.
 fn pairs_on(toml: &str, clock: &str, step: Option<Duration>) -> Tally {
     let mut cell = Cell::new(toml);
     let out = cell.supervisor(&["up", "--detach", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
     wait_all_up(&cell);
     let mut truth = cell.ground_truth();
-    let step = step.unwrap_or_else(|| {
-        place(&cell);
-        let started = Instant::now();
-        let out = cell.supervisor(&["start", "--json"]);
-        assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
-        started.elapsed() / PAIRS as u32
-    });
-    let tally = run_pairs(&mut cell, &mut truth, step);
-    eprintln!("{clock}, aborts {step:?} apart: {tally:?}");
+    let spread = step.map_or_else(
+        || {
+            place(&cell);
+            let out = cell.supervisor(&["start", "--json"]);
+            assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+            let cycle_s = start_outcome(&out)["cycle_time_s"].as_f64().expect("the cycle's plant time");
+            Spread::Plant(Duration::from_secs_f64(cycle_s) / PAIRS as u32)
+        },
+        Spread::Wall,
+    );
+    let started = Instant::now();
+    let tally = run_pairs(&mut cell, &mut truth, spread);
+    eprintln!("{clock}, aborts {spread:?} apart: {tally:?}, {:.1} s", started.elapsed().as_secs_f64());
     tally
 }
 
