@@ -888,8 +888,9 @@ impl Planner {
 
 /// A strike motion gave up at the end of its search window, having felt no contact. It may
 /// still have met the part: a contact while motion missed samples (a stall of the machine)
-/// leaves a slow strike's slide too little behind the drive's hold to show (see
-/// `motion::axis::contact::contact_in_gap`); the next measurement tells.
+/// shows only as the slide lagging the drive's hold (`motion::axis::contact::contact_in_gap`),
+/// too little at a slow strike, and made up by the drive's velocity loop in a gap longer than
+/// ~20 periods at any speed (`lab/tests/stall_at_contact.rs`); the next measurement tells.
 fn report_felt_no_contact(report: &ImpulseReport) -> bool {
     ImpulseOutcome::from_code(report.outcome) == Some(ImpulseOutcome::Failed)
         && Reason::from_code(report.reason) == Some(Reason::NoContact)
