@@ -14,18 +14,14 @@ use core::time::Duration;
 use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
-use cell_shared::services::{self, NumberedPublisher};
+use cell_shared::services::{self, NumberedPublisher, Publisher, Subscriber};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 use crate::timing::LoopTiming;
 use crate::{Axis, AxisOutput};
 
-type Pub<T> = Publisher<ipc::Service, T, ()>;
-type Sub<T> = Subscriber<ipc::Service, T, ()>;
 pub type ServoError = Box<dyn std::error::Error>;
 
 /// Lockstep: how often motion re-publishes its status while the plant holds its clock.
@@ -33,14 +29,14 @@ const HELD_STATUS_INTERVAL: Duration = Duration::from_millis(100);
 
 /// Motion's ports, opened through the shared service definitions.
 pub struct ServoPorts {
-    sensor: Sub<SensorSample>,
-    drive: Pub<DriveCommand>,
-    impulses: Sub<ImpulseCommand>,
-    reports: Pub<ImpulseReport>,
-    control: Sub<ControlRequest>,
-    cycles: Sub<CycleEvent>,
+    sensor: Subscriber<SensorSample>,
+    drive: Publisher<DriveCommand>,
+    impulses: Subscriber<ImpulseCommand>,
+    reports: Publisher<ImpulseReport>,
+    control: Subscriber<ControlRequest>,
+    cycles: Subscriber<CycleEvent>,
     status: NumberedPublisher<MotionStatus>,
-    lockstep_ack: Pub<LockstepAck>,
+    lockstep_ack: Publisher<LockstepAck>,
     sample_arrived: Listener<ipc::Service>,
     /// Announces each drive command (for a peer that blocks on it: a hardware bridge, the
     /// IPC bench; the lockstep plant polls).

@@ -11,10 +11,7 @@ use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
-use cell_shared::services::{self, NumberedPublisher};
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::service::ipc;
+use cell_shared::services::{self, NumberedPublisher, Publisher, Subscriber};
 use planner::cycle::{Output, Planner};
 
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
@@ -24,19 +21,16 @@ const STATUS_INTERVAL: Duration = Duration::from_millis(100);
 const MOTION_SILENT_INTERVALS: u32 = 10;
 const MIN_MOTION_SILENCE: Duration = Duration::from_secs(2);
 
-type Sub<T> = Subscriber<ipc::Service, T, ()>;
-type Pub<T> = Publisher<ipc::Service, T, ()>;
-
 fn main() {
     cell_runtime::daemon::run_daemon("planner", "Strike planner of the positioning cell", run)
 }
 
 struct Ports {
-    sensor: Sub<SensorSample>,
-    reports: Sub<ImpulseReport>,
-    control: Sub<ControlRequest>,
-    motion_status: Sub<MotionStatus>,
-    impulses: Pub<ImpulseCommand>,
+    sensor: Subscriber<SensorSample>,
+    reports: Subscriber<ImpulseReport>,
+    control: Subscriber<ControlRequest>,
+    motion_status: Subscriber<MotionStatus>,
+    impulses: Publisher<ImpulseCommand>,
     events: NumberedPublisher<CycleEvent>,
     status: NumberedPublisher<PlannerStatus>,
 }
@@ -171,8 +165,8 @@ fn run_realtime(
 fn run_lockstep(
     cell: &mut Cell,
     prefix: &str,
-    drive: &Sub<DriveCommand>,
-    acks: &Pub<LockstepAck>,
+    drive: &Subscriber<DriveCommand>,
+    acks: &Publisher<LockstepAck>,
     progress: &std::sync::atomic::AtomicU64,
 ) -> DaemonResult {
     let role = LockstepRole::Planner.code();
@@ -244,7 +238,12 @@ struct LockstepMotion {
 impl LockstepMotion {
     /// Waits for motion's drive command to `sequence` (it is published after motion's report
     /// and status of that period). A stopped motion pauses the wait; a dead one ends it.
-    fn await_answer(&mut self, prefix: &str, drive: &Sub<DriveCommand>, sequence: u64) -> DaemonResult {
+    fn await_answer(
+        &mut self,
+        prefix: &str,
+        drive: &Subscriber<DriveCommand>,
+        sequence: u64,
+    ) -> DaemonResult {
         let mut waiter = Waiter::new();
         let mut noted = false;
         loop {
@@ -275,7 +274,7 @@ impl LockstepMotion {
 
     fn poll_status(
         &mut self,
-        sub: &Sub<MotionStatus>,
+        sub: &Subscriber<MotionStatus>,
         planner: &mut Planner,
         out: &mut Vec<Output>,
         periods: u64,
@@ -329,7 +328,7 @@ impl MotionWatch {
 
     fn poll(
         &mut self,
-        sub: &Sub<MotionStatus>,
+        sub: &Subscriber<MotionStatus>,
         planner: &mut Planner,
         out: &mut Vec<Output>,
     ) -> DaemonResult {

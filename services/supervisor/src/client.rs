@@ -5,16 +5,12 @@ use std::time::{Duration, Instant};
 use cell_shared::messages::*;
 use cell_shared::services::{self, *};
 use cell_shared::{config::CellConfig, exit};
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 use crate::{CliError, CliResult};
 
 /// How long a daemon has to answer a request (the messages say "within 5 s").
 pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(5);
-
-type Sub<T> = Subscriber<ipc::Service, T, ()>;
 
 /// Latest status of each daemon.
 #[derive(Debug, Default, Clone, Copy)]
@@ -28,15 +24,15 @@ pub struct CellStatus {
 
 pub struct CellClient {
     _node: Node<ipc::Service>,
-    control: Publisher<ipc::Service, ControlRequest, ()>,
-    events: Sub<CycleEvent>,
-    motion: Sub<MotionStatus>,
-    planner: Sub<PlannerStatus>,
-    plant: Sub<PlantStatus>,
-    recorder: Sub<RecorderStatus>,
+    control: Publisher<ControlRequest>,
+    events: Subscriber<CycleEvent>,
+    motion: Subscriber<MotionStatus>,
+    planner: Subscriber<PlannerStatus>,
+    plant: Subscriber<PlantStatus>,
+    recorder: Subscriber<RecorderStatus>,
     /// Only for commands that report the simulator's truth (`run`, `start`): every new
     /// subscriber makes the plant's publisher set up a connection in its loop.
-    truth: Option<Sub<GroundTruth>>,
+    truth: Option<Subscriber<GroundTruth>>,
     pub status: CellStatus,
     period_s: f64,
 }
@@ -94,7 +90,7 @@ impl CellClient {
     /// Drains the status services, keeping the newest of each.
     pub fn poll_status(&mut self) -> CliResult<CellStatus> {
         fn newest<T: Copy + core::fmt::Debug + ZeroCopySend>(
-            sub: &Sub<T>,
+            sub: &Subscriber<T>,
             slot: &mut Option<T>,
         ) -> CliResult<()> {
             while let Some(s) = sub.receive()? {

@@ -120,9 +120,7 @@ impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
             .open_or_create()
             .map_err(|source| OpenError::Topic { prefix: prefix.into(), service, source })
     }
-}
 
-impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
     fn build_subscriber(
         &self,
         node: &Node<ipc::Service>,
