@@ -66,9 +66,9 @@ fn run_pairs(cell: &mut Cell, truth: &mut Truth, spread: Spread) -> Tally {
                 format!("{:?}", step * pair as u32)
             }
             Spread::Plant(step) => {
-                let target_ns = at_start.time_ns + (step * pair as u32).as_nanos() as u64;
-                wait_for_plant_time(&mut client, truth, at_start.time_ns, target_ns);
-                format!("{:?} of plant time", step * pair as u32)
+                let after = step * pair as u32;
+                wait_for_plant_time(&mut client, truth, at_start.time_ns, after);
+                format!("{after:?} of plant time")
             }
         };
         let abort = cell.supervisor(&["abort", "--json"]);
@@ -161,7 +161,7 @@ fn wait_planner_idle(client: &mut CellClient, truth: &mut Truth) -> String {
                 states.push((state, m.last_sample_time_ns));
             }
         }
-        let idle = s.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle));
+        let idle = planner_idle(&s);
         let standstill =
             s.motion.is_some_and(|m| AxisState::from_code(m.state) == Some(AxisState::Standstill));
         if idle && standstill {
@@ -173,20 +173,22 @@ fn wait_planner_idle(client: &mut CellClient, truth: &mut Truth) -> String {
     }
 }
 
-/// Waits until the plant's clock reaches `target_ns`, or the cycle is over (the clock moved
-/// on from `start_ns` and the planner is idle again: a cycle shorter than the one measured).
-/// Where the abort lands is all this decides; the verdict is the truth's, in plant time.
-fn wait_for_plant_time(client: &mut CellClient, truth: &mut Truth, start_ns: u64, target_ns: u64) {
+fn planner_idle(s: &supervisor::client::CellStatus) -> bool {
+    s.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle))
+}
+
+/// Waits until the plant's clock is `after` past `start_ns`, or the cycle is over (the clock
+/// moved on and the planner is idle again: a cycle shorter than the one measured). Where
+/// the abort lands is all this decides; the verdict is the truth's, in plant time.
+fn wait_for_plant_time(client: &mut CellClient, truth: &mut Truth, start_ns: u64, after: Duration) {
+    let target_ns = start_ns + after.as_nanos() as u64;
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
         let now_ns = truth.poll().map_or(0, |t| t.time_ns);
         if now_ns >= target_ns {
             return;
         }
-        let idle = |s: &supervisor::client::CellStatus| {
-            s.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle))
-        };
-        if now_ns > start_ns && idle(&client.poll_status().unwrap()) {
+        if now_ns > start_ns && planner_idle(&client.poll_status().unwrap()) {
             return;
         }
         assert!(Instant::now() < deadline, "the plant's clock stayed at {now_ns} ns, short of {target_ns}");
