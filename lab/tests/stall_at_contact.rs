@@ -46,12 +46,12 @@ fn cycle_stalled_at_contact(set: &[&str], nth: u64, stall_periods: u32) -> Cycle
             break;
         }
         let contacts = lab.servo.plant.ground_truth().contacts;
-        if contacts > contacts_seen {
-            contacts_seen = contacts;
-            for _ in 0..if contacts == nth { stall_periods } else { 0 } {
+        if contacts_seen < nth && contacts == nth {
+            for _ in 0..stall_periods {
                 lab.step_motion_stalled();
             }
         }
+        contacts_seen = contacts;
     }
     let truth = lab.servo.plant.ground_truth();
     Cycle { end, true_offset_m: truth.offset_m(), strikes, unfelt, contacts: truth.contacts }
