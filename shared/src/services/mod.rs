@@ -153,9 +153,9 @@ pub type Publisher<T> = iceoryx2::port::publisher::Publisher<ipc::Service, T, ()
 
 /// The payload of one of the cell's topics, whose ports are built in this crate, once per
 /// type. iceoryx2's service and port builders are generic over the payload, and a crate
-/// that called them compiled a copy of its own (in each daemon, the supervisor and each
-/// test binary: ~150 000 lines of LLVM IR per binary, most of a 15-35 s release build
-/// each); these impls are not generic, so the crates using them only link this one.
+/// that called them compiled a copy of its own (~80 % of the 225 000 lines of LLVM IR of
+/// one small test binary; the planner's `main` took 33 s of release build, 6 s after);
+/// these impls are not generic, so the crates using them only link this one.
 pub trait Payload: Debug + ZeroCopySend + Sized + 'static {
     fn create_subscriber(
         topic: &Topic<Self>,
