@@ -1,9 +1,9 @@
+use cell_models::strike_model::StrikeModel;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
     ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseReport,
 };
 use planner::cycle::{Output, Planner};
-use planner::strategy::StrikeModel;
 use plant_sim::Plant;
 
 use crate::ClosedLoop;

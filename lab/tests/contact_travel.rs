@@ -1,13 +1,13 @@
 //! The part's travel during the tip's contact, against the simulator: a strike moves the part
 //! its travel during the contact plus the free slide from the speed it leaves with
-//! (`planner::contact_travel`), and the friction identified from slow strikes is the plant's.
+//! (`cell_models::contact_travel`), and the friction identified from slow strikes is the plant's.
 
 use cell_lab::{start_request, truth_as_believed, ClosedLoop, Lab};
+use cell_models::contact_travel::strike_travel_m;
+use cell_models::strike_model::StrikeModel;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{AxisState, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseReport};
-use planner::contact_travel::strike_travel_m;
 use planner::identify::{predicted_ratio, Identifier, StrikeObservation};
-use planner::strategy::StrikeModel;
 
 const MM_PER_MIN: f64 = 1.0 / 60_000.0;
 

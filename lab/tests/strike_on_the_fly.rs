@@ -7,13 +7,13 @@
 //! axis.
 
 use cell_lab::ClosedLoop;
+use cell_models::strike_model::StrikeModel;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{
     CycleEvent, CycleEventKind, ImpulseCommand, ImpulseMode, ImpulseOutcome, Strategy,
 };
 use nalgebra::Vector2;
 use planner::on_the_fly::{FlyingStrike, FlyingStrikeRequest};
-use planner::strategy::StrikeModel;
 
 /// The table rates the issue asks about.
 const RATES_RAD_PER_S: [f64; 3] = [0.5, 1.0, 3.0];

@@ -5,11 +5,12 @@
 //! model said it would, and with the axis.
 
 use cell_lab::{Plant, PlantInputs};
+use cell_models::strike_model::StrikeModel;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::Strategy;
 use nalgebra::Vector2;
 use planner::aim::{aim, uncompensated, Aim};
-use planner::strategy::{strike_velocity, StrikeModel};
+use planner::strategy::strike_velocity;
 
 /// Table rates measured: the brief's 0.5, 1 and 3 rad/s, and one turn a second.
 const RATES_RAD_PER_S: [f64; 4] = [0.5, 1.0, 3.0, core::f64::consts::TAU];

@@ -21,9 +21,10 @@
 //! Everything here is in the table frame and in SI units; the world direction of a strike
 //! is its table-frame direction plus the table's angle at contact.
 
+use cell_shared::geometry::GRAVITY_M_PER_S2;
 use nalgebra::Vector2;
 
-use crate::strategy::{StrikeModel, GRAVITY_M_PER_S2};
+use cell_models::strike_model::StrikeModel;
 
 /// Time steps a slide takes under the Coulomb friction alone: RK4 at this many steps is
 /// accurate far below a nanometre, and a slide costs a few tens of microseconds.
@@ -239,7 +240,7 @@ fn strike(
 /// effect is corrected: the target is where the strategy's own plan would land the part on
 /// a still table (by this model), on the radial line — the axis for `adaptive`, whose plan
 /// is this model's (short of it by the travel during the contact, which the strike adds
-/// before the slide these paths follow: [`crate::contact_travel`]); a Coulomb-only strategy
+/// before the slide these paths follow: [`cell_models::contact_travel`]); a Coulomb-only strategy
 /// keeps its own shortfall. A few fixed-point steps
 /// turn the aim by the angle between the predicted travel and the radial direction, and
 /// scale the requested distance by |target| / |travel| as long as the velocity follows the

@@ -18,11 +18,13 @@ use cell_shared::stream::SuccessorCheck;
 use nalgebra::Vector2;
 
 use crate::contact_bias::ContactBias;
-use crate::cycle_time::MIN_MEASUREMENT_ARC_RAD;
+use cell_models::cycle_time::MIN_MEASUREMENT_ARC_RAD;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::identify::{Identifier, StrikeObservation};
 use crate::on_the_fly::{FlyingStrike, FlyingStrikeRequest};
-use crate::strategy::{plan_impulse, Impulse, StrikeModel, GRAVITY_M_PER_S2};
+use crate::strategy::{plan_impulse, Impulse};
+use cell_models::strike_model::StrikeModel;
+use cell_shared::geometry::GRAVITY_M_PER_S2;
 use crate::strike_geometry::StrikeGeometry;
 
 /// Plant time motion has to finish a strike before the cycle gives up.

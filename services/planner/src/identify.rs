@@ -5,10 +5,10 @@
 //! - the impact, from the slide's velocity ratio: momentum and Newton's restitution give
 //!   v_after/v_before = (1 − ε·ρ)/(1 + ρ), ρ = m_p/m_s the part's mass over the slide's,
 //!   once what the table's friction took from the slide through the contact is added back
-//!   to v_after ([`crate::contact_travel`]; 3 % of the ratio at the slowest strike). Motion
+//!   to v_after ([`cell_models::contact_travel`]; 3 % of the ratio at the slowest strike). Motion
 //!   integrates out the force the drive applied, so the ratio is 1 − ρ·G whatever the
 //!   drive's loop did, G the part's speed gain: for a slide its drive holds, G is that of
-//!   the contact with the loop ([`crate::servo_impact`]), and ρ stays the part's own mass
+//!   the contact with the loop ([`cell_models::servo_impact`]), and ρ stays the part's own mass
 //!   ratio where the free law would read a lighter slide (3.8 kg for 5.07 at the paper's
 //!   gain). One ratio cannot tell ρ from ε (only that line through them), so the two are
 //!   estimated together (an extended Kalman filter over (ρ, ε) from their priors): a heavy
@@ -16,7 +16,7 @@
 //!   slide's effective mass in the contact follows from them and the loop;
 //! - friction, from the travel: the part was given v_p = v_before·(1+ε̂)/(1+ρ̂), moved
 //!   x_c while the contact lasted and left it a little slower, at v_e, for friction took
-//!   from it meanwhile ([`crate::contact_travel`]), and slid the rest of the measured
+//!   from it meanwhile ([`cell_models::contact_travel`]), and slid the rest of the measured
 //!   distance, s − x_c; the estimate is the factor on the prior friction curve (Coulomb +
 //!   Stribeck + viscous) that makes that curve slide exactly s − x_c from v_e (for pure
 //!   Coulomb friction, μ = v_e²/(2 g (s − x_c))). Left in, x_c would read as friction 13 %
@@ -32,8 +32,8 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use crate::contact_travel::StrikeContact;
-use crate::strategy::StrikeModel;
+use cell_models::contact_travel::StrikeContact;
+use cell_models::strike_model::StrikeModel;
 
 /// One scalar parameter's estimate.
 #[derive(Debug, Clone, Copy)]
@@ -207,8 +207,8 @@ impl Identifier {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact_travel::strike_travel_m;
-    use crate::strategy::tests::model;
+    use cell_models::contact_travel::strike_travel_m;
+    use cell_models::fixtures::model;
 
     #[test]
     fn recovers_restitution_and_slide_mass_from_the_paper_impact() {

@@ -3,12 +3,9 @@
 
 pub mod aim;
 pub mod contact_bias;
-pub mod contact_travel;
 pub mod cycle;
-pub mod cycle_time;
 pub mod estimate;
 pub mod identify;
 pub mod on_the_fly;
-pub mod servo_impact;
 pub mod strategy;
 pub mod strike_geometry;

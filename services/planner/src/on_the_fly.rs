@@ -7,8 +7,9 @@ use cell_shared::messages::Strategy;
 use nalgebra::Vector2;
 
 use crate::aim::{aim, uncompensated, Aim};
-use crate::strategy::{part_velocity_for_distance, StrikeModel};
+use crate::strategy::part_velocity_for_distance;
 use crate::strike_geometry::StrikeGeometry;
+use cell_models::strike_model::StrikeModel;
 
 /// What a strike on the fly needs from the cell's belief.
 #[derive(Debug, Clone, Copy)]

@@ -13,12 +13,12 @@
 //! u = k·(v_s n_x − (ω ẑ × P)·n) along n, k = (1 + ε)·m_s / (m_s + m_p n_x²) (eq. 13 with
 //! the slide's mass seen along n; eq. 15 for an infinitely heavy slide: k = 1 + ε; the
 //! model's impact with the part's mass m_p n_x² for a slide its drive holds,
-//! [`crate::servo_impact`]).
+//! [`cell_models::servo_impact`]).
 
 use cell_shared::messages::Strategy;
 use nalgebra::Vector2;
 
-use crate::strategy::StrikeModel;
+use cell_models::strike_model::StrikeModel;
 
 /// Newton steps for α (it converges quadratically from the small-angle start).
 const ALPHA_ITERATIONS: usize = 20;

@@ -4,10 +4,10 @@
 
 use std::time::{Duration, Instant};
 
+use cell_models::cycle_time::{self, CycleTimeBound};
 use cell_shared::config::{CellConfig, PlannerMode};
 use cell_shared::exit;
 use cell_shared::messages::*;
-use planner::cycle_time::{self, CycleTimeBound};
 
 use crate::client::{CellStatus, ANSWER_TIMEOUT};
 use crate::output::{strategy_of, CycleProgress, CycleSummary};
@@ -80,7 +80,7 @@ impl CycleFollower {
         self.first_offset_m.unwrap_or(self.config.plant.initial_offset_m)
     }
 
-    /// The fastest this cycle could be (`planner::cycle_time::lower_bound`).
+    /// The fastest this cycle could be (`cell_models::cycle_time::lower_bound`).
     pub fn lower_bound(&self) -> CycleTimeBound {
         cycle_time::lower_bound(&self.config, self.bound_start_offset_m())
     }

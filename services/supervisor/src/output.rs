@@ -1,9 +1,9 @@
 //! What the supervisor prints: one line per event, as text or as one JSON object per line.
 //! Numbers are shown in the units operators read (µm, mm/min, mm/s); the JSON keys say so.
 
+use cell_models::cycle_time::CycleTimeBound;
 use cell_shared::config::PlannerMode;
 use cell_shared::messages::*;
-use planner::cycle_time::CycleTimeBound;
 use serde_json::{json, Value};
 use std::cell::Cell;
 use std::io::{IsTerminal, Write};
@@ -35,7 +35,7 @@ pub struct CycleSummary {
     /// The planner's plant time from the acceptance to the end, and where it went.
     pub cycle_time_s: f64,
     pub phase_times: CyclePhaseTimes,
-    /// The fastest the cycle could have been (`planner::cycle_time::lower_bound`), and the
+    /// The fastest the cycle could have been (`cell_models::cycle_time::lower_bound`), and the
     /// start offset it was computed for.
     pub lower_bound: CycleTimeBound,
     pub lower_bound_start_offset_m: f64,

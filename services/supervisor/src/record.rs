@@ -466,7 +466,7 @@ pub fn list(runs_dir: &Path) -> std::io::Result<Vec<(String, Option<Value>)>> {
 mod tests {
     use super::*;
     use cell_shared::config::PlannerMode;
-    use planner::cycle_time::lower_bound;
+    use cell_models::cycle_time::lower_bound;
 
     fn summary(config: &CellConfig) -> CycleSummary {
         let phase_times = CyclePhaseTimes {

@@ -116,7 +116,7 @@ section! {
         /// (the paper's servo lets "the slider act as a very large free impact mass"). 0:
         /// motion's force alone, a free slide in the contact. The set-point is ramped through
         /// each period, as drives interpolate cyclic set-points. The planner's impact model
-        /// takes the loop in (`services/planner/src/servo_impact.rs`). At most half the true
+        /// takes the loop in (`shared/models/src/servo_impact.rs`). At most half the true
         /// slide mass per simulated sub-step (the simulator's explicit integration).
         slide_servo_gain_n_s_per_m: f64 = 0.0, "N·s/m",
             real(Num(0.0), Derived("0.5 · slide mass · plant.substeps · cell.servo_rate_hz", |c| {

@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::messages::Strategy;
-use planner::contact_travel::capped_strike_travel_m;
-use planner::strategy::StrikeModel;
+use cell_models::contact_travel::capped_strike_travel_m;
+use cell_models::strike_model::StrikeModel;
 use serde_json::json;
 
 use crate::output::Printer;

@@ -396,8 +396,8 @@ mod tests {
         config.part.mass_kg *= 0.75;
         config.planner.restitution = 0.75;
         let cell = paper_cell(&config, 2.0);
-        let truth_kg = planner::strategy::StrikeModel::plant_truth(&cell).impact().effective_slide_mass_kg();
-        let prior_kg = planner::strategy::StrikeModel::prior(&cell).impact().effective_slide_mass_kg();
+        let truth_kg = cell_models::strike_model::StrikeModel::plant_truth(&cell).impact().effective_slide_mass_kg();
+        let prior_kg = cell_models::strike_model::StrikeModel::prior(&cell).impact().effective_slide_mass_kg();
         let r = run_cycle(&with(&cell, Strategy::Adaptive, |_| {}), MAX_PERIODS);
         assert_eq!(r.end, CycleEnd::Converged, "{:?}", r.end);
         let learnt_kg = r.strikes.last().expect("a strike").slide_mass_estimate_kg;

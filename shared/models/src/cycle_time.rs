@@ -37,7 +37,7 @@ use core::f64::consts::TAU;
 use cell_shared::config::{CellConfig, PlannerMode};
 
 use crate::contact_travel::capped_strike_travel_m;
-use crate::strategy::StrikeModel;
+use crate::strike_model::StrikeModel;
 
 /// The least table arc an offset measurement takes (a quarter turn: the first harmonic of
 /// the runout needs at least that much of the circle to be told from a constant).

@@ -28,7 +28,7 @@
 //! for m_s cannot stand for it: against a held slide the damper, tuned for the free pair,
 //! damps less, and G passes 1 + ε near g = 1e6.)
 
-use crate::contact_travel::{damping_ratio_for_restitution, NormalisedContact};
+use crate::contact_law::{damping_ratio_for_restitution, NormalisedContact};
 use cell_shared::geometry::reduced_mass_kg;
 
 /// Integration steps over the free contact's duration (the error is far below the model's).
