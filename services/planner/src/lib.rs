@@ -6,6 +6,8 @@ pub mod contact_bias;
 pub mod cycle;
 pub mod estimate;
 pub mod identify;
+pub mod impulse_plan;
 pub mod on_the_fly;
+pub mod start;
 pub mod strategy;
 pub mod strike_geometry;

@@ -3,7 +3,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 use serde::Serialize;
 
-use super::codes::ImpulseMode;
+use super::codes::{ImpulseMode, ImpulseOutcome, Reason};
 
 /// One tap, as the planner asks for it.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
@@ -77,6 +77,19 @@ pub struct ImpulseReport {
     pub table_angle_at_contact_rad: f64,
     /// Plant time the impulse spent in each of motion's states.
     pub times: ImpulseTimes,
+}
+
+impl ImpulseReport {
+    /// The strike motion gave up at the end of its search window, having felt no contact.
+    /// It may still have met the part: a contact while motion missed samples (a stall of the
+    /// machine) shows only as the slide lagging the drive's hold
+    /// (`motion::axis::contact::contact_in_gap`), too little at a slow strike, and made up by
+    /// the drive's velocity loop in a gap longer than ~20 periods at any speed
+    /// (`lab/tests/stall_at_contact.rs`); the measurement after it tells.
+    pub fn felt_no_contact(&self) -> bool {
+        ImpulseOutcome::from_code(self.outcome) == Some(ImpulseOutcome::Failed)
+            && Reason::from_code(self.reason) == Some(Reason::NoContact)
+    }
 }
 
 /// Where one impulse's time went, in motion's states.
