@@ -4,15 +4,16 @@
 
 use cell_shared::config::CellConfig;
 
-use crate::trajectory::Reference;
+use crate::trajectory::{Goal, Reference};
 
 /// Damping ratio of the position loop.
 const DAMPING: f64 = 0.8;
 
 #[derive(Debug, Clone, Copy)]
 pub struct PositionController {
-    /// Advanced to the end of the period the next command acts over.
-    pub reference: Reference,
+    /// Advanced to the end of the period the next command acts over; changed only by the
+    /// intent methods below, so every change says what it is for.
+    reference: Reference,
     mass_kg: f64,
     kp_n_per_m: f64,
     kd_n_s_per_m: f64,
@@ -42,6 +43,39 @@ impl PositionController {
             max_catch_up_m_per_s: a.slide_max_velocity_m_per_s * (1.0 + 0.5 * m.overspeed_margin),
             period_s: config.servo_period_s(),
         }
+    }
+
+    /// The reference, at the end of the period the next command acts over.
+    pub fn reference(&self) -> Reference {
+        self.reference
+    }
+
+    /// One period toward `goal`; true once the goal is reached (see [`Reference::advance`]).
+    pub fn toward(&mut self, goal: Goal) -> bool {
+        self.reference.advance(goal, self.period_s)
+    }
+
+    /// Re-bases the reference on the slide at rest at `slide_m` (the loop then holds it there).
+    pub fn rebase_at_rest(&mut self, slide_m: f64) {
+        self.reference = Reference::at_rest(slide_m);
+    }
+
+    /// Re-bases the reference on the slide as measured, moving: a stop or a new move starts
+    /// from where the slide is, not from where the reference ran ahead to.
+    pub fn rebase_moving(&mut self, slide_m: f64, velocity_m_per_s: f64) {
+        self.reference = Reference::moving(slide_m, velocity_m_per_s);
+    }
+
+    /// Carries the reference through `duration_s` as the drive holds its last set-point
+    /// (see [`Reference::hold`]).
+    pub fn hold_for(&mut self, duration_s: f64, limit_m: f64, deceleration_m_per_s2: f64) {
+        self.reference.hold(duration_s, limit_m, deceleration_m_per_s2);
+    }
+
+    /// For tests that stand in for the drive between samples.
+    #[cfg(test)]
+    pub fn reference_mut(&mut self) -> &mut Reference {
+        &mut self.reference
     }
 
     /// The reference's position and velocity before this period's step. The encoder shows
@@ -96,7 +130,6 @@ impl PositionController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::trajectory::Goal;
 
     fn controller() -> (PositionController, CellConfig) {
         let config = CellConfig::default();

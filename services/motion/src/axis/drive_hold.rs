@@ -5,7 +5,6 @@
 
 use super::controller::PositionController;
 use super::stream_guard::Measured;
-use crate::trajectory::Reference;
 
 /// The part of a drive command the drive holds through a missing one.
 #[derive(Debug, Clone, Copy)]
@@ -54,7 +53,7 @@ impl DriveHold {
             self.applied = self.sent;
         }
         let (from_m, periods) = if last_acted {
-            (controller.reference.position_m, m.periods_since_last - 1)
+            (controller.reference().position_m, m.periods_since_last - 1)
         } else {
             (controller.reference_now().0, m.periods_since_last)
         };
@@ -62,7 +61,7 @@ impl DriveHold {
             return;
         }
         let held = self.applied;
-        controller.reference = Reference::moving(from_m, held.velocity_m_per_s);
-        controller.reference.hold(periods as f64 * period_s, held.limit_m, deceleration_m_per_s2);
+        controller.rebase_moving(from_m, held.velocity_m_per_s);
+        controller.hold_for(periods as f64 * period_s, held.limit_m, deceleration_m_per_s2);
     }
 }

@@ -14,6 +14,7 @@ mod drive_hold;
 mod monitor;
 mod phase;
 mod sequence;
+mod stops;
 mod stream_guard;
 mod table;
 
@@ -26,15 +27,21 @@ use cell_shared::messages::{
 };
 use cell_shared::request_order::AbortLine;
 
-use crate::trajectory::Reference;
 use crate::validate::{check_impulse, ImpulseLimits};
 use contact::DetectorSettings;
 use controller::PositionController;
 use drive_hold::{DriveHold, HoldSetPoint};
 use monitor::{Commanded, Monitor};
-use phase::{Job, Phase};
+use phase::{Phase, RunningImpulse};
 use stream_guard::{Measured, StreamGuard};
 use table::TableAxis;
+
+/// Slide is "home" within this distance.
+const HOME_TOLERANCE_M: f64 = 10e-6;
+/// Longest a parked slide waits for the next impulse of its cycle: well above the longest
+/// gap between strikes on the fly (settling, a measuring turn, a push's table stop: a few
+/// seconds), so a live cycle never loses its park to it.
+const PARK_TIMEOUT_S: f64 = 10.0;
 
 /// What one period produces: the drive command (always) and, sometimes, a report.
 #[derive(Debug, Clone, Copy, Default)]
@@ -144,7 +151,7 @@ impl Axis {
     /// True when nothing moves the slide (safe to shut down).
     pub fn at_rest(&self) -> bool {
         matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::ErrorStop { .. })
-            && self.controller.reference.velocity_m_per_s == 0.0
+            && self.controller.reference().velocity_m_per_s == 0.0
     }
 
     /// The turning part cannot come round into the tip: the table is still, or the slide
@@ -153,7 +160,7 @@ impl Axis {
     pub fn out_of_the_parts_way(&self) -> bool {
         let Some(m) = self.guard.latest() else { return false };
         m.table_rate_rad_per_s.abs() < SETTLED_TABLE_RATE_RAD_PER_S
-            || m.slide_m <= self.clear_line_m + sequence::HOME_TOLERANCE_M
+            || m.slide_m <= self.clear_line_m + HOME_TOLERANCE_M
     }
 
     /// Both axes at rest by motion's own measurement: in a state that moves nothing, the
@@ -176,7 +183,7 @@ impl Axis {
     /// so there is still something to do (a lockstep plant must not hold its clock).
     fn parked_away(&self) -> bool {
         matches!(self.phase, Phase::Standstill)
-            && (self.controller.reference.position_m - self.home_m).abs() > sequence::HOME_TOLERANCE_M
+            && (self.controller.reference().position_m - self.home_m).abs() > HOME_TOLERANCE_M
     }
 
     /// Applies a supervisor request. Returns a report when it ends an impulse (abort).
@@ -225,7 +232,7 @@ impl Axis {
                     self.last_reason = Reason::None;
                     // Re-enable where the slide is now (it may have moved since the stop).
                     let slide_m = self.guard.latest().map_or(self.home_m, |m| m.slide_m);
-                    self.controller.reference = Reference::at_rest(slide_m);
+                    self.controller.rebase_at_rest(slide_m);
                     self.enter(Phase::Retract { job: None });
                 }
                 None
@@ -268,8 +275,8 @@ impl Axis {
 
     /// From standstill away from home (parked beside the part): retract home.
     fn go_home_if_away(&mut self) {
-        let slide_m = self.controller.reference.position_m;
-        if (slide_m - self.home_m).abs() > sequence::HOME_TOLERANCE_M {
+        let slide_m = self.controller.reference().position_m;
+        if (slide_m - self.home_m).abs() > HOME_TOLERANCE_M {
             self.enter(Phase::Retract { job: None });
         }
     }
@@ -292,7 +299,7 @@ impl Axis {
         let table_now = self.guard.latest().map_or(0.0, |m| m.table_rad);
         self.last_strike_number = cmd.strike_number;
         let on_the_fly = cmd.table_velocity_rad_per_s != 0.0;
-        let job = Job {
+        let job = RunningImpulse {
             cmd: *cmd,
             // Stopped: the shortest way round to the commanded orientation. On the fly: the
             // orientation, whichever revolution comes first.
@@ -385,7 +392,7 @@ impl Axis {
     fn command_drive(&mut self, sequence: u64, m: &Measured, table_velocity: f64, out: &mut AxisOutput) {
         let torque_on = !self.phase.torque_off();
         let force = if torque_on { self.controller.force(m.slide_m, m.slide_velocity_m_per_s) } else { 0.0 };
-        let reference = self.controller.reference;
+        let reference = self.controller.reference();
         self.last_force_n = force;
         let hold = HoldSetPoint {
             velocity_m_per_s: if torque_on { reference.velocity_m_per_s } else { 0.0 },

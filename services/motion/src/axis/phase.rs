@@ -7,7 +7,7 @@ use super::contact::ContactDetector;
 
 /// The impulse being executed and what was measured of it.
 #[derive(Debug, Clone, Copy)]
-pub struct Job {
+pub struct RunningImpulse {
     pub cmd: ImpulseCommand,
     pub table_target_rad: f64,
     pub report: ImpulseReport,
@@ -15,7 +15,7 @@ pub struct Job {
     pub reruns: u8,
 }
 
-impl Job {
+impl RunningImpulse {
     /// Struck with the table turning (see `ImpulseCommand::table_velocity_rad_per_s`).
     pub fn on_the_fly(&self) -> bool {
         self.cmd.table_velocity_rad_per_s != 0.0
@@ -30,43 +30,43 @@ pub enum Phase {
     Disabled,
     Standstill,
     Aligning {
-        job: Job,
+        job: RunningImpulse,
         aligned_periods: u32,
     },
     Approach {
-        job: Job,
+        job: RunningImpulse,
     },
     /// On the fly: holding at the run-up's start, the table turning, until a run-up of
     /// `run_up_periods` would meet the part at the strike's angle.
     AwaitingAngle {
-        job: Job,
+        job: RunningImpulse,
         run_up_periods: u32,
     },
     Strike {
-        job: Job,
+        job: RunningImpulse,
         detector: ContactDetector,
     },
     Push {
-        job: Job,
+        job: RunningImpulse,
     },
     /// Driving at the job's velocity to its planned position, through any contacts;
     /// `detector` places the first one for the report.
     Drive {
-        job: Job,
+        job: RunningImpulse,
         detector: ContactDetector,
     },
     /// Samples stopped in the run-up too close to the part for the contact detector, which
     /// starts afresh after a gap, to be ready again: brake to rest, then approach the
     /// run-up's start again and strike anew (on the fly, a revolution later).
     Rerun {
-        job: Job,
+        job: RunningImpulse,
         settled: SettledPeriods,
     },
     /// After a contact (the job goes on to the retract; the first braking periods still place
     /// the contact's onset: `onset` until they have) or after a failed strike (already
     /// reported).
     Brake {
-        job: Option<Job>,
+        job: Option<RunningImpulse>,
         onset: Option<ContactDetector>,
         settled: SettledPeriods,
     },
@@ -76,7 +76,7 @@ pub enum Phase {
         settled: SettledPeriods,
     },
     Retract {
-        job: Option<Job>,
+        job: Option<RunningImpulse>,
     },
     /// After an impulse told to park: the slide moves to its park outside the part's swept
     /// circle, the table turning at the strike's speed (still after a push); the next
@@ -113,7 +113,7 @@ impl Phase {
     }
 
     /// The impulse in progress, if any (a state change then reports or carries it on).
-    pub fn job(&self) -> Option<Job> {
+    pub fn job(&self) -> Option<RunningImpulse> {
         match self {
             Phase::Aligning { job, .. }
             | Phase::Approach { job }

@@ -1,37 +1,19 @@
 //! The sequencer: one step of the axis's state per accepted sample, and the transitions
 //! (faults, failures, stops) that end or carry on an impulse.
 
-use cell_shared::messages::{ImpulseMode, ImpulseOutcome, ImpulseReport, Reason, DRIVE_ENABLED, DRIVE_FAULT};
+use cell_shared::messages::{ImpulseMode, ImpulseOutcome, ImpulseReport, Reason};
 
 use super::contact::{contact_in_gap, ContactDetector, StrikePeriod};
-use super::phase::{Job, Phase, SettledPeriods};
+use super::phase::{Phase, RunningImpulse, SettledPeriods};
 use super::stream_guard::Measured;
 use super::table::TableAxis;
-use super::{Axis, AxisOutput};
+use super::{Axis, AxisOutput, HOME_TOLERANCE_M, PARK_TIMEOUT_S};
 use crate::trajectory::{stopping_distance_m, Goal, Reference};
 use crate::validate::PUSH_SLOW_ZONE_M;
 use core::f64::consts::TAU;
 
 /// Periods the table must stay inside the alignment tolerance.
 const ALIGN_SETTLE_PERIODS: u32 = 10;
-/// Periods the slide must stay settled after a stop (brake, abort, error-stop) before the
-/// next step (retract, torque off).
-pub(super) const BRAKE_HOLD_PERIODS: u32 = 10;
-/// Settled enough to retract after a brake or an abort.
-const SETTLED_M_PER_S: f64 = 1e-3;
-/// A controlled stop (abort, fault) takes at least this many periods.
-const STOP_PERIODS: f64 = 4.0;
-/// Error-stop's controlled stop is complete (torque goes off) once the slide has stayed below
-/// this speed for `BRAKE_HOLD_PERIODS`...
-const SS1_AT_REST_M_PER_S: f64 = 1e-4;
-/// ...or, whatever the slide does, this long after the stop began (then torque off anyway).
-const SS1_MAX_S: f64 = 0.5;
-/// Slide is "home" within this distance.
-pub(super) const HOME_TOLERANCE_M: f64 = 10e-6;
-/// Longest a parked slide waits for the next impulse of its cycle: well above the longest
-/// gap between strikes on the fly (settling, a measuring turn, a push's table stop: a few
-/// seconds), so a live cycle never loses its park to it.
-pub(super) const PARK_TIMEOUT_S: f64 = 10.0;
 /// Run-ups an impulse may break off for gaps in the samples (see `Phase::Rerun`).
 const MAX_RERUNS: u8 = 3;
 /// A run-up longer than this is not timed further (the approach's end is never that far).
@@ -95,7 +77,7 @@ impl Axis {
                 // With the table turning, a tip stopped in the part's path is met by it: it
                 // leaves as soon as it has stopped, without waiting to settle.
                 let in_the_parts_way = !self.out_of_the_parts_way();
-                if settled_now || in_the_parts_way && self.controller.reference.velocity_m_per_s == 0.0 {
+                if settled_now || in_the_parts_way && self.controller.reference().velocity_m_per_s == 0.0 {
                     self.enter(Phase::Retract { job: None });
                 } else {
                     self.phase = Phase::Stopping { deceleration_m_per_s2, settled };
@@ -125,7 +107,7 @@ impl Axis {
 
     /// The table's set-point while an impulse runs: on the fly, its strike's speed; stopped,
     /// holding the strike's angle.
-    fn job_table_velocity(&self, job: &Job, m: &Measured) -> f64 {
+    fn job_table_velocity(&self, job: &RunningImpulse, m: &Measured) -> f64 {
         if job.on_the_fly() {
             job.cmd.table_velocity_rad_per_s
         } else {
@@ -140,7 +122,7 @@ impl Axis {
             max_velocity_m_per_s: self.approach_velocity_m_per_s,
             acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
         };
-        self.controller.reference.advance(goal, self.period_s)
+        self.controller.toward(goal)
     }
 
     /// Periods with no fresh command (motion late, samples lost or refused) happened all the
@@ -156,11 +138,11 @@ impl Axis {
     /// The slide keeps its reference's (zero) velocity.
     fn hold_slide(&mut self) {
         let hold = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: 0.0 };
-        self.controller.reference.advance(hold, self.period_s);
+        self.controller.toward(hold);
     }
 
     fn step_disabled(&mut self, m: &Measured) -> f64 {
-        self.controller.reference = Reference::at_rest(m.slide_m);
+        self.controller.rebase_at_rest(m.slide_m);
         self.table.hold_rad = m.table_rad;
         if (m.slide_m - self.home_m).abs() > HOME_TOLERANCE_M {
             self.enter(Phase::Retract { job: None });
@@ -170,7 +152,13 @@ impl Axis {
         0.0
     }
 
-    fn step_aligning(&mut self, job: Job, aligned_periods: u32, m: &Measured, out: &mut AxisOutput) -> f64 {
+    fn step_aligning(
+        &mut self,
+        job: RunningImpulse,
+        aligned_periods: u32,
+        m: &Measured,
+        out: &mut AxisOutput,
+    ) -> f64 {
         self.hold_slide();
         let target = job.table_target_rad;
         self.table.hold_rad = target;
@@ -187,7 +175,7 @@ impl Axis {
 
     /// Where the approach ends: the run-up's start before the expected contact (on the fly,
     /// never closer to the part's swept circle than the park clearance).
-    pub(super) fn approach_end_m(&self, job: &Job) -> f64 {
+    pub(super) fn approach_end_m(&self, job: &RunningImpulse) -> f64 {
         if job.on_the_fly() {
             return self
                 .limits
@@ -201,13 +189,13 @@ impl Axis {
         job.cmd.expected_contact_m - run_up
     }
 
-    fn step_approach(&mut self, job: Job, m: &Measured) {
+    fn step_approach(&mut self, job: RunningImpulse, m: &Measured) {
         let goal = Goal::Position {
             target_m: self.approach_end_m(&job),
             max_velocity_m_per_s: self.approach_velocity_m_per_s,
             acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
         };
-        if !self.controller.reference.advance(goal, self.period_s) {
+        if !self.controller.toward(goal) {
             return;
         }
         if job.cmd.impulse_mode() == Some(ImpulseMode::Push) {
@@ -226,7 +214,7 @@ impl Axis {
 
     /// Periods from the start of a run-up (at rest at the approach's end) until the
     /// reference reaches the expected contact: the reference generator itself, run ahead.
-    fn run_up_periods(&self, job: &Job) -> u32 {
+    fn run_up_periods(&self, job: &RunningImpulse) -> u32 {
         let goal = Goal::Velocity {
             target_m_per_s: job.cmd.strike_velocity_m_per_s,
             acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
@@ -245,7 +233,13 @@ impl Axis {
     /// when the table is at the strike's angle (modulo a revolution), to within half a
     /// period. Periods count from the period after this one, when the run-up's reference
     /// first moves, and the slide follows it a period later.
-    fn step_awaiting_angle(&mut self, job: Job, run_up_periods: u32, m: &Measured, out: &mut AxisOutput) {
+    fn step_awaiting_angle(
+        &mut self,
+        job: RunningImpulse,
+        run_up_periods: u32,
+        m: &Measured,
+        out: &mut AxisOutput,
+    ) {
         self.hold_slide();
         let omega = job.cmd.table_velocity_rad_per_s;
         let revolution_s = TAU / omega.abs();
@@ -262,17 +256,20 @@ impl Axis {
         }
     }
 
-    fn step_strike(&mut self, job: Job, mut detector: ContactDetector, m: &Measured, out: &mut AxisOutput) {
+    fn step_strike(
+        &mut self,
+        job: RunningImpulse,
+        mut detector: ContactDetector,
+        m: &Measured,
+        out: &mut AxisOutput,
+    ) {
         let v_strike = job.cmd.strike_velocity_m_per_s;
         // Where the drive's hold took the slide through a gap (see the gap check below).
-        let held = self.controller.reference;
-        let at_speed = self.controller.reference.advance(
-            Goal::Velocity {
-                target_m_per_s: v_strike,
-                acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
-            },
-            self.period_s,
-        );
+        let held = self.controller.reference();
+        let at_speed = self.controller.toward(Goal::Velocity {
+            target_m_per_s: v_strike,
+            acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
+        });
         let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
         let period = self.strike_period(at_speed, near_part, m);
         // Samples missed near the part: the detector starts afresh, so a contact in the gap
@@ -324,7 +321,7 @@ impl Axis {
     /// After a gap in the run-up (the detector starts afresh): whether the cruise left before
     /// the expected contact is too short for it to be ready. Not after [`MAX_RERUNS`] run-ups
     /// broken off already (a machine that stalls that often strikes as best it can).
-    fn detector_blind_at_contact(&self, job: &Job, m: &Measured) -> bool {
+    fn detector_blind_at_contact(&self, job: &RunningImpulse, m: &Measured) -> bool {
         let v = job.cmd.strike_velocity_m_per_s;
         let left_m = job.cmd.expected_contact_m - self.limits.strike_margin_m - m.slide_m;
         let periods_left = left_m / (v * self.period_s);
@@ -360,7 +357,7 @@ impl Axis {
     /// a few milliseconds and the slide must not catch it again. The first period halves the
     /// speed (the slide keeps moving forward, so the detector can go on placing the onset
     /// through it). Until it has, the report holds the detection's own sample.
-    fn brake_on_contact(&mut self, mut job: Job, detector: ContactDetector, m: &Measured) {
+    fn brake_on_contact(&mut self, mut job: RunningImpulse, detector: ContactDetector, m: &Measured) {
         job.report.part_touched = 1;
         job.report.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
         job.report.contact_position_m = m.slide_m;
@@ -378,7 +375,7 @@ impl Axis {
     /// The contact came while samples were missing: it was touched, at the held velocity,
     /// but where and with what velocity after is not known (NaN: the planner learns nothing
     /// from them).
-    fn brake_on_contact_in_a_gap(&mut self, mut job: Job, held_m_per_s: f64, m: &Measured) {
+    fn brake_on_contact_in_a_gap(&mut self, mut job: RunningImpulse, held_m_per_s: f64, m: &Measured) {
         let r = &mut job.report;
         r.part_touched = 1;
         r.velocity_before_contact_m_per_s = held_m_per_s;
@@ -398,14 +395,14 @@ impl Axis {
     /// is judged by the encoder, not the reference; stopped there, the damping, the slide's
     /// and the part's friction bring both to rest within nanometres at creep speed (the
     /// creep's resolution is one period's travel: 0.1 µm at 6 mm/min).
-    fn step_push(&mut self, mut job: Job, m: &Measured) {
+    fn step_push(&mut self, mut job: RunningImpulse, m: &Measured) {
         let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
         job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
         if m.slide_m >= target_m {
             job.report.contact_position_m = target_m;
             job.report.contact_time_ns = m.time_ns;
             job.report.table_angle_at_contact_rad = m.table_rad;
-            self.controller.reference = Reference::at_rest(m.slide_m);
+            self.controller.rebase_at_rest(m.slide_m);
             self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
             return;
         }
@@ -418,7 +415,7 @@ impl Axis {
             },
             acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
         };
-        self.controller.reference.advance(creep, self.period_s);
+        self.controller.toward(creep);
         self.phase = Phase::Push { job };
     }
 
@@ -429,11 +426,11 @@ impl Axis {
     /// leaves the tip at the stop to slide on. The detector places the first contact for
     /// the report (none when the drive's end came first: a short drive brakes before the
     /// detector has seen the contact).
-    fn step_drive(&mut self, mut job: Job, mut detector: ContactDetector, m: &Measured) {
+    fn step_drive(&mut self, mut job: RunningImpulse, mut detector: ContactDetector, m: &Measured) {
         let v = job.cmd.strike_velocity_m_per_s;
         let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
         let stop_m_per_s2 = self.limits.brake_deceleration_m_per_s2;
-        let reference = self.controller.reference;
+        let reference = self.controller.reference();
         let goal = if target_m - reference.position_m
             <= stopping_distance_m(reference.velocity_m_per_s, stop_m_per_s2)
                 + reference.velocity_m_per_s * self.period_s
@@ -447,8 +444,7 @@ impl Axis {
         };
         let at_speed = reference.velocity_m_per_s == v;
         // (A velocity goal's `true` means at speed, not there.)
-        let arrived =
-            self.controller.reference.advance(goal, self.period_s) && matches!(goal, Goal::Position { .. });
+        let arrived = self.controller.toward(goal) && matches!(goal, Goal::Position { .. });
         job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
         if job.report.part_touched == 0 {
             let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
@@ -479,7 +475,7 @@ impl Axis {
     /// that starts while the stop still rings back adds the two speeds.
     fn step_brake(
         &mut self,
-        mut job: Option<Job>,
+        mut job: Option<RunningImpulse>,
         mut onset: Option<ContactDetector>,
         mut settled: SettledPeriods,
         m: &Measured,
@@ -525,141 +521,6 @@ impl Axis {
             self.phase = Phase::Brake { job, onset, settled };
         }
         table
-    }
-
-    /// One period of a stop to rest; true once the slide has settled (see `count_settled`).
-    fn stop_settled(
-        &mut self,
-        deceleration_m_per_s2: f64,
-        settled: &mut SettledPeriods,
-        m: &Measured,
-    ) -> bool {
-        let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration_m_per_s2 };
-        let stopped = self.controller.reference.advance(goal, self.period_s);
-        self.count_settled(stopped, settled, m, SETTLED_M_PER_S)
-    }
-
-    /// Error-stop (SS1): a controlled stop from where the slide really is, at the configured
-    /// deceleration, then torque off until a reset. Torque goes off at once when the drive
-    /// has stopped the slide itself (its watchdog fired) or took torque off; and after
-    /// `SS1_MAX_S` whatever happens.
-    fn step_error_stop(
-        &mut self,
-        mut deceleration_m_per_s2: f64,
-        mut settled: SettledPeriods,
-        torque_off: bool,
-        m: &Measured,
-    ) {
-        let drive_stopped = m.drive_flags & DRIVE_FAULT != 0 || m.drive_flags & DRIVE_ENABLED == 0;
-        if torque_off || drive_stopped {
-            self.controller.reference = Reference::at_rest(m.slide_m);
-            self.phase = Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off: true };
-            return;
-        }
-        // After a gap (samples stopped or were refused) or a hold (commands came late) the
-        // stop planned at the latch is stale: plan it again from this sample.
-        if !m.contiguous() {
-            deceleration_m_per_s2 = self.plan_stop_from(Some(m));
-        }
-        let goal = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration_m_per_s2 };
-        let stopped = self.controller.reference.advance(goal, self.period_s);
-        let torque_off = self.count_settled(stopped, &mut settled, m, SS1_AT_REST_M_PER_S);
-        self.phase = Phase::ErrorStop { deceleration_m_per_s2, settled, torque_off };
-    }
-
-    /// Counts periods with the reference stopped and the slide slower than `speed`; true
-    /// after `BRAKE_HOLD_PERIODS` of them in a row (or, whatever the slide does, after
-    /// `SS1_MAX_S` in the state).
-    fn count_settled(
-        &self,
-        reference_stopped: bool,
-        settled: &mut SettledPeriods,
-        m: &Measured,
-        speed_m_per_s: f64,
-    ) -> bool {
-        let now = reference_stopped && m.slide_velocity_m_per_s.abs() < speed_m_per_s;
-        *settled = if now { *settled + 1 } else { 0 };
-        *settled >= BRAKE_HOLD_PERIODS || self.periods_in_state as f64 * self.period_s > SS1_MAX_S
-    }
-
-    /// A controlled stop (abort or fault) from the measured state: spread over at least
-    /// `STOP_PERIODS` periods (a one-period stop makes the position loop overshoot into
-    /// reverse), never harder than the configured error-stop deceleration. Returns the
-    /// deceleration. The reference is put at the sample, the start of its period: a caller
-    /// past this period's step, or between samples, carries it on over the period.
-    pub(super) fn plan_stop_from(&mut self, m: Option<&Measured>) -> f64 {
-        let Some(m) = m else { return self.error_stop_deceleration_m_per_s2 };
-        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
-        (m.slide_velocity_m_per_s.abs() / (STOP_PERIODS * self.period_s))
-            .clamp(1e-3, self.error_stop_deceleration_m_per_s2)
-    }
-
-    pub(super) fn enter(&mut self, phase: Phase) {
-        self.phase = phase;
-        self.periods_in_state = 0;
-    }
-
-    pub(super) fn fault(&mut self, reason: Reason, m: Option<&Measured>) -> Option<ImpulseReport> {
-        self.last_reason = reason;
-        let deceleration_m_per_s2 = self.plan_stop_from(m);
-        let stop = Phase::ErrorStop { deceleration_m_per_s2, settled: 0, torque_off: false };
-        self.end_job(stop, ImpulseOutcome::Failed, reason)
-    }
-
-    /// A fault found once this period's step is done: error-stop as [`Self::fault`], braking
-    /// over this period too (else the reference, put at the sample, lags the slide by a
-    /// period through the whole stop).
-    pub(super) fn fault_after_the_step(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
-        let report = self.fault(reason, Some(m));
-        if let Phase::ErrorStop { deceleration_m_per_s2, .. } = self.phase {
-            let stop = Goal::Velocity { target_m_per_s: 0.0, acceleration_m_per_s2: deceleration_m_per_s2 };
-            self.controller.reference.advance(stop, self.period_s);
-        }
-        report
-    }
-
-    /// The stop for a request, which comes between samples: planned from the last sample and
-    /// carried on over the period that sample's command acts over, since the next step starts
-    /// from that period's end (else the reference lags the slide by a period through the stop).
-    pub(super) fn plan_stop_between_samples(&mut self) -> f64 {
-        let latest = self.guard.latest();
-        let deceleration_m_per_s2 = self.plan_stop_from(latest.as_ref());
-        if let Some(m) = latest {
-            let coast =
-                Goal::Velocity { target_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
-            self.controller.reference.advance(coast, self.period_s);
-        }
-        deceleration_m_per_s2
-    }
-
-    /// Fails the strike and brakes from this very period.
-    fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
-        self.last_reason = reason;
-        self.brake_from_the_slide(m);
-        self.end_job(Phase::Brake { job: None, onset: None, settled: 0 }, ImpulseOutcome::Failed, reason)
-    }
-
-    /// Re-bases the reference on the slide's measured motion and brakes it over this period.
-    fn brake_from_the_slide(&mut self, m: &Measured) {
-        let stop = Goal::Velocity {
-            target_m_per_s: 0.0,
-            acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
-        };
-        self.follow_the_slide_toward(stop, m);
-    }
-
-    /// Re-bases the reference on the slide's measured motion and advances it over this period
-    /// toward `goal`, from within a period's step. The measurement is the period's start and
-    /// the reference its end: a reference merely put at the measurement lags the slide by a
-    /// period, and acts on the goal only from the next.
-    fn follow_the_slide_toward(&mut self, goal: Goal, m: &Measured) {
-        self.controller.reference = Reference::moving(m.slide_m, m.slide_velocity_m_per_s);
-        self.controller.reference.advance(goal, self.period_s);
-    }
-
-    fn fail_and_retract(&mut self, reason: Reason) -> Option<ImpulseReport> {
-        self.last_reason = reason;
-        self.end_job(Phase::Retract { job: None }, ImpulseOutcome::Failed, reason)
     }
 
     /// Enters `next` and reports the impulse the current state was executing, if any.

@@ -1,7 +1,7 @@
 //! The axis's monitoring against synthetic encoder samples: each trip latches error-stop with
 //! its own cause, and error-stop stops the slide, then takes torque off.
 
-use super::sequence::BRAKE_HOLD_PERIODS;
+use super::stops::BRAKE_HOLD_PERIODS;
 use super::*;
 use cell_shared::messages::DRIVE_FAULT;
 
@@ -122,9 +122,9 @@ fn an_abort_between_samples_stops_the_slide_from_where_it_is() {
     let mut at_speed = 0;
     while at_speed < 5 {
         f.sample(x, DRIVE_ENABLED);
-        x = f.axis.controller.reference.position_m;
+        x = f.axis.controller.reference().position_m;
         let cruising = f.axis.state() == AxisState::Approach
-            && (f.axis.controller.reference.velocity_m_per_s - v).abs() < 1e-9;
+            && (f.axis.controller.reference().velocity_m_per_s - v).abs() < 1e-9;
         at_speed = if cruising { at_speed + 1 } else { 0 };
         assert!(f.sequence < 10_000, "never reached the approach's speed: {:?}", f.axis.state());
     }
@@ -138,7 +138,7 @@ fn an_abort_between_samples_stops_the_slide_from_where_it_is() {
         assert!((now_m - x).abs() < 1e-6, "the stop's reference is {} m from the slide", now_m - x);
         assert!(x >= last_m - 1e-9, "the slide was pulled back to {x} m from {last_m} m");
         last_m = x;
-        x = f.axis.controller.reference.position_m;
+        x = f.axis.controller.reference().position_m;
         assert!(f.sequence < 20_000, "the stop never ended");
     }
 }
@@ -206,7 +206,7 @@ fn retracting() -> (Feed, f64) {
     let mut f = Feed::new(config);
     for _ in 0..20 {
         f.sample(x, DRIVE_ENABLED);
-        x = f.axis.controller.reference.position_m;
+        x = f.axis.controller.reference().position_m;
     }
     assert_eq!(f.axis.state(), AxisState::Retract, "enabled away from home: retract");
     (f, x)
@@ -215,7 +215,7 @@ fn retracting() -> (Feed, f64) {
 #[test]
 fn a_stall_is_no_following_error_when_the_drive_held_the_set_point() {
     let (mut f, x) = retracting();
-    let v = f.axis.controller.reference.velocity_m_per_s;
+    let v = f.axis.controller.reference().velocity_m_per_s;
     assert!(v < -0.04, "retracting at {v} m/s");
     // Motion stalls 30 periods; the drive holds v (it is 4 mm from home: no limit reached).
     f.sequence += 29;
@@ -242,7 +242,7 @@ fn late_commands_the_drive_held_through_are_followed_not_a_following_error() {
     let mut f = Feed::new(config);
     for _ in 0..3 {
         f.sample(x, DRIVE_ENABLED);
-        x = f.axis.controller.reference.position_m;
+        x = f.axis.controller.reference().position_m;
     }
     assert_eq!(f.axis.state(), AxisState::Retract);
     let held_m_per_s = f.out.drive.slide_velocity_setpoint_m_per_s;
@@ -253,7 +253,7 @@ fn late_commands_the_drive_held_through_are_followed_not_a_following_error() {
         x += held_m_per_s * period_s;
         f.drive_held_periods += 1;
         f.sample(x, DRIVE_ENABLED);
-        assert_eq!(f.latched(), None, "held period {n}: {:?}", f.axis.controller.reference);
+        assert_eq!(f.latched(), None, "held period {n}: {:?}", f.axis.controller.reference());
         // Re-based on the drive's velocity where the hold took the slide, before this
         // period's step of the ramp.
         let (now_m, now_m_per_s) = f.axis.controller.reference_now();
@@ -261,11 +261,11 @@ fn late_commands_the_drive_held_through_are_followed_not_a_following_error() {
         assert!((now_m - x).abs() < 1e-6, "{} µm from the slide", (now_m - x) * 1e6);
     }
     for _ in 0..10 {
-        x = f.axis.controller.reference.position_m;
+        x = f.axis.controller.reference().position_m;
         f.sample(x, DRIVE_ENABLED);
         assert_eq!(f.latched(), None);
     }
-    assert_eq!(f.axis.controller.reference.velocity_m_per_s, -approach_m_per_s, "the ramp went on");
+    assert_eq!(f.axis.controller.reference().velocity_m_per_s, -approach_m_per_s, "the ramp went on");
 }
 
 /// The contact detector's model integrates the force over each period: a period the drive
@@ -384,19 +384,19 @@ fn on_the_fly_run_up(gap_before_contact_m: Option<f64>) {
         f.sequence += 1;
         if let Some(before_m) = gap_pending {
             if f.axis.state() == AxisState::Strike
-                && f.axis.controller.reference.position_m > contact_m - before_m
+                && f.axis.controller.reference().position_m > contact_m - before_m
             {
                 // Three periods without a sample: the drive holds the set-point meanwhile.
                 for _ in 0..3 {
-                    f.axis.controller.reference.position_m +=
-                        f.axis.controller.reference.velocity_m_per_s * 1e-3;
+                    let r = f.axis.controller.reference_mut();
+                    r.position_m += r.velocity_m_per_s * 1e-3;
                     table_rad += rate * 1e-3;
                 }
                 f.sequence += 3;
                 gap_pending = None;
             }
         }
-        let slide_m = f.axis.controller.reference.position_m;
+        let slide_m = f.axis.controller.reference().position_m;
         let sample = SensorSample {
             sequence: f.sequence,
             time_ns: f.sequence * PERIOD_NS,
@@ -414,16 +414,16 @@ fn on_the_fly_run_up(gap_before_contact_m: Option<f64>) {
             let (now_m, velocity_m_per_s) = f.axis.controller.reference_now();
             let resolution_m = f.config.axes.slide_encoder_resolution_m;
             assert!((now_m - slide_m).abs() <= resolution_m, "reference {now_m} m, slide {slide_m} m");
-            assert!(f.axis.controller.reference.velocity_m_per_s < velocity_m_per_s, "brakes this period");
+            assert!(f.axis.controller.reference().velocity_m_per_s < velocity_m_per_s, "brakes this period");
         }
         broken_off |= breaks_off;
         waited |= state == AxisState::AwaitingAngle;
         if state != AxisState::Strike {
             // Outside the run-up until it (once broken off, outside the part's swept circle).
             let limit_m = if broken_off { contact_m } else { waiting_at };
-            assert!(f.axis.controller.reference.position_m <= limit_m + 1e-9, "{state:?}");
+            assert!(f.axis.controller.reference().position_m <= limit_m + 1e-9, "{state:?}");
         }
-        if f.axis.controller.reference.position_m >= contact_m {
+        if f.axis.controller.reference().position_m >= contact_m {
             assert_eq!(state, AxisState::Strike);
             assert!(waited, "it waited for the angle");
             assert_eq!(broken_off, gap_before_contact_m.is_some(), "broke the run-up off for the gap");
@@ -449,10 +449,10 @@ fn a_parked_slide_goes_home_when_no_impulse_comes() {
     let home_m = f.config.axes.slide_home_m;
     let park_m = home_m + 0.03;
     f.axis.enter(Phase::Park { target_m: park_m, table_rad_per_s: 0.0 });
-    let timeout_periods = (super::sequence::PARK_TIMEOUT_S * 1e3) as usize;
+    let timeout_periods = (super::PARK_TIMEOUT_S * 1e3) as usize;
     let mut parked_at = None;
     for i in 0..3 * timeout_periods {
-        let slide_m = f.axis.controller.reference.position_m;
+        let slide_m = f.axis.controller.reference().position_m;
         f.sample(slide_m, DRIVE_ENABLED);
         let state = f.axis.state();
         if parked_at.is_none() && state == AxisState::Standstill && (slide_m - park_m).abs() < 1e-6 {
@@ -467,7 +467,7 @@ fn a_parked_slide_goes_home_when_no_impulse_comes() {
             return;
         }
     }
-    panic!("the slide never went home: {:?} at {}", f.axis.state(), f.axis.controller.reference.position_m);
+    panic!("the slide never went home: {:?} at {}", f.axis.state(), f.axis.controller.reference().position_m);
 }
 
 fn abort(request_id: u64) -> ControlRequest {
@@ -511,7 +511,7 @@ fn an_abort_stops_only_a_cycle_asked_for_before_it_and_is_answered_at_once() {
     f.sample(f.config.axes.slide_home_m, DRIVE_ENABLED);
     f.accept_cycle(5);
     assert!(f.axis.handle_impulse(&strike_of(&f, 5)).is_none());
-    let x = f.axis.controller.reference.position_m;
+    let x = f.axis.controller.reference().position_m;
     f.sample(x, DRIVE_ENABLED);
     let moving = f.axis.state();
     assert!(f.axis.handle_control(&abort(4)).is_none(), "an older abort stops nothing");
