@@ -15,13 +15,12 @@
 //! [`crate::limit_surface`]); locked, it moves exactly with the table, so integration error
 //! cannot make it creep.
 
-use cell_shared::config::{key, CellConfig, MIN_CONTACT_SUBSTEPS};
-use cell_shared::geometry::{reduced_mass_kg, Encoders};
+use cell_shared::config::{key, CellConfig};
+use cell_shared::geometry::reduced_mass_kg;
 use cell_shared::messages::{
-    GroundTruth, PlaceResult, SensorSample, DRIVE_ENABLED, DRIVE_FAULT, DRIVE_FORCE_REPORTED,
-    TRUTH_HARD_STOP, TRUTH_PART_LOST, TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
+    SensorSample, DRIVE_ENABLED, DRIVE_FAULT, DRIVE_FORCE_REPORTED, TRUTH_HARD_STOP, TRUTH_PART_LOST,
+    TRUTH_PART_SLIPPING_UNPUSHED, TRUTH_WATCHDOG_TRIPPED,
 };
-use cell_shared::probe::Probe;
 use nalgebra::Vector2;
 
 use crate::contact::{ContactLaw, RestitutionTable};
@@ -32,6 +31,11 @@ use crate::friction_hold::{hold_substeps, HeldFriction};
 use crate::limit_surface;
 use crate::presliding::{Bristle, Deflection};
 use crate::rng::Rng;
+use sensors::{Sensed, Sensors};
+
+mod placement;
+mod sensors;
+mod truth;
 
 pub use cell_shared::geometry::GRAVITY_M_PER_S2;
 
@@ -44,10 +48,6 @@ pub struct Placement {
     /// Another part's mass and radius (`None`: the same as the part now on the table).
     pub mass_kg: Option<f64>,
     pub radius_m: Option<f64>,
-}
-
-fn admits((min, max): (f64, f64), value: f64) -> bool {
-    (min..=max).contains(&value)
 }
 
 /// `v` turned by the angle whose sine and cosine are `turn`.
@@ -92,13 +92,6 @@ struct Params {
     patch_sectors: usize,
     /// The most sub-steps one evaluation of the patch friction serves (a period's).
     friction_hold_max_substeps: u32,
-    probe_noise_m: f64,
-    probe_direction: Vector2<f64>,
-    /// The gauge's range and resolution: what it shows of the runout.
-    probe: Probe,
-    spindle_error_m: f64,
-    spindle_phase_rad: f64,
-    probe_drift_m_per_s: f64,
 }
 
 /// The simulated cell.
@@ -115,7 +108,7 @@ pub struct Plant {
     presliding: Deflection,
     friction_scale: f64,
     restitution_now: f64,
-    encoders: Encoders,
+    sensors: Sensors,
     rng: Rng,
     time_ns: u64,
     sequence: u64,
@@ -193,12 +186,6 @@ impl Plant {
                 patch_rings: pl.patch_rings as usize,
                 patch_sectors: pl.patch_sectors as usize,
                 friction_hold_max_substeps: pl.substeps,
-                probe_noise_m: pl.probe_noise_m,
-                probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
-                probe: Probe::new(a),
-                spindle_error_m: pl.probe_spindle_error_m,
-                spindle_phase_rad: pl.probe_spindle_phase_rad,
-                probe_drift_m_per_s: pl.probe_drift_m_per_s,
             },
             patch: Patch::new(0.0, 1, 4),
             held_friction: HeldFriction::default(),
@@ -213,7 +200,7 @@ impl Plant {
             presliding: Deflection::default(),
             friction_scale: 1.0,
             restitution_now: pl.restitution,
-            encoders: Encoders::new(a),
+            sensors: Sensors::new(config),
             rng: Rng::new(pl.seed),
             time_ns: 0,
             sequence: 0,
@@ -566,20 +553,22 @@ impl Plant {
         self.in_contact || self.contacts > 0 && self.elapsed_s - self.contact_started_s < 1.0
     }
 
-    /// The sensor sample at the current instant (encoders quantised, probe with noise, the
-    /// spindle's once-per-revolution error and its thermal drift, as its gauge shows them:
-    /// rounded to its resolution and held at its end stops).
+    /// The sensor sample at the current instant (see [`Sensors`]).
     pub fn sample(&mut self) -> SensorSample {
-        let spindle = self.p.spindle_error_m * (self.table_angle_rad + self.p.spindle_phase_rad).cos();
-        let drift = self.p.probe_drift_m_per_s * (self.time_ns as f64 * 1e-9);
+        let sensed = Sensed {
+            time_ns: self.time_ns,
+            slide_x_m: self.slide_x_m,
+            table_angle_rad: self.table_angle_rad,
+            part_centre_m: self.part_position_m,
+            part_radius_m: self.p.part_radius_m,
+        };
+        let reading = self.sensors.read(&sensed, &mut self.rng);
         SensorSample {
             sequence: self.sequence,
             time_ns: self.time_ns,
-            slide_encoder_counts: self.encoders.slide_counts(self.slide_x_m),
-            table_encoder_counts: self.encoders.table_counts(self.table_angle_rad),
-            probe_runout_m: self.p.probe.reading_m(
-                self.probe_runout_m() + spindle + drift + self.p.probe_noise_m * self.rng.normal(),
-            ),
+            slide_encoder_counts: reading.slide_encoder_counts,
+            table_encoder_counts: reading.table_encoder_counts,
+            probe_runout_m: reading.probe_runout_m,
             slide_drive_force_n: self.period_drive_force_n,
             drive_flags: if self.drive.torque_on() { DRIVE_ENABLED } else { 0 }
                 | if self.drive.faulted() { DRIVE_FAULT } else { 0 }
@@ -592,149 +581,15 @@ impl Plant {
         }
     }
 
-    /// Distance from the table axis to the part's edge along the probe's line, minus the
-    /// radius: the runout a radial probe reads. Its first harmonic over a revolution is
-    /// exactly the offset (the square-root term holds only even harmonics).
+    /// The runout a radial probe reads of the part now, without noise (see
+    /// [`Sensors::runout_m`]).
     pub fn probe_runout_m(&self) -> f64 {
-        let c = self.part_position_m;
-        let along = c.dot(&self.p.probe_direction);
-        let radius = self.p.part_radius_m;
-        let disc = radius * radius - c.norm_squared() + along * along;
-        if disc < 0.0 {
-            return f64::NAN; // the probe's line misses the part
-        }
-        along + disc.sqrt() - radius
-    }
-
-    /// The operator takes the part off and puts a new one down, at rest, `offset_m` from the
-    /// axis along `angle_rad` in the table frame, with another mass or radius if given.
-    /// Refused, with the reason, unless the values are finite and in range, the offset is
-    /// within the slide's reach from home and the tip, where it is now, is clear of the part
-    /// — also once the table turns it.
-    pub fn place_part(&mut self, placement: &Placement) -> PlaceResult {
-        let Placement { offset_m, angle_rad, .. } = *placement;
-        let mass_kg = placement.mass_kg.unwrap_or(self.p.part_mass_kg);
-        let radius_m = placement.radius_m.unwrap_or(self.p.part_radius_m);
-        if ![offset_m, angle_rad, mass_kg, radius_m].iter().all(|v| v.is_finite()) {
-            return PlaceResult::NotFinite;
-        }
-        let substep_s = self.p.period_s / self.p.substeps as f64;
-        let (mass_range, radius_range) = self.p.part_ranges;
-        if !(admits(mass_range, mass_kg) && admits(radius_range, radius_m))
-            || self.contact_duration_s(mass_kg) < MIN_CONTACT_SUBSTEPS as f64 * substep_s
-        {
-            return PlaceResult::BadBody;
-        }
-        if !(0.0..=-self.p.slide_home_m - radius_m).contains(&offset_m) {
-            return PlaceResult::OutOfReach;
-        }
-        let world = angle_rad + self.table_angle_rad;
-        let centre = Vector2::new(world.cos(), world.sin()) * offset_m;
-        // The tip is a point on the x axis; contact begins where it is inside the disc.
-        let tip = self.tip_m();
-        if self.in_contact || (centre - tip).norm() < radius_m {
-            return PlaceResult::TipOverlap;
-        }
-        // Turning, the part covers every point up to offset + radius from the axis: the tip
-        // must be outside that disc, as it is at home for any offset within reach (the
-        // clearance only absorbs rounding at exactly that reach).
-        const PLACE_CLEARANCE_M: f64 = 1e-9;
-        if tip.x.abs() < offset_m + radius_m - PLACE_CLEARANCE_M {
-            return PlaceResult::TipInPath;
-        }
-        self.set_part_body(mass_kg, radius_m);
-        self.part_position_m = centre;
-        self.part_velocity_m_per_s = Vector2::zeros();
-        self.part_spin_rad_per_s = 0.0;
-        self.part_stuck = true;
-        self.presliding = Deflection::default();
-        self.held_friction.release();
-        PlaceResult::Placed
-    }
-
-    /// Duration of a tip/part contact with a part of this mass (half a period of the
-    /// contact spring on the reduced mass).
-    fn contact_duration_s(&self, part_mass_kg: f64) -> f64 {
-        let m = reduced_mass_kg(self.p.slide_mass_kg, part_mass_kg);
-        core::f64::consts::PI * (m / self.p.contact_stiffness_n_per_m).sqrt()
+        self.sensors.runout_m(self.part_position_m, self.p.part_radius_m)
     }
 
     /// Where the tip really is: the encoder's position plus the calibration error.
     fn tip_m(&self) -> Vector2<f64> {
         Vector2::new(self.slide_x_m + self.p.tip_position_error_m, 0.0)
-    }
-
-    /// The ground truth to publish: its recent peak speed then starts a new window.
-    pub fn publish_ground_truth(&mut self) -> GroundTruth {
-        let truth = self.ground_truth();
-        self.recent_peak_slide_speed_m_per_s = self.slide_v_m_per_s.abs();
-        truth
-    }
-
-    pub fn ground_truth(&self) -> GroundTruth {
-        GroundTruth {
-            time_ns: self.time_ns,
-            sequence: self.sequence,
-            part_x_m: self.part_position_m.x,
-            part_y_m: self.part_position_m.y,
-            part_speed_m_per_s: self.part_velocity_m_per_s.norm(),
-            part_angle_rad: self.part_angle_rad,
-            part_spin_rad_per_s: self.part_spin_rad_per_s,
-            slide_position_m: self.slide_x_m,
-            slide_velocity_m_per_s: self.slide_v_m_per_s,
-            table_angle_rad: self.table_angle_rad,
-            table_velocity_rad_per_s: self.table_rate_rad_per_s,
-            contact_force_n: self.contact_force_n,
-            contacts: self.contacts,
-            last_contact_duration_s: self.last_contact_duration_s,
-            last_contact_peak_force_n: self.last_contact_peak_n,
-            last_contact_slide_velocity_before_m_per_s: self.contact_slide_velocity_before,
-            last_contact_slide_velocity_after_m_per_s: self.contact_slide_velocity_after,
-            friction_scale: self.friction_scale,
-            restitution: self.restitution_now,
-            peak_slide_speed_m_per_s: self.peak_slide_speed_m_per_s,
-            recent_peak_slide_speed_m_per_s: self.recent_peak_slide_speed_m_per_s,
-            hard_stop_hits: self.hard_stop_hits,
-            flags: self.flags,
-            _reserved: 0,
-        }
-    }
-
-    pub fn time_ns(&self) -> u64 {
-        self.time_ns
-    }
-
-    pub fn contacts(&self) -> u64 {
-        self.contacts
-    }
-
-    /// Plant time the last contact began (the truth a detector's onset is judged by).
-    pub fn last_contact_started_s(&self) -> f64 {
-        self.contact_started_s
-    }
-
-    pub fn part_stuck(&self) -> bool {
-        self.part_stuck
-    }
-
-    /// Test and scenario hook: places the slide (tip) at a position with a velocity.
-    pub fn set_slide(&mut self, position_m: f64, velocity_m_per_s: f64) {
-        self.slide_x_m = position_m;
-        self.slide_v_m_per_s = velocity_m_per_s;
-    }
-
-    /// Test and scenario hook: sets the part's velocity and spin in the world frame.
-    pub fn set_part_motion(&mut self, velocity_m_per_s: Vector2<f64>, spin_rad_per_s: f64) {
-        self.part_velocity_m_per_s = velocity_m_per_s;
-        self.part_spin_rad_per_s = spin_rad_per_s;
-        self.part_stuck = false;
-        self.held_friction.release();
-    }
-
-    /// Test and scenario hook: sets the table's speed (the part keeps its own motion).
-    pub fn set_table_rate(&mut self, rate_rad_per_s: f64) {
-        self.table_rate_rad_per_s = rate_rad_per_s;
-        self.held_friction.release();
     }
 }
 

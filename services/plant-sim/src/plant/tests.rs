@@ -1,4 +1,5 @@
 use super::*;
+use cell_shared::messages::GroundTruth;
 
 /// Defaults without scatter (so each test's numbers are exact), plus overrides.
 fn config(set: &[&str]) -> CellConfig {
