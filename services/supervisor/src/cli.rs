@@ -37,6 +37,23 @@ pub struct CellArgs {
     pub json: bool,
 }
 
+impl CellArgs {
+    /// These options as arguments again, for a binary this one hands over to.
+    pub fn to_args(&self) -> Vec<std::ffi::OsString> {
+        let mut args = Vec::new();
+        if let Some(config) = &self.config {
+            args.extend(["--config".into(), config.clone().into_os_string()]);
+        }
+        for set in &self.overrides {
+            args.extend(["--set".into(), set.into()]);
+        }
+        if self.json {
+            args.push("--json".into());
+        }
+        args
+    }
+}
+
 #[derive(Subcommand)]
 pub enum Command {
     /// Bring a simulated cell up, run one positioning cycle, bring it down.
@@ -96,13 +113,13 @@ pub enum Command {
     },
     /// Stop the daemons (motion first brings the slide to rest).
     Down,
-    /// Experiments on the in-process lockstep cell, written to a run folder.
+    /// Experiments on the in-process lockstep cell, written to a run folder: `paper`,
+    /// `montecarlo`, `envelope` (`supervisor experiment --help`). Run by the `experiment`
+    /// binary beside this one, which gets the arguments as given.
+    #[command(disable_help_flag = true)]
     Experiment {
-        #[command(subcommand)]
-        which: ExperimentKind,
-        /// Folder the run folder is created in (default: `supervisor.runs_dir`).
-        #[arg(long, global = true)]
-        out: Option<PathBuf>,
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, value_name = "ARGS")]
+        args: Vec<std::ffi::OsString>,
     },
     /// The run records of past cycles.
     Runs {
@@ -121,38 +138,6 @@ pub enum Command {
     Config {
         #[command(subcommand)]
         action: ConfigAction,
-    },
-}
-
-#[derive(Subcommand)]
-pub enum ExperimentKind {
-    /// The paper's baseline (position planning at constant velocity) and the strike at
-    /// constant velocity, at 500/1000/2000 mm/min, beside energy balance (paper Figs. 2–9).
-    Paper {
-        /// Initial offset for every run, in mm (plant.initial_offset_m's range).
-        #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = finite)]
-        offset_mm: f64,
-    },
-    /// Strikes to tolerance per strategy over seeded scatter, beside an informed planner's
-    /// estimate (not a bound).
-    Montecarlo {
-        #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
-        runs: u32,
-        /// Relative error of the planner's initial friction guess (0.3: 30 % too high).
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = float_in(-0.9, 5.0))]
-        friction_bias: f64,
-    },
-    /// Parts the cell was not tuned for: each run's truth (part, friction, restitution,
-    /// start, calibration) drawn from an envelope, the cell's priors apart from it.
-    Envelope {
-        #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
-        runs: u32,
-        /// First run's seed (run k uses seed + k).
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Run the same draws through the four daemons (lockstep), one after another.
-        #[arg(long)]
-        daemons: bool,
     },
 }
 

@@ -18,7 +18,8 @@ pub const DAEMONS: [&str; 4] = ["plant-sim", "motion", "planner", "recorder"];
 /// no record, and `start` says so).
 pub const CELL_DAEMONS: [&str; 3] = ["plant-sim", "motion", "planner"];
 
-/// Where a daemon's binary is: `CELL_BIN_DIR`, else next to this executable.
+/// Where one of the cell's binaries (a daemon, `experiment`) is: `CELL_BIN_DIR`, else next
+/// to this executable.
 pub fn binary_path(name: &str) -> CliResult<PathBuf> {
     let dir = match std::env::var_os("CELL_BIN_DIR") {
         Some(d) => PathBuf::from(d),
@@ -31,7 +32,7 @@ pub fn binary_path(name: &str) -> CliResult<PathBuf> {
         Err(CliError::new(
             exit::INTERNAL,
             format!(
-                "cannot find the '{name}' daemon at {} — build the whole workspace first \
+                "cannot find the '{name}' binary at {} — build the whole workspace first \
                  (cargo build --release), or point CELL_BIN_DIR at the folder holding it",
                 path.display()
             ),

@@ -12,23 +12,26 @@
 //!   records stay;
 //! - [`replay`]: two recordings of a lockstep cycle compared message by message;
 //! - [`follow`]: what the supervisor decides while it follows a cycle;
-//! - [`commands`]: one function per subcommand;
-//! - [`experiment`]: the paper's comparisons and Monte Carlo runs on the in-process cell.
+//! - [`commands`]: one function per subcommand (`experiment` hands over to the `experiment`
+//!   binary, crate `cell-experiments`, so this one links none of the services);
+//! - [`plot`]: the SVG charts of run records and experiments;
+//! - [`run_id`]: the names in the runs folder.
 
 pub mod cli;
 pub mod client;
 pub mod commands;
 pub mod daemons;
-pub mod experiment;
 pub mod follow;
 pub mod keeper;
 pub mod output;
+pub mod plot;
 pub mod presence;
 pub mod record;
 pub mod recorder;
 pub mod replay;
 pub mod request_id;
 pub mod retention;
+pub mod run_id;
 pub mod running_config;
 pub mod stdout;
 
@@ -52,3 +55,19 @@ impl<E: std::error::Error> From<E> for CliError {
 }
 
 pub type CliResult<T = i32> = Result<T, CliError>;
+
+/// Ends a command-line process: exit with the command's code, or print its error (as a JSON
+/// line too under `--json`) and exit with the error's code.
+pub fn exit_with(result: CliResult, json: bool) -> ! {
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            if json {
+                let error = serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message});
+                stdout::line(&error.to_string());
+            }
+            eprintln!("supervisor: {}", e.message);
+            std::process::exit(e.code);
+        }
+    }
+}

@@ -32,22 +32,12 @@ fn main() {
         Command::Status => commands::status(cell),
         Command::Watch { for_seconds } => commands::watch(cell, *for_seconds),
         Command::Down => commands::down(cell),
-        Command::Experiment { which, out } => commands::experiment(cell, which, out.as_deref()),
+        Command::Experiment { args } => commands::experiment(cell, args),
         Command::Runs { action: RunsAction::List } => commands::runs_list(cell),
         Command::Runs { action: RunsAction::Show { id } } => commands::runs_show(cell, id),
         Command::Replay { id } => commands::replay(cell, id),
         Command::Config { action: ConfigAction::Default } => commands::config_default(),
         Command::Config { action: ConfigAction::Check { file } } => commands::config_check(cell, file),
     };
-    match result {
-        Ok(code) => std::process::exit(code),
-        Err(e) => {
-            if cell.json {
-                let error = serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message});
-                supervisor::stdout::line(&error.to_string());
-            }
-            eprintln!("supervisor: {}", e.message);
-            std::process::exit(e.code);
-        }
-    }
+    supervisor::exit_with(result, cell.json);
 }

@@ -9,7 +9,7 @@ use cell_shared::{exit, services};
 use serde_json::json;
 
 use super::options::{load_config, lockstep_if};
-use super::{require_up, READY_TIMEOUT};
+use super::running::{require_up, READY_TIMEOUT};
 use crate::cli::CellArgs;
 use crate::client::{CellClient, CellStatus};
 use crate::daemons::{self, Daemons};
@@ -207,7 +207,7 @@ pub fn watch(cell: &CellArgs, for_seconds: Option<f64>) -> CliResult {
         }
         if Instant::now() >= next_presence {
             next_presence = Instant::now() + WATCH_PRESENCE_EVERY;
-            let missing = super::missing_daemons(prefix);
+            let missing = super::running::missing_daemons(prefix);
             if !missing.is_empty() {
                 output::watch::gone(&printer, stamp, &missing);
                 let why = format!("cell '{prefix}' went away ({} not running)", missing.join(", "));

@@ -9,7 +9,7 @@ use cell_shared::messages::*;
 use serde_json::json;
 
 use super::options::{cycle_overrides, load_config, lockstep_if};
-use super::{require_up, READY_TIMEOUT};
+use super::running::{require_up, READY_TIMEOUT};
 use crate::cli::{CellArgs, CycleArgs};
 use crate::client::{axes_at_rest, new_request_id, start_request, CellClient, HOME_TIMEOUT};
 use crate::daemons::{self, Daemons};

@@ -58,7 +58,7 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
                     )
                 });
             }
-            None => match crate::experiment::kind_of_folder(&name) {
+            None => match crate::run_id::experiment_of_folder(&name) {
                 Some(kind) => printer.emit(json!({"event": "run", "id": name, "experiment": kind}), || {
                     format!("{name}  (experiment {kind})")
                 }),
@@ -74,7 +74,7 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
 /// `runs show ID`: one record's summary.
 pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
     let config = load_config(cell, &[])?;
-    let folder = record::run_folder(std::path::Path::new(&config.supervisor.runs_dir), id)
+    let folder = crate::run_id::run_folder(std::path::Path::new(&config.supervisor.runs_dir), id)
         .map_err(|e| CliError::new(exit::USAGE, e))?;
     let path = folder.join("summary.json");
     if folder.is_dir() && !path.exists() {
@@ -99,7 +99,7 @@ pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
 /// A run folder with no summary: an experiment's (its report), or a cycle that was lost
 /// (what was recorded of it stays in its recording).
 fn show_without_summary(folder: &std::path::Path, id: &str) -> CliResult {
-    if crate::experiment::kind_of_folder(id).is_some() {
+    if crate::run_id::experiment_of_folder(id).is_some() {
         let report = ["summary.md", "report.md"].iter().map(|f| folder.join(f)).find(|p| p.exists());
         let mut files: Vec<String> = std::fs::read_dir(folder)
             .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", folder.display())))?

@@ -19,7 +19,7 @@ pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
     let printer = Printer::new(cell.json);
     let runs_dir = load_config(cell, &[])?.supervisor.runs_dir;
     let folder =
-        crate::record::run_folder(Path::new(&runs_dir), id).map_err(|e| CliError::new(exit::USAGE, e))?;
+        crate::run_id::run_folder(Path::new(&runs_dir), id).map_err(|e| CliError::new(exit::USAGE, e))?;
     let config = recorded_config(&folder, id, &cell.overrides)?;
     let recorded =
         read_recording(&folder.join("recording.mcap")).map_err(|e| CliError::new(exit::USAGE, e))?;

@@ -8,7 +8,7 @@ use cell_shared::messages::*;
 use serde_json::json;
 
 use super::options::load_config;
-use super::require_up;
+use super::running::require_up;
 use crate::cli::CellArgs;
 use crate::client::{place_request, CellClient, ANSWER_TIMEOUT};
 use crate::output::Printer;

@@ -11,9 +11,9 @@ use cell_shared::config::CellConfig;
 use cell_shared::geometry::GRAVITY_M_PER_S2;
 use cell_shared::messages::{CycleEnd, Reason};
 
-use super::random::Lcg;
-use super::sim::CycleResult;
-use crate::output::CycleSummary;
+use crate::random::Lcg;
+use crate::sim::CycleResult;
+use supervisor::output::CycleSummary;
 
 /// Where the draws come from. The axes are set to suit the radius range (a centred part's
 /// edge within the tip's travel, the largest offset within the reach from home).
@@ -345,7 +345,7 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
 /// Median, p90 and max of sorted values (zeros when there are none).
 fn spread<T: Copy + Default>(sorted: &[T]) -> (T, T, T) {
     match sorted.last() {
-        Some(&max) => (super::percentile(sorted, 0.5), super::percentile(sorted, 0.9), max),
+        Some(&max) => (crate::batch::percentile(sorted, 0.5), crate::batch::percentile(sorted, 0.9), max),
         None => Default::default(),
     }
 }

@@ -18,11 +18,11 @@ use cell_shared::exit;
 use cell_shared::messages::Strategy;
 use serde_json::json;
 
-use super::sim::{run_cycle, CycleResult};
-use super::svg::{self, Mark, Point, Series};
-use super::{parallel_map, run_folder, with, write, MAX_PERIODS};
-use crate::output::Printer;
-use crate::CliResult;
+use crate::batch::{parallel_map, run_folder, with, write, MAX_PERIODS};
+use crate::sim::{run_cycle, CycleResult};
+use supervisor::output::Printer;
+use supervisor::plot::{self as svg, Mark, Point, Series};
+use supervisor::CliResult;
 
 /// The paper's constant velocities and the limit-cycle sizes it reports for them ("oscillates
 /// near 70 µm", "around 110 µm", "around 1 mm").
@@ -358,7 +358,7 @@ pub fn paper(config: &CellConfig, offset_mm: f64, out: &Path, printer: &Printer)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiment::sim::StrikeRecord;
+    use crate::sim::StrikeRecord;
     use cell_shared::messages::CycleEnd;
 
     /// The paper's baseline on the paper's cell, from three seeds of the scatter: 80
@@ -396,8 +396,10 @@ mod tests {
         config.part.mass_kg *= 0.75;
         config.planner.restitution = 0.75;
         let cell = paper_cell(&config, 2.0);
-        let truth_kg = cell_models::strike_model::StrikeModel::plant_truth(&cell).impact().effective_slide_mass_kg();
-        let prior_kg = cell_models::strike_model::StrikeModel::prior(&cell).impact().effective_slide_mass_kg();
+        let truth_kg =
+            cell_models::strike_model::StrikeModel::plant_truth(&cell).impact().effective_slide_mass_kg();
+        let prior_kg =
+            cell_models::strike_model::StrikeModel::prior(&cell).impact().effective_slide_mass_kg();
         let r = run_cycle(&with(&cell, Strategy::Adaptive, |_| {}), MAX_PERIODS);
         assert_eq!(r.end, CycleEnd::Converged, "{:?}", r.end);
         let learnt_kg = r.strikes.last().expect("a strike").slide_mass_estimate_kg;
