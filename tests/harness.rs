@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use cell_shared::messages::GroundTruth;
 use cell_shared::services;
-use iceoryx2::port::subscriber::Subscriber;
+use cell_shared::services::Subscriber;
 use iceoryx2::prelude::*;
 use serde_json::Value;
 
@@ -278,7 +278,7 @@ impl Drop for Cell {
 /// The newest ground-truth sample.
 pub struct Truth {
     _node: Node<ipc::Service>,
-    sub: Subscriber<ipc::Service, GroundTruth, ()>,
+    sub: Subscriber<GroundTruth>,
     latest: Option<GroundTruth>,
     /// Fastest slide speed since `restart_peak`, from each sample's recent peak.
     peak_speed_m_per_s: f64,

@@ -12,11 +12,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use cell_shared::messages::{DriveCommand, SensorSample};
-use cell_shared::services::{self, Payload, Topic, Wakeup};
-use iceoryx2::port::listener::{Listener, ListenerWaitError};
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
+use cell_shared::services::{self, Listener, Notifier, Payload, Publisher, Subscriber, Topic, Wakeup};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
@@ -29,10 +25,10 @@ pub const PAYLOAD_SIZES: [usize; 4] = [64, 256, 1024, 4096];
 /// One side of a ping-pong: publishes `Out` and wakes the peer; is woken and receives `In`.
 /// Ports are `!Send`: create an endpoint in the thread that uses it.
 pub struct Endpoint<Out: Debug + ZeroCopySend + 'static, In: Debug + ZeroCopySend + 'static> {
-    tx: Publisher<ipc::Service, Out, ()>,
-    wake_peer: Notifier<ipc::Service>,
-    rx: Subscriber<ipc::Service, In, ()>,
-    woken: Listener<ipc::Service>,
+    tx: Publisher<Out>,
+    wake_peer: Notifier,
+    rx: Subscriber<In>,
+    woken: Listener,
     /// Busy-poll the subscriber instead of notifying and waiting on the event.
     spin: bool,
 }
@@ -97,10 +93,22 @@ impl<const N: usize> Endpoint<[u8; N], [u8; N]> {
         let (out, inn) = if pinger { ("ping", "pong") } else { ("pong", "ping") };
         let name = |what: &str| format!("{prefix}/bytes{N}/{what}");
         Ok(Self {
-            tx: bytes_topic::<N>(node, &name(out))?.publisher_builder().create()?,
-            wake_peer: bytes_wakeup(node, &name(&format!("{out}-wakeup")))?.notifier_builder().create()?,
-            rx: bytes_topic::<N>(node, &name(inn))?.subscriber_builder().create()?,
-            woken: bytes_wakeup(node, &name(&format!("{inn}-wakeup")))?.listener_builder().create()?,
+            tx: Publisher::new(
+                bytes_topic::<N>(node, &name(out))?.publisher_builder().create()?,
+                "bytes out",
+            ),
+            wake_peer: Notifier::new(
+                bytes_wakeup(node, &name(&format!("{out}-wakeup")))?.notifier_builder().create()?,
+                "bytes out wake-up",
+            ),
+            rx: Subscriber::new(
+                bytes_topic::<N>(node, &name(inn))?.subscriber_builder().create()?,
+                "bytes in",
+            ),
+            woken: Listener::new(
+                bytes_wakeup(node, &name(&format!("{inn}-wakeup")))?.listener_builder().create()?,
+                "bytes in wake-up",
+            ),
             spin: false,
         })
     }
@@ -133,10 +141,7 @@ impl<Out: Debug + ZeroCopySend + Copy + 'static, In: Debug + ZeroCopySend + Copy
             }
             return Ok(());
         }
-        match self.woken.timed_wait(|_| {}, deadline.saturating_duration_since(Instant::now())) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-            Err(e) => Err(e.into()),
-        }
+        Ok(self.woken.wait(deadline.saturating_duration_since(Instant::now()))?)
     }
 
     /// The first received sample for which `wanted` holds (others are dropped), waiting for

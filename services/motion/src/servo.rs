@@ -14,15 +14,13 @@ use core::time::Duration;
 use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
-use cell_shared::services::{self, NumberedPublisher, Publisher, Subscriber};
-use iceoryx2::port::listener::{Listener, ListenerWaitError};
-use iceoryx2::port::notifier::Notifier;
+use cell_shared::services::{
+    self, Listener, Notifier, NumberedPublisher, PortCreateError, PortError, Publisher, Subscriber,
+};
 use iceoryx2::prelude::*;
 
 use crate::timing::LoopTiming;
 use crate::{Axis, AxisOutput};
-
-pub type ServoError = Box<dyn std::error::Error>;
 
 /// Lockstep: how often motion re-publishes its status while the plant holds its clock.
 const HELD_STATUS_INTERVAL: Duration = Duration::from_millis(100);
@@ -37,14 +35,14 @@ pub struct ServoPorts {
     cycles: Subscriber<CycleEvent>,
     status: NumberedPublisher<MotionStatus>,
     lockstep_ack: Publisher<LockstepAck>,
-    sample_arrived: Listener<ipc::Service>,
+    sample_arrived: Listener,
     /// Announces each drive command (for a peer that blocks on it: a hardware bridge, the
     /// IPC bench; the lockstep plant polls).
-    wake_plant: Notifier<ipc::Service>,
+    wake_plant: Notifier,
 }
 
 impl ServoPorts {
-    pub fn open(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, ServoError> {
+    pub fn open(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, PortCreateError> {
         use services::*;
         Ok(Self {
             sensor: SENSOR.subscriber(node, prefix)?,
@@ -147,7 +145,7 @@ impl Servo {
     }
 
     /// Asks the loop to bring the slide to rest and return.
-    pub fn begin_shutdown(&mut self, ports: &ServoPorts) -> Result<(), ServoError> {
+    pub fn begin_shutdown(&mut self, ports: &ServoPorts) -> Result<(), PortError> {
         if !self.shutting_down {
             self.shutting_down = true;
             let stop = ControlRequest { kind: ControlKind::Shutdown.code(), ..Default::default() };
@@ -165,7 +163,7 @@ impl Servo {
         ports: &ServoPorts,
         clock_ns: impl Fn() -> u64,
         mut keep_going: impl FnMut(&mut Self, &ServoPorts) -> bool,
-    ) -> Result<(), ServoError> {
+    ) -> Result<(), PortError> {
         let mut greeting = Greeting::new(LockstepRole::Motion);
         loop {
             if !self.realtime_clock && self.last_sequence.is_none() {
@@ -214,15 +212,12 @@ impl Servo {
     /// Real time: blocks until a sample is announced, the sensor timeout is due, or a
     /// period has passed. Lockstep: one pause of the current poll (yielding, later sleeping)
     /// and, once a second of waiting, a look whether the plant still exists.
-    fn wait_for_sample(&mut self, ports: &ServoPorts, clock_ns: &impl Fn() -> u64) -> Result<(), ServoError> {
+    fn wait_for_sample(&mut self, ports: &ServoPorts, clock_ns: &impl Fn() -> u64) -> Result<(), PortError> {
         if self.realtime_clock {
             let until_timeout = (self.last_sample_ns + self.sensor_timeout_ns).saturating_sub(clock_ns());
             let wait = Duration::from_nanos(until_timeout.clamp(1_000, self.period_ns));
-            return match ports.sample_arrived.timed_wait(|_| {}, wait) {
-                // A signal (SIGTERM, or any other) only cuts the wait short.
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-                Err(e) => Err(e.into()),
-            };
+            // A signal (SIGTERM, or any other) only cuts the wait short.
+            return ports.sample_arrived.wait(wait);
         }
         self.progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         // A held plant sends nothing: the status stays fresh for `status` and for late
@@ -242,11 +237,7 @@ impl Servo {
     /// Supervisor requests, cycle events and impulses. Under the lockstep clock only the
     /// control requests `sample` lets through are read (and none without a sample, unless
     /// the plant is gone): each takes effect at the same simulated instant every run.
-    fn drain_commands(
-        &mut self,
-        ports: &ServoPorts,
-        sample: Option<&SensorSample>,
-    ) -> Result<(), ServoError> {
+    fn drain_commands(&mut self, ports: &ServoPorts, sample: Option<&SensorSample>) -> Result<(), PortError> {
         if self.realtime_clock || self.plant_gone {
             while let Some(request) = ports.control.receive()? {
                 self.on_control(ports, &request)?;
@@ -255,7 +246,7 @@ impl Servo {
             let mut pending = self.pending_requests;
             pending.take_released(
                 sample.last_released_request_id,
-                || Ok::<_, ServoError>(ports.control.receive()?.map(|r| *r)),
+                || Ok(ports.control.receive()?.map(|r| *r)),
                 |request| self.on_control(ports, request),
             )?;
             self.pending_requests = pending;
@@ -271,7 +262,7 @@ impl Servo {
         Ok(())
     }
 
-    fn on_control(&mut self, ports: &ServoPorts, request: &ControlRequest) -> Result<(), ServoError> {
+    fn on_control(&mut self, ports: &ServoPorts, request: &ControlRequest) -> Result<(), PortError> {
         if ControlKind::from_code(request.kind) == Some(ControlKind::Shutdown) {
             self.begin_shutdown(ports)?;
         }
@@ -289,7 +280,7 @@ impl Servo {
         sample: &SensorSample,
         woke_ns: u64,
         clock_ns: &impl Fn() -> u64,
-    ) -> Result<(), ServoError> {
+    ) -> Result<(), PortError> {
         self.last_sample_ns = woke_ns;
         if !self.realtime_clock {
             // A new lockstep wait begins (no clock read in the real-time loop).
@@ -326,13 +317,13 @@ impl Servo {
         Ok(())
     }
 
-    fn publish_report(&mut self, ports: &ServoPorts, report: ImpulseReport) -> Result<(), ServoError> {
+    fn publish_report(&mut self, ports: &ServoPorts, report: ImpulseReport) -> Result<(), PortError> {
         ports.reports.send_copy(report)?;
         self.published += 1;
         Ok(())
     }
 
-    fn publish_status(&mut self, ports: &ServoPorts) -> Result<(), ServoError> {
+    fn publish_status(&mut self, ports: &ServoPorts) -> Result<(), PortError> {
         ports.status.send(self.status())?;
         self.published += 1;
         Ok(())

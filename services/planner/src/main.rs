@@ -11,7 +11,7 @@ use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
-use cell_shared::services::{self, NumberedPublisher, Publisher, Subscriber};
+use cell_shared::services::{self, NumberedPublisher, PortError, Publisher, Subscriber};
 use planner::cycle::{Output, Planner};
 
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
@@ -94,7 +94,7 @@ impl Cell<'_> {
         }
     }
 
-    fn drain_reports(&mut self) -> DaemonResult {
+    fn drain_reports(&mut self) -> Result<(), PortError> {
         while let Some(report) = self.ports.reports.receive()? {
             self.planner.on_report(&report, &mut self.out);
         }
@@ -102,7 +102,7 @@ impl Cell<'_> {
     }
 
     /// Publishes what the inputs drew: impulses to motion, events to everyone.
-    fn publish(&mut self) -> DaemonResult {
+    fn publish(&mut self) -> Result<(), PortError> {
         for item in self.out.drain(..) {
             match item {
                 Output::Impulse(cmd) => {
@@ -121,7 +121,7 @@ impl Cell<'_> {
         Ok(())
     }
 
-    fn publish_status_when_due(&mut self) -> DaemonResult {
+    fn publish_status_when_due(&mut self) -> Result<(), PortError> {
         if Instant::now() >= self.next_status {
             self.ports.status.send(self.planner.status())?;
             self.next_status = Instant::now() + STATUS_INTERVAL;
@@ -135,7 +135,7 @@ fn run_realtime(
     cell: &mut Cell,
     config: &CellConfig,
     progress: &std::sync::atomic::AtomicU64,
-) -> DaemonResult {
+) -> Result<(), PortError> {
     let mut motion = MotionWatch::new(config);
     while !process::termination_requested() {
         // Motion first: a start request is judged on motion's latest state.
@@ -168,7 +168,7 @@ fn run_lockstep(
     drive: &Subscriber<DriveCommand>,
     acks: &Publisher<LockstepAck>,
     progress: &std::sync::atomic::AtomicU64,
-) -> DaemonResult {
+) -> Result<(), PortError> {
     let role = LockstepRole::Planner.code();
     let process_id = std::process::id().into();
     let mut greeting = Some(Greeting::new(LockstepRole::Planner));
@@ -206,9 +206,7 @@ fn run_lockstep(
             samples.iter().map(|s| (s.sequence, s.last_released_request_id)).collect();
         releases.sort_unstable();
         for (_, released) in releases {
-            pending
-                .take_released(released, || Ok(control.receive()?.map(|r| *r)), &mut take)
-                .map_err(|e: Box<dyn std::error::Error>| e)?;
+            pending.take_released(released, || Ok(control.receive()?.map(|r| *r)), &mut take)?;
         }
         cell.drain_reports()?;
         for sample in samples.drain(..) {
@@ -243,7 +241,7 @@ impl LockstepMotion {
         prefix: &str,
         drive: &Subscriber<DriveCommand>,
         sequence: u64,
-    ) -> DaemonResult {
+    ) -> Result<(), PortError> {
         let mut waiter = Waiter::new();
         let mut noted = false;
         loop {
@@ -278,7 +276,7 @@ impl LockstepMotion {
         planner: &mut Planner,
         out: &mut Vec<Output>,
         periods: u64,
-    ) -> DaemonResult {
+    ) -> Result<(), PortError> {
         let was_silent = self.silent();
         self.periods_since_status += periods;
         while let Some(m) = sub.receive()? {
@@ -331,7 +329,7 @@ impl MotionWatch {
         sub: &Subscriber<MotionStatus>,
         planner: &mut Planner,
         out: &mut Vec<Output>,
-    ) -> DaemonResult {
+    ) -> Result<(), PortError> {
         while let Some(m) = sub.receive()? {
             planner.on_motion_status(&m, out);
             self.heard = Instant::now();

@@ -11,7 +11,7 @@ use cell_runtime::lockstep::Waiter;
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::{ControlRequest, DriveCommand, LockstepAck, LockstepRole};
-use cell_shared::services;
+use cell_shared::services::{self, PortError};
 use plant_sim::barrier::Barrier;
 use plant_sim::runner::{Pacer, Runner};
 use plant_sim::PlantInputs;
@@ -132,7 +132,11 @@ fn run(config: &CellConfig) -> DaemonResult {
 
 /// Lockstep start-up: waits until motion and the planner have greeted, so neither misses
 /// the first sample.
-fn await_participants(acks: &AckSubscriber, barrier: &mut Barrier, progress: &AtomicU64) -> DaemonResult {
+fn await_participants(
+    acks: &AckSubscriber,
+    barrier: &mut Barrier,
+    progress: &AtomicU64,
+) -> Result<(), PortError> {
     let mut waiter = Waiter::new();
     let mut next_note = Duration::from_secs(5);
     while !barrier.all_present() && !process::termination_requested() {
@@ -161,7 +165,7 @@ fn await_answers(
     drive: &DriveSubscriber,
     acks: &AckSubscriber,
     barrier: &mut Barrier,
-) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
+) -> Result<Option<DriveCommand>, PortError> {
     let mut answer = None;
     let mut waiter = Waiter::new();
     let mut noted = false;
@@ -206,17 +210,12 @@ fn step_on_without_the_dead(prefix: &str, barrier: &mut Barrier, roles: Vec<Lock
     }
 }
 
-type DriveSubscriber =
-    iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, DriveCommand, ()>;
-
-type AckSubscriber = iceoryx2::port::subscriber::Subscriber<iceoryx2::service::ipc::Service, LockstepAck, ()>;
+type DriveSubscriber = services::Subscriber<DriveCommand>;
+type AckSubscriber = services::Subscriber<LockstepAck>;
 
 /// Drains the drive service; returns the newest command that answers `sequence`. Older
 /// answers are discarded (they arrived too late to matter).
-fn latest_answer(
-    drive: &DriveSubscriber,
-    sequence: u64,
-) -> Result<Option<DriveCommand>, Box<dyn std::error::Error>> {
+fn latest_answer(drive: &DriveSubscriber, sequence: u64) -> Result<Option<DriveCommand>, PortError> {
     let mut found = None;
     while let Some(cmd) = drive.receive()? {
         if cmd.answers_sequence == sequence {

@@ -9,6 +9,7 @@ use clap::{CommandFactory, FromArgMatches, Parser};
 use crate::process;
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
+use cell_shared::services::{OpenError, PortCreateError, PortError};
 
 #[derive(Parser)]
 #[command(version)]
@@ -64,14 +65,61 @@ fn report_running_config(dir: &Path, role: &str, config: &CellConfig) {
     }
 }
 
-pub type DaemonResult = Result<(), Box<dyn std::error::Error>>;
+/// Why a cell daemon stopped on an error: its node, a port it could not create, or a port
+/// that failed in its loop; iceoryx2's error is kept as the source of each.
+#[derive(Debug)]
+pub enum DaemonError {
+    Node(OpenError),
+    Port(PortCreateError),
+    Loop(PortError),
+}
+
+impl From<OpenError> for DaemonError {
+    fn from(e: OpenError) -> Self {
+        Self::Node(e)
+    }
+}
+
+impl From<PortCreateError> for DaemonError {
+    fn from(e: PortCreateError) -> Self {
+        Self::Port(e)
+    }
+}
+
+impl From<PortError> for DaemonError {
+    fn from(e: PortError) -> Self {
+        Self::Loop(e)
+    }
+}
+
+impl core::fmt::Display for DaemonError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Node(e) => e.fmt(f),
+            Self::Port(e) => e.fmt(f),
+            Self::Loop(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for DaemonError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Node(e) => Some(e),
+            Self::Port(e) => Some(e),
+            Self::Loop(e) => Some(e),
+        }
+    }
+}
+
+pub type DaemonResult = Result<(), DaemonError>;
 
 /// Parses the command line, loads and validates the configuration, sets up logging and
 /// the termination flag, then runs `body`. Never returns.
-pub fn run_daemon(
+pub fn run_daemon<E: core::fmt::Display>(
     name: &'static str,
     about: &'static str,
-    body: impl FnOnce(&CellConfig) -> DaemonResult,
+    body: impl FnOnce(&CellConfig) -> Result<(), E>,
 ) -> ! {
     let matches = DaemonArgs::command().name(name).about(about).get_matches();
     let args = DaemonArgs::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());

@@ -16,9 +16,11 @@ use crate::messages::*;
 mod numbered;
 mod open_error;
 mod port_error;
+mod ports;
 pub use numbered::{Numbered, NumberedPublisher};
 pub use open_error::OpenError;
 pub use port_error::PortCreateError;
+pub use ports::{Listener, Notifier, PortError, Publisher, Subscriber};
 
 /// Publish-subscribe QoS of one topic.
 #[derive(Debug, Clone, Copy)]
@@ -130,6 +132,7 @@ impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
         self.open(node, prefix)?
             .subscriber_builder()
             .create()
+            .map(|inner| Subscriber::new(inner, port))
             .map_err(|source| PortCreateError::Subscriber { port, source })
     }
 
@@ -142,14 +145,10 @@ impl<T: Debug + ZeroCopySend + 'static> Topic<T> {
         self.open(node, prefix)?
             .publisher_builder()
             .create()
+            .map(|inner| Publisher::new(inner, port))
             .map_err(|source| PortCreateError::Publisher { port, source })
     }
 }
-
-/// A subscriber of the cell's services.
-pub type Subscriber<T> = iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>;
-/// A publisher of the cell's services.
-pub type Publisher<T> = iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>;
 
 /// The payload of one of the cell's topics, whose ports are built in this crate, once per
 /// type. iceoryx2's service and port builders are generic over the payload, and a crate
@@ -239,28 +238,22 @@ impl<T: Payload + Numbered> Topic<T> {
 
 impl Wakeup {
     /// A listener for this wake-up, the service opened (or created) first.
-    pub fn listener(
-        &self,
-        node: &Node<ipc::Service>,
-        prefix: &str,
-    ) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, PortCreateError> {
+    pub fn listener(&self, node: &Node<ipc::Service>, prefix: &str) -> Result<Listener, PortCreateError> {
         let port = self.suffix;
         self.open(node, prefix)?
             .listener_builder()
             .create()
+            .map(|inner| Listener::new(inner, port))
             .map_err(|source| PortCreateError::Listener { port, source })
     }
 
     /// A notifier of this wake-up, the service opened (or created) first.
-    pub fn notifier(
-        &self,
-        node: &Node<ipc::Service>,
-        prefix: &str,
-    ) -> Result<iceoryx2::port::notifier::Notifier<ipc::Service>, PortCreateError> {
+    pub fn notifier(&self, node: &Node<ipc::Service>, prefix: &str) -> Result<Notifier, PortCreateError> {
         let port = self.suffix;
         self.open(node, prefix)?
             .notifier_builder()
             .create()
+            .map(|inner| Notifier::new(inner, port))
             .map_err(|source| PortCreateError::Notifier { port, source })
     }
 

@@ -5,8 +5,7 @@
 use core::cell::Cell;
 use core::fmt::Debug;
 
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::SendError;
+use super::ports::{PortError, Publisher};
 use iceoryx2::prelude::*;
 
 use crate::messages::{CycleEvent, MotionStatus, PlannerStatus, PlantStatus, RecorderStatus};
@@ -33,18 +32,18 @@ numbered!(CycleEvent, MotionStatus, PlannerStatus, PlantStatus, RecorderStatus);
 
 /// An iceoryx2 publisher that stamps each message with its count (1 for the first).
 pub struct NumberedPublisher<T: Numbered> {
-    inner: Publisher<ipc::Service, T, ()>,
+    inner: Publisher<T>,
     sent: Cell<u64>,
 }
 
 impl<T: Numbered> NumberedPublisher<T> {
     /// Numbers what `inner` sends from 1 (see `Topic::numbered_publisher`).
-    pub fn new(inner: Publisher<ipc::Service, T, ()>) -> Self {
+    pub fn new(inner: Publisher<T>) -> Self {
         Self { inner, sent: Cell::new(0) }
     }
 
     /// Sends `message` numbered; a message that could not be sent leaves no gap behind.
-    pub fn send(&self, mut message: T) -> Result<(), SendError> {
+    pub fn send(&self, mut message: T) -> Result<(), PortError> {
         let count = self.sent.get() + 1;
         message.set_published(count);
         self.inner.send_copy(message)?;

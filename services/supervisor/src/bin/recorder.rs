@@ -1,7 +1,6 @@
 //! `recorder`: the daemon that records every cycle of the cell (`supervisor::keeper`).
 //! Started by `supervisor up` and `run` with the other daemons, or by its own systemd unit.
 
-use cell_runtime::daemon::DaemonResult;
 use cell_runtime::process;
 use cell_shared::config::CellConfig;
 
@@ -13,7 +12,7 @@ fn main() {
     )
 }
 
-fn run(config: &CellConfig) -> DaemonResult {
+fn run(config: &CellConfig) -> Result<(), String> {
     let mut keeper = supervisor::keeper::Keeper::open(config)?;
     process::notify_systemd("READY=1");
     tracing::info!(prefix = %config.cell.prefix, runs_dir = %config.supervisor.runs_dir, "recorder running");

@@ -18,7 +18,6 @@ use std::path::{Path, PathBuf};
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{ControlRequest, SensorSample};
 use cell_shared::services::{self, Topic};
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use typed::{PlantClock, Recorded};
 
@@ -99,7 +98,7 @@ struct TopicTap<T: Debug + ZeroCopySend + 'static> {
     sequence: u32,
     gaps: SequenceGaps,
     suffix: &'static str,
-    sub: Subscriber<ipc::Service, T, ()>,
+    sub: services::Subscriber<T>,
     /// Sensor samples set the clock the others are placed on.
     observe: fn(&mut PlantClock, &T),
 }
