@@ -3,6 +3,7 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::{
     ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, ImpulseReport,
 };
+use cell_shared::period_order::{self, MotionInput, PlannerInput};
 use planner::cycle::{Output, Planner};
 use plant_sim::Plant;
 
@@ -13,10 +14,7 @@ use crate::ClosedLoop;
 pub use cell_shared::services::SETTLE_PERIODS;
 
 /// The whole cell in one process: the closed loop and the planner, each period's messages
-/// delivered in the order the lockstep daemons see them (`plant_sim::barrier`): motion takes
-/// the control request the sample lets through, the planner's cycle events and impulses of
-/// the period before (refusing some), and the sample; then the planner takes motion's
-/// status (when one is due), the request, motion's reports and the sample, and decides.
+/// delivered in the order the lockstep daemons take them ([`period_order`]).
 #[derive(Clone)]
 pub struct Lab {
     pub servo: ClosedLoop,
@@ -52,33 +50,57 @@ impl Lab {
     /// it is then.
     pub fn step(&mut self, mut on_event: impl FnMut(&CycleEvent, &Plant)) {
         let request = self.control.take();
-        let axis = &mut self.servo.axis;
-        if let Some(report) = request.as_ref().and_then(|r| axis.handle_control(r)) {
-            self.reports.push(report);
-        }
-        for item in &self.decided {
-            if let Output::Event(event) = item {
-                axis.handle_cycle_event(event);
-                on_event(event, &self.servo.plant);
+        let mut sample = None;
+        for input in period_order::MOTION {
+            let axis = &mut self.servo.axis;
+            match input {
+                MotionInput::ReleasedRequest => {
+                    self.reports.extend(request.as_ref().and_then(|r| axis.handle_control(r)));
+                }
+                MotionInput::CycleEvents => {
+                    for item in &self.decided {
+                        if let Output::Event(event) = item {
+                            axis.handle_cycle_event(event);
+                            on_event(event, &self.servo.plant);
+                        }
+                    }
+                }
+                MotionInput::Impulses => {
+                    for item in self.decided.drain(..) {
+                        if let Output::Impulse(cmd) = item {
+                            self.reports.extend(axis.handle_impulse(&cmd));
+                        }
+                    }
+                }
+                MotionInput::Sample => {
+                    let s = self.servo.step();
+                    self.reports.extend(self.servo.out.report);
+                    sample = Some(s);
+                }
             }
         }
-        for item in self.decided.drain(..) {
-            if let Output::Impulse(cmd) = item {
-                self.reports.extend(axis.handle_impulse(&cmd));
+        let sample = sample.expect("motion's order ends with the sample");
+        for input in period_order::PLANNER {
+            let out = &mut self.deciding;
+            match input {
+                PlannerInput::MotionStatus => {
+                    if self.servo.axis.status_due(sample.sequence) {
+                        self.planner.on_motion_status(&self.servo.axis.status(false), out);
+                    }
+                }
+                PlannerInput::ReleasedRequests => {
+                    if let Some(request) = &request {
+                        self.planner.on_control(request, out);
+                    }
+                }
+                PlannerInput::Reports => {
+                    for report in self.reports.drain(..) {
+                        self.planner.on_report(&report, out);
+                    }
+                }
+                PlannerInput::Samples => self.planner.on_sample(&sample, out),
             }
         }
-        let sample = self.servo.step();
-        self.reports.extend(self.servo.out.report);
-        if self.servo.axis.status_due(sample.sequence) {
-            self.planner.on_motion_status(&self.servo.axis.status(false), &mut self.deciding);
-        }
-        if let Some(request) = request {
-            self.planner.on_control(&request, &mut self.deciding);
-        }
-        for report in self.reports.drain(..) {
-            self.planner.on_report(&report, &mut self.deciding);
-        }
-        self.planner.on_sample(&sample, &mut self.deciding);
         std::mem::swap(&mut self.decided, &mut self.deciding);
     }
 

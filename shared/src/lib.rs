@@ -9,6 +9,7 @@ pub mod config;
 pub mod exit;
 pub mod geometry;
 pub mod messages;
+pub mod period_order;
 pub mod probe;
 pub mod request_order;
 pub mod services;

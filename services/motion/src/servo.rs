@@ -14,6 +14,7 @@ use core::time::Duration;
 use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
+use cell_shared::period_order::{self, MotionInput};
 use cell_shared::services::{
     self, Listener, Notifier, NumberedPublisher, PortCreateError, PortError, Publisher, Subscriber,
 };
@@ -21,6 +22,14 @@ use iceoryx2::prelude::*;
 
 use crate::timing::LoopTiming;
 use crate::{Axis, AxisOutput};
+
+/// How a period of the loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Period {
+    Served,
+    /// Shutting down, the sensor went silent: nothing left to bring to rest.
+    LastOfShutdown,
+}
 
 /// Lockstep: how often motion re-publishes its status while the plant holds its clock.
 const HELD_STATUS_INTERVAL: Duration = Duration::from_millis(100);
@@ -189,22 +198,8 @@ impl Servo {
                     _ => newest = Some(*sample),
                 }
             }
-            self.drain_commands(ports, newest.as_ref())?;
-            match newest {
-                Some(sample) => self.answer(ports, &sample, woke_ns, &clock_ns)?,
-                None if self.plant_gone
-                    || woke_ns.saturating_sub(self.last_sample_ns) >= self.sensor_timeout_ns =>
-                {
-                    if let Some(report) = self.axis.on_sensor_timeout() {
-                        self.publish_report(ports, report)?;
-                    }
-                    if self.shutting_down {
-                        return self.publish_status(ports); // nothing left to bring to rest
-                    }
-                    self.last_sample_ns = woke_ns;
-                    self.publish_status(ports)?;
-                }
-                None => {}
+            if self.take_period(ports, newest.as_ref(), woke_ns, &clock_ns)? == Period::LastOfShutdown {
+                return Ok(());
             }
         }
     }
@@ -234,10 +229,57 @@ impl Servo {
         Ok(())
     }
 
-    /// Supervisor requests, cycle events and impulses. Under the lockstep clock only the
-    /// control requests `sample` lets through are read (and none without a sample, unless
-    /// the plant is gone): each takes effect at the same simulated instant every run.
-    fn drain_commands(&mut self, ports: &ServoPorts, sample: Option<&SensorSample>) -> Result<(), PortError> {
+    /// One period's inputs in the lockstep order ([`period_order::MOTION`]; the real-time
+    /// loop takes them in the same order): supervisor requests, cycle events, impulses, and
+    /// the newest sample, answered (or, none for too long, the sensor timeout).
+    fn take_period(
+        &mut self,
+        ports: &ServoPorts,
+        sample: Option<&SensorSample>,
+        woke_ns: u64,
+        clock_ns: &impl Fn() -> u64,
+    ) -> Result<Period, PortError> {
+        for input in period_order::MOTION {
+            match input {
+                MotionInput::ReleasedRequest => self.take_requests(ports, sample)?,
+                MotionInput::CycleEvents => {
+                    while let Some(event) = ports.cycles.receive()? {
+                        self.axis.handle_cycle_event(&event);
+                    }
+                }
+                MotionInput::Impulses => {
+                    while let Some(cmd) = ports.impulses.receive()? {
+                        if let Some(refusal) = self.axis.handle_impulse(&cmd) {
+                            self.publish_report(ports, refusal)?;
+                        }
+                    }
+                }
+                MotionInput::Sample => match sample {
+                    Some(sample) => self.answer(ports, sample, woke_ns, clock_ns)?,
+                    None if self.plant_gone
+                        || woke_ns.saturating_sub(self.last_sample_ns) >= self.sensor_timeout_ns =>
+                    {
+                        if let Some(report) = self.axis.on_sensor_timeout() {
+                            self.publish_report(ports, report)?;
+                        }
+                        if self.shutting_down {
+                            self.publish_status(ports)?;
+                            return Ok(Period::LastOfShutdown); // nothing left to bring to rest
+                        }
+                        self.last_sample_ns = woke_ns;
+                        self.publish_status(ports)?;
+                    }
+                    None => {}
+                },
+            }
+        }
+        Ok(Period::Served)
+    }
+
+    /// The control requests of this period. Under the lockstep clock only those `sample`
+    /// lets through are read (and none without a sample, unless the plant is gone): each
+    /// takes effect at the same simulated instant every run.
+    fn take_requests(&mut self, ports: &ServoPorts, sample: Option<&SensorSample>) -> Result<(), PortError> {
         if self.realtime_clock || self.plant_gone {
             while let Some(request) = ports.control.receive()? {
                 self.on_control(ports, &request)?;
@@ -250,14 +292,6 @@ impl Servo {
                 |request| self.on_control(ports, request),
             )?;
             self.pending_requests = pending;
-        }
-        while let Some(event) = ports.cycles.receive()? {
-            self.axis.handle_cycle_event(&event);
-        }
-        while let Some(cmd) = ports.impulses.receive()? {
-            if let Some(refusal) = self.axis.handle_impulse(&cmd) {
-                self.publish_report(ports, refusal)?;
-            }
         }
         Ok(())
     }

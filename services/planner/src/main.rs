@@ -11,6 +11,7 @@ use cell_runtime::lockstep::{Greeting, PendingRequests, Waiter};
 use cell_runtime::process;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::messages::*;
+use cell_shared::period_order::{self, PlannerInput};
 use cell_shared::services::{self, NumberedPublisher, PortError, Publisher, Subscriber};
 use planner::cycle::{Output, Planner};
 
@@ -159,9 +160,9 @@ fn run_realtime(
     Ok(())
 }
 
-/// Lockstep: for each sample, motion's answer first, then motion's status, the control
-/// requests the sample lets through, motion's reports and the sample itself; the decisions
-/// are published and the sample acknowledged.
+/// Lockstep: for each sample, motion's answer first, then the planner's inputs in the
+/// lockstep order ([`period_order::PLANNER`]); the decisions are published and the sample
+/// acknowledged.
 fn run_lockstep(
     cell: &mut Cell,
     prefix: &str,
@@ -193,24 +194,35 @@ fn run_lockstep(
         greeting = None;
         waiter = Waiter::new();
         motion.await_answer(prefix, drive, newest)?;
-        motion.poll_status(&cell.ports.motion_status, cell.planner, &mut cell.out, samples.len() as u64)?;
-        let control = &cell.ports.control;
         let mut answered = false;
-        let mut take = |request: &ControlRequest| {
-            on_control(cell.planner, &mut cell.out, request);
-            answered = true;
-            Ok(())
-        };
-        // Each sample lets one request through: every sample's, in the plant's order.
-        let mut releases: Vec<(u64, u64)> =
-            samples.iter().map(|s| (s.sequence, s.last_released_request_id)).collect();
-        releases.sort_unstable();
-        for (_, released) in releases {
-            pending.take_released(released, || Ok(control.receive()?.map(|r| *r)), &mut take)?;
-        }
-        cell.drain_reports()?;
-        for sample in samples.drain(..) {
-            cell.on_sample(&sample);
+        for input in period_order::PLANNER {
+            match input {
+                PlannerInput::MotionStatus => {
+                    let periods = samples.len() as u64;
+                    motion.poll_status(&cell.ports.motion_status, cell.planner, &mut cell.out, periods)?;
+                }
+                PlannerInput::ReleasedRequests => {
+                    let control = &cell.ports.control;
+                    let mut take = |request: &ControlRequest| {
+                        on_control(cell.planner, &mut cell.out, request);
+                        answered = true;
+                        Ok(())
+                    };
+                    // Each sample lets one request through: every sample's, in the plant's order.
+                    let mut releases: Vec<(u64, u64)> =
+                        samples.iter().map(|s| (s.sequence, s.last_released_request_id)).collect();
+                    releases.sort_unstable();
+                    for (_, released) in releases {
+                        pending.take_released(released, || Ok(control.receive()?.map(|r| *r)), &mut take)?;
+                    }
+                }
+                PlannerInput::Reports => cell.drain_reports()?,
+                PlannerInput::Samples => {
+                    for sample in samples.drain(..) {
+                        cell.on_sample(&sample);
+                    }
+                }
+            }
         }
         cell.publish()?;
         if answered {
