@@ -93,8 +93,8 @@ pub struct Axis {
     /// The state the last status published said.
     reported_state: Option<AxisState>,
     /// On the fly: the slide position behind which (toward home) the tip is outside the
-    /// circle the turning part sweeps, as the last job said (where it waited to strike);
-    /// home until a job of this part says.
+    /// circle the turning part sweeps, as the last impulse said (where it waited to strike);
+    /// home until an impulse of this part says.
     clear_line_m: f64,
 }
 
@@ -214,14 +214,17 @@ impl Axis {
                 if matches!(self.phase, Phase::Standstill | Phase::Park { .. }) {
                     self.go_home_if_away();
                 }
-                if matches!(self.phase, Phase::Disabled | Phase::Standstill | Phase::Retract { job: None }) {
+                if matches!(
+                    self.phase,
+                    Phase::Disabled | Phase::Standstill | Phase::Retract { impulse: None }
+                ) {
                     return None;
                 }
                 if matches!(self.phase, Phase::ErrorStop { .. }) {
                     return None;
                 }
                 let deceleration_m_per_s2 = self.plan_stop_between_samples();
-                self.end_job(
+                self.end_impulse(
                     Phase::Stopping { deceleration_m_per_s2, settled: 0 },
                     ImpulseOutcome::Failed,
                     Reason::Aborted,
@@ -233,7 +236,7 @@ impl Axis {
                     // Re-enable where the slide is now (it may have moved since the stop).
                     let slide_m = self.guard.latest().map_or(self.home_m, |m| m.slide_m);
                     self.controller.rebase_at_rest(slide_m);
-                    self.enter(Phase::Retract { job: None });
+                    self.enter(Phase::Retract { impulse: None });
                 }
                 None
             }
@@ -277,7 +280,7 @@ impl Axis {
     fn go_home_if_away(&mut self) {
         let slide_m = self.controller.reference().position_m;
         if (slide_m - self.home_m).abs() > HOME_TOLERANCE_M {
-            self.enter(Phase::Retract { job: None });
+            self.enter(Phase::Retract { impulse: None });
         }
     }
 
@@ -299,7 +302,7 @@ impl Axis {
         let table_now = self.guard.latest().map_or(0.0, |m| m.table_rad);
         self.last_strike_number = cmd.strike_number;
         let on_the_fly = cmd.table_velocity_rad_per_s != 0.0;
-        let job = RunningImpulse {
+        let impulse = RunningImpulse {
             cmd: *cmd,
             // Stopped: the shortest way round to the commanded orientation. On the fly: the
             // orientation, whichever revolution comes first.
@@ -319,10 +322,10 @@ impl Axis {
         if on_the_fly {
             // The table comes to the strike's speed while the slide approaches.
             self.table.standstill_rad_per_s = cmd.table_velocity_rad_per_s;
-            self.clear_line_m = self.approach_end_m(&job);
-            self.enter(Phase::Approach { job });
+            self.clear_line_m = self.approach_end_m(&impulse);
+            self.enter(Phase::Approach { impulse });
         } else {
-            self.enter(Phase::Aligning { job, aligned_periods: 0 });
+            self.enter(Phase::Aligning { impulse, aligned_periods: 0 });
         }
         None
     }
@@ -429,10 +432,12 @@ impl Axis {
     /// stop at the error-stop deceleration.
     fn hold_limit_m(&self) -> f64 {
         match &self.phase {
-            Phase::Approach { job } | Phase::AwaitingAngle { job, .. } => self.approach_end_m(job),
-            Phase::Strike { job, .. } => job.cmd.expected_contact_m + self.limits.contact_search_m,
-            Phase::Push { job } | Phase::Drive { job, .. } => {
-                job.cmd.expected_contact_m + job.cmd.push_distance_m
+            Phase::Approach { impulse } | Phase::AwaitingAngle { impulse, .. } => {
+                self.approach_end_m(impulse)
+            }
+            Phase::Strike { impulse, .. } => impulse.cmd.expected_contact_m + self.limits.contact_search_m,
+            Phase::Push { impulse } | Phase::Drive { impulse, .. } => {
+                impulse.cmd.expected_contact_m + impulse.cmd.push_distance_m
             }
             Phase::Retract { .. } => self.home_m,
             Phase::Park { target_m, .. } => *target_m,

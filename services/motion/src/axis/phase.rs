@@ -30,43 +30,43 @@ pub enum Phase {
     Disabled,
     Standstill,
     Aligning {
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         aligned_periods: u32,
     },
     Approach {
-        job: RunningImpulse,
+        impulse: RunningImpulse,
     },
     /// On the fly: holding at the run-up's start, the table turning, until a run-up of
     /// `run_up_periods` would meet the part at the strike's angle.
     AwaitingAngle {
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         run_up_periods: u32,
     },
     Strike {
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         detector: ContactDetector,
     },
     Push {
-        job: RunningImpulse,
+        impulse: RunningImpulse,
     },
-    /// Driving at the job's velocity to its planned position, through any contacts;
+    /// Driving at the impulse's velocity to its planned position, through any contacts;
     /// `detector` places the first one for the report.
     Drive {
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         detector: ContactDetector,
     },
     /// Samples stopped in the run-up too close to the part for the contact detector, which
     /// starts afresh after a gap, to be ready again: brake to rest, then approach the
     /// run-up's start again and strike anew (on the fly, a revolution later).
     Rerun {
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         settled: SettledPeriods,
     },
-    /// After a contact (the job goes on to the retract; the first braking periods still place
+    /// After a contact (the impulse goes on to the retract; the first braking periods still place
     /// the contact's onset: `onset` until they have) or after a failed strike (already
     /// reported).
     Brake {
-        job: Option<RunningImpulse>,
+        impulse: Option<RunningImpulse>,
         onset: Option<ContactDetector>,
         settled: SettledPeriods,
     },
@@ -76,7 +76,7 @@ pub enum Phase {
         settled: SettledPeriods,
     },
     Retract {
-        job: Option<RunningImpulse>,
+        impulse: Option<RunningImpulse>,
     },
     /// After an impulse told to park: the slide moves to its park outside the part's swept
     /// circle, the table turning at the strike's speed (still after a push); the next
@@ -113,34 +113,34 @@ impl Phase {
     }
 
     /// The impulse in progress, if any (a state change then reports or carries it on).
-    pub fn job(&self) -> Option<RunningImpulse> {
+    pub fn impulse(&self) -> Option<RunningImpulse> {
         match self {
-            Phase::Aligning { job, .. }
-            | Phase::Approach { job }
-            | Phase::AwaitingAngle { job, .. }
-            | Phase::Rerun { job, .. }
-            | Phase::Strike { job, .. }
-            | Phase::Drive { job, .. }
-            | Phase::Push { job } => Some(*job),
-            Phase::Brake { job, .. } | Phase::Retract { job } => *job,
+            Phase::Aligning { impulse, .. }
+            | Phase::Approach { impulse }
+            | Phase::AwaitingAngle { impulse, .. }
+            | Phase::Rerun { impulse, .. }
+            | Phase::Strike { impulse, .. }
+            | Phase::Drive { impulse, .. }
+            | Phase::Push { impulse } => Some(*impulse),
+            Phase::Brake { impulse, .. } | Phase::Retract { impulse } => *impulse,
             _ => None,
         }
     }
 
     /// Charges one period to the impulse in progress, under its state's heading.
     pub fn charge_period(&mut self, period_s: f64) {
-        let (job, slot) = match self {
-            Phase::Aligning { job, .. } | Phase::AwaitingAngle { job, .. } => (job, 0),
-            Phase::Approach { job } => (job, 1),
-            Phase::Strike { job, .. }
-            | Phase::Drive { job, .. }
-            | Phase::Push { job }
-            | Phase::Rerun { job, .. } => (job, 2),
-            Phase::Brake { job: Some(job), .. } => (job, 2),
-            Phase::Retract { job: Some(job) } => (job, 3),
+        let (impulse, slot) = match self {
+            Phase::Aligning { impulse, .. } | Phase::AwaitingAngle { impulse, .. } => (impulse, 0),
+            Phase::Approach { impulse } => (impulse, 1),
+            Phase::Strike { impulse, .. }
+            | Phase::Drive { impulse, .. }
+            | Phase::Push { impulse }
+            | Phase::Rerun { impulse, .. } => (impulse, 2),
+            Phase::Brake { impulse: Some(impulse), .. } => (impulse, 2),
+            Phase::Retract { impulse: Some(impulse) } => (impulse, 3),
             _ => return,
         };
-        let t = &mut job.report.times;
+        let t = &mut impulse.report.times;
         *[&mut t.aligning_s, &mut t.approach_s, &mut t.strike_s, &mut t.retract_s][slot] += period_s;
     }
 

@@ -40,36 +40,38 @@ impl Axis {
                 self.table.hold_rad = m.table_rad;
                 self.table.standstill_rad_per_s
             }
-            Phase::Aligning { job, aligned_periods } => self.step_aligning(job, aligned_periods, m, out),
-            Phase::Approach { job } => {
-                self.step_approach(job, m);
-                self.job_table_velocity(&job, m)
+            Phase::Aligning { impulse, aligned_periods } => {
+                self.step_aligning(impulse, aligned_periods, m, out)
             }
-            Phase::AwaitingAngle { job, run_up_periods } => {
-                self.step_awaiting_angle(job, run_up_periods, m, out);
-                self.job_table_velocity(&job, m)
+            Phase::Approach { impulse } => {
+                self.step_approach(impulse, m);
+                self.impulse_table_velocity(&impulse, m)
             }
-            Phase::Strike { job, detector } => {
-                self.step_strike(job, detector, m, out);
-                self.job_table_velocity(&job, m)
+            Phase::AwaitingAngle { impulse, run_up_periods } => {
+                self.step_awaiting_angle(impulse, run_up_periods, m, out);
+                self.impulse_table_velocity(&impulse, m)
             }
-            Phase::Push { job } => {
-                self.step_push(job, m);
-                self.job_table_velocity(&job, m)
+            Phase::Strike { impulse, detector } => {
+                self.step_strike(impulse, detector, m, out);
+                self.impulse_table_velocity(&impulse, m)
             }
-            Phase::Drive { job, detector } => {
-                self.step_drive(job, detector, m);
-                self.job_table_velocity(&job, m)
+            Phase::Push { impulse } => {
+                self.step_push(impulse, m);
+                self.impulse_table_velocity(&impulse, m)
             }
-            Phase::Brake { job, onset, settled } => self.step_brake(job, onset, settled, m, out),
-            Phase::Rerun { job, settled } => {
+            Phase::Drive { impulse, detector } => {
+                self.step_drive(impulse, detector, m);
+                self.impulse_table_velocity(&impulse, m)
+            }
+            Phase::Brake { impulse, onset, settled } => self.step_brake(impulse, onset, settled, m, out),
+            Phase::Rerun { impulse, settled } => {
                 let mut settled = settled;
                 if self.stop_settled(self.limits.brake_deceleration_m_per_s2, &mut settled, m) {
-                    self.enter(Phase::Approach { job });
+                    self.enter(Phase::Approach { impulse });
                 } else {
-                    self.phase = Phase::Rerun { job, settled };
+                    self.phase = Phase::Rerun { impulse, settled };
                 }
-                self.job_table_velocity(&job, m)
+                self.impulse_table_velocity(&impulse, m)
             }
             Phase::Stopping { deceleration_m_per_s2, settled } => {
                 let mut settled = settled;
@@ -78,7 +80,7 @@ impl Axis {
                 // leaves as soon as it has stopped, without waiting to settle.
                 let in_the_parts_way = !self.out_of_the_parts_way();
                 if settled_now || in_the_parts_way && self.controller.reference().velocity_m_per_s == 0.0 {
-                    self.enter(Phase::Retract { job: None });
+                    self.enter(Phase::Retract { impulse: None });
                 } else {
                     self.phase = Phase::Stopping { deceleration_m_per_s2, settled };
                 }
@@ -86,7 +88,7 @@ impl Axis {
             }
             Phase::Retract { .. } => {
                 if self.move_slide_to(self.home_m) {
-                    out.report = self.end_job(Phase::Standstill, ImpulseOutcome::Completed, Reason::None);
+                    out.report = self.end_impulse(Phase::Standstill, ImpulseOutcome::Completed, Reason::None);
                 }
                 // After an abort, a failure or a reset the tip may be near the part: the
                 // table waits for it to be home.
@@ -107,9 +109,9 @@ impl Axis {
 
     /// The table's set-point while an impulse runs: on the fly, its strike's speed; stopped,
     /// holding the strike's angle.
-    fn job_table_velocity(&self, job: &RunningImpulse, m: &Measured) -> f64 {
-        if job.on_the_fly() {
-            job.cmd.table_velocity_rad_per_s
+    fn impulse_table_velocity(&self, impulse: &RunningImpulse, m: &Measured) -> f64 {
+        if impulse.on_the_fly() {
+            impulse.cmd.table_velocity_rad_per_s
         } else {
             self.table.velocity_to(self.table.hold_rad, m)
         }
@@ -145,7 +147,7 @@ impl Axis {
         self.controller.rebase_at_rest(m.slide_m);
         self.table.hold_rad = m.table_rad;
         if (m.slide_m - self.home_m).abs() > HOME_TOLERANCE_M {
-            self.enter(Phase::Retract { job: None });
+            self.enter(Phase::Retract { impulse: None });
         } else {
             self.enter(Phase::Standstill);
         }
@@ -154,74 +156,74 @@ impl Axis {
 
     fn step_aligning(
         &mut self,
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         aligned_periods: u32,
         m: &Measured,
         out: &mut AxisOutput,
     ) -> f64 {
         self.hold_slide();
-        let target = job.table_target_rad;
+        let target = impulse.table_target_rad;
         self.table.hold_rad = target;
         let aligned_periods = if self.table.aligned(target, m) { aligned_periods + 1 } else { 0 };
         if aligned_periods >= ALIGN_SETTLE_PERIODS {
-            self.enter(Phase::Approach { job });
+            self.enter(Phase::Approach { impulse });
         } else if self.periods_in_state >= self.align_timeout_periods {
             out.report = self.fail_and_retract(Reason::AlignTimeout);
         } else {
-            self.phase = Phase::Aligning { job, aligned_periods };
+            self.phase = Phase::Aligning { impulse, aligned_periods };
         }
         self.table.velocity_to(target, m)
     }
 
     /// Where the approach ends: the run-up's start before the expected contact (on the fly,
     /// never closer to the part's swept circle than the park clearance).
-    pub(super) fn approach_end_m(&self, job: &RunningImpulse) -> f64 {
-        if job.on_the_fly() {
+    pub(super) fn approach_end_m(&self, impulse: &RunningImpulse) -> f64 {
+        if impulse.on_the_fly() {
             return self
                 .limits
-                .awaiting_position_m(job.cmd.expected_contact_m, job.cmd.strike_velocity_m_per_s);
+                .awaiting_position_m(impulse.cmd.expected_contact_m, impulse.cmd.strike_velocity_m_per_s);
         }
-        let run_up = if job.cmd.impulse_mode() == Some(ImpulseMode::Push) {
+        let run_up = if impulse.cmd.impulse_mode() == Some(ImpulseMode::Push) {
             self.limits.push_run_up_m()
         } else {
-            self.limits.strike_run_up_m(job.cmd.strike_velocity_m_per_s)
+            self.limits.strike_run_up_m(impulse.cmd.strike_velocity_m_per_s)
         };
-        job.cmd.expected_contact_m - run_up
+        impulse.cmd.expected_contact_m - run_up
     }
 
-    fn step_approach(&mut self, job: RunningImpulse, m: &Measured) {
+    fn step_approach(&mut self, impulse: RunningImpulse, m: &Measured) {
         let goal = Goal::Position {
-            target_m: self.approach_end_m(&job),
+            target_m: self.approach_end_m(&impulse),
             max_velocity_m_per_s: self.approach_velocity_m_per_s,
             acceleration_m_per_s2: self.approach_acceleration_m_per_s2,
         };
         if !self.controller.toward(goal) {
             return;
         }
-        if job.cmd.impulse_mode() == Some(ImpulseMode::Push) {
-            let mut job = job;
-            job.report.max_position_m = m.slide_m;
-            self.enter(Phase::Push { job });
-        } else if job.cmd.impulse_mode() == Some(ImpulseMode::Drive) {
-            self.enter(Phase::Drive { job, detector: ContactDetector::default() });
-        } else if job.on_the_fly() {
-            let run_up_periods = self.run_up_periods(&job);
-            self.enter(Phase::AwaitingAngle { job, run_up_periods });
+        if impulse.cmd.impulse_mode() == Some(ImpulseMode::Push) {
+            let mut impulse = impulse;
+            impulse.report.max_position_m = m.slide_m;
+            self.enter(Phase::Push { impulse });
+        } else if impulse.cmd.impulse_mode() == Some(ImpulseMode::Drive) {
+            self.enter(Phase::Drive { impulse, detector: ContactDetector::default() });
+        } else if impulse.on_the_fly() {
+            let run_up_periods = self.run_up_periods(&impulse);
+            self.enter(Phase::AwaitingAngle { impulse, run_up_periods });
         } else {
-            self.enter(Phase::Strike { job, detector: ContactDetector::default() });
+            self.enter(Phase::Strike { impulse, detector: ContactDetector::default() });
         }
     }
 
     /// Periods from the start of a run-up (at rest at the approach's end) until the
     /// reference reaches the expected contact: the reference generator itself, run ahead.
-    fn run_up_periods(&self, job: &RunningImpulse) -> u32 {
+    fn run_up_periods(&self, impulse: &RunningImpulse) -> u32 {
         let goal = Goal::Velocity {
-            target_m_per_s: job.cmd.strike_velocity_m_per_s,
+            target_m_per_s: impulse.cmd.strike_velocity_m_per_s,
             acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
         };
-        let mut reference = Reference::at_rest(self.approach_end_m(job));
+        let mut reference = Reference::at_rest(self.approach_end_m(impulse));
         let mut periods = 0;
-        while reference.position_m < job.cmd.expected_contact_m && periods < MAX_RUN_UP_PERIODS {
+        while reference.position_m < impulse.cmd.expected_contact_m && periods < MAX_RUN_UP_PERIODS {
             reference.advance(goal, self.period_s);
             periods += 1;
         }
@@ -235,42 +237,42 @@ impl Axis {
     /// first moves, and the slide follows it a period later.
     fn step_awaiting_angle(
         &mut self,
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         run_up_periods: u32,
         m: &Measured,
         out: &mut AxisOutput,
     ) {
         self.hold_slide();
-        let omega = job.cmd.table_velocity_rad_per_s;
+        let omega = impulse.cmd.table_velocity_rad_per_s;
         let revolution_s = TAU / omega.abs();
-        let ahead_rad = ((job.table_target_rad - m.table_rad) * omega.signum()).rem_euclid(TAU);
+        let ahead_rad = ((impulse.table_target_rad - m.table_rad) * omega.signum()).rem_euclid(TAU);
         let lead_s = (run_up_periods + 1) as f64 * self.period_s;
         let slack_s = (ahead_rad / omega.abs() - lead_s + 0.5 * self.period_s).rem_euclid(revolution_s);
         if TableAxis::at_speed(omega, m) && slack_s < self.period_s {
-            self.enter(Phase::Strike { job, detector: ContactDetector::default() });
+            self.enter(Phase::Strike { impulse, detector: ContactDetector::default() });
         } else if self.periods_in_state as f64 * self.period_s > AWAIT_REVOLUTIONS * revolution_s + 1.0 {
             // The table does not come to speed (or its encoder stopped): no timed strike.
             out.report = self.fail_and_retract(Reason::AlignTimeout);
         } else {
-            self.phase = Phase::AwaitingAngle { job, run_up_periods };
+            self.phase = Phase::AwaitingAngle { impulse, run_up_periods };
         }
     }
 
     fn step_strike(
         &mut self,
-        job: RunningImpulse,
+        impulse: RunningImpulse,
         mut detector: ContactDetector,
         m: &Measured,
         out: &mut AxisOutput,
     ) {
-        let v_strike = job.cmd.strike_velocity_m_per_s;
+        let v_strike = impulse.cmd.strike_velocity_m_per_s;
         // Where the drive's hold took the slide through a gap (see the gap check below).
         let held = self.controller.reference();
         let at_speed = self.controller.toward(Goal::Velocity {
             target_m_per_s: v_strike,
             acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
         });
-        let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
+        let near_part = m.slide_m >= impulse.cmd.expected_contact_m - self.limits.strike_margin_m;
         let period = self.strike_period(at_speed, near_part, m);
         // Samples missed near the part: the detector starts afresh, so a contact in the gap
         // is judged by where the drive's hold would have taken the slide.
@@ -280,52 +282,52 @@ impl Axis {
             && near_part
             && contact_in_gap(lag_m, held.velocity_m_per_s, gap, &self.detector)
         {
-            return self.brake_on_contact_in_a_gap(job, held.velocity_m_per_s, m);
+            return self.brake_on_contact_in_a_gap(impulse, held.velocity_m_per_s, m);
         }
-        if !period.contiguous && !near_part && self.detector_blind_at_contact(&job, m) {
-            let mut job = job;
-            job.reruns += 1;
+        if !period.contiguous && !near_part && self.detector_blind_at_contact(&impulse, m) {
+            let mut impulse = impulse;
+            impulse.reruns += 1;
             self.brake_from_the_slide(m);
-            self.enter(Phase::Rerun { job, settled: 0 });
+            self.enter(Phase::Rerun { impulse, settled: 0 });
             return;
         }
         if detector.alarm_just_raised() {
             // Coasted on for the period after the alarm: the contact is over now.
             detector.follow(period, &self.detector);
-            return self.brake_on_contact(job, detector, m);
+            return self.brake_on_contact(impulse, detector, m);
         }
         if detector.observe(period, &self.detector) {
             // Braking while the part is still being struck would take some of its impulse
             // (the plan assumed momentum and restitution alone).
             if !detector.hold_for_the_contact(&self.detector) {
-                return self.brake_on_contact(job, detector, m);
+                return self.brake_on_contact(impulse, detector, m);
             }
             // The rest of the contact: the slide coasts on at the velocity it has (friction
             // feed-forward alone; the strike reference would push it after the part).
             let coast =
                 Goal::Velocity { target_m_per_s: m.slide_velocity_m_per_s, acceleration_m_per_s2: 0.0 };
             self.follow_the_slide_toward(coast, m);
-            self.phase = Phase::Strike { job, detector };
+            self.phase = Phase::Strike { impulse, detector };
             return;
         }
         // Nothing there: brake before the next period would carry the tip past the search
         // window, so the slide stops within its braking distance of the window's end.
-        let search_end_m = job.cmd.expected_contact_m + self.limits.contact_search_m;
+        let search_end_m = impulse.cmd.expected_contact_m + self.limits.contact_search_m;
         if m.slide_m + m.slide_velocity_m_per_s.max(0.0) * self.period_s > search_end_m {
             out.report = self.fail_and_brake(Reason::NoContact, m);
             return;
         }
-        self.phase = Phase::Strike { job, detector };
+        self.phase = Phase::Strike { impulse, detector };
     }
 
     /// After a gap in the run-up (the detector starts afresh): whether the cruise left before
     /// the expected contact is too short for it to be ready. Not after [`MAX_RERUNS`] run-ups
     /// broken off already (a machine that stalls that often strikes as best it can).
-    fn detector_blind_at_contact(&self, job: &RunningImpulse, m: &Measured) -> bool {
-        let v = job.cmd.strike_velocity_m_per_s;
-        let left_m = job.cmd.expected_contact_m - self.limits.strike_margin_m - m.slide_m;
+    fn detector_blind_at_contact(&self, impulse: &RunningImpulse, m: &Measured) -> bool {
+        let v = impulse.cmd.strike_velocity_m_per_s;
+        let left_m = impulse.cmd.expected_contact_m - self.limits.strike_margin_m - m.slide_m;
         let periods_left = left_m / (v * self.period_s);
-        job.reruns < MAX_RERUNS && periods_left < ContactDetector::periods_to_arm(&self.detector) as f64
+        impulse.reruns < MAX_RERUNS && periods_left < ContactDetector::periods_to_arm(&self.detector) as f64
     }
 
     /// What the contact detector sees of the period that ended with `m`: the encoder and the
@@ -357,26 +359,26 @@ impl Axis {
     /// a few milliseconds and the slide must not catch it again. The first period halves the
     /// speed (the slide keeps moving forward, so the detector can go on placing the onset
     /// through it). Until it has, the report holds the detection's own sample.
-    fn brake_on_contact(&mut self, mut job: RunningImpulse, detector: ContactDetector, m: &Measured) {
-        job.report.part_touched = 1;
-        job.report.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
-        job.report.contact_position_m = m.slide_m;
-        job.report.contact_time_ns = m.time_ns;
-        job.report.table_angle_at_contact_rad = m.table_rad;
-        job.report.max_position_m = m.slide_m;
+    fn brake_on_contact(&mut self, mut impulse: RunningImpulse, detector: ContactDetector, m: &Measured) {
+        impulse.report.part_touched = 1;
+        impulse.report.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
+        impulse.report.contact_position_m = m.slide_m;
+        impulse.report.contact_time_ns = m.time_ns;
+        impulse.report.table_angle_at_contact_rad = m.table_rad;
+        impulse.report.max_position_m = m.slide_m;
         let half_speed = Goal::Velocity {
             target_m_per_s: 0.5 * m.slide_velocity_m_per_s,
             acceleration_m_per_s2: self.limits.brake_deceleration_m_per_s2,
         };
         self.follow_the_slide_toward(half_speed, m);
-        self.enter(Phase::Brake { job: Some(job), onset: Some(detector), settled: 0 });
+        self.enter(Phase::Brake { impulse: Some(impulse), onset: Some(detector), settled: 0 });
     }
 
     /// The contact came while samples were missing: it was touched, at the held velocity,
     /// but where and with what velocity after is not known (NaN: the planner learns nothing
     /// from them).
-    fn brake_on_contact_in_a_gap(&mut self, mut job: RunningImpulse, held_m_per_s: f64, m: &Measured) {
-        let r = &mut job.report;
+    fn brake_on_contact_in_a_gap(&mut self, mut impulse: RunningImpulse, held_m_per_s: f64, m: &Measured) {
+        let r = &mut impulse.report;
         r.part_touched = 1;
         r.velocity_before_contact_m_per_s = held_m_per_s;
         r.velocity_after_contact_m_per_s = f64::NAN;
@@ -386,7 +388,7 @@ impl Axis {
         r.table_angle_at_contact_rad = m.table_rad;
         r.max_position_m = m.slide_m;
         self.brake_from_the_slide(m);
-        self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
+        self.enter(Phase::Brake { impulse: Some(impulse), onset: None, settled: 0 });
     }
 
     /// Slow push: creep at the push velocity until the encoder shows the tip at the target,
@@ -395,40 +397,40 @@ impl Axis {
     /// is judged by the encoder, not the reference; stopped there, the damping, the slide's
     /// and the part's friction bring both to rest within nanometres at creep speed (the
     /// creep's resolution is one period's travel: 0.1 µm at 6 mm/min).
-    fn step_push(&mut self, mut job: RunningImpulse, m: &Measured) {
-        let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
-        job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
+    fn step_push(&mut self, mut impulse: RunningImpulse, m: &Measured) {
+        let target_m = impulse.cmd.expected_contact_m + impulse.cmd.push_distance_m;
+        impulse.report.max_position_m = impulse.report.max_position_m.max(m.slide_m);
         if m.slide_m >= target_m {
-            job.report.contact_position_m = target_m;
-            job.report.contact_time_ns = m.time_ns;
-            job.report.table_angle_at_contact_rad = m.table_rad;
+            impulse.report.contact_position_m = target_m;
+            impulse.report.contact_time_ns = m.time_ns;
+            impulse.report.table_angle_at_contact_rad = m.table_rad;
             self.controller.rebase_at_rest(m.slide_m);
-            self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
+            self.enter(Phase::Brake { impulse: Some(impulse), onset: None, settled: 0 });
             return;
         }
-        let far = m.slide_m < job.cmd.expected_contact_m - PUSH_SLOW_ZONE_M;
+        let far = m.slide_m < impulse.cmd.expected_contact_m - PUSH_SLOW_ZONE_M;
         let creep = Goal::Velocity {
             target_m_per_s: if far {
                 self.limits.min_strike_velocity_m_per_s
             } else {
-                job.cmd.strike_velocity_m_per_s
+                impulse.cmd.strike_velocity_m_per_s
             },
             acceleration_m_per_s2: self.limits.strike_acceleration_m_per_s2,
         };
         self.controller.toward(creep);
-        self.phase = Phase::Push { job };
+        self.phase = Phase::Push { impulse };
     }
 
-    /// The paper's baseline: the reference runs on at the job's velocity to the planned
+    /// The paper's baseline: the reference runs on at the impulse's velocity to the planned
     /// position (the expected contact plus the drive distance) and stops there as hard as
     /// the slide brakes (the paper's slide stops within 17 µm from full speed), through
     /// whatever contacts come on the way: the part bounces ahead and is caught again, and
     /// leaves the tip at the stop to slide on. The detector places the first contact for
     /// the report (none when the drive's end came first: a short drive brakes before the
     /// detector has seen the contact).
-    fn step_drive(&mut self, mut job: RunningImpulse, mut detector: ContactDetector, m: &Measured) {
-        let v = job.cmd.strike_velocity_m_per_s;
-        let target_m = job.cmd.expected_contact_m + job.cmd.push_distance_m;
+    fn step_drive(&mut self, mut impulse: RunningImpulse, mut detector: ContactDetector, m: &Measured) {
+        let v = impulse.cmd.strike_velocity_m_per_s;
+        let target_m = impulse.cmd.expected_contact_m + impulse.cmd.push_distance_m;
         let stop_m_per_s2 = self.limits.brake_deceleration_m_per_s2;
         let reference = self.controller.reference();
         let goal = if target_m - reference.position_m
@@ -445,11 +447,11 @@ impl Axis {
         let at_speed = reference.velocity_m_per_s == v;
         // (A velocity goal's `true` means at speed, not there.)
         let arrived = self.controller.toward(goal) && matches!(goal, Goal::Position { .. });
-        job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
-        if job.report.part_touched == 0 {
-            let near_part = m.slide_m >= job.cmd.expected_contact_m - self.limits.strike_margin_m;
+        impulse.report.max_position_m = impulse.report.max_position_m.max(m.slide_m);
+        if impulse.report.part_touched == 0 {
+            let near_part = m.slide_m >= impulse.cmd.expected_contact_m - self.limits.strike_margin_m;
             if detector.observe(self.strike_period(at_speed, near_part, m), &self.detector) {
-                let r = &mut job.report;
+                let r = &mut impulse.report;
                 r.part_touched = 1;
                 r.velocity_before_contact_m_per_s = m.slide_velocity_m_per_s;
                 // Driven through, the slide has no free velocity after the contact to learn from.
@@ -461,13 +463,13 @@ impl Axis {
             }
         }
         if !arrived {
-            self.phase = Phase::Drive { job, detector };
+            self.phase = Phase::Drive { impulse, detector };
             return;
         }
-        if job.report.part_touched == 0 {
-            job.report.contact_position_m = f64::NAN;
+        if impulse.report.part_touched == 0 {
+            impulse.report.contact_position_m = f64::NAN;
         }
-        self.enter(Phase::Brake { job: Some(job), onset: None, settled: 0 });
+        self.enter(Phase::Brake { impulse: Some(impulse), onset: None, settled: 0 });
     }
 
     /// After a contact (the full brake: the part must not be hit twice) or a failed strike.
@@ -475,16 +477,16 @@ impl Axis {
     /// that starts while the stop still rings back adds the two speeds.
     fn step_brake(
         &mut self,
-        mut job: Option<RunningImpulse>,
+        mut impulse: Option<RunningImpulse>,
         mut onset: Option<ContactDetector>,
         mut settled: SettledPeriods,
         m: &Measured,
         out: &mut AxisOutput,
     ) -> f64 {
-        if let (Some(detector), Some(job)) = (onset.as_mut(), job.as_mut()) {
+        if let (Some(detector), Some(impulse)) = (onset.as_mut(), impulse.as_mut()) {
             if detector.follow(self.strike_period(true, true, m), &self.detector) {
                 if let Some(contact) = detector.contact(&self.detector) {
-                    let r = &mut job.report;
+                    let r = &mut impulse.report;
                     r.contact_time_ns = contact.time_ns;
                     r.contact_position_m = contact.position_m;
                     r.velocity_before_contact_m_per_s = contact.velocity_before_m_per_s;
@@ -498,48 +500,48 @@ impl Axis {
         }
         let brake = self.limits.brake_deceleration_m_per_s2;
         let settled_now = self.stop_settled(brake, &mut settled, m);
-        if let Some(job) = job.as_mut() {
-            job.report.max_position_m = job.report.max_position_m.max(m.slide_m);
+        if let Some(impulse) = impulse.as_mut() {
+            impulse.report.max_position_m = impulse.report.max_position_m.max(m.slide_m);
         }
-        let table = match job.as_ref() {
-            Some(job) => self.job_table_velocity(job, m),
+        let table = match impulse.as_ref() {
+            Some(impulse) => self.impulse_table_velocity(impulse, m),
             None => 0.0,
         };
         if settled_now {
-            match job {
+            match impulse {
                 // Told to park (on the fly), the impulse is over: the slide parks while the
                 // part slides on, and the next impulse may come before it is there. After a
                 // stopped impulse (a push) the table turns again only once it is parked.
                 Some(j) if j.cmd.park_position_m != 0.0 => {
                     let table_rad_per_s = j.cmd.table_velocity_rad_per_s;
                     let park = Phase::Park { target_m: j.cmd.park_position_m, table_rad_per_s };
-                    out.report = self.end_job(park, ImpulseOutcome::Completed, Reason::None);
+                    out.report = self.end_impulse(park, ImpulseOutcome::Completed, Reason::None);
                 }
-                _ => self.enter(Phase::Retract { job }),
+                _ => self.enter(Phase::Retract { impulse }),
             }
         } else {
-            self.phase = Phase::Brake { job, onset, settled };
+            self.phase = Phase::Brake { impulse, onset, settled };
         }
         table
     }
 
     /// Enters `next` and reports the impulse the current state was executing, if any.
-    pub(super) fn end_job(
+    pub(super) fn end_impulse(
         &mut self,
         next: Phase,
         outcome: ImpulseOutcome,
         reason: Reason,
     ) -> Option<ImpulseReport> {
-        let job = self.phase.job();
+        let impulse = self.phase.impulse();
         // Whatever ended the strike, the report says whether the residual shows the part.
         let touched = matches!(&self.phase, Phase::Strike { detector, .. } if detector.touched());
         self.enter(next);
-        let mut job = job?;
-        job.report.part_touched |= touched as u32;
+        let mut impulse = impulse?;
+        impulse.report.part_touched |= touched as u32;
         self.last_impulse_end_ns = self.guard.latest().map_or(0, |m| m.time_ns);
-        job.report.completed_at_ns = self.last_impulse_end_ns;
-        job.report.outcome = outcome.code();
-        job.report.reason = reason.code();
-        Some(job.report)
+        impulse.report.completed_at_ns = self.last_impulse_end_ns;
+        impulse.report.outcome = outcome.code();
+        impulse.report.reason = reason.code();
+        Some(impulse.report)
     }
 }

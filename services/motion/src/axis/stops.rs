@@ -98,7 +98,7 @@ impl Axis {
         self.last_reason = reason;
         let deceleration_m_per_s2 = self.plan_stop_from(m);
         let stop = Phase::ErrorStop { deceleration_m_per_s2, settled: 0, torque_off: false };
-        self.end_job(stop, ImpulseOutcome::Failed, reason)
+        self.end_impulse(stop, ImpulseOutcome::Failed, reason)
     }
 
     /// A fault found once this period's step is done: error-stop as [`Self::fault`], braking
@@ -131,7 +131,11 @@ impl Axis {
     pub(super) fn fail_and_brake(&mut self, reason: Reason, m: &Measured) -> Option<ImpulseReport> {
         self.last_reason = reason;
         self.brake_from_the_slide(m);
-        self.end_job(Phase::Brake { job: None, onset: None, settled: 0 }, ImpulseOutcome::Failed, reason)
+        self.end_impulse(
+            Phase::Brake { impulse: None, onset: None, settled: 0 },
+            ImpulseOutcome::Failed,
+            reason,
+        )
     }
 
     /// Re-bases the reference on the slide's measured motion and brakes it over this period.
@@ -154,6 +158,6 @@ impl Axis {
 
     pub(super) fn fail_and_retract(&mut self, reason: Reason) -> Option<ImpulseReport> {
         self.last_reason = reason;
-        self.end_job(Phase::Retract { job: None }, ImpulseOutcome::Failed, reason)
+        self.end_impulse(Phase::Retract { impulse: None }, ImpulseOutcome::Failed, reason)
     }
 }
