@@ -26,18 +26,25 @@ pub mod slots;
 
 static NEXT_CELL: AtomicU32 = AtomicU32::new(0);
 
-/// Folder holding the built binaries (the test executable lives in `<that>/deps`).
+/// The cell's binaries the tests run.
+const BINARIES: [&str; 6] = ["supervisor", "plant-sim", "motion", "planner", "recorder", "experiment"];
+
+/// Folder holding the built binaries (the test executable lives in `<that>/deps`); panics
+/// naming the first one missing.
 pub fn bin_dir() -> PathBuf {
+    built_bin_dir().unwrap_or_else(|missing| {
+        panic!("{missing} not built; run `cargo build --release --workspace` before the tests (see README)")
+    })
+}
+
+/// [`bin_dir`], or the path of the first binary missing from it.
+fn built_bin_dir() -> Result<PathBuf, String> {
     let exe = std::env::current_exe().expect("test executable path");
     let dir = exe.parent().and_then(Path::parent).expect("target/<profile>").to_path_buf();
-    for name in ["supervisor", "plant-sim", "motion", "planner"] {
-        assert!(
-            dir.join(name).is_file(),
-            "{} not built; run `cargo build --release --workspace` before the tests (see README)",
-            dir.join(name).display()
-        );
+    match BINARIES.iter().map(|name| dir.join(name)).find(|path| !path.is_file()) {
+        Some(missing) => Err(missing.display().to_string()),
+        None => Ok(dir),
     }
-    dir
 }
 
 pub struct Cell {
@@ -263,7 +270,11 @@ impl Cell {
 
 impl Drop for Cell {
     fn drop(&mut self) {
-        let _ = self.command(&["down"]).stdout(Stdio::null()).stderr(Stdio::null()).status();
+        // Without the binaries (the test already failed saying so) there is nothing to bring
+        // down, and a second panic while unwinding would abort every other test.
+        if built_bin_dir().is_ok() {
+            let _ = self.command(&["down"]).stdout(Stdio::null()).stderr(Stdio::null()).status();
+        }
         for child in &mut self.children {
             let _ = child.kill();
             let _ = child.wait();
