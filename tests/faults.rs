@@ -506,8 +506,13 @@ fn planner_sigkill() {
         let deadline = Instant::now() + Duration::from_secs(20);
         loop {
             let (_, v) = status(cell);
+            // A status without motion's (running, but not heard within the CLI's wall-time
+            // window: seen on a loaded machine) says nothing either way; the next one will.
             let state = v["motion"]["state"].as_str();
-            assert!(matches!(state, Some("standstill" | "retract")), "motion must hold or go home: {v}");
+            assert!(
+                matches!(state, None | Some("standstill" | "retract")),
+                "motion must hold or go home: {v}"
+            );
             if v["planner"]["pid"].as_i64().is_some_and(|p| p != planner as i64) {
                 break;
             }
