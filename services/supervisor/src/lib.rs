@@ -56,6 +56,21 @@ impl<E: std::error::Error> From<E> for CliError {
 
 pub type CliResult<T = i32> = Result<T, CliError>;
 
+/// Starts a command-line process: parses its arguments (help and version exit 0, bad usage
+/// exits 2 with clap's message), then keeps its files owner-only, sets up logging and the
+/// termination flag.
+pub fn start_cli<P: clap::Parser>() -> P {
+    let parsed = P::try_parse().unwrap_or_else(|e| {
+        let code = if e.use_stderr() { cell_shared::exit::USAGE } else { cell_shared::exit::OK };
+        let _ = e.print();
+        std::process::exit(code);
+    });
+    cell_runtime::process::restrict_to_owner();
+    cell_runtime::process::init_logging();
+    cell_runtime::process::install_termination_handler();
+    parsed
+}
+
 /// Ends a command-line process: exit with the command's code, or print its error (as a JSON
 /// line too under `--json`) and exit with the error's code.
 pub fn exit_with(result: CliResult, json: bool) -> ! {

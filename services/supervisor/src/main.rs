@@ -1,24 +1,11 @@
 //! `supervisor`: the operator's command line. See `supervisor --help`.
 
-use cell_runtime::process;
-use cell_shared::exit;
 use cell_shared::messages::ControlKind;
-use clap::Parser;
 use supervisor::cli::{Cli, Command, ConfigAction, RunsAction};
 use supervisor::commands;
 
 fn main() {
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
-        Err(e) => {
-            let code = if e.use_stderr() { exit::USAGE } else { exit::OK };
-            let _ = e.print();
-            std::process::exit(code);
-        }
-    };
-    process::restrict_to_owner();
-    process::init_logging();
-    process::install_termination_handler();
+    let cli: Cli = supervisor::start_cli();
     let cell = &cli.cell;
     let result = match &cli.command {
         Command::Run { fast, cycle } => commands::run(cell, *fast, cycle),
