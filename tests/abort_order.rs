@@ -17,10 +17,10 @@ use std::time::{Duration, Instant};
 
 use cell_shared::messages::{AxisState, GroundTruth, PlannerPhase};
 
+use cell_client::client::CellClient;
 use cell_tests::processes::wait_all_up;
 use cell_tests::{describe, json_lines, Cell, Truth};
 use serde_json::Value;
-use supervisor::client::CellClient;
 
 /// The pairs: in real time an abort every 6 ms from 0 to 294 ms after the start.
 const PAIRS: u64 = 50;
@@ -173,7 +173,7 @@ fn wait_planner_idle(client: &mut CellClient, truth: &mut Truth) -> String {
     }
 }
 
-fn planner_idle(s: &supervisor::client::CellStatus) -> bool {
+fn planner_idle(s: &cell_client::client::CellStatus) -> bool {
     s.planner.is_some_and(|p| PlannerPhase::from_code(p.phase) == Some(PlannerPhase::Idle))
 }
 

@@ -55,7 +55,7 @@ fn lab_events(config: &CellConfig) -> Recording {
     let mut events = Recording::default();
     let mut lab = Lab::new(config);
     lab.run_cycle(&start_request(config), 2_000_000, |event, _| {
-        events.push("cycle-events", supervisor::recorder::typed::to_json(event));
+        events.push("cycle-events", recorder::recording::typed::to_json(event));
     });
     events
 }

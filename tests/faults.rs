@@ -15,13 +15,13 @@ use std::collections::BTreeMap;
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
+use cell_client::client::CellClient;
 use cell_shared::messages::{
     AxisState, CycleEnd, CycleEventKind, GroundTruth, PlannerPhase, Reason, TRUTH_WATCHDOG_TRIPPED,
 };
 use cell_tests::processes::{become_subreaper, reap, running, signal, status, wait_all_up};
 use cell_tests::{cycle_done, describe, json_lines, Cell, Truth};
 use serde_json::Value;
-use supervisor::client::CellClient;
 
 /// A small LCG (Knuth's MMIX constants); the high bits are the draw.
 struct Lcg(u64);

@@ -14,11 +14,11 @@
 
 use std::time::{Duration, Instant};
 
+use cell_client::client::CellClient;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{AxisState, GroundTruth, PlannerPhase, Reason};
 use cell_tests::processes::{become_subreaper, reap, signal, wait_all_up};
 use cell_tests::{describe, Cell, Truth};
-use supervisor::client::CellClient;
 
 /// Where in the strike the fault hits.
 #[derive(Debug, Clone, Copy, PartialEq)]

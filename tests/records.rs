@@ -509,8 +509,8 @@ fn a_stalled_recorder_states_what_it_lost_per_channel() {
     assert_eq!(up.status.code(), Some(0), "{}", describe(&up));
     cell_tests::processes::wait_all_up(&cell);
     let recorder = recorder_pid(&cell);
-    let mut client = supervisor::client::CellClient::open(&cell.config()).unwrap();
-    let stalled_periods = |client: &mut supervisor::client::CellClient| loop {
+    let mut client = cell_client::client::CellClient::open(&cell.config()).unwrap();
+    let stalled_periods = |client: &mut cell_client::client::CellClient| loop {
         if let Some(p) = client.poll_status().unwrap().plant {
             return p.stalled_periods;
         }

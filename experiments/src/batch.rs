@@ -2,16 +2,16 @@
 
 use std::path::{Path, PathBuf};
 
+use cell_client::{CliError, CliResult};
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::messages::Strategy;
-use supervisor::{CliError, CliResult};
 
 /// The most periods one experiment cycle may take.
 pub const MAX_PERIODS: u64 = 2_000_000;
 
 pub fn run_folder(base: &Path, kind: &str) -> CliResult<PathBuf> {
-    supervisor::run_id::create_experiment_folder(base, kind).map_err(|e| {
+    cell_client::run_id::create_experiment_folder(base, kind).map_err(|e| {
         CliError::new(exit::INTERNAL, format!("cannot create a run folder in {}: {e}", base.display()))
     })
 }

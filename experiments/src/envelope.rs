@@ -13,7 +13,7 @@ use cell_shared::messages::{CycleEnd, Reason};
 
 use crate::random::Lcg;
 use crate::sim::CycleResult;
-use supervisor::output::CycleSummary;
+use cell_client::output::CycleSummary;
 
 /// Where the draws come from. The axes are set to suit the radius range (a centred part's
 /// edge within the tip's travel, the largest offset within the reach from home).

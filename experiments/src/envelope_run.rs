@@ -3,11 +3,11 @@
 
 use std::path::Path;
 
+use cell_client::output::Printer;
+use cell_client::{CliError, CliResult};
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use serde_json::json;
-use supervisor::output::Printer;
-use supervisor::{CliError, CliResult};
 
 use crate::batch::{check_runs, parallel_map, run_folder, write, MAX_PERIODS};
 use crate::envelope::{self, Envelope, EnvelopeRun};

@@ -19,9 +19,9 @@ pub mod sim;
 
 use std::path::PathBuf;
 
+use cell_client::output::Printer;
+use cell_client::CliResult;
 use supervisor::commands::{load_config, OptionOverride};
-use supervisor::output::Printer;
-use supervisor::CliResult;
 
 use cli::{Cli, ExperimentKind};
 

@@ -2,6 +2,6 @@
 //! operator runs it as `supervisor experiment`; see `supervisor experiment --help`.
 
 fn main() {
-    let cli: cell_experiments::cli::Cli = supervisor::start_cli();
-    supervisor::exit_with(cell_experiments::run(&cli), cli.cell.json);
+    let cli: cell_experiments::cli::Cli = cell_client::start_cli();
+    cell_client::exit_with(cell_experiments::run(&cli), cli.cell.json);
 }

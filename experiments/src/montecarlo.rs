@@ -3,12 +3,12 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use cell_client::output::Printer;
+use cell_client::CliResult;
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::messages::Strategy;
 use serde_json::json;
-use supervisor::output::Printer;
-use supervisor::CliResult;
 
 use crate::batch::{check_runs, parallel_map, percentile, run_folder, with, write, MAX_PERIODS};
 use crate::informed::{informed_planner_strikes, INFORMED_ESTIMATE_METHOD};

@@ -1,88 +1,17 @@
-//! The supervisor: the operator's CLI and the keeper of the cell's daemons.
+//! The supervisor: the operator's CLI and the keeper of the cell's daemons. It links the
+//! contract (`cell-shared`), the runtime and the client (`cell-client`) only: the daemons,
+//! the recorder among them, are binaries it starts, and `experiment` hands over to the
+//! binary of crate `cell-experiments`.
 //!
 //! - [`cli`]: the command line;
 //! - [`daemons`]: finding, spawning, watching and stopping plant-sim, motion, planner and
 //!   the recorder;
-//! - [`client`]: the iceoryx2 ports a CLI uses to talk to a running cell;
-//! - [`output`]: how strikes, cycles and status are printed (human or JSON lines);
-//! - [`presence`]: whether a daemon reports, is silent (since when) or is not running;
-//! - [`keeper`]: the recorder daemon (`src/bin/recorder.rs`): every cycle's record, whoever
-//!   started it; [`recorder`] its MCAP recording, [`record`] the run record's folder,
-//!   [`running_config`] the configuration the daemons say they run, [`retention`] how many
-//!   records stay;
-//! - [`replay`]: two recordings of a lockstep cycle compared message by message;
-//! - [`follow`]: what the supervisor decides while it follows a cycle;
-//! - [`commands`]: one function per subcommand (`experiment` hands over to the `experiment`
-//!   binary, crate `cell-experiments`, so this one links none of the services);
-//! - [`plot`]: the SVG charts of run records and experiments;
-//! - [`run_id`]: the names in the runs folder.
+//! - [`commands`]: one function per subcommand;
+//! - [`replay`]: two recordings of a lockstep cycle compared message by message.
 
 pub mod cli;
-pub mod client;
 pub mod commands;
 pub mod daemons;
-pub mod follow;
-pub mod keeper;
-pub mod output;
-pub mod plot;
-pub mod presence;
-pub mod record;
-pub mod recorder;
 pub mod replay;
-pub mod request_id;
-pub mod retention;
-pub mod run_id;
-pub mod running_config;
-pub mod stdout;
 
-/// A failed command: what to tell the operator and which exit code to return.
-#[derive(Debug)]
-pub struct CliError {
-    pub code: i32,
-    pub message: String,
-}
-
-impl CliError {
-    pub fn new(code: i32, message: impl Into<String>) -> Self {
-        Self { code, message: message.into() }
-    }
-}
-
-impl<E: std::error::Error> From<E> for CliError {
-    fn from(e: E) -> Self {
-        CliError::new(cell_shared::exit::INTERNAL, e.to_string())
-    }
-}
-
-pub type CliResult<T = i32> = Result<T, CliError>;
-
-/// Starts a command-line process: parses its arguments (help and version exit 0, bad usage
-/// exits 2 with clap's message), then keeps its files owner-only, sets up logging and the
-/// termination flag.
-pub fn start_cli<P: clap::Parser>() -> P {
-    let parsed = P::try_parse().unwrap_or_else(|e| {
-        let code = if e.use_stderr() { cell_shared::exit::USAGE } else { cell_shared::exit::OK };
-        let _ = e.print();
-        std::process::exit(code);
-    });
-    cell_runtime::process::restrict_to_owner();
-    cell_runtime::process::init_logging();
-    cell_runtime::process::install_termination_handler();
-    parsed
-}
-
-/// Ends a command-line process: exit with the command's code, or print its error (as a JSON
-/// line too under `--json`) and exit with the error's code.
-pub fn exit_with(result: CliResult, json: bool) -> ! {
-    match result {
-        Ok(code) => std::process::exit(code),
-        Err(e) => {
-            if json {
-                let error = serde_json::json!({"event": "error", "exit_code": e.code, "message": e.message});
-                stdout::line(&error.to_string());
-            }
-            eprintln!("supervisor: {}", e.message);
-            std::process::exit(e.code);
-        }
-    }
-}
+pub use cell_client::{exit_with, start_cli, CliError, CliResult};

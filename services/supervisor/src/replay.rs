@@ -47,9 +47,12 @@ pub struct Recording {
 
 /// Reads `path` (an MCAP file the supervisor's recorder wrote).
 pub fn read_recording(path: &Path) -> Result<Recording, String> {
-    let bytes =
-        cell_shared::config::read_regular_file(path, crate::record::RECORDING_MAX_BYTES, "a recording")
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let bytes = cell_shared::config::read_regular_file(
+        path,
+        cell_client::records::RECORDING_MAX_BYTES,
+        "a recording",
+    )
+    .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let stream =
         mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", path.display()))?;
     let mut recording = Recording::default();

@@ -11,11 +11,11 @@ use serde_json::json;
 use super::options::{load_config, lockstep_if};
 use super::running::{require_up, READY_TIMEOUT};
 use crate::cli::CellArgs;
-use crate::client::{CellClient, CellStatus};
 use crate::daemons::{self, Daemons};
-use crate::output::status::{Daemon, StatusReport};
-use crate::output::{self, Printer};
 use crate::{CliError, CliResult};
+use cell_client::client::{CellClient, CellStatus};
+use cell_client::output::status::{Daemon, StatusReport};
+use cell_client::output::{self, Printer};
 
 /// `up`: daemons in the foreground (until Ctrl-C) or detached.
 pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {

@@ -11,12 +11,12 @@ use serde_json::json;
 use super::options::{cycle_overrides, load_config, lockstep_if};
 use super::running::{require_up, READY_TIMEOUT};
 use crate::cli::{CellArgs, CycleArgs};
-use crate::client::{axes_at_rest, new_request_id, start_request, CellClient, HOME_TIMEOUT};
 use crate::daemons::{self, Daemons};
-use crate::follow::{CycleFollower, Next};
-use crate::output::{self, CycleSummary, Printer};
-use crate::running_config::START_KEYS;
 use crate::{CliError, CliResult};
+use cell_client::client::START_KEYS;
+use cell_client::client::{axes_at_rest, new_request_id, start_request, CellClient, HOME_TIMEOUT};
+use cell_client::follow::{CycleFollower, Next};
+use cell_client::output::{self, CycleSummary, Printer};
 
 /// How often a followed cycle looks at the cell's status (for the planner and the
 /// progress line's activity).
@@ -275,7 +275,7 @@ fn show_record(client: &mut CellClient, config: &CellConfig, id: u64, printer: &
                 _ => {
                     let why = format!(
                         "the recorder could not write the run record of cycle {id}: {}",
-                        crate::keeper::last_error(&config.cell.prefix, id)
+                        cell_client::records::last_error(&config.cell.prefix, id)
                             .unwrap_or_else(|| "see its log".into())
                     );
                     printer.emit(json!({"event": "run_record_failed", "message": why}), || {

@@ -6,19 +6,19 @@ use serde_json::json;
 
 use super::options::{load_config, usage};
 use crate::cli::CellArgs;
-use crate::output::Printer;
-use crate::record;
 use crate::{CliError, CliResult};
+use cell_client::output::Printer;
+use cell_client::records;
 
 /// `runs list`: the run records, newest first.
 pub fn runs_list(cell: &CellArgs) -> CliResult {
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
     let dir = std::path::Path::new(&config.supervisor.runs_dir);
-    let rows = record::list(dir)
+    let rows = records::list(dir)
         .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", dir.display())))?;
-    let rule = crate::retention::Rule::of(&config.supervisor);
-    let kept = crate::retention::records(dir, &rows);
+    let rule = cell_client::retention::Rule::of(&config.supervisor);
+    let kept = cell_client::retention::records(dir, &rows);
     let bytes: u64 = kept.iter().map(|r| r.bytes).sum();
     printer.emit(
         json!({"event": "retention", "keep_runs": rule.keep_runs, "keep_failed_runs": rule.keep_failed_runs,
@@ -28,7 +28,7 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
                 "{}: {} cycle records, {} (the recorder keeps {})",
                 dir.display(),
                 kept.len(),
-                crate::retention::human_bytes(bytes),
+                cell_client::retention::human_bytes(bytes),
                 rule.describe()
             )
         },
@@ -58,7 +58,7 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
                     )
                 });
             }
-            None => match crate::run_id::experiment_of_folder(&name) {
+            None => match cell_client::run_id::experiment_of_folder(&name) {
                 Some(kind) => printer.emit(json!({"event": "run", "id": name, "experiment": kind}), || {
                     format!("{name}  (experiment {kind})")
                 }),
@@ -74,13 +74,13 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
 /// `runs show ID`: one record's summary.
 pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
     let config = load_config(cell, &[])?;
-    let folder = crate::run_id::run_folder(std::path::Path::new(&config.supervisor.runs_dir), id)
+    let folder = cell_client::run_id::run_folder(std::path::Path::new(&config.supervisor.runs_dir), id)
         .map_err(|e| CliError::new(exit::USAGE, e))?;
     let path = folder.join("summary.json");
     if folder.is_dir() && !path.exists() {
         return show_without_summary(&folder, id);
     }
-    let text = cell_shared::config::read_regular_text(&path, record::SUMMARY_MAX_BYTES, "a run summary")
+    let text = cell_shared::config::read_regular_text(&path, records::SUMMARY_MAX_BYTES, "a run summary")
         .map_err(|e| {
             CliError::new(
                 exit::USAGE,
@@ -89,9 +89,9 @@ pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
         })?;
     if cell.json {
         let v: serde_json::Value = serde_json::from_str(&text)?;
-        crate::stdout::line(&v.to_string());
+        cell_client::stdout::line(&v.to_string());
     } else {
-        crate::stdout::line(&text);
+        cell_client::stdout::line(&text);
     }
     Ok(exit::OK)
 }
@@ -99,7 +99,7 @@ pub fn runs_show(cell: &CellArgs, id: &str) -> CliResult {
 /// A run folder with no summary: an experiment's (its report), or a cycle that was lost
 /// (what was recorded of it stays in its recording).
 fn show_without_summary(folder: &std::path::Path, id: &str) -> CliResult {
-    if crate::run_id::experiment_of_folder(id).is_some() {
+    if cell_client::run_id::experiment_of_folder(id).is_some() {
         let report = ["summary.md", "report.md"].iter().map(|f| folder.join(f)).find(|p| p.exists());
         let mut files: Vec<String> = std::fs::read_dir(folder)
             .map_err(|e| CliError::new(exit::INTERNAL, format!("cannot read {}: {e}", folder.display())))?
@@ -107,7 +107,7 @@ fn show_without_summary(folder: &std::path::Path, id: &str) -> CliResult {
             .collect();
         files.sort();
         let text = report.and_then(|p| std::fs::read_to_string(p).ok());
-        crate::stdout::line(&text.unwrap_or_else(|| format!("experiment {id}: {}", files.join(", "))));
+        cell_client::stdout::line(&text.unwrap_or_else(|| format!("experiment {id}: {}", files.join(", "))));
         return Ok(exit::OK);
     }
     let recording = folder.join("recording.mcap");
@@ -124,7 +124,7 @@ fn show_without_summary(folder: &std::path::Path, id: &str) -> CliResult {
 
 /// `config default` and `config check`.
 pub fn config_default() -> CliResult {
-    crate::stdout::write(&cell_shared::config::documented_toml(&CellConfig::default()));
+    cell_client::stdout::write(&cell_shared::config::documented_toml(&CellConfig::default()));
     Ok(exit::OK)
 }
 

@@ -10,16 +10,16 @@ use serde_json::json;
 use super::cycle::cycle_on_new_daemons;
 use super::options::{load_config, usage};
 use crate::cli::CellArgs;
-use crate::output::Printer;
-use crate::record::Origin;
 use crate::replay::{compare, read_recording, Comparison};
 use crate::{CliError, CliResult};
+use cell_client::output::Printer;
+use cell_client::records::Origin;
 
 pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
     let printer = Printer::new(cell.json);
     let runs_dir = load_config(cell, &[])?.supervisor.runs_dir;
-    let folder =
-        crate::run_id::run_folder(Path::new(&runs_dir), id).map_err(|e| CliError::new(exit::USAGE, e))?;
+    let folder = cell_client::run_id::run_folder(Path::new(&runs_dir), id)
+        .map_err(|e| CliError::new(exit::USAGE, e))?;
     let config = recorded_config(&folder, id, &cell.overrides)?;
     let recorded =
         read_recording(&folder.join("recording.mcap")).map_err(|e| CliError::new(exit::USAGE, e))?;
@@ -37,7 +37,7 @@ pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
 /// record that cannot be replayed exactly.
 fn recorded_config(folder: &Path, id: &str, overrides: &[String]) -> CliResult<CellConfig> {
     let path = folder.join("summary.json");
-    let summary = crate::record::read_summary(&path).map_err(|e| {
+    let summary = cell_client::records::read_summary(&path).map_err(|e| {
         CliError::new(
             exit::USAGE,
             format!("no run record '{id}' ({}: {e}); see `supervisor runs list`", path.display()),

@@ -10,16 +10,16 @@ use serde_json::json;
 use super::options::load_config;
 use super::running::require_up;
 use crate::cli::CellArgs;
-use crate::client::{place_request, CellClient, ANSWER_TIMEOUT};
-use crate::output::Printer;
 use crate::{CliError, CliResult};
+use cell_client::client::{place_request, CellClient, ANSWER_TIMEOUT};
+use cell_client::output::Printer;
 
 /// `abort` and `reset`: a control request that motion must acknowledge (an abort, the
 /// planner too).
 pub fn control(cell: &CellArgs, kind: ControlKind) -> CliResult {
     // Taken when the operator asks: it orders this abort against the starts
     // (`cell_shared::request_order`), whatever the set-up below costs.
-    let request = crate::client::request(kind);
+    let request = cell_client::client::request(kind);
     let config = load_config(cell, &[])?;
     let printer = Printer::new(cell.json);
     require_up(&config.cell.prefix)?;

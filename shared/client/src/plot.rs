@@ -372,5 +372,7 @@ pub fn polar_chart(
     svg
 }
 
+#[cfg(any(test, feature = "chart-check"))]
+pub mod check;
 #[cfg(test)]
-pub(crate) mod tests;
+mod tests;

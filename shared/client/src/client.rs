@@ -214,6 +214,16 @@ pub fn axes_at_rest(motion: &MotionStatus, config: &CellConfig) -> bool {
 
 pub use crate::request_id::new_request_id;
 
+/// The keys a start request carries to a running cell; any other `--set` cannot reach
+/// daemons that are already running.
+pub const START_KEYS: [&str; 5] = [
+    "planner.strategy",
+    "planner.tolerance_m",
+    "planner.tolerance_um",
+    "planner.constant_velocity_m_per_s",
+    "planner.max_strikes",
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,7 +9,7 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::{ControlRequest, Strategy};
 use serde_json::{json, Map, Value};
 
-use crate::client::CellStatus;
+use cell_client::client::CellStatus;
 
 /// The configuration `role` (pid `pid`, if known) says it runs.
 fn stated(prefix: &str, role: &str, pid: Option<u32>) -> Result<(u32, CellConfig), String> {
@@ -66,16 +66,6 @@ pub fn of_cycle(own: &CellConfig, cell: &CellStatus, start: &ControlRequest) -> 
     }
     (config, Value::Object(sources))
 }
-
-/// The keys a start request carries to a running cell; any other `--set` cannot reach
-/// daemons that are already running.
-pub const START_KEYS: [&str; 5] = [
-    "planner.strategy",
-    "planner.tolerance_m",
-    "planner.tolerance_um",
-    "planner.constant_velocity_m_per_s",
-    "planner.max_strikes",
-];
 
 #[cfg(test)]
 mod tests {

@@ -12,37 +12,12 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
 use serde_json::{json, Value};
 
-use crate::output::{self, CycleSummary};
-use crate::plot::{self as svg, Mark, Point, Series};
-use crate::recorder::Traffic;
+use cell_client::output::{self, CycleSummary};
+use cell_client::plot::{self as svg, Mark, Point, Series};
+use cell_client::records::{Origin, RECORDING_MAX_BYTES};
+use cell_client::run_id::INCOMPLETE;
 
-use crate::run_id::INCOMPLETE;
-
-/// The most a record's `summary.json` may hold when read back (a 1000-strike cycle's is
-/// under 1 MiB).
-pub const SUMMARY_MAX_BYTES: u64 = 16 << 20;
-/// The most a record's `recording.mcap` may hold when read back (a lockstep cycle's is a
-/// few MB).
-pub const RECORDING_MAX_BYTES: u64 = 1 << 30;
-
-/// Where the recorded cycle ran: only a cycle on daemons started for it (`run`) starts from
-/// a state its record describes (configuration, seed, placement), so only it can be replayed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Origin {
-    /// `run`: new daemons, one cycle.
-    NewCell,
-    /// `start`: a cell that was already up (its past is not in the record).
-    RunningCell,
-}
-
-impl Origin {
-    pub fn name(self) -> &'static str {
-        match self {
-            Origin::NewCell => "new cell",
-            Origin::RunningCell => "running cell",
-        }
-    }
-}
+use crate::recording::Traffic;
 
 /// One cycle's record in the making: its folder, and the events the summary and plots are
 /// drawn from. The recording itself is [`Traffic`]'s, begun here.
@@ -248,7 +223,7 @@ impl CycleRecorder {
                 csv,
                 "{},{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5},{:.4},{:.4}",
                 e.strike_number,
-                crate::output::mode_name(e.mode),
+                cell_client::output::mode_name(e.mode),
                 e.offset_before_m * 1e6,
                 e.offset_after_m * 1e6,
                 e.commanded_velocity_m_per_s * 60_000.0,
@@ -396,12 +371,6 @@ pub fn finish_stale(config: &CellConfig) -> Vec<(u64, String)> {
     done
 }
 
-/// A record's `summary.json`, read back (a regular file of at most [`SUMMARY_MAX_BYTES`]).
-pub fn read_summary(path: &Path) -> Result<Value, String> {
-    let text = cell_shared::config::read_regular_text(path, SUMMARY_MAX_BYTES, "a run summary")?;
-    serde_json::from_str(&text).map_err(|e| format!("not a run summary: {e}"))
-}
-
 /// Cycle `id`'s end as its recording holds it (a torn recording is read as a stream, up to
 /// where it tears): the recorder writes the chunk out when it sees the end
 /// (`Traffic::flush`), so one killed after it leaves the end readable.
@@ -413,30 +382,6 @@ pub fn recorded_end(recording: &[u8], id: u64) -> Option<RecordedEnd> {
         .filter_map(|m| serde_json::from_slice::<Value>(&m.data).ok())
         .find(|v| v["kind"] == CycleEventKind::Done.describe() && v["cycle_id"].as_u64() == Some(id))
         .map(|done| RecordedEnd::of_recorded(&done))
-}
-
-/// One line per record in the runs folder, newest first: (folder name, summary or None if
-/// incomplete).
-pub fn list(runs_dir: &Path) -> std::io::Result<Vec<(String, Option<Value>)>> {
-    let mut rows = Vec::new();
-    if !runs_dir.exists() {
-        return Ok(rows);
-    }
-    for entry in std::fs::read_dir(runs_dir)? {
-        let entry = entry?;
-        if !entry.file_type()?.is_dir() {
-            continue;
-        }
-        let name = entry.file_name().to_string_lossy().to_string();
-        let summary = if name.ends_with(INCOMPLETE) {
-            None
-        } else {
-            read_summary(&entry.path().join("summary.json")).ok()
-        };
-        rows.push((name, summary));
-    }
-    rows.sort_by(|a, b| b.0.cmp(&a.0));
-    Ok(rows)
 }
 
 #[cfg(test)]

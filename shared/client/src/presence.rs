@@ -6,7 +6,7 @@ use std::time::{Duration, SystemTime};
 use cell_runtime::daemon::heartbeat_path;
 use serde_json::{json, Value};
 
-use crate::daemons::state_dir;
+use cell_runtime::daemon::state_dir;
 
 /// A heartbeat at most this old means the daemon's loop is moving (it is touched every
 /// 100 ms of progress).

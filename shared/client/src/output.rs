@@ -78,7 +78,7 @@ pub fn lower_bound_json(bound: &CycleTimeBound, start_offset_m: f64) -> Value {
 }
 
 /// Metres in µm to the nanometre, or null when not measured (NaN).
-pub(crate) fn um(m: f64) -> Value {
+pub fn um(m: f64) -> Value {
     if m.is_finite() {
         json!((m * 1e9).round() / 1e3)
     } else {

@@ -1,4 +1,4 @@
-//! `recorder`: the daemon that records every cycle of the cell (`supervisor::keeper`).
+//! `recorder`: the daemon that records every cycle of the cell (`recorder::keeper`).
 //! Started by `supervisor up` and `run` with the other daemons, or by its own systemd unit.
 
 use cell_runtime::process;
@@ -13,7 +13,7 @@ fn main() {
 }
 
 fn run(config: &CellConfig) -> Result<(), String> {
-    let mut keeper = supervisor::keeper::Keeper::open(config)?;
+    let mut keeper = recorder::keeper::Keeper::open(config)?;
     process::notify_systemd("READY=1");
     tracing::info!(prefix = %config.cell.prefix, runs_dir = %config.supervisor.runs_dir, "recorder running");
     keeper.run()?;

@@ -109,7 +109,7 @@ pub fn records(runs_dir: &Path, rows: &[(String, Option<serde_json::Value>)]) ->
 
 /// Applies the rule to `runs_dir`.
 pub fn apply(runs_dir: &Path, rule: &Rule) -> std::io::Result<Kept> {
-    let records = records(runs_dir, &crate::record::list(runs_dir)?);
+    let records = records(runs_dir, &crate::records::list(runs_dir)?);
     let remove = choose(&records, rule);
     for &i in &remove {
         if let Err(e) = std::fs::remove_dir_all(&records[i].folder) {

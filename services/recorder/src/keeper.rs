@@ -16,27 +16,16 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
 use cell_shared::services::{self, NumberedPublisher};
 
-use crate::client::{axes_at_rest, CellClient, CellStatus, HOME_TIMEOUT};
-use crate::follow::{CycleFollower, Next};
-use crate::record::{self, CycleRecorder, Origin};
-use crate::recorder::Traffic;
-use crate::retention;
+use crate::record::{self, CycleRecorder};
+use crate::recording::Traffic;
 use crate::running_config;
+use cell_client::client::{axes_at_rest, CellClient, CellStatus, HOME_TIMEOUT};
+use cell_client::follow::{CycleFollower, Next};
+use cell_client::records::{last_error_path, Origin};
+use cell_client::retention;
 
 /// How often the recorder looks at the cell's status and says its own.
 const STATUS_EVERY: Duration = Duration::from_millis(100);
-
-/// Where the recorder leaves why it could not write its last record: `<cycle id>\n<why>`.
-pub fn last_error_path(prefix: &str) -> std::path::PathBuf {
-    cell_runtime::daemon::state_dir(prefix).join("recorder.last-error")
-}
-
-/// Why the recorder could not write cycle `id`'s record, if it said.
-pub fn last_error(prefix: &str, id: u64) -> Option<String> {
-    let text = std::fs::read_to_string(last_error_path(prefix)).ok()?;
-    let (of, why) = text.split_once('\n')?;
-    (of == id.to_string()).then(|| why.to_string())
-}
 
 /// The cycle being recorded.
 struct Active {
@@ -44,7 +33,7 @@ struct Active {
     follower: CycleFollower,
     config: CellConfig,
     /// Its end, once it came: the summary (taken then) and when.
-    ended: Option<(crate::output::CycleSummary, Instant)>,
+    ended: Option<(cell_client::output::CycleSummary, Instant)>,
 }
 
 pub struct Keeper {

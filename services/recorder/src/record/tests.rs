@@ -1,4 +1,5 @@
 use super::*;
+use cell_client::records::read_summary;
 use cell_models::cycle_time::lower_bound;
 use cell_shared::config::PlannerMode;
 
@@ -104,15 +105,15 @@ fn the_plots_keep_the_cycle_id_in_the_subtitle_and_draw_pushes_as_pushes() {
         ("run-offset", recorder.offset_svg(Ok(&summary), summary.strategy, summary.tolerance_m)),
         ("run-polar", recorder.polar_svg(&config, Ok(&summary), summary.tolerance_m)),
     ] {
-        svg::tests::check_readable(&svg, name);
-        let texts: Vec<String> = svg::tests::labels(&svg).into_iter().map(|l| l.0).collect();
+        svg::check::check_readable(&svg, name);
+        let texts: Vec<String> = svg::check::labels(&svg).into_iter().map(|l| l.0).collect();
         assert!(!texts[0].contains("1797712478279446123"), "{name}: title {:?}", texts[0]);
         assert!(
             texts[1].contains("cycle 1797712478279446123") && texts[1].contains("centred"),
             "{name}: {:?}",
             texts[1]
         );
-        let marks: Vec<String> = svg::tests::markers(&svg, "mark").into_iter().map(|m| m.0).collect();
+        let marks: Vec<String> = svg::check::markers(&svg, "mark").into_iter().map(|m| m.0).collect();
         assert_eq!(marks, ["start", "strike", "push"], "{name}");
     }
 }
@@ -132,9 +133,9 @@ fn the_plots_of_a_cycle_that_measured_nothing_say_it_is_not_centred() {
         ("frozen-offset", recorder.offset_svg(Ok(&summary), summary.strategy, summary.tolerance_m)),
         ("frozen-polar", recorder.polar_svg(&config, Ok(&summary), summary.tolerance_m)),
     ] {
-        svg::tests::check_readable(&svg, name);
-        assert!(svg::tests::markers(&svg, "mark").is_empty(), "{name}: a point drawn");
-        let texts: Vec<String> = svg::tests::labels(&svg).into_iter().map(|l| l.0).collect();
+        svg::check::check_readable(&svg, name);
+        assert!(svg::check::markers(&svg, "mark").is_empty(), "{name}: a point drawn");
+        let texts: Vec<String> = svg::check::labels(&svg).into_iter().map(|l| l.0).collect();
         assert!(texts.iter().any(|t| t == svg::NOT_MEASURED), "{name}: {texts:?}");
         assert!(texts[1].contains("NOT centred: the probe reading froze"), "{name}: {:?}", texts[1]);
     }
@@ -190,7 +191,7 @@ fn torn_recording(path: &Path, events: &[CycleEvent]) {
             log_time: n as u64,
             publish_time: 0,
         };
-        let json = serde_json::to_vec(&crate::recorder::typed::to_json(e)).unwrap();
+        let json = serde_json::to_vec(&crate::recording::typed::to_json(e)).unwrap();
         writer.write_to_known_channel(&header, &json).unwrap();
     }
     writer.flush().unwrap();
