@@ -256,7 +256,7 @@ fn a_recording_is_small_typed_and_on_plant_time() {
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap()).unwrap();
     assert_eq!(report["messages"], summary["recording"]["messages"], "{report}");
-    assert_eq!(report["compressions"], serde_json::json!(["zstd"]));
+    assert_eq!(report["compressions"], serde_json::json!(["lz4"]));
     assert_eq!(report["metadata"]["cycle_id"], id.to_string());
     assert_eq!(
         (report["metadata"]["clock"].as_str(), report["config_clock"].as_str()),

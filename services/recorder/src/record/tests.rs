@@ -181,7 +181,7 @@ fn a_lost_record_says_how_the_cycle_ended_or_that_it_is_unknown() {
 fn torn_recording(path: &Path, events: &[CycleEvent]) {
     let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     let mut writer =
-        mcap::WriteOptions::new().compression(Some(mcap::Compression::Zstd)).create(file).unwrap();
+        mcap::WriteOptions::new().compression(Some(mcap::Compression::Lz4)).create(file).unwrap();
     let schema = writer.add_schema("cell.CycleEvent", "jsonschema", b"{}").unwrap();
     let channel = writer.add_channel(schema, "cell/cycle-events", "json", &Default::default()).unwrap();
     for (n, e) in events.iter().enumerate() {

@@ -1,7 +1,7 @@
 //! Records every service's traffic of a cycle to MCAP, in the recorder daemon — never in
 //! motion's loop. Its subscribers stay open for its life; a file is open only while a cycle
 //! is recorded (in between, what arrives is drained and dropped). Messages are JSON with a typed JSON Schema per channel (`typed`), in
-//! zstd-compressed chunks with message and chunk indexes and statistics, so Foxglove can
+//! LZ4-compressed chunks with message and chunk indexes and statistics, so Foxglove can
 //! seek. `log_time` is the plant's clock (the simulation's time line, in lockstep too);
 //! `publish_time` is the wall clock when the message was recorded. A metadata record
 //! `cell` holds the cycle and the configuration. A write failure (full disk) stops the
@@ -248,7 +248,7 @@ impl Traffic {
         self.error = None;
         let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(Some(mcap::Compression::Lz4))
             .profile("")
             .library("impulsive-actuation cell recorder")
             .chunk_size(Some(CHUNK_BYTES))
