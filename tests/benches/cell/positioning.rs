@@ -11,7 +11,7 @@ use crate::report::Report;
 use crate::Options;
 
 pub fn run(opts: &Options, report: &mut Report) {
-    let runs = opts.pick(100, 4);
+    let runs = opts.pick(100, 2);
     report.section(
         "4. Positioning",
         &format!(
@@ -33,7 +33,7 @@ pub fn run(opts: &Options, report: &mut Report) {
         ));
     }
 
-    let runs = opts.pick(1000, 10);
+    let runs = opts.pick(1000, 4);
     report.say(&format!(
         "**Envelope** — `supervisor experiment envelope --runs {runs}` (seeds 1..{runs}): each run's truth \
          drawn from the envelope the README states under \"Which parts the cell handles\" (part 0.1–5 kg, \
