@@ -3,6 +3,7 @@
 
 use cell_runtime::process;
 use cell_shared::config::CellConfig;
+use recorder::keeper::RecorderError;
 
 fn main() {
     cell_runtime::daemon::run_daemon(
@@ -12,7 +13,7 @@ fn main() {
     )
 }
 
-fn run(config: &CellConfig) -> Result<(), String> {
+fn run(config: &CellConfig) -> Result<(), RecorderError> {
     let mut keeper = recorder::keeper::Keeper::open(config)?;
     process::notify_systemd("READY=1");
     tracing::info!(prefix = %config.cell.prefix, runs_dir = %config.supervisor.runs_dir, "recorder running");

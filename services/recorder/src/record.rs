@@ -17,7 +17,7 @@ use cell_client::plot::{self as svg, Mark, Point, Series};
 use cell_client::records::{Origin, RECORDING_MAX_BYTES};
 use cell_client::run_id::INCOMPLETE;
 
-use crate::recording::Traffic;
+use crate::recording::{RecordingError, Traffic};
 
 /// One cycle's record in the making: its folder, and the events the summary and plots are
 /// drawn from. The recording itself is [`Traffic`]'s, begun here.
@@ -26,7 +26,7 @@ pub struct CycleRecorder {
     partial: PathBuf,
     origin: Origin,
     /// Why there is no recording (the folder or file could not be made).
-    traffic_error: Option<String>,
+    traffic_error: Option<RecordingError>,
     /// Which daemon stated which part of the configuration (`running_config`).
     config_sources: Value,
     /// Every measurement: (magnitude, table-frame angle).
@@ -38,6 +38,26 @@ pub struct CycleRecorder {
     /// Whether motion measured both axes at rest when the record ended (None: a record that
     /// ended otherwise, lost or cut short); after the cap the record ends moving.
     pub axes_at_rest_at_end: Option<bool>,
+}
+
+/// A run record that could not be written: its folder, the step that failed and the cause.
+#[derive(Debug)]
+pub struct RecordError {
+    pub folder: PathBuf,
+    pub what: &'static str,
+    pub source: std::io::Error,
+}
+
+impl std::fmt::Display for RecordError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "run record {}: {}: {}", self.folder.display(), self.what, self.source)
+    }
+}
+
+impl std::error::Error for RecordError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.source)
+    }
 }
 
 /// A record written: its folder, and whether its recording is in it (a recording stopped
@@ -117,7 +137,7 @@ impl CycleRecorder {
         let cycle_id = start.request_id;
         let partial = Path::new(&config.supervisor.runs_dir).join(format!("{cycle_id}{INCOMPLETE}"));
         let begun = std::fs::create_dir_all(&partial)
-            .map_err(|e| format!("cannot create {}: {e}", partial.display()))
+            .map_err(|source| RecordingError::Create { path: partial.clone(), source })
             .and_then(|_| {
                 traffic.begin(&partial.join("recording.mcap"), metadata(config, cycle_id, origin), start)
             });
@@ -159,19 +179,19 @@ impl CycleRecorder {
         config: &CellConfig,
         outcome: Result<&CycleSummary, &str>,
         traffic: &mut Traffic,
-    ) -> Result<Written, String> {
+    ) -> Result<Written, RecordError> {
         let base = Path::new(&config.supervisor.runs_dir);
         let final_dir = base.join(self.cycle_id.to_string());
         let partial = self.partial.clone();
         let mut recording = match (&self.traffic_error, traffic.finish()) {
-            (Some(e), _) => json!({"error": e}),
+            (Some(e), _) => json!({"error": e.to_string()}),
             (None, Ok(messages)) => json!({"file": "recording.mcap", "messages": messages}),
-            (None, Err(e)) => json!({"file": "recording.mcap", "error": e}),
+            (None, Err(e)) => json!({"file": "recording.mcap", "error": e.to_string()}),
         };
         let with_recording = recording.get("error").is_none();
         // What the recorder lost of each channel (a stall past a subscriber's buffer).
         recording["sequence_gaps"] = traffic.sequence_gaps();
-        let fail = |what: &str, e: std::io::Error| format!("run record {}: {what}: {e}", final_dir.display());
+        let fail = |what: &'static str, source| RecordError { folder: final_dir.clone(), what, source };
         std::fs::create_dir_all(&partial).map_err(|e| fail("cannot create the folder", e))?;
         let mut summary_json = self.summary_json(config, outcome);
         summary_json["recording"] = recording;

@@ -22,22 +22,24 @@ pub mod retention;
 pub mod run_id;
 pub mod stdout;
 
-/// A failed command: what to tell the operator and which exit code to return.
+/// A failed command: what to tell the operator, which exit code to return, and the typed
+/// error it came from, if one did (iceoryx2's, an I/O error), for a caller that keeps it.
 #[derive(Debug)]
 pub struct CliError {
     pub code: i32,
     pub message: String,
+    pub source: Option<Box<dyn std::error::Error + Send + Sync>>,
 }
 
 impl CliError {
     pub fn new(code: i32, message: impl Into<String>) -> Self {
-        Self { code, message: message.into() }
+        Self { code, message: message.into(), source: None }
     }
 }
 
-impl<E: std::error::Error> From<E> for CliError {
+impl<E: std::error::Error + Send + Sync + 'static> From<E> for CliError {
     fn from(e: E) -> Self {
-        CliError::new(cell_shared::exit::INTERNAL, e.to_string())
+        Self { code: cell_shared::exit::INTERNAL, message: e.to_string(), source: Some(Box::new(e)) }
     }
 }
 

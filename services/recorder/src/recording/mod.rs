@@ -7,7 +7,10 @@
 //! `cell` holds the cycle and the configuration. A write failure (full disk) stops the
 //! recording and is reported; the cycle carries on.
 
+mod error;
 pub mod typed;
+
+pub use error::RecordingError;
 
 use std::collections::BTreeMap;
 use std::fmt::Debug;
@@ -34,28 +37,28 @@ fn write<T: Recorded>(
     message: &T,
     clock: &mut PlantClock,
     wall_ns: u64,
-) -> Result<(), String> {
+) -> Result<(), RecordingError> {
     let log_time = message.plant_time_ns(clock).unwrap_or(clock.latest_ns);
     clock.observe(log_time);
-    let json = serde_json::to_vec(&typed::to_json(message)).map_err(|e| e.to_string())?;
+    let json = serde_json::to_vec(&typed::to_json(message))?;
     let header = mcap::records::MessageHeader {
         channel_id: channel,
         sequence: *sequence,
         log_time,
         publish_time: wall_ns,
     };
-    writer.write_to_known_channel(&header, &json).map_err(|e| with_causes(&e))?;
+    writer.write_to_known_channel(&header, &json)?;
     *sequence = sequence.wrapping_add(1);
     Ok(())
 }
 
 /// Adds `T`'s schema and the channel of service `topic` to a new file.
-fn register<T: ZeroCopySend + Recorded>(writer: &mut Writer, topic: &str) -> Result<u16, String> {
+fn register<T: ZeroCopySend + Recorded>(writer: &mut Writer, topic: &str) -> Result<u16, RecordingError> {
     // SAFETY: reading the type name the payload was registered with.
     let type_name = unsafe { <T as ZeroCopySend>::type_name() };
-    let schema_json = serde_json::to_vec(&typed::schema::<T>(type_name)).map_err(|e| e.to_string())?;
-    let schema = writer.add_schema(type_name, "jsonschema", &schema_json).map_err(|e| e.to_string())?;
-    writer.add_channel(schema, topic, "json", &Default::default()).map_err(|e| e.to_string())
+    let schema_json = serde_json::to_vec(&typed::schema::<T>(type_name))?;
+    let schema = writer.add_schema(type_name, "jsonschema", &schema_json)?;
+    Ok(writer.add_channel(schema, topic, "json", &Default::default())?)
 }
 
 /// Messages missing from a recorded channel, from the gaps in its sequence numbers.
@@ -79,7 +82,7 @@ impl SequenceGaps {
 }
 
 trait Tap {
-    fn register(&mut self, writer: &mut Writer) -> Result<(), String>;
+    fn register(&mut self, writer: &mut Writer) -> Result<(), RecordingError>;
     /// The channel's service suffix and the messages missing from it since `register`
     /// (None: its messages carry no sequence number).
     fn gaps(&self) -> (&str, Option<u64>);
@@ -89,7 +92,7 @@ trait Tap {
         writer: Option<&mut Writer>,
         clock: &mut PlantClock,
         wall_ns: u64,
-    ) -> Result<u64, String>;
+    ) -> Result<u64, RecordingError>;
 }
 
 struct TopicTap<T: Debug + ZeroCopySend + 'static> {
@@ -109,8 +112,8 @@ impl<T: services::Payload + Recorded> TopicTap<T> {
         prefix: &str,
         topic: &Topic<T>,
         observe: fn(&mut PlantClock, &T),
-    ) -> Result<Self, String> {
-        let sub = topic.subscriber(node, prefix).map_err(|e| e.to_string())?;
+    ) -> Result<Self, RecordingError> {
+        let sub = topic.subscriber(node, prefix).map_err(RecordingError::Subscribe)?;
         Ok(Self {
             topic: services::service_name(prefix, topic.suffix),
             channel: 0,
@@ -124,7 +127,7 @@ impl<T: services::Payload + Recorded> TopicTap<T> {
 }
 
 impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
-    fn register(&mut self, writer: &mut Writer) -> Result<(), String> {
+    fn register(&mut self, writer: &mut Writer) -> Result<(), RecordingError> {
         self.channel = register::<T>(writer, &self.topic)?;
         self.sequence = 0;
         // What was lost before the recording began is not its loss; the last number seen
@@ -142,9 +145,9 @@ impl<T: Debug + ZeroCopySend + Recorded + 'static> Tap for TopicTap<T> {
         mut writer: Option<&mut Writer>,
         clock: &mut PlantClock,
         wall_ns: u64,
-    ) -> Result<u64, String> {
+    ) -> Result<u64, RecordingError> {
         let mut n = 0;
-        while let Some(sample) = self.sub.receive().map_err(|e| format!("{e:?}"))? {
+        while let Some(sample) = self.sub.receive().map_err(RecordingError::Receive)? {
             (self.observe)(clock, &sample);
             if let Some(sequence) = sample.sequence() {
                 self.gaps.observe(sequence);
@@ -173,19 +176,7 @@ pub struct Traffic {
     clock: PlantClock,
     file: Option<OpenFile>,
     /// Why the current recording stopped early (a full disk), if it did.
-    error: Option<String>,
-}
-
-/// An error and its causes ("I/O error …: No space left on device").
-fn with_causes(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        text.push_str(": ");
-        text.push_str(&c.to_string());
-        cause = c.source();
-    }
-    text
+    error: Option<RecordingError>,
 }
 
 fn unix_ns() -> u64 {
@@ -194,14 +185,14 @@ fn unix_ns() -> u64 {
 
 impl Traffic {
     /// Opens a subscriber on every service of the cell, on `node`.
-    pub fn open(node: &Node<ipc::Service>, config: &CellConfig) -> Result<Self, String> {
+    pub fn open(node: &Node<ipc::Service>, config: &CellConfig) -> Result<Self, RecordingError> {
         let prefix = &config.cell.prefix;
         fn nothing<T>(_: &mut PlantClock, _: &T) {}
         fn boxed<T: services::Payload + Recorded>(
             node: &Node<ipc::Service>,
             prefix: &str,
             topic: &Topic<T>,
-        ) -> Result<Box<dyn Tap>, String> {
+        ) -> Result<Box<dyn Tap>, RecordingError> {
             Ok(Box::new(TopicTap::open(node, prefix, topic, nothing)?))
         }
         let control = TopicTap::open(node, prefix, &services::CONTROL, nothing)?;
@@ -239,24 +230,22 @@ impl Traffic {
         path: &Path,
         metadata: BTreeMap<String, String>,
         first: &ControlRequest,
-    ) -> Result<(), String> {
+    ) -> Result<(), RecordingError> {
         // Only a recording still open is drained here: what is queued now belongs to the
         // cycle that starts (its acceptance may already be waiting).
         if self.file.is_some() {
             let _ = self.finish();
         }
         self.error = None;
-        let file = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let file = File::create(path)
+            .map_err(|source| RecordingError::Create { path: path.to_path_buf(), source })?;
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
             .profile("")
             .library("impulsive-actuation cell recorder")
             .chunk_size(Some(CHUNK_BYTES))
-            .create(BufWriter::new(file))
-            .map_err(|e| format!("cannot start {}: {e}", path.display()))?;
-        writer
-            .write_metadata(&mcap::records::Metadata { name: "cell".into(), metadata })
-            .map_err(|e| format!("cannot start {}: {}", path.display(), with_causes(&e)))?;
+            .create(BufWriter::new(file))?;
+        writer.write_metadata(&mcap::records::Metadata { name: "cell".into(), metadata })?;
         self.control.register(&mut writer)?;
         for tap in &mut self.streams {
             tap.register(&mut writer)?;
@@ -321,14 +310,11 @@ impl Traffic {
 
     /// A torn recording is worth less than the space it holds (the disk is likely full):
     /// drop it, so the summary and plots still fit.
-    fn stop_on(&mut self, e: String) {
+    fn stop_on(&mut self, cause: RecordingError) {
         if let Some(f) = self.file.take() {
             drop(f.writer);
             let removed = std::fs::remove_file(&f.path).is_ok();
-            self.error = Some(format!(
-                "recording stopped: {e}{}",
-                if removed { " (the partial recording was removed)" } else { "" }
-            ));
+            self.error = Some(RecordingError::Stopped { cause: Box::new(cause), removed });
         }
     }
 
@@ -339,7 +325,7 @@ impl Traffic {
         self.poll_streams();
         let Some(f) = self.file.as_mut() else { return };
         if let Err(e) = f.writer.flush() {
-            self.stop_on(with_causes(&e));
+            self.stop_on(RecordingError::Write(e));
         }
     }
 
@@ -361,13 +347,13 @@ impl Traffic {
 
     /// Final drain and footer of the open recording: its message count, or why it is
     /// incomplete.
-    pub fn finish(&mut self) -> Result<u64, String> {
+    pub fn finish(&mut self) -> Result<u64, RecordingError> {
         self.poll_streams();
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let mut f = self.file.take().ok_or("no recording open")?;
-        f.writer.finish().map_err(|e| format!("recording not finished: {}", with_causes(&e)))?;
+        let mut f = self.file.take().ok_or(RecordingError::NotOpen)?;
+        f.writer.finish()?;
         Ok(f.messages)
     }
 

@@ -8,6 +8,8 @@
 //! each record the retention rule runs (`retention`). The record holds the configuration
 //! the daemons say they run (`running_config`), not what the recorder was started with.
 
+mod error;
+
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -16,7 +18,9 @@ use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
 use cell_shared::services::{self, NumberedPublisher};
 
-use crate::record::{self, CycleRecorder};
+pub use error::{OpenError, RecorderError, RunError};
+
+use crate::record::{self, CycleRecorder, RecordError};
 use crate::recording::Traffic;
 use crate::running_config;
 use cell_client::client::{axes_at_rest, CellClient, CellStatus, HOME_TIMEOUT};
@@ -50,12 +54,12 @@ pub struct Keeper {
 }
 
 impl Keeper {
-    pub fn open(config: &CellConfig) -> Result<Self, String> {
-        let client = CellClient::open_as(config, "recorder").map_err(|e| e.message)?;
-        let traffic = Traffic::open(client.node(), config)?;
+    pub fn open(config: &CellConfig) -> Result<Self, OpenError> {
+        let client = CellClient::open_as(config, "recorder").map_err(OpenError::Client)?;
+        let traffic = Traffic::open(client.node(), config).map_err(OpenError::Recording)?;
         let publisher = services::RECORDER_STATUS
             .numbered_publisher(client.node(), &config.cell.prefix)
-            .map_err(|e| e.to_string())?;
+            .map_err(OpenError::Status)?;
         let mut keeper = Self {
             config: config.clone(),
             traffic,
@@ -74,13 +78,13 @@ impl Keeper {
     }
 
     /// Records until asked to stop; a cycle still being recorded then is written as lost.
-    pub fn run(&mut self) -> Result<(), String> {
+    pub fn run(&mut self) -> Result<(), RunError> {
         let mut status_at = Instant::now();
         while !process::termination_requested() {
             self.step(Instant::now())?;
             if status_at.elapsed() >= STATUS_EVERY {
                 status_at = Instant::now();
-                self.cell = self.client.poll_status().map_err(|e| e.message)?;
+                self.cell = self.client.poll_status().map_err(RunError::Client)?;
                 self.check_cell(Instant::now());
                 self.publish();
             }
@@ -92,7 +96,7 @@ impl Keeper {
         Ok(())
     }
 
-    fn step(&mut self, now: Instant) -> Result<(), String> {
+    fn step(&mut self, now: Instant) -> Result<(), RunError> {
         for request in self.traffic.poll_control() {
             let start = ControlKind::from_code(request.kind) == Some(ControlKind::StartCycle);
             if start && self.active.is_none() {
@@ -101,7 +105,7 @@ impl Keeper {
             self.fresh_cell = false;
         }
         self.traffic.poll_streams();
-        while let Some(event) = self.client.next_event().map_err(|e| e.message)? {
+        while let Some(event) = self.client.next_event().map_err(RunError::Client)? {
             self.on_event(&event, now);
         }
         if let Some((_, ended_at)) = self.active.as_ref().and_then(|a| a.ended.as_ref()) {
@@ -208,7 +212,7 @@ impl Keeper {
 
     /// Says how cycle `id`'s record went: `kind` (written, or as a lost cycle), without its
     /// recording when that was dropped (a full disk), or that it failed.
-    fn finish(&mut self, id: u64, result: Result<record::Written, String>, kind: RecordResult) {
+    fn finish(&mut self, id: u64, result: Result<record::Written, RecordError>, kind: RecordResult) {
         let kind = match result {
             Ok(written) => {
                 let kind = match kind {
