@@ -1,18 +1,26 @@
-//! How many cells a test binary runs at once.
+//! How many cells the integration binary runs at once.
 //!
 //! The suite waits in wall time for most of its run (a real-time cycle takes its seconds
 //! whatever the CPU does; measured 10–17 % of two cores busy through `faults`,
 //! `stream_faults` and `realtime_faults`), so cells share the machine: by default one per
 //! core, each cell's servo threads a core's worth of room. A test that measures the servo's
-//! timing itself, or runs two cells, takes the machine [`alone`].
-//! `CELL_TEST_CELLS=1` runs every cell alone, as before.
+//! timing itself, or runs two cells, takes the machine [`alone`]. `CELL_TEST_CELLS=1` runs
+//! every cell alone.
 
 use std::sync::{Condvar, Mutex, OnceLock};
 
 struct Slots {
-    in_use: Mutex<usize>,
+    in_use: Mutex<InUse>,
     freed: Condvar,
     capacity: usize,
+}
+
+#[derive(Default)]
+struct InUse {
+    cells: usize,
+    /// Tests waiting for the whole machine: while one waits no new cell starts, so it is not
+    /// starved by the shared ones starting as others end (in one binary of many files).
+    waiting_alone: usize,
 }
 
 /// A cell's claim on the machine, returned on drop.
@@ -22,7 +30,11 @@ pub struct Slot {
 
 fn slots() -> &'static Slots {
     static SLOTS: OnceLock<Slots> = OnceLock::new();
-    SLOTS.get_or_init(|| Slots { in_use: Mutex::new(0), freed: Condvar::new(), capacity: capacity() })
+    SLOTS.get_or_init(|| Slots {
+        in_use: Mutex::new(InUse::default()),
+        freed: Condvar::new(),
+        capacity: capacity(),
+    })
 }
 
 /// `CELL_TEST_CELLS` if set (1 to 8), else the number of cores (at least 1, at most 4).
@@ -40,10 +52,18 @@ fn capacity() -> usize {
 fn take(wanted: Option<usize>) -> Slot {
     let slots = slots();
     let taken = wanted.unwrap_or(slots.capacity);
+    let alone = wanted.is_none();
     let mut in_use = slots.in_use.lock().unwrap_or_else(|e| e.into_inner());
+    if alone {
+        in_use.waiting_alone += 1;
+    }
     loop {
-        if *in_use + taken <= slots.capacity {
-            *in_use += taken;
+        let may = if alone { in_use.cells == 0 } else { in_use.waiting_alone == 0 };
+        if may && in_use.cells + taken <= slots.capacity {
+            in_use.cells += taken;
+            if alone {
+                in_use.waiting_alone -= 1;
+            }
             return Slot { taken };
         }
         in_use = slots.freed.wait(in_use).unwrap_or_else(|e| e.into_inner());
@@ -63,7 +83,7 @@ pub fn alone() -> Slot {
 impl Drop for Slot {
     fn drop(&mut self) {
         let slots = slots();
-        *slots.in_use.lock().unwrap_or_else(|e| e.into_inner()) -= self.taken;
+        slots.in_use.lock().unwrap_or_else(|e| e.into_inner()).cells -= self.taken;
         slots.freed.notify_all();
     }
 }

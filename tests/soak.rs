@@ -1,7 +1,7 @@
 //! Long-running behaviour. `soak_100_cycles` is opt-in (about 3 minutes):
 //!
 //! ```sh
-//! cargo test --release -p cell-tests --test soak -- --ignored --nocapture
+//! cargo test --release -p cell-tests --test integration soak:: -- --ignored --nocapture
 //! ```
 //!
 //! 100 consecutive lockstep cycles on one set of daemons, each from a new part placed at a
