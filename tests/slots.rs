@@ -1,11 +1,11 @@
 //! How many cells the integration binary runs at once.
 //!
 //! The suite waits in wall time for most of its run (a real-time cycle takes its seconds
-//! whatever the CPU does; measured 10–17 % of two cores busy through `faults`,
-//! `stream_faults` and `realtime_faults`), so cells share the machine: by default one per
-//! core, each cell's servo threads a core's worth of room. A test that measures the servo's
-//! timing itself, or runs two cells, takes the machine [`alone`]. `CELL_TEST_CELLS=1` runs
-//! every cell alone.
+//! whatever the CPU does; the integration binary kept 27 % of two cores busy with two cells
+//! at a time, and a cell's servo daemons need a few µs a period each), so cells share the
+//! machine: by default one more than the cores (at most 4), with as many test threads
+//! (`.cargo/config.toml`). A test that measures the servo's timing itself, or runs two cells,
+//! takes the machine [`alone`]. `CELL_TEST_CELLS=1` runs every cell alone.
 
 use std::sync::{Condvar, Mutex, OnceLock};
 
@@ -37,14 +37,14 @@ fn slots() -> &'static Slots {
     })
 }
 
-/// `CELL_TEST_CELLS` if set (1 to 8), else the number of cores (at least 1, at most 4).
+/// `CELL_TEST_CELLS` if set (1 to 8), else one more than the cores (at most 4).
 fn capacity() -> usize {
     match std::env::var("CELL_TEST_CELLS") {
         Ok(text) => match text.parse::<usize>() {
             Ok(n @ 1..=8) => n,
             _ => panic!("CELL_TEST_CELLS = {text:?}: must be a whole number of cells from 1 to 8"),
         },
-        Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 4),
+        Err(_) => std::thread::available_parallelism().map_or(1, |n| n.get() + 1).clamp(1, 4),
     }
 }
 
