@@ -7,13 +7,13 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use cell_client::output::CycleSummary;
 use cell_shared::config::CellConfig;
 use cell_shared::geometry::GRAVITY_M_PER_S2;
 use cell_shared::messages::{CycleEnd, Reason};
 
 use crate::random::Lcg;
 use crate::sim::CycleResult;
-use cell_client::output::CycleSummary;
 
 /// Where the draws come from. The axes are set to suit the radius range (a centred part's
 /// edge within the tip's travel, the largest offset within the reach from home).

@@ -13,6 +13,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use cell_client::output::Printer;
+use cell_client::plot::{self as svg, Mark, Point, Series};
+use cell_client::CliResult;
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::messages::Strategy;
@@ -20,9 +23,6 @@ use serde_json::json;
 
 use crate::batch::{parallel_map, run_folder, with, write, MAX_PERIODS};
 use crate::sim::{run_cycle, CycleResult};
-use cell_client::output::Printer;
-use cell_client::plot::{self as svg, Mark, Point, Series};
-use cell_client::CliResult;
 
 /// The paper's constant velocities and the limit-cycle sizes it reports for them ("oscillates
 /// near 70 µm", "around 110 µm", "around 1 mm").

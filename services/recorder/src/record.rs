@@ -8,14 +8,13 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use cell_shared::config::CellConfig;
-use cell_shared::messages::*;
-use serde_json::{json, Value};
-
 use cell_client::output::{self, CycleSummary};
 use cell_client::plot::{self as svg, Mark, Point, Series};
 use cell_client::records::{Origin, RECORDING_MAX_BYTES};
 use cell_client::run_id::INCOMPLETE;
+use cell_shared::config::CellConfig;
+use cell_shared::messages::*;
+use serde_json::{json, Value};
 
 use crate::recording::{RecordingError, Traffic};
 

@@ -13,6 +13,10 @@ mod error;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use cell_client::client::{axes_at_rest, CellClient, CellStatus, HOME_TIMEOUT};
+use cell_client::follow::{CycleFollower, Next};
+use cell_client::records::{last_error_path, Origin};
+use cell_client::retention;
 use cell_runtime::process;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
@@ -23,10 +27,6 @@ pub use error::{OpenError, RecorderError, RunError};
 use crate::record::{self, CycleRecorder, RecordError};
 use crate::recording::Traffic;
 use crate::running_config;
-use cell_client::client::{axes_at_rest, CellClient, CellStatus, HOME_TIMEOUT};
-use cell_client::follow::{CycleFollower, Next};
-use cell_client::records::{last_error_path, Origin};
-use cell_client::retention;
 
 /// How often the recorder looks at the cell's status and says its own.
 const STATUS_EVERY: Duration = Duration::from_millis(100);

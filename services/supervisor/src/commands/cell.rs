@@ -2,6 +2,9 @@
 
 use std::time::{Duration, Instant};
 
+use cell_client::client::{CellClient, CellStatus};
+use cell_client::output::status::{Daemon, StatusReport};
+use cell_client::output::{self, Printer};
 use cell_runtime::process;
 use cell_shared::config::CellConfig;
 use cell_shared::messages::*;
@@ -13,9 +16,6 @@ use super::running::{require_up, READY_TIMEOUT};
 use crate::cli::CellArgs;
 use crate::daemons::{self, Daemons};
 use crate::{CliError, CliResult};
-use cell_client::client::{CellClient, CellStatus};
-use cell_client::output::status::{Daemon, StatusReport};
-use cell_client::output::{self, Printer};
 
 /// `up`: daemons in the foreground (until Ctrl-C) or detached.
 pub fn up(cell: &CellArgs, detach: bool, fast: bool) -> CliResult {

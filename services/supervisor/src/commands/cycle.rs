@@ -2,6 +2,11 @@
 
 use std::time::{Duration, Instant};
 
+use cell_client::client::{
+    axes_at_rest, new_request_id, start_request, CellClient, HOME_TIMEOUT, START_KEYS,
+};
+use cell_client::follow::{CycleFollower, Next};
+use cell_client::output::{self, CycleSummary, Printer};
 use cell_runtime::process;
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
@@ -13,10 +18,6 @@ use super::running::{require_up, READY_TIMEOUT};
 use crate::cli::{CellArgs, CycleArgs};
 use crate::daemons::{self, Daemons};
 use crate::{CliError, CliResult};
-use cell_client::client::START_KEYS;
-use cell_client::client::{axes_at_rest, new_request_id, start_request, CellClient, HOME_TIMEOUT};
-use cell_client::follow::{CycleFollower, Next};
-use cell_client::output::{self, CycleSummary, Printer};
 
 /// How often a followed cycle looks at the cell's status (for the planner and the
 /// progress line's activity).

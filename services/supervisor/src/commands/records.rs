@@ -1,5 +1,7 @@
 //! `runs` and `config`: the run records and the configuration, no cell needed.
 
+use cell_client::output::Printer;
+use cell_client::records;
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use serde_json::json;
@@ -7,8 +9,6 @@ use serde_json::json;
 use super::options::{load_config, usage};
 use crate::cli::CellArgs;
 use crate::{CliError, CliResult};
-use cell_client::output::Printer;
-use cell_client::records;
 
 /// `runs list`: the run records, newest first.
 pub fn runs_list(cell: &CellArgs) -> CliResult {

@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+use cell_client::output::Printer;
+use cell_client::records::Origin;
 use cell_shared::config::{CellConfig, ClockMode};
 use cell_shared::exit;
 use serde_json::json;
@@ -12,8 +14,6 @@ use super::options::{load_config, usage};
 use crate::cli::CellArgs;
 use crate::replay::{compare, read_recording, Comparison};
 use crate::{CliError, CliResult};
-use cell_client::output::Printer;
-use cell_client::records::Origin;
 
 pub fn replay(cell: &CellArgs, id: &str) -> CliResult {
     let printer = Printer::new(cell.json);

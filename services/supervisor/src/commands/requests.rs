@@ -2,6 +2,8 @@
 
 use std::time::{Duration, Instant};
 
+use cell_client::client::{place_request, CellClient, ANSWER_TIMEOUT};
+use cell_client::output::Printer;
 use cell_shared::config::CellConfig;
 use cell_shared::exit;
 use cell_shared::messages::*;
@@ -11,8 +13,6 @@ use super::options::load_config;
 use super::running::require_up;
 use crate::cli::CellArgs;
 use crate::{CliError, CliResult};
-use cell_client::client::{place_request, CellClient, ANSWER_TIMEOUT};
-use cell_client::output::Printer;
 
 /// `abort` and `reset`: a control request that motion must acknowledge (an abort, the
 /// planner too).
