@@ -2,10 +2,11 @@
 //!
 //! The suite waits in wall time for most of its run (a real-time cycle takes its seconds
 //! whatever the CPU does; the integration binary kept 27 % of two cores busy with two cells
-//! at a time, and a cell's servo daemons need a few µs a period each), so cells share the
-//! machine: by default one more than the cores (at most 4), with as many test threads
-//! (`.cargo/config.toml`). A test that measures the servo's timing itself, or runs two cells,
-//! takes the machine [`alone`]. `CELL_TEST_CELLS=1` runs every cell alone.
+//! at a time, and the plant alone steps at 74–87× real time in the bench's quick section 3,
+//! so a real-time cell's plant needs under 1.5 % of a core), so cells share the machine: by
+//! default one more than the cores (at most 4), with as many test threads
+//! (`.cargo/config.toml`). A test that measures the servo's timing itself, or runs two
+//! cells, takes the machine [`alone`]. `CELL_TEST_CELLS=1` runs every cell alone.
 
 use std::sync::{Condvar, Mutex, OnceLock};
 
