@@ -15,16 +15,25 @@
 //! revolution's samples, which the fit keeps (a few thousand pairs in the planner, never in
 //! motion).
 //!
+//! Real parts are not round: over a whole turn the fit takes the form's lobes 2 to
+//! [`MAX_LOBE`] too (orthogonal there to the offset's first harmonic), and the estimate
+//! carries the form it measured (see [`crate::form`]). Over part of a turn the form leaks
+//! into the offset and no form is reported: such an estimate may aim a strike, never end a
+//! cycle.
+//!
 //! The probe's range is finite: readings at its end stops are counted but not fitted. The
 //! geometric fit fits points, so it measures from the arc the probe did read; the harmonic
 //! series needs the whole revolution, so a partly saturated one starts from a circle fitted
 //! to the edge points read instead. Too little arc in range is refused, naming the probe.
 
 use cell_shared::probe::{Probe, MIN_IN_RANGE_FRACTION};
-use nalgebra::{Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
 
-/// Constant, first harmonic, and the even harmonics 2, 4, 6, 8 of the disc's geometry.
-const TERMS: usize = 11;
+use crate::form::{FormProfile, MAX_LOBE, MIN_LOBE};
+
+/// Constant and harmonics 1 to [`MAX_LOBE`]: the offset, the disc's geometry (even
+/// harmonics) and the part's form.
+const TERMS: usize = 1 + 2 * MAX_LOBE;
 
 /// The fitted offset, in the table's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +47,9 @@ pub struct OffsetEstimate {
     pub residual_rms_m: f64,
     /// Readings fitted: those inside the probe's range.
     pub samples: usize,
+    /// The form measured with the offset: only from a whole turn, the one measurement that
+    /// tells the two apart.
+    pub form: Option<FormProfile>,
 }
 
 /// Why no estimate could be made.
@@ -110,13 +122,18 @@ const GEOMETRIC_ITERATIONS: usize = 30;
 /// radius hardly shows in the runout and is left at what the cell believes).
 const FIT_RADIUS_ABOVE: f64 = 0.05;
 
+/// 1, then cos kθ and sin kθ for k = 1 to [`MAX_LOBE`] (by angle addition from the first).
 fn regressors(table_angle_rad: f64) -> SVector<f64, TERMS> {
     let (s1, c1) = table_angle_rad.sin_cos();
-    let (s2, c2) = (2.0 * table_angle_rad).sin_cos();
-    let (s4, c4) = (4.0 * table_angle_rad).sin_cos();
-    let (s6, c6) = (6.0 * table_angle_rad).sin_cos();
-    let (s8, c8) = (8.0 * table_angle_rad).sin_cos();
-    SVector::<f64, TERMS>::from([1.0, c1, s1, c2, s2, c4, s4, c6, s6, c8, s8])
+    let mut a = SVector::<f64, TERMS>::zeros();
+    a[0] = 1.0;
+    let (mut c, mut s) = (c1, s1);
+    for k in 1..=MAX_LOBE {
+        a[2 * k - 1] = c;
+        a[2 * k] = s;
+        (c, s) = (c * c1 - s * s1, s * c1 + c * s1);
+    }
+    a
 }
 
 impl RunoutFit {
@@ -181,11 +198,70 @@ impl RunoutFit {
         }
         if self.saturated > 0 || self.arc_rad() < WHOLE_TURN * core::f64::consts::TAU {
             let (d, psi) = self.circle_start(probe_angle_rad, radius_m).ok_or(EstimateError::Singular)?;
-            return self.geometric_estimate(d, psi, probe_angle_rad, radius_m).ok_or(EstimateError::Singular);
+            let no_form = vec![0.0; self.readings.len()];
+            let fit = self.geometric_fit(d, psi, probe_angle_rad, radius_m, &no_form);
+            return fit.map(|f| f.estimate).ok_or(EstimateError::Singular);
         }
         let harmonic = self.harmonic_estimate(probe_angle_rad)?;
         let (d, psi) = (harmonic.magnitude_m, harmonic.table_frame_angle_rad);
-        Ok(self.geometric_estimate(d, psi, probe_angle_rad, radius_m).unwrap_or(harmonic))
+        Ok(self.form_aware_estimate(d, psi, probe_angle_rad, radius_m).unwrap_or(harmonic))
+    }
+
+    /// A whole turn: the disc's geometry and the form's lobes, fitted in turn (each is
+    /// orthogonal to the other over the turn, so two rounds settle both).
+    fn form_aware_estimate(
+        &self,
+        start_m: f64,
+        start_rad: f64,
+        probe_angle_rad: f64,
+        radius_m: f64,
+    ) -> Option<OffsetEstimate> {
+        let mut form_m = vec![0.0; self.readings.len()];
+        let (mut d, mut psi) = (start_m, start_rad);
+        let mut form = FormProfile::default();
+        for _ in 0..2 {
+            let e = self.geometric_fit(d, psi, probe_angle_rad, radius_m, &form_m)?;
+            (d, psi) = (e.estimate.magnitude_m, e.estimate.table_frame_angle_rad);
+            form = self.fit_form(&e.residuals_m, &form_m)?;
+            for (f, &(theta, _)) in form_m.iter_mut().zip(&self.readings) {
+                *f = form.at_m(theta);
+            }
+        }
+        // What is left once both are off is the probe's noise; the form's lobes are
+        // unknowns of the fit too, so they count against its degrees of freedom.
+        let e = self.geometric_fit(d, psi, probe_angle_rad, radius_m, &form_m)?;
+        let n = self.readings.len();
+        let dof = n.saturating_sub(4 + 2 * (MAX_LOBE + 1 - MIN_LOBE)).max(1);
+        let std_error_m = e.estimate.magnitude_std_error_m * ((n - 4) as f64 / dof as f64).sqrt();
+        Some(OffsetEstimate { magnitude_std_error_m: std_error_m, form: Some(form), ..e.estimate })
+    }
+
+    /// The form's lobes fitted to what the disc leaves (`residuals_m`, the form already
+    /// taken off being `form_m`), by linear least squares with a constant.
+    fn fit_form(&self, residuals_m: &[f64], form_m: &[f64]) -> Option<FormProfile> {
+        let columns = 1 + 2 * (MAX_LOBE + 1 - MIN_LOBE);
+        let mut ata = DMatrix::<f64>::zeros(columns, columns);
+        let mut aty = DVector::<f64>::zeros(columns);
+        let mut a = DVector::<f64>::zeros(columns);
+        for ((&(theta, _), r), f) in self.readings.iter().zip(residuals_m).zip(form_m) {
+            let h = regressors(theta);
+            a[0] = 1.0;
+            for k in MIN_LOBE..=MAX_LOBE {
+                let j = 1 + 2 * (k - MIN_LOBE);
+                a[j] = h[2 * k - 1];
+                a[j + 1] = h[2 * k];
+            }
+            ata.syger(1.0, &a, &a, 1.0);
+            aty.axpy(r + f, &a, 1.0);
+        }
+        let x = ata.cholesky()?.solve(&aty);
+        let mut form = FormProfile::default();
+        for k in MIN_LOBE..=MAX_LOBE {
+            let j = 1 + 2 * (k - MIN_LOBE);
+            form.cos_m[k] = x[j];
+            form.sin_m[k] = x[j + 1];
+        }
+        Some(form)
     }
 
     /// The part's centre (distance, table-frame direction) from an algebraic circle fit
@@ -230,46 +306,62 @@ impl RunoutFit {
             magnitude_std_error_m: magnitude_var.max(0.0).sqrt(),
             residual_rms_m: (residual_ss / self.samples as f64).sqrt(),
             samples: self.samples,
+            form: None,
         })
     }
 }
 
+/// A geometric fit's estimate and what it leaves of each reading.
+struct GeometricFit {
+    estimate: OffsetEstimate,
+    residuals_m: Vec<f64>,
+}
+
 impl RunoutFit {
     /// Gauss–Newton on y(θ) = d·cos β + √(R² − d²·sin² β) + k, β = ψ + θ − probe angle,
-    /// from (`start_m`, `start_rad`). None when it does not converge to a disc that covers
-    /// the axis.
-    fn geometric_estimate(
+    /// of the readings less `form_m` (the form at each reading), from (`start_m`,
+    /// `start_rad`). None when it does not converge to a disc that covers the axis.
+    fn geometric_fit(
         &self,
         start_m: f64,
         start_rad: f64,
         probe_angle_rad: f64,
         radius_m: f64,
-    ) -> Option<OffsetEstimate> {
+        form_m: &[f64],
+    ) -> Option<GeometricFit> {
         let fit_radius = start_m > FIT_RADIUS_ABOVE * radius_m;
         let mut p = Vector4::new(start_m, start_rad, radius_m, 0.0);
-        let (_, _, mean_residual, _) = self.normal_equations(&p, probe_angle_rad, fit_radius)?;
+        let (_, _, mean_residual, _) = self.normal_equations(&p, probe_angle_rad, fit_radius, form_m)?;
         p[3] = mean_residual;
         for _ in 0..GEOMETRIC_ITERATIONS {
-            let (jtj, jtr, _, _) = self.normal_equations(&p, probe_angle_rad, fit_radius)?;
+            let (jtj, jtr, _, _) = self.normal_equations(&p, probe_angle_rad, fit_radius, form_m)?;
             let step = jtj.try_inverse()? * jtr;
             p += step;
             if step[0].abs() < 1e-13 && step[1].abs() < 1e-12 {
                 break;
             }
         }
-        let (jtj, _, _, residual_ss) = self.normal_equations(&p, probe_angle_rad, fit_radius)?;
+        let (jtj, _, _, residual_ss) = self.normal_equations(&p, probe_angle_rad, fit_radius, form_m)?;
         let covariance = jtj.try_inverse()?;
         let n = self.readings.len();
         let sigma2 = residual_ss / (n - 4) as f64;
         let (d, psi) = if p[0] < 0.0 { (-p[0], p[1] + core::f64::consts::PI) } else { (p[0], p[1]) };
         let std_error = (sigma2 * covariance[(0, 0)]).max(0.0).sqrt();
-        (d.is_finite() && std_error.is_finite()).then_some(OffsetEstimate {
+        let estimate = OffsetEstimate {
             magnitude_m: d,
             table_frame_angle_rad: psi,
             magnitude_std_error_m: std_error,
             residual_rms_m: (residual_ss / n as f64).sqrt(),
             samples: self.samples,
-        })
+            form: None,
+        };
+        let residuals_m = self
+            .readings
+            .iter()
+            .zip(form_m)
+            .map(|(&(theta, y), f)| y - f - disc_model_m(&p, theta, probe_angle_rad))
+            .collect();
+        (d.is_finite() && std_error.is_finite()).then_some(GeometricFit { estimate, residuals_m })
     }
 
     /// JᵀJ, Jᵀr, the mean residual and the residual sum of squares at parameters p = (d, ψ,
@@ -280,19 +372,20 @@ impl RunoutFit {
         p: &Vector4<f64>,
         probe_angle_rad: f64,
         fit_radius: bool,
+        form_m: &[f64],
     ) -> Option<(Matrix4<f64>, Vector4<f64>, f64, f64)> {
         let (d, psi, r, k) = (p[0], p[1], p[2], p[3]);
         let mut jtj = Matrix4::zeros();
         let mut jtr = Vector4::zeros();
         let (mut sum_r, mut sum_rr) = (0.0, 0.0);
-        for &(theta, y) in &self.readings {
+        for (&(theta, y), f) in self.readings.iter().zip(form_m) {
             let (sin_b, cos_b) = (psi + theta - probe_angle_rad).sin_cos();
             let s2 = r * r - d * d * sin_b * sin_b;
             if s2 <= 0.0 {
                 return None;
             }
             let s = s2.sqrt();
-            let residual = y - (d * cos_b + s + k);
+            let residual = y - f - (d * cos_b + s + k);
             let j = Vector4::new(
                 cos_b - d * sin_b * sin_b / s,
                 -d * sin_b - d * d * sin_b * cos_b / s,
@@ -309,6 +402,13 @@ impl RunoutFit {
         }
         Some((jtj, jtr, sum_r / self.readings.len() as f64, sum_rr))
     }
+}
+
+/// The disc's runout at parameters p = (d, ψ, R, k) and table angle θ.
+fn disc_model_m(p: &Vector4<f64>, theta: f64, probe_angle_rad: f64) -> f64 {
+    let (d, psi, r, k) = (p[0], p[1], p[2], p[3]);
+    let (sin_b, cos_b) = (psi + theta - probe_angle_rad).sin_cos();
+    d * cos_b + (r * r - d * d * sin_b * sin_b).max(0.0).sqrt() + k
 }
 
 #[cfg(test)]
@@ -427,6 +527,76 @@ mod tests {
         assert!((e.magnitude_m - 3.0e-6).abs() < 0.1e-6, "{e:?}");
         assert!(e.magnitude_std_error_m > 0.0 && e.magnitude_std_error_m < 0.05e-6, "{e:?}");
         assert!((e.residual_rms_m - 0.25e-6).abs() < 0.03e-6, "{e:?}");
+    }
+
+    /// Form of 0.8 µm in 2 lobes, 0.5 µm in 3 and 0.2 µm in 7 (2.6 µm peak-to-valley), at
+    /// phases of its own; `lobe_shift` turns it (for a part off-centre, the form sits on its
+    /// own centre, a second-order difference at micrometre offsets).
+    fn form_m(part_angle: f64) -> f64 {
+        0.8e-6 * (2.0 * part_angle + 0.4).cos()
+            + 0.5e-6 * (3.0 * part_angle - 1.1).cos()
+            + 0.2e-6 * (7.0 * part_angle + 2.0).cos()
+    }
+
+    /// `n` readings over `arc_rad` of a part off-centre by `d` along `psi` with [`form_m`].
+    fn read_form(d: f64, psi: f64, arc_rad: f64, n: usize) -> RunoutFit {
+        let probe = default_probe();
+        let mut f = RunoutFit::new(probe);
+        for i in 0..n {
+            let table = 0.3 + arc_rad * i as f64 / n as f64;
+            // The probe reads the edge at the part angle facing it: the probe's angle less
+            // the table's.
+            let form = form_m(FRAC_PI_2 - table);
+            f.add(table, probe.reading_m(runout(d, psi, 0.03, table, FRAC_PI_2) + form + probe_noise(i)));
+        }
+        f
+    }
+
+    /// A whole turn tells the form from the offset: the offset as if the part were round,
+    /// the form's lobes measured, the residual the probe's noise.
+    #[test]
+    fn a_whole_turn_measures_offset_and_form_apart() {
+        for (d, phase_deg) in [(1.5e-6, 30.0), (4e-6, -120.0), (0.3e-3, 75.0), (12e-3, 200.0)] {
+            let psi = f64::to_radians(phase_deg);
+            let e = read_form(d, psi, TAU, 2000).estimate(FRAC_PI_2, 0.03).unwrap();
+            let at = format!("{d} m at {phase_deg}°: {e:?}");
+            assert!((e.magnitude_m - d).abs() < 0.05e-6 + 1e-4 * d, "{at}");
+            assert!(e.residual_rms_m < 0.3e-6, "{at}");
+            if d > 1e-3 {
+                // Far off-centre the probe meets the edge up to asin(d/R) away from its own
+                // line, so the form it reads is not this test's function of the table angle.
+                continue;
+            }
+            let form = e.form.expect("a whole turn measures the form");
+            for (lobe, amplitude) in [(2, 0.8e-6), (3, 0.5e-6), (7, 0.2e-6), (5, 0.0), (12, 0.0)] {
+                let got = form.amplitude_m(lobe);
+                assert!((got - amplitude).abs() < 0.03e-6, "{at}: lobe {lobe} {got}");
+            }
+            let r = form.roundness();
+            let truth = (0..36000).map(|i| form_m(TAU * i as f64 / 36000.0));
+            let truth_pv =
+                truth.clone().fold(f64::NEG_INFINITY, f64::max) - truth.fold(f64::INFINITY, f64::min);
+            assert!((r.peak_to_valley_m - truth_pv).abs() < 0.1e-6, "{at}: {r:?} vs {truth_pv}");
+            assert_eq!(r.dominant.map(|l| l.lobes), [2, 3, 7], "{at}");
+        }
+    }
+
+    /// The same part read over a quarter turn: the form leaks into the offset, as much as
+    /// [`crate::form::first_harmonic_leakage`] allows and far more than the standard error
+    /// says, and no form is reported.
+    #[test]
+    fn a_quarter_turn_cannot_tell_form_from_offset() {
+        let (d, psi) = (1.0e-6, 0.5);
+        let quarter = read_form(d, psi, FRAC_PI_2, 250).estimate(FRAC_PI_2, 0.03).unwrap();
+        assert_eq!(quarter.form, None);
+        let error = (quarter.magnitude_m - d).abs();
+        let angles = crate::form::arc_angles(FRAC_PI_2, 250);
+        let bound: f64 = [(2, 0.8e-6), (3, 0.5e-6), (7, 0.2e-6)]
+            .iter()
+            .map(|&(lobe, a)| a * crate::form::first_harmonic_leakage(angles.clone(), lobe))
+            .sum();
+        assert!(error > 0.5e-6 && error > 3.0 * quarter.magnitude_std_error_m, "{quarter:?}");
+        assert!(error < bound + 0.1e-6, "{error} beyond the leakage bound {bound}");
     }
 
     #[test]

@@ -5,6 +5,7 @@ pub mod aim;
 pub mod contact_bias;
 pub mod cycle;
 pub mod estimate;
+pub mod form;
 pub mod identify;
 pub mod impulse_plan;
 pub mod on_the_fly;

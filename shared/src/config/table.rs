@@ -169,6 +169,13 @@ section! {
         mass_kg: f64 = 0.8, "kg", real(Num(1e-3), Num(50.0));
         /// Radius of the part.
         radius_m: f64 = 0.030, "m", real(Num(1e-3), Num(0.5));
+        // A turned part is out of round by several µm, a ground one by about 0.5 µm.
+        /// The part's roundness tolerance (peak-to-valley about the least-squares circle, as
+        /// its drawing gives it): a part measured rounder is centred on that circle's centre;
+        /// one out of round by more ends its cycle with that verdict. Until a whole turn has
+        /// measured the form, it bounds how much form a shorter measurement may take for
+        /// offset.
+        roundness_tolerance_m: f64 = 5.0e-6, "m", real(Num(1e-8), Num(1e-3));
     }
 }
 

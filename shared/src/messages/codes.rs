@@ -181,6 +181,7 @@ coded_enum!(
         MotionErrorStop = 12 => "motion is latched in error-stop: run `supervisor reset` first",
         MotionSilent = 13 => "motion stopped reporting its status (dead or stalled)",
         ProbeOutOfRange = 14 => "the part's runout exceeds the probe's range (axes.probe_range_min_m to axes.probe_range_max_m) on too much of the revolution: the offset is beyond what the probe can measure",
+        FormOutOfTolerance = 15 => "the part is out of round by more than part.roundness_tolerance_m",
     }
 );
 

@@ -37,9 +37,51 @@ impl CyclePhaseTimes {
     }
 }
 
+/// The highest lobe (undulations per revolution) a measured form holds.
+pub const FORM_MAX_LOBE: usize = 15;
+
+/// A part's form as a whole turn of probe runout measured it: the harmonics of the table
+/// angle left once the offset (the first harmonic) and the constant are off, so about the
+/// least-squares circle (ISO 12181's reference).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize)]
+#[repr(C)]
+pub struct MeasuredForm {
+    /// Peak-to-valley of the form (NaN: no whole turn measured it).
+    pub peak_to_valley_m: f64,
+    /// `cos_m[k]`, `sin_m[k]`: lobe k's coefficients of cos kθ and sin kθ, θ the table angle
+    /// (k from 2; 0 and 1 stay zero).
+    pub cos_m: [f64; FORM_MAX_LOBE + 1],
+    pub sin_m: [f64; FORM_MAX_LOBE + 1],
+}
+
+impl Default for MeasuredForm {
+    fn default() -> Self {
+        Self { peak_to_valley_m: f64::NAN, cos_m: [0.0; FORM_MAX_LOBE + 1], sin_m: [0.0; FORM_MAX_LOBE + 1] }
+    }
+}
+
+impl MeasuredForm {
+    pub fn measured(&self) -> bool {
+        self.peak_to_valley_m.is_finite()
+    }
+
+    /// Lobe k's amplitude.
+    pub fn amplitude_m(&self, lobe: usize) -> f64 {
+        self.cos_m[lobe].hypot(self.sin_m[lobe])
+    }
+
+    /// The `n` largest lobes, largest first, as (lobes, amplitude).
+    pub fn dominant_lobes(&self, n: usize) -> Vec<(usize, f64)> {
+        let mut lobes: Vec<(usize, f64)> = (2..=FORM_MAX_LOBE).map(|k| (k, self.amplitude_m(k))).collect();
+        lobes.sort_by(|a, b| b.1.total_cmp(&a.1));
+        lobes.truncate(n);
+        lobes
+    }
+}
+
 /// The cycle's story, as the planner tells it: one event per step.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.CycleEvent.v7")]
+#[type_name("cell.CycleEvent.v8")]
 #[repr(C)]
 pub struct CycleEvent {
     pub cycle_id: u64,
@@ -82,6 +124,8 @@ pub struct CycleEvent {
     /// for the others).
     pub cycle_time_s: f64,
     pub phase_times: CyclePhaseTimes,
+    /// The part's form, from the cycle's last whole-turn measurement (`Measured` and `Done`).
+    pub form: MeasuredForm,
     /// Messages of this kind its publisher has sent, this one included (1 for the first;
     /// from 1 again after a restart): a reader's gap in it is messages it lost.
     pub published: u64,

@@ -1,7 +1,7 @@
 //! A running cycle: its phase, its strikes so far and the plant time spent in each phase.
 
 use cell_shared::config::PlannerMode;
-use cell_shared::messages::{CycleEvent, CycleEventKind, CyclePhaseTimes};
+use cell_shared::messages::{CycleEvent, CycleEventKind, CyclePhaseTimes, MeasuredForm};
 
 use crate::contact_bias::ContactBias;
 use crate::estimate::{OffsetEstimate, RunoutFit};
@@ -15,8 +15,10 @@ pub(super) enum Stage {
     /// Waiting for the part to come to rest before measuring.
     Settling { until_ns: u64 },
     /// Collecting probe runout: a revolution (stopped), or on the fly from a quarter turn
-    /// on until the estimate is precise enough (at most a revolution).
-    Measuring { fit: RunoutFit, start_rad: f64, deadline_ns: u64 },
+    /// on until the estimate is precise enough (at most a revolution; always one when the
+    /// part may be centred, the only measurement that tells its form from its offset).
+    /// `restarts`: windows opened again because the part still moved.
+    Measuring { fit: RunoutFit, start_rad: f64, deadline_ns: u64, restarts: u32 },
     /// Waiting for motion's report on the strike.
     Striking { sent_ns: u64 },
 }
@@ -39,6 +41,8 @@ pub(super) struct Active {
     pub(super) times: CyclePhaseTimes,
     /// The table's speed now (the measuring speed until the first strike on the fly).
     pub(super) table_rad_per_s: f64,
+    /// The form the cycle's last whole turn measured (not measured: NaN roundness).
+    pub(super) form: MeasuredForm,
 }
 
 impl Active {

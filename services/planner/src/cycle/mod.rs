@@ -11,8 +11,8 @@ use cell_shared::config::{CellConfig, PlannerMode};
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, CyclePhaseTimes,
-    ImpulseCommand, ImpulseOutcome, ImpulseReport, MotionStatus, PlannerPhase, PlannerStatus, Reason,
-    SensorSample, Strategy,
+    ImpulseCommand, ImpulseOutcome, ImpulseReport, MeasuredForm, MotionStatus, PlannerPhase, PlannerStatus,
+    Reason, SensorSample, Strategy,
 };
 use cell_shared::probe::Probe;
 use cell_shared::request_order::AbortLine;
@@ -20,6 +20,7 @@ use cell_shared::stream::SuccessorCheck;
 
 use crate::contact_bias::ContactBias;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
+use crate::form::{self, FormProfile};
 use crate::identify::Identifier;
 use crate::impulse_plan::{self, ImpulseInFlight, PlanLimits, PlanRequest};
 use crate::start::StartLimits;
@@ -43,6 +44,13 @@ const ARC_TOLERANCE_SHARE: f64 = 0.1;
 const SLIDE_TIME_MARGIN: f64 = 1.5;
 /// Standard errors added to the measured offset before comparing with the tolerance.
 const CONFIDENCE_SIGMAS: f64 = 2.0;
+/// On the fly, a window whose fit leaves more than `planner.max_fit_residual_m` and a form
+/// at the roundness tolerance could (the part still moving when it opened) is opened again
+/// at most this often; then it runs on to a whole turn, which tells a moving part from one
+/// out of round.
+const MAX_WINDOW_RESTARTS: u32 = 2;
+/// Angles at which the form's leakage into a shorter measurement is evaluated.
+const LEAKAGE_ANGLES: usize = 200;
 /// What the tip's contact may differ from the believed radius and calibration before any
 /// impulse has shown it (a part's radius tolerance and the tip's calibration together).
 const CONTACT_BIAS_PRIOR_STD_M: f64 = 0.3e-3;
@@ -61,6 +69,8 @@ pub struct Planner {
     /// Friction and restitution learnt from the strikes so far (kept across cycles).
     identifier: Identifier,
     max_fit_residual_m: f64,
+    /// `part.roundness_tolerance_m`.
+    roundness_tolerance_m: f64,
     /// Beyond this offset the part is out of the slide's reach.
     max_offset_m: f64,
     encoders: Encoders,
@@ -102,6 +112,7 @@ impl Planner {
                 config.axes.slide_encoder_resolution_m / config.servo_period_s(),
             ),
             max_fit_residual_m: p.max_fit_residual_m,
+            roundness_tolerance_m: config.part.roundness_tolerance_m,
             max_offset_m: config.max_part_offset_m(),
             encoders: Encoders::new(&config.axes),
             probe_angle_rad: config.axes.probe_angle_rad,
@@ -249,6 +260,7 @@ impl Planner {
             last_sample_ns: self.latest_time_ns,
             times: CyclePhaseTimes::default(),
             table_rad_per_s: self.measure_rad_per_s,
+            form: MeasuredForm::default(),
         });
     }
 
@@ -265,6 +277,7 @@ impl Planner {
         self.latest_time_ns = sample.time_ns;
         let table_rad = self.encoders.table_angle_rad(sample.table_encoder_counts);
         let on_the_fly = self.mode == PlannerMode::OnTheFly;
+        let restart_above_m = self.max_fit_residual_m + self.form_rms_allowance_m();
         let Some(active) = self.active.as_mut() else { return };
         active.charge(sample.time_ns);
         let measure_timeout_ns =
@@ -276,10 +289,11 @@ impl Planner {
                         fit: RunoutFit::new(self.probe),
                         start_rad: table_rad,
                         deadline_ns: sample.time_ns + measure_timeout_ns,
+                        restarts: 0,
                     };
                 }
             }
-            Stage::Measuring { fit, start_rad, deadline_ns } => {
+            Stage::Measuring { fit, start_rad, deadline_ns, restarts } => {
                 if sample.time_ns > *deadline_ns {
                     // The table stopped turning (motion in error-stop, say): no estimate.
                     return self.finish(CycleEnd::BadMeasurement, 0, out);
@@ -304,14 +318,20 @@ impl Planner {
                 {
                     let tolerance_m = active.settings.tolerance_m;
                     match fit.estimate(self.probe_angle_rad, self.part_radius_m) {
-                        // The part still moved when the window opened: open it again.
-                        Ok(e) if e.residual_rms_m > self.max_fit_residual_m => {
+                        // The part still moved when the window opened: open it again. (Up to
+                        // the RMS of a form at the roundness tolerance, the residual may be
+                        // form, which only a whole turn tells.)
+                        Ok(e) if e.residual_rms_m > restart_above_m && *restarts < MAX_WINDOW_RESTARTS => {
                             *fit = RunoutFit::new(self.probe);
                             *start_rad = table_rad;
+                            *restarts += 1;
                         }
                         Ok(e)
-                            if e.magnitude_std_error_m
-                                <= ARC_OFFSET_SHARE * e.magnitude_m + ARC_TOLERANCE_SHARE * tolerance_m =>
+                            if e.residual_rms_m <= self.max_fit_residual_m
+                                && e.magnitude_std_error_m
+                                    <= ARC_OFFSET_SHARE * e.magnitude_m
+                                        + ARC_TOLERANCE_SHARE * tolerance_m
+                                && !self.may_be_centred(&e, arc_rad, tolerance_m) =>
                         {
                             self.measured(e, table_rad, sample.time_ns, out)
                         }
@@ -328,6 +348,24 @@ impl Planner {
         }
     }
 
+    /// Whether a part measured `e` over `arc_rad` (less than a turn) may be inside the
+    /// tolerance once the form it may have taken for offset is counted: as much as the
+    /// worst lobe of a form at the roundness tolerance leaks into this arc's fit. Such a
+    /// measurement runs on to a whole turn.
+    fn may_be_centred(&self, e: &OffsetEstimate, arc_rad: f64, tolerance_m: f64) -> bool {
+        let angles = form::arc_angles(arc_rad, LEAKAGE_ANGLES);
+        let leakage = (form::MIN_LOBE..=form::MAX_LOBE)
+            .map(|lobe| form::first_harmonic_leakage(angles.clone(), lobe as u32))
+            .fold(0.0, f64::max);
+        let form_leak_m = leakage * 0.5 * self.roundness_tolerance_m;
+        e.magnitude_m - CONFIDENCE_SIGMAS * e.magnitude_std_error_m - form_leak_m < tolerance_m
+    }
+
+    /// The RMS of a single lobe whose peak-to-valley is the roundness tolerance.
+    fn form_rms_allowance_m(&self) -> f64 {
+        0.5 * self.roundness_tolerance_m * core::f64::consts::FRAC_1_SQRT_2
+    }
+
     /// A revolution's estimate: learn from the strike it follows, publish both, then end the
     /// cycle or plan the next impulse.
     fn measured(&mut self, estimate: OffsetEstimate, table_rad: f64, time_ns: u64, out: &mut Vec<Output>) {
@@ -337,6 +375,9 @@ impl Planner {
         }
         let Some(mut active) = self.active.take() else { return };
         active.estimate = Some(estimate);
+        if let Some(form) = estimate.form {
+            active.form = measured_form(&form);
+        }
         let strike = active.strike.take();
         let mut missed_the_part = false;
         if let Some(flight @ ImpulseInFlight { bias_m, report: Some(report), .. }) = strike {
@@ -352,6 +393,7 @@ impl Planner {
         out.push(Output::Event(CycleEvent {
             offset_before_m: estimate.magnitude_m,
             offset_phase_rad: estimate.table_frame_angle_rad,
+            form: estimate.form.map_or_else(Default::default, |f| measured_form(&f)),
             ..active.event(CycleEventKind::Measured, self.mode, time_ns)
         }));
         if let Some(strike) = strike {
@@ -408,7 +450,12 @@ impl Planner {
         let bound_m = estimate.magnitude_m
             + CONFIDENCE_SIGMAS * estimate.magnitude_std_error_m
             + self.spindle_uncertainty_m;
-        if bound_m < s.tolerance_m {
+        let form = estimate.form.map(|f| f.roundness());
+        if form.is_some_and(|r| r.peak_to_valley_m > self.roundness_tolerance_m) {
+            // Its centre is not what a drawing's tolerance means: no strike mends it.
+            Some(CycleEnd::FormOutOfTolerance)
+        } else if form.is_some() && bound_m < s.tolerance_m {
+            // Only a whole turn tells the form from the offset.
             Some(CycleEnd::Converged)
         } else if active.strikes >= s.max_strikes {
             Some(CycleEnd::StrikeLimit)
@@ -495,6 +542,7 @@ impl Planner {
             end: end.code(),
             motion_reason,
             offset_after_m: active.estimate.map_or(f64::NAN, |e| e.magnitude_m),
+            form: active.form,
             ..active.event(CycleEventKind::Done, self.mode, self.latest_time_ns)
         };
         self.last = PlannerStatus {
@@ -508,6 +556,11 @@ impl Planner {
         };
         out.push(Output::Event(event));
     }
+}
+
+/// The form as the cycle's events carry it.
+fn measured_form(form: &FormProfile) -> MeasuredForm {
+    MeasuredForm { peak_to_valley_m: form.roundness().peak_to_valley_m, cos_m: form.cos_m, sin_m: form.sin_m }
 }
 
 #[cfg(test)]

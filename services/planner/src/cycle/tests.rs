@@ -115,6 +115,20 @@ fn revolution(planner: &mut Planner, d: f64, psi: f64, t0_ns: &mut u64, out: &mu
 
 /// Feeds `samples` periods (1 ms, table at π rad/s) of exact runout.
 fn turn(planner: &mut Planner, d: f64, psi: f64, samples: u64, t0_ns: &mut u64, out: &mut Vec<Output>) {
+    turn_of_form(planner, d, psi, |_| 0.0, samples, t0_ns, out)
+}
+
+/// [`turn`] of a part out of round by `form_m` (of the table angle; at micrometre offsets
+/// the probe meets the edge on its own line).
+fn turn_of_form(
+    planner: &mut Planner,
+    d: f64,
+    psi: f64,
+    form_m: impl Fn(f64) -> f64,
+    samples: u64,
+    t0_ns: &mut u64,
+    out: &mut Vec<Output>,
+) {
     let config = CellConfig::default();
     let enc = Encoders::new(&config.axes);
     for i in 0..samples {
@@ -129,7 +143,7 @@ fn turn(planner: &mut Planner, d: f64, psi: f64, samples: u64, t0_ns: &mut u64, 
                 time_ns: *t0_ns,
                 table_encoder_counts: enc.table_counts(table),
                 slide_encoder_counts: HOME_COUNTS,
-                probe_runout_m: along + (r * r - d * d + along * along).sqrt() - r,
+                probe_runout_m: along + (r * r - d * d + along * along).sqrt() - r + form_m(table),
                 ..Default::default()
             },
             out,
@@ -316,6 +330,66 @@ fn converges_when_inside_tolerance_and_rejects_a_second_start() {
     let done = first_event(&out, CycleEventKind::Done);
     assert_eq!(done.expect("done").end, CycleEnd::Converged.code());
     assert_eq!(p.phase(), PlannerPhase::Idle);
+}
+
+/// Whether the cycle ended in `out`, and how.
+fn end_of(out: &[Output]) -> Option<CycleEnd> {
+    first_event(out, CycleEventKind::Done).and_then(|e| CycleEnd::from_code(e.end))
+}
+
+/// On the fly a quarter turn measures a part near the axis, but only a whole turn calls it
+/// centred: an oval part (2 µm peak-to-valley) 0.8 µm off reads up to 7 µm off over a
+/// quarter turn; the whole turn measures 0.8 µm and the oval, and reports it.
+#[test]
+fn on_the_fly_only_a_whole_turn_calls_a_part_centred_and_it_reports_the_form() {
+    let oval = |table: f64| 1.0e-6 * (2.0 * table + 0.7).cos();
+    let mut p = Planner::new(&CellConfig::default());
+    start(&mut p, 5, Strategy::Adaptive);
+    let (mut out, mut t) = (Vec::new(), 0);
+    turn_of_form(&mut p, 0.8e-6, 0.3, oval, 2100, &mut t, &mut out);
+    let done = first_event(&out, CycleEventKind::Done).expect("done after a whole turn");
+    // Measured from 1 ms on, at π rad/s: a whole turn is in at 2.001 s.
+    assert!(done.plant_time_ns >= 2_001_000_000, "{done:?}");
+    assert_eq!(CycleEnd::from_code(done.end), Some(CycleEnd::Converged));
+    assert!((done.offset_after_m - 0.8e-6).abs() < 0.05e-6, "{done:?}");
+    assert!((done.form.peak_to_valley_m - 2.0e-6).abs() < 0.02e-6, "{:?}", done.form);
+    assert_eq!(done.form.dominant_lobes(1)[0].0, 2);
+    let measured = first_event(&out, CycleEventKind::Measured).unwrap();
+    assert_eq!(measured.form, done.form);
+}
+
+/// A part out of round beyond `part.roundness_tolerance_m` (5 µm) ends the cycle with that
+/// verdict at its first whole turn, long before the measurement's timeout (3 turns): 6 µm
+/// and 5.2 µm peak-to-valley in three lobes near the axis (a quarter turn cannot tell it
+/// from offset, so the turn is whole). Within its tolerance, the part is struck.
+#[test]
+fn a_part_out_of_round_beyond_its_tolerance_ends_with_that_verdict_not_a_timeout() {
+    let trilobe = |amplitude_m: f64| move |table: f64| amplitude_m * (3.0 * table - 0.4).cos();
+    let run = |config: &CellConfig, d: f64, amplitude_m: f64| {
+        let mut p = Planner::new(config);
+        start(&mut p, 5, Strategy::Adaptive);
+        let (mut out, mut t) = (Vec::new(), 0);
+        turn_of_form(&mut p, d, 0.3, trilobe(amplitude_m), 6100, &mut t, &mut out);
+        out
+    };
+    let default = CellConfig::default();
+    for (d, amplitude_m) in [(5e-6, 3e-6), (2e-6, 2.6e-6)] {
+        let out = run(&default, d, amplitude_m);
+        let done = first_event(&out, CycleEventKind::Done).expect("a verdict");
+        assert_eq!(CycleEnd::from_code(done.end), Some(CycleEnd::FormOutOfTolerance), "{done:?}");
+        assert!((done.form.peak_to_valley_m - 2.0 * amplitude_m).abs() < 0.05e-6, "{:?}", done.form);
+        assert_eq!(done.strike_number, 0);
+        let done_s = done.plant_time_ns as f64 * 1e-9;
+        assert!((2.0..5.0).contains(&done_s), "{done:?}");
+    }
+    let tolerant =
+        CellConfig::from_toml_with_overrides("", &["part.roundness_tolerance_m=7e-6".into()]).unwrap();
+    let out = run(&tolerant, 5e-6, 3e-6);
+    assert_eq!(end_of(&out), None, "{out:?}");
+    only_impulse(&out);
+    let measured = first_event(&out, CycleEventKind::Measured).unwrap();
+    assert!((measured.offset_before_m - 5e-6).abs() < 0.1e-6, "{measured:?}");
+    assert!((measured.form.peak_to_valley_m - 6e-6).abs() < 0.05e-6, "{measured:?}");
 }
 
 /// A part measured 2.2 µm off is centred within 2.5 µm, but not if the spindle's
