@@ -133,7 +133,7 @@ fn unworkable_geometry_exits_2_naming_what_would_fit() {
         ("[plant]\npart_radius_m = 0.0285\n", &["'plant.part_radius_m' = 0.0285", "[0.029000, 0.030500] m"]),
         (
             "[axes]\nprobe_range_min_m = -0.002\nprobe_range_max_m = 0.002\n",
-            &["'plant.initial_offset_m' = 0.02", "[-2.000, +2.000] mm", "plant.initial_offset_m <= 0.0049"],
+            &["'plant.initial_offset_m' = 0.02", "[-2.000, +2.000] mm", "plant.initial_offset_m <= 0.0050"],
         ),
     ] {
         let path = cell.dir().join("geometry.toml");

@@ -26,7 +26,9 @@ fn lockstep_run_centres_the_part() {
     // One strike line per strike, numbered 1..n, each starting where the last ended.
     let strike_lines: Vec<_> = lines.iter().filter(|v| v["event"] == "strike").collect();
     assert_eq!(strike_lines.len() as u64, strikes);
-    assert!((strike_lines[0]["offset_before_um"].as_f64().unwrap() - 20_000.0).abs() < 20.0);
+    // The probe's line passes 20 µm off the axis, unknown to the cell
+    // (`plant.probe_line_offset_m`): a quarter turn at 20 mm reads about 0.5 % long.
+    assert!((strike_lines[0]["offset_before_um"].as_f64().unwrap() - 20_000.0).abs() < 150.0);
     for (k, pair) in strike_lines.windows(2).enumerate() {
         assert_eq!(pair[0]["strike"].as_u64(), Some(k as u64 + 1));
         assert_eq!(pair[0]["offset_after_um"], pair[1]["offset_before_um"]);
@@ -73,7 +75,7 @@ fn a_narrow_probe_measures_the_arc_it_reads_and_names_its_range_beyond() {
     assert_eq!(out.status.code(), Some(1), "{}", describe(&out));
     let text = String::from_utf8_lossy(&out.stdout);
     for needed in
-        ["beyond what the probe can measure", "[-2.000, +2.000] mm", "within 4.99", "nothing measured"]
+        ["beyond what the probe can measure", "[-2.000, +2.000] mm", "within 5.00", "nothing measured"]
     {
         assert!(text.contains(needed), "{needed}: {}", describe(&out));
     }

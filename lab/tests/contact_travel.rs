@@ -131,6 +131,9 @@ fn slow_strikes_in_a_cycle_identify_the_plants_friction() {
                     format!("plant.seed={seed}"),
                     format!("plant.initial_angle_rad={}", seed as f64 * 2.4),
                     format!("planner.mode={mode}"),
+                    // A round part: out of round, what the whole turns leave of its form
+                    // (0.1–0.2 µm at 8 µm) is a share of this test's travel.
+                    "plant.form_peak_to_valley_m=0".into(),
                 ]);
                 let mut first = None;
                 Lab::new(&c).run_cycle(&start_request(&c), 400_000, |e, _| {

@@ -62,5 +62,6 @@ fn a_part_put_down_beyond_the_probes_range_ends_the_cycle_naming_it() {
     assert!(measured.is_empty(), "nothing was measured, so nothing was struck: {measured:?}");
     assert_eq!(lab.servo.plant.contacts(), 0);
     let advice = Probe::new(&config.axes).beyond_range_advice(config.part.radius_m);
-    assert!(advice.contains("[-2.000, +2.000] mm") && advice.contains("within 4.9"), "{advice}");
+    // A 1 mm ball rides on a 31 mm circle: its runout dips less across the line.
+    assert!(advice.contains("[-2.000, +2.000] mm") && advice.contains("within 5.00"), "{advice}");
 }

@@ -10,7 +10,7 @@
 
 use core::f64::consts::TAU;
 
-use crate::config::AxesSection;
+use crate::config::{AxesSection, ProbeTip};
 
 /// Share of a revolution that must read inside the range for the offset to be measured: on
 /// less, the geometric fit's four unknowns rest on too short an arc (at this share a
@@ -31,9 +31,41 @@ pub fn disc_runout_m(offset_m: f64, beta_rad: f64, radius_m: f64) -> f64 {
     offset_m * cos_b + (radius_m * radius_m - offset_m * offset_m * sin_b * sin_b).sqrt() - radius_m
 }
 
+/// Where the probe's tip meets a round part, as the cell believes it (`axes.probe_tip`,
+/// `axes.probe_tip_radius_m`, `axes.probe_line_offset_m`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProbeGeometry {
+    pub tip: ProbeTip,
+    pub tip_radius_m: f64,
+    pub line_offset_m: f64,
+}
+
+impl ProbeGeometry {
+    /// A point on a line through the axis: the runout is [`disc_runout_m`].
+    pub const POINT: Self = Self { tip: ProbeTip::Ball, tip_radius_m: 0.0, line_offset_m: 0.0 };
+
+    /// The runout of a round part of radius `radius_m` whose centre sits `offset_m` from
+    /// the axis at `beta_rad` from the probe's line, relative to a centred part's reading.
+    /// A ball rides on a part its radius larger, along a line `line_offset_m` to the side:
+    /// `d cos β + √(R'² − (d sin β − e)²) − √(R'² − e²)`; a flat anvil reads the edge's
+    /// extreme along the line, `d cos β`, wherever it touches. NaN when the line misses.
+    pub fn runout_m(&self, offset_m: f64, beta_rad: f64, radius_m: f64) -> f64 {
+        let (sin_b, cos_b) = beta_rad.sin_cos();
+        match self.tip {
+            ProbeTip::Flat => offset_m * cos_b,
+            ProbeTip::Ball => {
+                let (r, e) = (radius_m + self.tip_radius_m, self.line_offset_m);
+                let across = offset_m * sin_b - e;
+                offset_m * cos_b + (r * r - across * across).sqrt() - (r * r - e * e).sqrt()
+            }
+        }
+    }
+}
+
 /// The gauge's range and resolution (`axes.probe_range_min_m`, `axes.probe_range_max_m`,
-/// `axes.probe_resolution_m`), and the spindle error calibrated at it
-/// (`axes.probe_spindle_error_m`, `axes.probe_spindle_phase_rad`).
+/// `axes.probe_resolution_m`), its tip's geometry and its lag (`axes.probe_bandwidth_hz`),
+/// and the spindle error calibrated at it (`axes.probe_spindle_error_m`,
+/// `axes.probe_spindle_phase_rad`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Probe {
     pub range_min_m: f64,
@@ -41,6 +73,9 @@ pub struct Probe {
     pub resolution_m: f64,
     pub spindle_error_m: f64,
     pub spindle_phase_rad: f64,
+    pub geometry: ProbeGeometry,
+    /// How far its reading lags the edge: 1/(2π·bandwidth) of a first-order gauge.
+    pub lag_s: f64,
 }
 
 impl Probe {
@@ -51,6 +86,12 @@ impl Probe {
             resolution_m: axes.probe_resolution_m,
             spindle_error_m: axes.probe_spindle_error_m,
             spindle_phase_rad: axes.probe_spindle_phase_rad,
+            geometry: ProbeGeometry {
+                tip: axes.probe_tip,
+                tip_radius_m: axes.probe_tip_radius_m,
+                line_offset_m: axes.probe_line_offset_m,
+            },
+            lag_s: 1.0 / (TAU * axes.probe_bandwidth_hz),
         }
     }
 
@@ -76,7 +117,8 @@ impl Probe {
     pub fn in_range_fraction(&self, offset_m: f64, radius_m: f64) -> f64 {
         let inside = (0..FRACTION_ANGLES)
             .filter(|i| {
-                let runout = disc_runout_m(offset_m, TAU * *i as f64 / FRACTION_ANGLES as f64, radius_m);
+                let beta = TAU * *i as f64 / FRACTION_ANGLES as f64;
+                let runout = self.geometry.runout_m(offset_m, beta, radius_m);
                 // NaN: the probe's line misses a part off-centre by more than its radius.
                 runout.is_finite() && !self.saturated(runout)
             })
@@ -136,6 +178,8 @@ mod tests {
             resolution_m: 1e-6,
             spindle_error_m: 0.0,
             spindle_phase_rad: 0.0,
+            geometry: ProbeGeometry::POINT,
+            lag_s: 0.0,
         }
     }
 
@@ -148,6 +192,41 @@ mod tests {
         assert!(p.saturated(p.reading_m(5e-3)) && p.saturated(p.reading_m(-7e-3)));
         assert!(!p.saturated(p.reading_m(1.999e-3)));
         assert!(p.reading_m(f64::NAN).is_nan());
+    }
+
+    /// A ball reads like a point on a part its radius larger; a line 0.5 mm off the axis
+    /// turns the first harmonic by e/R (17 mrad on a 30 mm part); a flat anvil reads the
+    /// first harmonic alone, d²/4R (3.3 mm at 20 mm) above the point's mean.
+    #[test]
+    fn the_tips_geometry_in_the_runout() {
+        let ball = ProbeGeometry { tip_radius_m: 1e-3, ..ProbeGeometry::POINT };
+        for beta in [0.0, 0.7, 2.0, -1.3] {
+            let (a, b) = (ball.runout_m(5e-3, beta, 0.03), disc_runout_m(5e-3, beta, 0.031));
+            assert!((a - b).abs() < 1e-15, "{a} {b}");
+        }
+        let off = ProbeGeometry { line_offset_m: 0.5e-3, ..ProbeGeometry::POINT };
+        // The runout's first harmonic over a turn: its phase is turned by about e/R.
+        let n = 3600;
+        let (mut c, mut s) = (0.0, 0.0);
+        for i in 0..n {
+            let beta = TAU * i as f64 / n as f64;
+            let y = off.runout_m(10e-6, beta, 0.03);
+            c += y * beta.cos();
+            s += y * beta.sin();
+        }
+        let turned = s.atan2(c);
+        assert!((turned.abs() - 0.5e-3 / 0.03).abs() < 2e-4, "{turned}");
+        let flat = ProbeGeometry { tip: ProbeTip::Flat, ..ProbeGeometry::POINT };
+        let gap = |d: f64| {
+            let mean = |g: ProbeGeometry| {
+                (0..n).map(|i| g.runout_m(d, TAU * i as f64 / n as f64, 0.03)).sum::<f64>()
+            };
+            (mean(flat) - mean(ProbeGeometry::POINT)) / n as f64
+        };
+        let first_order = |d: f64| d * d / (4.0 * 0.03);
+        assert!((gap(5e-3) / first_order(5e-3) - 1.0).abs() < 0.01, "{}", gap(5e-3));
+        // At 20 mm (two thirds of the radius) the higher orders add 0.35 mm.
+        assert!((3.3e-3..3.7e-3).contains(&gap(20e-3)), "{}", gap(20e-3));
     }
 
     #[test]

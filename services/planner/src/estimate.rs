@@ -26,6 +26,7 @@
 //! series needs the whole revolution, so a partly saturated one starts from a circle fitted
 //! to the edge points read instead. Too little arc in range is refused, naming the probe.
 
+use cell_shared::config::ProbeTip;
 use cell_shared::probe::{Probe, MIN_IN_RANGE_FRACTION};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
 
@@ -109,6 +110,10 @@ pub struct RunoutFit {
     readings: Vec<(f64, f64)>,
     /// Lowest and highest table angle read (saturated readings too).
     angles_rad: Option<(f64, f64)>,
+    /// The probe's lag in sample periods (0: not compensated) and the last angle read: a
+    /// reading is taken at the angle the table had when the edge was where it reads.
+    lag_periods: f64,
+    last_angle_rad: Option<f64>,
 }
 
 /// A fit over at least this share of a revolution is a whole turn's (the harmonic series
@@ -150,10 +155,25 @@ impl RunoutFit {
             longest_identical_run: 0,
             readings: Vec::new(),
             angles_rad: None,
+            lag_periods: 0.0,
+            last_angle_rad: None,
         }
     }
 
+    /// A fit of readings `period_s` apart, each lagging the edge by the probe's lag.
+    pub fn sampled_every(probe: Probe, period_s: f64) -> Self {
+        Self { lag_periods: probe.lag_s / period_s, ..Self::new(probe) }
+    }
+
     pub fn add(&mut self, table_angle_rad: f64, runout_m: f64) {
+        let last_angle_rad = self.last_angle_rad.replace(table_angle_rad);
+        let table_angle_rad = match last_angle_rad {
+            Some(last) => table_angle_rad - (table_angle_rad - last) * self.lag_periods,
+            // The first reading of a lagging probe: the table's rate, so the angle it
+            // belongs to, is not known yet.
+            None if self.lag_periods > 0.0 => return,
+            None => table_angle_rad,
+        };
         let (lo, hi) = self.angles_rad.unwrap_or((table_angle_rad, table_angle_rad));
         self.angles_rad = Some((lo.min(table_angle_rad), hi.max(table_angle_rad)));
         if self.probe.saturated(runout_m) {
@@ -183,8 +203,14 @@ impl RunoutFit {
     }
 
     /// Solves the fit. `probe_angle_rad` is the probe line's direction in the world frame,
-    /// `radius_m` the part's radius as the cell believes it (the geometric fit's start).
-    pub fn estimate(&self, probe_angle_rad: f64, radius_m: f64) -> Result<OffsetEstimate, EstimateError> {
+    /// `part_radius_m` the part's radius as the cell believes it (the geometric fit's start).
+    pub fn estimate(
+        &self,
+        probe_angle_rad: f64,
+        part_radius_m: f64,
+    ) -> Result<OffsetEstimate, EstimateError> {
+        // A ball rides on a part its radius larger.
+        let radius_m = part_radius_m + self.probe.geometry.tip_radius_m;
         let readings = self.samples + self.saturated;
         if (self.samples as f64) < MIN_IN_RANGE_FRACTION * readings as f64 {
             return Err(EstimateError::OutOfProbeRange { in_range: self.samples, readings });
@@ -329,7 +355,8 @@ impl RunoutFit {
         radius_m: f64,
         form_m: &[f64],
     ) -> Option<GeometricFit> {
-        let fit_radius = start_m > FIT_RADIUS_ABOVE * radius_m;
+        // A flat anvil's reading holds no radius at all.
+        let fit_radius = start_m > FIT_RADIUS_ABOVE * radius_m && self.probe.geometry.tip == ProbeTip::Ball;
         let mut p = Vector4::new(start_m, start_rad, radius_m, 0.0);
         let (_, _, mean_residual, _) = self.normal_equations(&p, probe_angle_rad, fit_radius, form_m)?;
         p[3] = mean_residual;
@@ -359,9 +386,30 @@ impl RunoutFit {
             .readings
             .iter()
             .zip(form_m)
-            .map(|(&(theta, y), f)| y - f - disc_model_m(&p, theta, probe_angle_rad))
+            .map(|(&(theta, y), f)| y - f - self.disc_model(&p, theta, probe_angle_rad).0)
             .collect();
         (d.is_finite() && std_error.is_finite()).then_some(GeometricFit { estimate, residuals_m })
+    }
+
+    /// The runout of a round part at parameters p = (d, ψ, R, k), R with the ball's radius,
+    /// and table angle θ, as the probe's geometry reads it (see
+    /// [`cell_shared::probe::ProbeGeometry::runout_m`]), and its gradient in p. NaN when the
+    /// probe's line would miss the part.
+    fn disc_model(&self, p: &Vector4<f64>, theta: f64, probe_angle_rad: f64) -> (f64, Vector4<f64>) {
+        let (d, psi, r, k) = (p[0], p[1], p[2], p[3]);
+        let (sin_b, cos_b) = (psi + theta - probe_angle_rad).sin_cos();
+        if self.probe.geometry.tip == ProbeTip::Flat {
+            return (d * cos_b + k, Vector4::new(cos_b, -d * sin_b, 0.0, 1.0));
+        }
+        let across = d * sin_b - self.probe.geometry.line_offset_m;
+        let s2 = r * r - across * across;
+        if s2 <= 0.0 {
+            return (f64::NAN, Vector4::zeros());
+        }
+        let s = s2.sqrt();
+        let gradient =
+            Vector4::new(cos_b - across * sin_b / s, -d * sin_b - across * d * cos_b / s, r / s, 1.0);
+        (d * cos_b + s + k, gradient)
     }
 
     /// JᵀJ, Jᵀr, the mean residual and the residual sum of squares at parameters p = (d, ψ,
@@ -374,24 +422,18 @@ impl RunoutFit {
         fit_radius: bool,
         form_m: &[f64],
     ) -> Option<(Matrix4<f64>, Vector4<f64>, f64, f64)> {
-        let (d, psi, r, k) = (p[0], p[1], p[2], p[3]);
         let mut jtj = Matrix4::zeros();
         let mut jtr = Vector4::zeros();
         let (mut sum_r, mut sum_rr) = (0.0, 0.0);
         for (&(theta, y), f) in self.readings.iter().zip(form_m) {
-            let (sin_b, cos_b) = (psi + theta - probe_angle_rad).sin_cos();
-            let s2 = r * r - d * d * sin_b * sin_b;
-            if s2 <= 0.0 {
+            let (model, mut j) = self.disc_model(p, theta, probe_angle_rad);
+            if !model.is_finite() {
                 return None;
             }
-            let s = s2.sqrt();
-            let residual = y - f - (d * cos_b + s + k);
-            let j = Vector4::new(
-                cos_b - d * sin_b * sin_b / s,
-                -d * sin_b - d * d * sin_b * cos_b / s,
-                if fit_radius { r / s } else { 0.0 },
-                1.0,
-            );
+            if !fit_radius {
+                j[2] = 0.0;
+            }
+            let residual = y - f - model;
             jtj += j * j.transpose();
             jtr += j * residual;
             sum_r += residual;
@@ -402,13 +444,6 @@ impl RunoutFit {
         }
         Some((jtj, jtr, sum_r / self.readings.len() as f64, sum_rr))
     }
-}
-
-/// The disc's runout at parameters p = (d, ψ, R, k) and table angle θ.
-fn disc_model_m(p: &Vector4<f64>, theta: f64, probe_angle_rad: f64) -> f64 {
-    let (d, psi, r, k) = (p[0], p[1], p[2], p[3]);
-    let (sin_b, cos_b) = (psi + theta - probe_angle_rad).sin_cos();
-    d * cos_b + (r * r - d * d * sin_b * sin_b).max(0.0).sqrt() + k
 }
 
 #[cfg(test)]
@@ -425,9 +460,10 @@ mod tests {
         fit_disc(d, psi, 0.03, 0.03, noise)
     }
 
-    /// The default probe (±30 mm, 50 nm).
+    /// The default gauge (±30 mm, 50 nm), a point on a line through the axis, without lag.
     fn default_probe() -> Probe {
-        Probe::new(&cell_shared::config::AxesSection::default())
+        let gauge = Probe::new(&cell_shared::config::AxesSection::default());
+        Probe { geometry: cell_shared::probe::ProbeGeometry::POINT, lag_s: 0.0, ..gauge }
     }
 
     /// A probe of ±`half_range_m` with 50 nm resolution.
@@ -597,6 +633,84 @@ mod tests {
             .sum();
         assert!(error > 0.5e-6 && error > 3.0 * quarter.magnitude_std_error_m, "{quarter:?}");
         assert!(error < bound + 0.1e-6, "{error} beyond the leakage bound {bound}");
+    }
+
+    /// Readings of a round part as vector geometry gives them (the tip meets the edge
+    /// where the probe's line, `line_offset_m` to its side, crosses the circle of the part's
+    /// radius plus the ball's; a flat reads the edge's extreme along the line), through a
+    /// first-order lag of `lag_s` sampled at 1 kHz with the table at 2π rad/s.
+    fn read_geometry(
+        d: f64,
+        psi: f64,
+        tip: ProbeTip,
+        ball_m: f64,
+        line_offset_m: f64,
+        lag_s: f64,
+    ) -> Vec<(f64, f64)> {
+        let (u, v) = (nalgebra::Vector2::new(0.0, 1.0), nalgebra::Vector2::new(-1.0, 0.0));
+        let zero = match tip {
+            ProbeTip::Flat => 0.03,
+            ProbeTip::Ball => ((0.03 + ball_m).powi(2) - line_offset_m.powi(2)).sqrt(),
+        };
+        // The continuous lag's exact step for an input linear between samples.
+        let (period, a) = (1e-3, (-1e-3 / lag_s.max(1e-12)).exp());
+        let mut lagged: Option<(f64, f64)> = None;
+        (0..1000)
+            .map(|i| {
+                let table = 0.3 + TAU * i as f64 / 1000.0;
+                let c = nalgebra::Vector2::new((psi + table).cos(), (psi + table).sin()) * d;
+                let reach = match tip {
+                    ProbeTip::Flat => c.dot(&u) + 0.03,
+                    ProbeTip::Ball => {
+                        let across = c.dot(&v) - line_offset_m;
+                        c.dot(&u) + ((0.03 + ball_m).powi(2) - across * across).sqrt()
+                    }
+                };
+                let x = reach - zero;
+                let y = lagged.map_or(x, |(y, x0)| {
+                    let slope = (x - x0) / period;
+                    a * y + (1.0 - a) * x0 + slope * (period - lag_s * (1.0 - a))
+                });
+                lagged = Some((y, x));
+                (table, y)
+            })
+            .collect()
+    }
+
+    /// The probe's geometry and lag as the cell believes them: a 1 mm ball on a line 0.5 mm
+    /// off the axis, or a flat anvil, read at 300 Hz bandwidth, measure the offset and its
+    /// direction; believed a point on the axis without lag, the direction is off by e/R
+    /// (16 mrad) and by the lag's ωτ (3.3 mrad).
+    #[test]
+    fn the_probes_geometry_and_lag_are_fitted_as_believed() {
+        use cell_shared::probe::ProbeGeometry;
+        let lag_s = 1.0 / (TAU * 300.0);
+        for (tip, ball_m, e) in [(ProbeTip::Ball, 1e-3, 0.5e-3), (ProbeTip::Flat, 0.0, 0.0)] {
+            for (d, psi) in [(20e-6, 0.4), (3e-3, -2.0), (20e-3, 1.0)] {
+                let readings = read_geometry(d, psi, tip, ball_m, e, lag_s);
+                let fit_with = |probe: Probe, lagged: bool| {
+                    let mut f =
+                        if lagged { RunoutFit::sampled_every(probe, 1e-3) } else { RunoutFit::new(probe) };
+                    // The first readings hold the lag's start: not yet in the fit.
+                    for &(table, y) in &readings[5..] {
+                        f.add(table, y);
+                    }
+                    f.estimate(FRAC_PI_2, 0.03).unwrap()
+                };
+                let geometry = ProbeGeometry { tip, tip_radius_m: ball_m, line_offset_m: e };
+                let believed = fit_with(Probe { geometry, lag_s, ..default_probe() }, true);
+                let at = format!("{tip:?} {d} m at {psi}: {believed:?}");
+                assert!((believed.magnitude_m - d).abs() < 1e-4 * d + 0.01e-6, "{at}");
+                let turned =
+                    |e: &OffsetEstimate| cell_shared::geometry::wrap_pi(e.table_frame_angle_rad - psi);
+                assert!(turned(&believed).abs() < 3e-4, "{at}: turned {}", turned(&believed));
+                if tip == ProbeTip::Ball && d < 1e-3 {
+                    let naive = fit_with(default_probe(), false);
+                    let expected = e / (0.03 + ball_m) + TAU * lag_s;
+                    assert!((turned(&naive).abs() - expected).abs() < 0.1 * expected, "{at}: {naive:?}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -9,6 +9,7 @@ pub mod friction_hold;
 pub mod limit_surface;
 pub mod plant;
 pub mod presliding;
+pub mod profile;
 pub mod rng;
 pub mod runner;
 pub mod stream_fault;

@@ -561,6 +561,7 @@ impl Plant {
             table_angle_rad: self.table_angle_rad,
             part_centre_m: self.part_position_m,
             part_radius_m: self.p.part_radius_m,
+            part_angle_rad: self.part_angle_rad,
         };
         let reading = self.sensors.read(&sensed, &mut self.rng);
         SensorSample {
@@ -584,7 +585,7 @@ impl Plant {
     /// The runout a radial probe reads of the part now, without noise (see
     /// [`Sensors::runout_m`]).
     pub fn probe_runout_m(&self) -> f64 {
-        self.sensors.runout_m(self.part_position_m, self.p.part_radius_m)
+        self.sensors.runout_m(self.part_position_m, self.p.part_radius_m, self.part_angle_rad)
     }
 
     /// Where the tip really is: the encoder's position plus the calibration error.

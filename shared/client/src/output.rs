@@ -543,6 +543,8 @@ mod tests {
             resolution_m: 50e-9,
             spindle_error_m: 0.0,
             spindle_phase_rad: 0.0,
+            geometry: cell_shared::probe::ProbeGeometry::POINT,
+            lag_s: 0.0,
         };
         let s = CycleSummary {
             cycle_id: 1,

@@ -232,4 +232,10 @@ macro_rules! choice_keys {
         })+
     };
 }
-choice_keys!(super::ClockMode, super::PlannerMode, super::StreamFault, crate::messages::Strategy);
+choice_keys!(
+    super::ClockMode,
+    super::PlannerMode,
+    super::ProbeTip,
+    super::StreamFault,
+    crate::messages::Strategy
+);

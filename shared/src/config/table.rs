@@ -54,6 +54,18 @@ choice! {
 }
 
 choice! {
+    /// The probe's tip: what touches the part's edge.
+    pub enum ProbeTip {
+        /// A ball (a point for radius 0): it reads the edge along its line, as a part of
+        /// its radius larger would be read by a point.
+        Ball = "ball",
+        /// A flat anvil square to the probe's line: it reads the edge's extreme along the
+        /// line wherever the contact falls.
+        Flat = "flat",
+    }
+}
+
+choice! {
     pub enum ClockMode {
         /// One sample per servo period of wall-clock time.
         Realtime = "realtime",
@@ -147,6 +159,19 @@ section! {
             real(Derived("100 × axes.probe_resolution_m", |c| 100.0 * c.axes.probe_resolution_m), Num(0.1));
         /// The probe's resolution: each reading is rounded to a multiple of it.
         probe_resolution_m: f64 = 50e-9, "m", real(Num(1e-9), Num(1e-5));
+        /// The probe's tip, as fitted (a ball or a flat anvil).
+        probe_tip: ProbeTip = ProbeTip::Ball, "", Range::Choice(ProbeTip::NAMES);
+        /// The ball tip's radius, as measured (0: a point).
+        probe_tip_radius_m: f64 = 1.0e-3, "m", real(Num(0.0), Num(0.01));
+        // A line off the axis by e turns the measured direction by e/R; it changes the
+        // measured offset only by d·e²/2R², so it aims strikes, never decides a verdict.
+        /// How far the probe's line passes the table axis, along the probe's direction
+        /// turned +90°, as calibrated (by reading a master across the axis).
+        probe_line_offset_m: f64 = 0.0, "m", real(Num(-5e-3), Num(5e-3));
+        /// The probe's bandwidth (first order), as its data sheet gives it: its reading
+        /// lags the edge by 1/(2π·bandwidth), so the planner takes each reading at the table
+        /// angle of that moment.
+        probe_bandwidth_hz: f64 = 300.0, "Hz", real(Num(1.0), Num(1e6));
         /// The spindle's once-per-revolution radial error at the probe, as calibrated (by a
         /// reversal against a master): amplitude. The planner takes
         /// amplitude × cos(table angle + phase) off every reading, since one probe cannot
@@ -244,6 +269,29 @@ section! {
         probe_spindle_phase_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
         /// The probe's thermal drift: its reading grows by this rate times plant time.
         probe_drift_m_per_s: f64 = 0.0, "m/s", real(Num(-1e-6), Num(1e-6));
+        /// The probe's true tip.
+        probe_tip: ProbeTip = ProbeTip::Ball, "", Range::Choice(ProbeTip::NAMES);
+        /// The true ball tip's radius (0: a point).
+        probe_tip_radius_m: f64 = 1.0e-3, "m", real(Num(0.0), Num(0.01));
+        /// How far the probe's line truly passes the table axis (see
+        /// `axes.probe_line_offset_m`): what a calibration leaves.
+        probe_line_offset_m: f64 = 20e-6, "m", real(Num(-5e-3), Num(5e-3));
+        /// The probe's true bandwidth (a first-order lag of its reading).
+        probe_bandwidth_hz: f64 = 300.0, "Hz", real(Num(1.0), Num(1e6));
+        // A turned part is out of round by several µm, a ground one by about 0.5 µm.
+        /// The part's form: peak-to-valley of its edge about its least-squares circle, in
+        /// lobes 2 to `plant.form_max_lobe` with amplitudes falling as 1/lobes, drawn from
+        /// `plant.seed` (0: an exact disc).
+        form_peak_to_valley_m: f64 = 1.0e-6, "m", real(Num(0.0), Num(1e-3));
+        /// The part's form: its highest lobe.
+        form_max_lobe: u32 = 12, "", int(2, 50);
+        /// The spindle's repeatable radial error motion beyond the first harmonic (which
+        /// `plant.probe_spindle_error_m` gives): peak-to-valley, in lobes 2 to 8 drawn from
+        /// `plant.seed`. It reads as the part's form, never as its offset.
+        spindle_form_m: f64 = 0.1e-6, "m", real(Num(0.0), Num(1e-4));
+        /// The spindle's non-repeatable radial error motion (asynchronous: different every
+        /// turn): RMS, correlated over about 5 ms.
+        spindle_nonrepeatable_m: f64 = 0.03e-6, "m", real(Num(0.0), Num(1e-4));
         /// Hard stops sit this far beyond the soft travel limits.
         slide_hard_stop_margin_m: f64 = 2.0e-3, "m", real(Num(1e-4), Num(0.05));
         /// Integration sub-steps per servo period (a contact must span 20 of them).

@@ -6,14 +6,18 @@ use serde::Serialize;
 /// Simulation-only truth: what a test or the supervisor may compare against. Never used
 /// by motion or the planner.
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize)]
-#[type_name("cell.GroundTruth.v5")]
+#[type_name("cell.GroundTruth.v6")]
 #[repr(C)]
 pub struct GroundTruth {
     pub time_ns: u64,
     pub sequence: u64,
-    /// Part centre in the world frame (origin on the table axis, +x along the slide's push).
+    /// Part centre in the world frame (origin on the table axis, +x along the slide's push):
+    /// the centre of its edge's least-squares circle (ISO 12181's reference), which a
+    /// centred part has on the axis.
     pub part_x_m: f64,
     pub part_y_m: f64,
+    /// The part's roundness: peak-to-valley of its edge about that circle.
+    pub part_roundness_m: f64,
     pub part_speed_m_per_s: f64,
     /// Part orientation and spin in the world frame.
     pub part_angle_rad: f64,

@@ -5,6 +5,7 @@ use cell_shared::messages::{CycleEvent, CycleEventKind, CyclePhaseTimes, Measure
 
 use crate::contact_bias::ContactBias;
 use crate::estimate::{OffsetEstimate, RunoutFit};
+use crate::form::FormProfile;
 use crate::impulse_plan::ImpulseInFlight;
 use crate::start::Settings;
 
@@ -43,6 +44,9 @@ pub(super) struct Active {
     pub(super) table_rad_per_s: f64,
     /// The form the cycle's last whole turn measured (not measured: NaN roundness).
     pub(super) form: MeasuredForm,
+    /// A whole turn's form beyond the roundness tolerance, waiting for a second turn to
+    /// confirm it.
+    pub(super) unconfirmed_form: Option<FormProfile>,
 }
 
 impl Active {

@@ -49,6 +49,13 @@ const CONFIDENCE_SIGMAS: f64 = 2.0;
 /// at most this often; then it runs on to a whole turn, which tells a moving part from one
 /// out of round.
 const MAX_WINDOW_RESTARTS: u32 = 2;
+/// A part out of round is judged from a measurement this share of its radius off the axis
+/// at most (30 µm on the default part: the line offset the cell does not know, 20 µm,
+/// then reads as 20 nm of form).
+const FORM_VERDICT_OFFSET_SHARE: f64 = 1e-3;
+/// Two whole turns measure the same form when their difference's peak-to-valley is below
+/// this share of the roundness tolerance.
+const FORM_AGREEMENT_SHARE: f64 = 0.2;
 /// Angles at which the form's leakage into a shorter measurement is evaluated.
 const LEAKAGE_ANGLES: usize = 200;
 /// What the tip's contact may differ from the believed radius and calibration before any
@@ -261,6 +268,7 @@ impl Planner {
             times: CyclePhaseTimes::default(),
             table_rad_per_s: self.measure_rad_per_s,
             form: MeasuredForm::default(),
+            unconfirmed_form: None,
         });
     }
 
@@ -286,7 +294,7 @@ impl Planner {
             Stage::Settling { until_ns } => {
                 if sample.time_ns >= *until_ns {
                     active.stage = Stage::Measuring {
-                        fit: RunoutFit::new(self.probe),
+                        fit: RunoutFit::sampled_every(self.probe, self.period_s),
                         start_rad: table_rad,
                         deadline_ns: sample.time_ns + measure_timeout_ns,
                         restarts: 0,
@@ -322,7 +330,7 @@ impl Planner {
                         // the RMS of a form at the roundness tolerance, the residual may be
                         // form, which only a whole turn tells.)
                         Ok(e) if e.residual_rms_m > restart_above_m && *restarts < MAX_WINDOW_RESTARTS => {
-                            *fit = RunoutFit::new(self.probe);
+                            *fit = RunoutFit::sampled_every(self.probe, self.period_s);
                             *start_rad = table_rad;
                             *restarts += 1;
                         }
@@ -374,6 +382,36 @@ impl Planner {
             return self.finish(CycleEnd::BadMeasurement, 0, out);
         }
         let Some(mut active) = self.active.take() else { return };
+        // A part still moving while the table turned reads as form too: a part out of round
+        // is called so only when a second whole turn measures the same form.
+        let mut out_of_round = false;
+        // Far off the axis the tip meets the edge away from its line and what the believed
+        // geometry misses reads as form: the verdict is taken near the axis only.
+        let near_axis = estimate.magnitude_m < FORM_VERDICT_OFFSET_SHARE * self.part_radius_m;
+        let beyond = |f: &FormProfile| f.roundness().peak_to_valley_m > self.roundness_tolerance_m;
+        if let Some(form) = estimate.form.filter(|f| near_axis && beyond(f)) {
+            let agrees = |first: &FormProfile| {
+                let difference = FormProfile {
+                    cos_m: core::array::from_fn(|k| form.cos_m[k] - first.cos_m[k]),
+                    sin_m: core::array::from_fn(|k| form.sin_m[k] - first.sin_m[k]),
+                };
+                difference.roundness().peak_to_valley_m < FORM_AGREEMENT_SHARE * self.roundness_tolerance_m
+            };
+            out_of_round = active.unconfirmed_form.as_ref().is_some_and(agrees);
+            if !out_of_round && active.unconfirmed_form.is_none() {
+                active.unconfirmed_form = Some(form);
+                let timeout_s = MEASURE_TIMEOUT_REVOLUTIONS * TAU / active.table_rad_per_s.abs().max(1e-3);
+                active.stage = Stage::Measuring {
+                    fit: RunoutFit::sampled_every(self.probe, self.period_s),
+                    start_rad: table_rad,
+                    deadline_ns: time_ns + (timeout_s * 1e9) as u64,
+                    restarts: 0,
+                };
+                self.active = Some(active);
+                return;
+            }
+        }
+        active.unconfirmed_form = None;
         active.estimate = Some(estimate);
         if let Some(form) = estimate.form {
             active.form = measured_form(&form);
@@ -399,7 +437,12 @@ impl Planner {
         if let Some(strike) = strike {
             out.push(Output::Event(self.strike_event(&active, &strike, &estimate, time_ns)));
         }
-        let end = self.end_after(&active, &estimate);
+        let end = if out_of_round {
+            // Its centre is not what a drawing's tolerance means: no strike mends it.
+            Some(CycleEnd::FormOutOfTolerance)
+        } else {
+            self.end_after(&active, &estimate)
+        };
         self.active = Some(active);
         match end {
             Some(end) => self.finish(end, 0, out),
@@ -439,6 +482,7 @@ impl Planner {
             slide_mass_estimate_kg: believed.impact().effective_slide_mass_kg(),
             part_mass_estimate_kg: believed.part_mass_kg,
             table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
+            form: after.form.map_or_else(Default::default, |f| measured_form(&f)),
             ..active.event(CycleEventKind::Strike, self.mode, time_ns)
         }
     }
@@ -450,11 +494,7 @@ impl Planner {
         let bound_m = estimate.magnitude_m
             + CONFIDENCE_SIGMAS * estimate.magnitude_std_error_m
             + self.spindle_uncertainty_m;
-        let form = estimate.form.map(|f| f.roundness());
-        if form.is_some_and(|r| r.peak_to_valley_m > self.roundness_tolerance_m) {
-            // Its centre is not what a drawing's tolerance means: no strike mends it.
-            Some(CycleEnd::FormOutOfTolerance)
-        } else if form.is_some() && bound_m < s.tolerance_m {
+        if estimate.form.is_some() && bound_m < s.tolerance_m {
             // Only a whole turn tells the form from the offset.
             Some(CycleEnd::Converged)
         } else if active.strikes >= s.max_strikes {

@@ -37,7 +37,8 @@ fn on_the_fly_a_quarter_turn_plans_a_capped_strike_timed_to_the_turning_part() {
         Output::Event(e) if e.event_kind() == Some(CycleEventKind::Measured) => Some(*e),
         _ => None,
     });
-    assert!((measured.expect("a measurement").offset_before_m - 0.020).abs() < 1e-6);
+    let m = measured.expect("a measurement");
+    assert!((m.offset_before_m - 0.020).abs() < 1e-6, "{m:?}");
     // Capped, with the table as fast as half the believed friction holds the part at
     // 20 mm: ω² d = 0.5 μk g.
     assert_eq!(cmd.strike_velocity_m_per_s, config.axes.slide_max_velocity_m_per_s);
@@ -119,7 +120,8 @@ fn turn(planner: &mut Planner, d: f64, psi: f64, samples: u64, t0_ns: &mut u64, 
 }
 
 /// [`turn`] of a part out of round by `form_m` (of the table angle; at micrometre offsets
-/// the probe meets the edge on its own line).
+/// the probe meets the edge on its own line), read through the probe the cell believes in
+/// (its tip, and its lag as a delay).
 fn turn_of_form(
     planner: &mut Planner,
     d: f64,
@@ -131,11 +133,11 @@ fn turn_of_form(
 ) {
     let config = CellConfig::default();
     let enc = Encoders::new(&config.axes);
+    let probe = Probe::new(&config.axes);
     for i in 0..samples {
         let table = i as f64 * PI / 1000.0;
-        let world = psi + table;
-        let along = d * (world - config.axes.probe_angle_rad).cos();
-        let r = config.part.radius_m;
+        let seen = table - PI * probe.lag_s;
+        let beta = psi + seen - config.axes.probe_angle_rad;
         *t0_ns += 1_000_000;
         planner.on_sample(
             &SensorSample {
@@ -143,7 +145,7 @@ fn turn_of_form(
                 time_ns: *t0_ns,
                 table_encoder_counts: enc.table_counts(table),
                 slide_encoder_counts: HOME_COUNTS,
-                probe_runout_m: along + (r * r - d * d + along * along).sqrt() - r + form_m(table),
+                probe_runout_m: probe.geometry.runout_m(d, beta, config.part.radius_m) + form_m(seen),
                 ..Default::default()
             },
             out,
@@ -359,7 +361,8 @@ fn on_the_fly_only_a_whole_turn_calls_a_part_centred_and_it_reports_the_form() {
 }
 
 /// A part out of round beyond `part.roundness_tolerance_m` (5 µm) ends the cycle with that
-/// verdict at its first whole turn, long before the measurement's timeout (3 turns): 6 µm
+/// verdict once a second whole turn has measured the same form (a part still moving reads
+/// as form too), long before the measurement's timeout (3 turns): 6 µm
 /// and 5.2 µm peak-to-valley in three lobes near the axis (a quarter turn cannot tell it
 /// from offset, so the turn is whole). Within its tolerance, the part is struck.
 #[test]
@@ -369,7 +372,7 @@ fn a_part_out_of_round_beyond_its_tolerance_ends_with_that_verdict_not_a_timeout
         let mut p = Planner::new(config);
         start(&mut p, 5, Strategy::Adaptive);
         let (mut out, mut t) = (Vec::new(), 0);
-        turn_of_form(&mut p, d, 0.3, trilobe(amplitude_m), 6100, &mut t, &mut out);
+        turn_of_form(&mut p, d, 0.3, trilobe(amplitude_m), 4200, &mut t, &mut out);
         out
     };
     let default = CellConfig::default();
@@ -380,7 +383,7 @@ fn a_part_out_of_round_beyond_its_tolerance_ends_with_that_verdict_not_a_timeout
         assert!((done.form.peak_to_valley_m - 2.0 * amplitude_m).abs() < 0.05e-6, "{:?}", done.form);
         assert_eq!(done.strike_number, 0);
         let done_s = done.plant_time_ns as f64 * 1e-9;
-        assert!((2.0..5.0).contains(&done_s), "{done:?}");
+        assert!((4.0..4.1).contains(&done_s), "{done:?}");
     }
     let tolerant =
         CellConfig::from_toml_with_overrides("", &["part.roundness_tolerance_m=7e-6".into()]).unwrap();

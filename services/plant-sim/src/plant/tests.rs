@@ -632,18 +632,89 @@ fn part_too_far_out_for_the_table_speed_slides_outward() {
     assert!(plant.ground_truth().offset_m() > 0.055, "{}", plant.ground_truth().offset_m());
 }
 
+/// An exact disc, a point-like ball on a line through the axis: its runout is the offset
+/// along the line; a line off the axis reads the chord's end instead.
 #[test]
 fn probe_reads_offset_along_its_line() {
-    let c = config(&["plant.probe_noise_m=0.0", "plant.initial_angle_rad=1.5707963267948966"]);
-    let plant = Plant::new(&c);
+    let exact = [
+        "plant.probe_noise_m=0.0",
+        "plant.initial_angle_rad=1.5707963267948966",
+        "plant.form_peak_to_valley_m=0",
+    ];
+    let on_axis = config(&[&exact[..], &["plant.probe_line_offset_m=0"]].concat());
     // Part centred 20 mm along +y, probe on +y: runout = +20 mm exactly.
-    assert!((plant.probe_runout_m() - 0.020).abs() < 1e-12);
+    assert!((Plant::new(&on_axis).probe_runout_m() - 0.020).abs() < 1e-12);
+    // 1 mm to the side, ball 1 mm: √(31² − 1²) mm beyond the centre, zero at √(31² − 1²).
+    let off = config(&[&exact[..], &["plant.probe_line_offset_m=1e-3"]].concat());
+    assert!((Plant::new(&off).probe_runout_m() - 0.020).abs() < 1e-12);
+    let off_x =
+        config(&[&exact[..], &["plant.probe_line_offset_m=1e-3", "plant.initial_angle_rad=0"]].concat());
+    let r: f64 = 0.031;
+    let expected = ((r * r - (0.020f64 + 1e-3).powi(2)).sqrt()) - (r * r - 1e-6).sqrt();
+    assert!((Plant::new(&off_x).probe_runout_m() - expected).abs() < 1e-12, "{expected}");
+}
+
+/// The part's form turns with it under the probe: a centred part's runout over a turn is
+/// its form, whose peak-to-valley is the configured one; the truth reports it, fitted to
+/// the profile's points.
+#[test]
+fn a_centred_parts_runout_is_its_form_and_the_truth_states_its_roundness() {
+    let c =
+        config(&["plant.initial_offset_m=0", "plant.form_peak_to_valley_m=3e-6", "plant.probe_noise_m=0"]);
+    let mut plant = Plant::new(&c);
+    let turn = PlantInputs { table_velocity_rad_per_s: core::f64::consts::PI, ..COAST };
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for _ in 0..2000 {
+        let runout = plant.probe_runout_m();
+        (lo, hi) = (lo.min(runout), hi.max(runout));
+        plant.step_period(Some(&turn));
+    }
+    assert!((hi - lo - 3e-6).abs() < 0.02e-6, "{}", hi - lo);
+    let truth = plant.ground_truth();
+    assert!((truth.part_roundness_m - 3e-6).abs() < 0.02e-6, "{truth:?}");
+}
+
+/// The gauge lags the edge by 1/(2π·bandwidth): on a part 4 mm off turning at π rad/s its
+/// reading trails the runout by that time.
+#[test]
+fn the_probe_lags_the_edge_by_its_bandwidth() {
+    let c = config(&[
+        "plant.probe_noise_m=0",
+        "plant.form_peak_to_valley_m=0",
+        "plant.spindle_form_m=0",
+        "plant.spindle_nonrepeatable_m=0",
+        "axes.probe_resolution_m=1e-9",
+        "plant.initial_offset_m=0.004",
+        "plant.probe_bandwidth_hz=50",
+    ]);
+    let mut plant = Plant::new(&c);
+    let turn = PlantInputs { table_velocity_rad_per_s: core::f64::consts::PI, ..COAST };
+    let mut history = Vec::new();
+    for _ in 0..1500 {
+        history.push((plant.sample().probe_runout_m, plant.probe_runout_m()));
+        plant.step_period(Some(&turn));
+    }
+    // 1/(2π·50 Hz) = 3.18 ms: the reading matches the runout 3.18 periods before it.
+    let lag_periods = 1.0 / (core::f64::consts::TAU * 50.0) / 1e-3;
+    let (whole, part) = (lag_periods.floor() as usize, lag_periods.fract());
+    for i in 1000..1500 {
+        let earlier = history[i - whole].1 * (1.0 - part) + history[i - whole - 1].1 * part;
+        // A delay to first order: the amplitude's loss (ωτ)²/2 is 0.2 µm of 4 mm.
+        assert!((history[i].0 - earlier).abs() < 0.3e-6, "{i}: {} vs {earlier}", history[i].0);
+    }
+    // Not a pure delay of nothing: most readings are tens of µm off the edge of the moment.
+    let lagging = history[1000..].iter().filter(|(reading, edge)| (reading - edge).abs() > 10e-6).count();
+    assert!(lagging > 300, "{lagging}");
 }
 
 #[test]
 fn the_probe_reads_to_its_resolution_and_stops_at_its_range() {
-    let narrow =
-        ["axes.probe_range_min_m=-0.002", "axes.probe_range_max_m=0.002", "axes.probe_resolution_m=1e-6"];
+    let narrow = [
+        "axes.probe_range_min_m=-0.002",
+        "axes.probe_range_max_m=0.002",
+        "axes.probe_resolution_m=1e-6",
+        "plant.probe_bandwidth_hz=1e6",
+    ];
     // 4 mm off-centre along +y, the probe on +y: the table turns the runout through ±4 mm.
     let c = config(
         &[&narrow[..], &["plant.initial_offset_m=0.004", "plant.initial_angle_rad=1.5707963267948966"]]

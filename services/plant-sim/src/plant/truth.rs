@@ -14,11 +14,16 @@ impl Plant {
     }
 
     pub fn ground_truth(&self) -> GroundTruth {
+        let (s, c) = self.part_angle_rad.sin_cos();
+        let lsc = self.sensors.form_circle.centre_m;
+        let centre =
+            self.part_position_m + nalgebra::Vector2::new(c * lsc.x - s * lsc.y, s * lsc.x + c * lsc.y);
         GroundTruth {
             time_ns: self.time_ns,
             sequence: self.sequence,
-            part_x_m: self.part_position_m.x,
-            part_y_m: self.part_position_m.y,
+            part_x_m: centre.x,
+            part_y_m: centre.y,
+            part_roundness_m: self.sensors.form_circle.roundness_m,
             part_speed_m_per_s: self.part_velocity_m_per_s.norm(),
             part_angle_rad: self.part_angle_rad,
             part_spin_rad_per_s: self.part_spin_rad_per_s,

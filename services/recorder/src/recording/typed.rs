@@ -286,8 +286,16 @@ fn field_schema(key: &str, value: &Value, field: Option<Field>) -> Value {
             json!({"type": "array", "items": {"type": "string", "enum": names_of(f)}, "uniqueItems": true})
         }
         (None, Value::Object(fields)) => object_schema(fields, &[]),
-        // JSON has no NaN: a value not (yet) known is written as null.
+        // JSON has no NaN: a value not (yet) known is written as null (and a float whose
+        // default is NaN shows as null here).
         (None, Value::Number(n)) if n.is_f64() => json!({"type": ["number", "null"]}),
+        (None, Value::Null) => json!({"type": ["number", "null"]}),
+        (None, Value::Array(items)) => json!({
+            "type": "array",
+            "items": items.first().map_or(json!({}), |item| field_schema(key, item, None)),
+            "minItems": items.len(),
+            "maxItems": items.len(),
+        }),
         (None, _) => json!({"type": "integer"}),
     };
     if let Some(unit) = unit_of(key) {
@@ -367,7 +375,7 @@ mod tests {
 
     #[test]
     fn the_schema_types_every_field_and_gives_units() {
-        let s = schema::<CycleEvent>("cell.CycleEvent.v6");
+        let s = schema::<CycleEvent>("cell.CycleEvent.v8");
         let p = &s["properties"];
         assert_eq!(p["kind"]["enum"], json!(["accepted", "rejected", "measured", "strike", "done"]));
         assert_eq!(p["planner_mode"]["enum"], json!(["none", "on-the-fly", "stopped"]));
@@ -376,6 +384,15 @@ mod tests {
         assert_eq!(p["phase_times"]["properties"]["measuring_s"]["description"], "unit: s");
         assert_eq!(p["table_velocity_rad_per_s"]["description"], "unit: rad/s");
         assert_eq!(s["additionalProperties"], false);
+        // The form: its roundness NaN until measured, its lobes fixed-length arrays.
+        let form = &p["form"]["properties"];
+        assert_eq!(form["peak_to_valley_m"]["type"], json!(["number", "null"]));
+        assert_eq!(form["cos_m"]["type"], "array");
+        assert_eq!(form["cos_m"]["items"], json!({"type": ["number", "null"], "description": "unit: m"}));
+        assert_eq!(
+            (form["sin_m"]["minItems"].as_u64(), form["sin_m"]["maxItems"].as_u64()),
+            (Some(16), Some(16))
+        );
         let s = schema::<SensorSample>("cell.SensorSample.v5");
         let held = &s["properties"]["drive_held_periods"];
         assert_eq!(held, &json!({"type": "integer", "description": "unit: servo periods"}));
