@@ -200,6 +200,7 @@ impl CycleRecorder {
             ("strikes.csv", self.strikes_csv()),
             ("offset.svg", self.offset_svg(outcome, config.planner.strategy, tolerance_m)),
             ("polar.svg", self.polar_svg(config, outcome, tolerance_m)),
+            ("form.svg", self.form_svg(config, outcome)),
         ];
         for (name, text) in files {
             cell_runtime::daemon::write_atomically(&partial.join(name), &text).map_err(|e| fail(name, e))?;
@@ -235,12 +236,18 @@ impl CycleRecorder {
 
     fn strikes_csv(&self) -> String {
         let mut csv = String::from(
-            "strike,mode,offset_before_um,offset_after_um,commanded_velocity_mm_per_min,velocity_before_contact_mm_per_s,velocity_after_contact_mm_per_s,friction_estimate,restitution_estimate,slide_mass_estimate_kg,part_mass_estimate_kg\n",
+            "strike,mode,offset_before_um,offset_after_um,commanded_velocity_mm_per_min,velocity_before_contact_mm_per_s,velocity_after_contact_mm_per_s,friction_estimate,restitution_estimate,slide_mass_estimate_kg,part_mass_estimate_kg,roundness_um\n",
         );
         for e in &self.strikes {
+            // Empty where the measurement after the strike was shorter than a whole turn.
+            let roundness = if e.form.measured() {
+                format!("{:.4}", e.form.peak_to_valley_m * 1e6)
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 csv,
-                "{},{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5},{:.4},{:.4}",
+                "{},{},{:.4},{:.4},{:.3},{:.4},{:.4},{:.5},{:.5},{:.4},{:.4},{roundness}",
                 e.strike_number,
                 cell_client::output::mode_name(e.mode),
                 e.offset_before_m * 1e6,
@@ -294,6 +301,19 @@ impl CycleRecorder {
             },
         };
         format!("cycle {} · {} · {verdict}", self.cycle_id, strategy.describe())
+    }
+
+    /// The form the cycle's last whole turn measured (a lost record: its last strike's).
+    fn form_svg(&self, config: &CellConfig, outcome: Result<&CycleSummary, &str>) -> String {
+        let last_strikes = self.strikes.iter().rev().map(|e| e.form).find(MeasuredForm::measured);
+        let form =
+            outcome.map(|s| s.form).ok().filter(MeasuredForm::measured).or(last_strikes).unwrap_or_default();
+        svg::form_chart(
+            "Part form (measured, least-squares reference)",
+            &self.subtitle(outcome, config.planner.strategy),
+            &form,
+            config.axes.probe_angle_rad,
+        )
     }
 
     /// Measurement k (from 1) follows strike k: the planner measures after every impulse.

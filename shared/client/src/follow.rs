@@ -208,7 +208,7 @@ impl CycleFollower {
             end,
             motion_reason: motion_reason(done, end, status),
             tolerance_m: done.tolerance_m,
-            end_detail: end_detail(&self.config, end),
+            end_detail: end_detail(&self.config, done),
             plant_time_s,
             wall_time_s: now.duration_since(self.started).as_secs_f64(),
             planner_mode: PlannerMode::from_code(done.planner_mode),
@@ -217,15 +217,26 @@ impl CycleFollower {
             phase_times: done.phase_times,
             lower_bound: self.lower_bound(),
             lower_bound_start_offset_m: self.bound_start_offset_m(),
+            form: done.form,
+            true_roundness_m: status.truth.map(|t| t.part_roundness_m),
         }
     }
 }
 
 /// What the configuration adds to a cycle's end: a part beyond the probe's range is told
-/// the range and where it would be measured.
-fn end_detail(config: &CellConfig, end: CycleEnd) -> Option<String> {
-    (end == CycleEnd::ProbeOutOfRange)
-        .then(|| cell_shared::probe::Probe::new(&config.axes).beyond_range_advice(config.part.radius_m))
+/// the range and where it would be measured; a part out of round, by how much against what.
+fn end_detail(config: &CellConfig, done: &CycleEvent) -> Option<String> {
+    match CycleEnd::from_code(done.end)? {
+        CycleEnd::ProbeOutOfRange => {
+            Some(cell_shared::probe::Probe::new(&config.axes).beyond_range_advice(config.part.radius_m))
+        }
+        CycleEnd::FormOutOfTolerance => Some(format!(
+            "form {:.2} µm peak-to-valley exceeds part.roundness_tolerance_m = {:.2} µm",
+            done.form.peak_to_valley_m * 1e6,
+            config.part.roundness_tolerance_m * 1e6
+        )),
+        _ => None,
+    }
 }
 
 /// Motion's part in the end: the reason the `Done` event carries, else — for a cycle that

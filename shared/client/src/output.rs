@@ -39,6 +39,35 @@ pub struct CycleSummary {
     /// start offset it was computed for.
     pub lower_bound: CycleTimeBound,
     pub lower_bound_start_offset_m: f64,
+    /// The part's form, from the cycle's last whole turn (not measured: NaN roundness), and
+    /// the simulator's truth of it.
+    pub form: MeasuredForm,
+    pub true_roundness_m: Option<f64>,
+}
+
+/// Lobes a result names as the form's dominant ones.
+pub const DOMINANT_LOBES: usize = 3;
+
+/// `form_lobes` of the JSON outputs: the dominant lobes, largest first.
+pub fn form_lobes_json(form: &MeasuredForm) -> Value {
+    if !form.measured() {
+        return Value::Null;
+    }
+    let lobes = form.dominant_lobes(DOMINANT_LOBES);
+    Value::Array(lobes.iter().map(|&(k, a)| json!({"lobes": k, "amplitude_um": um(a)})).collect())
+}
+
+/// `form 1.02 µm peak-to-valley, lobes 2 (0.41), 3 (0.22), 5 (0.10 µm)`, or None when no
+/// whole turn measured it.
+pub fn form_text(form: &MeasuredForm) -> Option<String> {
+    form.measured().then(|| {
+        let lobes: Vec<String> = form
+            .dominant_lobes(DOMINANT_LOBES)
+            .iter()
+            .map(|(k, a)| format!("{k} ({:.2})", a * 1e6))
+            .collect();
+        format!("form {:.2} µm peak-to-valley, lobes {} µm", form.peak_to_valley_m * 1e6, lobes.join(", "))
+    })
 }
 
 /// The planner mode a code names, as the outputs write it (`null` / `?` when unknown).
@@ -189,6 +218,9 @@ pub fn done_json(s: &CycleSummary) -> Value {
         "cycle_time_s": s.cycle_time_s,
         "cycle_time_lower_bound_s": s.lower_bound.total_s,
         "phase_times_s": phase_times_json(&s.phase_times),
+        "roundness_um": if s.form.measured() { um(s.form.peak_to_valley_m) } else { Value::Null },
+        "form_lobes": form_lobes_json(&s.form),
+        "true_roundness_um": s.true_roundness_m.map_or(Value::Null, um),
     })
 }
 
@@ -205,9 +237,13 @@ pub fn done_text(s: &CycleSummary) -> String {
         "nothing measured".to_string()
     };
     let mode = s.planner_mode.map_or("?", PlannerMode::name);
+    let form = form_text(&s.form).map_or(String::new(), |f| {
+        let truth = s.true_roundness_m.map_or(String::new(), |t| format!(", true {:.2} µm", t * 1e6));
+        format!("\n{f}{truth}")
+    });
     format!(
         "{verdict}: {}{reason} after {} strike{} — {measured}{truth} (tolerance {:.3} µm, {})\n\
-         cycle {:.2} s (lower bound {:.2} s, {mode}): {}",
+         cycle {:.2} s (lower bound {:.2} s, {mode}): {}{form}",
         s.end,
         s.strikes,
         if s.strikes == 1 { "" } else { "s" },
@@ -489,8 +525,24 @@ mod tests {
             phase_times: phase_times(),
             lower_bound: CycleTimeBound { total_s: 3.85, strikes: 4, ..Default::default() },
             lower_bound_start_offset_m: 20e-3,
+            form: oval(),
+            true_roundness_m: Some(1.03e-6),
         };
         let v = done_json(&s);
+        assert_eq!(v["roundness_um"], 1.0);
+        assert_eq!(v["true_roundness_um"], 1.03);
+        assert_eq!(v["form_lobes"][0], json!({"lobes": 2, "amplitude_um": 0.4}));
+        assert_eq!(v["form_lobes"].as_array().map(Vec::len), Some(3));
+        assert_eq!(
+            done_text(&s).lines().nth(2),
+            Some("form 1.00 µm peak-to-valley, lobes 2 (0.40), 3 (0.10), 4 (0.00) µm, true 1.03 µm")
+        );
+        let unmeasured = CycleSummary { form: MeasuredForm::default(), ..s.clone() };
+        assert!(
+            done_json(&unmeasured)["roundness_um"].is_null()
+                && done_json(&unmeasured)["form_lobes"].is_null()
+        );
+        assert_eq!(done_text(&unmeasured).lines().count(), 2);
         for key in ["converged", "strikes", "final_offset_um", "true_offset_um", "strategy"] {
             assert!(!v[key].is_null(), "{key} missing");
         }
@@ -523,6 +575,14 @@ mod tests {
             lower_bound_json(&CycleTimeBound { total_s: 3.85, strikes: 4, ..Default::default() }, 20e-3);
         assert_eq!((bound["total_s"].as_f64(), bound["strikes"].as_u64()), (Some(3.85), Some(4)));
         assert_eq!(bound["start_offset_um"], 20000.0);
+    }
+
+    /// A measured oval: 0.4 µm in 2 lobes, 0.1 µm in 3, 1.0 µm peak-to-valley (as stated).
+    fn oval() -> MeasuredForm {
+        let mut form = MeasuredForm { peak_to_valley_m: 1.0e-6, ..Default::default() };
+        form.cos_m[2] = 0.4e-6;
+        form.sin_m[3] = 0.1e-6;
+        form
     }
 
     fn phase_times() -> CyclePhaseTimes {
@@ -564,6 +624,8 @@ mod tests {
             phase_times: CyclePhaseTimes { measuring_s: 2.0, ..Default::default() },
             lower_bound: CycleTimeBound::default(),
             lower_bound_start_offset_m: 0.02,
+            form: MeasuredForm::default(),
+            true_roundness_m: None,
         };
         let text = done_text(&s);
         for needed in

@@ -372,6 +372,9 @@ pub fn polar_chart(
     svg
 }
 
+mod form;
+pub use form::form_chart;
+
 #[cfg(any(test, feature = "chart-check"))]
 pub mod check;
 #[cfg(test)]

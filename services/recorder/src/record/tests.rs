@@ -29,6 +29,8 @@ fn summary(config: &CellConfig) -> CycleSummary {
         phase_times,
         lower_bound: lower_bound(config, 20e-3),
         lower_bound_start_offset_m: 20e-3,
+        form: MeasuredForm::default(),
+        true_roundness_m: None,
     }
 }
 
@@ -82,6 +84,39 @@ fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
         (Some("on-the-fly"), Some(6.0))
     );
     assert_eq!(strike["cycle_time_s"], 0.7);
+}
+
+/// The form as the record gives it: in `summary.json`'s result, in `strikes.csv`'s rows
+/// whose measurement was a whole turn (the final row's is the cycle's), and as `form.svg`.
+#[test]
+fn the_record_states_the_measured_form() {
+    let config = CellConfig::default();
+    let mut form = MeasuredForm { peak_to_valley_m: 1.2e-6, ..Default::default() };
+    form.cos_m[2] = 0.6e-6;
+    let summary = CycleSummary { form, true_roundness_m: Some(1.25e-6), ..summary(&config) };
+    let strike = |n: u32, form: MeasuredForm| CycleEvent {
+        kind: CycleEventKind::Strike.code(),
+        strike_number: n,
+        form,
+        ..Default::default()
+    };
+    let recorder = recorder(
+        vec![(20e-3, 1.0), (0.3e-3, 1.0), (1e-6, 1.0)],
+        vec![strike(1, MeasuredForm::default()), strike(2, form)],
+    );
+    let result = &recorder.summary_json(&config, Ok(&summary))["result"];
+    assert_eq!(
+        (result["roundness_um"].as_f64(), result["true_roundness_um"].as_f64()),
+        (Some(1.2), Some(1.25))
+    );
+    assert_eq!(result["form_lobes"][0]["lobes"], 2);
+    let csv = recorder.strikes_csv();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    let column = rows[0].iter().position(|h| *h == "roundness_um").expect("a roundness column");
+    assert_eq!((rows[1][column], rows[2][column]), ("", "1.2000"), "{csv}");
+    let svg = recorder.form_svg(&config, Ok(&summary));
+    svg::check::check_readable(&svg, "run-form");
+    assert!(svg.contains("class=\"profile\"") && svg.contains("peak-to-valley"), "{svg}");
 }
 
 /// A real cycle id is 16 to 19 digits: in the title it would drown what the chart shows.

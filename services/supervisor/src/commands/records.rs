@@ -49,8 +49,11 @@ pub fn runs_list(cell: &CellArgs) -> CliResult {
             Some(v) => {
                 let r = &v["result"];
                 printer.emit(json!({"event": "run", "id": name, "result": r}), || {
+                    // Within 80 columns for a 16-digit id: the form only when measured.
+                    let form =
+                        r["roundness_um"].as_f64().map_or(String::new(), |pv| format!(" form {pv:.2}"));
                     format!(
-                        "{name}  {:<12} {:<11} {:>2} strikes  final {:>9.3} µm",
+                        "{name} {:<11} {:<11} {:>2} strikes {:>9.3} µm{form}",
                         r["strategy"].as_str().unwrap_or("?"),
                         if r["converged"] == true { "centred" } else { "not centred" },
                         r["strikes"],

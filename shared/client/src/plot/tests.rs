@@ -140,3 +140,41 @@ fn pushes_are_drawn_apart_from_strikes_and_the_legend_says_which_is_which() {
         assert!(beside.is_some_and(|(t, _)| t.contains("push")), "the legend's push marker is not named");
     }
 }
+
+/// A measured oval with a trilobe on it: readable, its profile between the two dashed
+/// circles, which stand the peak-to-valley apart at the stated magnification.
+#[test]
+fn the_form_chart_draws_the_profile_between_its_extreme_circles() {
+    use cell_shared::messages::MeasuredForm;
+    let mut form = MeasuredForm { peak_to_valley_m: 0.0, ..Default::default() };
+    form.cos_m[2] = 0.6e-6;
+    form.sin_m[3] = -0.25e-6;
+    form.peak_to_valley_m = 1.5e-6; // what the planner would state; the chart measures its own
+    let svg = form_chart("Form", "one run", &form, PROBE_RAD);
+    check_readable(&svg, "form-oval");
+    let radii: Vec<f64> = svg
+        .lines()
+        .filter(|l| l.starts_with("<circle"))
+        .map(|l| attr(l, "r").unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(radii.len(), 3, "{svg}");
+    let profile = svg.lines().find(|l| l.contains("class=\"profile\"")).expect("a profile");
+    let centre = (230.0, 64.0 + 230.0);
+    let r_of = |p: &str| {
+        let (x, y) = p.split_once(',').unwrap();
+        let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+        (x - centre.0).hypot(y - centre.1)
+    };
+    let drawn: Vec<f64> = attr(profile, "points").unwrap().split(' ').map(r_of).collect();
+    let (lo, hi) =
+        drawn.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+    assert!((lo - radii[2]).abs() < 0.2 && (hi - radii[1]).abs() < 0.2, "{lo} {hi} {radii:?}");
+    let pv_label = labels(&svg).into_iter().find(|(t, _)| t.starts_with("peak-to-valley")).unwrap().0;
+    let pv_um: f64 = pv_label.split(' ').nth(1).unwrap().parse().unwrap();
+    assert!(pv_um > 1.2 && pv_um < 1.7, "{pv_label}");
+    // 0.5 µm per 35 px: the circles stand the peak-to-valley apart.
+    assert!(((radii[1] - radii[2]) / 70.0 - pv_um).abs() < 0.01, "{radii:?} {pv_um}");
+    let unmeasured = form_chart("Form", "one run", &MeasuredForm::default(), PROBE_RAD);
+    check_readable(&unmeasured, "form-unmeasured");
+    assert!(unmeasured.contains("form not measured"));
+}
