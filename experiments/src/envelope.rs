@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use cell_client::output::CycleSummary;
-use cell_shared::config::CellConfig;
+use cell_shared::config::{CellConfig, ProbeTip};
 use cell_shared::geometry::GRAVITY_M_PER_S2;
 use cell_shared::messages::{CycleEnd, Reason};
 
@@ -48,6 +48,22 @@ pub struct Envelope {
     /// uncalibrated micrometre of it is a micrometre off-centre.
     pub spindle_calibration_error_m: f64,
     pub spindle_phase_error_rad: f64,
+    /// The part's form: peak-to-valley in lobes 2 to a highest lobe drawn from this range.
+    pub form_peak_to_valley_m: (f64, f64),
+    pub form_max_lobe: (u32, u32),
+    /// The probe: its ball's radius (a share of runs have a flat anvil instead), its line's
+    /// offset from the axis and its bandwidth; the belief has them calibrated to ± these.
+    pub probe_tip_radius_m: (f64, f64),
+    pub flat_tip_share: f64,
+    pub probe_line_offset_m: f64,
+    pub probe_bandwidth_hz: (f64, f64),
+    pub tip_radius_calibration_m: f64,
+    pub line_offset_calibration_m: f64,
+    pub bandwidth_calibration: f64,
+    /// The spindle's error motion beyond its first harmonic: repeatable (peak-to-valley)
+    /// and non-repeatable (RMS), up to these.
+    pub spindle_form_m: f64,
+    pub spindle_nonrepeatable_m: f64,
 }
 
 impl Default for Envelope {
@@ -76,6 +92,17 @@ impl Default for Envelope {
             spindle_calibration_error_m: 0.1e-6,
             spindle_phase_error_rad: 0.05,
             probe_drift_m_per_s: 20e-9,
+            form_peak_to_valley_m: (0.0, 4e-6),
+            form_max_lobe: (2, 12),
+            probe_tip_radius_m: (0.5e-3, 2e-3),
+            flat_tip_share: 0.2,
+            probe_line_offset_m: 50e-6,
+            probe_bandwidth_hz: (200.0, 1000.0),
+            tip_radius_calibration_m: 5e-6,
+            line_offset_calibration_m: 10e-6,
+            bandwidth_calibration: 0.1,
+            spindle_form_m: 0.2e-6,
+            spindle_nonrepeatable_m: 0.05e-6,
         }
     }
 }
@@ -84,6 +111,9 @@ impl Default for Envelope {
 /// largest start (the approach, the strike's run-up and its search).
 const TRAVEL_BEYOND_EDGE_M: f64 = 5e-3;
 const REACH_MARGIN_M: f64 = 10e-3;
+/// How close a reported roundness must be to the truth's: 0.2 µm plus 10 % of it.
+const ROUNDNESS_ALLOWANCE_M: f64 = 0.2e-6;
+const ROUNDNESS_ALLOWANCE_SHARE: f64 = 0.1;
 /// Strike limit of the envelope's cycles.
 const STRIKE_LIMIT: u32 = 200;
 /// How much more friction than the table's motion needs holds the part.
@@ -169,7 +199,31 @@ impl Envelope {
         // What the calibration states of itself: its bounds, not this draw's error.
         c.axes.probe_spindle_uncertainty_m =
             self.spindle_calibration_error_m + self.spindle_phase_error_rad * c.axes.probe_spindle_error_m;
+        self.draw_form_and_probe(&mut c, &mut rng);
         c
+    }
+
+    /// The part's form, the probe's geometry and the spindle's error motion (the truth), and
+    /// the probe as calibrated (the belief): drawn after the rest, so a seed's other draws
+    /// are what they were before these were added.
+    fn draw_form_and_probe(&self, c: &mut CellConfig, rng: &mut Lcg) {
+        let uniform = |rng: &mut Lcg, (lo, hi): (f64, f64)| lo + (hi - lo) * rng.uniform();
+        let signed = |rng: &mut Lcg, max: f64| max * (2.0 * rng.uniform() - 1.0);
+        let p = &mut c.plant;
+        p.form_peak_to_valley_m = uniform(rng, self.form_peak_to_valley_m);
+        let (lo, hi) = self.form_max_lobe;
+        p.form_max_lobe = (lo + ((hi - lo + 1) as f64 * rng.uniform()) as u32).min(hi);
+        p.probe_tip = if rng.uniform() < self.flat_tip_share { ProbeTip::Flat } else { ProbeTip::Ball };
+        p.probe_tip_radius_m = uniform(rng, self.probe_tip_radius_m);
+        p.probe_line_offset_m = signed(rng, self.probe_line_offset_m);
+        p.probe_bandwidth_hz = uniform(rng, self.probe_bandwidth_hz);
+        p.spindle_form_m = self.spindle_form_m * rng.uniform();
+        p.spindle_nonrepeatable_m = self.spindle_nonrepeatable_m * rng.uniform();
+        let a = &mut c.axes;
+        a.probe_tip = p.probe_tip;
+        a.probe_tip_radius_m = (p.probe_tip_radius_m + signed(rng, self.tip_radius_calibration_m)).max(0.0);
+        a.probe_line_offset_m = p.probe_line_offset_m + signed(rng, self.line_offset_calibration_m);
+        a.probe_bandwidth_hz = p.probe_bandwidth_hz * (1.0 + signed(rng, self.bandwidth_calibration));
     }
 
     /// The envelope as the report states it.
@@ -183,7 +237,10 @@ impl Envelope {
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
              mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm; unknown to the cell, \
              presliding stiffness {:e}–{:e} N/m (log-uniform), spindle error 0–{} µm at any phase \
-             (calibrated to ±{} µm and ±{} rad, the bound the cell counts against the tolerance), probe drift ±{} nm/s. Axes to suit: travel [{}, {}] mm, \
+             (calibrated to ±{} µm and ±{} rad, the bound the cell counts against the tolerance), probe drift ±{} nm/s; \
+             the part out of round by {} µm peak-to-valley in lobes 2 to {}–{}; the probe a ball of {} mm ({:.0} % a flat \
+             anvil) on a line up to ±{} µm off the axis, bandwidth {} Hz, calibrated to ±{} µm, ±{} µm and ±{:.0} %; the \
+             spindle's error motion beyond its first harmonic up to {} µm repeatable and {} µm RMS not. Axes to suit: travel [{}, {}] mm, \
              home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
@@ -207,6 +264,18 @@ impl Envelope {
             round(self.spindle_calibration_error_m * 1e6),
             round(self.spindle_phase_error_rad),
             round(self.probe_drift_m_per_s * 1e9),
+            pm(self.form_peak_to_valley_m, 1e6),
+            self.form_max_lobe.0,
+            self.form_max_lobe.1,
+            pm(self.probe_tip_radius_m, 1e3),
+            self.flat_tip_share * 100.0,
+            round(self.probe_line_offset_m * 1e6),
+            pm(self.probe_bandwidth_hz, 1.0),
+            round(self.tip_radius_calibration_m * 1e6),
+            round(self.line_offset_calibration_m * 1e6),
+            self.bandwidth_calibration * 100.0,
+            round(self.spindle_form_m * 1e6),
+            round(self.spindle_nonrepeatable_m * 1e6),
             round(cell.axes.slide_travel_min_m * 1e3),
             round(cell.axes.slide_travel_max_m * 1e3),
             round(cell.axes.slide_home_m * 1e3),
@@ -259,6 +328,9 @@ pub struct EnvelopeRun {
     pub strikes: usize,
     pub final_true_offset_m: f64,
     pub informed_estimate: usize,
+    /// The roundness the cycle reported (NaN: not measured) and the truth's.
+    pub measured_roundness_m: f64,
+    pub true_roundness_m: f64,
 }
 
 impl EnvelopeRun {
@@ -271,6 +343,8 @@ impl EnvelopeRun {
             strikes: r.strikes.len(),
             final_true_offset_m: r.final_true_offset_m,
             informed_estimate,
+            measured_roundness_m: r.measured_roundness_m,
+            true_roundness_m: r.true_roundness_m,
             config,
         }
     }
@@ -285,6 +359,8 @@ impl EnvelopeRun {
             strikes: s.strikes as usize,
             final_true_offset_m: true_offset_m,
             informed_estimate,
+            measured_roundness_m: s.form.peak_to_valley_m,
+            true_roundness_m: s.true_roundness_m.unwrap_or(f64::NAN),
             config,
         }
     }
@@ -325,6 +401,27 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
         excess.1,
         excess.2,
     );
+    // The roundness each run reported against the truth's, within 0.2 µm + 10 % of it.
+    let measured: Vec<&EnvelopeRun> = runs.iter().filter(|r| r.measured_roundness_m.is_finite()).collect();
+    let roundness_errors_m: Vec<f64> =
+        measured.iter().map(|r| (r.measured_roundness_m - r.true_roundness_m).abs()).collect();
+    let roundness_within = measured
+        .iter()
+        .zip(&roundness_errors_m)
+        .filter(|(r, e)| **e <= ROUNDNESS_ALLOWANCE_M + ROUNDNESS_ALLOWANCE_SHARE * r.true_roundness_m)
+        .count();
+    let mut sorted_errors_um: Vec<f64> = roundness_errors_m.iter().map(|e| e * 1e6).collect();
+    sorted_errors_um.sort_by(f64::total_cmp);
+    let error_um = spread(&sorted_errors_um);
+    let _ = write!(
+        table,
+        "\nRoundness reported within 0.2 µm + 10 % of the truth's: {roundness_within} of {} runs that measured it \
+         (error median {:.3} µm, p90 {:.3} µm, max {:.3} µm).\n",
+        measured.len(),
+        error_um.0,
+        error_um.1,
+        error_um.2
+    );
     if failures.is_empty() {
         table.push_str("\nNo failures.\n");
     } else {
@@ -338,6 +435,8 @@ pub fn report(runs: &[EnvelopeRun]) -> (String, serde_json::Value) {
         "strikes": {"median": strikes.0, "p90": strikes.1},
         "excess_over_informed_estimate": {"median": excess.0, "p90": excess.1},
         "failures": failures,
+        "roundness": {"measured": measured.len(), "within_allowance": roundness_within,
+                      "error_um": {"median": error_um.0, "p90": error_um.1, "max": error_um.2}},
     });
     (table, json)
 }
@@ -366,13 +465,15 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
          part_radius_mm,believed_part_radius_mm,friction_kinetic,believed_friction_kinetic,restitution,\
          believed_restitution,friction_scatter,start_offset_mm,tip_error_um,presliding_stiffness_n_per_m,\
          spindle_error_um,spindle_phase_rad,calibrated_spindle_error_um,calibrated_spindle_phase_rad,\
-         probe_drift_nm_per_s\n",
+         probe_drift_nm_per_s,true_roundness_um,measured_roundness_um,form_max_lobe,probe_tip,probe_tip_radius_mm,\
+         probe_line_offset_um,believed_probe_line_offset_um,probe_bandwidth_hz,spindle_form_um,\
+         spindle_nonrepeatable_um\n",
     );
     for r in runs {
         let c = &r.config;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3e},{:.3},{:.3},{:.3},{:.3},{:.2}",
+            "{},{},{},{},{},{:.4},{:.4},{:.4},{:.3},{:.3},{:.4},{:.4},{:.3},{:.3},{:.3},{:.3},{:.1},{:.3e},{:.3},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{},{},{:.3},{:.1},{:.1},{:.0},{:.3},{:.3}",
             r.seed,
             csv_text(&r.verdict.describe()),
             csv_text(r.end.describe()),
@@ -396,6 +497,16 @@ pub fn runs_csv(runs: &[EnvelopeRun]) -> String {
             c.axes.probe_spindle_error_m * 1e6,
             c.axes.probe_spindle_phase_rad,
             c.plant.probe_drift_m_per_s * 1e9,
+            r.true_roundness_m * 1e6,
+            r.measured_roundness_m * 1e6,
+            c.plant.form_max_lobe,
+            c.plant.probe_tip.name(),
+            c.plant.probe_tip_radius_m * 1e3,
+            c.plant.probe_line_offset_m * 1e6,
+            c.axes.probe_line_offset_m * 1e6,
+            c.plant.probe_bandwidth_hz,
+            c.plant.spindle_form_m * 1e6,
+            c.plant.spindle_nonrepeatable_m * 1e6,
         );
     }
     csv

@@ -436,6 +436,8 @@ mod tests {
             start_m: (2e-3, 0.0),
             final_true_offset_m: 2e-6,
             tolerance_m: 2.5e-6,
+            measured_roundness_m: f64::NAN,
+            true_roundness_m: 0.0,
         };
         let band = limit_cycle_band(&r).unwrap();
         assert_eq!(band.first_actuation, 3);

@@ -40,6 +40,9 @@ pub struct CycleResult {
     pub start_m: (f64, f64),
     pub final_true_offset_m: f64,
     pub tolerance_m: f64,
+    /// The roundness the cycle reported (NaN: no whole turn measured it) and the truth's.
+    pub measured_roundness_m: f64,
+    pub true_roundness_m: f64,
 }
 
 impl CycleResult {
@@ -61,10 +64,13 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
     let mut lab = Lab::new(config);
     let mut strikes = Vec::new();
     let start_m = table_frame(&lab.servo.plant.ground_truth());
-    let mut motion_reason = None;
+    let (mut motion_reason, mut measured_roundness_m) = (None, f64::NAN);
     let end = lab.run_cycle(&start_request(config), max_periods, |event, plant| {
-        if event.event_kind() == Some(CycleEventKind::Done) && event.motion_reason != 0 {
-            motion_reason = Reason::from_code(event.motion_reason);
+        if event.event_kind() == Some(CycleEventKind::Done) {
+            measured_roundness_m = event.form.peak_to_valley_m;
+            if event.motion_reason != 0 {
+                motion_reason = Reason::from_code(event.motion_reason);
+            }
         }
         if event.event_kind() == Some(CycleEventKind::Strike) {
             let (x, y) = table_frame(&plant.ground_truth());
@@ -91,6 +97,8 @@ pub fn run_cycle(config: &CellConfig, max_periods: u64) -> CycleResult {
         start_m,
         final_true_offset_m: lab.servo.plant.ground_truth().offset_m(),
         tolerance_m: config.tolerance_m(),
+        measured_roundness_m,
+        true_roundness_m: lab.servo.plant.ground_truth().part_roundness_m,
     }
 }
 
