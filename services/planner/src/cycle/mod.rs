@@ -63,6 +63,9 @@ const LEAKAGE_ANGLES: usize = 200;
 const CONTACT_BIAS_PRIOR_STD_M: f64 = 0.3e-3;
 
 /// What the planner sends.
+// An event (with the form it measured, ≈0.5 KiB) goes out a few times a cycle, never per
+// sample: boxing it would allocate for each instead.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub enum Output {
     Impulse(ImpulseCommand),
