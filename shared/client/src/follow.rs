@@ -448,18 +448,18 @@ mod tests {
     fn the_progress_line_follows_measurements_strikes_and_activity() {
         let t0 = Instant::now();
         let mut f = accepted(t0);
-        // Before any measurement, the bound starts from the configured 20 mm (3.85 s).
-        assert!(f.progress_line().ends_with("starting  0.0 s (≥ 3.9 s)"), "{}", f.progress_line());
+        // Before any measurement, the bound starts from the configured 20 mm (4.60 s).
+        assert!(f.progress_line().ends_with("starting  0.0 s (≥ 4.6 s)"), "{}", f.progress_line());
         // The first measurement sets the bound's start: 12 mm, one capped strike and the
         // final one; the slide's 58 mm to the contact take 0.6962 s, one revolution between
-        // the strikes 1 s, the final measurement 0.25 s: 1.9462 s.
+        // the strikes 1 s, the final measurement a whole turn, 1 s: 2.6962 s.
         let measured =
             CycleEvent { offset_before_m: 12e-3, cycle_time_s: 0.6, ..event(CycleEventKind::Measured) };
         assert!(matches!(f.on_event(&measured), Next::Follow));
         let bound = cycle_time::lower_bound(&CellConfig::default(), 12e-3);
         assert_eq!(f.lower_bound(), bound);
         assert_eq!(bound.strikes, 2);
-        assert!((bound.total_s - 1.946_208).abs() < 1e-6, "{bound:?}");
+        assert!((bound.total_s - 2.696_208).abs() < 1e-6, "{bound:?}");
         // A later measurement does not move it.
         let again = CycleEvent { offset_before_m: 20e-3, ..measured };
         f.on_event(&again);
@@ -485,7 +485,7 @@ mod tests {
         status.motion = Some(MotionStatus { state: AxisState::Standstill.code(), ..Default::default() });
         status.plant = Some(PlantStatus { time_ns: 5_100_000_000, ..Default::default() });
         f.on_status(&status, t0);
-        assert!(f.progress_line().ends_with("  measuring  3.1 s (≥ 1.9 s)"), "{}", f.progress_line());
+        assert!(f.progress_line().ends_with("  measuring  3.1 s (≥ 2.7 s)"), "{}", f.progress_line());
     }
 
     #[test]
@@ -543,10 +543,10 @@ mod tests {
         );
         assert_eq!(v["cycle_time_lower_bound_s"].as_f64(), Some(s.lower_bound.total_s));
         assert_eq!(v["phase_times_s"]["awaiting_angle"], 2.4);
-        // With no measurement, the configured start offset (20 mm: 3.85 s).
+        // With no measurement, the configured start offset (20 mm: 4.60 s).
         let unmeasured = accepted(t0).summary(&done, &CellStatus::default(), t0);
         assert_eq!(unmeasured.lower_bound_start_offset_m, 20e-3);
-        assert!((unmeasured.lower_bound.total_s - 3.850_208).abs() < 1e-6, "{:?}", unmeasured.lower_bound);
+        assert!((unmeasured.lower_bound.total_s - 4.600_208).abs() < 1e-6, "{:?}", unmeasured.lower_bound);
     }
 
     #[test]

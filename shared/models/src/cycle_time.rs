@@ -18,7 +18,8 @@
 //!     `axes.slide_max_velocity_m_per_s`, arriving at speed: a strike need not stop there);
 //!   - each further strike waits for the part to come round to the slide's line again:
 //!     `(n − 1) · 2π / ω`;
-//!   - the last strike's result is measured: [`MIN_MEASUREMENT_ARC_RAD`]` / ω`.
+//!   - the last strike's result is measured over a whole turn, `2π / ω`: only a whole turn
+//!     tells a part's form from its offset, so only a whole turn calls a part centred.
 //! - **Stopped** (`planner.mode = "stopped"`), per strike: a full revolution of measurement
 //!   at `motion.measure_table_velocity_rad_per_s` (`2π / ω_m`), the table's stop at the
 //!   strike's angle at its acceleration limit (`ω_m / α_max`), and the slide's move from home
@@ -29,8 +30,8 @@
 //!
 //! Left out, so the bound stays a bound: settling (`planner.settle_s` is a choice, not a
 //! limit), the table's re-acceleration, the run-up and contact themselves, the messages'
-//! delays. A part with nothing to strike (`n = 0`) takes one measurement
-//! ([`MIN_MEASUREMENT_ARC_RAD`] at `motion.measure_table_velocity_rad_per_s`).
+//! delays. A part with nothing to strike (`n = 0`) takes one measurement (a whole turn at
+//! `motion.measure_table_velocity_rad_per_s`).
 
 use core::f64::consts::TAU;
 
@@ -66,7 +67,7 @@ pub fn lower_bound(config: &CellConfig, start_offset_m: f64) -> CycleTimeBound {
     let strikes = strikes_needed(config, d0);
     let measure_velocity = config.motion.measure_table_velocity_rad_per_s;
     if strikes == 0 {
-        let measurement_s = MIN_MEASUREMENT_ARC_RAD / measure_velocity;
+        let measurement_s = TAU / measure_velocity;
         return CycleTimeBound {
             total_s: measurement_s,
             final_measurement_s: measurement_s,
@@ -85,7 +86,7 @@ pub fn lower_bound(config: &CellConfig, start_offset_m: f64) -> CycleTimeBound {
         PlannerMode::OnTheFly => {
             let omega = a.table_max_velocity_rad_per_s.min(config.planner.strike_table_velocity_rad_per_s);
             let first = (MIN_MEASUREMENT_ARC_RAD / measure_velocity).max(approach_s);
-            (first, TAU / omega, MIN_MEASUREMENT_ARC_RAD / omega)
+            (first, TAU / omega, TAU / omega)
         }
         PlannerMode::Stopped => {
             let revolution_s = TAU / measure_velocity;
@@ -160,10 +161,11 @@ mod tests {
         assert!(close(b.first_strike_s, 0.600_208_3, 1e-6), "{b:?}");
         // Three more, a revolution at 2π rad/s (1 s) apart: 3 s.
         assert!(close(b.between_strikes_s, 3.0, 1e-12), "{b:?}");
-        // The final measurement: a quarter turn at 2π rad/s = 0.25 s.
-        assert!(close(b.final_measurement_s, 0.25, 1e-12), "{b:?}");
-        // 0.600208 + 3 + 0.25 = 3.850208 s.
-        assert!(close(b.total_s, 3.850_208_3, 1e-6), "{b:?}");
+        // The final measurement: a whole turn at 2π rad/s = 1 s (a quarter turn, 0.25 s,
+        // cannot tell form from offset).
+        assert!(close(b.final_measurement_s, 1.0, 1e-12), "{b:?}");
+        // 0.600208 + 3 + 1 = 4.600208 s.
+        assert!(close(b.total_s, 4.600_208_3, 1e-6), "{b:?}");
     }
 
     #[test]
@@ -171,9 +173,9 @@ mod tests {
         let mut config = CellConfig::default();
         config.planner.strike_table_velocity_rad_per_s = core::f64::consts::PI;
         let b = lower_bound(&config, 0.020);
-        // 2 s per revolution: 3 × 2 s between, a quarter turn (0.5 s) to measure.
-        assert!(close(b.between_strikes_s, 6.0, 1e-12) && close(b.final_measurement_s, 0.5, 1e-12), "{b:?}");
-        assert!(close(b.total_s, 0.600_208_3 + 6.5, 1e-6), "{b:?}");
+        // 2 s per revolution: 3 × 2 s between, a whole turn (2 s) to measure.
+        assert!(close(b.between_strikes_s, 6.0, 1e-12) && close(b.final_measurement_s, 2.0, 1e-12), "{b:?}");
+        assert!(close(b.total_s, 0.600_208_3 + 8.0, 1e-6), "{b:?}");
         // And the table's own limit caps it the other way.
         config.planner.strike_table_velocity_rad_per_s = 4.0 * core::f64::consts::PI;
         config.axes.table_max_velocity_rad_per_s = core::f64::consts::PI;
@@ -189,7 +191,7 @@ mod tests {
         let b = lower_bound(&config, 1e-3);
         assert_eq!(b.strikes, 1);
         assert!(close(b.first_strike_s, 0.5, 1e-12) && b.between_strikes_s == 0.0, "{b:?}");
-        assert!(close(b.total_s, 0.75, 1e-12), "{b:?}");
+        assert!(close(b.total_s, 1.5, 1e-12), "{b:?}");
     }
 
     #[test]
@@ -197,8 +199,8 @@ mod tests {
         let config = CellConfig::default();
         let b = lower_bound(&config, 1e-6);
         assert_eq!(b.strikes, 0);
-        // A quarter turn at the measuring velocity, π rad/s.
-        assert!(close(b.total_s, 0.5, 1e-12) && b.total_s == b.final_measurement_s, "{b:?}");
+        // A whole turn at the measuring velocity, π rad/s.
+        assert!(close(b.total_s, 2.0, 1e-12) && b.total_s == b.final_measurement_s, "{b:?}");
         assert_eq!(lower_bound(&config, f64::NAN).strikes, 0);
     }
 

@@ -68,7 +68,7 @@ pub fn run(opts: &Options, report: &mut Report) {
              the phase times (measuring / settling / awaiting the angle / approach / striking), and the \
              computed lower bound (`cycle_time_lower_bound_s`: the first strike's measurement or \
              approach, whichever is longer, a revolution at the strike table speed between strikes, \
-             and a final quarter-turn measurement, for the capped strikes plus one). The lockstep \
+             and a final whole-turn measurement (the one that tells form from offset), for the capped strikes plus one). The lockstep \
              column runs the same seed with `--fast`: the same cycle in simulated time, so it should \
              agree with the real-time one to the few periods real-time scheduling adds."
         ),

@@ -65,7 +65,7 @@ fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
     let result = &v["result"];
     assert_eq!(result["planner_mode"], "on-the-fly");
     assert_eq!(result["cycle_time_s"], 6.12);
-    assert!((result["cycle_time_lower_bound_s"].as_f64().unwrap() - 3.850_208).abs() < 1e-6, "{result}");
+    assert!((result["cycle_time_lower_bound_s"].as_f64().unwrap() - 4.600_208).abs() < 1e-6, "{result}");
     assert_eq!(
         result["phase_times_s"],
         json!({"measuring": 1.1, "settling": 0.8, "awaiting_angle": 2.4, "approach": 0.6, "striking": 1.22})
@@ -76,7 +76,7 @@ fn summary_json_has_the_cycle_time_its_phases_and_the_lower_bound() {
     assert!((bound["first_strike_s"].as_f64().unwrap() - 0.600_208).abs() < 1e-6, "{bound}");
     assert_eq!(
         (bound["between_strikes_s"].as_f64(), bound["final_measurement_s"].as_f64()),
-        (Some(3.0), Some(0.25))
+        (Some(3.0), Some(1.0))
     );
     let strike = &v["strikes"][0];
     assert_eq!(
