@@ -64,6 +64,10 @@ pub struct Envelope {
     /// and non-repeatable (RMS), up to these.
     pub spindle_form_m: f64,
     pub spindle_nonrepeatable_m: f64,
+    /// The cell's calibration of that repeatable error (`axes.probe_spindle_form`, by a
+    /// reversal): each lobe's amplitude off by up to ± this share, its phase by ± these rad.
+    pub spindle_form_calibration_share: f64,
+    pub spindle_form_phase_error_rad: f64,
 }
 
 impl Default for Envelope {
@@ -103,6 +107,8 @@ impl Default for Envelope {
             bandwidth_calibration: 0.1,
             spindle_form_m: 0.2e-6,
             spindle_nonrepeatable_m: 0.05e-6,
+            spindle_form_calibration_share: 0.1,
+            spindle_form_phase_error_rad: 0.05,
         }
     }
 }
@@ -224,6 +230,16 @@ impl Envelope {
         a.probe_tip_radius_m = (p.probe_tip_radius_m + signed(rng, self.tip_radius_calibration_m)).max(0.0);
         a.probe_line_offset_m = p.probe_line_offset_m + signed(rng, self.line_offset_calibration_m);
         a.probe_bandwidth_hz = p.probe_bandwidth_hz * (1.0 + signed(rng, self.bandwidth_calibration));
+        let lobes: Vec<String> = plant_sim::plant::true_spindle_form(c)
+            .lobes
+            .iter()
+            .map(|l| {
+                let amplitude_m = l.amplitude_m * (1.0 + signed(rng, self.spindle_form_calibration_share));
+                let phase_rad = l.phase_rad + signed(rng, self.spindle_form_phase_error_rad);
+                format!("{}:{amplitude_m:e}:{phase_rad}", l.lobes)
+            })
+            .collect();
+        c.axes.probe_spindle_form = lobes.join(",");
     }
 
     /// The envelope as the report states it.
@@ -240,7 +256,7 @@ impl Envelope {
              (calibrated to ±{} µm and ±{} rad, the bound the cell counts against the tolerance), probe drift ±{} nm/s; \
              the part out of round by {} µm peak-to-valley in lobes 2 to {}–{}; the probe a ball of {} mm ({:.0} % a flat \
              anvil) on a line up to ±{} µm off the axis, bandwidth {} Hz, calibrated to ±{} µm, ±{} µm and ±{:.0} %; the \
-             spindle's error motion beyond its first harmonic up to {} µm repeatable and {} µm RMS not. Axes to suit: travel [{}, {}] mm, \
+             spindle's error motion beyond its first harmonic up to {} µm repeatable (calibrated to ±{:.0} % and ±{} rad per lobe) and {} µm RMS not. Axes to suit: travel [{}, {}] mm, \
              home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
              at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
             pm(self.part_mass_kg, 1.0),
@@ -275,6 +291,8 @@ impl Envelope {
             round(self.line_offset_calibration_m * 1e6),
             self.bandwidth_calibration * 100.0,
             round(self.spindle_form_m * 1e6),
+            self.spindle_form_calibration_share * 100.0,
+            round(self.spindle_form_phase_error_rad),
             round(self.spindle_nonrepeatable_m * 1e6),
             round(cell.axes.slide_travel_min_m * 1e3),
             round(cell.axes.slide_travel_max_m * 1e3),

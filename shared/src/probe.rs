@@ -31,6 +31,40 @@ pub fn disc_runout_m(offset_m: f64, beta_rad: f64, radius_m: f64) -> f64 {
     offset_m * cos_b + (radius_m * radius_m - offset_m * offset_m * sin_b * sin_b).sqrt() - radius_m
 }
 
+/// The highest lobe of the spindle's calibrated repeatable error.
+pub const SPINDLE_MAX_LOBE: usize = 15;
+
+/// The spindle's repeatable error beyond its first harmonic, as calibrated: lobe k's
+/// amplitude and phase (`amplitude · cos(k · table angle + phase)`), k from 2.
+pub type SpindleLobes = [(f64, f64); SPINDLE_MAX_LOBE + 1];
+
+/// `axes.probe_spindle_form` read: `LOBE:AMPLITUDE_M:PHASE_RAD` items, comma-separated (a
+/// lobe at most once, 2 to [`SPINDLE_MAX_LOBE`], amplitudes finite and ≥ 0, phases finite);
+/// empty for none.
+pub fn parse_spindle_lobes(text: &str) -> Result<SpindleLobes, String> {
+    let mut lobes = [(0.0, 0.0); SPINDLE_MAX_LOBE + 1];
+    let mut seen = [false; SPINDLE_MAX_LOBE + 1];
+    for item in text.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+        let fields: Vec<&str> = item.split(':').map(str::trim).collect();
+        let [k, amplitude, phase] = fields[..] else {
+            return Err(format!("{item:?} is not LOBE:AMPLITUDE_M:PHASE_RAD"));
+        };
+        let k: usize = k.parse().map_err(|_| format!("{item:?}: lobe {k:?} is not a whole number"))?;
+        if !(2..=SPINDLE_MAX_LOBE).contains(&k) || seen[k] {
+            return Err(format!("{item:?}: lobe {k} is outside 2 to {SPINDLE_MAX_LOBE} or given twice"));
+        }
+        let number = |v: &str| v.parse::<f64>().ok().filter(|x| x.is_finite());
+        let (Some(a), Some(p)) = (number(amplitude), number(phase)) else {
+            return Err(format!("{item:?}: amplitude and phase must be finite numbers"));
+        };
+        if a < 0.0 {
+            return Err(format!("{item:?}: the amplitude must be >= 0"));
+        }
+        (lobes[k], seen[k]) = ((a, p), true);
+    }
+    Ok(lobes)
+}
+
 /// Where the probe's tip meets a round part, as the cell believes it (`axes.probe_tip`,
 /// `axes.probe_tip_radius_m`, `axes.probe_line_offset_m`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +110,9 @@ pub struct Probe {
     pub geometry: ProbeGeometry,
     /// How far its reading lags the edge: 1/(2π·bandwidth) of a first-order gauge.
     pub lag_s: f64,
+    /// The spindle's calibrated repeatable error beyond its first harmonic
+    /// (`axes.probe_spindle_form`).
+    pub spindle_lobes: SpindleLobes,
 }
 
 impl Probe {
@@ -92,13 +129,20 @@ impl Probe {
                 line_offset_m: axes.probe_line_offset_m,
             },
             lag_s: 1.0 / (TAU * axes.probe_bandwidth_hz),
+            // Checked when the configuration was read.
+            spindle_lobes: parse_spindle_lobes(&axes.probe_spindle_form)
+                .unwrap_or([(0.0, 0.0); SPINDLE_MAX_LOBE + 1]),
         }
     }
 
     /// The calibrated spindle error in a reading taken at `table_angle_rad` (the encoder's
     /// accumulated angle): what a measurement takes off it.
     pub fn spindle_error_at_m(&self, table_angle_rad: f64) -> f64 {
-        self.spindle_error_m * (table_angle_rad + self.spindle_phase_rad).cos()
+        let lobes: f64 = (2..=SPINDLE_MAX_LOBE)
+            .filter(|&k| self.spindle_lobes[k].0 != 0.0)
+            .map(|k| self.spindle_lobes[k].0 * (k as f64 * table_angle_rad + self.spindle_lobes[k].1).cos())
+            .sum();
+        self.spindle_error_m * (table_angle_rad + self.spindle_phase_rad).cos() + lobes
     }
 
     /// What the gauge shows for a runout: rounded to the resolution, held at the end stops.
@@ -180,6 +224,7 @@ mod tests {
             spindle_phase_rad: 0.0,
             geometry: ProbeGeometry::POINT,
             lag_s: 0.0,
+            spindle_lobes: [(0.0, 0.0); SPINDLE_MAX_LOBE + 1],
         }
     }
 
@@ -227,6 +272,28 @@ mod tests {
         assert!((gap(5e-3) / first_order(5e-3) - 1.0).abs() < 0.01, "{}", gap(5e-3));
         // At 20 mm (two thirds of the radius) the higher orders add 0.35 mm.
         assert!((3.3e-3..3.7e-3).contains(&gap(20e-3)), "{}", gap(20e-3));
+    }
+
+    #[test]
+    fn the_spindles_calibrated_lobes_are_read_and_refused_with_reasons() {
+        let lobes = parse_spindle_lobes(" 2:0.05e-6:1.2, 7:1e-8:-0.4 ").unwrap();
+        assert_eq!((lobes[2], lobes[7], lobes[3]), ((0.05e-6, 1.2), (1e-8, -0.4), (0.0, 0.0)));
+        assert_eq!(parse_spindle_lobes(""), Ok([(0.0, 0.0); SPINDLE_MAX_LOBE + 1]));
+        for (bad, says) in [
+            ("2:1e-8", "not LOBE:AMPLITUDE_M:PHASE_RAD"),
+            ("1:1e-8:0", "outside 2 to 15"),
+            ("2:1e-8:0,2:1e-8:0", "given twice"),
+            ("x:1e-8:0", "not a whole number"),
+            ("3:-1e-8:0", ">= 0"),
+            ("3:nan:0", "finite"),
+        ] {
+            let err = parse_spindle_lobes(bad).unwrap_err();
+            assert!(err.contains(says), "{bad}: {err}");
+        }
+        let probe = Probe { spindle_lobes: lobes, ..narrow() };
+        let at = 0.3;
+        let expected = 0.05e-6 * (2.0 * at + 1.2f64).cos() + 1e-8 * (7.0 * at - 0.4f64).cos();
+        assert!((probe.spindle_error_at_m(at) - expected).abs() < 1e-18);
     }
 
     #[test]

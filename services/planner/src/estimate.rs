@@ -617,6 +617,40 @@ mod tests {
         }
     }
 
+    /// The spindle's repeatable error beyond its first harmonic reads as form: uncalibrated
+    /// it adds to the part's, calibrated (`axes.probe_spindle_form`) it is taken off.
+    #[test]
+    fn a_calibrated_spindle_form_is_not_taken_for_the_parts() {
+        let spindle = |table: f64| 0.15e-6 * (2.0 * table + 0.9).cos();
+        let read = |probe: Probe| {
+            let mut f = RunoutFit::new(probe);
+            for i in 0..2000 {
+                let table = 0.3 + TAU * i as f64 / 2000.0;
+                let edge =
+                    runout(2e-6, 0.4, 0.03, table, FRAC_PI_2) + form_m(FRAC_PI_2 - table) + spindle(table);
+                f.add(table, probe.reading_m(edge + probe_noise(i)));
+            }
+            f.estimate(FRAC_PI_2, 0.03).unwrap().form.unwrap()
+        };
+        // The part's own lobe 2 is 0.8 µm at phase 0.4 in its frame: −2θ + 0.4 − π in the
+        // table's (its angle facing the probe is π/2 − θ).
+        let part_lobe_2 = |table: f64| 0.8e-6 * (2.0 * (FRAC_PI_2 - table) + 0.4).cos();
+        let lobe_2_of = |f: &FormProfile| {
+            let c = (0..360).map(|i| TAU * i as f64 / 360.0);
+            c.map(|t| {
+                let fitted = f.cos_m[2] * (2.0 * t).cos() + f.sin_m[2] * (2.0 * t).sin();
+                (fitted - part_lobe_2(t)).abs()
+            })
+            .fold(0.0, f64::max)
+        };
+        let uncalibrated = read(default_probe());
+        assert!(lobe_2_of(&uncalibrated) > 0.1e-6, "{uncalibrated:?}");
+        let mut lobes = default_probe().spindle_lobes;
+        lobes[2] = (0.15e-6, 0.9);
+        let calibrated = read(Probe { spindle_lobes: lobes, ..default_probe() });
+        assert!(lobe_2_of(&calibrated) < 0.02e-6, "{calibrated:?}");
+    }
+
     /// The same part read over a quarter turn: the form leaks into the offset, as much as
     /// [`crate::form::first_harmonic_leakage`] allows and far more than the standard error
     /// says, and no form is reported.

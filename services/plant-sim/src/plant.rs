@@ -31,6 +31,7 @@ use crate::friction_hold::{hold_substeps, HeldFriction};
 use crate::limit_surface;
 use crate::presliding::{Bristle, Deflection};
 use crate::rng::Rng;
+pub use sensors::true_spindle_form;
 use sensors::{Sensed, Sensors};
 
 mod placement;

@@ -605,6 +605,7 @@ mod tests {
             spindle_phase_rad: 0.0,
             geometry: cell_shared::probe::ProbeGeometry::POINT,
             lag_s: 0.0,
+            spindle_lobes: Default::default(),
         };
         let s = CycleSummary {
             cycle_id: 1,

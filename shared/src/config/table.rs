@@ -82,6 +82,10 @@ const fn int(min: i128, max: i128) -> Range {
     Range::Integer(min, max)
 }
 
+fn spindle_form_valid(text: &str) -> bool {
+    crate::probe::parse_spindle_lobes(text).is_ok()
+}
+
 fn valid_prefix(text: &str) -> bool {
     !text.is_empty()
         && text.len() <= 32
@@ -179,6 +183,12 @@ section! {
         probe_spindle_error_m: f64 = 0.0, "m", real(Num(0.0), Num(1e-3));
         /// The calibrated spindle error's phase (see `axes.probe_spindle_error_m`).
         probe_spindle_phase_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
+        /// The spindle's repeatable radial error beyond its first harmonic, as calibrated (a
+        /// reversal gives it): `LOBE:AMPLITUDE_M:PHASE_RAD` items, comma-separated, each
+        /// read as amplitude × cos(lobe · table angle + phase) and taken off every reading;
+        /// uncalibrated, it reads as the part's form, never as its offset. Empty: none.
+        probe_spindle_form: String = String::new(), "",
+            Range::Text { valid: spindle_form_valid, allowed: "LOBE:AMPLITUDE_M:PHASE_RAD items, comma-separated, lobes 2 to 15 once each, amplitudes >= 0 (or empty)" };
         /// How far that calibration may be off (the amplitude of the first harmonic it may
         /// leave in): no measurement can show it, so the planner counts it against the
         /// tolerance before it calls a part centred.

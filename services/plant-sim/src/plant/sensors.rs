@@ -71,6 +71,13 @@ pub(super) struct Reading {
     pub probe_runout_m: f64,
 }
 
+/// The spindle's true repeatable error beyond its first harmonic (`plant.spindle_form_m`,
+/// drawn from `plant.seed`): what a reversal calibration of it would find.
+pub fn true_spindle_form(config: &CellConfig) -> Profile {
+    let pl = &config.plant;
+    Profile::draw(pl.spindle_form_m, 2, SPINDLE_MAX_LOBE, &mut Rng::new(pl.seed ^ SPINDLE_SEED))
+}
+
 impl Sensors {
     pub(super) fn new(config: &CellConfig) -> Self {
         let (a, pl) = (&config.axes, &config.plant);
@@ -93,12 +100,7 @@ impl Sensors {
             lagged: None,
             form_circle: form.least_squares_circle(config.true_part_radius_m()),
             form,
-            spindle_form: Profile::draw(
-                pl.spindle_form_m,
-                2,
-                SPINDLE_MAX_LOBE,
-                &mut Rng::new(pl.seed ^ SPINDLE_SEED),
-            ),
+            spindle_form: true_spindle_form(config),
             nonrepeatable_m: pl.spindle_nonrepeatable_m,
             nonrepeatable_rho: (-period_s / NONREPEATABLE_CORRELATION_S).exp(),
             nonrepeatable_now_m: 0.0,
