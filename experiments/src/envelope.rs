@@ -125,6 +125,16 @@ const STRIKE_LIMIT: u32 = 200;
 /// How much more friction than the table's motion needs holds the part.
 const TABLE_HOLD_MARGIN: f64 = 3.0;
 
+/// Uniform in `[lo, hi)`.
+fn uniform(rng: &mut Lcg, (lo, hi): (f64, f64)) -> f64 {
+    lo + (hi - lo) * rng.uniform()
+}
+
+/// Uniform in `[−max, max)`.
+fn signed(rng: &mut Lcg, max: f64) -> f64 {
+    max * (2.0 * rng.uniform() - 1.0)
+}
+
 impl Envelope {
     /// The cell the envelope runs on: `base` with axes that reach every part it draws.
     pub fn cell(&self, base: &CellConfig) -> CellConfig {
@@ -158,7 +168,6 @@ impl Envelope {
     pub fn draw(&self, cell: &CellConfig, seed: u64) -> CellConfig {
         let mut rng = Lcg::new(seed);
         let mut c = cell.clone();
-        let uniform = |rng: &mut Lcg, (lo, hi): (f64, f64)| lo + (hi - lo) * rng.uniform();
         let log_uniform =
             |rng: &mut Lcg, (lo, hi): (f64, f64)| (lo.ln() + (hi / lo).ln() * rng.uniform()).exp();
         let off_by = |rng: &mut Lcg, max: f64| 1.0 + max * (2.0 * rng.uniform() - 1.0);
@@ -213,8 +222,6 @@ impl Envelope {
     /// the probe as calibrated (the belief): drawn after the rest, so a seed's other draws
     /// are what they were before these were added.
     fn draw_form_and_probe(&self, c: &mut CellConfig, rng: &mut Lcg) {
-        let uniform = |rng: &mut Lcg, (lo, hi): (f64, f64)| lo + (hi - lo) * rng.uniform();
-        let signed = |rng: &mut Lcg, max: f64| max * (2.0 * rng.uniform() - 1.0);
         let p = &mut c.plant;
         p.form_peak_to_valley_m = uniform(rng, self.form_peak_to_valley_m);
         let (lo, hi) = self.form_max_lobe;

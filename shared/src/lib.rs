@@ -7,6 +7,7 @@
 
 pub mod config;
 pub mod exit;
+pub mod form;
 pub mod geometry;
 pub mod messages;
 pub mod period_order;

@@ -30,7 +30,7 @@ use cell_shared::config::ProbeTip;
 use cell_shared::probe::{Probe, MIN_IN_RANGE_FRACTION};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SMatrix, SVector, Vector3, Vector4};
 
-use crate::form::{FormProfile, MAX_LOBE, MIN_LOBE};
+use crate::form::{FormHarmonics, MAX_LOBE, MIN_LOBE};
 
 /// Constant and harmonics 1 to [`MAX_LOBE`]: the offset, the disc's geometry (even
 /// harmonics) and the part's form.
@@ -50,7 +50,7 @@ pub struct OffsetEstimate {
     pub samples: usize,
     /// The form measured with the offset: only from a whole turn, the one measurement that
     /// tells the two apart.
-    pub form: Option<FormProfile>,
+    pub form: Option<FormHarmonics>,
 }
 
 /// Why no estimate could be made.
@@ -244,7 +244,7 @@ impl RunoutFit {
     ) -> Option<OffsetEstimate> {
         let mut form_m = vec![0.0; self.readings.len()];
         let (mut d, mut psi) = (start_m, start_rad);
-        let mut form = FormProfile::default();
+        let mut form = FormHarmonics::default();
         for _ in 0..2 {
             let e = self.geometric_fit(d, psi, probe_angle_rad, radius_m, &form_m)?;
             (d, psi) = (e.estimate.magnitude_m, e.estimate.table_frame_angle_rad);
@@ -264,7 +264,7 @@ impl RunoutFit {
 
     /// The form's lobes fitted to what the disc leaves (`residuals_m`, the form already
     /// taken off being `form_m`), by linear least squares with a constant.
-    fn fit_form(&self, residuals_m: &[f64], form_m: &[f64]) -> Option<FormProfile> {
+    fn fit_form(&self, residuals_m: &[f64], form_m: &[f64]) -> Option<FormHarmonics> {
         let columns = 1 + 2 * (MAX_LOBE + 1 - MIN_LOBE);
         let mut ata = DMatrix::<f64>::zeros(columns, columns);
         let mut aty = DVector::<f64>::zeros(columns);
@@ -281,7 +281,7 @@ impl RunoutFit {
             aty.axpy(r + f, &a, 1.0);
         }
         let x = ata.cholesky()?.solve(&aty);
-        let mut form = FormProfile::default();
+        let mut form = FormHarmonics::default();
         for k in MIN_LOBE..=MAX_LOBE {
             let j = 1 + 2 * (k - MIN_LOBE);
             form.cos_m[k] = x[j];
@@ -566,8 +566,8 @@ mod tests {
     }
 
     /// Form of 0.8 µm in 2 lobes, 0.5 µm in 3 and 0.2 µm in 7 (2.6 µm peak-to-valley), at
-    /// phases of its own; `lobe_shift` turns it (for a part off-centre, the form sits on its
-    /// own centre, a second-order difference at micrometre offsets).
+    /// phases of its own, of the angle on the part (for a part off-centre the form sits on
+    /// its own centre, a second-order difference at micrometre offsets).
     fn form_m(part_angle: f64) -> f64 {
         0.8e-6 * (2.0 * part_angle + 0.4).cos()
             + 0.5e-6 * (3.0 * part_angle - 1.1).cos()
@@ -608,12 +608,13 @@ mod tests {
                 let got = form.amplitude_m(lobe);
                 assert!((got - amplitude).abs() < 0.03e-6, "{at}: lobe {lobe} {got}");
             }
-            let r = form.roundness();
+            let pv = form.peak_to_valley_m();
             let truth = (0..36000).map(|i| form_m(TAU * i as f64 / 36000.0));
             let truth_pv =
                 truth.clone().fold(f64::NEG_INFINITY, f64::max) - truth.fold(f64::INFINITY, f64::min);
-            assert!((r.peak_to_valley_m - truth_pv).abs() < 0.1e-6, "{at}: {r:?} vs {truth_pv}");
-            assert_eq!(r.dominant.map(|l| l.lobes), [2, 3, 7], "{at}");
+            assert!((pv - truth_pv).abs() < 0.1e-6, "{at}: {pv} vs {truth_pv}");
+            let dominant: Vec<usize> = form.dominant_lobes(3).iter().map(|l| l.0).collect();
+            assert_eq!(dominant, [2, 3, 7], "{at}");
         }
     }
 
@@ -635,7 +636,7 @@ mod tests {
         // The part's own lobe 2 is 0.8 µm at phase 0.4 in its frame: −2θ + 0.4 − π in the
         // table's (its angle facing the probe is π/2 − θ).
         let part_lobe_2 = |table: f64| 0.8e-6 * (2.0 * (FRAC_PI_2 - table) + 0.4).cos();
-        let lobe_2_of = |f: &FormProfile| {
+        let lobe_2_of = |f: &FormHarmonics| {
             let c = (0..360).map(|i| TAU * i as f64 / 360.0);
             c.map(|t| {
                 let fitted = f.cos_m[2] * (2.0 * t).cos() + f.sin_m[2] * (2.0 * t).sin();

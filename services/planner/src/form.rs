@@ -9,73 +9,7 @@
 
 use nalgebra::{Matrix2x3, Matrix3, Vector3};
 
-/// The highest lobe the form-aware fit measures (ISO 12181's 15 undulations per revolution
-/// is the coarsest standard filter).
-pub const MAX_LOBE: usize = cell_shared::messages::FORM_MAX_LOBE;
-/// The lowest: lobe 1 is the offset.
-pub const MIN_LOBE: usize = 2;
-/// Lobes reported as dominant.
-pub const DOMINANT_LOBES: usize = 3;
-/// Points at which the profile is evaluated for its peak-to-valley (0.1° apart: a lobe 15's
-/// peak is missed by at most (1 − cos(15 · 0.05°)) = 9·10⁻⁵ of its amplitude).
-const PROFILE_POINTS: usize = 3600;
-
-/// The form as harmonics of the table angle: `Σ cos_m[k] cos kθ + sin_m[k] sin kθ` for
-/// lobes `MIN_LOBE..=MAX_LOBE` (entries below `MIN_LOBE` stay zero).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct FormProfile {
-    pub cos_m: [f64; MAX_LOBE + 1],
-    pub sin_m: [f64; MAX_LOBE + 1],
-}
-
-/// One lobe's share of the form.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Lobe {
-    /// Undulations per revolution (0: none).
-    pub lobes: u32,
-    pub amplitude_m: f64,
-}
-
-/// The roundness a measurement reports.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Roundness {
-    /// Peak-to-valley of the form about the least-squares circle.
-    pub peak_to_valley_m: f64,
-    /// The largest lobes, largest first.
-    pub dominant: [Lobe; DOMINANT_LOBES],
-}
-
-impl FormProfile {
-    /// The form's departure at table angle `theta_rad`.
-    pub fn at_m(&self, theta_rad: f64) -> f64 {
-        (MIN_LOBE..=MAX_LOBE)
-            .map(|k| {
-                let (s, c) = (k as f64 * theta_rad).sin_cos();
-                self.cos_m[k] * c + self.sin_m[k] * s
-            })
-            .sum()
-    }
-
-    pub fn amplitude_m(&self, lobe: usize) -> f64 {
-        self.cos_m[lobe].hypot(self.sin_m[lobe])
-    }
-
-    pub fn roundness(&self) -> Roundness {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..PROFILE_POINTS {
-            let r = self.at_m(core::f64::consts::TAU * i as f64 / PROFILE_POINTS as f64);
-            lo = lo.min(r);
-            hi = hi.max(r);
-        }
-        let mut lobes: Vec<Lobe> = (MIN_LOBE..=MAX_LOBE)
-            .map(|k| Lobe { lobes: k as u32, amplitude_m: self.amplitude_m(k) })
-            .collect();
-        lobes.sort_by(|a, b| b.amplitude_m.total_cmp(&a.amplitude_m));
-        let mut dominant = [Lobe::default(); DOMINANT_LOBES];
-        dominant.copy_from_slice(&lobes[..DOMINANT_LOBES]);
-        Roundness { peak_to_valley_m: hi - lo, dominant }
-    }
-}
+pub use cell_shared::form::{FormHarmonics, FORM_MAX_LOBE as MAX_LOBE, FORM_MIN_LOBE as MIN_LOBE};
 
 /// Worst case, over the lobe's phase, of the first-harmonic amplitude that a least-squares
 /// fit of a constant and the first harmonic takes from one unit of lobe `lobe` read at
@@ -152,21 +86,5 @@ mod tests {
             worst = worst.max(x[1].hypot(x[2]));
         }
         assert!(worst <= bound + 1e-9 && worst > 0.99 * bound, "{worst} vs {bound}");
-    }
-
-    #[test]
-    fn roundness_of_an_oval_and_a_trilobe() {
-        let mut oval = FormProfile::default();
-        oval.cos_m[2] = 0.5e-6;
-        let r = oval.roundness();
-        assert!((r.peak_to_valley_m - 1.0e-6).abs() < 1e-12, "{r:?}");
-        assert_eq!(r.dominant[0], Lobe { lobes: 2, amplitude_m: 0.5e-6 });
-        // Lobes 2 and 3 in phase at 0: the peaks add there (2 a), the valleys do not.
-        let mut two = oval;
-        two.sin_m[3] = 0.2e-6;
-        let r = two.roundness();
-        assert_eq!(r.dominant[0].lobes, 2);
-        assert_eq!(r.dominant[1], Lobe { lobes: 3, amplitude_m: 0.2e-6 });
-        assert!(r.peak_to_valley_m > 1.0e-6 && r.peak_to_valley_m < 1.4e-6, "{r:?}");
     }
 }

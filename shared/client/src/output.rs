@@ -3,6 +3,7 @@
 
 use cell_models::cycle_time::CycleTimeBound;
 use cell_shared::config::PlannerMode;
+use cell_shared::form::DOMINANT_LOBES;
 use cell_shared::messages::*;
 use serde_json::{json, Value};
 use std::cell::Cell;
@@ -44,9 +45,6 @@ pub struct CycleSummary {
     pub form: MeasuredForm,
     pub true_roundness_m: Option<f64>,
 }
-
-/// Lobes a result names as the form's dominant ones.
-pub const DOMINANT_LOBES: usize = 3;
 
 /// `form_lobes` of the JSON outputs: the dominant lobes, largest first.
 pub fn form_lobes_json(form: &MeasuredForm) -> Value {

@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use super::codes::CycleEventKind;
 use super::impulse::ImpulseTimes;
+use crate::form::FormHarmonics;
 
 /// Where a cycle's plant time went so far. The five add up to the cycle's time but for the
 /// messages' own delays (a few periods).
@@ -37,12 +38,10 @@ impl CyclePhaseTimes {
     }
 }
 
-/// The highest lobe (undulations per revolution) a measured form holds.
-pub const FORM_MAX_LOBE: usize = 15;
+pub use crate::form::FORM_MAX_LOBE;
 
-/// A part's form as a whole turn of probe runout measured it: the harmonics of the table
-/// angle left once the offset (the first harmonic) and the constant are off, so about the
-/// least-squares circle (ISO 12181's reference).
+/// A part's form as a whole turn of probe runout measured it ([`FormHarmonics`], laid flat
+/// for the message) and its peak-to-valley.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize)]
 #[repr(C)]
 pub struct MeasuredForm {
@@ -61,21 +60,22 @@ impl Default for MeasuredForm {
 }
 
 impl MeasuredForm {
+    /// The message of a form measured.
+    pub fn of(form: &FormHarmonics) -> Self {
+        Self { peak_to_valley_m: form.peak_to_valley_m(), cos_m: form.cos_m, sin_m: form.sin_m }
+    }
+
     pub fn measured(&self) -> bool {
         self.peak_to_valley_m.is_finite()
     }
 
-    /// Lobe k's amplitude.
-    pub fn amplitude_m(&self, lobe: usize) -> f64 {
-        self.cos_m[lobe].hypot(self.sin_m[lobe])
+    pub fn harmonics(&self) -> FormHarmonics {
+        FormHarmonics { cos_m: self.cos_m, sin_m: self.sin_m }
     }
 
     /// The `n` largest lobes, largest first, as (lobes, amplitude).
     pub fn dominant_lobes(&self, n: usize) -> Vec<(usize, f64)> {
-        let mut lobes: Vec<(usize, f64)> = (2..=FORM_MAX_LOBE).map(|k| (k, self.amplitude_m(k))).collect();
-        lobes.sort_by(|a, b| b.1.total_cmp(&a.1));
-        lobes.truncate(n);
-        lobes
+        self.harmonics().dominant_lobes(n)
     }
 }
 

@@ -5,7 +5,7 @@ use cell_shared::messages::{CycleEvent, CycleEventKind, CyclePhaseTimes, Measure
 
 use crate::contact_bias::ContactBias;
 use crate::estimate::{OffsetEstimate, RunoutFit};
-use crate::form::FormProfile;
+use crate::form::FormHarmonics;
 use crate::impulse_plan::ImpulseInFlight;
 use crate::start::Settings;
 
@@ -46,7 +46,7 @@ pub(super) struct Active {
     pub(super) form: MeasuredForm,
     /// A whole turn's form beyond the roundness tolerance, waiting for a second turn to
     /// confirm it.
-    pub(super) unconfirmed_form: Option<FormProfile>,
+    pub(super) unconfirmed_form: Option<FormHarmonics>,
 }
 
 impl Active {

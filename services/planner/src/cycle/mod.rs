@@ -20,7 +20,7 @@ use cell_shared::stream::SuccessorCheck;
 
 use crate::contact_bias::ContactBias;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
-use crate::form::{self, FormProfile};
+use crate::form::{self, FormHarmonics};
 use crate::identify::Identifier;
 use crate::impulse_plan::{self, ImpulseInFlight, PlanLimits, PlanRequest};
 use crate::start::StartLimits;
@@ -50,8 +50,8 @@ const CONFIDENCE_SIGMAS: f64 = 2.0;
 /// out of round.
 const MAX_WINDOW_RESTARTS: u32 = 2;
 /// A part out of round is judged from a measurement this share of its radius off the axis
-/// at most (30 µm on the default part: the line offset the cell does not know, 20 µm,
-/// then reads as 20 nm of form).
+/// at most (30 µm on the default part, where the default 20 µm line offset the cell does not
+/// know is worth at most d·e/R = 20 nm of runout, against 3.3 µm at 20 mm).
 const FORM_VERDICT_OFFSET_SHARE: f64 = 1e-3;
 /// Two whole turns measure the same form when their difference's peak-to-valley is below
 /// this share of the roundness tolerance.
@@ -391,14 +391,10 @@ impl Planner {
         // Far off the axis the tip meets the edge away from its line and what the believed
         // geometry misses reads as form: the verdict is taken near the axis only.
         let near_axis = estimate.magnitude_m < FORM_VERDICT_OFFSET_SHARE * self.part_radius_m;
-        let beyond = |f: &FormProfile| f.roundness().peak_to_valley_m > self.roundness_tolerance_m;
+        let beyond = |f: &FormHarmonics| f.peak_to_valley_m() > self.roundness_tolerance_m;
         if let Some(form) = estimate.form.filter(|f| near_axis && beyond(f)) {
-            let agrees = |first: &FormProfile| {
-                let difference = FormProfile {
-                    cos_m: core::array::from_fn(|k| form.cos_m[k] - first.cos_m[k]),
-                    sin_m: core::array::from_fn(|k| form.sin_m[k] - first.sin_m[k]),
-                };
-                difference.roundness().peak_to_valley_m < FORM_AGREEMENT_SHARE * self.roundness_tolerance_m
+            let agrees = |first: &FormHarmonics| {
+                form.minus(first).peak_to_valley_m() < FORM_AGREEMENT_SHARE * self.roundness_tolerance_m
             };
             out_of_round = active.unconfirmed_form.as_ref().is_some_and(agrees);
             if !out_of_round && active.unconfirmed_form.is_none() {
@@ -417,7 +413,7 @@ impl Planner {
         active.unconfirmed_form = None;
         active.estimate = Some(estimate);
         if let Some(form) = estimate.form {
-            active.form = measured_form(&form);
+            active.form = MeasuredForm::of(&form);
         }
         let strike = active.strike.take();
         let mut missed_the_part = false;
@@ -434,7 +430,7 @@ impl Planner {
         out.push(Output::Event(CycleEvent {
             offset_before_m: estimate.magnitude_m,
             offset_phase_rad: estimate.table_frame_angle_rad,
-            form: estimate.form.map_or_else(Default::default, |f| measured_form(&f)),
+            form: estimate.form.map_or_else(Default::default, |f| MeasuredForm::of(&f)),
             ..active.event(CycleEventKind::Measured, self.mode, time_ns)
         }));
         if let Some(strike) = strike {
@@ -485,7 +481,7 @@ impl Planner {
             slide_mass_estimate_kg: believed.impact().effective_slide_mass_kg(),
             part_mass_estimate_kg: believed.part_mass_kg,
             table_velocity_rad_per_s: cmd.table_velocity_rad_per_s,
-            form: after.form.map_or_else(Default::default, |f| measured_form(&f)),
+            form: after.form.map_or_else(Default::default, |f| MeasuredForm::of(&f)),
             ..active.event(CycleEventKind::Strike, self.mode, time_ns)
         }
     }
@@ -599,11 +595,6 @@ impl Planner {
         };
         out.push(Output::Event(event));
     }
-}
-
-/// The form as the cycle's events carry it.
-fn measured_form(form: &FormProfile) -> MeasuredForm {
-    MeasuredForm { peak_to_valley_m: form.roundness().peak_to_valley_m, cos_m: form.cos_m, sin_m: form.sin_m }
 }
 
 #[cfg(test)]

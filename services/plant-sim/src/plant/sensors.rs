@@ -28,6 +28,7 @@ pub(super) struct Sensors {
     /// The gauge's range and resolution: what it shows of the runout.
     probe: Probe,
     probe_direction: Vector2<f64>,
+    probe_angle_rad: f64,
     probe_noise_m: f64,
     spindle_error_m: f64,
     spindle_phase_rad: f64,
@@ -35,9 +36,11 @@ pub(super) struct Sensors {
     tip: ProbeTip,
     tip_radius_m: f64,
     line_offset_m: f64,
-    /// The gauge's first-order lag, and its state (reading, and the input it last saw).
+    /// The gauge's first-order lag, its decay over a period, and its state (reading, and
+    /// the input it last saw).
     lag_s: f64,
     period_s: f64,
+    lag_decay: f64,
     lagged: Option<(f64, f64)>,
     /// The part's form (of the angle on the part) and the spindle's repeatable error (of
     /// the table's angle) beyond its first harmonic.
@@ -82,12 +85,14 @@ impl Sensors {
     pub(super) fn new(config: &CellConfig) -> Self {
         let (a, pl) = (&config.axes, &config.plant);
         let period_s = config.servo_period_s();
+        let lag_s = 1.0 / (core::f64::consts::TAU * pl.probe_bandwidth_hz);
         let form =
             Profile::draw(pl.form_peak_to_valley_m, 2, pl.form_max_lobe, &mut Rng::new(pl.seed ^ FORM_SEED));
         Self {
             encoders: Encoders::new(a),
             probe: Probe::new(a),
             probe_direction: Vector2::new(a.probe_angle_rad.cos(), a.probe_angle_rad.sin()),
+            probe_angle_rad: a.probe_angle_rad,
             probe_noise_m: pl.probe_noise_m,
             spindle_error_m: pl.probe_spindle_error_m,
             spindle_phase_rad: pl.probe_spindle_phase_rad,
@@ -95,8 +100,9 @@ impl Sensors {
             tip: pl.probe_tip,
             tip_radius_m: pl.probe_tip_radius_m,
             line_offset_m: pl.probe_line_offset_m,
-            lag_s: 1.0 / (core::f64::consts::TAU * pl.probe_bandwidth_hz),
+            lag_s,
             period_s,
+            lag_decay: (-period_s / lag_s).exp(),
             lagged: None,
             form_circle: form.least_squares_circle(config.true_part_radius_m()),
             form,
@@ -140,8 +146,7 @@ impl Sensors {
             self.lagged = None;
             return edge_m;
         }
-        let (tau, h) = (self.lag_s, self.period_s);
-        let a = (-h / tau).exp();
+        let (tau, h, a) = (self.lag_s, self.period_s, self.lag_decay);
         let y = self.lagged.map_or(edge_m, |(y, x0)| {
             let slope = (edge_m - x0) / h;
             a * y + (1.0 - a) * x0 + slope * (h - tau * (1.0 - a))
@@ -166,9 +171,8 @@ impl Sensors {
         let v = Vector2::new(-u.y, u.x);
         let c = part_centre_m;
         let form_at = |world_angle_rad: f64| self.form.at_m(world_angle_rad - part_angle_rad);
-        let probe_angle_rad = u.y.atan2(u.x);
         match self.tip {
-            ProbeTip::Flat => c.dot(&u) + form_at(probe_angle_rad),
+            ProbeTip::Flat => c.dot(&u) + form_at(self.probe_angle_rad),
             ProbeTip::Ball => {
                 let (e, r) = (self.line_offset_m, part_radius_m + self.tip_radius_m);
                 let across = e - c.dot(&v);

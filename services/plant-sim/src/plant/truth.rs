@@ -14,10 +14,8 @@ impl Plant {
     }
 
     pub fn ground_truth(&self) -> GroundTruth {
-        let (s, c) = self.part_angle_rad.sin_cos();
-        let lsc = self.sensors.form_circle.centre_m;
-        let centre =
-            self.part_position_m + nalgebra::Vector2::new(c * lsc.x - s * lsc.y, s * lsc.x + c * lsc.y);
+        let centre = self.part_position_m
+            + super::rotated(self.sensors.form_circle.centre_m, self.part_angle_rad.sin_cos());
         GroundTruth {
             time_ns: self.time_ns,
             sequence: self.sequence,

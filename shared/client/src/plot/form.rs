@@ -5,7 +5,8 @@
 use std::f64::consts::TAU;
 use std::fmt::Write;
 
-use cell_shared::messages::{MeasuredForm, FORM_MAX_LOBE};
+use cell_shared::form::DOMINANT_LOBES;
+use cell_shared::messages::MeasuredForm;
 
 use super::{at, header, text, KEY_WIDTH, TOP};
 
@@ -16,16 +17,6 @@ const REFERENCE_PX: f64 = 120.0;
 const SWING_PX: f64 = 70.0;
 /// Points of the drawn profile (0.5° apart: a lobe 15 drawn with 48 points).
 const PROFILE_POINTS: usize = 720;
-
-/// The form's departure at table angle `theta_rad`.
-fn departure_m(form: &MeasuredForm, theta_rad: f64) -> f64 {
-    (2..=FORM_MAX_LOBE)
-        .map(|k| {
-            let (s, c) = (k as f64 * theta_rad).sin_cos();
-            form.cos_m[k] * c + form.sin_m[k] * s
-        })
-        .sum()
-}
 
 /// The chart of `form` measured by a probe at `probe_rad` (world frame): a point of the
 /// part at table-frame angle φ is read when the table stands at `probe_rad − φ`.
@@ -53,10 +44,11 @@ pub fn form_chart(title: &str, subtitle: &str, form: &MeasuredForm, probe_rad: f
         svg.push_str("</g>\n</svg>\n");
         return svg;
     }
+    let harmonics = form.harmonics();
     let profile: Vec<(f64, f64)> = (0..=PROFILE_POINTS)
         .map(|i| {
             let phi = TAU * i as f64 / PROFILE_POINTS as f64;
-            (phi, departure_m(form, probe_rad - phi))
+            (phi, harmonics.at_m(probe_rad - phi))
         })
         .collect();
     let (lo, hi) =
@@ -93,8 +85,11 @@ pub fn form_chart(title: &str, subtitle: &str, form: &MeasuredForm, probe_rad: f
         let (x, y) = at(centre, REFERENCE_PX + SWING_PX + 16.0, k as f64 * TAU / 4.0);
         text(&mut svg, (x, y + 4.0), 11.0, "middle", "#555", label);
     }
-    let lobes: Vec<String> =
-        form.dominant_lobes(3).iter().map(|(k, a)| format!("  {k} lobes: {:.3} µm", a * 1e6)).collect();
+    let lobes: Vec<String> = form
+        .dominant_lobes(DOMINANT_LOBES)
+        .iter()
+        .map(|(k, a)| format!("  {k} lobes: {:.3} µm", a * 1e6))
+        .collect();
     let mut notes = vec![
         format!("peak-to-valley {:.3} µm", (hi - lo) * 1e6),
         "(between the dashed circles)".to_string(),

@@ -146,10 +146,10 @@ fn pushes_are_drawn_apart_from_strikes_and_the_legend_says_which_is_which() {
 #[test]
 fn the_form_chart_draws_the_profile_between_its_extreme_circles() {
     use cell_shared::messages::MeasuredForm;
-    let mut form = MeasuredForm { peak_to_valley_m: 0.0, ..Default::default() };
+    // A stated peak-to-valley the chart does not use: it measures the profile it draws.
+    let mut form = MeasuredForm { peak_to_valley_m: 1.5e-6, ..Default::default() };
     form.cos_m[2] = 0.6e-6;
     form.sin_m[3] = -0.25e-6;
-    form.peak_to_valley_m = 1.5e-6; // what the planner would state; the chart measures its own
     let svg = form_chart("Form", "one run", &form, PROBE_RAD);
     check_readable(&svg, "form-oval");
     let radii: Vec<f64> = svg
