@@ -19,8 +19,9 @@ pub use plant_sim::{Plant, PlantInputs};
 
 /// `set` applied to the default configuration, then the simulated plant made exactly what
 /// the cell believes of its friction and contact (the planner's friction law and contact
-/// stiffness set to the plant's) and drawing no strike-to-strike scatter: for tests of a
-/// model against the truth.
+/// stiffness set to the plant's; the tip a pad, the linear contact the planner models,
+/// without the friction on the part's edge it does not model) and drawing no
+/// strike-to-strike scatter: for tests of a model against the truth.
 pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
     let mut c =
         cell_shared::config::CellConfig::from_toml_with_overrides("", set).expect("a valid configuration");
@@ -31,6 +32,8 @@ pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
     c.planner.stribeck_velocity_m_per_s = c.plant.stribeck_velocity_m_per_s;
     c.planner.friction_viscous_n_s_per_m = c.plant.friction_viscous_n_s_per_m;
     c.planner.contact_stiffness_n_per_m = c.plant.contact_stiffness_n_per_m;
+    c.plant.tip_radius_m = 0.0;
+    c.plant.tip_friction = 0.0;
     c.validate().expect("still valid");
     c
 }

@@ -68,6 +68,7 @@ fn strike(omega: f64, offset_m: f64, compensated: bool) -> Landing {
         part_radius_m: c.part.radius_m,
         table_rad_per_s: omega,
         constant_velocity_m_per_s: c.planner.constant_velocity_m_per_s,
+        deflection_rad: 0.0,
     };
     let plan = FlyingStrike::plan(&request, compensated);
 

@@ -53,6 +53,14 @@ pub struct OffsetEstimate {
     pub form: Option<FormHarmonics>,
 }
 
+impl OffsetEstimate {
+    /// The offset as a vector in the table frame.
+    pub fn table_frame_m(&self) -> nalgebra::Vector2<f64> {
+        let (s, c) = self.table_frame_angle_rad.sin_cos();
+        nalgebra::Vector2::new(c, s) * self.magnitude_m
+    }
+}
+
 /// Why no estimate could be made.
 #[derive(Debug, Clone, PartialEq)]
 pub enum EstimateError {

@@ -66,6 +66,9 @@ pub struct PlanRequest<'a> {
     pub strike_number: u32,
     /// Where the tip meets this part, against the believed radius and calibration.
     pub contact_bias_m: f64,
+    /// On the fly: how far a strike turns the part off its direction (see
+    /// [`crate::deflection`]).
+    pub deflection_rad: f64,
 }
 
 /// A strike sent to motion: what was asked, from which estimate, and motion's report once
@@ -82,14 +85,18 @@ pub struct ImpulseInFlight {
     /// Its path length over the chord from start to rest (1 when straight): a curved slide
     /// lands short of its length, which is what friction sees.
     pub path_over_chord: f64,
-    /// On the fly: the contact it was planned for.
+    /// On the fly: the contact it was planned for, and where the aim predicted the part to
+    /// land (table frame).
     pub geometry: Option<StrikeGeometry>,
+    pub landing_m: Option<Vector2<f64>>,
+    /// The turn off its direction the aim counted on.
+    pub deflection_rad: f64,
 }
 
 /// The impulse command for this request, and the strike in flight it starts.
 pub fn plan(limits: &PlanLimits, r: &PlanRequest) -> ImpulseInFlight {
     let estimate = &r.estimate;
-    let planned = planned_impulse(limits, r.settings, r.model, estimate);
+    let planned = planned_impulse(limits, r, estimate);
     let (alpha_rad, contact_m) = match planned.geometry {
         Some(g) => (g.alpha_rad, g.contact_m),
         None => (0.0, -(estimate.magnitude_m + limits.part_radius_m)),
@@ -127,6 +134,8 @@ pub fn plan(limits: &PlanLimits, r: &PlanRequest) -> ImpulseInFlight {
         slide_s: planned.slide_s,
         path_over_chord: planned.path_over_chord,
         geometry: planned.geometry,
+        landing_m: planned.landing_m,
+        deflection_rad: r.deflection_rad,
     }
 }
 
@@ -141,6 +150,7 @@ struct PlannedImpulse {
     /// On the fly: how the tip meets the part, turned for the aim (None: head-on, straight
     /// at the axis).
     geometry: Option<StrikeGeometry>,
+    landing_m: Option<Vector2<f64>>,
     slide_s: f64,
     path_over_chord: f64,
     /// How far the part is predicted to go.
@@ -154,6 +164,7 @@ impl PlannedImpulse {
         push_distance_m: 0.0,
         table_rad_per_s: 0.0,
         geometry: None,
+        landing_m: None,
         slide_s: 0.0,
         path_over_chord: 1.0,
         travel_m: 0.0,
@@ -163,12 +174,8 @@ impl PlannedImpulse {
 /// The impulse for this estimate. Stopped, and for a push (it would drag the tip across a
 /// turning part): straight at the axis with the table still. On the fly: at the table speed
 /// the part's friction allows, aimed for the curved path it takes.
-fn planned_impulse(
-    limits: &PlanLimits,
-    s: &Settings,
-    model: &StrikeModel,
-    estimate: &OffsetEstimate,
-) -> PlannedImpulse {
+fn planned_impulse(limits: &PlanLimits, r: &PlanRequest, estimate: &OffsetEstimate) -> PlannedImpulse {
+    let (s, model) = (r.settings, r.model);
     let d = estimate.magnitude_m;
     let part_velocity = |slide_m_per_s: f64| strategy_part_velocity(s.strategy, model, slide_m_per_s);
     match plan_impulse(s.strategy, model, d, s.constant_velocity_m_per_s) {
@@ -192,7 +199,7 @@ fn planned_impulse(
             travel_m: model.slide_distance_stribeck(part_velocity(velocity_m_per_s)),
             ..PlannedImpulse::STRAIGHT
         },
-        Impulse::Strike { .. } => on_the_fly(limits, s, model, estimate),
+        Impulse::Strike { .. } => on_the_fly(limits, r, estimate),
     }
 }
 
@@ -200,14 +207,10 @@ fn planned_impulse(
 /// curved path the part takes: the aim's direction comes from where the table brings the
 /// part's centre to the slide's line (see [`StrikeGeometry`]), and its part speed from a
 /// slide velocity that counts the part's own motion along the contact normal.
-fn on_the_fly(
-    limits: &PlanLimits,
-    s: &Settings,
-    model: &StrikeModel,
-    estimate: &OffsetEstimate,
-) -> PlannedImpulse {
+fn on_the_fly(limits: &PlanLimits, r: &PlanRequest, estimate: &OffsetEstimate) -> PlannedImpulse {
+    let (s, model) = (r.settings, r.model);
     let omega = strike_table_velocity(limits, model, estimate.magnitude_m);
-    let part_m = offset_vector(estimate);
+    let part_m = estimate.table_frame_m();
     let request = FlyingStrikeRequest {
         strategy: s.strategy,
         model,
@@ -215,6 +218,7 @@ fn on_the_fly(
         part_radius_m: limits.part_radius_m,
         table_rad_per_s: omega,
         constant_velocity_m_per_s: s.constant_velocity_m_per_s,
+        deflection_rad: r.deflection_rad,
     };
     let strike = FlyingStrike::plan(&request, true);
     PlannedImpulse {
@@ -223,6 +227,7 @@ fn on_the_fly(
         push_distance_m: 0.0,
         table_rad_per_s: omega,
         geometry: Some(strike.geometry),
+        landing_m: Some(strike.aim.landing_m),
         slide_s: strike.aim.slide_duration_s,
         path_over_chord: strike.path_over_chord(model, part_m),
         travel_m: (strike.aim.landing_m - part_m).norm(),
@@ -234,12 +239,6 @@ fn on_the_fly(
 fn strike_table_velocity(limits: &PlanLimits, model: &StrikeModel, offset_m: f64) -> f64 {
     let hold_m_per_s2 = HOLD_FRICTION_SHARE * model.friction_kinetic * GRAVITY_M_PER_S2;
     limits.strike_table_velocity_rad_per_s.min((hold_m_per_s2 / offset_m.max(1e-9)).sqrt())
-}
-
-/// The offset as a vector in the table frame.
-fn offset_vector(e: &OffsetEstimate) -> Vector2<f64> {
-    let (s, c) = e.table_frame_angle_rad.sin_cos();
-    Vector2::new(c, s) * e.magnitude_m
 }
 
 /// The part's velocity a slide velocity gives, as the strategy believes it (eq. 15 for an

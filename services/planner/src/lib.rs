@@ -4,6 +4,7 @@
 pub mod aim;
 pub mod contact_bias;
 pub mod cycle;
+pub mod deflection;
 pub mod estimate;
 pub mod form;
 pub mod identify;

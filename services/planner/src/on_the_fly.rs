@@ -22,6 +22,10 @@ pub struct FlyingStrikeRequest<'a> {
     pub table_rad_per_s: f64,
     /// The `constant` strategy's slide velocity.
     pub constant_velocity_m_per_s: f64,
+    /// How far the part leaves turned from the strike's direction (see
+    /// [`crate::deflection`]): the aim plans the slide it will take, the strike is turned
+    /// back by as much.
+    pub deflection_rad: f64,
 }
 
 /// The planned strike.
@@ -47,7 +51,8 @@ impl FlyingStrike {
         } else {
             uncompensated(r.model, omega, r.part_m, velocity_for)
         };
-        let geometry = StrikeGeometry::for_direction(d, r.part_radius_m, omega, aim.direction_offset_rad);
+        let geometry =
+            StrikeGeometry::for_direction(d, r.part_radius_m, omega, aim.direction_offset_rad - r.deflection_rad);
         Self {
             slide_velocity_m_per_s: slide_velocity(r, aim.requested_distance_m, &geometry).0,
             geometry,

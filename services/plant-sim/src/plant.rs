@@ -15,7 +15,7 @@
 //! [`crate::limit_surface`]); locked, it moves exactly with the table, so integration error
 //! cannot make it creep.
 
-use cell_shared::config::{key, CellConfig};
+use cell_shared::config::{key, CellConfig, TrueTip, TrueTipContact};
 use cell_shared::geometry::reduced_mass_kg;
 use cell_shared::messages::{
     SensorSample, DRIVE_ENABLED, DRIVE_FAULT, DRIVE_FORCE_REPORTED, TRUTH_HARD_STOP, TRUTH_PART_LOST,
@@ -23,7 +23,7 @@ use cell_shared::messages::{
 };
 use nalgebra::Vector2;
 
-use crate::contact::{ContactLaw, RestitutionTable};
+use crate::contact::{ContactForm, ContactLaw, RestitutionTable};
 pub use crate::drive::PlantInputs;
 use crate::drive::SlideDrive;
 use crate::friction::{FrictionLaw, Patch};
@@ -86,7 +86,12 @@ struct Params {
     friction_scatter: f64,
     restitution: f64,
     restitution_scatter: f64,
-    contact_stiffness_n_per_m: f64,
+    restitution_reference_speed_m_per_s: f64,
+    /// The tip: a Hertzian ball or a linear pad, and its friction on the part's edge.
+    tip: TrueTip,
+    tip_friction: f64,
+    /// The slide's velocity limit: the fastest impact (a ball's shortest contact).
+    slide_max_velocity_m_per_s: f64,
     presliding_stiffness_n_per_m: f64,
     presliding_damping_ratio: f64,
     patch_rings: usize,
@@ -181,7 +186,10 @@ impl Plant {
                 friction_scatter: pl.friction_scatter,
                 restitution: pl.restitution,
                 restitution_scatter: pl.restitution_scatter,
-                contact_stiffness_n_per_m: pl.contact_stiffness_n_per_m,
+                restitution_reference_speed_m_per_s: pl.restitution_reference_speed_m_per_s,
+                tip: config.true_tip(),
+                tip_friction: pl.tip_friction,
+                slide_max_velocity_m_per_s: a.slide_max_velocity_m_per_s,
                 presliding_stiffness_n_per_m: pl.presliding_stiffness_n_per_m,
                 presliding_damping_ratio: pl.presliding_damping_ratio,
                 patch_rings: pl.patch_rings as usize,
@@ -192,10 +200,11 @@ impl Plant {
             held_friction: HeldFriction::default(),
             // Five standard deviations of the scatter either side of the nominal restitution.
             restitution_table: RestitutionTable::around(
+                contact_form(&config.true_tip()),
                 pl.restitution,
                 (5.0 * pl.restitution_scatter * pl.restitution).max(0.01),
             ),
-            contact: ContactLaw::with_damping_ratio(pl.contact_stiffness_n_per_m, 1.0, 0.0),
+            contact: ContactLaw::linear(pl.contact_stiffness_n_per_m, 1.0, 0.0),
             friction,
             bristle: Bristle::default(),
             presliding: Deflection::default(),
@@ -245,11 +254,21 @@ impl Plant {
         p.part_inertia_kg_m2 = 0.5 * mass_kg * radius_m * radius_m;
         self.patch = Patch::new(radius_m, p.patch_rings, p.patch_sectors);
         self.bristle = Bristle::new(p.presliding_stiffness_n_per_m, p.presliding_damping_ratio, mass_kg);
-        self.contact = ContactLaw::with_damping_ratio(
-            p.contact_stiffness_n_per_m,
-            reduced_mass_kg(p.slide_mass_kg, mass_kg),
-            crate::contact::damping_ratio_for_restitution(p.restitution),
-        );
+        self.contact = self.contact_law(self.p.restitution);
+    }
+
+    /// The contact of the tip with the part now on the table at `restitution` (a ball's at
+    /// the reference speed).
+    fn contact_law(&self, restitution: f64) -> ContactLaw {
+        let p = &self.p;
+        let m = reduced_mass_kg(p.slide_mass_kg, p.part_mass_kg);
+        let damping = self.restitution_table.damping(restitution);
+        match p.tip.contact_with(p.part_radius_m) {
+            TrueTipContact::Ball { stiffness_n_per_m1_5 } => {
+                ContactLaw::hertz(stiffness_n_per_m1_5, m, damping, p.restitution_reference_speed_m_per_s)
+            }
+            TrueTipContact::Pad { stiffness_n_per_m } => ContactLaw::linear(stiffness_n_per_m, m, damping),
+        }
     }
 
     /// Advances one servo period. `command` is this period's drive command, or `None` when
@@ -295,7 +314,7 @@ impl Plant {
     /// (or the turning table, the part stuck to it) can add; friction on the slide only
     /// slows it. Twice that, for the sub-steps' discretisation.
     fn tip_may_reach_part_within(&self, duration_s: f64) -> bool {
-        let gap_m = (self.part_position_m - self.tip_m()).norm() - self.p.part_radius_m;
+        let gap_m = (self.part_position_m - self.tip_centre_m()).norm() - self.p.part_radius_m - self.p.tip.radius_m;
         let r_m = self.part_position_m.norm();
         let rate = self.table_rate_rad_per_s.abs();
         let slip_bound = self.part_velocity_m_per_s.norm()
@@ -320,21 +339,23 @@ impl Plant {
         self.table_rate_rad_per_s += dw;
         let table_rate = self.table_rate_rad_per_s;
 
-        let contact_on_part = if contact_possible { self.contact_force() } else { Vector2::zeros() };
+        let (contact_on_part, contact_torque) =
+            if contact_possible { self.contact_force(h) } else { (Vector2::zeros(), 0.0) };
         self.step_slide(h, motor_force_n - contact_on_part.x);
-        self.step_part(h, contact_on_part, table_rate, table_accel);
+        self.step_part(h, (contact_on_part, contact_torque), table_rate, table_accel);
         self.table_angle_rad += table_rate * h;
         self.elapsed_s += h;
     }
 
-    /// Point tip on the x axis against the part's circular edge (the normal passes through
-    /// the part's centre, so the contact exerts no torque on it).
-    fn contact_force(&mut self) -> Vector2<f64> {
-        let tip = self.tip_m();
-        let to_centre = self.part_position_m - tip;
+    /// The tip's ball (or pad, a point) on the x axis against the part's circular edge: the
+    /// normal force along the line of centres, so through the part's centre, and the tip's
+    /// friction against the edge sliding across it, which pushes the part sideways and
+    /// turns it. The force on the part and its torque about the part's centre.
+    fn contact_force(&mut self, h: f64) -> (Vector2<f64>, f64) {
+        let to_centre = self.part_position_m - self.tip_centre_m();
         let distance = to_centre.norm();
         let normal = if distance > 0.0 { to_centre / distance } else { Vector2::x() };
-        let penetration = self.p.part_radius_m - distance;
+        let penetration = self.p.part_radius_m + self.p.tip.radius_m - distance;
         let tip_velocity = Vector2::new(self.slide_v_m_per_s, 0.0);
         let penetration_rate = (tip_velocity - self.part_velocity_m_per_s).dot(&normal);
         if penetration > 0.0 && !self.in_contact && penetration_rate > 0.0 {
@@ -351,7 +372,27 @@ impl Plant {
             self.contact_slide_velocity_after = self.slide_v_m_per_s;
         }
         self.contact_force_n = force;
-        normal * force
+        if force == 0.0 {
+            return (Vector2::zeros(), 0.0);
+        }
+        // The edge's point in contact, from the part's centre, and how it slides on the tip.
+        let arm = -normal * self.p.part_radius_m;
+        let edge_velocity = self.part_velocity_m_per_s + Vector2::new(-arm.y, arm.x) * self.part_spin_rad_per_s;
+        let slip = edge_velocity - tip_velocity;
+        let sliding = slip - normal * slip.dot(&normal);
+        let friction = -sliding * (self.p.tip_friction * force / sliding.norm().max(self.tip_stick_band(force, h)));
+        let torque = arm.x * friction.y - arm.y * friction.x;
+        (normal * force + friction, torque)
+    }
+
+    /// Below this sliding speed the tip's friction is viscous (regularised Coulomb): the
+    /// speed its full force changes the edge's sliding by in two sub-steps (the edge moves
+    /// as a mass of m/3 tangentially: translation m and the disc's rotation m·R²/I = 2m),
+    /// so the explicit step cannot overshoot through zero and chatter.
+    fn tip_stick_band(&self, normal_force_n: f64, h: f64) -> f64 {
+        let p = &self.p;
+        let mobility = 1.0 / p.part_mass_kg + p.part_radius_m * p.part_radius_m / p.part_inertia_kg_m2;
+        (2.0 * p.tip_friction * normal_force_n * mobility * h).max(1e-6)
     }
 
     /// A new strike: draw this strike's friction and restitution from the scatter.
@@ -365,11 +406,7 @@ impl Plant {
         self.held_friction.release();
         self.restitution_now =
             (self.p.restitution * (1.0 + self.p.restitution_scatter * self.rng.normal())).clamp(0.05, 0.99);
-        self.contact = ContactLaw::with_damping_ratio(
-            self.p.contact_stiffness_n_per_m,
-            reduced_mass_kg(self.p.slide_mass_kg, self.p.part_mass_kg),
-            self.restitution_table.damping_ratio(self.restitution_now),
-        );
+        self.contact = self.contact_law(self.restitution_now);
     }
 
     fn step_slide(&mut self, h: f64, applied_n: f64) {
@@ -405,7 +442,13 @@ impl Plant {
         self.set_flag(TRUTH_HARD_STOP, at_stop);
     }
 
-    fn step_part(&mut self, h: f64, contact_on_part: Vector2<f64>, table_rate: f64, table_accel: f64) {
+    fn step_part(
+        &mut self,
+        h: f64,
+        (contact_on_part, contact_torque): (Vector2<f64>, f64),
+        table_rate: f64,
+        table_accel: f64,
+    ) {
         let m = self.p.part_mass_kg;
         let weight = m * GRAVITY_M_PER_S2;
         let r = self.part_position_m;
@@ -413,7 +456,7 @@ impl Plant {
         let surface_accel = surface_acceleration(r, table_rate, table_accel);
 
         if self.part_stuck {
-            if self.can_stick(surface_accel, table_accel, contact_on_part) {
+            if self.can_stick(surface_accel, table_accel, (contact_on_part, contact_torque)) {
                 let turn = (table_rate * h).sin_cos();
                 self.part_position_m = rotated(r, turn);
                 self.part_velocity_m_per_s =
@@ -442,7 +485,7 @@ impl Plant {
             (-tearing / tearing.norm().max(f64::MIN_POSITIVE) * self.friction.mu_static * weight, 0.0)
         };
         self.part_velocity_m_per_s += (contact_on_part + friction) / m * h;
-        self.part_spin_rad_per_s += torque / self.p.part_inertia_kg_m2 * h;
+        self.part_spin_rad_per_s += (torque + contact_torque) / self.p.part_inertia_kg_m2 * h;
         self.part_position_m += self.part_velocity_m_per_s * h;
         self.part_angle_rad += self.part_spin_rad_per_s * h;
 
@@ -458,7 +501,10 @@ impl Plant {
         // the friction holding it there needs, inertia less the contact force, is on the
         // limit surface; otherwise it would chatter about zero slip as long as the tip presses.
         let surface_accel_now = surface_acceleration(r, table_rate, table_accel);
-        if slip_stopped && spin_stopped && self.can_stick(surface_accel_now, table_accel, contact_on_part) {
+        if slip_stopped
+            && spin_stopped
+            && self.can_stick(surface_accel_now, table_accel, (contact_on_part, contact_torque))
+        {
             self.part_stuck = true;
             self.held_friction.release();
             self.presliding = self.bristle.holding(contact_on_part - surface_accel_now * m);
@@ -536,11 +582,11 @@ impl Plant {
         &self,
         surface_accel: Vector2<f64>,
         table_accel: f64,
-        contact_on_part: Vector2<f64>,
+        (contact_on_part, contact_torque): (Vector2<f64>, f64),
     ) -> bool {
         let weight = self.p.part_mass_kg * GRAVITY_M_PER_S2;
         let force_needed = surface_accel * self.p.part_mass_kg - contact_on_part;
-        let torque_needed = self.p.part_inertia_kg_m2 * table_accel;
+        let torque_needed = self.p.part_inertia_kg_m2 * table_accel - contact_torque;
         limit_surface::holds(
             force_needed.norm(),
             torque_needed,
@@ -589,9 +635,25 @@ impl Plant {
         self.sensors.runout_m(self.part_position_m, self.p.part_radius_m, self.part_angle_rad)
     }
 
-    /// Where the tip really is: the encoder's position plus the calibration error.
+    /// Where the tip's foremost point really is: the encoder's position plus the calibration
+    /// error.
     fn tip_m(&self) -> Vector2<f64> {
         Vector2::new(self.slide_x_m + self.p.tip_position_error_m, 0.0)
+    }
+
+    /// The centre of the tip's ball, behind its foremost point by its radius (a pad's: that
+    /// point).
+    fn tip_centre_m(&self) -> Vector2<f64> {
+        self.tip_m() - Vector2::new(self.p.tip.radius_m, 0.0)
+    }
+}
+
+/// The law form of `tip`'s contact.
+fn contact_form(tip: &TrueTip) -> ContactForm {
+    if tip.radius_m > 0.0 {
+        ContactForm::Hertz
+    } else {
+        ContactForm::Linear
     }
 }
 

@@ -8,12 +8,14 @@ mod docs;
 mod file;
 mod keys;
 mod reach;
+mod tip_contact;
 
 use serde::{Deserialize, Serialize};
 
 pub use docs::{documented_toml, readme_key_table};
 pub use file::{cap_text, read_regular_file, read_regular_text, CONFIG_MAX_BYTES};
 pub use keys::{key, keys, Bound, Key, Range, Value};
+pub use tip_contact::{hertz_stiffness_n_per_m1_5, TrueTip, TrueTipContact, HERTZ_DURATION_FACTOR};
 
 /// Declares a section: its struct (every field a key), its `Default` and its [`Key`]
 /// table, so a key's field, default, unit, range and doc are written in one place.

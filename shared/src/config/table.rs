@@ -257,16 +257,29 @@ section! {
         presliding_stiffness_n_per_m: f64 = 0.0, "N/m", real(Num(0.0), Num(1e10));
         /// Presliding: the bristle's damping, as a ratio of critical on the part's mass.
         presliding_damping_ratio: f64 = 1.0, "", real(Num(0.0), Num(10.0));
-        /// Tip/part coefficient of restitution.
+        /// Tip/part coefficient of restitution (a ball tip's at
+        /// `plant.restitution_reference_speed_m_per_s`: a Hertzian contact's falls with speed).
         restitution: f64 = 0.85, "", real(Num(0.05), Num(0.99));
+        /// The impact speed at which a ball tip's contact has `plant.restitution`.
+        restitution_reference_speed_m_per_s: f64 = 0.03, "m/s", real(Num(1e-4), Num(1.0));
         /// Relative standard deviation of the restitution, drawn anew per strike.
         restitution_scatter: f64 = 0.02, "", real(Num(0.0), Num(0.3));
         /// Contact patch sampling: rings of equal area.
         patch_rings: u32 = 6, "", int(1, 64);
         /// Contact patch sampling: sectors per ring.
         patch_sectors: u32 = 12, "", int(4, 256);
-        /// Tip/part contact stiffness; the damping is derived from `restitution`.
+        /// Tip/part contact stiffness of a compliant pad (`plant.tip_radius_m` = 0: a linear
+        /// spring-damper); the damping is derived from `restitution`.
         contact_stiffness_n_per_m: f64 = 5.0e7, "N/m", real(Num(1e4), Num(1e10));
+        /// The tip's ball: radius (0: a compliant pad, see `plant.contact_stiffness_n_per_m`).
+        /// A ball meets the part's edge in a Hertzian contact, its normal through the part's
+        /// centre; its stiffness follows from the radii and `plant.contact_modulus_pa`.
+        tip_radius_m: f64 = 2.0e-3, "m", real(Num(0.0), Num(0.02));
+        /// The tip/part pair's contact modulus E* (steel on steel: 115 GPa).
+        contact_modulus_pa: f64 = 115e9, "Pa", real(Num(1e8), Num(1e12));
+        /// Coulomb friction between the tip and the part's edge: the edge slides across the
+        /// tip as the table turns, so a strike on the fly pushes the part sideways and spins it.
+        tip_friction: f64 = 0.15, "", real(Num(0.0), Num(1.0));
         /// Coulomb friction of the slide's bearings.
         slide_friction_n: f64 = 2.0, "N", real(Num(0.0), Of("axes.slide_max_force_n"));
         /// Viscous friction of the slide's bearings.
@@ -468,9 +481,8 @@ pub(super) fn check_relations(c: &CellConfig) -> Result<(), ConfigError> {
         let allowed = format!(">= slide_mass_kg * slide_max_acceleration_m_per_s2 = {needed}");
         return refuse("axes.slide_max_force_n", a.slide_max_force_n, allowed);
     }
-    // The contact must be resolved by the sub-steps.
-    let m_eff = crate::geometry::reduced_mass_kg(c.true_slide_mass_kg(), c.true_part_mass_kg());
-    let contact_s = core::f64::consts::PI * (m_eff / c.plant.contact_stiffness_n_per_m).sqrt();
+    // The contact must be resolved by the sub-steps (the shortest: the fastest strike's).
+    let contact_s = c.true_shortest_contact_s();
     let substep_s = c.servo_period_s() / c.plant.substeps as f64;
     let min = MIN_CONTACT_SUBSTEPS as f64;
     if contact_s < min * substep_s {

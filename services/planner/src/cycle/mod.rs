@@ -19,6 +19,7 @@ use cell_shared::request_order::AbortLine;
 use cell_shared::stream::SuccessorCheck;
 
 use crate::contact_bias::ContactBias;
+use crate::deflection::StrikeDeflection;
 use crate::estimate::{EstimateError, OffsetEstimate, RunoutFit};
 use crate::form::{self, FormHarmonics};
 use crate::identify::Identifier;
@@ -78,6 +79,9 @@ pub struct Planner {
     model: StrikeModel,
     /// Friction and restitution learnt from the strikes so far (kept across cycles).
     identifier: Identifier,
+    /// How far a strike on the fly turns the part off its direction (kept across cycles:
+    /// the tip's and the part's).
+    deflection: StrikeDeflection,
     max_fit_residual_m: f64,
     /// `part.roundness_tolerance_m`.
     roundness_tolerance_m: f64,
@@ -121,6 +125,7 @@ impl Planner {
                 &model,
                 config.axes.slide_encoder_resolution_m / config.servo_period_s(),
             ),
+            deflection: StrikeDeflection::default(),
             max_fit_residual_m: p.max_fit_residual_m,
             roundness_tolerance_m: config.part.roundness_tolerance_m,
             max_offset_m: config.max_part_offset_m(),
@@ -515,9 +520,9 @@ impl Planner {
         time_ns: u64,
         out: &mut Vec<Output>,
     ) {
-        let model = match self.active.as_ref().map(|a| a.settings.strategy) {
-            Some(Strategy::Adaptive) => self.identifier.model(&self.model),
-            _ => self.model,
+        let (model, deflection_rad) = match self.active.as_ref().map(|a| a.settings.strategy) {
+            Some(Strategy::Adaptive) => (self.identifier.model(&self.model), self.deflection.rad()),
+            _ => (self.model, 0.0),
         };
         let Some(active) = self.active.as_mut() else { return };
         active.strikes += 1;
@@ -531,6 +536,7 @@ impl Planner {
                 measured_at_ns: time_ns,
                 strike_number: active.strikes,
                 contact_bias_m: active.contact_bias.bias_m(),
+                deflection_rad,
             },
         );
         let cmd = strike.cmd;

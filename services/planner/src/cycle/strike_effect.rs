@@ -63,6 +63,11 @@ impl Planner {
             // the geometry alone and learns nothing.
             return false;
         }
+        if let Some(landing_m) = flight.landing_m {
+            let std_m = before.magnitude_std_error_m.hypot(after.magnitude_std_error_m);
+            let planned = (before.table_frame_m(), landing_m);
+            self.deflection.observe(flight.deflection_rad, planned, after.table_frame_m(), std_m);
+        }
         bias.observe_strike(
             cmd.expected_contact_m - bias_used_m,
             report.contact_position_m,

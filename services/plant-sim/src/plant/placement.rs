@@ -29,7 +29,7 @@ impl Plant {
         let substep_s = self.p.period_s / self.p.substeps as f64;
         let (mass_range, radius_range) = self.p.part_ranges;
         if !(admits(mass_range, mass_kg) && admits(radius_range, radius_m))
-            || self.contact_duration_s(mass_kg) < MIN_CONTACT_SUBSTEPS as f64 * substep_s
+            || self.contact_duration_s(mass_kg, radius_m) < MIN_CONTACT_SUBSTEPS as f64 * substep_s
         {
             return PlaceResult::BadBody;
         }
@@ -38,9 +38,9 @@ impl Plant {
         }
         let world = angle_rad + self.table_angle_rad;
         let centre = Vector2::new(world.cos(), world.sin()) * offset_m;
-        // The tip is a point on the x axis; contact begins where it is inside the disc.
+        // Contact begins where the tip's ball overlaps the disc.
         let tip = self.tip_m();
-        if self.in_contact || (centre - tip).norm() < radius_m {
+        if self.in_contact || (centre - self.tip_centre_m()).norm() < radius_m + self.p.tip.radius_m {
             return PlaceResult::TipOverlap;
         }
         // Turning, the part covers every point up to offset + radius from the axis: the tip
@@ -60,11 +60,10 @@ impl Plant {
         PlaceResult::Placed
     }
 
-    /// Duration of a tip/part contact with a part of this mass (half a period of the
-    /// contact spring on the reduced mass).
-    fn contact_duration_s(&self, part_mass_kg: f64) -> f64 {
+    /// Duration of the shortest tip/part contact with a part of this mass and radius.
+    fn contact_duration_s(&self, part_mass_kg: f64, radius_m: f64) -> f64 {
         let m = reduced_mass_kg(self.p.slide_mass_kg, part_mass_kg);
-        core::f64::consts::PI * (m / self.p.contact_stiffness_n_per_m).sqrt()
+        self.p.tip.contact_with(radius_m).shortest_duration_s(m, self.p.slide_max_velocity_m_per_s)
     }
 
     /// Test and scenario hook: places the slide (tip) at a position with a velocity.

@@ -18,9 +18,14 @@ fn run(plant: &mut Plant, periods: usize) {
 }
 
 /// Paper's free impact: 5.07 kg slide at `speed` on a resting 0.8 kg part, ε 0.85,
-/// part–table friction off.
+/// part–table friction off, through the linear contact of a pad.
 fn free_impact(speed_m_per_s: f64) -> (f64, f64, GroundTruth) {
-    let c = config(&[
+    free_impact_with(speed_m_per_s, &["plant.tip_radius_m=0.0"])
+}
+
+/// [`free_impact`] with the tip `set` gives.
+fn free_impact_with(speed_m_per_s: f64, set: &[&str]) -> (f64, f64, GroundTruth) {
+    let base = [
         "plant.friction_kinetic=0.0",
         "plant.friction_static=0.0",
         "plant.friction_viscous_n_s_per_m=0.0",
@@ -31,7 +36,8 @@ fn free_impact(speed_m_per_s: f64) -> (f64, f64, GroundTruth) {
         // 40 mm off a 30 mm part's centre is beyond the default probe; only the impact counts.
         "axes.probe_range_min_m=-0.1",
         "axes.probe_range_max_m=0.1",
-    ]);
+    ];
+    let c = config(&[&base[..], set].concat());
     let mut plant = Plant::new(&c);
     // Tip 0.05 mm before the part's edge at x = -0.070.
     plant.set_slide(-0.07005, speed_m_per_s);
@@ -58,6 +64,53 @@ fn restitution_holds_across_speeds() {
         let e = (part - slide) / v;
         assert!((e - 0.85).abs() < 0.01, "v {v}: e {e}");
     }
+}
+
+#[test]
+fn a_ball_tips_restitution_falls_with_the_impact_speed() {
+    // Hertzian: ε = 0.85 at the reference speed (30 mm/s), more below it, less above.
+    let e = |v: f64| {
+        let (slide, part, _) = free_impact_with(v, &[]);
+        (part - slide) / v
+    };
+    let (slow, reference, fast) = (e(0.005), e(0.03), e(0.139));
+    assert!((reference - 0.85).abs() < 0.01, "{reference}");
+    assert!(slow > reference + 0.02 && fast < reference - 0.02, "{slow} {reference} {fast}");
+}
+
+#[test]
+fn the_tips_friction_turns_a_strike_and_spins_the_part() {
+    // The part's edge slides across the tip at 0.2 m/s (as on the fly) while the slide
+    // strikes: the friction μ·J pushes it sideways by μ of its push and spins it by μ·J·R/I
+    // = 2μ·Δv/R, as long as the edge keeps sliding (it slows by 3μ·Δv, from 0.2 m/s).
+    let (tip_friction, radius) = (0.2, 0.03);
+    let c = config(&[
+        "plant.tip_friction=0.2",
+        "plant.friction_kinetic=0.0",
+        "plant.friction_static=0.0",
+        "plant.friction_viscous_n_s_per_m=0.0",
+        "plant.slide_friction_n=0.0",
+        "plant.slide_viscous_n_s_per_m=0.0",
+        // 0.24 mm below the slide's line, so it crosses it as the contact (1 ms away) lasts:
+        // the normal then has no sideways share of its own.
+        "plant.initial_angle_rad=3.147592653589793",
+        "plant.initial_offset_m=0.040",
+        "axes.probe_range_min_m=-0.1",
+        "axes.probe_range_max_m=0.1",
+    ]);
+    let mut plant = Plant::new(&c);
+    plant.set_part_motion(Vector2::new(0.0, 0.2), 0.0);
+    plant.set_slide(-0.07005, 0.05);
+    run(&mut plant, 3);
+    assert_eq!(plant.contacts(), 1);
+    assert!(plant.ground_truth().last_contact_duration_s > 0.0, "the contact is over");
+    let (v, spin) = (plant.part_velocity_m_per_s, plant.part_spin_rad_per_s);
+    let push = v.x;
+    assert!(push > 0.05, "{v:?}");
+    let sideways = 0.2 - v.y;
+    assert!((sideways - tip_friction * push).abs() < 0.02 * sideways, "sideways {sideways} for {push}");
+    let expected_spin = 2.0 * tip_friction * push / radius;
+    assert!((spin - expected_spin).abs() < 0.01 * expected_spin, "spin {spin} vs {expected_spin}");
 }
 
 /// Slides a part from rest-on-a-still-table with `v0` along +x; returns (distance, time).
@@ -176,7 +229,10 @@ fn strike_on_a_turning_table_curves() {
 /// The default part on the slide's side, the tip touching its edge (x = −0.050), the
 /// slide's bearings frictionless so the tip's force is all the part feels (and `set`).
 fn tip_on_the_part(set: &[&str]) -> (CellConfig, Plant) {
+    // A stiff linear pad: the stick is judged with the tip's force following the command
+    // within a period (a ball's Hertzian contact is soft at a newton, and rings longer).
     let push_from_the_slide = [
+        "plant.tip_radius_m=0.0",
         "plant.initial_angle_rad=3.141592653589793",
         "plant.slide_friction_n=0.0",
         "plant.slide_viscous_n_s_per_m=0.0",
