@@ -20,7 +20,8 @@ pub use plant_sim::{Plant, PlantInputs};
 /// `set` applied to the default configuration, then the simulated plant made exactly what
 /// the cell believes of its friction and contact (the planner's friction law and contact
 /// stiffness set to the plant's; the tip a pad, the linear contact the planner models,
-/// without the friction on the part's edge it does not model) and drawing no
+/// without the friction on the part's edge it does not model; one friction law over an even
+/// table, no friction map, lay, pressure centre or dwell) and drawing no
 /// strike-to-strike scatter: for tests of a model against the truth.
 pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
     let mut c =
@@ -34,6 +35,10 @@ pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
     c.planner.contact_stiffness_n_per_m = c.plant.contact_stiffness_n_per_m;
     c.plant.tip_radius_m = 0.0;
     c.plant.tip_friction = 0.0;
+    c.plant.friction_map_variation = 0.0;
+    c.plant.friction_lay_ratio = 1.0;
+    c.plant.pressure_centre_share = 0.0;
+    c.plant.static_friction_dwell_gain = 0.0;
     c.validate().expect("still valid");
     c
 }

@@ -8,10 +8,15 @@
 //! Summing over the patch gives the force and the torque together, so a part that slides
 //! and spins at once slows both down coupled, as a real disc does (paper eqs. 1–2).
 //!
+//! The surface under it and the part's base (a friction map, a lay, a pressure centre off
+//! the part's centre: [`crate::surface`]) shape each point's share and direction.
+//!
 //! The patch is sampled on a polar grid of equal-area cells (cell centres at the area
 //! centroid radius of each ring), which reproduces the pure-spin torque 2/3·μWR to 0.1 %.
 
 use nalgebra::Vector2;
+
+use crate::surface::LocalFriction;
 
 #[derive(Debug, Clone, Copy)]
 pub struct FrictionLaw {
@@ -66,13 +71,14 @@ impl Patch {
     }
 
     /// Friction force and torque (about the centre) on a part of weight `weight_n` slipping
-    /// at `slip` with relative spin `spin_rad_per_s`.
+    /// at `slip` with relative spin `spin_rad_per_s`, on the surface `local` describes.
     pub fn force_and_torque(
         &self,
         law: &FrictionLaw,
         weight_n: f64,
         slip: Vector2<f64>,
         spin_rad_per_s: f64,
+        local_friction: &LocalFriction,
     ) -> (Vector2<f64>, f64) {
         let share = weight_n / self.points.len() as f64;
         let viscous_share = law.viscous_n_s_per_m / self.points.len() as f64;
@@ -84,7 +90,8 @@ impl Patch {
             if speed == 0.0 {
                 continue;
             }
-            let f = -local * (law.mu(speed) * share / speed + viscous_share);
+            let weight_here = share * (1.0 + local_friction.pressure_per_m.dot(rho));
+            let f = local_friction.unit_force(*rho, local) * (law.mu(speed) * weight_here) - local * viscous_share;
             force += f;
             torque += rho.x * f.y - rho.y * f.x;
         }
@@ -108,14 +115,14 @@ mod tests {
     #[test]
     fn pure_slide_is_coulomb() {
         let patch = Patch::new(0.03, 8, 16);
-        let (f, t) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0);
+        let (f, t) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0, &LocalFriction::UNIFORM);
         assert!((f.x + 1.4).abs() < 1e-9 && f.y.abs() < 1e-9 && t.abs() < 1e-9, "{f:?} {t}");
     }
 
     #[test]
     fn pure_spin_torque_is_two_thirds_mu_w_r() {
         let patch = Patch::new(0.03, 8, 16);
-        let (f, t) = patch.force_and_torque(&law(), 10.0, Vector2::zeros(), 10.0);
+        let (f, t) = patch.force_and_torque(&law(), 10.0, Vector2::zeros(), 10.0, &LocalFriction::UNIFORM);
         let expected = -2.0 / 3.0 * 0.14 * 10.0 * 0.03;
         assert!(f.norm() < 1e-9);
         assert!((t - expected).abs() / expected.abs() < 1e-3, "{t} vs {expected}");
@@ -125,8 +132,8 @@ mod tests {
     fn spin_reduces_the_sliding_force() {
         // Contensou effect: spinning fast, the friction against sliding nearly vanishes.
         let patch = Patch::new(0.03, 8, 16);
-        let (slow, _) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0);
-        let (fast, _) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 100.0);
+        let (slow, _) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0, &LocalFriction::UNIFORM);
+        let (fast, _) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 100.0, &LocalFriction::UNIFORM);
         assert!(fast.norm() < 0.25 * slow.norm(), "{} vs {}", fast.norm(), slow.norm());
     }
 

@@ -13,5 +13,6 @@ pub mod profile;
 pub mod rng;
 pub mod runner;
 pub mod stream_fault;
+pub mod surface;
 
 pub use plant::{Placement, Plant, PlantInputs};

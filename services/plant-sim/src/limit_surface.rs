@@ -39,6 +39,7 @@ pub fn holds(force_n: f64, torque_n_m: f64, mu_static: f64, normal_n: f64, radiu
 mod tests {
     use super::*;
     use crate::friction::{FrictionLaw, Patch};
+    use crate::surface::LocalFriction;
     use nalgebra::Vector2;
 
     const MU: f64 = 0.17;
@@ -86,7 +87,7 @@ mod tests {
             viscous_n_s_per_m: 0.0,
         };
         let patch = Patch::new(R, 48, 96);
-        let at = |spin: f64| patch.force_and_torque(&law, N, Vector2::new(1e-3, 0.0), spin);
+        let at = |spin: f64| patch.force_and_torque(&law, N, Vector2::new(1e-3, 0.0), spin, &LocalFriction::UNIFORM);
         let (mut lo, mut hi) = (0.0, 10.0);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);

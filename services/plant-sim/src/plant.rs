@@ -31,6 +31,7 @@ use crate::friction_hold::{hold_substeps, HeldFriction};
 use crate::limit_surface;
 use crate::presliding::{Bristle, Deflection};
 use crate::rng::Rng;
+use crate::surface::Surface;
 pub use sensors::true_spindle_form;
 use sensors::{Sensed, Sensors};
 
@@ -109,6 +110,11 @@ pub struct Plant {
     restitution_table: RestitutionTable,
     contact: ContactLaw,
     friction: FrictionLaw,
+    surface: Surface,
+    /// When the part last came to rest on the table, and the map's factor where it rests
+    /// (fixed while it rests: it turns with the table).
+    rest_started_s: f64,
+    rest_map: f64,
     /// The stuck part's presliding bristle (off: stuck rigidly), and how far it gives way.
     bristle: Bristle,
     presliding: Deflection,
@@ -206,6 +212,9 @@ impl Plant {
             ),
             contact: ContactLaw::linear(pl.contact_stiffness_n_per_m, 1.0, 0.0),
             friction,
+            surface: Surface::new(config),
+            rest_started_s: 0.0,
+            rest_map: 1.0,
             bristle: Bristle::default(),
             presliding: Deflection::default(),
             friction_scale: 1.0,
@@ -242,7 +251,21 @@ impl Plant {
             flags: 0,
         };
         plant.set_part_body(config.true_part_mass_kg(), config.true_part_radius_m());
+        plant.come_to_rest();
         plant
+    }
+
+    /// The part has come to rest on the table: its static friction starts to age, at the
+    /// map's factor where it rests.
+    fn come_to_rest(&mut self) {
+        self.rest_started_s = self.elapsed_s;
+        let table_frame = rotated(self.part_position_m, (-self.table_angle_rad).sin_cos());
+        self.rest_map = self.surface.map(table_frame).0;
+    }
+
+    /// Static friction where the part rests now, aged by its rest.
+    fn resting_mu_static(&self) -> f64 {
+        self.friction.mu_static * self.rest_map * self.surface.dwell_factor(self.elapsed_s - self.rest_started_s)
     }
 
     /// Gives the part a body: its mass and radius, and what follows from them (inertia of a
@@ -456,7 +479,8 @@ impl Plant {
         let surface_accel = surface_acceleration(r, table_rate, table_accel);
 
         if self.part_stuck {
-            if self.can_stick(surface_accel, table_accel, (contact_on_part, contact_torque)) {
+            let mu_static = self.resting_mu_static();
+            if self.can_stick(surface_accel, table_accel, (contact_on_part, contact_torque), mu_static) {
                 let turn = (table_rate * h).sin_cos();
                 self.part_position_m = rotated(r, turn);
                 self.part_velocity_m_per_s =
@@ -482,7 +506,7 @@ impl Plant {
         } else {
             // Breaking loose from rest: friction opposes the force that tears the part away.
             let tearing = contact_on_part - surface_accel * m;
-            (-tearing / tearing.norm().max(f64::MIN_POSITIVE) * self.friction.mu_static * weight, 0.0)
+            (-tearing / tearing.norm().max(f64::MIN_POSITIVE) * self.resting_mu_static() * weight, 0.0)
         };
         self.part_velocity_m_per_s += (contact_on_part + friction) / m * h;
         self.part_spin_rad_per_s += (torque + contact_torque) / self.p.part_inertia_kg_m2 * h;
@@ -503,9 +527,14 @@ impl Plant {
         let surface_accel_now = surface_acceleration(r, table_rate, table_accel);
         if slip_stopped
             && spin_stopped
-            && self.can_stick(surface_accel_now, table_accel, (contact_on_part, contact_torque))
+            && self.can_stick(surface_accel_now, table_accel, (contact_on_part, contact_torque), {
+                // Just come to rest: the map's static friction here, not yet aged.
+                let table_frame = rotated(r, (-self.table_angle_rad).sin_cos());
+                self.friction.mu_static * self.surface.map(table_frame).0
+            })
         {
             self.part_stuck = true;
+            self.come_to_rest();
             self.held_friction.release();
             self.presliding = self.bristle.holding(contact_on_part - surface_accel_now * m);
             self.part_velocity_m_per_s = surface_velocity;
@@ -547,7 +576,13 @@ impl Plant {
                 return held;
             }
         }
-        let (force, torque) = self.patch.force_and_torque(&self.friction, weight_n, slip, spin);
+        let local = self.surface.local(
+            self.part_position_m,
+            self.p.part_radius_m,
+            self.part_angle_rad,
+            self.table_angle_rad,
+        );
+        let (force, torque) = self.patch.force_and_torque(&self.friction, weight_n, slip, spin, &local);
         if !pushed {
             let substeps = hold_substeps(
                 slip.norm(),
@@ -576,13 +611,14 @@ impl Plant {
         slip + rim
     }
 
-    /// Whether static friction can hold the part on the table surface: the force and the
-    /// torque that holding it needs, on the patch's limit surface together.
+    /// Whether static friction `mu_static` can hold the part on the table surface: the force
+    /// and the torque that holding it needs, on the patch's limit surface together.
     fn can_stick(
         &self,
         surface_accel: Vector2<f64>,
         table_accel: f64,
         (contact_on_part, contact_torque): (Vector2<f64>, f64),
+        mu_static: f64,
     ) -> bool {
         let weight = self.p.part_mass_kg * GRAVITY_M_PER_S2;
         let force_needed = surface_accel * self.p.part_mass_kg - contact_on_part;
@@ -590,7 +626,7 @@ impl Plant {
         limit_surface::holds(
             force_needed.norm(),
             torque_needed,
-            self.friction.mu_static,
+            mu_static,
             weight,
             self.p.part_radius_m,
         )

@@ -76,8 +76,10 @@ fn strike(plant: &mut Plant, speed_m_per_s: f64) -> (f64, f64) {
 fn a_part_of_another_mass_and_radius_is_what_the_slide_meets() {
     // Belief and truth apart: the cell believes the default 0.8 kg, 30 mm part; the operator
     // puts down a 0.2 kg part of 20 mm radius on the slide's line (table frame angle π at
-    // table angle 0), 10 mm from the axis: its near edge is at x = −30 mm.
-    let config = CellConfig::default();
+    // table angle 0), 10 mm from the axis: its near edge is at x = −30 mm. A pad's linear
+    // contact, whose restitution is the same at every speed.
+    let mut config = CellConfig::default();
+    config.plant.tip_radius_m = 0.0;
     let mut plant = Plant::new(&config);
     let table = plant.ground_truth().table_angle_rad;
     let light = Placement {

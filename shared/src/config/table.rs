@@ -251,6 +251,22 @@ section! {
         friction_viscous_n_s_per_m: f64 = 0.4, "N·s/m", real(Num(0.0), Num(1e3));
         /// Relative standard deviation of the friction coefficients, drawn anew per strike.
         friction_scatter: f64 = 0.03, "", real(Num(0.0), Num(0.3));
+        /// The friction map: how far the coefficients vary over the table (a smooth field of
+        /// wavelengths 80–300 mm drawn from `plant.seed`), as a share either way.
+        friction_map_variation: f64 = 0.05, "", real(Num(0.0), Num(0.5));
+        /// The table's lay: friction across its grinding marks over friction along them.
+        friction_lay_ratio: f64 = 1.1, "", real(Num(0.5), Num(2.0));
+        /// The lay's direction in the table frame.
+        friction_lay_angle_rad: f64 = 0.0, "rad", real(Num(-10.0), Num(10.0));
+        /// The part's centre of pressure on the table, off its centre by this share of its
+        /// radius (fixed in the part, its direction drawn from `plant.seed`): a sliding part
+        /// feels a torque μ·N·e. At most 1/4 (a linear pressure that stays positive).
+        pressure_centre_share: f64 = 0.02, "", real(Num(0.0), Num(0.25));
+        /// Static friction grows with the time the part has rested: by this share per
+        /// e-fold of the rest over `plant.static_friction_dwell_time_s`.
+        static_friction_dwell_gain: f64 = 0.01, "", real(Num(0.0), Num(0.2));
+        /// The dwell's time scale.
+        static_friction_dwell_time_s: f64 = 0.01, "s", real(Num(1e-4), Num(100.0));
         /// Presliding (Dahl/LuGre bristle): tangential stiffness of the part's contact with the
         /// table below breakaway; a stuck part gives way by F/stiffness under a force F, and
         /// springs back (0: off, the part stuck rigidly).

@@ -55,6 +55,7 @@ impl Plant {
         self.part_velocity_m_per_s = Vector2::zeros();
         self.part_spin_rad_per_s = 0.0;
         self.part_stuck = true;
+        self.come_to_rest();
         self.presliding = Deflection::default();
         self.held_friction.release();
         PlaceResult::Placed

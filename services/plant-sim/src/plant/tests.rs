@@ -1,10 +1,19 @@
 use super::*;
 use cell_shared::messages::GroundTruth;
 
-/// Defaults without scatter (so each test's numbers are exact), plus overrides.
+/// Defaults without scatter and with one friction law over an even table (so each test's
+/// numbers are exact), plus overrides.
 fn config(set: &[&str]) -> CellConfig {
-    let mut overrides: Vec<String> =
-        vec!["plant.friction_scatter=0.0".into(), "plant.restitution_scatter=0.0".into()];
+    let mut overrides: Vec<String> = [
+        "plant.friction_scatter=0.0",
+        "plant.restitution_scatter=0.0",
+        "plant.friction_map_variation=0.0",
+        "plant.friction_lay_ratio=1.0",
+        "plant.pressure_centre_share=0.0",
+        "plant.static_friction_dwell_gain=0.0",
+    ]
+    .map(String::from)
+    .to_vec();
     overrides.extend(set.iter().map(|s| s.to_string()));
     CellConfig::from_toml_with_overrides("", &overrides).unwrap()
 }
