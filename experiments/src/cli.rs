@@ -51,5 +51,9 @@ pub enum ExperimentKind {
         /// Run the same draws through the four daemons (lockstep), one after another.
         #[arg(long)]
         daemons: bool,
+        /// Leave these effects of a real cell out of the truth (comma-separated): the same
+        /// seeds on a plant that lacks them, to see what each costs.
+        #[arg(long, value_enum, value_delimiter = ',')]
+        without: Vec<crate::envelope::Effect>,
     },
 }

@@ -68,6 +68,75 @@ pub struct Envelope {
     /// reversal): each lobe's amplitude off by up to ± this share, its phase by ± these rad.
     pub spindle_form_calibration_share: f64,
     pub spindle_form_phase_error_rad: f64,
+    /// The tip: its friction on the part's edge, and a ball of this radius (a share of runs
+    /// have a compliant pad instead), of this contact modulus, whose restitution is the
+    /// drawn one at this speed.
+    pub tip_friction: (f64, f64),
+    pub tip_radius_m: (f64, f64),
+    pub pad_tip_share: f64,
+    pub contact_modulus_pa: (f64, f64),
+    pub restitution_reference_speed_m_per_s: (f64, f64),
+    /// The table and the part's base: the friction map's variation, the lay's ratio (at any
+    /// angle), the pressure centre's offset over the radius, the dwell's gain, up to these.
+    pub friction_map_variation: f64,
+    pub friction_lay_ratio: (f64, f64),
+    pub pressure_centre_share: f64,
+    pub static_friction_dwell_gain: f64,
+    /// The slide's bearings against motion's feed-forward of them: off by up to ± this share.
+    pub bearing_error: f64,
+    /// Effects left out of the truth.
+    pub without: EffectsOff,
+}
+
+/// A set of [`Effect`]s left out.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EffectsOff(u8);
+
+impl EffectsOff {
+    pub fn of(effects: &[Effect]) -> Self {
+        Self(effects.iter().fold(0, |bits, &e| bits | 1 << e as u8))
+    }
+
+    pub fn contains(self, effect: Effect) -> bool {
+        self.0 & 1 << effect as u8 != 0
+    }
+
+    pub fn names(self) -> Vec<&'static str> {
+        Effect::ALL.into_iter().filter(|&e| self.contains(e)).map(Effect::name).collect()
+    }
+}
+
+/// An effect of a real cell the envelope draws, which `--without` can leave out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Effect {
+    /// The tip's friction on the part's edge.
+    TipFriction,
+    /// A ball tip's Hertzian contact (without: every tip a linear pad).
+    Hertz,
+    /// The friction map and the lay.
+    Surface,
+    /// The part's pressure centre off its centre.
+    PressureCentre,
+    /// Static friction's growth with rest.
+    Dwell,
+    /// Slide bearings unlike motion's feed-forward.
+    Bearings,
+}
+
+impl Effect {
+    pub const ALL: [Effect; 6] =
+        [Effect::TipFriction, Effect::Hertz, Effect::Surface, Effect::PressureCentre, Effect::Dwell, Effect::Bearings];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::TipFriction => "tip-friction",
+            Effect::Hertz => "hertz",
+            Effect::Surface => "surface",
+            Effect::PressureCentre => "pressure-centre",
+            Effect::Dwell => "dwell",
+            Effect::Bearings => "bearings",
+        }
+    }
 }
 
 impl Default for Envelope {
@@ -109,6 +178,18 @@ impl Default for Envelope {
             spindle_nonrepeatable_m: 0.05e-6,
             spindle_form_calibration_share: 0.1,
             spindle_form_phase_error_rad: 0.05,
+            tip_friction: (0.0, 0.3),
+            tip_radius_m: (0.5e-3, 5e-3),
+            pad_tip_share: 0.2,
+            // Hardened steel to carbide against a steel part.
+            contact_modulus_pa: (80e9, 200e9),
+            restitution_reference_speed_m_per_s: (0.01, 0.08),
+            friction_map_variation: 0.15,
+            friction_lay_ratio: (1.0, 1.3),
+            pressure_centre_share: 0.1,
+            static_friction_dwell_gain: 0.03,
+            bearing_error: 0.5,
+            without: EffectsOff::default(),
         }
     }
 }
@@ -215,7 +296,66 @@ impl Envelope {
         c.axes.probe_spindle_uncertainty_m =
             self.spindle_calibration_error_m + self.spindle_phase_error_rad * c.axes.probe_spindle_error_m;
         self.draw_form_and_probe(&mut c, &mut rng);
+        self.draw_tip_and_surface(&mut c, &mut rng);
         c
+    }
+
+    /// The tip, the table's surface, the part's base and the slide's bearings (the truth;
+    /// the cell has no key for any but the bearings, whose feed-forward stays as configured):
+    /// drawn after the rest, so a seed's other draws are what they were before these were
+    /// added, and drawn whether or not an effect is left out, so leaving one out changes no
+    /// other.
+    fn draw_tip_and_surface(&self, c: &mut CellConfig, rng: &mut Lcg) {
+        let on = |effect: Effect| !self.without.contains(effect);
+        let p = &mut c.plant;
+        let tip_friction = uniform(rng, self.tip_friction);
+        let pad = rng.uniform() < self.pad_tip_share;
+        let tip_radius_m = uniform(rng, self.tip_radius_m);
+        p.contact_modulus_pa = uniform(rng, self.contact_modulus_pa);
+        p.restitution_reference_speed_m_per_s = uniform(rng, self.restitution_reference_speed_m_per_s);
+        let map = self.friction_map_variation * rng.uniform();
+        let lay = (uniform(rng, self.friction_lay_ratio), uniform(rng, (0.0, core::f64::consts::TAU)));
+        let pressure = self.pressure_centre_share * rng.uniform();
+        let dwell = self.static_friction_dwell_gain * rng.uniform();
+        let bearings = (1.0 + signed(rng, self.bearing_error), 1.0 + signed(rng, self.bearing_error));
+        p.tip_friction = if on(Effect::TipFriction) { tip_friction } else { 0.0 };
+        p.tip_radius_m = if on(Effect::Hertz) && !pad { tip_radius_m } else { 0.0 };
+        (p.friction_map_variation, p.friction_lay_ratio, p.friction_lay_angle_rad) =
+            if on(Effect::Surface) { (map, lay.0, lay.1) } else { (0.0, 1.0, 0.0) };
+        p.pressure_centre_share = if on(Effect::PressureCentre) { pressure } else { 0.0 };
+        p.static_friction_dwell_gain = if on(Effect::Dwell) { dwell } else { 0.0 };
+        let (friction_n, viscous) = (c.motion.slide_friction_n, c.motion.slide_viscous_n_s_per_m);
+        (p.slide_friction_n, p.slide_viscous_n_s_per_m) =
+            if on(Effect::Bearings) { (friction_n * bearings.0, viscous * bearings.1) } else { (friction_n, viscous) };
+    }
+
+    /// What `describe` says of the tip, the surface and the bearings, and what is left out.
+    fn describe_tip_and_surface(&self) -> String {
+        let round = |v: f64| (v * 1e3).round() / 1e3;
+        let names = self.without.names();
+        let left_out = if names.is_empty() {
+            String::new()
+        } else {
+            format!(" Left out of the truth (--without): {}.", names.join(", "))
+        };
+        format!(
+            " The tip's friction on the part's edge {}–{}; the tip a ball of {}–{} mm ({:.0} % a compliant pad) in a              Hertzian contact of E* {}–{} GPa, the drawn ε at {}–{} mm/s; the table's friction map ±0–{:.0} %, its lay              {}–{} at any angle, the part's pressure centre 0–{} R off its centre, static friction +0–{:.0} % per e-fold              of rest; the slide's bearings ±{:.0} % off motion's feed-forward.{left_out}",
+            round(self.tip_friction.0),
+            round(self.tip_friction.1),
+            round(self.tip_radius_m.0 * 1e3),
+            round(self.tip_radius_m.1 * 1e3),
+            self.pad_tip_share * 100.0,
+            round(self.contact_modulus_pa.0 * 1e-9),
+            round(self.contact_modulus_pa.1 * 1e-9),
+            round(self.restitution_reference_speed_m_per_s.0 * 1e3),
+            round(self.restitution_reference_speed_m_per_s.1 * 1e3),
+            self.friction_map_variation * 100.0,
+            round(self.friction_lay_ratio.0),
+            round(self.friction_lay_ratio.1),
+            round(self.pressure_centre_share),
+            self.static_friction_dwell_gain * 100.0,
+            self.bearing_error * 100.0,
+        )
     }
 
     /// The part's form, the probe's geometry and the spindle's error motion (the truth), and
@@ -265,7 +405,7 @@ impl Envelope {
              anvil) on a line up to ±{} µm off the axis, bandwidth {} Hz, calibrated to ±{} µm, ±{} µm and ±{:.0} %; the \
              spindle's error motion beyond its first harmonic up to {} µm repeatable (calibrated to ±{:.0} % and ±{} rad per lobe) and {} µm RMS not. Axes to suit: travel [{}, {}] mm, \
              home {} mm; strike limit {}; the probe reads ±{} mm; the table at most {} rad/s and {} rad/s², measuring at {} rad/s (the slipperiest part \
-             at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).",
+             at the largest offset holds with a margin of {TABLE_HOLD_MARGIN}).{}",
             pm(self.part_mass_kg, 1.0),
             pm(self.part_radius_m, 1e3),
             pm(self.friction_kinetic, 1.0),
@@ -309,6 +449,7 @@ impl Envelope {
             round(cell.axes.table_max_velocity_rad_per_s),
             round(cell.axes.table_max_acceleration_rad_per_s2),
             round(cell.motion.measure_table_velocity_rad_per_s),
+            self.describe_tip_and_surface(),
         )
     }
 }

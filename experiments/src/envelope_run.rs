@@ -18,14 +18,14 @@ use crate::sim::run_cycle;
 /// cycle on the in-process cell, judged by the truth.
 pub fn envelope(
     config: &CellConfig,
-    runs: u32,
-    seed: u64,
+    (runs, seed): (u32, u64),
     daemons: bool,
+    without: &[envelope::Effect],
     out: &Path,
     printer: &Printer,
 ) -> CliResult {
     check_runs(runs)?;
-    let e = Envelope::default();
+    let e = Envelope { without: envelope::EffectsOff::of(without), ..Envelope::default() };
     let cell = e.cell(config);
     cell.validate().map_err(|err| {
         CliError::new(exit::USAGE, format!("the envelope's axes do not fit this configuration: {err}"))

@@ -43,8 +43,8 @@ pub fn run(cli: &Cli) -> CliResult {
         ExperimentKind::Montecarlo { runs, friction_bias } => {
             montecarlo::montecarlo(&config, runs, friction_bias, out, &printer)
         }
-        ExperimentKind::Envelope { runs, seed, daemons } => {
-            envelope_run::envelope(&config, runs, seed, daemons, out, &printer)
+        ExperimentKind::Envelope { runs, seed, daemons, ref without } => {
+            envelope_run::envelope(&config, (runs, seed), daemons, without, out, &printer)
         }
     }
 }
