@@ -47,8 +47,13 @@ impl Loop {
     }
 }
 
+/// The default cell with the part on the slide's line and the tip a pad: the linear contact
+/// whose restitution the closed forms here check motion against at every speed (a ball's
+/// Hertzian contact also compresses 0.3 µm under a push's newton, which the planner's contact
+/// bias closes on the probe and motion alone does not).
 fn config() -> CellConfig {
-    CellConfig::from_toml_with_overrides("", &["plant.initial_angle_rad=3.141592653589793".into()]).unwrap()
+    let set = ["plant.initial_angle_rad=3.141592653589793".into(), "plant.tip_radius_m=0.0".into()];
+    CellConfig::from_toml_with_overrides("", &set).unwrap()
 }
 
 /// Part/table friction off: the contact then obeys momentum and restitution alone, so the
