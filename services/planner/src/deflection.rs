@@ -58,7 +58,9 @@ impl StrikeDeflection {
     ) {
         let (planned, moved) = (predicted_m - start_m, landed_m - start_m);
         let travel_m = moved.norm().min(planned.norm());
-        if !(travel_m > MIN_TRAVEL_SIGMAS * std_m) {
+        // Written so that a NaN, which compares false, teaches nothing.
+        let long_enough = travel_m > MIN_TRAVEL_SIGMAS * std_m;
+        if !long_enough {
             return;
         }
         let missed_rad = planned.perp(&moved).atan2(planned.dot(&moved));
