@@ -84,6 +84,9 @@ pub struct Envelope {
     pub static_friction_dwell_gain: f64,
     /// The slide's bearings against motion's feed-forward of them: off by up to ± this share.
     pub bearing_error: f64,
+    /// A real drive (`plant.drive_cycle_s`): its current loop's bandwidth, its force ripple.
+    pub drive_current_bandwidth_hz: (f64, f64),
+    pub drive_force_ripple_share: f64,
     /// Effects left out of the truth.
     pub without: EffectsOff,
 }
@@ -121,11 +124,20 @@ pub enum Effect {
     Dwell,
     /// Slide bearings unlike motion's feed-forward.
     Bearings,
+    /// A real drive (without: an ideal one).
+    Drive,
 }
 
 impl Effect {
-    pub const ALL: [Effect; 6] =
-        [Effect::TipFriction, Effect::Hertz, Effect::Surface, Effect::PressureCentre, Effect::Dwell, Effect::Bearings];
+    pub const ALL: [Effect; 7] = [
+        Effect::TipFriction,
+        Effect::Hertz,
+        Effect::Surface,
+        Effect::PressureCentre,
+        Effect::Dwell,
+        Effect::Bearings,
+        Effect::Drive,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -135,6 +147,7 @@ impl Effect {
             Effect::PressureCentre => "pressure-centre",
             Effect::Dwell => "dwell",
             Effect::Bearings => "bearings",
+            Effect::Drive => "drive",
         }
     }
 }
@@ -189,6 +202,8 @@ impl Default for Envelope {
             pressure_centre_share: 0.1,
             static_friction_dwell_gain: 0.03,
             bearing_error: 0.5,
+            drive_current_bandwidth_hz: (1000.0, 5000.0),
+            drive_force_ripple_share: 0.03,
             without: EffectsOff::default(),
         }
     }
@@ -318,12 +333,19 @@ impl Envelope {
         let pressure = self.pressure_centre_share * rng.uniform();
         let dwell = self.static_friction_dwell_gain * rng.uniform();
         let bearings = (1.0 + signed(rng, self.bearing_error), 1.0 + signed(rng, self.bearing_error));
+        let drive = (uniform(rng, self.drive_current_bandwidth_hz), self.drive_force_ripple_share * rng.uniform());
         p.tip_friction = if on(Effect::TipFriction) { tip_friction } else { 0.0 };
         p.tip_radius_m = if on(Effect::Hertz) && !pad { tip_radius_m } else { 0.0 };
         (p.friction_map_variation, p.friction_lay_ratio, p.friction_lay_angle_rad) =
             if on(Effect::Surface) { (map, lay.0, lay.1) } else { (0.0, 1.0, 0.0) };
         p.pressure_centre_share = if on(Effect::PressureCentre) { pressure } else { 0.0 };
         p.static_friction_dwell_gain = if on(Effect::Dwell) { dwell } else { 0.0 };
+        if on(Effect::Drive) {
+            p.drive_cycle_s = crate::paper::REAL_DRIVE_CYCLE_S;
+            (p.drive_current_bandwidth_hz, p.drive_force_ripple_share) = drive;
+        } else {
+            p.drive_cycle_s = 0.0;
+        }
         let (friction_n, viscous) = (c.motion.slide_friction_n, c.motion.slide_viscous_n_s_per_m);
         (p.slide_friction_n, p.slide_viscous_n_s_per_m) =
             if on(Effect::Bearings) { (friction_n * bearings.0, viscous * bearings.1) } else { (friction_n, viscous) };
@@ -339,7 +361,8 @@ impl Envelope {
             format!(" Left out of the truth (--without): {}.", names.join(", "))
         };
         format!(
-            " The tip's friction on the part's edge {}–{}; the tip a ball of {}–{} mm ({:.0} % a compliant pad) in a              Hertzian contact of E* {}–{} GPa, the drawn ε at {}–{} mm/s; the table's friction map ±0–{:.0} %, its lay              {}–{} at any angle, the part's pressure centre 0–{} R off its centre, static friction +0–{:.0} % per e-fold              of rest; the slide's bearings ±{:.0} % off motion's feed-forward.{left_out}",
+            " The tip's friction on the part's edge {}–{}; the tip a ball of {}–{} mm ({:.0} % a compliant pad) in a              Hertzian contact of E* {}–{} GPa, the drawn ε at {}–{} mm/s; the table's friction map ±0–{:.0} %, its lay              {}–{} at any angle, the part's pressure centre 0–{} R off its centre, static friction +0–{:.0} % per e-fold              of rest; the slide's bearings ±{:.0} % off motion's feed-forward; a real drive (a {} µs cycle on its \
+             encoder, a current loop of {}–{} kHz, force ripple 0–{:.0} %).{left_out}",
             round(self.tip_friction.0),
             round(self.tip_friction.1),
             round(self.tip_radius_m.0 * 1e3),
@@ -355,6 +378,10 @@ impl Envelope {
             round(self.pressure_centre_share),
             self.static_friction_dwell_gain * 100.0,
             self.bearing_error * 100.0,
+            crate::paper::REAL_DRIVE_CYCLE_S * 1e6,
+            round(self.drive_current_bandwidth_hz.0 * 1e-3),
+            round(self.drive_current_bandwidth_hz.1 * 1e-3),
+            self.drive_force_ripple_share * 100.0,
         )
     }
 

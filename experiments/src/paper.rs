@@ -31,10 +31,19 @@ pub const PAPER_LIMIT_CYCLE_UM: [f64; 3] = [70.0, 110.0, 1000.0];
 /// The paper's figures run to 80 actuations, against a 2.5 µm tolerance.
 pub const ACTUATIONS: u32 = 80;
 pub const PAPER_TOLERANCE_M: f64 = 2.5e-6;
-/// The paper's servo: the drive's velocity loop stiff enough that in a 0.4 ms contact the
-/// slide loses little speed (its time constant, slide mass over gain, is 0.05 ms). Used
-/// when the configuration leaves `axes.slide_servo_gain_n_s_per_m` at 0.
-pub const PAPER_SERVO_GAIN_N_S_PER_M: f64 = 1.0e5;
+/// The paper's servo "allows the slider to act as a very large free impact mass": the
+/// drive's velocity loop as stiff as a real drive's is (its loop acts on its encoder's
+/// velocity at its 16 kHz cycle, through its current loop: `plant.drive_cycle_s`), about
+/// 1e4 N·s/m, a 0.5 ms time constant on the 5.07 kg slide, 7.3 kg in a 0.8 kg part's
+/// contact. An ideal loop could be ten times stiffer; a real one at 1e5 would put 80 N of
+/// its encoder's quantisation into the force and ring. Used when the configuration leaves
+/// `axes.slide_servo_gain_n_s_per_m` at 0.
+pub const PAPER_SERVO_GAIN_N_S_PER_M: f64 = 1.0e4;
+/// A real servo drive: a 16 kHz cycle, a 2 kHz current loop, 2 % force ripple (the
+/// comparison's unless the configuration sets a drive of its own).
+pub const REAL_DRIVE_CYCLE_S: f64 = 62.5e-6;
+pub const REAL_DRIVE_CURRENT_BANDWIDTH_HZ: f64 = 2000.0;
+pub const REAL_DRIVE_FORCE_RIPPLE_SHARE: f64 = 0.02;
 
 /// How a run moves the part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,11 +63,16 @@ pub struct PaperRun {
     pub result: CycleResult,
 }
 
-/// The cell the comparison runs on: the configuration, with the paper's stiff servo unless
-/// it sets one, and the start offset.
+/// The cell the comparison runs on: the configuration, with the paper's stiff servo on a
+/// real drive unless it sets them, and the start offset.
 pub fn paper_cell(config: &CellConfig, offset_mm: f64) -> CellConfig {
     let mut c = config.clone();
     c.plant.initial_offset_m = offset_mm * 1e-3;
+    if c.plant.drive_cycle_s == 0.0 {
+        c.plant.drive_cycle_s = REAL_DRIVE_CYCLE_S;
+        c.plant.drive_current_bandwidth_hz = REAL_DRIVE_CURRENT_BANDWIDTH_HZ;
+        c.plant.drive_force_ripple_share = REAL_DRIVE_FORCE_RIPPLE_SHARE;
+    }
     if c.axes.slide_servo_gain_n_s_per_m == 0.0 {
         c.axes.slide_servo_gain_n_s_per_m = PAPER_SERVO_GAIN_N_S_PER_M;
     }

@@ -21,11 +21,14 @@ pub use plant_sim::{Plant, PlantInputs};
 /// the cell believes of its friction and contact (the planner's friction law and contact
 /// stiffness set to the plant's; the tip a pad, the linear contact the planner models,
 /// without the friction on the part's edge it does not model; one friction law over an even
-/// table, no friction map, lay, pressure centre or dwell) and drawing no
+/// table, no friction map, lay, pressure centre or dwell; an ideal drive, its loop on the
+/// true velocity at every sub-step, as the cell's impact model takes it) and drawing no
 /// strike-to-strike scatter: for tests of a model against the truth.
 pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
+    // An ideal drive first, so a stiff loop `set` asks for is valid on it.
+    let set: Vec<String> = ["plant.drive_cycle_s=0".to_string()].into_iter().chain(set.iter().cloned()).collect();
     let mut c =
-        cell_shared::config::CellConfig::from_toml_with_overrides("", set).expect("a valid configuration");
+        cell_shared::config::CellConfig::from_toml_with_overrides("", &set).expect("a valid configuration");
     c.plant.friction_scatter = 0.0;
     c.plant.restitution_scatter = 0.0;
     c.planner.friction_kinetic = c.plant.friction_kinetic;

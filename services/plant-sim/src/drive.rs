@@ -12,6 +12,15 @@
 //! - **`DRIVE_QUICK_STOP` commanded** (motion has no valid feedback): the same ramp from the
 //!   drive's own encoder, then torque off.
 //! - **Torque off, or a command that is not finite**: no force (STO).
+//!
+//! Like a real drive, its loops run at its own cycle (`plant.drive_cycle_s`, 16 kHz) on its
+//! encoder: the velocity they act on is the count difference over the cycle, quantised in
+//! steps of resolution/cycle (0.8 mm/s for 50 nm at 62.5 µs), and the force they ask for
+//! is held through the cycle. The motor's current follows it through the current loop (a
+//! first-order lag of `plant.drive_current_bandwidth_hz`), and the motor's force ripples
+//! with its position, by `plant.drive_force_ripple_share` of the force over each
+//! `plant.drive_ripple_pitch_m`. A cycle of 0 is an ideal drive: its loops act at every
+//! sub-step on the true velocity, without lag or ripple.
 
 use cell_shared::config::CellConfig;
 use cell_shared::messages::{DriveCommand, DRIVE_ENABLED, DRIVE_HOLD, DRIVE_QUICK_STOP};
@@ -98,8 +107,87 @@ pub struct DriveOutput {
     pub table_velocity_rad_per_s: f64,
 }
 
+/// What the drive's loops read and what the motor makes of their demand.
+#[derive(Debug, Clone)]
+struct DriveHardware {
+    /// 0: ideal (every sub-step, the true velocity).
+    cycle_s: f64,
+    encoder_resolution_m: f64,
+    /// Time on the drive's own clock, and when it next samples its encoder.
+    clock_s: f64,
+    next_sample_s: f64,
+    last_counts: Option<i64>,
+    /// The encoder's position and velocity as the drive's loops see them.
+    measured_m: f64,
+    measured_m_per_s: f64,
+    /// The force the loops ask for, held through the cycle, and the motor's force.
+    demand_n: f64,
+    force_n: f64,
+    /// `2π·bandwidth` (0: no lag).
+    current_rad_per_s: f64,
+    ripple_share: f64,
+    ripple_rad_per_m: f64,
+}
+
+impl DriveHardware {
+    fn new(config: &CellConfig) -> Self {
+        let pl = &config.plant;
+        Self {
+            cycle_s: pl.drive_cycle_s,
+            encoder_resolution_m: config.axes.slide_encoder_resolution_m,
+            clock_s: 0.0,
+            next_sample_s: 0.0,
+            last_counts: None,
+            measured_m: 0.0,
+            measured_m_per_s: 0.0,
+            demand_n: 0.0,
+            force_n: 0.0,
+            current_rad_per_s: core::f64::consts::TAU * pl.drive_current_bandwidth_hz,
+            ripple_share: if pl.drive_cycle_s > 0.0 { pl.drive_force_ripple_share } else { 0.0 },
+            ripple_rad_per_m: core::f64::consts::TAU / pl.drive_ripple_pitch_m,
+        }
+    }
+
+    /// Advances the drive's clock by a sub-step of `h` at the slide's true `x` and `v`: the
+    /// time since the loops last acted when they act in this sub-step, else `None`.
+    fn tick(&mut self, h: f64, x: f64, v: f64) -> Option<f64> {
+        if self.cycle_s == 0.0 {
+            (self.measured_m, self.measured_m_per_s) = (x, v);
+            return Some(h);
+        }
+        self.clock_s += h;
+        if self.clock_s < self.next_sample_s {
+            return None;
+        }
+        self.next_sample_s += self.cycle_s;
+        let counts = (x / self.encoder_resolution_m).round() as i64;
+        let moved = counts - self.last_counts.unwrap_or(counts);
+        self.last_counts = Some(counts);
+        self.measured_m = counts as f64 * self.encoder_resolution_m;
+        self.measured_m_per_s = moved as f64 * self.encoder_resolution_m / self.cycle_s;
+        Some(self.cycle_s)
+    }
+
+    /// The motor's force this sub-step: the demand through the current loop, rippled at the
+    /// slide's position. Torque off cuts the current at once.
+    fn motor_force_n(&mut self, h: f64, x: f64, torque_on: bool) -> f64 {
+        if !torque_on {
+            self.force_n = 0.0;
+            return 0.0;
+        }
+        let follow = if self.cycle_s == 0.0 || self.current_rad_per_s == 0.0 {
+            1.0
+        } else {
+            -(-self.current_rad_per_s * h).exp_m1()
+        };
+        self.force_n += (self.demand_n - self.force_n) * follow;
+        self.force_n * (1.0 + self.ripple_share * (self.ripple_rad_per_m * x).sin())
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct SlideDrive {
+    hardware: DriveHardware,
     mass_kg: f64,
     /// The velocity loop's gain while following motion (`axes.slide_servo_gain_n_s_per_m`).
     servo_gain_n_s_per_m: f64,
@@ -129,6 +217,7 @@ impl SlideDrive {
     pub fn new(config: &CellConfig) -> Self {
         let a = &config.axes;
         Self {
+            hardware: DriveHardware::new(config),
             mass_kg: a.slide_mass_kg,
             servo_gain_n_s_per_m: config.axes.slide_servo_gain_n_s_per_m,
             max_force_n: a.slide_max_force_n,
@@ -229,9 +318,22 @@ impl SlideDrive {
         }
     }
 
-    /// The drive's output for a sub-step of `h` seconds at slide position `x` and velocity `v`.
+    /// The drive's output for a sub-step of `h` seconds at slide position `x` and velocity
+    /// `v` (the truth; the drive's loops see them through its encoder, at its cycle).
     pub fn substep(&mut self, h: f64, x: f64, v: f64) -> DriveOutput {
-        let force = match self.mode {
+        if let Some(dt) = self.hardware.tick(h, x, v) {
+            let (x_seen, v_seen) = (self.hardware.measured_m, self.hardware.measured_m_per_s);
+            self.hardware.demand_n = self.demand_n(dt, x_seen, v_seen);
+        }
+        let force = self.hardware.motor_force_n(h, x, self.mode != Mode::Off);
+        self.elapsed_s += h;
+        DriveOutput { slide_force_n: force, table_velocity_rad_per_s: self.table_rad_per_s }
+    }
+
+    /// The force the drive's loops ask for, acting `h` seconds after they last did, the
+    /// slide seen at `x` moving at `v`.
+    fn demand_n(&mut self, h: f64, x: f64, v: f64) -> f64 {
+        match self.mode {
             Mode::Off => 0.0,
             // Motion's force, and the drive's own loop on motion's velocity set-point.
             Mode::Following { force_n, from_m_per_s } => {
@@ -256,9 +358,7 @@ impl SlideDrive {
                     self.track(next, (next - velocity_m_per_s) / h, v)
                 }
             }
-        };
-        self.elapsed_s += h;
-        DriveOutput { slide_force_n: force, table_velocity_rad_per_s: self.table_rad_per_s }
+        }
     }
 
     /// The held velocity, no faster than lets the slide stop at the hold limit at the hold's
@@ -295,5 +395,85 @@ impl SlideDrive {
     /// The drive is stopping the slide on its own (watchdog or commanded quick stop).
     pub fn quick_stopping(&self) -> bool {
         matches!(self.mode, Mode::QuickStop { .. })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const H: f64 = 5e-6;
+
+    /// A real drive's cycle (16 kHz), the defaults for the rest, then `set`.
+    fn config(set: &[&str]) -> CellConfig {
+        let overrides: Vec<String> =
+            ["plant.drive_cycle_s=62.5e-6"].iter().chain(set).map(|s| s.to_string()).collect();
+        CellConfig::from_toml_with_overrides("", &overrides).unwrap()
+    }
+
+    #[test]
+    fn the_drives_velocity_is_a_count_difference_over_its_cycle() {
+        // 1.23 mm/s read by 50 nm counts every 62.5 µs: steps of 0.8 mm/s, right on average.
+        let mut hw = DriveHardware::new(&config(&[]));
+        let (v, mut x, mut seen) = (1.23e-3, 0.0, Vec::new());
+        for _ in 0..200_000 {
+            x += v * H;
+            if hw.tick(H, x, v).is_some() {
+                seen.push(hw.measured_m_per_s);
+            }
+        }
+        let step = 50e-9 / 62.5e-6;
+        assert!(seen.iter().all(|s| (s / step - (s / step).round()).abs() < 1e-6), "not quantised");
+        let mean = seen[1..].iter().sum::<f64>() / (seen.len() - 1) as f64;
+        assert!((mean - v).abs() < 0.01 * v, "{mean}");
+        // One sample each 62.5 µs (12 or 13 sub-steps of 5 µs).
+        assert!((seen.len() as f64 - 200_000.0 * H / 62.5e-6).abs() <= 1.0, "{}", seen.len());
+    }
+
+    #[test]
+    fn the_current_follows_the_demand_through_its_lag_and_ripples() {
+        // 2 kHz: 1 − e⁻¹ of a step after 1/(2π·2000) = 79.6 µs. Ripple 2 % at a quarter pitch.
+        let mut hw = DriveHardware::new(&config(&["plant.drive_force_ripple_share=0.0"]));
+        hw.demand_n = 100.0;
+        let steps = (1.0 / (core::f64::consts::TAU * 2000.0) / H).round() as usize;
+        let mut force = 0.0;
+        for _ in 0..steps {
+            force = hw.motor_force_n(H, 0.0, true);
+        }
+        let t = steps as f64 * H;
+        let expected = 100.0 * (1.0 - (-core::f64::consts::TAU * 2000.0 * t).exp());
+        assert!((force - expected).abs() < 1e-9 && (force - 63.2).abs() < 0.5, "{force} vs {expected}");
+        assert_eq!(hw.motor_force_n(H, 0.0, false), 0.0, "torque off cuts the current at once");
+        let mut rippled = DriveHardware::new(&config(&["plant.drive_current_bandwidth_hz=0"]));
+        rippled.demand_n = 100.0;
+        assert!((rippled.motor_force_n(H, 0.03 / 4.0, true) - 102.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_loop_on_quantised_velocity_adds_a_counts_worth_of_noise() {
+        // Gain 1e4, the slide moving at the set-point: the loop's force is gain × the
+        // velocity's quantisation error, never more than 1e4 × 0.8 mm/s = 8 N.
+        let c = config(&["axes.slide_servo_gain_n_s_per_m=1e4", "plant.drive_force_ripple_share=0"]);
+        let mut drive = SlideDrive::new(&c);
+        let v = 1.23e-3;
+        let cmd = PlantInputs { slide_velocity_setpoint_m_per_s: v, ..PlantInputs::torque_on(0.0, 0.0) };
+        let (mut x, mut largest, mut sum_sq, mut n) = (0.0, 0.0f64, 0.0, 0);
+        for period in 0..200 {
+            drive.on_period(Some(&cmd), v);
+            for _ in 0..200 {
+                x += v * H;
+                let f = drive.substep(H, x, v).slide_force_n;
+                if period > 0 {
+                    (largest, sum_sq, n) = (largest.max(f.abs()), sum_sq + f * f, n + 1);
+                }
+            }
+        }
+        let rms = (sum_sq / n as f64).sqrt();
+        assert!(largest <= 8.0 + 1e-9 && rms > 1.0, "largest {largest} N, rms {rms} N");
+        let ideal = config(&["axes.slide_servo_gain_n_s_per_m=1e4", "plant.drive_cycle_s=0"]);
+        let mut drive = SlideDrive::new(&ideal);
+        drive.on_period(Some(&cmd), v);
+        drive.on_period(Some(&cmd), v);
+        assert!(drive.substep(H, x, v).slide_force_n.abs() < 1e-9, "an ideal drive sees no noise");
     }
 }

@@ -132,11 +132,15 @@ section! {
         /// (the paper's servo lets "the slider act as a very large free impact mass"). 0:
         /// motion's force alone, a free slide in the contact. The set-point is ramped through
         /// each period, as drives interpolate cyclic set-points. The planner's impact model
-        /// takes the loop in (`shared/models/src/servo_impact.rs`). At most half the true
-        /// slide mass per simulated sub-step (the simulator's explicit integration).
+        /// takes the loop in (`shared/models/src/servo_impact.rs`). The drive's loop acts on
+        /// its encoder's velocity at its own cycle (`plant.drive_cycle_s`): at most half the
+        /// slide mass per cycle (per simulated sub-step for an ideal drive), for the loop to
+        /// stay well damped; about 1e4 on a real drive (at 62.5 µs, the encoder's 0.8 mm/s
+        /// steps are 8 N of noise at that gain).
         slide_servo_gain_n_s_per_m: f64 = 0.0, "N·s/m",
-            real(Num(0.0), Derived("0.5 · slide mass · plant.substeps · cell.servo_rate_hz", |c| {
-                0.5 * c.true_slide_mass_kg() * c.plant.substeps as f64 * c.cell.servo_rate_hz
+            real(Num(0.0), Derived("0.5 · slide mass / max(plant.drive_cycle_s, sub-step)", |c| {
+                let substep_s = c.servo_period_s() / c.plant.substeps as f64;
+                0.5 * c.true_slide_mass_kg() / c.plant.drive_cycle_s.max(substep_s)
             }));
         /// Soft travel limit of the tip position (world x; the table axis is at 0), low end.
         slide_travel_min_m: f64 = -0.120, "m", real(Num(-1.0), Num(0.0));
@@ -342,6 +346,22 @@ section! {
         /// slide and takes torque off (until then it holds motion's last velocity set-point
         /// up to motion's hold limit, never the last force).
         watchdog_periods: u32 = 50, "periods", int(1, 100);
+        // A real drive's is 62.5 µs (16 kHz). Motion's loops and its contact measurement take
+        // the force as applied when commanded: behind a 2 kHz current loop a fast contact's
+        // velocity after reads 2 % high, and a retract overshoots its velocity by 10 %.
+        /// The slide drive's own cycle: its loops sample its encoder (the velocity a count
+        /// difference over the cycle) and hold their force demand this long, and the motor's
+        /// force follows through the current loop, with ripple (0: an ideal drive, acting every
+        /// sub-step on the true velocity, without lag or ripple).
+        drive_cycle_s: f64 = 0.0, "s", real(Num(0.0), Derived("1 / cell.servo_rate_hz", |c| c.servo_period_s()));
+        /// The drive's current loop: the motor's force follows the demand through a first-
+        /// order lag of this bandwidth (0: at once).
+        drive_current_bandwidth_hz: f64 = 2000.0, "Hz", real(Num(0.0), Num(1e6));
+        /// The motor's force ripple: the force varies by this share of itself with the
+        /// slide's position.
+        drive_force_ripple_share: f64 = 0.02, "", real(Num(0.0), Num(0.2));
+        /// The ripple's period along the slide's travel (the motor's pole pitch).
+        drive_ripple_pitch_m: f64 = 0.03, "m", real(Num(1e-3), Num(1.0));
         /// The drive's own quick-stop ramp (watchdog, or motion without feedback).
         drive_quick_stop_deceleration_m_per_s2: f64 = 100.0, "m/s²",
             real(Num(10.0), Of("axes.slide_max_acceleration_m_per_s2"));

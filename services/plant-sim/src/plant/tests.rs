@@ -1,8 +1,8 @@
 use super::*;
 use cell_shared::messages::GroundTruth;
 
-/// Defaults without scatter and with one friction law over an even table (so each test's
-/// numbers are exact), plus overrides.
+/// Defaults without scatter, with one friction law over an even table and an ideal drive
+/// (so each test's numbers are exact), plus overrides.
 fn config(set: &[&str]) -> CellConfig {
     let mut overrides: Vec<String> = [
         "plant.friction_scatter=0.0",
@@ -11,6 +11,7 @@ fn config(set: &[&str]) -> CellConfig {
         "plant.friction_lay_ratio=1.0",
         "plant.pressure_centre_share=0.0",
         "plant.static_friction_dwell_gain=0.0",
+        "plant.drive_cycle_s=0.0",
     ]
     .map(String::from)
     .to_vec();
