@@ -23,6 +23,10 @@ const PRIOR_STD_RAD: f64 = 0.2;
 /// How much the turn may change from one strike to the next (it depends on how long the
 /// edge keeps sliding, which differs with the strike's speed and the part's offset).
 const PROCESS_STD_RAD: f64 = 0.01;
+/// However well measured, a strike's turn differs from the next one's by about this much
+/// (the edge slides through a short strike's contact, not through a long one's; the
+/// friction under the part differs from place to place): the floor of an observation's error.
+const TURN_SCATTER_RAD: f64 = 0.05;
 /// A strike that moved the part less than this many measurement errors tells nothing of
 /// its direction.
 const MIN_TRAVEL_SIGMAS: f64 = 5.0;
@@ -69,7 +73,7 @@ impl StrikeDeflection {
         }
         // The turn the plan counted, plus what it missed by.
         let observed = planned_rad + missed_rad;
-        self.0.update(observed, (std_m / travel_m).max(1e-4));
+        self.0.update(observed, (std_m / travel_m).hypot(TURN_SCATTER_RAD));
     }
 }
 
