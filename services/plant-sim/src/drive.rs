@@ -15,8 +15,9 @@
 //!
 //! Like a real drive, its loops run at its own cycle (`plant.drive_cycle_s`, 16 kHz) on its
 //! encoder: the velocity they act on is the count difference over the cycle, quantised in
-//! steps of resolution/cycle (0.8 mm/s for 50 nm at 62.5 µs), and the force they ask for
-//! is held through the cycle. The motor's current follows it through the current loop (a
+//! steps of resolution/cycle (0.8 mm/s for 50 nm at 62.5 µs) and smoothed by the drive's
+//! velocity filter (`plant.drive_velocity_filter_hz`, first order), and the force they ask
+//! for is held through the cycle. The motor's current follows it through the current loop (a
 //! first-order lag of `plant.drive_current_bandwidth_hz`), and the motor's force ripples
 //! with its position, by `plant.drive_force_ripple_share` of the force over each
 //! `plant.drive_ripple_pitch_m`. A cycle of 0 is an ideal drive: its loops act at every
@@ -125,6 +126,8 @@ struct DriveHardware {
     force_n: f64,
     /// `2π·bandwidth` (0: no lag).
     current_rad_per_s: f64,
+    /// The velocity filter's share of a new count difference per cycle (1: none).
+    velocity_filter_share: f64,
     ripple_share: f64,
     ripple_rad_per_m: f64,
 }
@@ -143,6 +146,11 @@ impl DriveHardware {
             demand_n: 0.0,
             force_n: 0.0,
             current_rad_per_s: core::f64::consts::TAU * pl.drive_current_bandwidth_hz,
+            velocity_filter_share: if pl.drive_velocity_filter_hz > 0.0 {
+                -(-core::f64::consts::TAU * pl.drive_velocity_filter_hz * pl.drive_cycle_s).exp_m1()
+            } else {
+                1.0
+            },
             ripple_share: if pl.drive_cycle_s > 0.0 { pl.drive_force_ripple_share } else { 0.0 },
             ripple_rad_per_m: core::f64::consts::TAU / pl.drive_ripple_pitch_m,
         }
@@ -164,7 +172,8 @@ impl DriveHardware {
         let moved = counts - self.last_counts.unwrap_or(counts);
         self.last_counts = Some(counts);
         self.measured_m = counts as f64 * self.encoder_resolution_m;
-        self.measured_m_per_s = moved as f64 * self.encoder_resolution_m / self.cycle_s;
+        let count_velocity = moved as f64 * self.encoder_resolution_m / self.cycle_s;
+        self.measured_m_per_s += (count_velocity - self.measured_m_per_s) * self.velocity_filter_share;
         Some(self.cycle_s)
     }
 
@@ -414,7 +423,7 @@ mod tests {
     #[test]
     fn the_drives_velocity_is_a_count_difference_over_its_cycle() {
         // 1.23 mm/s read by 50 nm counts every 62.5 µs: steps of 0.8 mm/s, right on average.
-        let mut hw = DriveHardware::new(&config(&[]));
+        let mut hw = DriveHardware::new(&config(&["plant.drive_velocity_filter_hz=0"]));
         let (v, mut x, mut seen) = (1.23e-3, 0.0, Vec::new());
         for _ in 0..200_000 {
             x += v * H;
@@ -449,12 +458,10 @@ mod tests {
         assert!((rippled.motor_force_n(H, 0.03 / 4.0, true) - 102.0).abs() < 1e-9);
     }
 
-    #[test]
-    fn the_loop_on_quantised_velocity_adds_a_counts_worth_of_noise() {
-        // Gain 1e4, the slide moving at the set-point: the loop's force is gain × the
-        // velocity's quantisation error, never more than 1e4 × 0.8 mm/s = 8 N.
-        let c = config(&["axes.slide_servo_gain_n_s_per_m=1e4", "plant.drive_force_ripple_share=0"]);
-        let mut drive = SlideDrive::new(&c);
+    /// The loop's force on a slide moving at its set-point of 1.23 mm/s for 0.2 s at gain
+    /// 1e4 on `c`'s drive: the largest and the RMS (after the first period).
+    fn loop_noise_n(c: &CellConfig) -> (f64, f64) {
+        let mut drive = SlideDrive::new(c);
         let v = 1.23e-3;
         let cmd = PlantInputs { slide_velocity_setpoint_m_per_s: v, ..PlantInputs::torque_on(0.0, 0.0) };
         let (mut x, mut largest, mut sum_sq, mut n) = (0.0, 0.0f64, 0.0, 0);
@@ -468,12 +475,21 @@ mod tests {
                 }
             }
         }
-        let rms = (sum_sq / n as f64).sqrt();
-        assert!(largest <= 8.0 + 1e-9 && rms > 1.0, "largest {largest} N, rms {rms} N");
-        let ideal = config(&["axes.slide_servo_gain_n_s_per_m=1e4", "plant.drive_cycle_s=0"]);
-        let mut drive = SlideDrive::new(&ideal);
-        drive.on_period(Some(&cmd), v);
-        drive.on_period(Some(&cmd), v);
-        assert!(drive.substep(H, x, v).slide_force_n.abs() < 1e-9, "an ideal drive sees no noise");
+        (largest, (sum_sq / n as f64).sqrt())
+    }
+
+    #[test]
+    fn the_loop_on_quantised_velocity_adds_a_counts_worth_of_noise() {
+        // Unfiltered, the loop's force is gain × the velocity's quantisation error: never
+        // more than 1e4 × 0.8 mm/s = 8 N. The 1 kHz filter passes sqrt(α/(2 − α)) of white
+        // noise, α = 1 − exp(−2π·1000·62.5 µs) = 0.325: 0.44 of it.
+        let set = ["axes.slide_servo_gain_n_s_per_m=1e4", "plant.drive_force_ripple_share=0"];
+        let (largest, raw) =
+            loop_noise_n(&config(&[&set[..], &["plant.drive_velocity_filter_hz=0"]].concat()));
+        assert!(largest <= 8.0 + 1e-9 && raw > 1.0, "largest {largest} N, rms {raw} N");
+        let (_, filtered) = loop_noise_n(&config(&set));
+        assert!(filtered < 0.7 * raw && filtered > 0.1 * raw, "filtered {filtered} N against {raw} N");
+        let (largest, _) = loop_noise_n(&config(&[&set[..], &["plant.drive_cycle_s=0"]].concat()));
+        assert!(largest < 1e-9, "an ideal drive sees no noise: {largest} N");
     }
 }

@@ -354,6 +354,9 @@ section! {
         /// force follows through the current loop, with ripple (0: an ideal drive, acting every
         /// sub-step on the true velocity, without lag or ripple).
         drive_cycle_s: f64 = 0.0, "s", real(Num(0.0), Derived("1 / cell.servo_rate_hz", |c| c.servo_period_s()));
+        /// The drive's velocity filter: its loops act on the count difference through a
+        /// first-order low-pass of this corner (0: unfiltered).
+        drive_velocity_filter_hz: f64 = 1000.0, "Hz", real(Num(0.0), Num(1e6));
         /// The drive's current loop: the motor's force follows the demand through a first-
         /// order lag of this bandwidth (0: at once).
         drive_current_bandwidth_hz: f64 = 2000.0, "Hz", real(Num(0.0), Num(1e6));
