@@ -333,7 +333,8 @@ impl Envelope {
         let pressure = self.pressure_centre_share * rng.uniform();
         let dwell = self.static_friction_dwell_gain * rng.uniform();
         let bearings = (1.0 + signed(rng, self.bearing_error), 1.0 + signed(rng, self.bearing_error));
-        let drive = (uniform(rng, self.drive_current_bandwidth_hz), self.drive_force_ripple_share * rng.uniform());
+        let drive =
+            (uniform(rng, self.drive_current_bandwidth_hz), self.drive_force_ripple_share * rng.uniform());
         p.tip_friction = if on(Effect::TipFriction) { tip_friction } else { 0.0 };
         p.tip_radius_m = if on(Effect::Hertz) && !pad { tip_radius_m } else { 0.0 };
         (p.friction_map_variation, p.friction_lay_ratio, p.friction_lay_angle_rad) =
@@ -347,8 +348,11 @@ impl Envelope {
             p.drive_cycle_s = 0.0;
         }
         let (friction_n, viscous) = (c.motion.slide_friction_n, c.motion.slide_viscous_n_s_per_m);
-        (p.slide_friction_n, p.slide_viscous_n_s_per_m) =
-            if on(Effect::Bearings) { (friction_n * bearings.0, viscous * bearings.1) } else { (friction_n, viscous) };
+        (p.slide_friction_n, p.slide_viscous_n_s_per_m) = if on(Effect::Bearings) {
+            (friction_n * bearings.0, viscous * bearings.1)
+        } else {
+            (friction_n, viscous)
+        };
     }
 
     /// What `describe` says of the tip, the surface and the bearings, and what is left out.
@@ -361,7 +365,11 @@ impl Envelope {
             format!(" Left out of the truth (--without): {}.", names.join(", "))
         };
         format!(
-            " The tip's friction on the part's edge {}–{}; the tip a ball of {}–{} mm ({:.0} % a compliant pad) in a              Hertzian contact of E* {}–{} GPa, the drawn ε at {}–{} mm/s; the table's friction map ±0–{:.0} %, its lay              {}–{} at any angle, the part's pressure centre 0–{} R off its centre, static friction +0–{:.0} % per e-fold              of rest; the slide's bearings ±{:.0} % off motion's feed-forward; a real drive (a {} µs cycle on its \
+            " The tip's friction on the part's edge {}–{}; the tip a ball of {}–{} mm ({:.0} % a compliant pad) \
+             in a Hertzian contact of E* {}–{} GPa, the drawn ε at {}–{} mm/s; the table's friction map ±0–{:.0} \
+             %, its lay {}–{} at any angle, the part's pressure centre 0–{} R off its centre, static friction \
+             +0–{:.0} % per e-fold of rest; the slide's bearings ±{:.0} % off motion's feed-forward; a real drive \
+             (a {} µs cycle on its \
              encoder, a current loop of {}–{} kHz, force ripple 0–{:.0} %).{left_out}",
             round(self.tip_friction.0),
             round(self.tip_friction.1),

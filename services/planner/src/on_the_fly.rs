@@ -51,8 +51,12 @@ impl FlyingStrike {
         } else {
             uncompensated(r.model, omega, r.part_m, velocity_for)
         };
-        let geometry =
-            StrikeGeometry::for_direction(d, r.part_radius_m, omega, aim.direction_offset_rad - r.deflection_rad);
+        let geometry = StrikeGeometry::for_direction(
+            d,
+            r.part_radius_m,
+            omega,
+            aim.direction_offset_rad - r.deflection_rad,
+        );
         Self {
             slide_velocity_m_per_s: slide_velocity(r, aim.requested_distance_m, &geometry).0,
             geometry,

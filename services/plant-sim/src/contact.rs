@@ -42,7 +42,12 @@ impl ContactLaw {
 
     /// A Hertzian contact between two masses whose normalised damping is `beta` at
     /// `reference_speed_m_per_s`.
-    pub fn hertz(stiffness_n_per_m1_5: f64, reduced_mass_kg: f64, beta: f64, reference_speed_m_per_s: f64) -> Self {
+    pub fn hertz(
+        stiffness_n_per_m1_5: f64,
+        reduced_mass_kg: f64,
+        beta: f64,
+        reference_speed_m_per_s: f64,
+    ) -> Self {
         let eta = beta * stiffness_n_per_m1_5.powf(0.6) * reduced_mass_kg.powf(0.4)
             / reference_speed_m_per_s.powf(0.2);
         Self { form: ContactForm::Hertz, stiffness: stiffness_n_per_m1_5, damping: eta }
@@ -197,7 +202,10 @@ mod tests {
         for v in [0.01, 0.05, 0.2] {
             let (e, t) = impact(&law, 0.7, v);
             let expected = HERTZ_DURATION_FACTOR * (0.7 / k).powf(0.4) * v.powf(-0.2);
-            assert!((e - 1.0).abs() < 1e-4 && (t - expected).abs() < 1e-3 * expected, "v {v}: {t} vs {expected}");
+            assert!(
+                (e - 1.0).abs() < 1e-4 && (t - expected).abs() < 1e-3 * expected,
+                "v {v}: {t} vs {expected}"
+            );
         }
     }
 

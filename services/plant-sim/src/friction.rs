@@ -91,7 +91,8 @@ impl Patch {
                 continue;
             }
             let weight_here = share * (1.0 + local_friction.pressure_per_m.dot(rho));
-            let f = local_friction.unit_force(*rho, local) * (law.mu(speed) * weight_here) - local * viscous_share;
+            let f = local_friction.unit_force(*rho, local) * (law.mu(speed) * weight_here)
+                - local * viscous_share;
             force += f;
             torque += rho.x * f.y - rho.y * f.x;
         }
@@ -115,7 +116,8 @@ mod tests {
     #[test]
     fn pure_slide_is_coulomb() {
         let patch = Patch::new(0.03, 8, 16);
-        let (f, t) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0, &LocalFriction::UNIFORM);
+        let (f, t) =
+            patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0, &LocalFriction::UNIFORM);
         assert!((f.x + 1.4).abs() < 1e-9 && f.y.abs() < 1e-9 && t.abs() < 1e-9, "{f:?} {t}");
     }
 
@@ -132,8 +134,10 @@ mod tests {
     fn spin_reduces_the_sliding_force() {
         // Contensou effect: spinning fast, the friction against sliding nearly vanishes.
         let patch = Patch::new(0.03, 8, 16);
-        let (slow, _) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0, &LocalFriction::UNIFORM);
-        let (fast, _) = patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 100.0, &LocalFriction::UNIFORM);
+        let (slow, _) =
+            patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 0.0, &LocalFriction::UNIFORM);
+        let (fast, _) =
+            patch.force_and_torque(&law(), 10.0, Vector2::new(0.1, 0.0), 100.0, &LocalFriction::UNIFORM);
         assert!(fast.norm() < 0.25 * slow.norm(), "{} vs {}", fast.norm(), slow.norm());
     }
 

@@ -87,7 +87,9 @@ mod tests {
             viscous_n_s_per_m: 0.0,
         };
         let patch = Patch::new(R, 48, 96);
-        let at = |spin: f64| patch.force_and_torque(&law, N, Vector2::new(1e-3, 0.0), spin, &LocalFriction::UNIFORM);
+        let at = |spin: f64| {
+            patch.force_and_torque(&law, N, Vector2::new(1e-3, 0.0), spin, &LocalFriction::UNIFORM)
+        };
         let (mut lo, mut hi) = (0.0, 10.0);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);

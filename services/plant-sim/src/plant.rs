@@ -265,7 +265,9 @@ impl Plant {
 
     /// Static friction where the part rests now, aged by its rest.
     fn resting_mu_static(&self) -> f64 {
-        self.friction.mu_static * self.rest_map * self.surface.dwell_factor(self.elapsed_s - self.rest_started_s)
+        self.friction.mu_static
+            * self.rest_map
+            * self.surface.dwell_factor(self.elapsed_s - self.rest_started_s)
     }
 
     /// Gives the part a body: its mass and radius, and what follows from them (inertia of a
@@ -337,7 +339,8 @@ impl Plant {
     /// (or the turning table, the part stuck to it) can add; friction on the slide only
     /// slows it. Twice that, for the sub-steps' discretisation.
     fn tip_may_reach_part_within(&self, duration_s: f64) -> bool {
-        let gap_m = (self.part_position_m - self.tip_centre_m()).norm() - self.p.part_radius_m - self.p.tip.radius_m;
+        let gap_m =
+            (self.part_position_m - self.tip_centre_m()).norm() - self.p.part_radius_m - self.p.tip.radius_m;
         let r_m = self.part_position_m.norm();
         let rate = self.table_rate_rad_per_s.abs();
         let slip_bound = self.part_velocity_m_per_s.norm()
@@ -400,10 +403,12 @@ impl Plant {
         }
         // The edge's point in contact, from the part's centre, and how it slides on the tip.
         let arm = -normal * self.p.part_radius_m;
-        let edge_velocity = self.part_velocity_m_per_s + Vector2::new(-arm.y, arm.x) * self.part_spin_rad_per_s;
+        let edge_velocity =
+            self.part_velocity_m_per_s + Vector2::new(-arm.y, arm.x) * self.part_spin_rad_per_s;
         let slip = edge_velocity - tip_velocity;
         let sliding = slip - normal * slip.dot(&normal);
-        let friction = -sliding * (self.p.tip_friction * force / sliding.norm().max(self.tip_stick_band(force, h)));
+        let friction =
+            -sliding * (self.p.tip_friction * force / sliding.norm().max(self.tip_stick_band(force, h)));
         let torque = arm.x * friction.y - arm.y * friction.x;
         (normal * force + friction, torque)
     }
@@ -623,13 +628,7 @@ impl Plant {
         let weight = self.p.part_mass_kg * GRAVITY_M_PER_S2;
         let force_needed = surface_accel * self.p.part_mass_kg - contact_on_part;
         let torque_needed = self.p.part_inertia_kg_m2 * table_accel - contact_torque;
-        limit_surface::holds(
-            force_needed.norm(),
-            torque_needed,
-            mu_static,
-            weight,
-            self.p.part_radius_m,
-        )
+        limit_surface::holds(force_needed.norm(), torque_needed, mu_static, weight, self.p.part_radius_m)
     }
 
     fn in_contact_recently(&self) -> bool {

@@ -89,7 +89,8 @@ impl LocalFriction {
         let (u_along, u_across) = (slip.dot(&self.lay), self.lay.perp(&slip));
         let scaled = (self.along * u_along).hypot(self.across * u_across);
         let across_dir = Vector2::new(-self.lay.y, self.lay.x);
-        -(self.lay * (self.along * self.along * u_along) + across_dir * (self.across * self.across * u_across))
+        -(self.lay * (self.along * self.along * u_along)
+            + across_dir * (self.across * self.across * u_across))
             * (map / scaled)
     }
 }
@@ -134,7 +135,13 @@ impl Surface {
 
     /// The friction's setting for a part of `radius_m` at `centre_m` (world) turned by
     /// `part_rad`, on the table turned by `table_rad`.
-    pub fn local(&self, centre_m: Vector2<f64>, radius_m: f64, part_rad: f64, table_rad: f64) -> LocalFriction {
+    pub fn local(
+        &self,
+        centre_m: Vector2<f64>,
+        radius_m: f64,
+        part_rad: f64,
+        table_rad: f64,
+    ) -> LocalFriction {
         let turn = |v: Vector2<f64>, rad: f64| {
             let (s, c) = rad.sin_cos();
             Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
@@ -192,7 +199,11 @@ mod tests {
     fn across_the_lay_friction_is_higher_by_the_ratio() {
         // Ratio 1.3 along x: μ/√1.3 along, μ·√1.3 across, and an oblique slip is pushed
         // toward the lay (the force leans off the slip's line).
-        let s = surface(&["plant.friction_lay_ratio=1.3", "plant.friction_lay_angle_rad=0.0", "plant.friction_map_variation=0.0"]);
+        let s = surface(&[
+            "plant.friction_lay_ratio=1.3",
+            "plant.friction_lay_angle_rad=0.0",
+            "plant.friction_map_variation=0.0",
+        ]);
         let local = s.local(Vector2::zeros(), 0.03, 0.0, 0.0);
         let along = local.unit_force(Vector2::zeros(), Vector2::new(1.0, 0.0));
         let across = local.unit_force(Vector2::zeros(), Vector2::new(0.0, 1.0));
@@ -209,7 +220,11 @@ mod tests {
     #[test]
     fn a_pressure_centre_off_the_centre_gives_a_sliding_part_a_torque_mu_n_e() {
         // e = 0.1 R across the slide: torque μ·N·e about the centre (sign: e × F).
-        let s = surface(&["plant.pressure_centre_share=0.1", "plant.friction_map_variation=0.0", "plant.friction_lay_ratio=1.0"]);
+        let s = surface(&[
+            "plant.pressure_centre_share=0.1",
+            "plant.friction_map_variation=0.0",
+            "plant.friction_lay_ratio=1.0",
+        ]);
         let (r, n, mu) = (0.03, 10.0, 0.2);
         let mut local = s.local(Vector2::zeros(), r, 0.0, 0.0);
         local.pressure_per_m = Vector2::new(0.0, 4.0 * 0.1 / r); // e along +y
@@ -222,7 +237,8 @@ mod tests {
 
     #[test]
     fn static_friction_grows_with_the_log_of_the_rest() {
-        let s = surface(&["plant.static_friction_dwell_gain=0.02", "plant.static_friction_dwell_time_s=0.01"]);
+        let s =
+            surface(&["plant.static_friction_dwell_gain=0.02", "plant.static_friction_dwell_time_s=0.01"]);
         assert_eq!(s.dwell_factor(0.0), 1.0);
         let (a, b) = (s.dwell_factor(1.0), s.dwell_factor(10.0));
         assert!((a - (1.0 + 0.02 * 101f64.ln())).abs() < 1e-12, "{a}");

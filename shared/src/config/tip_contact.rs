@@ -43,7 +43,11 @@ impl TrueTip {
     pub fn contact_with(&self, part_radius_m: f64) -> TrueTipContact {
         if self.radius_m > 0.0 {
             TrueTipContact::Ball {
-                stiffness_n_per_m1_5: hertz_stiffness_n_per_m1_5(self.modulus_pa, self.radius_m, part_radius_m),
+                stiffness_n_per_m1_5: hertz_stiffness_n_per_m1_5(
+                    self.modulus_pa,
+                    self.radius_m,
+                    part_radius_m,
+                ),
             }
         } else {
             TrueTipContact::Pad { stiffness_n_per_m: self.pad_stiffness_n_per_m }
@@ -58,7 +62,9 @@ impl TrueTipContact {
     pub fn shortest_duration_s(&self, reduced_mass_kg: f64, max_speed_m_per_s: f64) -> f64 {
         let m = reduced_mass_kg;
         match *self {
-            TrueTipContact::Pad { stiffness_n_per_m } => core::f64::consts::PI * (m / stiffness_n_per_m).sqrt(),
+            TrueTipContact::Pad { stiffness_n_per_m } => {
+                core::f64::consts::PI * (m / stiffness_n_per_m).sqrt()
+            }
             TrueTipContact::Ball { stiffness_n_per_m1_5 } => {
                 HERTZ_DURATION_FACTOR * (m / stiffness_n_per_m1_5).powf(0.4) * max_speed_m_per_s.powf(-0.2)
             }
