@@ -56,8 +56,9 @@ impl ScalarKalman {
     }
 }
 
-/// How far the impact's priors may be off (one standard deviation, relative): a part's
-/// mass to ±30 %, its restitution to ±50 %.
+/// How far the impact's priors may be off (one standard deviation, relative): 30 % each, a
+/// part's mass and its restitution (a uniform error of ±50 % has a standard deviation of
+/// 29 %).
 const PART_MASS_PRIOR_STD: f64 = 0.3;
 const RESTITUTION_PRIOR_STD: f64 = 0.3;
 
