@@ -53,7 +53,7 @@ pub struct Placement {
 }
 
 /// `v` turned by the angle whose sine and cosine are `turn`.
-fn rotated(v: Vector2<f64>, (s, c): (f64, f64)) -> Vector2<f64> {
+pub(crate) fn rotated(v: Vector2<f64>, (s, c): (f64, f64)) -> Vector2<f64> {
     Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }
 

@@ -22,6 +22,7 @@ use core::f64::consts::TAU;
 use cell_shared::config::CellConfig;
 use nalgebra::Vector2;
 
+use crate::plant::rotated;
 use crate::rng::Rng;
 
 /// Plane waves of the friction map.
@@ -142,10 +143,7 @@ impl Surface {
         part_rad: f64,
         table_rad: f64,
     ) -> LocalFriction {
-        let turn = |v: Vector2<f64>, rad: f64| {
-            let (s, c) = rad.sin_cos();
-            Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
-        };
+        let turn = |v: Vector2<f64>, rad: f64| rotated(v, rad.sin_cos());
         let (scale, gradient_table) = self.map(turn(centre_m, -table_rad));
         let lay_rad = self.lay_rad + table_rad;
         LocalFriction {
