@@ -5,7 +5,7 @@
 use cell_lab::{start_request, truth_as_believed, ClosedLoop, Lab};
 use cell_models::contact_travel::strike_travel_m;
 use cell_models::strike_model::StrikeModel;
-use cell_shared::config::CellConfig;
+use cell_shared::config::{BeliefUncertainty, CellConfig};
 use cell_shared::messages::{AxisState, CycleEvent, CycleEventKind, ImpulseCommand, ImpulseReport};
 use planner::identify::{predicted_ratio, Identifier, StrikeObservation};
 
@@ -93,7 +93,11 @@ fn the_friction_identified_from_a_slow_strike_is_the_plants() {
             travel_m,
             travel_std_m: 1e-8,
         };
-        let mut id = Identifier::new(&truth, c.axes.slide_encoder_resolution_m / c.servo_period_s());
+        let mut id = Identifier::new(
+            &truth,
+            &BeliefUncertainty::of(&c),
+            c.axes.slide_encoder_resolution_m / c.servo_period_s(),
+        );
         for _ in 0..30 {
             id.observe(&truth, &o);
         }
@@ -227,7 +231,11 @@ fn a_slide_its_drive_holds_strikes_harder_and_is_identified_heavier() {
         [(0.8, 0.85, 0.05), (0.6, 0.85, 0.2), (1.0, 0.85, 0.2), (0.8, 0.7, 0.2)]
     {
         let prior = StrikeModel { part_mass_kg: part_kg, restitution, ..truth };
-        let mut id = Identifier::new(&prior, c.axes.slide_encoder_resolution_m / c.servo_period_s());
+        let mut id = Identifier::new(
+            &prior,
+            &BeliefUncertainty::of(&c),
+            c.axes.slide_encoder_resolution_m / c.servo_period_s(),
+        );
         for o in observations.iter().cycle().take(12) {
             id.observe(&prior, o);
         }
@@ -252,7 +260,11 @@ fn a_slide_its_drive_holds_strikes_harder_and_is_identified_heavier() {
         }
     }
     // Believing a free slide, the same strikes read as a part 23 % heavier than it is.
-    let mut id = Identifier::new(&free, c.axes.slide_encoder_resolution_m / c.servo_period_s());
+    let mut id = Identifier::new(
+        &free,
+        &BeliefUncertainty::of(&c),
+        c.axes.slide_encoder_resolution_m / c.servo_period_s(),
+    );
     for o in observations.iter().cycle().take(12) {
         id.observe(&free, o);
     }

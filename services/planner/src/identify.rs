@@ -34,6 +34,7 @@ use nalgebra::{Matrix2, Vector2};
 
 use cell_models::contact_travel::StrikeContact;
 use cell_models::strike_model::StrikeModel;
+use cell_shared::config::BeliefUncertainty;
 
 /// One scalar parameter's estimate.
 #[derive(Debug, Clone, Copy)]
@@ -55,12 +56,6 @@ impl ScalarKalman {
         self.variance *= 1.0 - gain;
     }
 }
-
-/// How far the impact's priors may be off (one standard deviation, relative): 30 % each, a
-/// part's mass and its restitution (a uniform error of ±50 % has a standard deviation of
-/// 29 %).
-const PART_MASS_PRIOR_STD: f64 = 0.3;
-const RESTITUTION_PRIOR_STD: f64 = 0.3;
 
 /// What a strike did, as measured.
 #[derive(Debug, Clone, Copy)]
@@ -130,24 +125,32 @@ pub struct Identifier {
     pub friction_scale: ScalarKalman,
     pub impact: ImpactEstimate,
     velocity_resolution_m_per_s: f64,
+    /// The contact stiffness's uncertainty (of its log): the part's travel through the
+    /// contact is uncertain by half of it (the contact lasts ∝ 1/√k).
+    contact_stiffness_log_std: f64,
 }
 
 impl Identifier {
-    /// Starts from the configured model; `velocity_resolution_m_per_s` is one encoder count
-    /// per servo period.
-    pub fn new(prior: &StrikeModel, velocity_resolution_m_per_s: f64) -> Self {
+    /// Starts from the configured model, as uncertain as configured;
+    /// `velocity_resolution_m_per_s` is one encoder count per servo period.
+    pub fn new(
+        prior: &StrikeModel,
+        uncertainty: &BeliefUncertainty,
+        velocity_resolution_m_per_s: f64,
+    ) -> Self {
         let rho = prior.part_mass_kg / prior.slide_mass_kg;
         let eps = prior.restitution;
-        let (rho_std, eps_std) = (PART_MASS_PRIOR_STD * rho, RESTITUTION_PRIOR_STD * eps);
+        let (rho_std, eps_std) = (uncertainty.part_mass * rho, uncertainty.restitution * eps);
         Self {
-            // Prior: ±30 % on friction; drift 1 % per strike.
-            friction_scale: ScalarKalman::new(1.0, 0.3, 0.01),
+            // Drift 1 % per strike.
+            friction_scale: ScalarKalman::new(1.0, uncertainty.friction, 0.01),
             impact: ImpactEstimate {
                 value: Vector2::new(rho, eps),
                 covariance: Matrix2::new(rho_std * rho_std, 0.0, 0.0, eps_std * eps_std),
                 process: Matrix2::new((0.01 * rho).powi(2), 0.0, 0.0, (0.01 * eps).powi(2)),
             },
             velocity_resolution_m_per_s,
+            contact_stiffness_log_std: uncertainty.contact_stiffness_log,
         }
     }
 
@@ -189,7 +192,8 @@ impl Identifier {
         let vp = current.part_velocity_from_slide(vb);
         let contact = StrikeContact::of(&current);
         // What friction alone did: the travel after the contact, from the speed it left.
-        let slide_m = o.travel_m - contact.travel_m(vp);
+        let contact_m = contact.travel_m(vp);
+        let slide_m = o.travel_m - contact_m;
         if slide_m > 0.0 {
             // Scale of the prior friction curve that slides the part exactly that far
             // (distance ∝ 1/scale for Coulomb friction; near enough with the rest).
@@ -197,7 +201,8 @@ impl Identifier {
             let scale_obs = self.friction_scale.value.clamp(0.2, 5.0) * predicted_m / slide_m;
             // Relative error: the travel's, and twice the part speed's (the travel goes with
             // its square).
-            let relative = ((o.travel_std_m / slide_m).powi(2) + (2.0 * k_relative_std).powi(2)).sqrt();
+            let travel_std_m = o.travel_std_m.hypot(0.5 * self.contact_stiffness_log_std * contact_m);
+            let relative = ((travel_std_m / slide_m).powi(2) + (2.0 * k_relative_std).powi(2)).sqrt();
             if scale_obs.is_finite() {
                 self.friction_scale.update(scale_obs, (scale_obs * relative).max(0.005));
             }
@@ -211,6 +216,10 @@ mod tests {
     use cell_models::contact_travel::strike_travel_m;
     use cell_models::fixtures::model;
 
+    /// The defaults' uncertainties.
+    const UNCERTAINTY: BeliefUncertainty =
+        BeliefUncertainty { friction: 0.3, restitution: 0.3, part_mass: 0.3, contact_stiffness_log: 1.0 };
+
     #[test]
     fn recovers_restitution_and_slide_mass_from_the_paper_impact() {
         // 139 µm/ms before, 104 after, part 222: ε = (222 − 104)/139 = 0.849 and the slide's
@@ -223,7 +232,7 @@ mod tests {
         // The identifier's ε observation from the same two slide velocities agrees.
         let mut prior = model();
         prior.slide_mass_kg = slide_mass;
-        let mut id = Identifier::new(&prior, 5e-5);
+        let mut id = Identifier::new(&prior, &UNCERTAINTY, 5e-5);
         for _ in 0..20 {
             id.observe(
                 &prior,
@@ -245,7 +254,7 @@ mod tests {
         let mut truth = prior;
         truth.friction_kinetic *= 1.3;
         truth.friction_static *= 1.3;
-        let mut id = Identifier::new(&prior, 5e-5);
+        let mut id = Identifier::new(&prior, &UNCERTAINTY, 5e-5);
         for &vb in &[0.0833, 0.0833, 0.03] {
             let vp = truth.part_velocity_from_slide(vb);
             let va = vb * (prior.slide_mass_kg - prior.restitution * prior.part_mass_kg)
@@ -287,11 +296,29 @@ mod tests {
         let o = observed(&truth, 2.0e-3);
         let vp = truth.part_velocity_from_slide(2.0e-3);
         assert!((truth.slide_distance_stribeck(vp) / o.travel_m - 0.891).abs() < 0.001);
-        let mut id = Identifier::new(&truth, 5e-5);
+        let mut id = Identifier::new(&truth, &UNCERTAINTY, 5e-5);
         for _ in 0..20 {
             id.observe(&truth, &o);
         }
         assert!((id.friction_scale.value - 1.0).abs() < 1e-3, "{}", id.friction_scale.value);
+    }
+
+    #[test]
+    fn an_uncertain_contact_stiffness_weighs_the_slowest_strikes_less() {
+        // At 120 mm/min the contact's 0.45 µm is 11 % of the travel: with the stiffness
+        // uncertain by a factor e (half that on the contact's travel, 0.22 µm beside the fit's
+        // 0.1 µm) the strike's friction observation weighs less, the posterior stays wider
+        // (0.176 against 0.167: the slow strike's velocity ratio is the larger error).
+        let truth = model();
+        let o = observed(&truth, 2.0e-3);
+        let posterior_std = |contact_stiffness_log: f64| {
+            let mut id =
+                Identifier::new(&truth, &BeliefUncertainty { contact_stiffness_log, ..UNCERTAINTY }, 5e-5);
+            id.observe(&truth, &o);
+            id.friction_scale.variance.sqrt()
+        };
+        let (known, uncertain) = (posterior_std(0.0), posterior_std(1.0));
+        assert!(uncertain > 1.04 * known, "{known} {uncertain}");
     }
 
     #[test]
@@ -305,7 +332,7 @@ mod tests {
             friction_static: prior.friction_static * 1.5,
             ..prior
         };
-        let mut id = Identifier::new(&prior, 5e-5);
+        let mut id = Identifier::new(&prior, &UNCERTAINTY, 5e-5);
         for vb in [0.0833, 0.05, 0.02] {
             id.observe(&prior, &observed(&truth, vb));
         }

@@ -4,6 +4,7 @@
 //! Unknown keys are refused, and every value is range-checked by [`CellConfig::validate`]
 //! before anything starts.
 
+mod belief;
 mod docs;
 mod file;
 mod keys;
@@ -12,6 +13,7 @@ mod tip_contact;
 
 use serde::{Deserialize, Serialize};
 
+pub use belief::{BeliefUncertainty, BOUND_SIGMAS};
 pub use docs::{documented_toml, readme_key_table};
 pub use file::{cap_text, read_regular_file, read_regular_text, CONFIG_MAX_BYTES};
 pub use keys::{key, keys, Bound, Key, Range, Value};

@@ -477,6 +477,23 @@ section! {
         /// The planner's model of the tip/part contact stiffness: with the masses and the
         /// restitution, how long a contact lasts and how far the part moves meanwhile.
         contact_stiffness_n_per_m: f64 = 5.0e7, "N/m", real(Num(1e4), Num(1e10));
+        // A uniform error of ±50 % has a standard deviation of 29 %.
+        /// How far the friction belief (`friction_kinetic`, `friction_static`) may be off:
+        /// one standard deviation, as a share of it. The identification starts from it;
+        /// motion allows for three of them above the belief when it judges whether a struck
+        /// part keeps ahead of a coasting slide.
+        friction_uncertainty: f64 = 0.3, "", real(Num(0.0), Num(1.0));
+        /// How far `restitution` may be off: one standard deviation, as a share of it (the
+        /// identification's prior; motion allows for as much below it as above friction).
+        restitution_uncertainty: f64 = 0.3, "", real(Num(0.0), Num(1.0));
+        /// How far `part.mass_kg` may be off: one standard deviation, as a share of it (the
+        /// identification's prior).
+        part_mass_uncertainty: f64 = 0.3, "", real(Num(0.0), Num(1.0));
+        /// How far `contact_stiffness_n_per_m` may be off: one standard deviation of its
+        /// natural logarithm (1: a factor of e either way; a ball tip's Hertzian stiffness
+        /// grows with the impact). The part's travel while the contact lasts, which the
+        /// friction's identification takes off each strike's travel, is that uncertain.
+        contact_stiffness_uncertainty: f64 = 1.0, "", real(Num(0.0), Num(5.0));
         /// Largest RMS residual of the runout fit that still counts as a measurement.
         max_fit_residual_m: f64 = 2.0e-6, "m", real(Num(1e-9), Num(1e-3));
         /// Time to wait after a strike for the part to come to rest before measuring.

@@ -50,13 +50,6 @@ const MIN_FOLLOW_COUNTS_PER_PERIOD: f64 = 1.0;
 /// fast strike's brake reverses the slide under forces far above the friction).
 const FRICTION_ERROR_FRACTION: f64 = 0.05;
 
-/// The part's friction slows it at most this much (μk 0.35, the top of the part envelope,
-/// times g)...
-const PART_DECELERATION_MAX_M_PER_S2: f64 = 0.35 * 9.81;
-/// ...and it leaves the slide at least this fraction of the strike velocity faster (ε at the
-/// envelope's bottom).
-const RESTITUTION_MIN: f64 = 0.5;
-
 /// What the detector needs to know of the axis, derived once from the configuration.
 #[derive(Debug, Clone, Copy)]
 pub struct DetectorSettings {
@@ -68,6 +61,10 @@ pub struct DetectorSettings {
     pub slide_mass_kg: f64,
     /// The bearings' believed Coulomb friction.
     pub slide_friction_n: f64,
+    /// The worst part the beliefs allow for: the most its friction slows it, the least
+    /// restitution it leaves the tip with.
+    pub part_deceleration_max_m_per_s2: f64,
+    pub restitution_min: f64,
 }
 
 impl DetectorSettings {
@@ -79,6 +76,8 @@ impl DetectorSettings {
             period_s,
             slide_mass_kg: config.axes.slide_mass_kg,
             slide_friction_n: config.motion.slide_friction_n,
+            part_deceleration_max_m_per_s2: config.part_deceleration_bound_m_per_s2(),
+            restitution_min: config.restitution_bound(),
         }
     }
 
@@ -256,23 +255,23 @@ impl ContactDetector {
         self.alarm.is_some_and(|a| a.count == 1 + TESTED)
     }
 
-    /// Whether to coast on for one period past the alarm before braking: only when the
-    /// onset as placed so far lies within a period of the alarm (the compliant contact may
-    /// not be over: braking now would take some of the part's impulse), and the part, even
-    /// at the envelope's highest friction and lowest restitution, stays ahead of a slide that
-    /// coasts on for two periods at its velocity after the contact (a light part struck
-    /// slowly would be caught again: it must be braked for at once).
     /// At-speed periods the detector needs, from a fresh start, before it can see a contact.
     pub fn periods_to_arm(s: &DetectorSettings) -> u64 {
         s.arm_after_periods.max(WINDOW as u64) + 1
     }
 
+    /// Whether to coast on for one period past the alarm before braking: only when the
+    /// onset as placed so far lies within a period of the alarm (the compliant contact may
+    /// not be over: braking now would take some of the part's impulse), and the part, even
+    /// at the most friction and least restitution the beliefs allow, stays ahead of a
+    /// slide that coasts on for two periods at its velocity after the contact (a light part
+    /// struck slowly would be caught again: it must be braked for at once).
     pub fn hold_for_the_contact(&self, s: &DetectorSettings) -> bool {
         let (Some(alarm), Some(c)) = (self.alarm.as_ref(), self.contact(s)) else { return false };
         let alarm_s = alarm.samples[TESTED].k * s.period_s;
-        let (t, a) = (2.0 * s.period_s, PART_DECELERATION_MAX_M_PER_S2);
+        let (t, a) = (2.0 * s.period_s, s.part_deceleration_max_m_per_s2);
         let slide_m_per_s = c.velocity_after_m_per_s.max(0.0);
-        let part_m_per_s = slide_m_per_s + RESTITUTION_MIN * c.velocity_before_m_per_s;
+        let part_m_per_s = slide_m_per_s + s.restitution_min * c.velocity_before_m_per_s;
         let part_travel_m = if part_m_per_s > a * t {
             part_m_per_s * t - 0.5 * a * t * t
         } else {
@@ -405,6 +404,9 @@ mod tests {
         period_s: 1e-3,
         slide_mass_kg: 5.07,
         slide_friction_n: 2.0,
+        // The default beliefs' bounds (μk 0.14 and ε 0.85, 30 % each, three of them).
+        part_deceleration_max_m_per_s2: 0.14 * 1.9 * 9.81,
+        restitution_min: 0.085,
     };
 
     #[test]
@@ -558,7 +560,7 @@ mod tests {
     #[test]
     fn a_heavy_slow_contact_brakes_at_once_and_a_fast_one_coasts_through_it() {
         // Onset 0.3 periods before the alarm: the contact may still be on. At 5000 mm/min the
-        // part (ε ≥ 0.5, μk ≤ 0.35) keeps ahead of a slide coasting two more periods; a 2 %
+        // part (ε ≥ 0.085, μk ≤ 0.27) keeps ahead of a slide coasting two more periods; a 2 %
         // part at 120 mm/min does not (it stops within 1.5 µm, the slide covers 4).
         let fast = Cruise { lost: 5.0 / 60.0 * 0.3 * 1.85 / 1.3, onset_k: 60.7, ..Cruise::at(5.0 / 60.0) };
         let mut d = ContactDetector::default();

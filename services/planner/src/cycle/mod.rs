@@ -7,7 +7,7 @@ use core::f64::consts::TAU;
 
 use cell_models::cycle_time::MIN_MEASUREMENT_ARC_RAD;
 use cell_models::strike_model::StrikeModel;
-use cell_shared::config::{CellConfig, PlannerMode};
+use cell_shared::config::{BeliefUncertainty, CellConfig, PlannerMode};
 use cell_shared::geometry::Encoders;
 use cell_shared::messages::{
     AxisState, ControlKind, ControlRequest, CycleEnd, CycleEvent, CycleEventKind, CyclePhaseTimes,
@@ -123,6 +123,7 @@ impl Planner {
             model,
             identifier: Identifier::new(
                 &model,
+                &BeliefUncertainty::of(config),
                 config.axes.slide_encoder_resolution_m / config.servo_period_s(),
             ),
             deflection: StrikeDeflection::default(),
