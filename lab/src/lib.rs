@@ -21,7 +21,8 @@ pub use plant_sim::{Plant, PlantInputs};
 /// the cell believes of its friction and contact (the planner's friction law and contact
 /// stiffness set to the plant's; the tip a pad, the linear contact the planner models,
 /// without the friction on the part's edge it does not model; one friction law over an even
-/// table, no friction map, lay, pressure centre or dwell; an ideal drive, its loop on the
+/// table, no friction map, lay, pressure centre or dwell; the part stuck rigidly, no
+/// presliding bristle; an ideal drive, its loop on the
 /// true velocity at every sub-step, as the cell's impact model takes it) and drawing no
 /// strike-to-strike scatter: for tests of a model against the truth.
 pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
@@ -43,6 +44,7 @@ pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
     c.plant.friction_lay_ratio = 1.0;
     c.plant.pressure_centre_share = 0.0;
     c.plant.static_friction_dwell_gain = 0.0;
+    c.plant.presliding_stiffness_n_per_m = 0.0;
     c.validate().expect("still valid");
     c
 }

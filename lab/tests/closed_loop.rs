@@ -47,12 +47,17 @@ impl Loop {
     }
 }
 
-/// The default cell with the part on the slide's line and the tip a pad: the linear contact
-/// whose restitution the closed forms here check motion against at every speed (a ball's
-/// Hertzian contact also compresses 0.3 µm under a push's newton, which the planner's contact
-/// bias closes on the probe and motion alone does not).
+/// The default cell with the part on the slide's line, the tip a pad and the part stuck
+/// rigidly: the linear contact whose restitution the closed forms here check motion against
+/// at every speed (a ball's Hertzian contact also compresses 0.3 µm under a push's newton,
+/// and a pushed part springs back 0.13 µm on its bristle when the tip leaves: the planner's
+/// contact bias closes both on the probe, motion alone does not).
 fn config() -> CellConfig {
-    let set = ["plant.initial_angle_rad=3.141592653589793".into(), "plant.tip_radius_m=0.0".into()];
+    let set = [
+        "plant.initial_angle_rad=3.141592653589793".into(),
+        "plant.tip_radius_m=0.0".into(),
+        "plant.presliding_stiffness_n_per_m=0.0".into(),
+    ];
     CellConfig::from_toml_with_overrides("", &set).unwrap()
 }
 

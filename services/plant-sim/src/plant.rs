@@ -118,6 +118,9 @@ pub struct Plant {
     /// The stuck part's presliding bristle (off: stuck rigidly), and how far it gives way.
     bristle: Bristle,
     presliding: Deflection,
+    /// The bristle's friction on the sliding part, as it relaxes toward the steady curve's
+    /// (`None`: set sliding by a test, on the steady curve from there).
+    sliding_friction_n: Option<Vector2<f64>>,
     friction_scale: f64,
     restitution_now: f64,
     sensors: Sensors,
@@ -217,6 +220,7 @@ impl Plant {
             rest_map: 1.0,
             bristle: Bristle::default(),
             presliding: Deflection::default(),
+            sliding_friction_n: None,
             friction_scale: 1.0,
             restitution_now: pl.restitution,
             sensors: Sensors::new(config),
@@ -498,6 +502,9 @@ impl Plant {
                 return;
             }
             self.part_stuck = false;
+            // It breaks loose on the force its bristle held it with.
+            self.sliding_friction_n =
+                self.bristle.on().then(|| self.bristle.spring_force_n(&self.presliding));
         }
         self.set_flag(
             TRUTH_PART_SLIPPING_UNPUSHED,
@@ -506,13 +513,14 @@ impl Plant {
 
         let slip = self.part_velocity_m_per_s - perp * table_rate;
         let spin = self.part_spin_rad_per_s - table_rate;
-        let (friction, torque) = if slip.norm() > 0.0 || spin != 0.0 {
+        let (steady, torque) = if slip.norm() > 0.0 || spin != 0.0 {
             self.patch_friction(h, weight, (slip, spin), table_accel, contact_on_part.norm() != 0.0)
         } else {
             // Breaking loose from rest: friction opposes the force that tears the part away.
             let tearing = contact_on_part - surface_accel * m;
             (-tearing / tearing.norm().max(f64::MIN_POSITIVE) * self.resting_mu_static() * weight, 0.0)
         };
+        let friction = self.bristle_friction(h, table_rate, slip.norm(), steady);
         self.part_velocity_m_per_s += (contact_on_part + friction) / m * h;
         self.part_spin_rad_per_s += (torque + contact_torque) / self.p.part_inertia_kg_m2 * h;
         self.part_position_m += self.part_velocity_m_per_s * h;
@@ -541,7 +549,11 @@ impl Plant {
             self.part_stuck = true;
             self.come_to_rest();
             self.held_friction.release();
-            self.presliding = self.bristle.holding(contact_on_part - surface_accel_now * m);
+            // The bristle carries on the friction it slid on, and springs back from it.
+            self.presliding = match self.sliding_friction_n {
+                Some(friction_n) if self.bristle.on() => self.bristle.holding(-friction_n),
+                _ => self.bristle.holding(contact_on_part - surface_accel_now * m),
+            };
             self.part_velocity_m_per_s = surface_velocity;
             self.part_spin_rad_per_s = table_rate;
         }
@@ -563,6 +575,25 @@ impl Plant {
         self.part_position_m += next.displacement_m - now.displacement_m;
         self.part_velocity_m_per_s += next.rate_m_per_s;
         self.presliding = next;
+    }
+
+    /// The friction on the sliding part: the bristle's, relaxed this sub-step toward the
+    /// `steady` friction at `slip_speed` (see [`crate::presliding`]). The bristle turns with
+    /// the table it stands on.
+    fn bristle_friction(
+        &mut self,
+        h: f64,
+        table_rate: f64,
+        slip_speed: f64,
+        steady: Vector2<f64>,
+    ) -> Vector2<f64> {
+        if !self.bristle.on() {
+            return steady;
+        }
+        let now = self.sliding_friction_n.map_or(steady, |now| rotated(now, (table_rate * h).sin_cos()));
+        let friction = self.bristle.sliding_force_n(h, slip_speed, steady, now);
+        self.sliding_friction_n = Some(friction);
+        friction
     }
 
     /// The patch's friction on the part slipping at `slip` with relative spin `spin`: the last

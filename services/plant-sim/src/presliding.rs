@@ -14,6 +14,16 @@
 //! needs leaves the limit surface, [`crate::limit_surface`]), so the law changes what happens
 //! below breakaway and nothing else: in steady state the bristle's force is that need.
 //!
+//! The bristle carries on through sliding, as LuGre's does: sliding at v, its deflection
+//! obeys ż = v − σ0|v|/g(v)·z, g the steady friction, so the friction force F = σ0·z relaxes
+//! toward the steady curve's g(v)·v̂ at the rate σ0|v|/g: over a sliding distance of the
+//! presliding deflection g/σ0, not at once. At breakaway the friction is the load the
+//! bristle held and turns toward the slip from there; slowing to rest, the friction lags the
+//! slip's turns (a part struck slowly, or pushed, slides its last micrometres on a friction
+//! that remembers where it came from). The spin's torque is the limit surface's at once,
+//! and the damper σ1 acts only while stuck (in sliding it would add force at every change
+//! of the slip, which LuGre's authors themselves fade out with speed).
+//!
 //! The spring and the damper are integrated implicitly (backward Euler), so the sub-step
 //! bounds neither: explicit, critically damped, the stiffest bristle on the lightest part
 //! would need ω·h < 0.83, and the implicit step also lands exactly on F/σ0 at rest.
@@ -53,6 +63,30 @@ impl Bristle {
             return Deflection::default();
         }
         Deflection { displacement_m: load_n / self.stiffness_n_per_m, rate_m_per_s: Vector2::zeros() }
+    }
+
+    /// The bristle's force as friction on a part sliding at `slip_speed_m_per_s` for `h`
+    /// seconds, from `now_n` toward the steady sliding friction `steady_n` (exact for a
+    /// constant slip: the deficit decays as e^(−σ0·|v|·h/|g|)). Off: the steady friction.
+    pub fn sliding_force_n(
+        &self,
+        h: f64,
+        slip_speed_m_per_s: f64,
+        steady_n: Vector2<f64>,
+        now_n: Vector2<f64>,
+    ) -> Vector2<f64> {
+        let steady_norm = steady_n.norm();
+        if !self.on() || steady_norm == 0.0 {
+            return steady_n;
+        }
+        let kept = (-self.stiffness_n_per_m * slip_speed_m_per_s * h / steady_norm).exp();
+        steady_n + (now_n - steady_n) * kept
+    }
+
+    /// The force a stuck part's bristle holds it with at `deflection` (its spring's; the
+    /// friction a part breaking loose starts sliding on).
+    pub fn spring_force_n(&self, deflection: &Deflection) -> Vector2<f64> {
+        -deflection.displacement_m * self.stiffness_n_per_m
     }
 
     /// The deflection `h` seconds on, of a part of `mass_kg` under `load_n`: every force on
@@ -121,6 +155,26 @@ mod tests {
         assert!((d.displacement_m - held.displacement_m).norm() < 1e-18, "{d:?}");
         let back = settle_from(&bristle, 0.8, Vector2::zeros(), held, 20_000);
         assert!(back.displacement_m.norm() < 1e-15, "{back:?}");
+    }
+
+    #[test]
+    fn sliding_relaxes_the_friction_over_the_presliding_distance() {
+        // σ0 1e6 N/m, steady friction 1.2 N: the deficit decays over 1.2 µm of sliding. At
+        // 1 mm/s for 1.2 ms (1.2 µm) it keeps e^-1 of itself, whatever the sub-step.
+        let bristle = Bristle::new(1e6, 1.0, 0.8);
+        let steady = Vector2::new(-1.2, 0.0);
+        let start = Vector2::new(0.0, 1.0);
+        for (h, steps) in [(5e-6, 240), (1.2e-3, 1)] {
+            let f = (0..steps).fold(start, |f, _| bristle.sliding_force_n(h, 1e-3, steady, f));
+            let expected = steady + (start - steady) * (-1.0f64).exp();
+            assert!((f - expected).norm() < 1e-12, "{h}: {f:?}");
+        }
+        // Not sliding, it holds what it has; without a bristle it is the steady friction.
+        assert_eq!(bristle.sliding_force_n(1e-3, 0.0, steady, start), start);
+        assert_eq!(Bristle::default().sliding_force_n(1e-3, 0.0, steady, start), steady);
+        // Stuck at a deflection, its spring pulls the part back toward the root.
+        let d = Deflection { displacement_m: Vector2::new(0.5e-6, 0.0), rate_m_per_s: Vector2::zeros() };
+        assert_eq!(bristle.spring_force_n(&d), Vector2::new(-0.5, 0.0));
     }
 
     #[test]

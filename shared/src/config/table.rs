@@ -271,10 +271,13 @@ section! {
         static_friction_dwell_gain: f64 = 0.01, "", real(Num(0.0), Num(0.2));
         /// The dwell's time scale.
         static_friction_dwell_time_s: f64 = 0.01, "s", real(Num(1e-4), Num(100.0));
-        /// Presliding (Dahl/LuGre bristle): tangential stiffness of the part's contact with the
-        /// table below breakaway; a stuck part gives way by F/stiffness under a force F, and
-        /// springs back (0: off, the part stuck rigidly).
-        presliding_stiffness_n_per_m: f64 = 0.0, "N/m", real(Num(0.0), Num(1e10));
+        // 1e7: the default part's breakaway at 0.13 µm; the envelope draws 1e6–1e8.
+        /// Presliding (a LuGre bristle): tangential stiffness of the part's contact with the
+        /// table. A stuck part gives way by F/stiffness under a force F, and springs back;
+        /// sliding, its friction relaxes toward the steady law over a sliding distance of
+        /// that law's force over the stiffness, and it sticks carrying what it slid on (0:
+        /// off, the part stuck rigidly and its friction the steady law at once).
+        presliding_stiffness_n_per_m: f64 = 1.0e7, "N/m", real(Num(0.0), Num(1e10));
         /// Presliding: the bristle's damping, as a ratio of critical on the part's mass.
         presliding_damping_ratio: f64 = 1.0, "", real(Num(0.0), Num(10.0));
         /// Tip/part coefficient of restitution (a ball tip's at

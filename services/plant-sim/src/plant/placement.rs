@@ -78,6 +78,7 @@ impl Plant {
         self.part_velocity_m_per_s = velocity_m_per_s;
         self.part_spin_rad_per_s = spin_rad_per_s;
         self.part_stuck = false;
+        self.sliding_friction_n = None;
         self.held_friction.release();
     }
 

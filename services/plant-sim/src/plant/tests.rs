@@ -1,8 +1,8 @@
 use super::*;
 use cell_shared::messages::GroundTruth;
 
-/// Defaults without scatter, with one friction law over an even table and an ideal drive
-/// (so each test's numbers are exact), plus overrides.
+/// Defaults without scatter, with one friction law over an even table, the part stuck
+/// rigidly and an ideal drive (so each test's numbers are exact), plus overrides.
 fn config(set: &[&str]) -> CellConfig {
     let mut overrides: Vec<String> = [
         "plant.friction_scatter=0.0",
@@ -12,6 +12,7 @@ fn config(set: &[&str]) -> CellConfig {
         "plant.pressure_centre_share=0.0",
         "plant.static_friction_dwell_gain=0.0",
         "plant.drive_cycle_s=0.0",
+        "plant.presliding_stiffness_n_per_m=0.0",
     ]
     .map(String::from)
     .to_vec();
@@ -388,6 +389,42 @@ fn a_pushed_part_springs_back_by_its_load_over_the_presliding_stiffness() {
     let back = held_at - t.part_x_m;
     let expected = held_n / stiffness;
     assert!((back - expected).abs() < 1e-3 * expected, "sprang back {back} m, expected {expected} m");
+}
+
+#[test]
+fn a_part_sliding_to_rest_springs_back_from_the_friction_its_bristle_carried() {
+    // LuGre through sliding: the bristle carries the friction as the part slides, so a part
+    // that slows to rest on its own sticks with the bristle deflected by that friction
+    // (between μk·W and μs·W: 1.10 and 1.33 N) and springs back by it over σ0 (1.3 µm at
+    // 1e6 N/m), most of it after the period it stuck in. Stuck rigidly, it stays put.
+    let c = config(&["plant.initial_offset_m=0.0"]);
+    let weight = c.part.mass_kg * GRAVITY_M_PER_S2;
+    let slide_to_rest = |stiffness: f64| {
+        let c = config(&[
+            "plant.initial_offset_m=0.0",
+            &format!("plant.presliding_stiffness_n_per_m={stiffness}"),
+        ]);
+        let mut plant = Plant::new(&c);
+        plant.set_part_motion(Vector2::new(5e-3, 0.0), 0.0);
+        let mut periods = 0;
+        while !plant.part_stuck() {
+            plant.step_period(Some(&COAST));
+            periods += 1;
+            assert!(periods < 1000, "never stopped");
+        }
+        let (stuck_x, carried_n) = (plant.ground_truth().part_x_m, plant.sliding_friction_n);
+        run(&mut plant, 200);
+        assert!(plant.part_stuck());
+        (stuck_x - plant.ground_truth().part_x_m, carried_n)
+    };
+    assert_eq!(slide_to_rest(0.0).0, 0.0);
+    let stiffness = 1e6;
+    let (back, carried) = slide_to_rest(stiffness);
+    let carried_n = carried.expect("the bristle carried the friction").norm();
+    let (kinetic_n, static_n) = (c.plant.friction_kinetic * weight, c.plant.friction_static * weight);
+    assert!((kinetic_n..=static_n * 1.001).contains(&carried_n), "carried {carried_n} N");
+    let expected = carried_n / stiffness;
+    assert!(back > 0.5 * expected && back <= 1.001 * expected, "sprang back {back} m of {expected}");
 }
 
 fn scripted_trace(seed: u64) -> Vec<(SensorSample, GroundTruth)> {
