@@ -87,6 +87,9 @@ pub struct Envelope {
     /// A real drive (`plant.drive_cycle_s`): its current loop's bandwidth, its force ripple.
     pub drive_current_bandwidth_hz: (f64, f64),
     pub drive_force_ripple_share: f64,
+    /// Motion's belief of that bandwidth (`axes.slide_current_bandwidth_hz`, as the drive's
+    /// tuning reports it) off by up to ± this share.
+    pub current_loop_calibration: f64,
     /// Effects left out of the truth.
     pub without: EffectsOff,
 }
@@ -204,6 +207,7 @@ impl Default for Envelope {
             bearing_error: 0.5,
             drive_current_bandwidth_hz: (1000.0, 5000.0),
             drive_force_ripple_share: 0.03,
+            current_loop_calibration: 0.1,
             without: EffectsOff::default(),
         }
     }
@@ -216,6 +220,8 @@ const REACH_MARGIN_M: f64 = 10e-3;
 /// How close a reported roundness must be to the truth's: 0.2 µm plus 10 % of it.
 const ROUNDNESS_ALLOWANCE_M: f64 = 0.2e-6;
 const ROUNDNESS_ALLOWANCE_SHARE: f64 = 0.1;
+/// A real servo drive's cycle (16 kHz).
+const REAL_DRIVE_CYCLE_S: f64 = 62.5e-6;
 /// Strike limit of the envelope's cycles.
 const STRIKE_LIMIT: u32 = 200;
 /// How much more friction than the table's motion needs holds the part.
@@ -335,6 +341,7 @@ impl Envelope {
         let bearings = (1.0 + signed(rng, self.bearing_error), 1.0 + signed(rng, self.bearing_error));
         let drive =
             (uniform(rng, self.drive_current_bandwidth_hz), self.drive_force_ripple_share * rng.uniform());
+        let current_loop_belief = 1.0 + signed(rng, self.current_loop_calibration);
         p.tip_friction = if on(Effect::TipFriction) { tip_friction } else { 0.0 };
         p.tip_radius_m = if on(Effect::Hertz) && !pad { tip_radius_m } else { 0.0 };
         (p.friction_map_variation, p.friction_lay_ratio, p.friction_lay_angle_rad) =
@@ -342,10 +349,13 @@ impl Envelope {
         p.pressure_centre_share = if on(Effect::PressureCentre) { pressure } else { 0.0 };
         p.static_friction_dwell_gain = if on(Effect::Dwell) { dwell } else { 0.0 };
         if on(Effect::Drive) {
-            p.drive_cycle_s = crate::paper::REAL_DRIVE_CYCLE_S;
+            p.drive_cycle_s = REAL_DRIVE_CYCLE_S;
             (p.drive_current_bandwidth_hz, p.drive_force_ripple_share) = drive;
+            c.axes.slide_current_bandwidth_hz = drive.0 * current_loop_belief;
         } else {
+            // An ideal drive, known to be one.
             p.drive_cycle_s = 0.0;
+            c.axes.slide_current_bandwidth_hz = 0.0;
         }
         let (friction_n, viscous) = (c.motion.slide_friction_n, c.motion.slide_viscous_n_s_per_m);
         (p.slide_friction_n, p.slide_viscous_n_s_per_m) = if on(Effect::Bearings) {
@@ -370,7 +380,7 @@ impl Envelope {
              %, its lay {}–{} at any angle, the part's pressure centre 0–{} R off its centre, static friction \
              +0–{:.0} % per e-fold of rest; the slide's bearings ±{:.0} % off motion's feed-forward; a real drive \
              (a {} µs cycle on its \
-             encoder, a current loop of {}–{} kHz, force ripple 0–{:.0} %).{left_out}",
+             encoder, a current loop of {}–{} kHz known to motion within ±{:.0} %, force ripple 0–{:.0} %).{left_out}",
             round(self.tip_friction.0),
             round(self.tip_friction.1),
             round(self.tip_radius_m.0 * 1e3),
@@ -386,9 +396,10 @@ impl Envelope {
             round(self.pressure_centre_share),
             self.static_friction_dwell_gain * 100.0,
             self.bearing_error * 100.0,
-            crate::paper::REAL_DRIVE_CYCLE_S * 1e6,
+            REAL_DRIVE_CYCLE_S * 1e6,
             round(self.drive_current_bandwidth_hz.0 * 1e-3),
             round(self.drive_current_bandwidth_hz.1 * 1e-3),
+            self.current_loop_calibration * 100.0,
             self.drive_force_ripple_share * 100.0,
         )
     }
@@ -434,7 +445,7 @@ impl Envelope {
              viscous {} N·s/m, ε {}, friction scatter {} %, start offset 1 mm to {} R (within the reach) at any \
              angle; priors off by up to ±{:.0} % (friction), ±{:.0} % (restitution), ±{:.0} % (part mass); slide \
              mass ±{:.0} %; radius calibration ±{} mm, tip calibration ±{} mm; unknown to the cell, \
-             presliding stiffness {:e}–{:e} N/m (log-uniform), spindle error 0–{} µm at any phase \
+             a LuGre bristle of {:e}–{:e} N/m (log-uniform; presliding, and through sliding), spindle error 0–{} µm at any phase \
              (calibrated to ±{} µm and ±{} rad, the bound the cell counts against the tolerance), probe drift ±{} nm/s; \
              the part out of round by {} µm peak-to-valley in lobes 2 to {}–{}; the probe a ball of {} mm ({:.0} % a flat \
              anvil) on a line up to ±{} µm off the axis, bandwidth {} Hz, calibrated to ±{} µm, ±{} µm and ±{:.0} %; the \

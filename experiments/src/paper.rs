@@ -39,12 +39,6 @@ pub const PAPER_TOLERANCE_M: f64 = 2.5e-6;
 /// its encoder's quantisation into the force and ring. Used when the configuration leaves
 /// `axes.slide_servo_gain_n_s_per_m` at 0.
 pub const PAPER_SERVO_GAIN_N_S_PER_M: f64 = 1.0e4;
-/// A real servo drive: a 16 kHz cycle, a 2 kHz current loop, 2 % force ripple (the
-/// comparison's unless the configuration sets a drive of its own).
-pub const REAL_DRIVE_CYCLE_S: f64 = 62.5e-6;
-pub const REAL_DRIVE_CURRENT_BANDWIDTH_HZ: f64 = 2000.0;
-pub const REAL_DRIVE_FORCE_RIPPLE_SHARE: f64 = 0.02;
-
 /// How a run moves the part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Protocol {
@@ -63,16 +57,11 @@ pub struct PaperRun {
     pub result: CycleResult,
 }
 
-/// The cell the comparison runs on: the configuration, with the paper's stiff servo on a
-/// real drive unless it sets them, and the start offset.
+/// The cell the comparison runs on: the configuration (its drive a real one unless it says
+/// otherwise), with the paper's stiff servo unless it sets one, and the start offset.
 pub fn paper_cell(config: &CellConfig, offset_mm: f64) -> CellConfig {
     let mut c = config.clone();
     c.plant.initial_offset_m = offset_mm * 1e-3;
-    if c.plant.drive_cycle_s == 0.0 {
-        c.plant.drive_cycle_s = REAL_DRIVE_CYCLE_S;
-        c.plant.drive_current_bandwidth_hz = REAL_DRIVE_CURRENT_BANDWIDTH_HZ;
-        c.plant.drive_force_ripple_share = REAL_DRIVE_FORCE_RIPPLE_SHARE;
-    }
     if c.axes.slide_servo_gain_n_s_per_m == 0.0 {
         c.axes.slide_servo_gain_n_s_per_m = PAPER_SERVO_GAIN_N_S_PER_M;
     }

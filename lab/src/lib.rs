@@ -26,9 +26,12 @@ pub use plant_sim::{Plant, PlantInputs};
 /// true velocity at every sub-step, as the cell's impact model takes it) and drawing no
 /// strike-to-strike scatter: for tests of a model against the truth.
 pub fn truth_as_believed(set: &[String]) -> cell_shared::config::CellConfig {
-    // An ideal drive first, so a stiff loop `set` asks for is valid on it.
+    // An ideal drive first, believed ideal, so a stiff loop `set` asks for is valid on it.
     let set: Vec<String> =
-        ["plant.drive_cycle_s=0".to_string()].into_iter().chain(set.iter().cloned()).collect();
+        ["plant.drive_cycle_s=0".to_string(), "axes.slide_current_bandwidth_hz=0".to_string()]
+            .into_iter()
+            .chain(set.iter().cloned())
+            .collect();
     let mut c =
         cell_shared::config::CellConfig::from_toml_with_overrides("", &set).expect("a valid configuration");
     c.plant.friction_scatter = 0.0;

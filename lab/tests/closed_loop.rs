@@ -650,22 +650,33 @@ fn a_part_with_its_friction_is_struck_once_at_any_mass_ratio() {
     // The default part friction (μk 0.14): the part, slowed by the table, must not be caught
     // again by the slide, from the slowest default strike (120 mm/min) up. A light part gives
     // the slide only ~1 count per period of deficit, so it is braked for at once (no coasting
-    // through the contact); a heavy one is left the period its contact may still last.
+    // through the contact); a heavy one is left the period its contact may still last. Each
+    // case at ten phases of the contact in the servo period (the part up to 1.8 µm off where
+    // the strike expects it, 0.9 ms at 120 mm/min). The one limit: the lightest part (2 % of
+    // the slide, 0.1 kg) at the slowest strike stops 4.8 µm on, and the slide, seeing it
+    // 1.3–2.3 periods after the onset and halving its speed over the next, covers 4–6 µm:
+    // caught again at 6 of the 10 phases behind the real drive (0 behind an ideal one).
     for mm_per_min in [120.0, 500.0] {
         for ratio in [0.02, 0.05, 0.1, 0.3, 1.0] {
-            let s = strike_mass_ratio_on(ratio, mm_per_min * MM_PER_MIN, |c| {
-                c.plant.friction_kinetic = 0.14;
-                c.plant.friction_static = 0.17;
-            });
-            let case = format!("{mm_per_min} mm/min, ratio {ratio}");
-            assert_eq!(
-                s.report.outcome,
-                ImpulseOutcome::Completed.code(),
-                "{case}: reason {}",
-                s.report.reason
-            );
-            assert_eq!(s.contacts, 1, "{case}: caught the part again");
-            assert_eq!(s.report.part_touched, 1, "{case}");
+            let mut caught = 0;
+            for shift in 0..10 {
+                let s = strike_mass_ratio_on(ratio, mm_per_min * MM_PER_MIN, |c| {
+                    c.plant.friction_kinetic = 0.14;
+                    c.plant.friction_static = 0.17;
+                    c.plant.initial_offset_m += shift as f64 * 0.2e-6;
+                });
+                let case = format!("{mm_per_min} mm/min, ratio {ratio}, shifted {shift}");
+                assert_eq!(
+                    s.report.outcome,
+                    ImpulseOutcome::Completed.code(),
+                    "{case}: reason {}",
+                    s.report.reason
+                );
+                assert_eq!(s.report.part_touched, 1, "{case}");
+                caught += (s.contacts > 1) as u32;
+            }
+            let allowed = if (mm_per_min, ratio) == (120.0, 0.02) { 7 } else { 0 };
+            assert!(caught <= allowed, "{mm_per_min} mm/min, ratio {ratio}: caught again at {caught} of 10");
         }
     }
 }

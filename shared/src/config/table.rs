@@ -142,6 +142,13 @@ section! {
                 let substep_s = c.servo_period_s() / c.plant.substeps as f64;
                 0.5 * c.true_slide_mass_kg() / c.plant.drive_cycle_s.max(substep_s)
             }));
+        /// The slide drive's current loop (a drive setting, known to motion): the motor's
+        /// force follows the drive's demand through a first-order lag of this bandwidth.
+        /// Motion sends the demand whose lagged force has each period's mean it wants, and
+        /// its contact detector follows where in the period that force acts
+        /// (`services/motion/src/axis/current_loop.rs`). The simulated drive's own is
+        /// `plant.drive_current_bandwidth_hz`. 0: the force follows at once.
+        slide_current_bandwidth_hz: f64 = 2000.0, "Hz", real(Num(0.0), Num(1e6));
         /// Soft travel limit of the tip position (world x; the table axis is at 0), low end.
         slide_travel_min_m: f64 = -0.120, "m", real(Num(-1.0), Num(0.0));
         /// Soft travel limit of the tip position, high end.
@@ -349,14 +356,12 @@ section! {
         /// slide and takes torque off (until then it holds motion's last velocity set-point
         /// up to motion's hold limit, never the last force).
         watchdog_periods: u32 = 50, "periods", int(1, 100);
-        // A real drive's is 62.5 µs (16 kHz). Motion's loops and its contact measurement take
-        // the force as applied when commanded: behind a 2 kHz current loop a fast contact's
-        // velocity after reads 2 % high, and a retract overshoots its velocity by 10 %.
+        // A real drive's is 62.5 µs (16 kHz).
         /// The slide drive's own cycle: its loops sample its encoder (the velocity a count
         /// difference over the cycle) and hold their force demand this long, and the motor's
         /// force follows through the current loop, with ripple (0: an ideal drive, acting every
         /// sub-step on the true velocity, without lag or ripple).
-        drive_cycle_s: f64 = 0.0, "s", real(Num(0.0), Derived("1 / cell.servo_rate_hz", |c| c.servo_period_s()));
+        drive_cycle_s: f64 = 62.5e-6, "s", real(Num(0.0), Derived("1 / cell.servo_rate_hz", |c| c.servo_period_s()));
         /// The drive's velocity filter: its loops act on the count difference through a
         /// first-order low-pass of this corner (0: unfiltered).
         drive_velocity_filter_hz: f64 = 1000.0, "Hz", real(Num(0.0), Num(1e6));

@@ -109,6 +109,9 @@ pub struct StrikePeriod {
     /// carries through part of the period to the contact's onset (the drive's own reaction to
     /// a contact within the period is in the reported force, but came after the onset).
     pub commanded_net_force_n: f64,
+    /// How much further the slide went over the period for where in it the drive's current
+    /// loop delivered the force, than the mean force spread evenly would take it.
+    pub shape_m: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -240,7 +243,8 @@ impl ContactDetector {
             // Moving forward, the slide is slowed by its friction less the force commanded.
             let deceleration_m_per_s2 = (s.slide_friction_n - p.force_n) / s.slide_mass_kg;
             if alarm.count == 1 + TESTED && deceleration_m_per_s2 > 0.0 {
-                let moved_m = p.slide_m - (last.compensated_m + last.model_position_m);
+                // Less what the current loop's lag added (the brake's force came late).
+                let moved_m = p.slide_m - (last.compensated_m + last.model_position_m) - p.shape_m;
                 alarm.stop = Some(Stop { moved_m, deceleration_m_per_s2 });
             }
             return true;
@@ -354,7 +358,7 @@ impl ContactDetector {
         } else {
             let t = s.period_s;
             let acceleration = p.net_force_n / s.slide_mass_kg;
-            self.model_position_m += (self.model_velocity_m_per_s + 0.5 * acceleration * t) * t;
+            self.model_position_m += (self.model_velocity_m_per_s + 0.5 * acceleration * t) * t + p.shape_m;
             self.model_velocity_m_per_s += acceleration * t;
         }
         let k = (p.time_ns - self.first_time_ns) as f64 / (s.period_s * 1e9);
@@ -458,6 +462,7 @@ mod tests {
                 force_n: 2.0,
                 net_force_n: 0.0,
                 commanded_net_force_n: 0.0,
+                shape_m: 0.0,
             }
         }
 

@@ -10,6 +10,7 @@
 
 mod contact;
 mod controller;
+mod current_loop;
 mod drive_hold;
 mod monitor;
 mod phase;
@@ -30,6 +31,7 @@ use cell_shared::request_order::AbortLine;
 use crate::validate::{check_impulse, ImpulseLimits};
 use contact::DetectorSettings;
 use controller::PositionController;
+use current_loop::CurrentLoop;
 use drive_hold::{DriveHold, HoldSetPoint};
 use monitor::{Commanded, Monitor};
 use phase::{Phase, RunningImpulse};
@@ -84,8 +86,10 @@ pub struct Axis {
     aborts: AbortLine,
     /// Plant time the last impulse ended: measurements before it are out of date.
     last_impulse_end_ns: u64,
-    /// The force of the last command sent.
+    /// The force the last command wanted over its period (its mean).
     last_force_n: f64,
+    /// The drive's current loop: the demand that gives that mean.
+    current_loop: CurrentLoop,
     /// What the drive holds through a missing command.
     drive_hold: DriveHold,
     /// Consecutive periods motion has commanded the drive enabled.
@@ -137,6 +141,7 @@ impl Axis {
             aborts: AbortLine::default(),
             last_impulse_end_ns: 0,
             last_force_n: 0.0,
+            current_loop: CurrentLoop::new(config),
             drive_hold: DriveHold::new(a.slide_home_m),
             enabled_periods: 0,
             reported_state: None,
@@ -397,6 +402,11 @@ impl Axis {
         let force = if torque_on { self.controller.force(m.slide_m, m.slide_velocity_m_per_s) } else { 0.0 };
         let reference = self.controller.reference();
         self.last_force_n = force;
+        if m.held_periods > 0 || !torque_on {
+            // The drive's own loop, or none, set the motor's force since the last demand.
+            self.current_loop.reset(if torque_on { m.drive_force_n.unwrap_or(0.0) } else { 0.0 });
+        }
+        let demand_n = if torque_on { self.current_loop.demand_for(force) } else { 0.0 };
         let hold = HoldSetPoint {
             velocity_m_per_s: if torque_on { reference.velocity_m_per_s } else { 0.0 },
             limit_m: self.hold_limit_m(),
@@ -404,7 +414,7 @@ impl Axis {
         self.drive_hold.sent(hold);
         out.drive = DriveCommand {
             answers_sequence: sequence,
-            slide_force_n: force,
+            slide_force_n: demand_n,
             slide_velocity_setpoint_m_per_s: hold.velocity_m_per_s,
             slide_hold_limit_m: hold.limit_m,
             slide_hold_deceleration_m_per_s2: self.error_stop_deceleration_m_per_s2,
@@ -459,6 +469,7 @@ impl Axis {
         // turning at the measuring speed to run down, and a clock held on it would freeze it.
         out.drive.motion_flags = self.motion_flags();
         if let Phase::ErrorStop { torque_off, .. } = self.phase {
+            self.current_loop.reset(0.0);
             out.drive.slide_force_n = 0.0;
             out.drive.slide_velocity_setpoint_m_per_s = 0.0;
             out.drive.table_velocity_rad_per_s = 0.0;

@@ -350,6 +350,7 @@ impl Axis {
             slide_velocity_m_per_s: m.slide_velocity_m_per_s,
             force_n,
             net_force_n: force_n - friction_n,
+            shape_m: self.current_loop.last_shape_m(),
             // (A held period's command was never applied: all its force is the drive's.)
             commanded_net_force_n: if m.held_periods > 0 { force_n } else { self.last_force_n } - friction_n,
         }
