@@ -8,10 +8,10 @@
 //! f(t) = D + (f₀ − D)·e^(−t/τ), mean F = D + (f₀ − D)·ḡ, ḡ = (τ/T)(1 − e^(−T/τ)),
 //! so D = (F − f₀·ḡ)/(1 − ḡ).
 //!
-//! Behind the drive's own velocity loop (`axes.slide_servo_gain_n_s_per_m` > 0) the loop
-//! makes up the lag of motion's force itself within its time constant, and motion sends its
-//! force as it is (compensated there too, the paper cell's held slide ends its adaptive cycle
-//! with the part stuck: `experiments/src/paper.rs`).
+//! Behind the drive's own velocity loop (`axes.slide_servo_gain_n_s_per_m` > 0), which
+//! answers whatever the lag leaves, motion sends its force as it is: compensated there too,
+//! the paper cell's held slide ends its adaptive cycle with the part stuck
+//! (`experiments/src/paper.rs`), for a reason not yet found.
 //!
 //! The mean leaves one thing: where in the period the force acts. The step's impulse comes
 //! early (f starts at f₀), so the slide moves (f₀ − D)·(G − ḡT²/2)/m further than a constant
