@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use cell_client::output::CycleSummary;
-use cell_shared::config::{CellConfig, ProbeTip};
+use cell_shared::config::{CellConfig, PlantSection, ProbeTip};
 use cell_shared::geometry::GRAVITY_M_PER_S2;
 use cell_shared::messages::{CycleEnd, Reason};
 
@@ -220,12 +220,15 @@ const REACH_MARGIN_M: f64 = 10e-3;
 /// How close a reported roundness must be to the truth's: 0.2 µm plus 10 % of it.
 const ROUNDNESS_ALLOWANCE_M: f64 = 0.2e-6;
 const ROUNDNESS_ALLOWANCE_SHARE: f64 = 0.1;
-/// A real servo drive's cycle (16 kHz).
-const REAL_DRIVE_CYCLE_S: f64 = 62.5e-6;
 /// Strike limit of the envelope's cycles.
 const STRIKE_LIMIT: u32 = 200;
 /// How much more friction than the table's motion needs holds the part.
 const TABLE_HOLD_MARGIN: f64 = 3.0;
+
+/// A real drive's cycle: the plant's default (16 kHz), whatever the base configuration says.
+fn real_drive_cycle_s() -> f64 {
+    PlantSection::default().drive_cycle_s
+}
 
 /// Uniform in `[lo, hi)`.
 fn uniform(rng: &mut Lcg, (lo, hi): (f64, f64)) -> f64 {
@@ -349,7 +352,7 @@ impl Envelope {
         p.pressure_centre_share = if on(Effect::PressureCentre) { pressure } else { 0.0 };
         p.static_friction_dwell_gain = if on(Effect::Dwell) { dwell } else { 0.0 };
         if on(Effect::Drive) {
-            p.drive_cycle_s = REAL_DRIVE_CYCLE_S;
+            p.drive_cycle_s = real_drive_cycle_s();
             (p.drive_current_bandwidth_hz, p.drive_force_ripple_share) = drive;
             c.axes.slide_current_bandwidth_hz = drive.0 * current_loop_belief;
         } else {
@@ -396,7 +399,7 @@ impl Envelope {
             round(self.pressure_centre_share),
             self.static_friction_dwell_gain * 100.0,
             self.bearing_error * 100.0,
-            REAL_DRIVE_CYCLE_S * 1e6,
+            real_drive_cycle_s() * 1e6,
             round(self.drive_current_bandwidth_hz.0 * 1e-3),
             round(self.drive_current_bandwidth_hz.1 * 1e-3),
             self.current_loop_calibration * 100.0,

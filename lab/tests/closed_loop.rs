@@ -50,7 +50,7 @@ impl Loop {
 /// The default cell with the part on the slide's line, the tip a pad and the part stuck
 /// rigidly: the linear contact whose restitution the closed forms here check motion against
 /// at every speed (a ball's Hertzian contact also compresses 0.3 µm under a push's newton,
-/// and a pushed part springs back 0.13 µm on its bristle when the tip leaves: the planner's
+/// and a pushed part springs back on its bristle when the tip leaves, 0.11 µm here: the planner's
 /// contact bias closes both on the probe, motion alone does not).
 fn config() -> CellConfig {
     let set = [
@@ -653,9 +653,10 @@ fn a_part_with_its_friction_is_struck_once_at_any_mass_ratio() {
     // through the contact); a heavy one is left the period its contact may still last. Each
     // case at ten phases of the contact in the servo period (the part up to 1.8 µm off where
     // the strike expects it, 0.9 ms at 120 mm/min). The one limit: the lightest part (2 % of
-    // the slide, 0.1 kg) at the slowest strike stops 4.8 µm on, and the slide, seeing it
-    // 1.3–2.3 periods after the onset and halving its speed over the next, covers 4–6 µm:
-    // caught again at 6 of the 10 phases behind the real drive (0 behind an ideal one).
+    // the slide, 0.1 kg) at the slowest strike slides about 4.8 µm (v²/2μg from 3.6 mm/s),
+    // and the slide, braking two or three periods after the onset and halving its speed over
+    // the first, goes about as far: caught again at 6 of the 10 phases behind the real drive
+    // (0 behind an ideal one).
     for mm_per_min in [120.0, 500.0] {
         for ratio in [0.02, 0.05, 0.1, 0.3, 1.0] {
             let mut caught = 0;

@@ -216,9 +216,10 @@ mod tests {
     use cell_models::contact_travel::strike_travel_m;
     use cell_models::fixtures::model;
 
-    /// The defaults' uncertainties.
-    const UNCERTAINTY: BeliefUncertainty =
-        BeliefUncertainty { friction: 0.3, restitution: 0.3, part_mass: 0.3, contact_stiffness_log: 1.0 };
+    /// The default configuration's uncertainties.
+    fn uncertainty() -> BeliefUncertainty {
+        BeliefUncertainty::of(&cell_shared::config::CellConfig::default())
+    }
 
     #[test]
     fn recovers_restitution_and_slide_mass_from_the_paper_impact() {
@@ -232,7 +233,7 @@ mod tests {
         // The identifier's ε observation from the same two slide velocities agrees.
         let mut prior = model();
         prior.slide_mass_kg = slide_mass;
-        let mut id = Identifier::new(&prior, &UNCERTAINTY, 5e-5);
+        let mut id = Identifier::new(&prior, &uncertainty(), 5e-5);
         for _ in 0..20 {
             id.observe(
                 &prior,
@@ -254,7 +255,7 @@ mod tests {
         let mut truth = prior;
         truth.friction_kinetic *= 1.3;
         truth.friction_static *= 1.3;
-        let mut id = Identifier::new(&prior, &UNCERTAINTY, 5e-5);
+        let mut id = Identifier::new(&prior, &uncertainty(), 5e-5);
         for &vb in &[0.0833, 0.0833, 0.03] {
             let vp = truth.part_velocity_from_slide(vb);
             let va = vb * (prior.slide_mass_kg - prior.restitution * prior.part_mass_kg)
@@ -296,7 +297,7 @@ mod tests {
         let o = observed(&truth, 2.0e-3);
         let vp = truth.part_velocity_from_slide(2.0e-3);
         assert!((truth.slide_distance_stribeck(vp) / o.travel_m - 0.891).abs() < 0.001);
-        let mut id = Identifier::new(&truth, &UNCERTAINTY, 5e-5);
+        let mut id = Identifier::new(&truth, &uncertainty(), 5e-5);
         for _ in 0..20 {
             id.observe(&truth, &o);
         }
@@ -313,7 +314,7 @@ mod tests {
         let o = observed(&truth, 2.0e-3);
         let posterior_std = |contact_stiffness_log: f64| {
             let mut id =
-                Identifier::new(&truth, &BeliefUncertainty { contact_stiffness_log, ..UNCERTAINTY }, 5e-5);
+                Identifier::new(&truth, &BeliefUncertainty { contact_stiffness_log, ..uncertainty() }, 5e-5);
             id.observe(&truth, &o);
             id.friction_scale.variance.sqrt()
         };
@@ -332,7 +333,7 @@ mod tests {
             friction_static: prior.friction_static * 1.5,
             ..prior
         };
-        let mut id = Identifier::new(&prior, &UNCERTAINTY, 5e-5);
+        let mut id = Identifier::new(&prior, &uncertainty(), 5e-5);
         for vb in [0.0833, 0.05, 0.02] {
             id.observe(&prior, &observed(&truth, vb));
         }

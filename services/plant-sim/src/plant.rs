@@ -551,8 +551,8 @@ impl Plant {
             self.held_friction.release();
             // The bristle carries on the friction it slid on, and springs back from it.
             self.presliding = match self.sliding_friction_n {
-                Some(friction_n) if self.bristle.on() => self.bristle.holding(-friction_n),
-                _ => self.bristle.holding(contact_on_part - surface_accel_now * m),
+                Some(friction_n) => self.bristle.holding(-friction_n),
+                None => self.bristle.holding(contact_on_part - surface_accel_now * m),
             };
             self.part_velocity_m_per_s = surface_velocity;
             self.part_spin_rad_per_s = table_rate;
